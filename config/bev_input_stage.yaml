@@ -1,0 +1,102 @@
+# gear_twin embedded default: the input stage of the BEV gearbox of
+# Du, Hu, Mao, Zhang, Machines 2021, 9(10), 226 (Table 2), with the documented
+# defaults of DESIGN.md section 5 for what the paper does not give.
+# Units are in the key names. A user file may give only the keys it changes: it is
+# merged over this file.
+
+gear_pair:                      # [pinion, gear] where a pair of values is given
+  teeth: [22, 59]               # Table 2
+  hand: [right, left]           # Table 2 (RH pinion, LH gear)
+  normal_module_mm: 2.0         # Table 2
+  normal_pressure_angle_deg: 18.5
+  helix_angle_deg: 32.0
+  face_width_mm: [33.0, 31.5]
+  profile_shift: [0.4578, -0.31]
+  center_distance_mm: null      # null: from the profile-shift sum (inv alpha_wt equation)
+  tip_diameter_mm: null         # null: d + 2 m_n (h_aP* + x - k), k = tip shortening
+  bore_diameter_mm: [0.0, 0.0]  # blank bore for masses / inertias (not published: solid blanks)
+
+material:
+  youngs_modulus_GPa: 210.0     # Table 2
+  poisson_ratio: 0.3            # DESIGN.md 5
+  density_kg_m3: 7850.0         # DESIGN.md 5
+
+basic_rack:                     # ISO 53 type, DESIGN.md 5
+  addendum_coefficient: 1.0     # h_aP / m_n
+  dedendum_coefficient: 1.25    # h_fP / m_n
+  root_radius_coefficient: 0.38 # rho_fP / m_n
+
+supports:                       # DESIGN.md 5 (published reproduction of the 22/59 pair)
+  radial_N_per_m: [8.08e8, 3.98e8]
+  axial_N_per_m: [6.85e8, 3.16e8]
+  # Tilt stiffness is not published: k_tilt = k_radial * L^2 / 4 for two bearings at a
+  # span L = 100 mm (our choice), i.e. 2.02e6 and 0.995e6 N m/rad.
+  tilt_Nm_per_rad: [2.02e6, 0.995e6]
+  damping_ratio: 0.02           # support damping c = 2 zeta sqrt(k m) (not published: our choice)
+
+dynamics:
+  mesh_damping_ratio: 0.1       # xi of Eq. 17 (paper: 0.1), c_m = 2 xi sqrt(k_m m_e)
+  helix_projection: base        # base: project with the base helix angle beta_b (physical);
+                                # reference: the paper's beta in Eqs. 13-16
+  harmonics: 48                 # mesh harmonics kept by the harmonic-balance solver
+  mass_kg: null                 # null: from the blank geometry
+  polar_inertia_kg_m2: null     # null: from the blank geometry
+  diametral_inertia_kg_m2: null # null: from the blank geometry
+
+ltca:
+  positions_per_mesh_cycle: 48
+  points_per_contact_line: 24
+  fit_loads_Nm: [100.0, 250.0, 400.0]   # the three loads of the Eq. 23 fit
+  stiffness_definition: secant  # secant: K = P / Z (Eq. 21, the paper); tangent: dP/dZ
+
+modification:
+  # How the paper's coefficients are read (DESIGN.md 4):
+  # profile: y_a = a u^2 with u, y_a in mm and the vertex on the generating pitch line.
+  # axial: y_g = b z_g^2 with z_g in this unit (y_g in the same unit). Read in mm, the
+  # printed b would give 0.5-1.3 mm of crown (not physical); in m, 0.5-1.3 um (below the
+  # grating resolution); in cm, 5-13 um of crown at the face ends, the range used on such
+  # gears. Default: cm.
+  axial_length_unit: cm
+  bounds:                       # search box of the genetic algorithm (physical amounts)
+    tip_relief_um: [0.0, 60.0]  # relief at the pinion tip of the active profile
+    crown_um: [0.0, 30.0]       # crown height at the pinion face ends
+
+operating:                      # the working range (Section 3.2)
+  loads_Nm: [100.0, 150.0, 200.0, 250.0, 300.0, 350.0, 400.0]   # pinion torque
+  speeds_rpm: [5000.0]          # pinion (input) speed
+  weights: null                 # duty-cycle weights, one per load x speed; null: equal (Eq. 34)
+
+lte_experiment:                 # Section 3.1
+  torque_Nm: 100.0
+  speed_rpm: 14.0
+  scheme: scheme1
+
+grating:                        # HEIDENHAIN RPN 886 model
+  lines: 90000
+  interpolation: 4096           # electronic interpolation steps per signal period
+  accuracy_arcsec: 1.0          # +/- system accuracy (once-per-revolution + harmonics)
+  error_harmonics: [1, 2, 3]    # orders of the systematic error per revolution
+  noise_arcsec: 0.05            # 1-sigma position noise
+  seed: 886
+
+optimizer:
+  population: 40
+  generations: 40
+  seed: 1
+
+schemes:                        # Table 3 of the paper, as printed
+  - {name: scheme1, label: "Scheme 1 (optimum at 100 N m)", a: 1.048e-2, b: 1.840e-3}
+  - {name: scheme2, label: "Scheme 2 (optimum at 300 N m)", a: 8.600e-3, b: 3.950e-3}
+  - {name: scheme3, label: "Scheme 3 (optimum at 400 N m)", a: 8.540e-3, b: 4.890e-3}
+  - {name: scheme4, label: "Scheme 4 (full working range)", a: 7.450e-3, b: 2.540e-3}
+
+paper_reference:                # printed values, for comparison only (never used as results)
+  lte_experiment_ptp_arcsec: {simulated: 6.9, measured: 6.8}
+  table4_rms_m_s2:              # rows: loads 100..400 N m; columns scheme1..4, unmodified
+    loads_Nm: [100, 150, 200, 250, 300, 350, 400]
+    scheme1: [10.1806, 8.2216, 10.9045, 10.9960, 9.4872, 11.3276, 11.5764]
+    scheme2: [40.0622, 18.0759, 7.8333, 5.6143, 2.2351, 3.6645, 6.9905]
+    scheme3: [40.3820, 34.7084, 14.0231, 7.9189, 7.1550, 4.7836, 5.6930]
+    scheme4: [12.6791, 6.6689, 5.9006, 1.3355, 3.6751, 6.5724, 10.7864]
+    unmodified: [12.8866, 15.2156, 13.6982, 10.7765, 10.1485, 10.7539, 12.6968]
+    average: {scheme1: 10.3849, scheme2: 12.0680, scheme3: 16.3806, scheme4: 6.8026, unmodified: 12.3109}

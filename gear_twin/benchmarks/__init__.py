@@ -1,0 +1,1 @@
+"""Benchmarks of the science core: each module has ``run(repeats: int) -> dict``."""
