@@ -369,7 +369,10 @@ class GearGeometry:
                 raise ConfigError(f"gear_pair.profile_shift[{g}] = {x[g]:g}: the {names[g]} "
                                   f"is undercut (root form circle below the base circle)")
             if self.tip_thickness(g) < 0.1 * self.pair.normal_module:
-                raise ConfigError(f"gear_pair.profile_shift[{g}] = {x[g]:g}: the {names[g]} "
+                key = (f"gear_pair.tip_diameter_mm[{g}] = {self.tip_diameter[g] * 1e3:g}"
+                       if self.pair.tip_diameter is not None
+                       else f"gear_pair.profile_shift[{g}] = {x[g]:g}")
+                raise ConfigError(f"{key}: the {names[g]} "
                                   f"tooth is pointed (tip thickness "
                                   f"{self.tip_thickness(g) * 1e3:.3f} mm < 0.1 m_n)")
         start, end = self.path_of_contact
