@@ -1,0 +1,83 @@
+"""Shared fixtures and the network rule for the whole suite.
+
+* ``repo_root``, ``default_config_path``: where the project and its embedded default are.
+* Tests marked ``ros`` start rclpy. They run only inside a network namespace whose only
+  interface is ``lo`` (``make test`` runs pytest through ``scripts/in-loopback-netns``),
+  so DDS discovery cannot reach any other machine (DESIGN.md section 8). Elsewhere they
+  are skipped with a message that says why; under ``make test`` they are never skipped
+  (if the namespace script said it created one and we are not in it, they fail).
+"""
+from __future__ import annotations
+
+import os
+import socket
+from pathlib import Path
+
+import pytest
+
+import gear_twin  # noqa: F401  (applies ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST)
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+
+
+def network_interfaces() -> list[str]:
+    """Interfaces of this process's network namespace (netlink; /sys/class/net would show
+    the namespace that mounted /sys, which is wrong after ``unshare -n``)."""
+    return sorted(name for _index, name in socket.if_nameindex())
+
+
+def in_loopback_netns() -> bool:
+    """True if the only network interface visible to this process is ``lo``."""
+    return network_interfaces() == ['lo']
+
+
+def _ros_skip_reason() -> str | None:
+    if in_loopback_netns():
+        return None
+    interfaces = ', '.join(network_interfaces())
+    if os.environ.get('GEAR_TWIN_NETNS') == 'loopback':
+        pytest.fail(f'scripts/in-loopback-netns reported a loopback-only namespace, but '
+                    f'this process sees interfaces: {interfaces}', pytrace=False)
+    return (f'ROS test SKIPPED: not inside a loopback-only network namespace (interfaces: '
+            f'{interfaces}); run it with `make test` (pytest via scripts/in-loopback-netns, '
+            f'which needs root / CAP_SYS_ADMIN for `unshare -n`)')
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    # setup.cfg [tool:pytest] registers these too; repeated here so that a run with
+    # another rootdir / config file still knows them (--strict-markers safe)
+    config.addinivalue_line('markers', 'ros: needs rclpy and a loopback-only network '
+                                       'namespace (make test provides one)')
+    config.addinivalue_line('markers', 'slow: takes more than about a minute')
+
+
+def pytest_runtest_setup(item: pytest.Item) -> None:
+    if item.get_closest_marker('ros') is not None:
+        reason = _ros_skip_reason()
+        if reason:
+            pytest.skip(reason)
+
+
+@pytest.fixture
+def require_loopback_netns() -> None:
+    """Skip (with the reason) unless inside a loopback-only network namespace.
+
+    Tests marked ``ros`` get this automatically; use the fixture for a test that starts
+    DDS in some other way (e.g. a subprocess running a node).
+    """
+    reason = _ros_skip_reason()
+    if reason:
+        pytest.skip(reason)
+
+
+@pytest.fixture(scope='session')
+def repo_root() -> Path:
+    """The project root (the folder holding package.xml)."""
+    return REPO_ROOT
+
+
+@pytest.fixture(scope='session')
+def default_config_path() -> Path:
+    """The embedded default config, as the package finds it (gear_twin.resources)."""
+    from gear_twin.resources import config_path
+    return config_path('bev_input_stage.yaml')
