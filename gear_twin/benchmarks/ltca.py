@@ -1,0 +1,144 @@
+"""Benchmarks of the LTCA / TVMS pieces (``gear-twin bench --only ltca``).
+
+``run(repeats)`` measures, at the default discretisation of the embedded config
+(``ltca.positions_per_mesh_cycle`` x ``ltca.points_per_contact_line``), medians over
+``repeats`` of
+
+* ``compliance_build_s``: the tooth compliance built from scratch (all caches cleared:
+  contact grid, tooth profiles, compliance);
+* ``ltca_one_load_s``: one LTCA at one load for a new candidate (TCA gaps + solve);
+* ``tvms_three_load_s``: a three-load TVMS for a new candidate (the optimizer's call
+  :func:`gear_twin.tvms.tvms_for_modification`, cached compliance);
+* ``tvms_three_load_uncached_s``: the same with the compliance rebuilt every time;
+* ``ratio_uncached_over_cached``: the two previous figures divided, measured in the same
+  run.
+
+Every repeat uses a different modification (a, b) so that no gap field is cached.
+``convergence(...)`` is the discretisation study of docs/ltca-tvms.md.
+"""
+from __future__ import annotations
+
+import statistics
+import time
+
+import numpy as np
+
+
+def _candidates(n: int, seed: int = 7):
+    from gear_twin.modification import Modification
+    rng = np.random.default_rng(seed)
+    # inside the Table 3 box (a 7e-3..1.1e-2 1/mm, b 1.5e-3..5e-3 1/cm)
+    return [Modification(float(a), float(b)) for a, b in
+            zip(rng.uniform(7e-3, 1.1e-2, n), rng.uniform(1.5e-3, 5e-3, n))]
+
+
+def _clear_all() -> None:
+    from gear_twin import compliance, contact_grid
+    compliance.clear_cache()
+    cache_clear = getattr(getattr(contact_grid, "_build", None), "cache_clear", None)
+    if cache_clear:
+        cache_clear()
+
+
+def run(repeats: int = 7) -> dict:
+    """Medians (s) of the LTCA/TVMS pieces and the cached/uncached ratio (module doc)."""
+    from gear_twin.compliance import build_compliance
+    from gear_twin.config import load_config
+    from gear_twin.geometry import GearGeometry
+    from gear_twin.ltca import solve
+    from gear_twin.tvms import gaps_for, tvms_for_modification
+
+    repeats = max(3, int(repeats))
+    cfg = load_config()
+    geo = GearGeometry.from_config(cfg)
+    npos, ppl = cfg.ltca.positions_per_mesh_cycle, cfg.ltca.points_per_contact_line
+    cands = iter(_candidates(4 * repeats + 4))
+    # warm up imports and numpy
+    comp = build_compliance(geo, npos, ppl)
+    tvms_for_modification(cfg, geo, next(cands), comp)
+
+    build, one, three, three_unc = [], [], [], []
+    for _ in range(repeats):
+        _clear_all()
+        t = time.perf_counter()
+        comp = build_compliance(geo, npos, ppl)
+        build.append(time.perf_counter() - t)
+
+        mod = next(cands)
+        t = time.perf_counter()
+        solve(comp, gaps_for(cfg, geo, mod, comp), cfg.ltca.fit_loads[1])
+        one.append(time.perf_counter() - t)
+
+        mod = next(cands)
+        t = time.perf_counter()
+        tvms_for_modification(cfg, geo, mod, comp)
+        three.append(time.perf_counter() - t)
+
+        mod = next(cands)
+        _clear_all()
+        t = time.perf_counter()
+        tvms_for_modification(cfg, geo, mod, build_compliance(geo, npos, ppl))
+        three_unc.append(time.perf_counter() - t)
+    med = statistics.median
+    return {
+        "positions_per_mesh_cycle": npos,
+        "points_per_contact_line": ppl,
+        "max_cells_per_position": int(comp.max_cells),
+        "repeats": repeats,
+        "compliance_build_s": med(build),
+        "ltca_one_load_s": med(one),
+        "tvms_three_load_s": med(three),
+        "tvms_three_load_uncached_s": med(three_unc),
+        "ratio_uncached_over_cached": med(three_unc) / med(three),
+        "budget_tvms_three_load_s": 0.040,
+    }
+
+
+def convergence(positions=(24, 48, 96), points=(12, 16, 24, 32, 48, 64),
+                torques=(100.0, 382.0), scheme: str = "scheme1") -> list[dict]:
+    """Discretisation study: for each (positions, points per line) the unmodified and the
+    ``scheme`` pair at ``torques``: mean and ptp of K (N/m) and LTE ptp (arcsec).
+
+    Positions are varied at the default points per line and points at the default
+    positions (the two are nearly independent).
+    """
+    from gear_twin.compliance import build_compliance
+    from gear_twin.config import load_config
+    from gear_twin.geometry import GearGeometry
+    from gear_twin.ltca import solve_many
+    from gear_twin.modification import Modification
+    from gear_twin.tvms import gaps_for
+
+    cfg = load_config()
+    geo = GearGeometry.from_config(cfg)
+    npos0, ppl0 = cfg.ltca.positions_per_mesh_cycle, cfg.ltca.points_per_contact_line
+    s = cfg.scheme(scheme)
+    mods = {"unmodified": Modification(0.0, 0.0), scheme: Modification(s.a, s.b)}
+    cases = [(p, ppl0) for p in positions] + [(npos0, q) for q in points if q != ppl0]
+    rows = []
+    for npos, ppl in cases:
+        comp = build_compliance(geo, npos, ppl)
+        for name, mod in mods.items():
+            gaps = gaps_for(cfg, geo, mod, comp)
+            t = time.perf_counter()
+            res = solve_many(comp, gaps, list(torques))
+            dt = time.perf_counter() - t
+            for r in res:
+                rows.append({"positions": npos, "points_per_line": ppl,
+                             "max_cells": int(comp.max_cells), "modification": name,
+                             "torque_Nm": r.torque_Nm,
+                             "K_mean_N_per_m": float(r.stiffness.mean()),
+                             "K_ptp_N_per_m": float(np.ptp(r.stiffness)),
+                             "lte_ptp_arcsec": r.lte_ptp_arcsec,
+                             "solve_s_per_load": dt / len(torques)})
+    return rows
+
+
+if __name__ == "__main__":  # pragma: no cover - manual use: python -m gear_twin.benchmarks.ltca
+    import json
+    import sys
+    if "--convergence" in sys.argv:
+        for row in convergence():
+            print(json.dumps(row))
+    else:
+        print(json.dumps(run(7), indent=2))

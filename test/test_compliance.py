@@ -1,0 +1,194 @@
+"""Tooth compliance (gear_twin.compliance): reciprocity, definiteness, the tooth profile,
+the slice integrals against closed forms, Sainsot's formula, the face-width kernel, cache.
+"""
+import math
+
+import numpy as np
+import pytest
+
+from gear_twin import compliance as cm
+from gear_twin.config import load_config
+from gear_twin.geometry import GearGeometry, involute
+
+
+@pytest.fixture(scope="module")
+def geo():
+    return GearGeometry.from_config(load_config())
+
+
+@pytest.fixture(scope="module")
+def comp(geo):
+    return cm.build_compliance(geo, 48, 24)
+
+
+def test_symmetric_positive_definite_block_diagonal(comp):
+    """Reciprocity (Maxwell–Betti): C = Cᵀ exactly (the model is a Gram form, symmetrised
+    to the last bit); positive definite on the real cells of every position (smallest
+    eigenvalue > 0, condition number < 1e8); entries between different tooth pairs are
+    exactly zero (different teeth are uncoupled)."""
+    for k in range(comp.n_positions):
+        m = comp.mask[k]
+        C = comp.C[k][np.ix_(m, m)]
+        assert np.array_equal(C, C.T)
+        w = np.linalg.eigvalsh(C)
+        assert w.min() > 0 and w.max() / w.min() < 1e8
+        pair = comp.pair[k][m]
+        assert np.all(C[pair[:, None] != pair[None, :]] == 0.0)
+        assert np.all(comp.C[k][~m] == 0.0)
+
+
+def test_rack_generated_profile_is_the_involute_above_the_form_circle(geo):
+    """The tooth generated as the envelope of the basic rack equals the analytic involute
+    ψ(r) = s_t/(2r) + inv α_t − inv α_r above the root form circle (1e-12 rad) and the
+    generated fillet joins it at the form diameter of the geometry (1 µm: the geometry's
+    form formula is the standard closed form of the same envelope). The tip arc
+    thickness 2 r_a ψ(r_a) equals ``geo.tip_thickness`` (1e-9 m)."""
+    for k in (0, 1):
+        prof = cm.tooth_profile(geo, k)
+        rform = geo.form_diameter(k) / 2
+        sel = prof.env_r > rform + 1e-6
+        assert np.abs(prof.env_psi[sel] - prof.involute_half_angle(prof.env_r[sel])).max() \
+            < 1e-12
+        dev = np.abs(prof.env_psi - prof.involute_half_angle(
+            np.maximum(prof.env_r, prof.base_radius)))
+        r_join = prof.env_r[np.nonzero(dev < 1e-9)[0][0]]
+        assert r_join == pytest.approx(rform, abs=1e-6)
+        ra = geo.tip_radius[k]
+        assert 2 * ra * float(prof.involute_half_angle(ra)) == \
+            pytest.approx(geo.tip_thickness(k), abs=1e-9)
+        assert np.all(np.diff(prof.y) <= 0) and prof.y[-1] > 0
+
+
+def test_root_half_angle_against_closed_form(geo):
+    """θ_f (half angle of the tooth where the fillet meets the root circle) = π/z − X_c /
+    (r cos β): the rack tip land half width X_c = π m_n/4 − (h_fP − ρ_fP) tan α_n −
+    ρ_fP / cos α_n (normal section), seen in the transverse section and generated on the
+    root circle by pure rolling. Tolerance 1e-9 rad."""
+    mn, an, b = geo.normal_module, geo.normal_pressure_angle, geo.helix_angle
+    hf = geo.rack.dedendum_coefficient * mn
+    rho = geo.rack.root_radius_coefficient * mn
+    xc = math.pi * mn / 4 - (hf - rho) * math.tan(an) - rho / math.cos(an)
+    for k in (0, 1):
+        expected = math.pi / geo.teeth[k] - xc / math.cos(b) / geo.pitch_radius[k]
+        assert cm.tooth_profile(geo, k).theta_root == pytest.approx(expected, abs=1e-9)
+
+
+def test_slice_integrals_against_timoshenko_cantilever(geo):
+    """For a prismatic tooth (constant half thickness y, length ℓ) loaded perpendicular
+    to its axis at the free end, Eq. (2) must reduce to the Timoshenko cantilever
+    δ = F ℓ³/(3 E' I) + κ F ℓ/(G A); and for two load points at heights ℓ1 < ℓ2 to the
+    Maxwell–Betti cross term F ℓ1² (3 ℓ2 − ℓ1)/(6 E' I) + κ F ℓ1/(G A).
+    Tolerance 1e-6 relative (trapezoidal sections, 1200 of them)."""
+    E, nu = 210e9, 0.3
+    Ep, G = E / (1 - nu ** 2), E / (2 * (1 + nu))
+    y, h0, ell = 1.5e-3, 0.02, 4e-3
+    hs = np.linspace(h0, h0 + ell, 1200)
+    prof = cm.ToothProfile(gear=0, teeth=20, base_radius=0.018, root_radius=h0,
+                           tip_radius=h0 + ell, theta_root=0.1, h=hs,
+                           y=np.full_like(hs, y), half_angle_ref=0.0)
+    beam = cm._BeamIntegrals.of(prof, Ep)
+    zero = np.zeros(4)
+
+    def lp(l_):
+        return cm._LoadPoint(np.array([h0 + l_]), np.array([h0 + l_]), np.array([1.0]),
+                             np.array([0.0]), np.array([y]))
+    A, I = 2 * y, (2 * y) ** 3 / 12
+    parts = cm._unit_width_parts(beam, zero, E, Ep, G, 1.0, h0, 1.0, lp(ell), lp(ell))
+    B = parts["bending"] + parts["shear"]
+    assert float(B[0]) == pytest.approx(ell ** 3 / (3 * Ep * I) + 1.2 * ell / (G * A),
+                                        rel=1e-6)
+    l1, l2 = 0.4 * ell, ell
+    parts = cm._unit_width_parts(beam, zero, E, Ep, G, 1.0, h0, 1.0, lp(l1), lp(l2))
+    B = parts["bending"] + parts["shear"]
+    assert float(B[0]) == pytest.approx(l1 ** 2 * (3 * l2 - l1) / (6 * Ep * I)
+                                        + 1.2 * l1 / (G * A), rel=1e-6)
+
+
+def test_foundation_diagonal_is_sainsot_formula(geo):
+    """With transverse sections the diagonal foundation term is Sainsot et al. (2004):
+    cos²α/E [L* (u_f/S_f)² + M* u_f/S_f + P*(1 + Q* tan²α)] per unit face width, with
+    u_f the distance from the root circle to where the load line crosses the centre-line
+    and S_f = 2 r_f sin θ_f, evaluated here from the load angle directly.
+    Tolerance 1e-12 relative."""
+    E = geo.material.youngs_modulus
+    prof = cm.tooth_profile(geo, 0)
+    found = cm.sainsot_coefficients(prof.theta_root, 2.0)
+    L, M, P, Q = found
+    rf = prof.root_radius
+    Sf = 2 * rf * math.sin(prof.theta_root)
+    r = np.array([geo.form_diameter(0) / 2 * 1.01, geo.pitch_radius[0], geo.tip_radius[0]])
+    lp = cm._load_points(prof, r, 1.0, 0.0, 1.0, "transverse")
+    beam = cm._BeamIntegrals.of(prof, 2.3e11)
+    parts = cm._unit_width_parts(beam, found, E, 2.3e11, 8e10, Sf, rf, 1.0, lp, lp)
+    rb = prof.base_radius
+    alpha = np.arccos(rb / r) - prof.involute_half_angle(r)
+    h, yy = r * np.cos(prof.involute_half_angle(r)), r * np.sin(prof.involute_half_angle(r))
+    uf = h - yy * np.tan(alpha) - rf
+    ref = np.cos(alpha) ** 2 / E * (L * (uf / Sf) ** 2 + M * uf / Sf
+                                    + P * (1 + Q * np.tan(alpha) ** 2))
+    np.testing.assert_allclose(parts["foundation"], ref, rtol=1e-12)
+    # Sainsot's polynomial values lie in the ranges of the published fit
+    assert 6.8 < L < 7.0 and 1.0 < M < 3.3 and 2.5 < P < 13.5 and 0.14 < Q < 0.62
+
+
+def test_face_kernel_partition_of_unity_and_edges():
+    """Pasternak Green's function with free ends, cell-averaged exactly: a uniform load
+    over the whole face gives the unit-width deflection (Σ_j W_ij Δz = 1, 1e-12); the
+    kernel matrix is symmetric PD; a load at a free end deflects ~2× a mid-face load for
+    b >> λ (ratio of self terms in [1.8, 2.05] for cells of λ/10); the kernel decays as
+    e^{-Δz/λ} in the middle (ratio of two interior entries, 1e-3: the image terms of the
+    free ends add ~e^{-2·5λ/λ} there)."""
+    b, lam, n = 0.03, 0.003, 100
+    dz = b / n
+    z = -b / 2 + (np.arange(n) + 0.5) * dz
+    W = cm.face_kernel(z[:, None], z[None, :], dz, b, lam)
+    np.testing.assert_allclose(W.sum(axis=1) * dz, 1.0, rtol=1e-12)
+    assert np.allclose(W, W.T, rtol=1e-13, atol=0)
+    assert np.linalg.eigvalsh(W).min() > 0
+    assert 1.8 < W[0, 0] / W[n // 2, n // 2] < 2.05
+    i = n // 2
+    assert W[i, i + 12] / W[i, i + 2] == pytest.approx(math.exp(-10 * dz / lam), rel=1e-3)
+
+
+def test_plate_sections_differ_from_transverse_only_for_helical(geo):
+    """The plate (normal-section) model equals the transverse slice model for a spur pair
+    (1e-12) and is more compliant for the helical default (the axial component of the
+    flank normal bends the oblique tooth plate): diag ratio in (1.1, 2.5)."""
+    spur = GearGeometry.from_config(load_config(overrides={"gear_pair":
+                                                           {"helix_angle_deg": 0.0}}))
+    a = cm.build_compliance(spur, 16, 12, cm.ComplianceOptions(section="normal"))
+    b = cm.build_compliance(spur, 16, 12, cm.ComplianceOptions(section="transverse"))
+    np.testing.assert_allclose(a.C, b.C, rtol=1e-12, atol=0)
+    a = cm.build_compliance(geo, 16, 12, cm.ComplianceOptions(section="normal"))
+    b = cm.build_compliance(geo, 16, 12, cm.ComplianceOptions(section="transverse"))
+    r = np.einsum("kii->ki", a.C)[a.mask] / np.einsum("kii->ki", b.C)[b.mask]
+    assert 1.1 < r.min() and r.max() < 2.5
+
+
+def test_cache_in_memory_and_on_disk(geo, tmp_path):
+    """The build is cached: the same arguments return the same object; different options
+    a different one; the on-disk cache round-trips the arrays exactly."""
+    a = cm.build_compliance(geo, 16, 12)
+    assert cm.build_compliance(geo, 16, 12) is a
+    c = cm.build_compliance(geo, 16, 12, cm.ComplianceOptions(coupling_length_factor=2.0))
+    assert c is not a and not np.allclose(c.C, a.C, rtol=1e-3, atol=0)
+    d1 = cm.build_compliance(geo, 16, 12, disk_cache=str(tmp_path))
+    assert list(tmp_path.glob("compliance-*.npz"))
+    cm.clear_cache()
+    d2 = cm.build_compliance(geo, 16, 12, disk_cache=str(tmp_path))
+    assert d2 is not d1
+    np.testing.assert_array_equal(d1.C, d2.C)
+    np.testing.assert_array_equal(d1.radius_eff, d2.radius_eff)
+
+
+def test_involute_reference_constant(geo):
+    """ψ at the reference circle is s_t/(2 r) (transverse tooth thickness of ISO 21771,
+    s_t = m_t (π/2 + 2 x tan α_n)); tolerance 1e-14 rad."""
+    for k in (0, 1):
+        prof = cm.tooth_profile(geo, k)
+        r = geo.pitch_radius[k]
+        st = geo.transverse_module * (math.pi / 2 + 2 * geo.pair.profile_shift[k]
+                                      * math.tan(geo.normal_pressure_angle))
+        assert float(prof.involute_half_angle(r)) == pytest.approx(st / (2 * r), abs=1e-14)
+        assert prof.half_angle_ref == pytest.approx(
+            st / (2 * r) + involute(geo.transverse_pressure_angle), abs=1e-15)

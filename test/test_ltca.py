@@ -1,0 +1,207 @@
+"""Loaded TCA (gear_twin.ltca): ISO 6336-1 comparison, KKT conditions of the contact
+problem, an independent QP solution, convergence, the Section 3.1 LTE experiment, the
+modified-vs-unmodified comparison and the ``gear-twin ltca`` command.
+"""
+import json
+import math
+
+import numpy as np
+import pytest
+from scipy import optimize
+
+from gear_twin import ltca
+from gear_twin.cli import main
+from gear_twin.compliance import build_compliance
+from gear_twin.config import load_config
+from gear_twin.geometry import GearGeometry
+from gear_twin.modification import Modification
+from gear_twin.tvms import gaps_for
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return load_config()
+
+
+@pytest.fixture(scope="module")
+def geo(cfg):
+    return GearGeometry.from_config(cfg)
+
+
+@pytest.fixture(scope="module")
+def comp(geo):
+    return build_compliance(geo, 48, 24)
+
+
+def _scheme(cfg, name):
+    s = cfg.scheme(name)
+    return Modification(s.a, s.b)
+
+
+def _iso_ratio(overrides):
+    cfg = load_config(overrides={"gear_pair": overrides}) if overrides else load_config()
+    geo = GearGeometry.from_config(cfg)
+    comp = build_compliance(geo, cfg.ltca.positions_per_mesh_cycle,
+                            cfg.ltca.points_per_contact_line)
+    res = ltca.solve(comp, np.zeros(comp.mask.shape), 382.0)
+    k_transverse = res.stiffness.mean() * math.cos(geo.base_helix_angle) ** 2
+    iso = geo.iso6336().mesh_stiffness_alpha * geo.common_face_width * 1e9
+    return k_transverse / iso
+
+
+@pytest.mark.parametrize("overrides", [
+    None,                                                  # the paper's pair, β = 32°
+    {"helix_angle_deg": 0.0},                              # spur
+    {"helix_angle_deg": 20.0, "face_width_mm": [20.0, 20.0]},   # another helical pair
+])
+def test_mean_mesh_stiffness_within_30_percent_of_iso6336(overrides):
+    """Unmodified pair at 382 N·m (the load of Fig. 4): mean of K = F_n/Z within ±30 %
+    of ISO 6336-1 c_γα·b. ISO's c_γα is per unit face width in the TRANSVERSE plane of
+    action (force along the transverse line of action per transverse deflection), our K
+    is normal force per normal approach; F_t = F_n cos β_b and δ_t = Z / cos β_b, so
+    K_t = K cos²β_b is compared. ±30 %: ISO method B is an empirical fit with the
+    theory-to-measurement factor C_M = 0.8 built in (measured: spur 1.01, paper pair
+    1.29, β = 20°/b = 20 mm 1.16; docs/ltca-tvms.md)."""
+    assert 0.7 <= _iso_ratio(overrides) <= 1.3
+
+
+@pytest.mark.parametrize("name,torque", [("unmodified", 382.0), ("scheme1", 100.0),
+                                         ("scheme3", 400.0)])
+def test_kkt_conditions(cfg, geo, comp, name, torque):
+    """The loads sum to F_n to 1e-9 relative, no load is negative, no cell penetrates
+    (gap after loading >= -1e-12 m, i.e. 1e-6 µm, far below any modification), and
+    load × gap <= 1e-12 m·N/N (complementarity); the batched solver converged."""
+    res = ltca.solve(comp, gaps_for(cfg, geo, _scheme(cfg, name), comp), torque)
+    m = res.mask
+    assert abs(res.loads.sum(axis=1) / res.normal_force - 1).max() < 1e-9
+    assert res.loads[m].min() >= 0.0
+    assert res.gaps_loaded[m].min() >= -1e-12
+    assert np.abs(res.loads[m] * res.gaps_loaded[m]).max() / res.normal_force < 1e-12
+    assert res.kkt["converged_batched"]
+    assert res.normal_force == pytest.approx(
+        torque / (geo.base_radius[0] * math.cos(geo.base_helix_angle)), rel=1e-12)
+
+
+def test_against_independent_qp_solution(cfg, geo, comp):
+    """At one position of scheme 1, with the Hertz compliance frozen at its secant value
+    at the solution, (1) is the convex QP min ½ pᵀ(C + H)p + gᵀp, p >= 0, Σp = F_n. SLSQP
+    (scipy, an independent algorithm) must give the same loads within 1e-4 F_n (SLSQP's
+    tolerance) and the same approach within 1e-4 relative."""
+    from gear_twin.hertz import approach
+    gaps = gaps_for(cfg, geo, _scheme(cfg, "scheme1"), comp)
+    res = ltca.solve(comp, gaps, 100.0)
+    k = 7
+    m = comp.mask[k]
+    p_ref = res.loads[k, m]
+    E, nu = comp.youngs_modulus, comp.poisson_ratio
+    q = np.maximum(p_ref, 1e-9) / comp.length[k, m]
+    H = approach(q, comp.radius_eff[k, m], E, nu, E, nu, comp.depth[0, k, m],
+                 comp.depth[1, k, m]) / np.maximum(p_ref, 1e-9)
+    H = np.where(p_ref > 0, H, H.max())
+    M = comp.C[k][np.ix_(m, m)] + np.diag(H)
+    g = gaps[k, m]
+    F = res.normal_force
+    scale = F / m.sum()
+
+    def f(x):
+        p = x * scale
+        return 0.5 * p @ M @ p / (M[0, 0] * scale ** 2) + g @ p / (M[0, 0] * scale ** 2)
+
+    sol = optimize.minimize(f, np.full(m.sum(), 1.0), method="SLSQP",
+                            bounds=[(0, None)] * m.sum(),
+                            constraints=[{"type": "eq", "fun": lambda x: x.sum() * scale - F}],
+                            options={"ftol": 1e-14, "maxiter": 500})
+    p_qp = sol.x * scale
+    assert np.abs(p_qp - p_ref).max() < 1e-4 * F
+    act = p_qp > 1e-3 * F / m.sum()
+    z_qp = np.mean((M @ p_qp + g)[act])
+    assert z_qp == pytest.approx(res.approach[k], rel=1e-4)
+
+
+def test_fallback_solver_agrees_with_batched(cfg, geo, comp):
+    """Forcing the serial fallback (max_iter=2) gives the same approach within 1e-9
+    relative: both solve the same complementarity problem to convergence."""
+    gaps = gaps_for(cfg, geo, _scheme(cfg, "scheme4"), comp)
+    a = ltca.solve(comp, gaps, 250.0)
+    b = ltca.solve(comp, gaps, 250.0, max_iter=2)
+    assert not b.kkt["converged_batched"]
+    np.testing.assert_allclose(b.approach, a.approach, rtol=1e-9)
+
+
+def test_convergence_of_the_discretisation(cfg, geo):
+    """Default 48 positions x 24 points against 48 x 48 (points) and 96 x 24 (positions):
+    mean K of the unmodified pair at 382 N·m within 0.5 %, LTE ptp of scheme 1 at 100 N·m
+    within 3 % (the table in docs/ltca-tvms.md: the mean converges fast, the unmodified
+    ptp slowly because cells enter the zone of action one by one)."""
+    out = {}
+    mod = _scheme(cfg, "scheme1")
+    for npos, ppl in ((48, 24), (48, 48), (96, 24)):
+        c = build_compliance(geo, npos, ppl)
+        u = ltca.solve(c, np.zeros(c.mask.shape), 382.0)
+        s = ltca.solve(c, gaps_for(cfg, geo, mod, c), 100.0)
+        out[(npos, ppl)] = (u.stiffness.mean(), s.lte_ptp_arcsec)
+    base = out[(48, 24)]
+    for key in ((48, 48), (96, 24)):
+        assert out[key][0] == pytest.approx(base[0], rel=5e-3)
+        assert out[key][1] == pytest.approx(base[1], rel=3e-2)
+
+
+def test_lte_experiment_section_3_1(cfg, geo, comp):
+    """Scheme 1 (a = 1.048e-2, b = 1.840e-3) at 100 N·m: the paper simulates 6.9″ and
+    measures 6.8″ LTE peak-to-peak. Ours (8.44″ at the default discretisation, see
+    docs/ltca-tvms.md) must stay within a factor 1.5 of the paper's simulation — a
+    regression guard on the number reported there, not a claim of agreement to the
+    arcsecond (the b unit and the tip-relief interpretation are our choices)."""
+    res = ltca.solve(comp, gaps_for(cfg, geo, _scheme(cfg, "scheme1"), comp), 100.0)
+    ref = cfg.paper_reference["lte_experiment_ptp_arcsec"]["simulated"]
+    assert ref / 1.5 < res.lte_ptp_arcsec < ref * 1.5
+    assert not res.edge_contact and not res.tip_contact_pinion
+
+
+def test_modified_vs_unmodified(cfg, geo, comp):
+    """The paper's schemes 1/2/3 against the unmodified pair at 100/300/400 N·m (the load
+    each scheme was optimised for). What we find and report (docs/ltca-tvms.md):
+    the TVMS amplitude (ptp of K = F_n/Z) falls with the modification at every load
+    (by > 3x), and the LTE ptp falls at 400 N·m; the mean of the paper's secant K FALLS
+    (Z includes tens of µm of geometric TE), unlike the paper's figures."""
+    zero = np.zeros(comp.mask.shape)
+    for name, torque in (("scheme1", 100.0), ("scheme2", 300.0), ("scheme3", 400.0)):
+        u = ltca.solve(comp, zero, torque)
+        m = ltca.solve(comp, gaps_for(cfg, geo, _scheme(cfg, name), comp), torque)
+        assert np.ptp(m.stiffness) < np.ptp(u.stiffness) / 3
+        assert m.stiffness.mean() < u.stiffness.mean()
+        if torque == 400.0:
+            assert m.lte_ptp_arcsec < u.lte_ptp_arcsec
+
+
+def test_load_share_and_flags(cfg, geo, comp):
+    """Load shares per tooth pair sum to 1 at every position (1e-12); the unmodified pair
+    loads the face ends and both tips, the crowned and relieved scheme 1 at 100 N·m
+    neither the face ends nor the pinion tip; the Hertz pressure is positive exactly on
+    loaded cells."""
+    u = ltca.solve(comp, np.zeros(comp.mask.shape), 382.0)
+    np.testing.assert_allclose(u.load_share.sum(axis=1), 1.0, atol=1e-12)
+    assert u.edge_contact and u.tip_contact_pinion and u.tip_contact_gear
+    s = ltca.solve(comp, gaps_for(cfg, geo, _scheme(cfg, "scheme1"), comp), 100.0)
+    assert not s.edge_contact and not s.tip_contact_pinion
+    assert np.array_equal(s.pressure > 0, s.loads > 0)
+    assert 500e6 < u.max_pressure < 3000e6
+
+
+def test_cli_ltca_json(capsys):
+    """``gear-twin ltca --torque 100 --scheme scheme1 --json`` prints the documented keys
+    and the same LTE as the library; a bad torque is one line naming the option, exit 2."""
+    assert main(["ltca", "--torque", "100", "--scheme", "scheme1", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    for key in ("lte_ptp_arcsec", "lte_mean_arcsec", "lte_arcsec",
+                "mesh_stiffness_mean_N_per_m", "mesh_stiffness_ptp_N_per_m",
+                "max_contact_pressure_MPa", "load_share", "edge_contact", "tip_contact",
+                "elapsed_s"):
+        assert key in d
+    assert len(d["lte_arcsec"]) == 48
+    assert d["lte_ptp_arcsec"] == pytest.approx(np.ptp(d["lte_arcsec"]), rel=1e-12)
+    assert main(["ltca", "--torque", "-5"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--torque" in err[0] and "-5" in err[0]
+    assert main(["ltca", "--torque", "100", "--positions", "3"]) == 2
+    assert "--positions" in capsys.readouterr().err
