@@ -50,16 +50,20 @@ ltca:
   stiffness_definition: secant  # secant: K = P / Z (Eq. 21, the paper); tangent: dP/dZ
 
 modification:
-  # How the paper's coefficients are read (DESIGN.md 4):
-  # profile: y_a = a u^2 with u, y_a in mm and the vertex on the generating pitch line.
-  # axial: y_g = b z_g^2 with z_g in this unit (y_g in the same unit). Read in mm, the
-  # printed b would give 0.5-1.3 mm of crown (not physical); in m, 0.5-1.3 um (below the
-  # grating resolution); in cm, 5-13 um of crown at the face ends, the range used on such
-  # gears. Default: cm.
+  # How the paper's coefficients are read (DESIGN.md 4, docs/surfaces-tca.md):
+  # profile: y_a = a u^2 with u, y_a in mm and the vertex on the generating pitch line
+  # (Table 3's a gives 46-66 um of relief at the pinion tip of the active profile).
+  # axial: y_g = b z_g^2 with z_g and y_g in this unit. The printed b gives, at the pinion
+  # face ends (z = +/-16.5 mm): read in mm 0.48-1.26 mm of crown (a quarter of the tooth
+  # gone: not physical); in m 0.5-1.3 um (below the grating resolution, no effect on the
+  # load distribution); in cm 48-126 um. With cm, our LTE of scheme 1 at 100 N m is the
+  # closest to the paper's (8.4" ours vs 6.9" simulated / 6.8" measured; mm: 16.3", m: 3.1",
+  # `gear-twin ltca --torque 100 --scheme scheme1` with this key changed). Default: cm.
   axial_length_unit: cm
-  bounds:                       # search box of the genetic algorithm (physical amounts)
-    tip_relief_um: [0.0, 60.0]  # relief at the pinion tip of the active profile
-    crown_um: [0.0, 30.0]       # crown height at the pinion face ends
+  bounds:                       # search box of the genetic algorithm (physical amounts);
+                                # it contains the four Table 3 schemes as read above
+    tip_relief_um: [0.0, 80.0]  # relief at the pinion tip of the active profile
+    crown_um: [0.0, 150.0]      # crown height at the pinion face ends
 
 operating:                      # the working range (Section 3.2)
   loads_Nm: [100.0, 150.0, 200.0, 250.0, 300.0, 350.0, 400.0]   # pinion torque

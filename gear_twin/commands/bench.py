@@ -14,7 +14,7 @@ import sys
 import time
 
 HELP = "benchmarks of the science core (medians over repeats, ratios in the same run)"
-SUITES = ("ltca", "dynamics")
+SUITES = ("surfaces", "ltca", "dynamics")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
