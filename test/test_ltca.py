@@ -163,7 +163,8 @@ def test_modified_vs_unmodified(cfg, geo, comp):
     each scheme was optimised for). What we find and report (docs/ltca-tvms.md):
     the TVMS amplitude (ptp of K = F_n/Z) falls with the modification at every load
     (by > 3x), and the LTE ptp falls at 400 N·m; the mean of the paper's secant K FALLS
-    (Z includes tens of µm of geometric TE), unlike the paper's figures."""
+    (the large printed reliefs leave a small loaded patch, so the approach Z is 3-4x the
+    unmodified one), unlike the paper's figures."""
     zero = np.zeros(comp.mask.shape)
     for name, torque in (("scheme1", 100.0), ("scheme2", 300.0), ("scheme3", 400.0)):
         u = ltca.solve(comp, zero, torque)

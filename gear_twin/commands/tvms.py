@@ -57,7 +57,7 @@ def _table(d: dict) -> str:
         lines.append(f"{r['torque_Nm']:10.1f} {r['mesh_stiffness_mean_N_per_m']:12.4e} "
                      f"{r['mesh_stiffness_ptp_N_per_m']:12.4e} {fmt('max_rel_error')} "
                      f" {fmt('mean_rel_error')} {fmt('ptp_rel_error')}")
-    lines.append(f"max fit error over the non-fit loads: "
+    lines.append(f"max fit error over the checked loads: "
                  f"{100 * d['max_fit_error']:.3f} %" if d["max_fit_error"] is not None
                  else "fit error not checked (--no-check)")
     lines.append(f"elapsed {d['elapsed_s']:.3f} s")
@@ -98,7 +98,9 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
     model = fit(solve_many(comp, gaps, sorted(fit_loads)), definition)
     checks = {}
     if not args.no_check:
-        others = [t for t in loads if min(abs(t - f) for f in fit_loads) > 1e-9]
+        # the secant fit is exact at the fit loads; the tangent (a derivative) is not
+        others = [t for t in loads if definition == "tangent"
+                  or min(abs(t - f) for f in fit_loads) > 1e-9]
         if others:
             for e in fit_error(model, comp, gaps, others, definition):
                 e.pop("ltca")
@@ -119,7 +121,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
         }
         if t in checks:
             entry["fit_error"] = {k: v for k, v in checks[t].items() if k != "torque_Nm"}
-        elif entry["is_fit_load"]:
+        elif entry["is_fit_load"] and definition == "secant":
             entry["fit_error"] = {"max_rel_error": 0.0, "mean_rel_error": 0.0,
                                   "ptp_rel_error": 0.0, "note": "fit load (exact)"}
         per_load.append(entry)
