@@ -236,7 +236,10 @@ class _Checker:
             v = float(v)  # YAML 1.1 reads 8.08e8 (no dot, no sign) as a string
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             self.fail(label, v, "must be a number")
-        v = float(v)
+        try:
+            v = float(v)
+        except OverflowError:  # an integer literal beyond the float range
+            self.fail(label, v, "must be finite")
         if not math.isfinite(v):
             self.fail(label, v, "must be finite")
         u = f" {unit}" if unit else ""
@@ -506,21 +509,31 @@ def default_config_path() -> Path:
 
 
 def _read_yaml(path: Path) -> Mapping[str, Any]:
+    # a FIFO, socket or device would block or never end: refuse anything but a file
+    if path.exists() and not path.is_dir() and not path.is_file():
+        raise ConfigError(f"config file {str(path)!r} is not a regular file "
+                          f"(a FIFO, socket or device)")
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise ConfigError(f"config file {str(path)!r} does not exist") from None
     except IsADirectoryError:
         raise ConfigError(f"config file {str(path)!r} is a directory") from None
-    except (OSError, UnicodeDecodeError) as exc:
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"config file {str(path)!r} is not UTF-8 text (byte "
+                          f"0x{exc.object[exc.start]:02x} at offset {exc.start})") from None
+    except OSError as exc:
         raise ConfigError(f"config file {str(path)!r} cannot be read: "
-                          f"{type(exc).__name__}") from None
+                          f"{exc.strerror or type(exc).__name__}") from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
         raise ConfigError(f"config file {str(path)!r} is not valid YAML{where}") from None
+    except RecursionError:
+        raise ConfigError(f"config file {str(path)!r} is nested too deeply to be a "
+                          f"gear_twin config") from None
     if data is None:
         data = {}
     if not isinstance(data, Mapping):
