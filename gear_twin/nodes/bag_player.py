@@ -1,0 +1,189 @@
+"""``bag_player``: replay a rosbag2 bag (recorded or measured) with its own ``/clock``.
+
+Messages are published unchanged (serialized CDR) on their recorded topics, in bag-time
+order, paced by the wall clock at ``rate`` × recorded speed (``rate`` 0: as fast as the
+flow control lets it). With ``publish_clock`` the player owns ``/clock``: before a message
+whose bag time is newer than the last clock it publishes the bag time (at most every
+``clock_period_s`` of bag time), so nodes with ``use_sim_time`` run on the recorded
+time. The recorded ``/clock`` topic is then not replayed.
+
+With ``flow_consumers`` (e.g. ``['lte_estimator', 'recorder']``) the player waits for
+them like gear_dynamics does, so a replay into the estimator and a new recording loses
+nothing at any rate. ``~/done`` is not a service; the node logs and sets ``done`` when the
+bag is exhausted (``exit_when_done`` then ends ``main``).
+
+Run: ``ros2 run gear_twin bag_player --ros-args -p bag:=bags/lte -p rate:=10.0``.
+"""
+from __future__ import annotations
+
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.task import Future
+from rosgraph_msgs.msg import Clock
+
+from gear_twin import topics as T
+from gear_twin.errors import GearTwinError
+from gear_twin.nodes import _common as C
+from gear_twin.nodes.recorder import message_class, qos_for
+from gear_twin.rosenv import ensure_localhost_discovery
+
+
+class BagPlayer(Node):
+    """Replays a bag at a chosen rate."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('bag_player', **kwargs)
+        bag = C.str_param(self, 'bag', '', 'bag directory (or .mcap file) to replay',
+                          read_only=True)
+        C.float_param(self, 'rate', 1.0, 0.0, 1e5,
+                      'replay speed relative to the recording (0: as fast as possible, '
+                      'flow-controlled)')
+        C.array_param(self, 'topics', [], 'string',
+                      'topics to replay (empty: every topic except /clock)', read_only=True)
+        C.bool_param(self, 'publish_clock', True, 'publish /clock from the bag time')
+        C.float_param(self, 'clock_period_s', 0.0, 0.0, 10.0,
+                      'least bag time between /clock messages (0: before every newer '
+                      'message)')
+        C.float_param(self, 'start_delay_s', 0.5, 0.0, 600.0,
+                      'wall seconds to wait before the first message (subscribers match)')
+        C.bool_param(self, 'loop', False, 'start again at the end (stamps then repeat)')
+        C.int_param(self, 'batch', 500, 1, 1000000, 'most messages per timer tick')
+        C.bool_param(self, 'exit_when_done', True, 'main() returns when the bag is done')
+        C.declare_flow_params(self, [])
+        if not bag:
+            raise GearTwinError('bag_player: parameter bag is empty; give -p bag:=PATH')
+        from gear_twin.bagio import _open_reader
+        self.bag = Path(bag)
+        self._reader = _open_reader(self.bag)
+        wanted = set(self.get_parameter('topics').value or [])
+        publish_clock = self.get_parameter('publish_clock').value
+
+        def keep(c) -> bool:
+            if c.topic == T.CLOCK and publish_clock:
+                return False          # the player makes its own /clock
+            return c.topic in wanted if wanted else True
+
+        conns = [c for c in self._reader.connections if keep(c)]
+        if wanted and not conns:
+            raise GearTwinError(f'bag {bag!r} has none of the topics {sorted(wanted)}')
+        self._conns = conns
+        self.pubs = {}
+        for c in conns:
+            if c.topic not in self.pubs:
+                self.pubs[c.topic] = self.create_publisher(message_class(c.msgtype), c.topic,
+                                                           qos_for(c.topic))
+        self.clock_pub = self.create_publisher(Clock, T.CLOCK, C.clock_qos())
+        self.gate = C.make_gate(self)
+        self.published: Counter[str] = Counter()
+        self.done = False
+        self.finished = Future()   # done and every flow consumer has caught up
+        self._iter = None
+        self._pending = None
+        self._t0_bag: int | None = None
+        self._t0_wall: float | None = None
+        self._last_clock = -1
+        self._start = time.monotonic()
+        self.timer = self.create_timer(0.001, self._tick, clock=C.steady_clock())
+        self.get_logger().info(f'replaying {len(conns)} topics of {self.bag}')
+
+    def _messages(self):
+        while True:
+            yield from self._reader.messages(connections=self._conns)
+            if not self.get_parameter('loop').value:
+                return
+
+    def _tick(self) -> None:
+        if self.done:
+            if not self.finished.done() and self.gate.drained():
+                self.finished.set_result(True)
+            return
+        if time.monotonic() - self._start < self.get_parameter('start_delay_s').value:
+            return
+        if self._iter is None:
+            self._iter = self._messages()
+        rate = self.get_parameter('rate').value
+        batch = self.get_parameter('batch').value
+        allowance = self.gate.allowance()
+        if allowance <= 0:
+            return
+        sent_samples = 0
+        stamps = []
+        for _ in range(batch):
+            if self._pending is None:
+                try:
+                    self._pending = next(self._iter)
+                except StopIteration:
+                    self._finish()
+                    break
+            conn, t_ns, raw = self._pending
+            if self._t0_bag is None:
+                self._t0_bag, self._t0_wall = t_ns, time.monotonic()
+            if rate > 0:
+                due = self._t0_wall + (t_ns - self._t0_bag) * 1e-9 / rate
+                if time.monotonic() < due:
+                    break
+            sample = conn.topic in T.SAMPLE_TOPICS
+            if sample and sent_samples >= allowance:
+                break
+            self._publish_clock(t_ns)
+            self.pubs[conn.topic].publish(raw)
+            self.published[conn.topic] += 1
+            if sample:
+                sent_samples += 1
+                stamps.append(t_ns)
+            self._pending = None
+        self.gate.published(stamps)
+
+    def _publish_clock(self, t_ns: int, force: bool = False) -> None:
+        if not self.get_parameter('publish_clock').value:
+            return
+        period = int(self.get_parameter('clock_period_s').value * 1e9)
+        if force or t_ns > self._last_clock and (self._last_clock < 0 or
+                                                  t_ns - self._last_clock >= period):
+            self.clock_pub.publish(Clock(clock=C.to_stamp(t_ns)))
+            self.published[T.CLOCK] += 1
+            self._last_clock = t_ns
+
+    def _finish(self) -> None:
+        self.done = True
+        self.get_logger().info(f'bag done: {sum(self.published.values())} messages')
+
+    def destroy_node(self):
+        try:
+            self._reader.close()
+        except Exception:  # noqa: BLE001 - closing twice is harmless
+            pass
+        return super().destroy_node()
+
+
+def main(args=None) -> None:
+    ensure_localhost_discovery()
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = BagPlayer()
+        executor = C.make_executor()
+        executor.add_node(node)
+        if node.get_parameter('exit_when_done').value:
+            executor.spin_until_future_complete(node.finished)
+        else:
+            executor.spin()
+    except GearTwinError as exc:
+        sys.stderr.write(f'bag_player: error: {exc}\n')
+        raise SystemExit(2) from None
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

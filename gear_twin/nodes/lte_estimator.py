@@ -1,0 +1,192 @@
+"""``lte_estimator``: loaded transmission error from the grating stream (paper Eq. 36).
+
+Subscribes ``/rig/gratings`` (JointState ``['pinion', 'gear']``, measured angles, rad) and
+publishes, per accepted sample, ``/rig/lte`` (geometry_msgs/PointStamped, same stamp):
+``point.x`` = δ (rad of the gear), ``point.y`` = δ (arcsec), ``point.z`` = δ · r_b2 (µm
+along the transverse line of action). δ = Δφ2 − Δφ1/i12 with the reference angles at the
+start of the run (the first sample after start-up or ``~/reset``).
+
+``/rig/lte/summary`` (diagnostic_msgs/DiagnosticArray, one status
+``lte_estimator: LTE summary``) every ``summary_period_s`` of simulated time and on
+``~/summarize``: peak-to-peak per mesh cycle (mean / max / min) and per gear revolution,
+the mesh-order amplitudes, the window, the load / speed (from ``/rig/drive``) and scheme
+(from ``/rig/dynamics/status``), and the counts of rejected samples (NaN / inf,
+duplicate or out-of-order stamps: counted, never used).
+
+Services (std_srvs/Trigger): ``~/reset`` starts a new run; ``~/summarize`` publishes the
+summary now and returns it as JSON in the response message.
+
+It is a flow consumer (reports its progress on ``/rig/flow``), so the producer never
+outruns it.
+"""
+from __future__ import annotations
+
+import sys
+import json
+import math
+from collections import Counter
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PointStamped
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+
+from gear_twin import topics as T
+from gear_twin.grating import ARCSEC
+from gear_twin.lte import LteEstimator
+from gear_twin.nodes import _common as C
+
+SUMMARY_NAME = 'lte_estimator: LTE summary'
+
+
+class LteEstimatorNode(Node):
+    """Eq. 36 estimator node."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('lte_estimator', **kwargs)
+        C.str_param(self, 'config_file', '', 'gear_twin config YAML (empty: the embedded '
+                    'default) - gives the teeth, ratio and base radius', read_only=True)
+        C.float_param(self, 'gear_ratio', 0.0, 0.0, 100.0,
+                      'i12 of Eq. 36 (0: z2/z1 of the config)', read_only=True)
+        C.float_param(self, 'summary_period_s', 1.0, 0.0, 1e6,
+                      'summary period in simulated time (0: only on ~/summarize)')
+        C.int_param(self, 'max_window_samples', 1 << 21, 1000, 1 << 27,
+                    'samples kept for the summary (the oldest half is dropped beyond)',
+                    read_only=True)
+        C.int_param(self, 'mesh_harmonics', 5, 1, 50,
+                    'mesh-order harmonics in the summary', read_only=True)
+        C.bool_param(self, 'publish_lte', True, 'publish /rig/lte for every sample')
+        C.int_param(self, 'flow_report_every', 256, 1, 100000,
+                    'samples between progress reports on /rig/flow')
+
+        from gear_twin.config import load_config
+        from gear_twin.geometry import GearGeometry
+        cfg = load_config(self.get_parameter('config_file').value or None)
+        geo = GearGeometry.from_config(cfg)
+        self.teeth = tuple(cfg.pair.teeth)
+        self.rb2 = float(geo.base_radius[1])
+        self.estimator = LteEstimator(
+            self.teeth, gear_ratio=self.get_parameter('gear_ratio').value or None,
+            gear_base_radius=self.rb2,
+            max_samples=self.get_parameter('max_window_samples').value,
+            mesh_harmonics=self.get_parameter('mesh_harmonics').value)
+        self.published: Counter[str] = Counter()
+        self.received = 0
+        self.malformed = 0
+        self.resets = 0
+        self.drive = (math.nan, math.nan)
+        self.scheme = ''
+        self.last_summary = None
+
+        self.pub_lte = self.create_publisher(PointStamped, T.LTE, C.sample_qos())
+        self.pub_summary = self.create_publisher(DiagnosticArray, T.LTE_SUMMARY,
+                                                 C.status_qos())
+        self._pt = PointStamped()
+        self._pt.header.frame_id = T.FRAME_ID
+        self.create_subscription(JointState, T.GRATINGS, self._on_gratings, C.sample_qos())
+        self.create_subscription(JointState, T.DRIVE, self._on_drive, C.status_qos())
+        self.create_subscription(DiagnosticArray, T.DYNAMICS_STATUS, self._on_dyn_status,
+                                 C.status_qos())
+        self.create_service(Trigger, '~/reset', self._on_reset)
+        self.create_service(Trigger, '~/summarize', self._on_summarize)
+        self._timer = None
+        self._make_timer()
+        self.add_post_set_parameters_callback(self._applied)
+        self.flow = C.FlowReporter(self,
+                                   report_every=self.get_parameter('flow_report_every').value)
+
+    def _make_timer(self) -> None:
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+            self._timer = None
+        period = self.get_parameter('summary_period_s').value
+        if period > 0:
+            self._timer = self.create_timer(period, self.publish_summary)
+
+    def _applied(self, params) -> None:
+        names = {p.name for p in params}
+        if 'summary_period_s' in names:
+            self._make_timer()
+        if 'flow_report_every' in names:
+            self.flow.report_every = int(self.get_parameter('flow_report_every').value)
+
+    # ------------------------------------------------------------------ inputs
+    def _on_gratings(self, msg: JointState) -> None:
+        self.received += 1
+        ns = C.from_stamp(msg.header.stamp)
+        pos = msg.position
+        if len(pos) < 2:
+            self.malformed += 1
+            self.estimator.rejected['nonfinite'] += 1
+            self.flow.note(ns)
+            return
+        d = self.estimator.push_sample(ns * 1e-9, float(pos[0]), float(pos[1]))
+        if d is not None and self.get_parameter('publish_lte').value:
+            pt = self._pt
+            pt.header.stamp = msg.header.stamp
+            pt.point.x = d
+            pt.point.y = d / ARCSEC
+            pt.point.z = d * self.rb2 * 1e6
+            self.pub_lte.publish(pt)
+            self.published[T.LTE] += 1
+        self.flow.note(ns)
+
+    def _on_drive(self, msg: JointState) -> None:
+        if len(msg.effort) and len(msg.velocity):
+            self.drive = (float(msg.effort[0]), float(msg.velocity[0]) * 30.0 / math.pi)
+
+    def _on_dyn_status(self, msg: DiagnosticArray) -> None:
+        for st in msg.status:
+            v = C.values_dict(st)
+            if 'scheme' in v:
+                self.scheme = v['scheme']
+
+    # ------------------------------------------------------------------ outputs
+    def summary_values(self) -> list[tuple[str, str]]:
+        s = self.estimator.summary()
+        self.last_summary = s
+        vals = s.key_values()
+        vals += [('torque_Nm', f'{self.drive[0]:.10g}'), ('speed_rpm', f'{self.drive[1]:.10g}'),
+                 ('scheme', self.scheme), ('gear_ratio', f'{self.estimator.gear_ratio:.10g}'),
+                 ('received', str(self.received)), ('malformed', str(self.malformed)),
+                 ('resets', str(self.resets)), ('published_lte', str(self.published[T.LTE]))]
+        return vals
+
+    def publish_summary(self) -> dict[str, str]:
+        vals = self.summary_values()
+        stamp = self.get_clock().now().nanoseconds
+        last = self.estimator.last_stamp
+        if math.isfinite(last):
+            stamp = max(stamp, int(round(last * 1e9)))
+        self.pub_summary.publish(C.diagnostic(stamp, SUMMARY_NAME, vals))
+        self.published[T.LTE_SUMMARY] += 1
+        return dict(vals)
+
+    def _on_reset(self, request, response):
+        del request
+        last = self.estimator.last_stamp
+        self.estimator.reset()
+        self.resets += 1
+        response.success = True
+        response.message = json.dumps({
+            'reset_after_stamp_s': last if math.isfinite(last) else None,
+            'note': 'LTE run restarted: the next sample is the reference'})
+        return response
+
+    def _on_summarize(self, request, response):
+        del request
+        vals = self.publish_summary()
+        response.success = True
+        response.message = json.dumps(vals)
+        return response
+
+
+def main(args=None) -> None:
+    sys.exit(C.spin_main(LteEstimatorNode, args, prog='lte_estimator'))
+
+
+if __name__ == '__main__':
+    main()

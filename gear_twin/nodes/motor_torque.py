@@ -1,0 +1,211 @@
+"""``motor_torque``: the rig's drive motor and brake (set-points, ramps, programme, ripple).
+
+Publishes ``/rig/drive`` (sensor_msgs/JointState, names ``['input', 'output']``):
+velocity = [pinion, gear] (rad/s), effort = [drive torque on the pinion, brake torque on
+the gear shaft] (N·m), stamped with the node's clock (simulated time with
+``use_sim_time``). The brake holds the balanced torque T2 = i12 · T1 (lossless pair).
+
+Set-points come from the parameters ``torque_Nm`` / ``speed_rpm`` (changing them publishes
+at once) or from a load programme (``program_*`` arrays: ramp to each (torque, speed) and
+dwell there; ``~/start_program`` restarts it). Ramps: ``torque_ramp_Nm_per_s``,
+``speed_ramp_rpm_per_s`` (0: steps). Optional torque ripple: amplitude
+``ripple_amplitude_Nm`` at ``ripple_order`` per pinion revolution (on the published drive
+torque; gear_dynamics follows the ripple-free set-point — see docs/ros-graph.md).
+
+Run: ``ros2 run gear_twin motor_torque --ros-args --params-file config/twin_params.yaml``.
+"""
+from __future__ import annotations
+
+import sys
+import math
+from collections import Counter
+
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+
+from gear_twin import topics as T
+from gear_twin.nodes import _common as C
+
+#: tachometer range of the paper's rig (Section 3.1): 8500 rpm, 2000 N·m full scale
+MAX_SPEED_RPM = 8500.0
+MAX_TORQUE_NM = 2000.0
+
+
+class MotorTorque(Node):
+    """Drive motor + brake of the test rig."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('motor_torque', **kwargs)
+        C.str_param(self, 'config_file', '', 'gear_twin config YAML (empty: the embedded '
+                    'default) - gives the gear ratio', read_only=True)
+        C.float_param(self, 'gear_ratio', 0.0, 0.0, 100.0,
+                      'i12 = z2/z1 for the gear speed and brake torque (0: from the config)')
+        C.float_param(self, 'torque_Nm', 100.0, 0.0, MAX_TORQUE_NM,
+                      'drive torque set-point on the pinion (N m)')
+        C.float_param(self, 'speed_rpm', 5000.0, 0.0, MAX_SPEED_RPM,
+                      'pinion speed set-point (rpm)')
+        C.float_param(self, 'torque_ramp_Nm_per_s', 0.0, 0.0, 1e7,
+                      'torque ramp rate in simulated time (0: step change)')
+        C.float_param(self, 'speed_ramp_rpm_per_s', 0.0, 0.0, 1e8,
+                      'speed ramp rate in simulated time (0: step change)')
+        C.array_param(self, 'program_torques_Nm', [], 'double',
+                      'load programme: torque of each step (N m); empty: no programme',
+                      constraints=f'each in [0, {MAX_TORQUE_NM:g}]')
+        C.array_param(self, 'program_speeds_rpm', [], 'double',
+                      'load programme: speed of each step (rpm), same length',
+                      constraints=f'each in [0, {MAX_SPEED_RPM:g}]')
+        C.array_param(self, 'program_dwell_s', [], 'double',
+                      'load programme: dwell of each step after its ramp (s, simulated)',
+                      constraints='each in [0, 1e6]')
+        C.bool_param(self, 'program_loop', False, 'repeat the programme')
+        C.float_param(self, 'ripple_order', 0.0, 0.0, 1000.0,
+                      'torque ripple order per pinion revolution (0: none)')
+        C.float_param(self, 'ripple_amplitude_Nm', 0.0, 0.0, 500.0,
+                      'torque ripple amplitude (N m)')
+        C.float_param(self, 'publish_rate_hz', 100.0, 0.1, 1e5,
+                      'drive state rate in simulated time (Hz)')
+        self.add_on_set_parameters_callback(self._validate)
+        self.add_post_set_parameters_callback(self._applied)
+
+        ratio = self.get_parameter('gear_ratio').value
+        if not ratio:
+            from gear_twin.config import load_config
+            cfg = load_config(self.get_parameter('config_file').value or None)
+            ratio = cfg.pair.teeth[1] / cfg.pair.teeth[0]
+        self.gear_ratio = float(ratio)
+        self.published: Counter[str] = Counter()
+        self.torque = float(self.get_parameter('torque_Nm').value)
+        self.speed_rpm = float(self.get_parameter('speed_rpm').value)
+        self.pinion_angle = 0.0
+        self._last_ns: int | None = None
+        self._program: list[tuple[float, float, float]] = []
+        self._step = -1
+        self._dwell_until: float | None = None
+        self.program_done = False
+
+        self.pub = self.create_publisher(JointState, T.DRIVE, C.status_qos(1000))
+        self._msg = JointState()
+        self._msg.header.frame_id = T.FRAME_ID
+        self._msg.name = list(T.DRIVE_NAMES)
+        self.timer = self.create_timer(1.0 / self.get_parameter('publish_rate_hz').value,
+                                       self._tick)
+        self.create_service(Trigger, '~/start_program', self._on_start_program)
+        self._load_program()
+        self.publish_state()
+
+    # ------------------------------------------------------------------ parameters
+    def _validate(self, params):
+        p = {q.name: q.value for q in params}
+        for name, hi in (('program_torques_Nm', MAX_TORQUE_NM),
+                         ('program_speeds_rpm', MAX_SPEED_RPM),
+                         ('program_dwell_s', 1e6)):
+            if name in p:
+                reason = C.check_array_range(name, p[name], 0.0, hi)
+                if reason:
+                    return C.result(reason)
+        lengths = {n: len(p.get(n, self.get_parameter(n).value) or [])
+                   for n in ('program_torques_Nm', 'program_speeds_rpm', 'program_dwell_s')}
+        if len(set(lengths.values())) > 1:
+            return C.result('program_torques_Nm, program_speeds_rpm and program_dwell_s '
+                            f'must have the same length, got {lengths}')
+        return C.result(None)
+
+    def _applied(self, params) -> None:
+        names = {q.name for q in params}
+        if names & {'program_torques_Nm', 'program_speeds_rpm', 'program_dwell_s'}:
+            self._load_program()
+        if names & {'publish_rate_hz'}:
+            self.timer.cancel()
+            self.destroy_timer(self.timer)
+            self.timer = self.create_timer(
+                1.0 / self.get_parameter('publish_rate_hz').value, self._tick)
+        if names & {'torque_Nm', 'speed_rpm'} and not self._program:
+            if not self.get_parameter('torque_ramp_Nm_per_s').value:
+                self.torque = float(self.get_parameter('torque_Nm').value)
+            if not self.get_parameter('speed_ramp_rpm_per_s').value:
+                self.speed_rpm = float(self.get_parameter('speed_rpm').value)
+            self.publish_state()
+
+    def _load_program(self) -> None:
+        t = self.get_parameter('program_torques_Nm').value or []
+        n = self.get_parameter('program_speeds_rpm').value or []
+        d = self.get_parameter('program_dwell_s').value or []
+        self._program = [(float(a), float(b), float(c)) for a, b, c in zip(t, n, d)]
+        self._step = 0 if self._program else -1
+        self._dwell_until = None
+        self.program_done = not self._program
+
+    def _on_start_program(self, request, response):
+        del request
+        self._load_program()
+        response.success = bool(self._program)
+        response.message = (f'programme of {len(self._program)} steps started'
+                            if self._program else 'no programme set (program_* parameters)')
+        return response
+
+    # ------------------------------------------------------------------ behaviour
+    def targets(self) -> tuple[float, float]:
+        """Current (torque N·m, speed rpm) target: programme step or parameters."""
+        if self._program and 0 <= self._step < len(self._program):
+            return self._program[self._step][:2]
+        if self._program:
+            return self._program[-1][:2]
+        return (float(self.get_parameter('torque_Nm').value),
+                float(self.get_parameter('speed_rpm').value))
+
+    def _tick(self) -> None:
+        now = self.get_clock().now().nanoseconds
+        dt = 0.0 if self._last_ns is None else max(0.0, (now - self._last_ns) * 1e-9)
+        self._last_ns = now
+        tq, sp = self.targets()
+        self.torque = _ramp(self.torque, tq, self.get_parameter('torque_ramp_Nm_per_s').value,
+                            dt)
+        old_speed = self.speed_rpm
+        self.speed_rpm = _ramp(self.speed_rpm, sp,
+                               self.get_parameter('speed_ramp_rpm_per_s').value, dt)
+        self.pinion_angle += 0.5 * (old_speed + self.speed_rpm) * math.pi / 30.0 * dt
+        if self._program and 0 <= self._step < len(self._program):
+            if self.torque == tq and self.speed_rpm == sp:
+                t_s = now * 1e-9
+                if self._dwell_until is None:
+                    self._dwell_until = t_s + self._program[self._step][2]
+                if t_s >= self._dwell_until:
+                    self._step += 1
+                    self._dwell_until = None
+                    if self._step >= len(self._program):
+                        if self.get_parameter('program_loop').value:
+                            self._step = 0
+                        else:
+                            self.program_done = True
+        self.publish_state()
+
+    def publish_state(self) -> None:
+        """Publish the drive state now."""
+        w1 = self.speed_rpm * math.pi / 30.0
+        amp = self.get_parameter('ripple_amplitude_Nm').value
+        order = self.get_parameter('ripple_order').value
+        ripple = amp * math.sin(order * self.pinion_angle) if amp and order else 0.0
+        m = self._msg
+        m.header.stamp = self.get_clock().now().to_msg()
+        m.velocity = [w1, w1 / self.gear_ratio]
+        m.effort = [self.torque + ripple, self.torque * self.gear_ratio]
+        self.pub.publish(m)
+        self.published[T.DRIVE] += 1
+
+
+def _ramp(value: float, target: float, rate: float, dt: float) -> float:
+    if not rate or value == target:
+        return target
+    step = rate * dt
+    if abs(target - value) <= step:
+        return target
+    return value + math.copysign(step, target - value)
+
+
+def main(args=None) -> None:
+    sys.exit(C.spin_main(MotorTorque, args, prog='motor_torque'))
+
+
+if __name__ == '__main__':
+    main()

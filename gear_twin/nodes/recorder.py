@@ -1,0 +1,183 @@
+"""``recorder``: every twin topic into a rosbag2 directory with MCAP storage.
+
+Raw (``raw=True``) reliable subscriptions write the serialized CDR messages unchanged
+through :class:`gear_twin.bagio.BagWriter`. Bag time = the message's header stamp
+(simulated time) for every stamped type, the node's clock (simulated time with
+``use_sim_time``) otherwise. The open chunk is flushed to the operating system every
+``flush_period_s`` (wall clock): a recorder killed with SIGKILL loses at most that much,
+and :func:`gear_twin.bagio.recover` rebuilds a bag from the rest. A clean stop (SIGINT,
+SIGTERM, shutdown) writes the MCAP summary and ``metadata.yaml`` with per-topic counts.
+
+``topics`` entries are contract topic names (types from :mod:`gear_twin.topics`) or
+``name:pkg/msg/Type`` for any other topic. The recorder is a flow consumer: it reports the
+oldest of the newest stamps of its ``flow_topics`` on ``/rig/flow``.
+
+Run: ``ros2 run gear_twin recorder --ros-args -p output:=bags/run1 -p use_sim_time:=true``.
+"""
+from __future__ import annotations
+
+import sys
+import importlib
+import time
+from collections import Counter
+from pathlib import Path
+
+from rclpy.node import Node
+
+from gear_twin import topics as T
+from gear_twin.bagio import BagWriter, stamp_ns_from_cdr
+from gear_twin.errors import GearTwinError
+from gear_twin.nodes import _common as C
+
+
+def message_class(msgtype: str):
+    """The rclpy message class of ``pkg/msg/Type``."""
+    try:
+        pkg, kind, name = msgtype.split('/')
+        return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
+    except (ValueError, ImportError, AttributeError):
+        raise GearTwinError(f'message type {msgtype!r} is not available '
+                            f'(expected pkg/msg/Type of an installed package)') from None
+
+
+def qos_for(topic: str):
+    if topic == T.CLOCK:
+        return C.clock_qos()
+    if topic in T.SAMPLE_TOPICS:
+        return C.sample_qos()
+    return C.status_qos()
+
+
+def parse_topics(entries) -> dict[str, str]:
+    """``['/rig/lte', '/x:std_msgs/msg/String']`` -> {topic: type}."""
+    out: dict[str, str] = {}
+    for e in entries:
+        e = str(e).strip()
+        if not e:
+            continue
+        if ':' in e:
+            name, msgtype = e.split(':', 1)
+        else:
+            name, msgtype = e, T.TOPIC_TYPES.get(e, '')
+        if not msgtype:
+            raise GearTwinError(f'topic {e!r}: not a contract topic; give it as '
+                                f'name:pkg/msg/Type')
+        out[name] = msgtype
+    return out
+
+
+class Recorder(Node):
+    """Records the twin's topics to MCAP."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('recorder', **kwargs)
+        out = C.str_param(self, 'output', '', 'bag directory to create (empty: '
+                          'bags/twin-<date>-<time>)', read_only=True)
+        entries = C.array_param(self, 'topics', list(T.RECORDED_TOPICS), 'string',
+                                'topics to record: contract names or name:pkg/msg/Type',
+                                read_only=True)
+        C.float_param(self, 'flush_period_s', 1.0, 0.01, 3600.0,
+                      'wall seconds between flushes of the open chunk to the OS')
+        C.int_param(self, 'chunk_size', 1 << 20, 4096, 1 << 28,
+                    'MCAP chunk size (bytes, uncompressed)', read_only=True)
+        C.str_param(self, 'compression', 'zstd', 'MCAP chunk compression',
+                    choices=('zstd', 'lz4', 'none'), read_only=True)
+        C.bool_param(self, 'overwrite', False, 'replace an existing bag at output',
+                     read_only=True)
+        C.array_param(self, 'flow_topics', list(T.SAMPLE_TOPICS), 'string',
+                      'sample topics whose progress is reported on /rig/flow')
+        C.int_param(self, 'flow_report_every', 256, 1, 100000,
+                    'messages between progress reports on /rig/flow')
+        reason = C.check_choice('compression', self.get_parameter('compression').value,
+                                ('zstd', 'lz4', 'none'))
+        if reason:
+            raise GearTwinError(reason)
+        self.add_post_set_parameters_callback(self._applied)
+
+        if not out:
+            out = str(Path('bags') / time.strftime('twin-%Y%m%d-%H%M%S'))
+        self.topic_types = parse_topics(entries)
+        self.writer = BagWriter(out, compression=self.get_parameter('compression').value,
+                                chunk_size=self.get_parameter('chunk_size').value,
+                                overwrite=self.get_parameter('overwrite').value)
+        self.bag = self.writer.path
+        self.received: Counter[str] = Counter()
+        self.flow_topics = set(self.get_parameter('flow_topics').value or [])
+        self._last: dict[str, int] = {}
+        self.closed = False
+        self.custom_data: dict[str, str] = {'gear_twin.recorder': 'gear_twin recorder node'}
+        self._subs = []
+        for topic, msgtype in self.topic_types.items():
+            qos = qos_for(topic)
+            self.writer.add_topic(topic, msgtype, qos=[C.qos_metadata(qos)])
+            cls = message_class(msgtype)
+            stamped = msgtype in T.STAMP_FIRST_TYPES
+            self._subs.append(self.create_subscription(
+                cls, topic, self._callback(topic, stamped), qos, raw=True))
+        self._flush_timer = self.create_timer(self.get_parameter('flush_period_s').value,
+                                              self.flush, clock=C.steady_clock())
+        self.flow = C.FlowReporter(self,
+                                   report_every=self.get_parameter('flow_report_every').value)
+        self.get_logger().info(f'recording {len(self.topic_types)} topics to {self.bag}')
+
+    def _applied(self, params) -> None:
+        names = {p.name for p in params}
+        if 'flush_period_s' in names:
+            self.destroy_timer(self._flush_timer)
+            self._flush_timer = self.create_timer(
+                self.get_parameter('flush_period_s').value, self.flush,
+                clock=C.steady_clock())
+        if 'flow_topics' in names:
+            self.flow_topics = set(self.get_parameter('flow_topics').value or [])
+        if 'flow_report_every' in names:
+            self.flow.report_every = int(self.get_parameter('flow_report_every').value)
+
+    def _callback(self, topic: str, stamped: bool):
+        flow = topic in self.flow_topics
+        writer = self.writer
+        received = self.received
+        last = self._last
+
+        def on_message(data: bytes) -> None:
+            if self.closed:
+                return
+            if stamped:
+                ns = stamp_ns_from_cdr(data)
+            else:
+                ns = self.get_clock().now().nanoseconds
+            writer.write(topic, ns, data)
+            received[topic] += 1
+            if flow and topic in self.flow_topics:
+                last[topic] = ns
+                self.flow.note(min(last.values()))
+        return on_message
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """Messages written per topic."""
+        return self.writer.counts
+
+    def flush(self) -> None:
+        if not self.closed:
+            self.writer.flush()
+
+    def close(self) -> dict[str, int]:
+        """Finalise the bag (idempotent); returns the per-topic counts."""
+        if self.closed:
+            return self.writer.counts
+        self.closed = True
+        counts = self.writer.close(self.custom_data)
+        self.get_logger().info(f'bag {self.bag} closed: {sum(counts.values())} messages')
+        return counts
+
+    def destroy_node(self):
+        self.close()
+        return super().destroy_node()
+
+
+def main(args=None) -> None:
+    sys.exit(C.spin_main(Recorder, args, prog='recorder'))
+
+
+if __name__ == '__main__':
+    main()

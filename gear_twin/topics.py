@@ -1,0 +1,77 @@
+"""The twin's ROS topic contract (DESIGN.md §7, refined; docs/ros-graph.md) as constants.
+
+Plain Python (no rclpy), so that the nodes, the recorder, the bag readers and the analysis
+all name the topics, their types and their field layout from one place.
+
+=========================  ======================================  ==========================
+topic                      type                                    publisher
+=========================  ======================================  ==========================
+``/clock``                 rosgraph_msgs/msg/Clock                 gear_dynamics, bag_player
+``/rig/drive``             sensor_msgs/msg/JointState              motor_torque
+``/rig/gratings``          sensor_msgs/msg/JointState              gear_dynamics (rig driver)
+``/rig/truth``             sensor_msgs/msg/JointState              gear_dynamics
+``/rig/loa_accel``         geometry_msgs/msg/AccelStamped          gear_dynamics
+``/rig/lte``               geometry_msgs/msg/PointStamped          lte_estimator
+``/rig/lte/summary``       diagnostic_msgs/msg/DiagnosticArray     lte_estimator
+``/rig/dynamics/status``   diagnostic_msgs/msg/DiagnosticArray     gear_dynamics
+``/optimizer/status``      diagnostic_msgs/msg/DiagnosticArray     optimizer
+``/rig/flow``              std_msgs/msg/Header                     recorder, lte_estimator
+=========================  ======================================  ==========================
+
+``/rig/flow`` is our refinement of the contract: a consumer that must not lose a sample
+reports ``frame_id = <its node name>``, ``stamp = <stamp of the newest sample it has
+processed>``; the producer (gear_dynamics, bag_player) keeps at most ``max_lag_steps``
+samples ahead of the slowest consumer it was told to wait for.
+
+>>> TOPIC_TYPES[GRATINGS]
+'sensor_msgs/msg/JointState'
+"""
+from __future__ import annotations
+
+CLOCK = '/clock'
+DRIVE = '/rig/drive'
+GRATINGS = '/rig/gratings'
+TRUTH = '/rig/truth'
+LOA_ACCEL = '/rig/loa_accel'
+LTE = '/rig/lte'
+LTE_SUMMARY = '/rig/lte/summary'
+DYNAMICS_STATUS = '/rig/dynamics/status'
+OPTIMIZER_STATUS = '/optimizer/status'
+FLOW = '/rig/flow'
+
+#: topic -> ROS 2 type name (``pkg/msg/Type``)
+TOPIC_TYPES: dict[str, str] = {
+    CLOCK: 'rosgraph_msgs/msg/Clock',
+    DRIVE: 'sensor_msgs/msg/JointState',
+    GRATINGS: 'sensor_msgs/msg/JointState',
+    TRUTH: 'sensor_msgs/msg/JointState',
+    LOA_ACCEL: 'geometry_msgs/msg/AccelStamped',
+    LTE: 'geometry_msgs/msg/PointStamped',
+    LTE_SUMMARY: 'diagnostic_msgs/msg/DiagnosticArray',
+    DYNAMICS_STATUS: 'diagnostic_msgs/msg/DiagnosticArray',
+    OPTIMIZER_STATUS: 'diagnostic_msgs/msg/DiagnosticArray',
+    FLOW: 'std_msgs/msg/Header',
+}
+
+#: the topics the recorder writes by default (every twin topic except the flow reports)
+RECORDED_TOPICS: tuple[str, ...] = (CLOCK, DRIVE, GRATINGS, TRUTH, LOA_ACCEL, LTE,
+                                    LTE_SUMMARY, DYNAMICS_STATUS, OPTIMIZER_STATUS)
+
+#: the high-rate (one message per simulation step) streams
+SAMPLE_TOPICS: tuple[str, ...] = (GRATINGS, TRUTH, LOA_ACCEL, LTE)
+
+#: joint names of the JointState topics, in order
+DRIVE_NAMES = ('input', 'output')
+GRATING_NAMES = ('pinion', 'gear')
+TRUTH_NAMES = ('pinion', 'gear', 'loa')
+
+#: frame_id written in every header
+FRAME_ID = 'rig'
+
+#: types whose CDR payload starts with a builtin_interfaces/Time (a Header or Clock), so
+#: the stamp can be read from bytes 4..12 of the serialized message without decoding it
+STAMP_FIRST_TYPES = frozenset({
+    'rosgraph_msgs/msg/Clock', 'sensor_msgs/msg/JointState',
+    'geometry_msgs/msg/AccelStamped', 'geometry_msgs/msg/PointStamped',
+    'diagnostic_msgs/msg/DiagnosticArray', 'std_msgs/msg/Header',
+})
