@@ -929,6 +929,11 @@ class TimeStepper:
         return self._state_now().copy()
 
     @property
+    def dt_s(self) -> float:
+        """Length of one step now (s): T_m / S at the current speed."""
+        return self._dt
+
+    @property
     def mesh_phase(self) -> float:
         """Mesh phase now, fraction of a mesh cycle in [0, 1)."""
         return (self.count % self.steps_per_mesh) / self.steps_per_mesh

@@ -63,6 +63,13 @@ def test_matrices_symmetric_and_reduction_exact(model):
     # the input torque acts on q as T1/R1 (Eq. 19)
     assert red["f_per_Nm"][10] == pytest.approx(1.0 / R1, rel=1e-12)
     assert np.linalg.eigvalsh(red["K"]).min() > 0
+    # Eq. 17 (consistent form) and the support dampers c = 2 ζ sqrt(k m)
+    m_e = I1 * I2 / (I1 * R2 ** 2 + I2 * R1 ** 2)
+    assert model.mesh_damping(km) == pytest.approx(2 * 0.1 * math.sqrt(km * m_e), rel=1e-12)
+    assert mats["C_s"][0, 0] == pytest.approx(
+        2 * 0.02 * math.sqrt(8.08e8 * model.m[0]), rel=1e-12)
+    assert mats["C_s"][9, 9] == pytest.approx(
+        2 * 0.02 * math.sqrt(0.995e6 * model.Id[1]), rel=1e-12)
 
 
 def test_helix_projection_setting(cfg):
@@ -275,6 +282,7 @@ def test_timestepper_operating_point_change(model):
     a = st.advance(S)
     y_before = a["loa_disp_m"][-1]
     st.set_operating_point(350.0, 4000.0, k2)
+    assert st.dt_s == pytest.approx(60.0 / (4000.0 * 22 * S), rel=1e-12)
     b = st.advance(S * 200)
     typical = np.abs(np.diff(a["loa_disp_m"])).max()
     assert abs(b["loa_disp_m"][0] - y_before) < 3 * typical
@@ -288,8 +296,9 @@ def test_timestepper_operating_point_change(model):
 def test_timestepper_angles_give_lte_by_eq36(model):
     """Eq. 36 on the true angles, δ = Δφ2 − Δφ1/i12, equals the returned rotation error
     −q/R_b2 (1e-9 rad: angles of ~1e2 rad carry ~1e-14 relative round-off); at 14 rpm its
-    mean is the static twist of the shafts: −q_static/R_b2 with q_static from K x = f
-    (1e-6 relative); the gear lags (δ < 0)."""
+    mean is the mean shaft twist of the HB periodic state (harmonic 0 of q, 1e-6
+    relative: sampling of a smooth curve), close to the static twist −q_s/R_b2 of
+    K(k̄) x = f (within 2 ripple² = 0.5 %); the gear lags (δ < 0)."""
     T, S = 100.0, 64
     k = synthetic_stiffness(48, 4.5e8, 0.05, "smooth")
     st = TimeStepper(model, k, T, 14.0, steps_per_mesh=S)
@@ -298,12 +307,12 @@ def test_timestepper_angles_give_lte_by_eq36(model):
     # the rigid parts cancel exactly: i12 = z2/z1 and the pinion turns 2π/(z1 S) per step
     assert np.abs(delta - out["rotation_error_rad"]).max() < 1e-9
     assert np.all(out["rotation_error_rad"] < 0)
-    r = model.reduced_matrices(k.mean())
     q_mean = np.mean(-out["rotation_error_rad"] * model.Rb[1])
     ss = model.steady_state(k, T, 14.0, points=S)
     xh = model.state_harmonics(ss)
     assert q_mean == pytest.approx(xh[0, 10].real, rel=1e-6)
-    assert np.isfinite(r["K"]).all()
+    q_static = model.static_state(T, float(np.mean(k)))[10]
+    assert q_mean == pytest.approx(q_static, rel=2 * 0.05 ** 2)
 
 
 # --------------------------------------------------------------------------- errors

@@ -19,7 +19,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
                         help="pinion torque N m (default 250)")
     parser.add_argument("--speed-rpm", type=float, default=None, metavar="RPM",
                         help="pinion speed rpm (default: the first operating.speeds_rpm, 5000)")
-    oa.add_modification_args(parser)
+    try:   # the shared modification options of the LTCA / TCA commands
+        from gear_twin.commands._modification_args import add_modification_arguments
+    except ImportError:  # pragma: no cover - older tree
+        add_modification_arguments = oa.add_modification_args
+    add_modification_arguments(parser)
     oa.add_stiffness_arg(parser)
     parser.add_argument("--points", type=int, default=None, metavar="M",
                         help="samples of the curves per mesh period (default 4 x harmonics)")
@@ -30,8 +34,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
 
 def _table(d: dict) -> str:
     rows = [("torque (N m)", f"{d['torque_Nm']:g}"), ("speed (rpm)", f"{d['speed_rpm']:g}"),
-            ("modification", ", ".join(f"{k} {v:g}" for k, v in d["modification"].items()
-                                       if isinstance(v, (int, float))) or "unmodified"),
+            ("modification", f"{d['modification'].get('source', '')} "
+                             f"(a {d['modification']['a']:.5g} 1/mm, "
+                             f"b {d['modification']['b']:.5g})"),
             ("mesh frequency (Hz)", f"{d['mesh_frequency_Hz']:.2f}"),
             ("mean mesh stiffness (N/m)", f"{d['mean_stiffness_N_per_m']:.4e}"),
             ("static mesh force (N)", f"{d['static_force_N']:.2f}"),
@@ -62,10 +67,15 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
             raise GearTwinError(f"{opt} {v:g}: must be > 0")
     if args.points is not None and args.points < 2:
         raise GearTwinError(f"--points {args.points}: must be >= 2")
-    cand, desc = oa.candidate_from_args(args, cfg)
     ctx = oa.context_from_args(args, cfg, (Condition(float(args.torque), speed, 1.0),))
+    try:
+        from gear_twin.commands._modification_args import resolve_modification
+        mod, label = resolve_modification(args, cfg, ctx.geo)
+        desc = {"source": label}
+    except ImportError:  # pragma: no cover - older tree
+        cand, desc = oa.candidate_from_args(args, cfg)
+        mod = ctx.modification(cand)
     t0 = time.perf_counter()
-    mod = ctx.modification(cand)
     curve = ctx.provider.curves(mod, [float(args.torque)])[0]
     ss = ctx.model.steady_state(curve, float(args.torque), speed,
                                 receptance=ctx.receptances[speed], points=args.points)
