@@ -395,12 +395,15 @@ def _box_exp_pos(a1, b1, a2, b2, lam, same, L):
     return np.where(same, diag, off)
 
 
-def face_kernel(z_i, z_j, width: float, face_width: float, lam: float) -> np.ndarray:
+def face_kernel(z_i, z_j, width, face_width: float, lam: float,
+                width_j=None) -> np.ndarray:
     """Cell-averaged Pasternak Green's function W(i, j) (1/m) of Eq. (4).
 
     ``z_i``, ``z_j``: cell centres (m from mid-face, broadcastable), ``width``: axial
-    width of every cell, ``face_width``: the tooth's face width b_k (free ends at ±b_k/2),
-    ``lam``: the coupling length λ. Cells must be identical or disjoint.
+    width of cell i (scalar or broadcastable array; ``width_j``, default the same, of cell
+    j), ``face_width``: the tooth's face width b_k (free ends at ±b_k/2), ``lam``: the
+    coupling length λ. Cells must be identical or disjoint (clipped cells of the contact
+    grid are).
 
     W(i, j) = 1/(w²) ∫_cell_i ∫_cell_j g(z, ζ) dζ dz with (z, ζ in [0, L] from one end)
     g = [e^{-|z-ζ|/λ} + e^{-(z+ζ)/λ} + e^{(z+ζ-2L)/λ} + e^{(|z-ζ|-2L)/λ}] /
@@ -409,8 +412,9 @@ def face_kernel(z_i, z_j, width: float, face_width: float, lam: float) -> np.nda
     L = face_width
     zi = np.asarray(z_i, dtype=float) + L / 2
     zj = np.asarray(z_j, dtype=float) + L / 2
-    a1, b1 = zi - width / 2, zi + width / 2
-    a2, b2 = zj - width / 2, zj + width / 2
+    wj = width if width_j is None else width_j
+    a1, b1 = zi - np.asarray(width) / 2, zi + np.asarray(width) / 2
+    a2, b2 = zj - np.asarray(wj) / 2, zj + np.asarray(wj) / 2
     a1, b1 = np.clip(a1, 0, L), np.clip(b1, 0, L)
     a2, b2 = np.clip(a2, 0, L), np.clip(b2, 0, L)
     same = np.isclose(zi, zj, rtol=0, atol=1e-9 * max(L, 1e-9))
@@ -596,7 +600,7 @@ def _build(geo: GearGeometry, n_positions: int, ppl: int,
     cbb = math.cos(geo.base_helix_angle)
     tan_b = math.tan(geo.pair.helix_angle)
     Lroll = geo.line_of_action_length
-    dz = grid.cell_width
+    wid = np.where(mask, pad["width"], grid.cell_width)   # clipped axial cell widths
     n, m = mask.shape
     same_pair = (pad["pair"][:, :, None] == pad["pair"][:, None, :]) & \
         mask[:, :, None] & mask[:, None, :]
@@ -627,7 +631,8 @@ def _build(geo: GearGeometry, n_positions: int, ppl: int,
         parts = _unit_width_parts(beam, found, E, E_plane, G, Sf, rf, cbf, pi, pj)
         B = parts["bending"] + parts["shear"] + parts["axial"] + parts["foundation"]
         lam = opts.coupling_length_factor * (geo.tip_radius[k] - geo.root_radius[k])
-        W = face_kernel(face[:, :, None], face[:, None, :], dz, geo.face_width[k], lam)
+        W = face_kernel(face[:, :, None], face[:, None, :], wid[:, :, None],
+                        geo.face_width[k], lam, wid[:, None, :])
         Ck = np.where(same_pair, B * W, 0.0)
         C += Ck
         comps[f"gear{k}_diag"] = np.where(mask, np.einsum("kii->ki", Ck), 0.0)
