@@ -550,7 +550,8 @@ def bag_counts(path: str | Path) -> dict[str, int]:
 def mcap_ros2_counts(path: str | Path) -> dict[str, int]:
     """Decode every message of the bag's MCAP file(s) with ``mcap-ros2-support``;
     returns the per-topic counts of successfully decoded messages."""
-    from mcap_ros2.reader import read_ros2_messages
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
 
     path = Path(path)
     files = sorted(path.glob('*.mcap')) if path.is_dir() else [path]
@@ -558,9 +559,10 @@ def mcap_ros2_counts(path: str | Path) -> dict[str, int]:
         raise DataError(f'{str(path)!r}: no .mcap file')
     counts: dict[str, int] = {}
     for f in files:
-        for m in read_ros2_messages(str(f)):
-            _ = m.ros_msg
-            counts[m.channel.topic] = counts.get(m.channel.topic, 0) + 1
+        with open(f, 'rb') as stream:
+            reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+            for _schema, channel, _message, _decoded in reader.iter_decoded_messages():
+                counts[channel.topic] = counts.get(channel.topic, 0) + 1
     return counts
 
 
@@ -573,7 +575,7 @@ def bag_info(path: str | Path) -> dict[str, Any]:
         for c in reader.connections:
             topics.setdefault(c.topic, {'type': c.msgtype, 'count': 0})
             topics[c.topic]['count'] += int(c.msgcount)
-        start, end = reader.start_time, reader.end_time
+        start, end = reader.start_time, reader.end_time - 1   # end_time is exclusive
     finally:
         reader.close()
     custom = None

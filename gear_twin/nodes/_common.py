@@ -128,15 +128,56 @@ def str_param(node: Node, name: str, default: str, description: str, *,
 def array_param(node: Node, name: str, default: Sequence[Any], kind: str,
                 description: str, *, constraints: str = '',
                 read_only: bool = False) -> list[Any]:
-    """Declare a ``double`` / ``string`` / ``integer`` array parameter."""
-    ptype = {'double': ParameterType.PARAMETER_DOUBLE_ARRAY,
-             'string': ParameterType.PARAMETER_STRING_ARRAY,
-             'integer': ParameterType.PARAMETER_INTEGER_ARRAY}[kind]
-    d = ParameterDescriptor(name=name, type=ptype, description=description,
-                            additional_constraints=constraints, read_only=read_only)
+    """Declare a ``double`` / ``string`` / ``integer`` array parameter.
+
+    rclpy types an empty list as a byte array and then refuses any other value, so the
+    arrays are declared with dynamic typing and their element types are checked by a
+    validation callback (an empty list of any array type is accepted as empty; integer
+    lists are accepted for double arrays, as YAML writes ``[100, 150]``).
+    """
+    if kind not in _ARRAY_CHECK:
+        raise ValueError(f'array kind {kind!r}')
+    kinds = node.__dict__.setdefault('_gear_twin_array_kinds', {})
+    if not kinds:
+        node.add_on_set_parameters_callback(lambda params: _check_arrays(kinds, params))
+    kinds[name] = kind
+    d = ParameterDescriptor(name=name, description=f'{description} ({kind} array)',
+                            additional_constraints=constraints, read_only=read_only,
+                            dynamic_typing=True)
     conv = {'double': float, 'string': str, 'integer': int}[kind]
     value = node.declare_parameter(name, [conv(v) for v in default], d).value
     return [conv(v) for v in (value or [])]
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+_ARRAY_CHECK = {
+    'double': _is_number,
+    'integer': lambda v: isinstance(v, int) and not isinstance(v, bool),
+    'string': lambda v: isinstance(v, str),
+}
+
+
+def _check_arrays(kinds: dict[str, str], params) -> SetParametersResult:
+    for p in params:
+        kind = kinds.get(p.name)
+        if kind is None:
+            continue
+        v = p.value
+        if v is None or (hasattr(v, '__len__') and len(v) == 0):
+            continue
+        if isinstance(v, (str, bytes)) or not hasattr(v, '__iter__') or \
+                not all(_ARRAY_CHECK[kind](x) for x in v):
+            return result(f'parameter {p.name} = {v!r}: must be a list of {kind} values')
+    return result(None)
+
+
+def array_value(node: Node, name: str) -> list[Any]:
+    """The value of an array parameter as a plain list (empty for an empty value)."""
+    v = node.get_parameter(name).value
+    return list(v) if v is not None and not isinstance(v, (str, bytes)) else []
 
 
 def check_choice(name: str, value: Any, choices: Sequence[str]) -> str | None:
@@ -368,37 +409,75 @@ def make_executor(context=None):
     return SingleThreadedExecutor(context=context)
 
 
+class StopOnSignal:
+    """SIGINT / SIGTERM during a run set :attr:`signal` instead of raising anywhere (a
+    KeyboardInterrupt inside the bag writer could leave a chunk half written); the run
+    loop then stops the graph and the recorder finalises the bag. Restored afterwards.
+    Only in the main thread (elsewhere signals cannot be handled)."""
+
+    def __init__(self) -> None:
+        import signal
+        import threading
+
+        self.signal = ''
+        self._old: dict[int, Any] = {}
+        if threading.current_thread() is not threading.main_thread():
+            return
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            self._old[sig] = signal.signal(sig, self._handle)
+
+    def _handle(self, signum, frame) -> None:
+        import signal
+        del frame
+        self.signal = signal.Signals(signum).name
+
+    def restore(self) -> None:
+        import signal
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+        self._old.clear()
+
+
+
 def spin_main(node_class, args=None, *, prog: str) -> int:
     """The body of every node's ``main``: network default, init, spin, clean shutdown.
 
-    Ends on SIGINT / SIGTERM (rclpy's handlers shut the context down:
-    ExternalShutdownException) or KeyboardInterrupt; the node's ``close()`` (if any) runs
-    before ``destroy_node``. A :class:`~gear_twin.errors.GearTwinError` while starting (a
+    Ends on SIGINT / SIGTERM (:class:`StopOnSignal`: a flag, never an exception in the
+    middle of a callback), an external shutdown or KeyboardInterrupt; the node's
+    ``close()`` (if any) runs before ``destroy_node``. A :class:`~gear_twin.errors.GearTwinError` while starting (a
     bad parameter value, a missing file) is printed as one line; exit status 2.
     """
     import sys
 
     import rclpy
+    from rclpy.exceptions import ParameterException
     from rclpy.executors import ExternalShutdownException
 
     from gear_twin.errors import GearTwinError
     from gear_twin.rosenv import ensure_localhost_discovery
 
+    from rclpy.signals import SignalHandlerOptions
+
     ensure_localhost_discovery()
-    rclpy.init(args=args)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = StopOnSignal()
     node = None
     status = 0
     try:
         node = node_class()
         executor = make_executor()
         executor.add_node(node)
-        executor.spin()
-    except GearTwinError as exc:
-        sys.stderr.write(f'{prog}: error: {exc}\n')
+        # spin_once in a loop rather than spin(): the loop sees a signal within 0.1 s
+        while rclpy.ok() and not stop.signal and not getattr(node, 'exit_now', False):
+            executor.spin_once(timeout_sec=0.1)
+    except (GearTwinError, ParameterException) as exc:
+        # a bad parameter value (rclpy names it and the range) or file: one line
+        sys.stderr.write(f'{prog}: error: {" ".join(str(exc).split())}\n')
         status = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        stop.restore()
         if node is not None:
             close = getattr(node, 'close', None)
             if close is not None:

@@ -21,8 +21,6 @@ import time
 from collections import Counter
 from pathlib import Path
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
@@ -31,7 +29,6 @@ from gear_twin import topics as T
 from gear_twin.errors import GearTwinError
 from gear_twin.nodes import _common as C
 from gear_twin.nodes.recorder import message_class, qos_for
-from gear_twin.rosenv import ensure_localhost_discovery
 
 
 class BagPlayer(Node):
@@ -150,6 +147,11 @@ class BagPlayer(Node):
             self.published[T.CLOCK] += 1
             self._last_clock = t_ns
 
+    @property
+    def exit_now(self) -> bool:
+        """spin_main ends when this is true: replay finished and exit_when_done."""
+        return self.finished.done() and bool(self.get_parameter('exit_when_done').value)
+
     def _finish(self) -> None:
         self.done = True
         self.get_logger().info(f'bag done: {sum(self.published.values())} messages')
@@ -163,26 +165,7 @@ class BagPlayer(Node):
 
 
 def main(args=None) -> None:
-    ensure_localhost_discovery()
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = BagPlayer()
-        executor = C.make_executor()
-        executor.add_node(node)
-        if node.get_parameter('exit_when_done').value:
-            executor.spin_until_future_complete(node.finished)
-        else:
-            executor.spin()
-    except GearTwinError as exc:
-        sys.stderr.write(f'bag_player: error: {exc}\n')
-        raise SystemExit(2) from None
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    sys.exit(C.spin_main(BagPlayer, args, prog='bag_player'))
 
 
 if __name__ == '__main__':

@@ -167,7 +167,11 @@ class Recorder(Node):
             return self.writer.counts
         self.closed = True
         counts = self.writer.close(self.custom_data)
-        self.get_logger().info(f'bag {self.bag} closed: {sum(counts.values())} messages')
+        text = f'bag {self.bag} closed: {sum(counts.values())} messages'
+        if self.context.ok():
+            self.get_logger().info(text)
+        else:                       # after a signal: /rosout is gone, say it plainly
+            sys.stderr.write(f'[recorder] {text}\n')
         return counts
 
     def destroy_node(self):

@@ -258,10 +258,11 @@ def run_scenario(scenario: str = 'sweep', *, out: str | Path | None = None,
     from gear_twin.nodes.recorder import Recorder
 
     def plist(d: Mapping[str, Any]) -> list:
-        return [Parameter(k, value=v) for k, v in d.items()]
+        return [_parameter(Parameter, k, v) for k, v in d.items()]
 
     ctx = Context()
     rclpy.init(args=['--ros-args', '--params-file', str(pfile)], context=ctx)
+    stop = C.StopOnSignal()
     nodes: dict[str, Any] = {}
     executor = None
     error = ''
@@ -286,7 +287,7 @@ def run_scenario(scenario: str = 'sweep', *, out: str | Path | None = None,
         deadline = t_run + float(timeout_s)
         seen = 0
         done = opt.done
-        while ctx.ok() and not done.done():
+        while ctx.ok() and not done.done() and not stop.signal:
             left = deadline - time.monotonic()
             if left <= 0:
                 error = f'timeout: the {scenario} scenario did not finish in {timeout_s:g} s'
@@ -301,7 +302,9 @@ def run_scenario(scenario: str = 'sweep', *, out: str | Path | None = None,
                 progress(_row_line(opt.rows[seen]))
                 seen += 1
         timings['run_s'] = time.monotonic() - t_run
-        if not ctx.ok():
+        if stop.signal:
+            error = error or f'interrupted ({stop.signal})'
+        elif not ctx.ok():
             error = error or 'interrupted'
         if opt.error:
             error = error or opt.error
@@ -336,6 +339,7 @@ def run_scenario(scenario: str = 'sweep', *, out: str | Path | None = None,
             ga=opt.ga_result, lte=opt.rows[0] if scenario == 'lte-experiment' and opt.rows
             else None, timings=timings)
     finally:
+        stop.restore()
         rec_node = nodes.get('recorder')
         if rec_node is not None:
             rec_node.close()
@@ -347,6 +351,25 @@ def run_scenario(scenario: str = 'sweep', *, out: str | Path | None = None,
             except Exception:  # noqa: BLE001 - best effort at teardown
                 pass
         rclpy.try_shutdown(context=ctx)
+
+
+#: array parameters of the nodes holding numbers (an empty list needs its type spelled out)
+_DOUBLE_ARRAYS = {'modifications', 'loads_Nm', 'speeds_rpm', 'program_torques_Nm',
+                  'program_speeds_rpm', 'program_dwell_s'}
+
+
+def _parameter(Parameter, name: str, value: Any):
+    """An rclpy Parameter; empty lists get the array type the node declares."""
+    if isinstance(value, (list, tuple)):
+        value = list(value)
+        if not value:
+            kind = Parameter.Type.DOUBLE_ARRAY if name in _DOUBLE_ARRAYS else \
+                Parameter.Type.STRING_ARRAY
+            return Parameter(name, kind, value)
+        if name in _DOUBLE_ARRAYS and all(isinstance(v, (int, float)) and
+                                          not isinstance(v, bool) for v in value):
+            value = [float(v) for v in value]
+    return Parameter(name, value=value)
 
 
 def _published(nodes: Mapping[str, Any]) -> dict[str, int]:
