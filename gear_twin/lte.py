@@ -85,7 +85,12 @@ def order_spectrum(angle: Any, signal: Any, *, period: float = 2 * math.pi,
     a = np.asarray(angle, dtype=float)
     y = np.asarray(signal, dtype=float)
     empty = OrderSpectrum(np.zeros(0), np.zeros(0), 0, period)
-    if a.size < 4 or a.size != y.size:
+    if a.size != y.size:
+        return empty
+    ok = np.isfinite(a) & np.isfinite(y)
+    if not ok.all():
+        a, y = a[ok], y[ok]
+    if a.size < 4:
         return empty
     if a[-1] < a[0]:
         a = -a  # a shaft turning the negative way: use the magnitude of the angle
@@ -355,17 +360,23 @@ def summarize(stamps: Any, pinion_angle: Any, delta: Any, teeth: Sequence[int], 
     """Summary of an LTE record: ``pinion_angle`` Δφ1 (rad, from the start of the mesh
     counting), ``delta`` δ (rad of the gear). Mesh cycle m holds the samples with
     ``floor(z1 Δφ1 / 2π) = m`` (Δφ1 taken from the first sample), gear revolution r those
-    with ``floor(Δφ1 / (2π i12)) = r``; only complete ones are used."""
+    with ``floor(Δφ1 / (2π i12)) = r``; only complete ones are used. Samples with a
+    NaN / inf stamp, angle or δ are dropped and added to ``rejected['nonfinite']``."""
     z1, z2 = int(teeth[0]), int(teeth[1])
     i12 = float(gear_ratio) if gear_ratio else z2 / z1
     t = np.asarray(stamps, dtype=float)
     p1 = np.asarray(pinion_angle, dtype=float)
     d = np.asarray(delta, dtype=float)
+    rejected = dict(rejected or {})
+    finite = np.isfinite(t) & np.isfinite(p1) & np.isfinite(d)
+    if not finite.all():        # a record with NaN / inf samples: drop them, count them
+        rejected['nonfinite'] = rejected.get('nonfinite', 0) + int((~finite).sum())
+        t, p1, d = t[finite], p1[finite], d[finite]
     nan = math.nan
     orders = tuple(float(h * z1) for h in range(1, mesh_harmonics + 1))
     if not d.size:
         return LteSummary(0, nan, nan, 0.0, 0.0, 0, nan, nan, nan, nan, nan, nan, nan,
-                          orders, tuple(nan for _ in orders), dict(rejected or {}), dropped)
+                          orders, tuple(nan for _ in orders), rejected, dropped)
     rel = np.abs(p1 - p1[0])
     # each sample stands for its interval: a cycle is complete when the samples reach
     # within 1.5 spacings of its end (the last sample of a uniformly sampled cycle lies
@@ -403,6 +414,6 @@ def summarize(stamps: Any, pinion_angle: Any, delta: Any, teeth: Sequence[int], 
         ptp_per_mesh_um=ptp_mesh * gear_base_radius * 1e6 if gear_base_radius else nan,
         mesh_orders=orders,
         mesh_order_amplitudes_arcsec=amps,
-        rejected=dict(rejected or {}),
+        rejected=rejected,
         dropped=int(dropped),
     )

@@ -154,3 +154,12 @@ def test_errors_name_the_problem(tmp_path: Path) -> None:
     with pytest.raises(DataError, match='compression'):
         bagio.BagWriter(tmp_path / 'c', compression='gzip')
     w.close()
+
+
+def test_reading_topics_the_bag_does_not_have_gives_nothing(tmp_path: Path) -> None:
+    """Asking for absent topics: an empty result, not every message (rosbags treats an
+    empty connection list as 'all')."""
+    bag = tmp_path / 'some'
+    _write_twin_bag(bag, n=3)
+    assert bagio.read_bag(bag, ['/not/there']) == {}
+    assert set(bagio.read_bag(bag, [T.LTE, '/not/there'])) == {T.LTE}

@@ -186,3 +186,20 @@ def test_gratings_plus_estimator_stay_within_the_grating_bound() -> None:
         err = est.delta - (d - d[0])
         assert np.ptp(err) <= pair.lte_error_bound(I12) * (1 + 1e-9)
         assert abs(s.ptp_arcsec - true.ptp_arcsec) <= pair.lte_error_bound(I12) / ARCSEC
+
+
+def test_summary_of_a_record_with_nonfinite_samples_drops_and_counts_them() -> None:
+    """summarize() on a recorded δ with NaN / inf entries (a bag, not the streaming path):
+    they are dropped and counted; the rest is summarised as if they were absent."""
+    t, p1, p2, d = rig_angles(2 * Z1, mesh_wave)
+    clean = summarize(t, p1, d, (Z1, Z2))
+    bad_d = d.copy()
+    bad_p = p1.copy()
+    bad_d[[5, 500]] = math.nan
+    bad_p[[77]] = math.inf
+    s = summarize(t, bad_p, bad_d, (Z1, Z2))
+    assert s.rejected == {'nonfinite': 3}
+    assert s.samples == t.size - 3
+    assert s.ptp_per_mesh_arcsec == pytest.approx(clean.ptp_per_mesh_arcsec, rel=1e-9)
+    assert s.mesh_order_amplitudes_arcsec[0] == pytest.approx(
+        clean.mesh_order_amplitudes_arcsec[0], rel=1e-3)

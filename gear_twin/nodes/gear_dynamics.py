@@ -160,6 +160,9 @@ class GearDynamics(Node):
         self._dirty_grating = True
         self._dirty_op = False
         self._held_for: float | None = None
+        self.scheme_name = ''
+        self.mod = None
+        self._started = False
         self._build()
         self._msgs()
         self.timer = self.create_timer(0.001, self._tick, clock=C.steady_clock())
@@ -262,8 +265,13 @@ class GearDynamics(Node):
                 self._tvms_cache.clear()
             self.model_builds += 1
             self._dirty_mod = True
+        mod_changed = False
         if self._dirty_mod:
-            self.scheme_name, self.mod = self.modification()
+            name, mod = self.modification()
+            mod_changed = rebuild or getattr(self, 'mod', None) is None or \
+                (name, mod.a, mod.b) != (self.scheme_name, self.mod.a, self.mod.b)
+        if mod_changed:
+            self.scheme_name, self.mod = name, mod
             key = (self.mod.a, self.mod.b)
             tv = self._tvms_cache.get(key)
             if tv is None:
@@ -318,7 +326,9 @@ class GearDynamics(Node):
         elif changed:
             self.stepper.set_operating_point(torque, speed,
                                              self.curve if curve_changed else None)
-        if changed or self._dirty_mod:
+        if changed or mod_changed:
+            # a new operating point (load, speed, modification or model): a new op_id;
+            # a parameter update that changes nothing in effect keeps it
             self.op_id += 1
             self.rms_hb = self.model.rms_accel(self.curve, torque, speed)
             ss = self.model.steady_state(self.curve, torque, speed,
@@ -386,6 +396,9 @@ class GearDynamics(Node):
                 self.get_logger().error(f'cannot rebuild the model: {exc}')
                 self._dirty_model = self._dirty_mod = self._dirty_op = False
                 return
+        if not self._started:
+            self._started = True
+            self._continue_time()
         n = min(int(self._param('batch_steps')), self.gate.allowance())
         dt = self.stepper._dt
         rtf = float(self._param('real_time_factor'))
@@ -420,6 +433,17 @@ class GearDynamics(Node):
         t0 = time.perf_counter()
         self._step(n)
         self.wall_stepping += time.perf_counter() - t0
+
+    def _continue_time(self) -> None:
+        """A gear_dynamics (re)started into a running graph continues its simulated time
+        after the newest sample the flow consumers report (their transient-local
+        /rig/flow reports), so /clock and every stamp stay monotonic for them."""
+        newest = max(self.gate.progress.values(), default=0)
+        if newest > 0 and self._last_t == 0.0:
+            self._t_off = self._last_t = newest * 1e-9
+            self._reset_period()
+            self.get_logger().info(f'continuing the simulated time of the graph at '
+                                   f'{self._t_off:.6f} s')
 
     def _step(self, n: int) -> None:
         st = self.stepper

@@ -92,6 +92,10 @@ class StepFailed(Exception):
     """A step cannot complete (the row records the reason)."""
 
 
+class _Disturbed(Exception):
+    """The operating point of the running step was changed by someone else."""
+
+
 class Optimizer(Node):
     """Experiment conductor of the twin."""
 
@@ -142,6 +146,10 @@ class Optimizer(Node):
         C.str_param(self, 'ga_scheduler', '', 'dask scheduler address (ga_backend dask)')
         C.float_param(self, 'service_timeout_s', 60.0, 0.1, 3600.0,
                       'wall seconds to wait for a service or a node\'s progress')
+        C.int_param(self, 'max_retries', 2, 0, 100,
+                    'retries of a step whose operating point someone else changed')
+        C.float_param(self, 'step_timeout_s', 600.0, 1.0, 1e6,
+                      'wall seconds a step may take before it fails with a row error')
         C.bool_param(self, 'use_estimator', True,
                      'reset the LTE estimator per step and put its summary in the rows')
         C.str_param(self, 'dynamics_node', 'gear_dynamics', 'name of the dynamics node',
@@ -382,6 +390,31 @@ class Optimizer(Node):
         self._finish()
 
     def _run_step(self, i: int, step: Step):
+        """One step, retried when someone else changes its operating point."""
+        t0 = time.monotonic()
+        retries = int(self._p('max_retries'))
+        for attempt in range(retries + 1):
+            try:
+                row = yield from self._attempt(i, step, t0)
+                row['retries'] = attempt
+                return row
+            except _Disturbed as exc:
+                self._state(f'step {i} ({step.scheme}, {step.torque:g} N m, '
+                            f'{step.speed:g} rpm): {exc}; '
+                            + ('retrying' if attempt < retries else 'giving up'),
+                            [('index', i), ('attempt', attempt + 1)])
+        raise StepFailed(f'the operating point was changed by someone else '
+                         f'{retries + 1} times')
+
+    def _status(self, t0: float):
+        """The next period status (bounded by step_timeout_s for the whole step)."""
+        limit = float(self._p('step_timeout_s'))
+        if time.monotonic() - t0 > limit:
+            raise StepFailed(f'step not finished within step_timeout_s = {limit:g} s')
+        v = yield _Until(self._pop_period, 'gear_dynamics status')
+        return v
+
+    def _attempt(self, i: int, step: Step, t0: float):
         # 1. modification, load, speed; release
         if step.a is None:
             res = yield self._set(self.cli_dyn, 'set the scheme', scheme=step.scheme)
@@ -397,17 +430,19 @@ class Optimizer(Node):
         res = yield self._set(self.cli_dyn, 'release gear_dynamics', paused=False,
                               hold_at_s=0.0)
         self._checked(res, 'release')
-        # 2. the operating point, then the periodic state
+        # 2. the operating point, then the periodic state; a new op_id of the same
+        # operating point (a rebuild) restarts the wait, another one is a disturbance
         while True:
-            v = yield _Until(self._pop_period, 'gear_dynamics status')
+            v = yield from self._status(t0)
             if self._matches(step, v):
                 break
-        op_id = v['op_id']
-        rms: list[float] = []
-        n = 0
-        settled = False
         while True:
-            if v['op_id'] == op_id:
+            op_id = v['op_id']
+            rms: list[float] = []
+            n = 0
+            settled = False
+            again = False
+            while True:
                 n += int(v.get('periods', 1))
                 rms.append(float(v['rms_accel_m_s2']))
                 w = int(self._p('settle_window'))
@@ -419,7 +454,14 @@ class Optimizer(Node):
                         break
                 if n >= int(self._p('max_settle_periods')):
                     break
-            v = yield _Until(self._pop_period, 'gear_dynamics status')
+                v = yield from self._status(t0)
+                if v['op_id'] != op_id:
+                    if not self._matches(step, v):
+                        raise _Disturbed(self._describe(v))
+                    again = True
+                    break
+            if not again:
+                break
         # 3. hold at a period boundary, reset the estimator there, collect the window
         start = yield from self._hold(float(v['period_end_s']))
         use_est = bool(self._p('use_estimator'))
@@ -436,8 +478,10 @@ class Optimizer(Node):
         self._checked(res, 'collect')
         collected: list[dict[str, str]] = []
         while sum(int(x.get('periods', 1)) for x in collected) < step.collect:
-            v = yield _Until(self._pop_period, 'gear_dynamics status')
-            if v['op_id'] == op_id and float(v['period_start_s']) >= start - 1e-9:
+            v = yield from self._status(t0)
+            if v['op_id'] != op_id:
+                raise _Disturbed(self._describe(v) + ' while collecting')
+            if float(v['period_start_s']) >= start - 1e-9:
                 collected.append(v)
         end = float(collected[-1]['period_end_s'])
         lte: dict[str, Any] = {}
@@ -450,6 +494,11 @@ class Optimizer(Node):
                 lte = {}
         step.result.update(settled=settled, settle_periods=n)
         return self._make_row(i, step, collected, lte)
+
+    @staticmethod
+    def _describe(v: dict[str, str]) -> str:
+        return (f"gear_dynamics changed to {v.get('scheme')} {v.get('torque_Nm')} N m "
+                f"{v.get('speed_rpm')} rpm (op_id {v.get('op_id')})")
 
     def _matches(self, step: Step, v: dict[str, str]) -> bool:
         try:
