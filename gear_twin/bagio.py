@@ -2,8 +2,9 @@
 
 Writing (:class:`BagWriter`)
     Serialized CDR messages (as a ``raw=True`` subscription delivers them, or serialized
-    here from ``rosbags`` message objects) go into ``<bag>/<name>_0.mcap`` through the
-    ``mcap`` writer: ros2 profile, ``ros2msg`` schemas with their dependencies (from the
+    here from ``rosbags`` message objects) go into ``<bag>/<name>_0.mcap`` through
+    :class:`McapStream` (a lean MCAP writer, ~5x cheaper per message than the ``mcap``
+    package's): ros2 profile, ``ros2msg`` schemas with their dependencies (from the
     ``rosbags`` Jazzy type store), one channel per topic with its offered QoS, zstd chunks
     of ``chunk_size`` bytes. :meth:`BagWriter.flush` closes the open chunk and hands
     everything to the operating system — what was flushed survives a SIGKILL of the
@@ -164,6 +165,176 @@ def qos_profile(*, reliable: bool = True, depth: int = 1000,
     }
 
 
+# --------------------------------------------------------------------------- MCAP records
+MCAP_MAGIC = b'\x89MCAP0\r\n'
+_U16, _U32, _U64 = struct.Struct('<H'), struct.Struct('<I'), struct.Struct('<Q')
+_REC = struct.Struct('<BQ')                 # opcode, content length
+_MSG = struct.Struct('<BQHIQQ')             # a Message record's opcode .. publish_time
+
+
+def _string(text: str) -> bytes:
+    b = text.encode()
+    return _U32.pack(len(b)) + b
+
+
+def _record(op: int, content: bytes) -> bytes:
+    return _REC.pack(op, len(content)) + content
+
+
+def _str_map(m: Mapping[str, str]) -> bytes:
+    body = b''.join(_string(k) + _string(v) for k, v in m.items())
+    return _U32.pack(len(body)) + body
+
+
+class McapStream:
+    """A minimal MCAP (v0) writer for ROS 2: what :class:`BagWriter` needs, about five
+    times cheaper per message than the ``mcap`` package's writer (one ``struct.pack``
+    and a bytearray append per message).
+
+    Layout: header; schema and channel records in the data section as they are
+    registered (so a file cut after a flush is readable up to its last complete chunk);
+    chunks (``zstd`` / ``lz4`` / uncompressed) each followed by its message indexes;
+    metadata; data end; summary (schemas, channels, statistics, chunk indexes, metadata
+    index, summary offsets); footer. CRCs are not computed (0 = "not present", allowed by
+    the specification).
+    """
+
+    def __init__(self, stream, *, chunk_size: int, compression: str, library: str) -> None:
+        self.f = stream
+        self.chunk_size = int(chunk_size)
+        self.compression = compression
+        if compression == 'zstd':
+            import zstandard
+            self._compress = zstandard.ZstdCompressor(level=1).compress
+        elif compression == 'lz4':
+            import lz4.frame
+            self._compress = lz4.frame.compress
+        else:
+            self._compress = None
+        self.pos = 0
+        self.schemas: list[bytes] = []
+        self.channels: list[bytes] = []
+        self.chunk_indexes: list[bytes] = []
+        self.meta_records: list[tuple[int, int, str]] = []
+        self.channel_counts: dict[int, int] = {}
+        self.count = 0
+        self.start = None
+        self.end = None
+        self._chunk = bytearray()
+        self._index: dict[int, list[int]] = {}
+        self._c_start = None
+        self._c_end = None
+        self._write(MCAP_MAGIC)
+        self._write(_record(0x01, _string('ros2') + _string(library)))
+
+    def _write(self, data: bytes) -> None:
+        self.f.write(data)
+        self.pos += len(data)
+
+    def schema(self, sid: int, name: str, encoding: str, data: bytes) -> None:
+        rec = _record(0x03, _U16.pack(sid) + _string(name) + _string(encoding) +
+                      _U32.pack(len(data)) + data)
+        self.schemas.append(rec)
+        self._write(rec)
+
+    def channel(self, cid: int, sid: int, topic: str, encoding: str,
+                metadata: Mapping[str, str]) -> None:
+        rec = _record(0x04, _U16.pack(cid) + _U16.pack(sid) + _string(topic) +
+                      _string(encoding) + _str_map(metadata))
+        self.channels.append(rec)
+        self.channel_counts.setdefault(cid, 0)
+        self._write(rec)
+
+    def message(self, cid: int, seq: int, log_time: int, publish_time: int,
+                data: bytes) -> None:
+        chunk = self._chunk
+        idx = self._index.get(cid)
+        if idx is None:
+            idx = self._index[cid] = []
+        idx.append(log_time)
+        idx.append(len(chunk))
+        chunk += _MSG.pack(0x05, 22 + len(data), cid, seq & 0xFFFFFFFF, log_time,
+                           publish_time)
+        chunk += data
+        self.channel_counts[cid] += 1
+        self.count += 1
+        if self._c_start is None or log_time < self._c_start:
+            self._c_start = log_time
+        if self._c_end is None or log_time > self._c_end:
+            self._c_end = log_time
+        if len(chunk) >= self.chunk_size:
+            self.close_chunk()
+
+    def close_chunk(self) -> None:
+        """Write the open chunk (if it has messages) and its message indexes."""
+        if not self._chunk:
+            return
+        raw = bytes(self._chunk)
+        data = self._compress(raw) if self._compress else raw
+        comp = self.compression if self._compress else ''
+        c0, c1 = self._c_start, self._c_end
+        start = self.pos
+        self._write(_record(0x06, _U64.pack(c0) + _U64.pack(c1) + _U64.pack(len(raw)) +
+                            _U32.pack(0) + _string(comp) + _U64.pack(len(data)) + data))
+        chunk_len = self.pos - start
+        offsets = []
+        idx_start = self.pos
+        for cid, entries in self._index.items():
+            offsets.append((cid, self.pos))
+            body = struct.pack(f'<{len(entries)}Q', *entries)
+            self._write(_record(0x07, _U16.pack(cid) + _U32.pack(len(body)) + body))
+        idx_len = self.pos - idx_start
+        omap = b''.join(_U16.pack(c) + _U64.pack(o) for c, o in offsets)
+        self.chunk_indexes.append(_record(
+            0x08, _U64.pack(c0) + _U64.pack(c1) + _U64.pack(start) + _U64.pack(chunk_len) +
+            _U32.pack(len(omap)) + omap + _U64.pack(idx_len) + _string(comp) +
+            _U64.pack(len(data)) + _U64.pack(len(raw))))
+        self.start = c0 if self.start is None else min(self.start, c0)
+        self.end = c1 if self.end is None else max(self.end, c1)
+        self._chunk = bytearray()
+        self._index = {}
+        self._c_start = self._c_end = None
+
+    def metadata(self, name: str, values: Mapping[str, str]) -> None:
+        self.close_chunk()
+        start = self.pos
+        self._write(_record(0x0C, _string(name) + _str_map(values)))
+        self.meta_records.append((start, self.pos - start, name))
+
+    def finish(self) -> None:
+        """Close the chunk, write data end, the summary and the footer."""
+        self.close_chunk()
+        self._write(_record(0x0F, _U32.pack(0)))
+        summary_start = self.pos
+        groups = []
+
+        def group(op: int, records: list[bytes]) -> None:
+            if records:
+                g0 = self.pos
+                for r in records:
+                    self._write(r)
+                groups.append((op, g0, self.pos - g0))
+
+        group(0x03, self.schemas)
+        group(0x04, self.channels)
+        cc = b''.join(_U16.pack(c) + _U64.pack(n) for c, n in sorted(self.channel_counts.items()))
+        stats = _record(0x0B, _U64.pack(self.count) + _U16.pack(len(self.schemas)) +
+                        _U32.pack(len(self.channels)) + _U32.pack(0) +
+                        _U32.pack(len(self.meta_records)) + _U32.pack(len(self.chunk_indexes)) +
+                        _U64.pack(self.start or 0) + _U64.pack(self.end or 0) +
+                        _U32.pack(len(cc)) + cc)
+        group(0x0B, [stats])
+        group(0x08, self.chunk_indexes)
+        group(0x0D, [_record(0x0D, _U64.pack(o) + _U64.pack(n) + _string(name))
+                     for o, n, name in self.meta_records])
+        offsets_start = self.pos
+        for op, g0, glen in groups:
+            self._write(_record(0x0E, bytes([op]) + _U64.pack(g0) + _U64.pack(glen)))
+        self._write(_record(0x02, _U64.pack(summary_start) + _U64.pack(offsets_start) +
+                            _U32.pack(0)))
+        self._write(MCAP_MAGIC)
+
+
 # --------------------------------------------------------------------------- writer
 @dataclass
 class _Topic:
@@ -188,9 +359,9 @@ class BagWriter:
 
     def __init__(self, path: str | Path, *, compression: str = 'zstd',
                  chunk_size: int = DEFAULT_CHUNK_SIZE, overwrite: bool = False) -> None:
-        from mcap.writer import CompressionType, Writer
-
         self.path = Path(path)
+        if compression not in ('zstd', 'lz4', 'none', ''):
+            raise DataError(f'compression {compression!r}: must be zstd, lz4 or none')
         if self.path.exists():
             is_bag = (self.path / 'metadata.yaml').is_file() or \
                 any(self.path.glob('*.mcap'))
@@ -205,20 +376,14 @@ class BagWriter:
         except OSError as exc:
             raise DataError(f'cannot create bag folder {str(self.path)!r}: '
                             f'{exc.strerror}') from None
-        modes = {'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4,
-                 'none': CompressionType.NONE, '': CompressionType.NONE}
-        if compression not in modes:
-            raise DataError(f'compression {compression!r}: must be zstd, lz4 or none')
         self.compression = compression if compression != '' else 'none'
         self.file = self.path / f'{self.path.name}_0.mcap'
         self._stream = open(self.file, 'wb')
-        self._writer = Writer(self._stream, chunk_size=int(chunk_size),
-                              compression=modes[compression])
-        self._writer.start(profile='ros2', library='gear_twin bagio (mcap)')
+        self._mcap = McapStream(self._stream, chunk_size=int(chunk_size),
+                                compression=self.compression,
+                                library='gear_twin bagio')
         self._topics: dict[str, _Topic] = {}
         self._schemas: dict[str, int] = {}
-        self.start_ns: int | None = None
-        self.end_ns: int | None = None
         self.closed = False
         self.flushes = 0
 
@@ -244,12 +409,13 @@ class BagWriter:
         except Exception:
             digest = ''
         if msgtype not in self._schemas:
-            self._schemas[msgtype] = self._writer.register_schema(
-                name=msgtype, encoding='ros2msg', data=msgdef.encode())
+            sid = len(self._schemas) + 1
+            self._mcap.schema(sid, msgtype, 'ros2msg', msgdef.encode())
+            self._schemas[msgtype] = sid
         qos_list = [dict(q) for q in (qos if qos is not None else [qos_profile()])]
-        cid = self._writer.register_channel(
-            topic=topic, message_encoding='cdr', schema_id=self._schemas[msgtype],
-            metadata={'offered_qos_profiles': yaml.safe_dump(qos_list, sort_keys=False)})
+        cid = len(self._topics) + 1
+        self._mcap.channel(cid, self._schemas[msgtype], topic, 'cdr',
+                           {'offered_qos_profiles': yaml.safe_dump(qos_list, sort_keys=False)})
         self._topics[topic] = _Topic(topic, msgtype, cid, qos_list, digest)
         return cid
 
@@ -272,15 +438,10 @@ class BagWriter:
             raise DataError(f'topic {topic!r} is not registered in bag {str(self.path)!r}')
         if self.closed:
             raise DataError(f'bag {str(self.path)!r} is closed')
-        ns = int(log_time_ns)
-        self._writer.add_message(t.channel_id, ns, bytes(data),
-                                 ns if publish_time_ns is None else int(publish_time_ns),
-                                 t.count)
+        self._mcap.message(t.channel_id, t.count, log_time_ns,
+                           log_time_ns if publish_time_ns is None else publish_time_ns,
+                           data if isinstance(data, bytes) else bytes(data))
         t.count += 1
-        if self.start_ns is None or ns < self.start_ns:
-            self.start_ns = ns
-        if self.end_ns is None or ns > self.end_ns:
-            self.end_ns = ns
 
     def write_message(self, topic: str, log_time_ns: int, msg: Any) -> None:
         """Serialize a rosbags message object and append it."""
@@ -292,12 +453,26 @@ class BagWriter:
         the disk). Everything written before survives a crash of this process."""
         if self.closed:
             return
-        self._writer.flush()
+        self._mcap.close_chunk()
+        self._stream.flush()
         if fsync:
             os.fsync(self._stream.fileno())
         self.flushes += 1
 
     # ------------------------------------------------------------------ close
+    @property
+    def start_ns(self) -> int | None:
+        """Earliest bag time written so far (ns; the open chunk included)."""
+        m = self._mcap
+        vals = [v for v in (m.start, m._c_start) if v is not None]
+        return min(vals) if vals else None
+
+    @property
+    def end_ns(self) -> int | None:
+        m = self._mcap
+        vals = [v for v in (m.end, m._c_end) if v is not None]
+        return max(vals) if vals else None
+
     def metadata(self, custom_data: Mapping[str, str] | None = None) -> dict[str, Any]:
         """The rosbag2 ``metadata.yaml`` content (version 9) for what was written."""
         start = self.start_ns or 0
@@ -334,8 +509,8 @@ class BagWriter:
             return self.counts
         meta = self.metadata(custom_data)
         text = yaml.safe_dump(meta, sort_keys=False)
-        self._writer.add_metadata('rosbag2', {'serialized_metadata': text})
-        self._writer.finish()
+        self._mcap.metadata('rosbag2', {'serialized_metadata': text})
+        self._mcap.finish()
         self._stream.flush()
         os.fsync(self._stream.fileno())
         self._stream.close()
