@@ -155,6 +155,7 @@ class GearDynamics(Node):
         self._wall0: float | None = None
         self._sim0 = 0.0
         self.wall_stepping = 0.0
+        self.wall_building = 0.0       # wall s spent applying changes (TVMS, transitions)
         self._dirty_model = True
         self._dirty_mod = True
         self._dirty_grating = True
@@ -391,7 +392,9 @@ class GearDynamics(Node):
         if self._dirty_model or self._dirty_mod or self._dirty_grating or \
                 getattr(self, '_dirty_op', False):
             try:
+                t_b = time.perf_counter()
                 self._build()
+                self.wall_building += time.perf_counter() - t_b
             except GearTwinError as exc:
                 self.get_logger().error(f'cannot rebuild the model: {exc}')
                 self._dirty_model = self._dirty_mod = self._dirty_op = False
@@ -465,20 +468,27 @@ class GearDynamics(Node):
         every = int(self._param('status_every_mesh'))
         m1l, m2l, p1l, p2l = m1.tolist(), m2.tolist(), p1.tolist(), p2.tolist()
         yl, ydl, al, fl = y.tolist(), yd.tolist(), acc.tolist(), force.tolist()
+        gs, ts_, as_ = mg.header.stamp, mt.header.stamp, ma.header.stamp
+        lin = ma.accel.linear
+        pub_g, pub_t, pub_a = self.pub_gratings.publish, self.pub_truth.publish, \
+            self.pub_accel.publish
         for i in range(n):
-            stamp = C.to_stamp(stamps[i])
-            mg.header.stamp = stamp
+            sec, nsec = divmod(stamps[i], 1_000_000_000)
+            gs.sec = sec
+            gs.nanosec = nsec
             mg.position = [m1l[i], m2l[i]]
-            self.pub_gratings.publish(mg)
+            pub_g(mg)
             if truth:
-                mt.header.stamp = stamp
+                ts_.sec = sec
+                ts_.nanosec = nsec
                 mt.position = [p1l[i], p2l[i], yl[i]]
                 mt.velocity = [w1, w2, ydl[i]]
                 mt.effort = [0.0, 0.0, fl[i]]
-                self.pub_truth.publish(mt)
-                ma.header.stamp = stamp
-                ma.accel.linear.x = al[i]
-                self.pub_accel.publish(ma)
+                pub_t(mt)
+                as_.sec = sec
+                as_.nanosec = nsec
+                lin.x = al[i]
+                pub_a(ma)
             self._acc_sum += al[i] * al[i]
             self._acc_n += 1
             if (count0 + i + 1) % S == 0:
@@ -520,6 +530,7 @@ class GearDynamics(Node):
             ('rms_accel_hb_sampled_m_s2', self.rms_hb_sampled),
             ('lte_ptp_quasistatic_arcsec', self.lte_ptp_quasistatic_arcsec),
             ('sim_time_s', t_end), ('stepping_wall_s', wall),
+            ('building_wall_s', self.wall_building),
             ('tvms_builds', self.tvms_builds), ('model_builds', self.model_builds),
             ('flow_lag', self.gate.lag()), ('flow_dropped', ','.join(sorted(self.gate.dropped))),
             ('published_gratings', self.published[T.GRATINGS]),

@@ -74,6 +74,7 @@ class LteEstimatorNode(Node):
             max_samples=self.get_parameter('max_window_samples').value,
             mesh_harmonics=self.get_parameter('mesh_harmonics').value)
         self.published: Counter[str] = Counter()
+        self.publish_lte = bool(self.get_parameter('publish_lte').value)
         self.received = 0
         self.malformed = 0
         self.resets = 0
@@ -112,6 +113,8 @@ class LteEstimatorNode(Node):
             self._make_timer()
         if 'flow_report_every' in names:
             self.flow.report_every = int(self.get_parameter('flow_report_every').value)
+        if 'publish_lte' in names:
+            self.publish_lte = bool(self.get_parameter('publish_lte').value)
 
     # ------------------------------------------------------------------ inputs
     def _on_gratings(self, msg: JointState) -> None:
@@ -124,7 +127,7 @@ class LteEstimatorNode(Node):
             self.flow.note(ns)
             return
         d = self.estimator.push_sample(ns * 1e-9, float(pos[0]), float(pos[1]))
-        if d is not None and self.get_parameter('publish_lte').value:
+        if d is not None and self.publish_lte:
             pt = self._pt
             pt.header.stamp = msg.header.stamp
             pt.point.x = d

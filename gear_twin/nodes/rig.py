@@ -96,13 +96,21 @@ class ScenarioResult:
         run = self.timings.get('run_s', self.wall_s)
         return sum(self.recorded.values()) / run if run > 0 else math.nan
 
+    @property
+    def sustained_per_s(self) -> float:
+        """Messages recorded per wall second while the twin ran, i.e. without the time
+        gear_dynamics spent rebuilding TVMS / transition matrices at each change."""
+        run = self.timings.get('run_s', self.wall_s) - self.timings.get('model_building_s', 0)
+        return sum(self.recorded.values()) / run if run > 0 else math.nan
+
     def as_dict(self) -> dict[str, Any]:
         return {'scenario': self.scenario, 'bag': str(self.bag), 'ok': self.ok,
                 'error': self.error, 'rows': self.rows, 'table': self.table,
                 'lte': self.lte, 'ga': self.ga, 'published': self.published,
                 'recorded': self.recorded, 'lost': self.lost, 'wall_s': self.wall_s,
                 'sim_s': self.sim_s, 'real_time_factor': self.real_time_factor,
-                'recorded_messages_per_s': self.recorded_per_s, 'timings': self.timings}
+                'recorded_messages_per_s': self.recorded_per_s,
+                'sustained_messages_per_s': self.sustained_per_s, 'timings': self.timings}
 
 
 def scenario_parameters(scenario: str, cfg, *, loads: Sequence[float] | None = None,
@@ -320,6 +328,7 @@ def run_scenario(scenario: str = 'sweep', *, out: str | Path | None = None,
             timings['drain_s'] = time.monotonic() - t_drain
         published = _published(nodes)
         sim_s = dyn._last_t
+        timings['model_building_s'] = dyn.wall_building
         extra: dict[str, Any] = {}
         if scenario == 'lte-experiment' and opt.rows and 'error' not in opt.rows[0]:
             extra = _ltca_reference(cfg, cfg.lte_experiment.scheme, cfg.lte_experiment.torque)
