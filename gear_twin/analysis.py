@@ -103,6 +103,7 @@ class BagData:
     status: tuple[StatusMessage, ...] = ()
     teeth: tuple[int, int] | None = None
     custom: Mapping[str, str] = field(default_factory=dict)
+    warnings: tuple[str, ...] = ()
 
 
 def _custom_data(path: Path) -> dict:
@@ -133,7 +134,208 @@ def _columns(td, topic: str, want: Sequence[str], key: str, path: Path) -> np.nd
     return out
 
 
-def read_bag(path: str | Path, topics: Iterable[str] | None = None) -> BagData:
+# --------------------------------------------------------------------------- fast CDR
+_FAST_TYPES = ("sensor_msgs/msg/JointState", "geometry_msgs/msg/AccelStamped",
+               "geometry_msgs/msg/PointStamped")
+
+
+def _align(pos: int, n: int) -> int:
+    """XCDR1 alignment (relative to the end of the 4-byte encapsulation header)."""
+    return 4 + ((pos - 4 + n - 1) // n) * n
+
+
+def _layout(raw: bytes, msgtype: str) -> dict | None:
+    """Byte offsets of the fields of one little-endian CDR message of ``msgtype``:
+    ``{'fixed': [(start, end)], field: (offset, count)}``; None if not parseable."""
+    import struct
+
+    if len(raw) < 16 or raw[1] != 1:
+        return None
+    pos = 12                                   # after encapsulation + stamp
+    pos = _align(pos, 4)
+    (n,) = struct.unpack_from("<I", raw, pos)
+    pos += 4 + n
+    fixed = [(12, pos)]                        # frame_id must be the same in all messages
+    out: dict = {}
+    if msgtype == "sensor_msgs/msg/JointState":
+        pos = _align(pos, 4)
+        start = pos
+        (cnt,) = struct.unpack_from("<I", raw, pos)
+        pos += 4
+        for _ in range(cnt):
+            pos = _align(pos, 4)
+            (n,) = struct.unpack_from("<I", raw, pos)
+            pos += 4 + n
+        fixed.append((start, pos))             # the joint names
+        for key in ("position", "velocity", "effort"):
+            pos = _align(pos, 4)
+            (cnt,) = struct.unpack_from("<I", raw, pos)
+            fixed.append((pos, pos + 4))
+            pos += 4
+            if cnt:
+                pos = _align(pos, 8)
+            out[key] = (pos, cnt)
+            pos += 8 * cnt
+    elif msgtype in ("geometry_msgs/msg/AccelStamped", "geometry_msgs/msg/PointStamped"):
+        pos = _align(pos, 8)
+        k = 6 if msgtype.endswith("AccelStamped") else 3
+        out["values"] = (pos, k)
+        pos += 8 * k
+    else:
+        return None
+    if pos != len(raw):
+        return None
+    out["fixed"] = fixed
+    return out
+
+
+def _decode_fast(raws: list, msgtype: str) -> dict | None:
+    """Vectorised decode of equally laid-out messages (stamps and float arrays).
+
+    Every message must have the same length and the same bytes in the non-numeric
+    parts (frame_id, joint names, sequence lengths) as the first one; otherwise None
+    (the caller then decodes message by message)."""
+    if not raws:
+        return None
+    first = bytes(raws[0])
+    lay = _layout(first, msgtype)
+    if lay is None or any(len(r) != len(first) for r in raws):
+        return None
+    buf = np.frombuffer(b"".join(bytes(r) for r in raws), dtype=np.uint8).reshape(
+        len(raws), len(first))
+    for a, b in lay["fixed"]:
+        if b > a and not np.array_equal(buf[:, a:b], np.broadcast_to(buf[0, a:b],
+                                                                     (len(raws), b - a))):
+            return None
+    sec = buf[:, 4:8].copy().view("<i4").ravel().astype(np.int64)
+    nsec = buf[:, 8:12].copy().view("<u4").ravel().astype(np.int64)
+    out = {"stamp": (sec * 1_000_000_000 + nsec) * 1e-9}
+    for key, v in lay.items():
+        if key == "fixed":
+            continue
+        off, cnt = v
+        out[key] = buf[:, off:off + 8 * cnt].copy().view("<f8").reshape(len(raws), cnt)
+    return out
+
+
+def _read_fast(path: Path, topics: Sequence[str]) -> tuple[dict, set]:
+    """Stamps and arrays of the high-rate topics, decoded in bulk; returns (per-topic
+    arrays, topics that need the general decoder). Spot-checked against rosbags'
+    decoder (first, middle, last message)."""
+    from gear_twin import bagio
+
+    raws: dict[str, list] = {}
+    types: dict[str, str] = {}
+    reader = bagio._open_reader(path)
+    try:
+        from gear_twin.topics import TOPIC_TYPES
+        conns = [c for c in reader.connections if c.topic in topics and
+                 c.msgtype in _FAST_TYPES and c.msgtype == TOPIC_TYPES.get(c.topic)]
+        if not conns:      # (an empty list would mean "every topic" to the reader)
+            return {}, set()
+        for c in conns:
+            types[c.topic] = c.msgtype
+            raws.setdefault(c.topic, [])
+        for conn, _t, raw in reader.messages(connections=conns):
+            raws[conn.topic].append(raw)
+        out, slow = {}, set()
+        for topic, lst in raws.items():
+            dec = _decode_fast(lst, types[topic])
+            if dec is not None:
+                for i in sorted({0, len(lst) // 2, len(lst) - 1}):
+                    m = reader.deserialize(lst[i], types[topic])
+                    st = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+                    ok = abs(st - dec["stamp"][i]) < 1e-9
+                    if types[topic] == "sensor_msgs/msg/JointState":
+                        ok = ok and np.array_equal(np.asarray(m.position, float),
+                                                   dec["position"][i])
+                    if not ok:
+                        dec = None
+                        break
+            if dec is None:
+                slow.add(topic)
+            else:
+                dec["names"] = tuple(reader.deserialize(lst[0], types[topic]).name) \
+                    if types[topic] == "sensor_msgs/msg/JointState" else ()
+                out[topic] = dec
+    except DataError:
+        raise
+    except Exception as exc:
+        raise DataError(f"bag {str(path)!r} is corrupt: {exc}") from None
+    finally:
+        reader.close()
+    return out, slow
+
+
+@dataclass(frozen=True)
+class _Fast:
+    """A TopicData look-alike for the bulk-decoded topics."""
+
+    stamp: np.ndarray
+    fields: dict
+    msgtype: str
+
+    def __len__(self) -> int:
+        return int(self.stamp.size)
+
+
+def read_bag(path: str | Path, topics: Iterable[str] | None = None, *,
+             recover: bool = False) -> BagData:
+    """:func:`read_bag_strict`. With ``recover``, a bag whose MCAP file is truncated or
+    unfinished (the writer was killed, a copy stopped: the file lacks the MCAP end
+    magic) is read through :func:`gear_twin.bagio.recover` — every complete chunk before
+    the damage — with a warning in ``BagData.warnings``; without it, such a bag is the
+    one-line error of the reader (``gear-twin analyze --recover`` opts in)."""
+    import shutil
+    import tempfile
+
+    from gear_twin import bagio
+
+    path = Path(path)
+    try:
+        return read_bag_strict(path, topics)
+    except DataError as first:
+        if not recover:
+            raise
+        # only a file that lacks the MCAP end magic (cut short / writer killed) is
+        # recovered; any other damage stays the error it is
+        magic = b"\x89MCAP0\r\n"
+        files = sorted(path.glob("*.mcap")) if path.is_dir() else []
+
+        def truncated(f: Path) -> bool:
+            try:
+                with open(f, "rb") as fh:
+                    head = fh.read(8)
+                    fh.seek(max(0, f.stat().st_size - 8))
+                    return head == magic and fh.read(8) != magic
+            except OSError:
+                return False
+
+        if not files or not any(truncated(f) for f in files):
+            raise
+        tmp = Path(tempfile.mkdtemp(prefix="gear_twin_recover_"))
+        try:
+            try:
+                rec = bagio.recover(path, tmp / "bag")
+            except Exception:  # noqa: BLE001 - not recoverable: the original error
+                raise first from None
+            if not sum(rec["messages"].values()):
+                raise first from None
+            try:
+                data = read_bag_strict(tmp / "bag", topics)
+            except DataError:
+                raise first from None
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+        note = (f"bag {str(path)!r} is truncated or unfinished ({first}); analysed the "
+                f"{sum(rec['messages'].values())} messages of its complete chunks "
+                f"(gear_twin.bagio.recover)")
+        from dataclasses import replace
+        return replace(data, path=str(path), warnings=data.warnings + (note,),
+                       custom=_custom_data(path) or data.custom)
+
+
+def read_bag_strict(path: str | Path, topics: Iterable[str] | None = None) -> BagData:
     """Read the contract topics of a rosbag2 bag (MCAP or sqlite3) into arrays (SI).
 
     Decoding is :func:`gear_twin.bagio.read_bag`; this adds the contract's layout
@@ -155,16 +357,28 @@ def read_bag(path: str | Path, topics: Iterable[str] | None = None) -> BagData:
         raise DataError(f"{str(path)!r} is not a rosbag2 directory (no metadata.yaml)")
     wanted = [t for t in (topics if topics is not None else
                           (GRATINGS, DRIVE, LTE, LOA_ACCEL, TRUTH, CLOCK) + STATUS_TOPICS)]
-    raw = bagio.read_bag(path, topics=wanted)
+    high = [t for t in wanted if t in (GRATINGS, DRIVE, LTE, LOA_ACCEL, TRUTH)]
+    fast, slow = _read_fast(path, high) if high else ({}, set())
+    present = bagio.bag_counts(path)
+    rest = [t for t in wanted if t not in fast and t in present]
+    # (an empty list would mean "every topic" to the reader underneath)
+    raw: dict = bagio.read_bag(path, topics=rest) if rest else {}
+    for t, dec in fast.items():
+        mt = TOPIC_TYPES[t]
+        if mt == "sensor_msgs/msg/JointState":
+            f = {"names": dec["names"], "position": dec["position"],
+                 "velocity": dec["velocity"], "effort": dec["effort"]}
+        elif mt == "geometry_msgs/msg/AccelStamped":
+            f = {"linear": dec["values"][:, :3], "angular": dec["values"][:, 3:]}
+        else:
+            f = {k: dec["values"][:, i] for i, k in enumerate("xyz")}
+        raw[t] = _Fast(dec["stamp"], f, mt)
     counts = {t: len(td) for t, td in raw.items()}
     for t, td in raw.items():
         if t in TOPIC_TYPES and td.msgtype != TOPIC_TYPES[t]:
             raise DataError(f"bag {str(path)!r}: topic {t} has type {td.msgtype}, "
                             f"expected {TOPIC_TYPES[t]}")
-    try:
-        counts = {**bagio.bag_counts(path), **counts}
-    except DataError:
-        pass
+    counts = {**present, **counts}
 
     def order(td):
         return np.argsort(td.stamp, kind="stable")
@@ -250,7 +464,7 @@ def _ptp_blocks(theta: np.ndarray, x: np.ndarray, period: float) -> np.ndarray:
     if n_full < 1:
         return np.zeros(0)
     k = np.floor(theta / period + 1e-12).astype(np.int64)
-    keep = k < n_full
+    keep = (k >= 0) & (k < n_full)
     k, xs = k[keep], x[keep]
     mx = np.full(n_full, -np.inf)
     mn = np.full(n_full, np.inf)
@@ -501,9 +715,10 @@ def detect_segments(drive: Drive | None, t_range: tuple[float, float],
     for i in range(n):
         split = False
         while li < len(label_times) and label_times[li] <= t[i]:
-            li += 1
-            if i > bounds[-1]:
+            # a change of the scheme splits; the first label only names the scheme
+            if li > 0 and i > bounds[-1]:
                 split = True
+            li += 1
         if cnt:
             mt, mw = s_tq / cnt, s_w / cnt
             if has_tq and abs(tq[i] - mt) > max(torque_tol, torque_rel * abs(mt)):
@@ -555,8 +770,31 @@ def rms_over_mesh_periods(t: np.ndarray, a: np.ndarray, speed_rad_s: float,
 
 
 # --------------------------------------------------------------------------- whole bag
+def _twin_windows(status: Sequence[StatusMessage]) -> list[dict]:
+    """The optimizer's per-row windows (``window_start_s`` / ``window_end_s`` of the RMS
+    collection, ``lte_t_start`` / ``lte_t_end`` of the LTE) with its numbers, as floats."""
+    out = []
+    for m in status:
+        if m.topic != "/optimizer/status":
+            continue
+        for _name, kv in m.statuses:
+            if "window_start_s" in kv and "window_end_s" in kv:
+                w: dict[str, Any] = {}
+                for k, v in kv.items():
+                    try:
+                        w[k] = float(v)
+                    except (TypeError, ValueError):
+                        w[k] = v
+                if isinstance(w["window_start_s"], float) and \
+                        isinstance(w["window_end_s"], float):
+                    out.append(w)
+    return out
+
+
 def segment_slice(t: np.ndarray, row: Mapping[str, Any]) -> slice:
     """The samples (of stamps ``t``) that :func:`analyze_bag` analysed for a segment row."""
+    if row.get("lte_window_s"):
+        return _window(t, row["lte_window_s"][0], row["lte_window_s"][1], True)
     return _window(t, row["analysed_from_s"], row["t_end_s"], bool(row.get("end_inclusive")))
 
 
@@ -577,15 +815,56 @@ def _status_in(status: Sequence[StatusMessage], t0: float, t1: float) -> dict:
     return out
 
 
+def _drop_nonfinite(data: BagData) -> tuple[BagData, list[str]]:
+    """Samples with a non-finite stamp or value removed (gratings: either angle; drive:
+    the speeds — a NaN torque means "not logged" and stays; LOA acceleration), with one
+    warning per topic naming how many were dropped."""
+    from dataclasses import replace
+
+    notes: list[str] = []
+    ch: dict[str, Any] = {}
+    g = data.gratings
+    if g is not None:
+        ok = np.isfinite(g.t) & np.isfinite(g.pinion) & np.isfinite(g.gear)
+        if not ok.all():
+            notes.append(f"{GRATINGS}: {int((~ok).sum())} of {ok.size} samples with a "
+                         f"non-finite (NaN / inf) stamp or angle dropped")
+            ch["gratings"] = Gratings(g.t[ok], g.pinion[ok], g.gear[ok])
+    d = data.drive
+    if d is not None:
+        ok = np.isfinite(d.t) & np.isfinite(d.speed_in)
+        if not ok.all():
+            notes.append(f"{DRIVE}: {int((~ok).sum())} of {ok.size} samples with a "
+                         f"non-finite stamp or speed dropped")
+            ch["drive"] = Drive(d.t[ok], d.speed_in[ok], d.speed_out[ok], d.torque_in[ok],
+                                d.torque_out[ok])
+    a = data.loa_accel
+    if a is not None:
+        ok = np.isfinite(a.t) & np.isfinite(a.values)
+        if not ok.all():
+            notes.append(f"{LOA_ACCEL}: {int((~ok).sum())} of {ok.size} samples with a "
+                         f"non-finite stamp or value dropped")
+            ch["loa_accel"] = Series(a.t[ok], a.values[ok])
+    if ch:
+        for k, v in list(ch.items()):
+            if v.t.size == 0:
+                ch[k] = None
+        data = replace(data, **ch)
+    return data, notes
+
+
 def analyze_bag(path: str | Path | BagData, *, teeth: Sequence[int] | None = None,
                 base_radius_gear: float | None = None, settle: float = 0.1,
                 spectrum: bool = False, segments: bool = True,
-                min_mesh_cycles: float = 5.0) -> dict:
+                min_mesh_cycles: float = 5.0, recover: bool = False) -> dict:
     """Analyse a bag per drive segment (see the module docstring).
 
     ``teeth`` (z1, z2) default to the bag's ``gear_twin.teeth`` metadata, else the
     embedded default config; ``settle`` is the leading fraction of each segment skipped
-    (transient after a load or speed step).
+    (transient after a load or speed step; the twin's own windows from
+    ``/optimizer/status`` are used instead where the bag has them); ``recover`` reads a
+    truncated bag's complete chunks (see :func:`read_bag`). Samples with a non-finite
+    stamp or value are dropped with a warning.
 
     Raises
     ------
@@ -593,7 +872,8 @@ def analyze_bag(path: str | Path | BagData, *, teeth: Sequence[int] | None = Non
     """
     if not (0.0 <= settle < 1.0):
         raise GearTwinError(f"settle fraction {settle!r}: must be in [0, 1)")
-    data = path if isinstance(path, BagData) else read_bag(path)
+    data = path if isinstance(path, BagData) else read_bag(path, recover=recover)
+    data, dropped = _drop_nonfinite(data)
     if teeth is None:
         teeth = data.teeth
     if teeth is None or base_radius_gear is None:
@@ -621,19 +901,36 @@ def analyze_bag(path: str | Path | BagData, *, teeth: Sequence[int] | None = Non
         sp = float(np.median(np.abs(data.drive.speed_in))) if data.drive is not None \
             else float("nan")
         segs = [Segment(0, t_range[0], t_range[1], None, None, sp)]
-    warnings: list[str] = []
+    warnings: list[str] = list(data.warnings) + dropped
     results = []
+    windows = _twin_windows(data.status)
     for seg in segs:
         last = seg is segs[-1]
         a0 = seg.t_start + settle * seg.duration
+        win = next((w for w in windows if seg.t_start - 1e-9 <= w["window_start_s"]
+                    and w["window_end_s"] <= seg.t_end + 1e-9), None)
         row: dict[str, Any] = {
             "index": seg.index, "t_start_s": seg.t_start, "t_end_s": seg.t_end,
             "analysed_from_s": a0, "end_inclusive": last, "torque_Nm": seg.torque_Nm,
             "brake_torque_Nm": seg.brake_torque_Nm,
             "speed_rpm": seg.speed_rpm if math.isfinite(seg.speed_rad_s) else None,
             "scheme": seg.scheme, "lte": None, "rms_accel_m_s2": None}
+        if win is not None:
+            row["window_source"] = "/optimizer/status"
+            row["twin"] = {k: win[k] for k in ("rms_accel_m_s2", "rms_accel_hb_m_s2",
+                                               "lte_ptp_per_mesh_arcsec",
+                                               "lte_ptp_quasistatic_arcsec")
+                           if k in win}
+        else:
+            row["window_source"] = f"settle fraction {settle:g}"
         if data.gratings is not None:
-            sl = _window(data.gratings.t, a0, seg.t_end, last)
+            if win is not None and "lte_t_start" in win:
+                # the twin's LTE window (the estimator's reset to its end)
+                sl = _window(data.gratings.t, win["lte_t_start"], win["lte_t_end"], True)
+                row["analysed_from_s"], row["lte_window_s"] = \
+                    win["lte_t_start"], [win["lte_t_start"], win["lte_t_end"]]
+            else:
+                sl = _window(data.gratings.t, a0, seg.t_end, last)
             g = data.gratings
             if sl.stop - sl.start >= 4:
                 try:
@@ -641,13 +938,23 @@ def analyze_bag(path: str | Path | BagData, *, teeth: Sequence[int] | None = Non
                                              base_radius_gear, spectrum=spectrum)
                 except DataError as exc:
                     warnings.append(f"segment {seg.index}: LTE not analysed: {exc}")
+                except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+                    # garbage samples (a damaged bag): say so, keep the rest
+                    warnings.append(f"segment {seg.index}: LTE not analysed: the grating "
+                                    f"samples are not a usable record "
+                                    f"({type(exc).__name__}: {exc})")
         if data.lte is not None:
             sl = _window(data.lte.t, a0, seg.t_end, last)
             if sl.stop - sl.start >= 2:
                 y = data.lte.values[sl, 1]
                 row["estimator_lte_ptp_total_arcsec"] = float(np.ptp(y))
         if data.loa_accel is not None:
-            sl = _window(data.loa_accel.t, a0, seg.t_end, last)
+            if win is not None:
+                # the twin's collection window: whole mesh periods after settling
+                sl = _window(data.loa_accel.t, win["window_start_s"], win["window_end_s"])
+                row["accel_window_s"] = [win["window_start_s"], win["window_end_s"]]
+            else:
+                sl = _window(data.loa_accel.t, a0, seg.t_end, last)
             speed = seg.speed_rad_s
             if not math.isfinite(speed) and row["lte"] is not None:
                 speed = 2 * math.pi * row["lte"]["pinion_revolutions"] / row["lte"]["duration_s"]

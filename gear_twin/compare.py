@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -89,6 +89,66 @@ def _rel(sim: float | None, meas: float | None) -> float | None:
     return (sim - meas) / abs(meas)
 
 
+def _figures(seg: Mapping[str, Any]) -> dict:
+    lte = seg["lte"]
+    return {"segment": seg["index"], "torque_Nm": seg["torque_Nm"],
+            "speed_rpm": seg["speed_rpm"], "scheme": seg["scheme"],
+            "mesh_cycles": lte["mesh_cycles"],
+            "ptp_arcsec": lte["ptp_arcsec"],
+            "ptp_sync_average_arcsec": lte["ptp_sync_average_arcsec"],
+            "ptp_total_arcsec": lte["ptp_total_arcsec"],
+            "ptp_um": lte.get("ptp_um"),
+            "orders": {o["name"]: o["amplitude_arcsec"] for o in lte["orders"]}}
+
+
+def _compare_curves(tm, xm, fm: dict, ts_, xs, fs: dict, z: tuple[int, int]) -> dict:
+    """Align two LTE curves (θ pinion rad, x arcsec) and difference their figures."""
+    mesh = 2 * math.pi / z[0]
+    am = synchronous_average(tm, xm, mesh, SYNC_POINTS)
+    as_ = synchronous_average(ts_, xs, mesh, SYNC_POINTS)
+    am, as_ = am - am.mean(), as_ - as_.mean()
+    shift_samples, corr = mesh_phase_shift(am, as_)
+    shift = shift_samples / SYNC_POINTS * mesh            # rad of pinion rotation
+    phase = np.arange(SYNC_POINTS) / SYNC_POINTS * mesh
+    as_aligned = np.interp(phase + shift, phase, as_, period=mesh)
+    # common pinion-angle grid: measured from its start, simulated shifted by `shift`
+    # (modulo whole mesh cycles, so that the shifted grid stays inside its record)
+    offset = shift % mesh
+    length = min(tm[-1], ts_[-1] - offset)
+    if length < mesh:
+        raise DataError("the two LTE records overlap by less than one mesh cycle")
+    grid = np.arange(0.0, length, mesh / SYNC_POINTS)
+    ym = np.interp(grid, tm, xm)
+    ysim = np.interp(grid + offset, ts_, xs)
+    ym, ysim = ym - ym.mean(), ysim - ysim.mean()
+    keys = ("ptp_arcsec", "ptp_sync_average_arcsec", "ptp_total_arcsec")
+    diff = {k: (fs[k] - fm[k]) if fs[k] is not None and fm[k] is not None else None
+            for k in keys}
+    rel = {k: _rel(fs[k], fm[k]) for k in keys}
+    names = [n for n in fm["orders"] if n.startswith("mesh")] + \
+        [n for n in fm["orders"] if not n.startswith("mesh")]
+    order_rows = []
+    for n in names:
+        a, b = fm["orders"].get(n), fs["orders"].get(n)
+        order_rows.append({"name": n, "measured_arcsec": a, "simulated_arcsec": b,
+                           "difference_arcsec": (b - a) if a is not None and b is not None
+                           else None, "relative": _rel(b, a)})
+    return {
+        "teeth": list(z), "measured": fm, "simulated": fs,
+        "difference": diff, "relative": rel, "orders": order_rows,
+        "alignment": {"shift_deg_pinion": math.degrees(shift),
+                      "shift_fraction_of_mesh_cycle": shift / mesh,
+                      "correlation": corr,
+                      "common_grid_mesh_cycles": length / mesh,
+                      "rms_difference_sync_average_arcsec":
+                          float(np.sqrt(np.mean((as_aligned - am) ** 2))),
+                      "rms_difference_common_grid_arcsec":
+                          float(np.sqrt(np.mean((ysim - ym) ** 2)))},
+        "curves": {"grid_rad": grid, "measured": ym, "simulated": ysim,
+                   "phase_rad": phase, "sync_measured": am, "sync_simulated": as_aligned},
+    }
+
+
 def compare_bags(measured: str | Path, simulated: str | Path, *,
                  segment_measured: int | None = None, segment_simulated: int | None = None,
                  settle: float = 0.1, teeth: Sequence[int] | None = None) -> dict:
@@ -111,65 +171,50 @@ def compare_bags(measured: str | Path, simulated: str | Path, *,
     ss = _choose_segment(rs, segment_simulated, "simulated")
     tm, xm = lte_curve(dm, sm, z)
     ts_, xs = lte_curve(ds, ss, z)
+    out = _compare_curves(tm, xm, _figures(sm), ts_, xs, _figures(ss), z)
+    return {"measured_bag": str(measured), "simulated_bag": str(simulated), **out}
+
+
+def compare_with_curve(measured: str | Path, phases: Sequence[float],
+                       te_arcsec: Sequence[float], *, segment_measured: int | None = None,
+                       settle: float = 0.1, teeth: Sequence[int] | None = None,
+                       label: str = "LTCA") -> dict:
+    """Compare a measured bag with a computed LTE over one mesh cycle (e.g. the core
+    LTCA ``lte_arcsec`` at the experiment's load, sampled at ``phases`` in [0, 1)).
+
+    The LTCA reports the gear's lag (TE > 0), Eq. 36 gives δ = −TE: the curve is negated,
+    repeated over as many mesh cycles as the measured window, and compared like a
+    simulated bag (orders other than the mesh harmonics are not in such a curve: None).
+    """
+    dm = read_bag(measured)
+    rm = analyze_bag(dm, teeth=teeth, settle=settle)
+    z = tuple(rm["teeth"])
+    sm = _choose_segment(rm, segment_measured, "measured")
+    tm, xm = lte_curve(dm, sm, z)
+    ph = np.asarray(phases, float) % 1.0
+    order = np.argsort(ph)
+    ph, curve = ph[order], -np.asarray(te_arcsec, float)[order]
     mesh = 2 * math.pi / z[0]
-    am = synchronous_average(tm, xm, mesh, SYNC_POINTS)
-    as_ = synchronous_average(ts_, xs, mesh, SYNC_POINTS)
-    am, as_ = am - am.mean(), as_ - as_.mean()
-    shift_samples, corr = mesh_phase_shift(am, as_)
-    shift = shift_samples / SYNC_POINTS * mesh            # rad of pinion rotation
-    phase = np.arange(SYNC_POINTS) / SYNC_POINTS * mesh
-    as_aligned = np.interp(phase + shift, phase, as_, period=mesh)
-    # common pinion-angle grid: measured from its start, simulated shifted by `shift`
-    # (plus whole mesh cycles so that the shifted grid stays inside its record)
-    offset = shift % mesh
-    length = min(tm[-1], ts_[-1] - offset)
-    if length < mesh:
-        raise DataError("the two LTE records overlap by less than one mesh cycle")
-    step = mesh / SYNC_POINTS
-    grid = np.arange(0.0, length, step)
-    ym = np.interp(grid, tm, xm)
-    ysim = np.interp(grid + offset, ts_, xs)
-    ym, ysim = ym - ym.mean(), ysim - ysim.mean()
-
-    def figures(seg):
-        lte = seg["lte"]
-        return {"segment": seg["index"], "torque_Nm": seg["torque_Nm"],
-                "speed_rpm": seg["speed_rpm"], "scheme": seg["scheme"],
-                "mesh_cycles": lte["mesh_cycles"],
-                "ptp_arcsec": lte["ptp_arcsec"],
-                "ptp_sync_average_arcsec": lte["ptp_sync_average_arcsec"],
-                "ptp_total_arcsec": lte["ptp_total_arcsec"],
-                "ptp_um": lte.get("ptp_um"),
-                "orders": {o["name"]: o["amplitude_arcsec"] for o in lte["orders"]}}
-
-    fm, fs = figures(sm), figures(ss)
-    keys = ("ptp_arcsec", "ptp_sync_average_arcsec", "ptp_total_arcsec")
-    diff = {k: (fs[k] - fm[k]) if fs[k] is not None and fm[k] is not None else None
-            for k in keys}
-    rel = {k: _rel(fs[k], fm[k]) for k in keys}
-    names = [n for n in fm["orders"] if n.startswith("mesh")] + \
-        [n for n in fm["orders"] if not n.startswith("mesh")]
-    order_rows = []
-    for n in names:
-        a, b = fm["orders"].get(n), fs["orders"].get(n)
-        order_rows.append({"name": n, "measured_arcsec": a, "simulated_arcsec": b,
-                           "difference_arcsec": (b - a) if a is not None and b is not None
-                           else None, "relative": _rel(b, a)})
-    return {
-        "measured_bag": str(measured), "simulated_bag": str(simulated),
-        "teeth": list(z), "measured": fm, "simulated": fs,
-        "difference": diff, "relative": rel, "orders": order_rows,
-        "alignment": {"shift_deg_pinion": math.degrees(shift),
-                      "shift_fraction_of_mesh_cycle": shift / mesh,
-                      "correlation": corr,
-                      "common_grid_mesh_cycles": length / mesh,
-                      "rms_difference_sync_average_arcsec":
-                          float(np.sqrt(np.mean((as_aligned - am) ** 2))),
-                      "rms_difference_common_grid_arcsec":
-                          float(np.sqrt(np.mean((ysim - ym) ** 2)))},
-        "curves": {"grid_rad": grid, "measured": ym, "simulated": ysim,
-                   "phase_rad": phase, "sync_measured": am, "sync_simulated": as_aligned},
-    }
+    ts_ = np.linspace(0.0, tm[-1], max(tm.size, 64))
+    xs = np.interp((ts_ / mesh) % 1.0, ph, curve, period=1.0)
+    xs = xs - xs.mean()
+    n = ph.size
+    spec = np.fft.rfft(np.interp(np.arange(n) / n, ph, curve, period=1.0)) / n
+    fm = _figures(sm)
+    orders = {}
+    for name in fm["orders"]:
+        if name.startswith("mesh x"):
+            h = int(name.split("x")[1])
+            orders[name] = float(2 * abs(spec[h])) if h < spec.size else None
+        else:
+            orders[name] = None
+    fs = {"segment": None, "torque_Nm": None, "speed_rpm": None, "scheme": label,
+          "mesh_cycles": tm[-1] / mesh, "ptp_arcsec": float(np.ptp(curve)),
+          "ptp_sync_average_arcsec": float(np.ptp(curve)),
+          "ptp_total_arcsec": float(np.ptp(curve)), "ptp_um": None, "orders": orders}
+    out = _compare_curves(tm, xm, fm, ts_, xs, fs, z)
+    return {"measured_bag": str(measured), "simulated_bag": None,
+            "simulated_source": label, **out}
 
 
 def without_curves(result: dict) -> dict:

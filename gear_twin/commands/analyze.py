@@ -19,6 +19,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
                              "the JSON")
     parser.add_argument("--no-segments", action="store_true",
                         help="analyse the whole bag as one segment")
+    parser.add_argument("--recover", action="store_true",
+                        help="analyse the complete chunks of a truncated / unfinished bag "
+                             "(with a warning) instead of refusing it")
     parser.add_argument("--plot", metavar="FILE.png", default=None,
                         help="plot the LTE and its order spectrum (first bag, longest "
                              "segment)")
@@ -71,7 +74,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
         progress(f"analyze: reading {bag}")
         results.append(analyze_bag(bag, teeth=args.teeth, settle=args.settle,
                                    spectrum=args.spectrum or bool(args.plot),
-                                   segments=not args.no_segments))
+                                   segments=not args.no_segments, recover=args.recover))
     if args.plot:
         from gear_twin.compare import plot_analysis
         plot_analysis(args.bags[0], results[0], args.plot, settle=args.settle,

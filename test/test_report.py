@@ -1,0 +1,172 @@
+"""The report renders headless and carries the computed numbers; the Foxglove layout
+names only contract topics and real message fields; the README figure script copies.
+
+The report is built once (quick mode: coarse grids, token GA — ~10 s) with the example
+log as the measured bag. "Carries the computed numbers" is checked against values
+computed here directly from the core (LTCA, Table 4 row, TCA), formatted the way the
+tables print them (4 decimals; 3 for the LTE/TCA tables) — a number that the report
+computed differently, or forgot to show, fails.
+"""
+from __future__ import annotations
+
+import json
+import re
+import struct
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = ROOT / "test" / "data" / "measured_lte_example.csv"
+FIGS = ("tca_te", "lte_curves", "tvms", "accel_ours", "accel_paper", "objective_map",
+        "ptp_vs_load", "measured_vs_simulated")
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    import os
+    os.environ.pop("DISPLAY", None)          # headless
+    from gear_twin.csv_import import read_csv, write_bag
+    from gear_twin.report import build_report
+    d = tmp_path_factory.mktemp("report")
+    bag = d / "measured"
+    write_bag(read_csv(EXAMPLE), bag)
+    res = build_report(out_dir=d / "out", quick=True, measured=bag, progress=None)
+    html = Path(res["html"]).read_text(encoding="utf-8")
+    return res, html, d / "out"
+
+
+def _png_size(path: Path) -> tuple[int, int]:
+    data = path.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n", path
+    return struct.unpack(">II", data[16:24])
+
+
+def test_figures_exist_non_empty_and_linked(report):
+    res, html, out = report
+    import matplotlib
+    assert matplotlib.get_backend().lower() == "agg"
+    for name in FIGS:
+        path = Path(res["figures"][name])
+        assert path.is_file() and path.stat().st_size > 20_000, name
+        w, h = _png_size(path)
+        assert w >= 600 and h >= 400, (name, w, h)
+        assert f'src="{path.name}"' in html, name
+    # nothing is skipped but the twin section (no recordings handed over)
+    assert set(res["skipped"]) == {"twin"}
+    assert "Skipped: no recordings handed over" in html
+
+
+def test_tables_carry_the_computed_numbers(report):
+    res, html, _out = report
+    from gear_twin.config import load_config
+    from gear_twin.geometry import GearGeometry
+    from gear_twin.ltca import solve
+    from gear_twin.modification import Modification
+    from gear_twin.report import _fmt
+    from gear_twin.tvms import compliance_for, gaps_for
+
+    cfg = load_config()
+    geo = GearGeometry.from_config(cfg)
+    comp = compliance_for(cfg, geo)
+    # LTE ptp at 100 N m, unmodified and paper scheme 1, computed here
+    for mod in (Modification(0.0, 0.0), Modification(cfg.schemes[0].a, cfg.schemes[0].b)):
+        r = solve(comp, gaps_for(cfg, geo, mod, comp), 100.0)
+        assert f"<td>{_fmt(r.lte_ptp_arcsec, 3)}</td>" in html, r.lte_ptp_arcsec
+    # every Table 4 average of the report's rows, and the paper's printed averages
+    for row in res["numbers"]["table4"]:
+        assert f"<td>{_fmt(row['average_m_s2'], 4)}</td>" in html, row["name"]
+        for x in row["rms_m_s2"]:
+            assert f"<td>{_fmt(x, 4)}</td>" in html
+    for v in cfg.paper_reference["table4_rms_m_s2"]["average"].values():
+        assert f"<td>{v:.4f}</td>" in html
+    # geometry and the paper's coefficients (4 significant digits)
+    assert f"<td>{geo.center_distance * 1e3:.4f}</td>" in html
+    assert "<td>1.048e-02</td>" in html and "<td>1.840e-03</td>" in html
+    # the measured-vs-simulated table shows the measured bag's ptp
+    mv = res["numbers"]["measured_vs_simulated"]
+    assert f"<td>{_fmt(mv['measured']['ptp_arcsec'], 3)}</td>" in html
+    assert 6.0 < mv["measured"]["ptp_arcsec"] < 8.0
+    # report.json holds the same numbers
+    js = json.loads(Path(res["json"]).read_text())
+    assert js["numbers"]["table4"][0]["average_m_s2"] == pytest.approx(
+        res["numbers"]["table4"][0]["average_m_s2"])
+
+
+def test_cli_report_errors_are_one_line(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "gear_twin.cli", "report", "--quick",
+                        "--out", str(tmp_path / "r"), "--measured", str(tmp_path / "none")],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert r.stderr.strip().splitlines()[-1] == \
+        f"gear-twin: error: bag '{tmp_path / 'none'}' does not exist"
+
+
+def _fields(ts, msgtype: str, path: list[str]) -> bool:
+    """Does the field path (e.g. ['point', 'y'] or ['position[0]']) exist in msgtype?"""
+    t = msgtype
+    for part in path:
+        name = re.sub(r"\[\d+\]$", "", part)
+        fields = dict((f[0], f[1]) for f in ts.fielddefs[t][1])
+        if name not in fields:
+            return False
+        kind = fields[name]
+        # rosbags: (NAME, (type-name, ...)) for nested messages, sequences / arrays
+        node = kind
+        if node[0].name in ("SEQUENCE", "ARRAY"):
+            node = node[1][0]
+        if node[0].name == "NAME":
+            t = node[1]
+        else:
+            t = None
+        if part is not path[-1] and t is None:
+            return False
+    return True
+
+
+def test_foxglove_layout_names_contract_topics_and_fields():
+    from gear_twin import topics
+    from gear_twin.bagio import typestore
+
+    layout = json.loads((ROOT / "config" / "foxglove_layout.json").read_text())
+    cfg = layout["configById"]
+    ts = typestore()
+    seen = set()
+    for pid, panel in cfg.items():
+        for p in panel.get("paths", []):
+            topic, _, rest = p["value"].partition(".")
+            assert topic in topics.TOPIC_TYPES, p["value"]
+            assert _fields(ts, topics.TOPIC_TYPES[topic], rest.split(".")), p["value"]
+            assert p["timestampMethod"] == "headerStamp"
+            seen.add(topic)
+        if "topicToRender" in panel:
+            assert topics.TOPIC_TYPES[panel["topicToRender"]] == \
+                "diagnostic_msgs/msg/DiagnosticArray"
+            seen.add(panel["topicToRender"])
+    assert {"/rig/gratings", "/rig/lte", "/rig/lte/summary", "/rig/loa_accel"} <= seen
+
+    def leaves(node):
+        if isinstance(node, str):
+            yield node
+        else:
+            yield from leaves(node["first"])
+            yield from leaves(node["second"])
+
+    tab = cfg[layout["layout"]]
+    ids = {leaf for t in tab["tabs"] for leaf in leaves(t["layout"])}
+    assert ids == set(cfg) - {layout["layout"]}
+
+
+def test_readme_figures_script_copies_from_a_report(report, tmp_path):
+    _res, _html, out = report
+    r = subprocess.run([sys.executable, str(ROOT / "scripts" / "readme_figures.py"),
+                        "--from-report", str(out), "--out", str(tmp_path / "figs")],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    for name in ("lte_curves.png", "objective_map.png", "accel.png"):
+        assert (tmp_path / "figs" / name).stat().st_size > 20_000
+    for name in ("lte_curves.png", "objective_map.png", "accel.png"):
+        committed = ROOT / "docs" / "figures" / name
+        assert committed.is_file(), f"{committed} is not committed (run make figures)"
