@@ -163,3 +163,16 @@ def test_reading_topics_the_bag_does_not_have_gives_nothing(tmp_path: Path) -> N
     _write_twin_bag(bag, n=3)
     assert bagio.read_bag(bag, ['/not/there']) == {}
     assert set(bagio.read_bag(bag, [T.LTE, '/not/there'])) == {T.LTE}
+
+
+def test_core_modules_do_not_import_rclpy() -> None:
+    """grating, lte, bagio, topics (and gear_twin.nodes.rig's module level, which the
+    command imports before checking the network setting) never pull in rclpy."""
+    import subprocess
+    import sys
+    code = ('import sys; import gear_twin.grating, gear_twin.lte, gear_twin.bagio, '
+            'gear_twin.topics, gear_twin.nodes.rig; '
+            'print("rclpy" in sys.modules)')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         cwd=Path(__file__).resolve().parents[1], timeout=60)
+    assert out.stdout.strip() == 'False', out.stderr

@@ -117,9 +117,8 @@ def str_param(node: Node, name: str, default: str, description: str, *,
               choices: Sequence[str] | None = None, read_only: bool = False) -> str:
     """Declare a string parameter; ``choices`` are listed in the description and checked
     by :func:`check_choice` in the node's validation callback."""
-    text = description + (f" (one of: {', '.join(choices)})" if choices else '')
     d = ParameterDescriptor(name=name, type=ParameterType.PARAMETER_STRING,
-                            description=text, read_only=read_only,
+                            description=description, read_only=read_only,
                             additional_constraints=(f"one of: {', '.join(choices)}"
                                                     if choices else ''))
     return str(node.declare_parameter(name, str(default), d).value)

@@ -9,8 +9,8 @@ time. The recorded ``/clock`` topic is then not replayed.
 
 With ``flow_consumers`` (e.g. ``['lte_estimator', 'recorder']``) the player waits for
 them like gear_dynamics does, so a replay into the estimator and a new recording loses
-nothing at any rate. ``~/done`` is not a service; the node logs and sets ``done`` when the
-bag is exhausted (``exit_when_done`` then ends ``main``).
+nothing at any rate. When the bag is exhausted (and the consumers have caught up) the
+node logs it and completes ``finished``; with ``exit_when_done`` the process ends.
 
 Run: ``ros2 run gear_twin bag_player --ros-args -p bag:=bags/lte -p rate:=10.0``.
 """

@@ -21,15 +21,13 @@ outruns it.
 """
 from __future__ import annotations
 
-import sys
 import json
 import math
+import sys
 from collections import Counter
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger

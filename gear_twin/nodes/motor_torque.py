@@ -16,8 +16,8 @@ Run: ``ros2 run gear_twin motor_torque --ros-args --params-file config/twin_para
 """
 from __future__ import annotations
 
-import sys
 import math
+import sys
 from collections import Counter
 
 from rclpy.node import Node

@@ -16,8 +16,8 @@ Run: ``ros2 run gear_twin recorder --ros-args -p output:=bags/run1 -p use_sim_ti
 """
 from __future__ import annotations
 
-import sys
 import importlib
+import sys
 import time
 from collections import Counter
 from pathlib import Path
