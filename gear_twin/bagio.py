@@ -760,9 +760,9 @@ def bag_counts(path: str | Path) -> dict[str, int]:
         reader.close()
 
 
-def mcap_ros2_counts(path: str | Path) -> dict[str, int]:
-    """Decode every message of the bag's MCAP file(s) with ``mcap-ros2-support``;
-    returns the per-topic counts of successfully decoded messages."""
+def mcap_ros2_counts(path: str | Path, topics: Iterable[str] | None = None) -> dict[str, int]:
+    """Decode every message (of ``topics``, default all) of the bag's MCAP file(s) with
+    ``mcap-ros2-support``; returns the per-topic counts of decoded messages."""
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
@@ -774,7 +774,8 @@ def mcap_ros2_counts(path: str | Path) -> dict[str, int]:
     for f in files:
         with open(f, 'rb') as stream:
             reader = make_reader(stream, decoder_factories=[DecoderFactory()])
-            for _schema, channel, _message, _decoded in reader.iter_decoded_messages():
+            for _schema, channel, _message, _decoded in reader.iter_decoded_messages(
+                    topics=list(topics) if topics is not None else None):
                 counts[channel.topic] = counts.get(channel.topic, 0) + 1
     return counts
 

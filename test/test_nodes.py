@@ -97,6 +97,7 @@ def _plain(graph, name):
 
 # --------------------------------------------------------------------------- parameters
 def _bad_values(tmp_path):
+    from gear_twin.nodes.bag_player import BagPlayer
     from gear_twin.nodes.gear_dynamics import GearDynamics
     from gear_twin.nodes.lte_estimator import LteEstimatorNode
     from gear_twin.nodes.motor_torque import MotorTorque
@@ -129,6 +130,10 @@ def _bad_values(tmp_path):
             ('flush_period_s', 0.0, 'out of range'),
             ('compression', 'none', 'read-only'),
             ('flow_topics', [1, 2], 'list of string')]),
+        (BagPlayer, {'bag': str(_grating_bag(tmp_path / 'pvbag', n=10) and
+                                tmp_path / 'pvbag')}, [
+            ('rate', -1.0, 'out of range'), ('max_lag_steps', 0, 'out of range'),
+            ('flow_consumers', [3], 'list of string'), ('bag', 'x', 'read-only')]),
     ]
 
 

@@ -92,7 +92,10 @@ def test_sweep_of_the_four_schemes_and_unmodified_matches_the_core(tmp_path) -> 
     assert worst < 0.01
     assert all(r['settled'] and r['periods_collected'] == 5 for r in res.rows)
     assert set(res.table) == set(names)
-    _check_bag(res, decode_all=False)
+    _check_bag(res, decode_all=False)      # ~300 000 messages: the index, not a decode
+    assert bagio.mcap_ros2_counts(res.bag, topics=[T.OPTIMIZER_STATUS, T.LTE_SUMMARY]) == \
+        {T.OPTIMIZER_STATUS: res.published[T.OPTIMIZER_STATUS],
+         T.LTE_SUMMARY: res.published[T.LTE_SUMMARY]}
     acc = bagio.read_bag(res.bag, [T.LOA_ACCEL])[T.LOA_ACCEL]
     t, a = acc.stamp, acc.field('linear')[:, 0]
     for r in res.rows:
@@ -136,7 +139,7 @@ def test_optimize_scenario_verifies_the_ga_optimum_on_the_twin(tmp_path) -> None
     for r in opt:
         assert r['modification_a'] == pytest.approx(res.ga['best']['a'])
         assert abs(r['rms_accel_m_s2'] / r['rms_accel_ga_m_s2'] - 1) < 0.01
-    _check_bag(res, decode_all=False)
+    _check_bag(res)
 
 
 # --------------------------------------------------------------------------- command line
@@ -209,6 +212,7 @@ def test_sigint_during_a_sweep_finalises_the_bag(tmp_path) -> None:
     counts = bagio.bag_counts(out)
     assert {t: n for t, n in counts.items() if n} == {t: n for t, n in published.items() if n}
     assert sum(counts.values()) > 1000
+    assert bagio.mcap_ros2_counts(out) == {t: n for t, n in counts.items() if n}
 
 
 @ros
