@@ -13,6 +13,7 @@ namespace: the issue's Must-show checks.
 from __future__ import annotations
 
 import ast
+import importlib
 import json
 import math
 import os
@@ -243,11 +244,10 @@ def test_launch_file_is_valid_and_names_the_console_scripts() -> None:
     setup = (REPO / 'setup.py').read_text()
     for exe in executables:
         assert f"'{exe} = gear_twin.nodes.{exe}:main'" in setup
-    try:
-        import launch
-        import launch_ros  # noqa: F401
-    except ImportError:
+    import importlib.util
+    if importlib.util.find_spec('launch_ros') is None:     # no ROS 2 launch here
         return
+    launch = importlib.import_module('launch')
     if not hasattr(launch, 'LaunchDescription'):    # only the repo's launch/ folder
         return
     ns: dict = {}
