@@ -401,10 +401,13 @@ def node_env() -> dict[str, str]:
 
 
 def start_node(module: str, params: dict[str, Any], *, log: Path,
-               use_sim_time: bool = False) -> subprocess.Popen:
-    """``python -m gear_twin.nodes.<module> --ros-args -p k:=v ...`` in the background
-    (its own process group, stdout+stderr to ``log``)."""
+               use_sim_time: bool = False, params_file: str | Path | None = None
+               ) -> subprocess.Popen:
+    """``python -m gear_twin.nodes.<module> --ros-args [--params-file F] -p k:=v ...`` in
+    the background (its own session, stdout+stderr to ``log``)."""
     args = [sys.executable, "-m", f"gear_twin.nodes.{module}", "--ros-args"]
+    if params_file is not None:
+        args += ["--params-file", str(params_file)]
     merged = dict(params)
     if use_sim_time:
         merged.setdefault("use_sim_time", True)
@@ -413,6 +416,8 @@ def start_node(module: str, params: dict[str, Any], *, log: Path,
             v = "true" if v else "false"
         elif isinstance(v, (list, tuple)):
             v = "[" + ",".join(f"'{x}'" if isinstance(x, str) else repr(x) for x in v) + "]"
+        elif isinstance(v, str) and (v == "" or v.strip() != v):
+            v = f"'{v}'"          # rcl parses the value as YAML: '' is the empty string
         args += ["-p", f"{k}:={v}"]
     fh = open(log, "w")
     return subprocess.Popen(args, stdout=fh, stderr=subprocess.STDOUT, env=node_env(),
@@ -492,3 +497,72 @@ class RosHarness:
                 pass
         self.executor.shutdown()
         self.rclpy.try_shutdown(context=self.context)
+
+
+def grating_sample(i: int, *, rate_hz: float = 250.0, speed_rpm: float = 14.0,
+                   amp_arcsec: float = 3.0, t0: float = 1.0, teeth=(22, 59)):
+    """(stamp ns, pinion rad, gear rad) of sample i of a steady run with a mesh-order LTE."""
+    z1, z2 = teeth
+    t = t0 + i / rate_hz
+    p1 = speed_rpm * 2 * math.pi / 60 * (t - t0)
+    return (int(round(t * 1e9)), p1,
+            p1 * z1 / z2 + amp_arcsec * math.pi / 648000 * math.cos(z1 * p1))
+
+
+def publish_gratings(ros: "RosHarness", node, pub, gate, first: int, n: int, *,
+                     timeout_s: float = 120.0, batch: int = 500) -> tuple[int, float]:
+    """Publish samples first .. first+n-1 (:func:`grating_sample`) on ``pub`` as fast as
+    the flow gate allows (``gate`` None: no flow control). Returns (published, seconds)."""
+    from sensor_msgs.msg import JointState
+
+    from gear_twin.nodes import _common as C
+
+    msg = JointState()
+    msg.name = ["pinion", "gear"]
+    i, end = first, first + n
+    t0 = time.monotonic()
+    while i < end and time.monotonic() - t0 < timeout_s:
+        room = gate.allowance() if gate is not None else batch
+        k = min(room, end - i, batch)
+        if k <= 0:
+            ros.executor.spin_once(timeout_sec=0.001)
+            continue
+        stamps = []
+        for _ in range(k):
+            ns, p1, p2 = grating_sample(i)
+            msg.header.stamp = C.to_stamp(ns)
+            msg.position = [p1, p2]
+            pub.publish(msg)
+            stamps.append(ns)
+            i += 1
+        if gate is not None:
+            gate.published(stamps)
+        ros.executor.spin_once(timeout_sec=0)
+    return i - first, time.monotonic() - t0
+
+
+class RssSampler:
+    """Samples the RSS (MB) of some pids every ``period_s`` in a thread."""
+
+    def __init__(self, pids: dict[str, int | str], period_s: float = 0.5) -> None:
+        import threading
+        self.pids = pids
+        self.period_s = period_s
+        self.samples: list[tuple[float, dict[str, float]]] = []
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self.t0 = time.monotonic()
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            self.samples.append((time.monotonic() - self.t0,
+                                 {k: rss_mb(p) for k, p in self.pids.items()}))
+            self._stop.wait(self.period_s)
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(5)
+
+    def series(self, name: str) -> list[float]:
+        return [s[name] for _t, s in self.samples if not math.isnan(s[name])]

@@ -161,7 +161,7 @@ OPTION_CASES = [
     ("dynamics-zero-speed", ["dynamics", "--speed-rpm", "0", "--stiffness", "synthetic"],
      ["--speed-rpm 0"]),
     ("dynamics-nan-tip-relief", ["dynamics", "--tip-relief-um", "nan", "--stiffness",
-                                 "synthetic"], ["--tip-relief-um nan"]),
+                                 "synthetic"], ["--tip-relief-um", "nan"]),
     ("dynamics-unknown-scheme", ["dynamics", "--scheme", "nope", "--stiffness",
                                  "synthetic"], ["'nope'", "not defined"]),
     pytest.param("dynamics-inf-torque", ["dynamics", "--torque", "inf"], ["--torque", "inf"],
@@ -172,19 +172,10 @@ OPTION_CASES = [
                  id="dynamics-inf-torque"),
     pytest.param("dynamics-b-beyond-eq31-synthetic", ["dynamics", "--b", "10",
                                                       "--stiffness", "synthetic"],
-                 ["--b", "10"],
-                 marks=xfail("commands/_opt_args.py candidate_from_args does not check "
-                             "b <= max_b (tca does); with --stiffness synthetic the error is "
-                             "'tvms curve value np.float64(-3.4e13) N/m ...', naming "
-                             "neither --b nor 10"),
-                 id="dynamics-b-beyond-eq31-synthetic"),
+                 ["--b", "10"], id="dynamics-b-beyond-eq31-synthetic"),
     pytest.param("dynamics-tip-relief-1e9-synthetic", ["dynamics", "--tip-relief-um",
                                                        "1e9", "--stiffness", "synthetic"],
-                 ["--tip-relief-um", "1e+09"],
-                 marks=xfail("commands/_opt_args.py candidate_from_args: --tip-relief-um "
-                             "1e9 with --stiffness synthetic fails as 'a = 166666.67: must "
-                             "be in [0, 0.1]' (names the derived a, not the option)"),
-                 id="dynamics-tip-relief-1e9-synthetic"),
+                 ["--tip-relief-um", "1e+09"], id="dynamics-tip-relief-1e9-synthetic"),
     # data commands
     ("analyze-settle-out-of-range", ["analyze", "no-such-bag", "--settle", "1.5"],
      ["--settle 1.5"]),

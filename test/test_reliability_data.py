@@ -60,12 +60,6 @@ def test_good_bag_reference(good_result):
 
 
 # --------------------------------------------------------------------------- one error line
-_EMPTY_CONNS = ("open defect: analysis.py _read_fast (uncommitted rewrite) calls "
-                "reader.messages(connections=[]) when no contract topic of a fast type is "
-                "present, which yields every message -> KeyError -> 'bag ... is corrupt: "
-                "'/clock''; same root cause as bagio.read_bag")
-
-
 def _damaged(kind: str, good: Path, tmp: Path) -> Path:
     d = tmp / kind
     if kind == "truncated-half":
@@ -147,7 +141,6 @@ def _bag_with(tmp: Path, name: str, topics: dict[str, str], n: int = 10) -> Path
     return path
 
 
-@pytest.mark.xfail(strict=True, reason=_EMPTY_CONNS)
 def test_bag_without_contract_topics(tmp_path):
     """A twin bag with only /clock: the error lists what is missing and what is there."""
     bag = _bag_with(tmp_path, "clock-only", {"/clock": "rosgraph_msgs/msg/Clock"})
@@ -155,7 +148,6 @@ def test_bag_without_contract_topics(tmp_path):
     assert_one_line_error(run, "/rig/gratings", "nothing to analyse", "topics: /clock")
 
 
-@pytest.mark.xfail(strict=True, reason=_EMPTY_CONNS)
 def test_contract_topic_with_wrong_type(tmp_path):
     bag = _bag_with(tmp_path, "wrong-type", {"/rig/gratings": "std_msgs/msg/String"})
     run = run_cli(["analyze", bag])
@@ -169,9 +161,6 @@ def test_gratings_with_wrong_joint_names(tmp_path):
     assert_one_line_error(run, "/rig/gratings", "['a', 'b']", "'pinion'")
 
 
-@pytest.mark.xfail(strict=True, reason="open defect: bagio.read_bag with none of the wanted "
-                   "topics present calls reader.messages(connections=[]) which yields every "
-                   "message -> KeyError -> 'bag ... is corrupt: '/chatter''")
 def test_foreign_ros_bag_only_unrelated_topics(tmp_path):
     """A valid ROS 2 MCAP bag of some other robot (/chatter only): not 'corrupt', but
     'nothing to analyse' with the topics it has."""
@@ -235,11 +224,6 @@ def test_out_of_order_stamps_in_a_bag_are_sorted(tmp_path, good_result):
 
 
 @pytest.mark.parametrize("value", [math.nan, math.inf])
-@pytest.mark.xfail(strict=True, reason="open defect: analysis.analyze_bag / lte.summarize "
-                   "with NaN or inf grating samples in a bag: ValueError 'cannot convert "
-                   "float NaN to integer' (lte.py summarize) / LinAlgError (analysis.py "
-                   "order_amplitudes) traceback; expected: such samples dropped, counted in "
-                   "a warning, the rest analysed")
 def test_nonfinite_samples_in_a_bag_are_dropped(tmp_path, good_result, value):
     """30 grating samples with a NaN / inf pinion angle: dropped and counted (a warning),
     the LTE of the rest within 2 % of the clean bag."""
@@ -338,9 +322,6 @@ def test_analyze_with_corrupt_schema_in_summary(small_bag, tmp_path):
 @settings(max_examples=25, **_PROP)
 @given(**_DAMAGE, schema=st.just(False))
 @example(flips=0, seed=0, cut=None, region=(0.0, 1.0), schema=True)
-@pytest.mark.xfail(strict=True, reason="open defect: bagio.recover raises UnicodeDecodeError "
-                   "(sch.data.decode()) when a Schema record is corrupt, instead of "
-                   "skipping it / DataError")
 def test_damaged_bags_recover_never_crash(small_bag, tmp_path_factory, flips, seed, cut,
                                           region, schema):
     """The same damage (and a corrupt schema record in the summary) given to

@@ -1,0 +1,385 @@
+"""Reliability (issue 7, parts 3 and 4): killed, interrupted and restarted nodes, and a
+sustained stream on loopback.
+
+The nodes run as real processes (``python -m gear_twin.nodes.<node> --ros-args ...``,
+exactly what the console scripts run), the test process publishes / listens through DDS;
+everything in the loopback-only network namespace (tests marked ``ros``), with
+``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, bounded loops and wall-time limits.
+
+Measured figures are printed (``-s`` shows them) and written to
+``$GEAR_TWIN_RELIABILITY_LOG`` (a JSON-lines file) when that is set; docs/reliability.md
+quotes them.
+"""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import time
+from pathlib import Path
+
+import pytest
+
+from reliability_helpers import (REPO_ROOT, RosHarness, RssSampler, grating_sample,
+                                 publish_gratings, run_cli, start_node, stop_process)
+
+pytestmark = pytest.mark.ros
+
+PARAMS_FILE = REPO_ROOT / "config" / "twin_params.yaml"
+#: grating samples of the sustained-stream test (issue 7: at least 200 000)
+LOAD_SAMPLES = int(os.environ.get("GEAR_TWIN_LOAD_SAMPLES", "200000"))
+
+
+def report(name: str, **values) -> None:
+    line = json.dumps({"test": name, **values}, default=str)
+    print(line)
+    log = os.environ.get("GEAR_TWIN_RELIABILITY_LOG")
+    if log:
+        with open(log, "a") as fh:
+            fh.write(line + "\n")
+
+
+@pytest.fixture
+def ros():
+    h = RosHarness()
+    try:
+        yield h
+    finally:
+        h.close()
+
+
+@pytest.fixture
+def procs():
+    started: list = []
+    yield started
+    for p in started:           # only the processes this test started, by pid
+        stop_process(p, signal.SIGKILL, 5)
+
+
+def _log_text(path: Path) -> str:
+    return path.read_text(errors="replace") if path.exists() else ""
+
+
+def _source(ros, consumers):
+    """A grating publisher with the twin's flow control (it waits for ``consumers``)."""
+    from sensor_msgs.msg import JointState
+
+    from gear_twin import topics as T
+    from gear_twin.nodes import _common as C
+
+    node = ros.node("grating_source")
+    pub = node.create_publisher(JointState, T.GRATINGS, C.sample_qos())
+    gate = C.FlowGate(node, consumers, max_lag=C.DEFAULT_MAX_LAG, timeout_s=60.0)
+    assert ros.spin_until(lambda: gate.ready() and
+                          pub.get_subscription_count() >= len(consumers), 30.0), \
+        "the consumers never reported on /rig/flow"
+    return node, pub, gate
+
+
+# --------------------------------------------------------------------------- SIGKILL
+FLUSH_S = 0.5
+
+
+def test_recorder_sigkill_loses_at_most_the_last_flush_interval(ros, procs, tmp_path):
+    """The recorder (flush_period_s = 0.5 s) records 5000 samples, which it confirms on
+    /rig/flow; 3 flush periods later 3000 more are sent and the recorder is killed with
+    SIGKILL at once. The unfinished bag (no metadata.yaml) is refused by analyze with a
+    hint; ``gear_twin.bagio.recover`` rebuilds a bag holding every one of the first 5000
+    samples, unchanged and in order (plus whatever of the last burst was flushed)."""
+    from gear_twin import bagio
+
+    bag = tmp_path / "killed"
+    rec = start_node("recorder", {"output": str(bag), "flush_period_s": FLUSH_S},
+                     log=tmp_path / "recorder.log")
+    procs.append(rec)
+    node, pub, gate = _source(ros, ["recorder"])
+    n1, _ = publish_gratings(ros, node, pub, gate, 0, 5000)
+    assert ros.spin_until(gate.drained, 30.0), "recorder did not confirm the first 5000"
+    ros.spin_for(3 * FLUSH_S)
+    n2, _ = publish_gratings(ros, node, pub, None, n1, 3000)
+    rec.send_signal(signal.SIGKILL)
+    rec.wait(10)
+    assert rec.returncode == -signal.SIGKILL
+    assert not (bag / "metadata.yaml").exists()
+
+    run = run_cli(["analyze", bag])
+    assert run.rc == 2 and "Traceback" not in run.stderr and "recover" in run.stderr, \
+        run.describe()
+
+    res = bagio.recover(bag, tmp_path / "recovered")
+    data = bagio.read_bag(res["bag"], topics=["/rig/gratings"])["/rig/gratings"]
+    got = len(data)
+    assert n1 <= got <= n1 + n2, (n1, got)
+    pos = data.field("position")
+    for i in (0, 1, n1 // 2, n1 - 1):
+        ns, p1, p2 = grating_sample(i)
+        assert data.log_time_ns[i] == ns and tuple(pos[i]) == (p1, p2), i
+    assert (data.log_time_ns[1:] > data.log_time_ns[:-1]).all()
+    report("recorder_sigkill", flush_period_s=FLUSH_S, confirmed_before_kill=n1,
+           sent_in_last_burst=n2, recovered=got, recovered_of_last_burst=got - n1,
+           stopped_at=res.get("stopped_at"))
+
+
+# --------------------------------------------------------------------------- SIGINT / SIGTERM
+NODES = ("lte_estimator", "gear_dynamics", "motor_torque", "optimizer", "recorder")
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_signal_finalises_every_node(ros, procs, tmp_path, sig):
+    """The twin graph as five processes (config/twin_params.yaml), running flat out: each
+    node in turn gets SIGINT / SIGTERM while the others keep running. Each exits with
+    status 0 within 10 s and without a traceback; the recorder (signalled last) leaves
+    a complete bag: metadata.yaml whose counts equal what an independent MCAP decoder
+    (mcap-ros2-support) reads, and that ``gear-twin analyze`` analyses."""
+    from sensor_msgs.msg import JointState
+
+    from gear_twin import bagio
+    from gear_twin import topics as T
+    from gear_twin.nodes import _common as C
+
+    bag = tmp_path / "bag"
+    params = {"recorder": {"output": str(bag)},
+              "gear_dynamics": {"steps_per_mesh": 16}}
+    started = {}
+    for name in NODES:
+        started[name] = start_node(name, params.get(name, {}), log=tmp_path / f"{name}.log",
+                                   params_file=PARAMS_FILE)
+        procs.append(started[name])
+    seen = {"n": 0}
+    ros.node("listener").create_subscription(
+        JointState, T.GRATINGS, lambda m: seen.__setitem__("n", seen["n"] + 1),
+        C.sample_qos())
+    assert ros.spin_until(lambda: seen["n"] >= 2000, 45.0), \
+        "the graph never streamed:\n" + "\n".join(
+            f"--- {n}\n{_log_text(tmp_path / f'{n}.log')[-1500:]}" for n in NODES)
+    problems = []
+    for name in NODES:
+        ros.spin_for(0.5)
+        t0 = time.monotonic()
+        rc = stop_process(started[name], sig, timeout_s=10.0)
+        log = _log_text(tmp_path / f"{name}.log")
+        if rc != 0:
+            problems.append(f"{name}: exit status {rc} after {time.monotonic() - t0:.1f} s")
+        if "Traceback" in log or "Exception in" in log:
+            problems.append(f"{name}: traceback in its output:\n{log[-1200:]}")
+    assert not problems, "\n".join(problems)
+    meta = bagio.bag_counts(bag)
+    assert meta.get("/rig/gratings", 0) > 1000
+    assert bagio.mcap_ros2_counts(bag) == {t: n for t, n in meta.items() if n}
+    run = run_cli(["analyze", bag, "--json"])
+    assert run.rc == 0, run.describe()
+    report(f"signal_{signal.Signals(sig).name}", recorded=meta)
+
+
+# --------------------------------------------------------------------------- load
+def test_sustained_stream_every_sample_recorded_and_estimated(ros, procs, tmp_path):
+    """LOAD_SAMPLES (200 000) grating samples as fast as the publisher can send them
+    (reliable QoS, the twin's flow control) to the recorder and the LTE estimator, two
+    processes: the recorder's bag holds every one (and every /rig/lte the estimator
+    published), the estimator counted every one, none rejected, its LTE is the 6.0″
+    written into the samples; the rate and the RSS of both processes are reported and
+    the recorder's RSS is flat (the last third within 15 MB of the first third's max)."""
+    from std_srvs.srv import Trigger
+
+    from gear_twin import bagio
+
+    bag = tmp_path / "load"
+    rec = start_node("recorder", {"output": str(bag)}, log=tmp_path / "recorder.log")
+    est = start_node("lte_estimator", {"summary_period_s": 0.0},
+                     log=tmp_path / "estimator.log")
+    procs += [rec, est]
+    node, pub, gate = _source(ros, ["recorder", "lte_estimator"])
+    rss = RssSampler({"recorder": rec.pid, "lte_estimator": est.pid,
+                      "publisher": "self"})
+    sent, pub_s = publish_gratings(ros, node, pub, gate, 0, LOAD_SAMPLES, timeout_s=150)
+    assert sent == LOAD_SAMPLES, f"only {sent} sent in 150 s"
+    assert ros.spin_until(gate.drained, 60.0)
+    total_s = time.monotonic() - rss.t0
+    res = ros.call(node.create_client(Trigger, "/lte_estimator/summarize"),
+                   Trigger.Request(), 60.0)
+    summary = json.loads(res.message)
+    ros.spin_for(1.0)
+    rss.stop()
+    assert stop_process(rec, signal.SIGINT, 30) == 0
+    assert stop_process(est, signal.SIGINT, 30) == 0
+    counts = bagio.bag_counts(bag)
+    assert counts["/rig/gratings"] == LOAD_SAMPLES
+    assert counts["/rig/lte"] == LOAD_SAMPLES
+    assert int(summary["samples"]) == int(summary["received"]) == LOAD_SAMPLES
+    assert sum(int(summary[f"rejected_{k}"]) for k in
+               ("nonfinite", "out_of_order", "duplicate")) == 0
+    assert float(summary["ptp_per_mesh_arcsec"]) == pytest.approx(6.0, rel=0.01)
+    r = rss.series("recorder")
+    third = max(1, len(r) // 3)
+    assert max(r[-third:]) <= max(r[:third]) + 15.0, r
+    report("sustained_stream", samples=LOAD_SAMPLES, publish_s=round(pub_s, 2),
+           rate_samples_per_s=round(LOAD_SAMPLES / pub_s),
+           recorded_messages_per_s=round(2 * LOAD_SAMPLES / total_s),
+           recorder_rss_mb=[round(min(r)), round(max(r))],
+           estimator_rss_mb=[round(min(rss.series("lte_estimator"))),
+                             round(max(rss.series("lte_estimator")))],
+           bag_mb=round(sum(f.stat().st_size for f in bag.iterdir()) / 2**20, 1),
+           recorded=counts)
+
+
+# --------------------------------------------------------------------------- restart
+def test_gear_dynamics_restarted_mid_sweep(ros, procs, tmp_path):
+    """A three-load sweep; gear_dynamics (its own process) is killed with SIGKILL in the
+    middle of the 300 N m step and started again. The optimizer must notice, retry the
+    step, and finish with three rows, none with an error, whose RMS equal those of the
+    undisturbed sweep would (within 10 % of the core's harmonic-balance value; the
+    undisturbed rows are -0.8, -7.8, -2.7 %). Bounded: 40 s (undisturbed ~6 s)."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.parameter import Parameter
+
+    from gear_twin import topics as T
+    from gear_twin.config import load_config
+    from gear_twin.nodes import _common as C
+    from gear_twin.nodes.lte_estimator import LteEstimatorNode
+    from gear_twin.nodes.motor_torque import MotorTorque
+    from gear_twin.nodes.optimizer import Optimizer
+    from gear_twin.nodes.recorder import Recorder
+    from gear_twin.nodes.rig import scenario_parameters
+
+    loads = [100.0, 300.0, 200.0]
+    ov = scenario_parameters("sweep", load_config(), loads=loads, speeds_rpm=[5000.0],
+                             schemes=["scheme4"], steps_per_mesh=16, collect_periods=10,
+                             settle_periods=20)
+    ov["recorder"].update(output=str(tmp_path / "bag"))
+    for d in ov.values():
+        d["use_sim_time"] = True
+    dyn_params = dict(ov["gear_dynamics"], drive_source="topic")
+    ros.executor.shutdown()
+    ros.executor = C.make_executor(ros.context)
+    classes = {"recorder": Recorder, "lte_estimator": LteEstimatorNode,
+               "optimizer": Optimizer, "motor_torque": MotorTorque}
+    nodes = {n: ros.add(c(context=ros.context, parameter_overrides=[
+        Parameter(k, value=v) for k, v in ov[n].items()])) for n, c in classes.items()}
+    dyn = start_node("gear_dynamics", dyn_params, log=tmp_path / "dyn1.log")
+    procs.append(dyn)
+    state = {"go": False}
+
+    def on_status(msg):
+        for st in msg.status:
+            v = C.values_dict(st)
+            if st.name == "gear_dynamics: mesh period" and \
+                    abs(float(v.get("torque_Nm", 0)) - 300.0) < 1e-9 and \
+                    int(v.get("period_index", 0)) >= 10:
+                state["go"] = True
+
+    ros.node("watcher").create_subscription(DiagnosticArray, T.DYNAMICS_STATUS, on_status,
+                                            C.status_qos())
+    opt = nodes["optimizer"]
+    deadline = time.monotonic() + 40.0
+    restarted = False
+    while not opt.done.done() and time.monotonic() < deadline:
+        ros.executor.spin_once(timeout_sec=0.01)
+        if state["go"] and not restarted:
+            restarted = True
+            dyn.send_signal(signal.SIGKILL)
+            dyn.wait(10)
+            dyn = start_node("gear_dynamics", dyn_params, log=tmp_path / "dyn2.log")
+            procs.append(dyn)
+    assert restarted, "the 300 N m step was never reached"
+    assert opt.done.done(), f"the sweep did not complete; rows: {opt.rows}"
+    rows = opt.rows
+    assert [r["torque_Nm"] for r in rows] == loads
+    assert not [r for r in rows if "error" in r], rows
+    ref = {r["torque_Nm"]: r["rms_accel_hb_m_s2"] for r in rows}
+    for r in rows:
+        assert r["rms_accel_m_s2"] == pytest.approx(ref[r["torque_Nm"]], rel=0.1)
+
+
+# --------------------------------------------------------------------------- start-up
+def _startup_cases(tmp: Path, create: bool = True):
+    notabag = tmp / "not-a-bag"
+    fifo = tmp / "fifo.yaml"
+    badyaml = tmp / "bad.yaml"
+    if create:
+        notabag.mkdir()
+        (notabag / "file.txt").write_text("x")
+        os.mkfifo(fifo)
+        badyaml.write_text("gear_pair:\n  helix_angle_deg: 95\n")
+    return [
+        ("motor-negative-torque", "motor_torque", ["-p", "torque_Nm:=-5.0"], ["torque_Nm"],
+         None),
+        ("motor-string-torque", "motor_torque", ["-p", "torque_Nm:=abc"], ["torque_Nm"],
+         None),
+        ("motor-empty-override", "motor_torque", ["-p", "torque_Nm:="], ["torque_Nm"],
+         "nodes/_common.py spin_main: an override rcl cannot parse ('-p torque_Nm:=') "
+         "raises RCLError from rclpy.init outside the try: traceback, exit 1"),
+        ("motor-negative-program", "motor_torque",
+         ["-p", "program_torques_Nm:=[-5.0]", "-p", "program_speeds_rpm:=[14.0]",
+          "-p", "program_dwell_s:=[1.0]"], ["program_torques_Nm"],
+         "nodes/motor_torque.py: the on-set validation is added after the parameters are "
+         "declared, so start-up values (-p / params file) are never checked: "
+         "program_torques_Nm [-5.0] is accepted and the node runs"),
+        ("dynamics-unknown-scheme", "gear_dynamics", ["-p", "scheme:=schem1"],
+         ["schem1", "did you mean 'scheme1'"], None),
+        ("dynamics-bad-projection", "gear_dynamics", ["-p", "helix_projection:=paper"],
+         ["helix_projection", "paper"], None),
+        ("recorder-output-not-a-bag", "recorder",
+         ["-p", f"output:={notabag}", "-p", "overwrite:=true"], ["not-a-bag'", "not a bag"],
+         None),
+        ("recorder-unknown-topic", "recorder", ["-p", "topics:=['/nope']"], ["'/nope'"],
+         None),
+        ("estimator-config-fifo", "lte_estimator", ["-p", f"config_file:={fifo}"],
+         ["fifo.yaml'", "not a regular file"], None),
+        ("estimator-config-bad", "lte_estimator", ["-p", f"config_file:={badyaml}"],
+         ["gear_pair.helix_angle_deg = 95.0"], None),
+        ("optimizer-zero-load", "optimizer", ["-p", "loads_Nm:=[0.0]"], ["loads_Nm"],
+         "nodes/optimizer.py: _validate is added after declare_parameter, so start-up "
+         "values are never checked: loads_Nm [0.0] is accepted and the node runs"),
+        ("optimizer-bad-mode", "optimizer", ["-p", "mode:=bogus"], ["mode", "bogus"],
+         "nodes/optimizer.py: start-up values bypass _validate: mode 'bogus' accepted"),
+    ]
+
+
+@pytest.fixture(scope="module")
+def startup_results(tmp_path_factory):
+    """Every bad start-up case as its own node process, all started together; each is
+    given 10 s to refuse (a node still running then has accepted the value)."""
+    import subprocess
+    import sys
+
+    from reliability_helpers import node_env
+
+    tmp = tmp_path_factory.mktemp("startup")
+    cases = _startup_cases(tmp)
+    running = {}
+    for name, node, args, _e, _x in cases:
+        log = open(tmp / f"{name}.log", "w")
+        running[name] = subprocess.Popen(
+            [sys.executable, "-m", f"gear_twin.nodes.{node}", "--ros-args", *args],
+            stdout=subprocess.DEVNULL, stderr=log, env=node_env(), cwd=str(REPO_ROOT),
+            stdin=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.monotonic() + 10.0
+    out = {}
+    for name, p in running.items():
+        try:
+            rc = p.wait(max(0.1, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            stop_process(p, signal.SIGKILL, 5)
+            rc = None
+        out[name] = (rc, (tmp / f"{name}.log").read_text(errors="replace"))
+    return out
+
+
+def _startup_params():
+    cases = _startup_cases(Path("/nonexistent"), create=False)
+    return [pytest.param(name, expect, id=name, marks=[pytest.mark.xfail(
+        strict=True, reason=f"open defect: {defect}")] if defect else [])
+        for name, _n, _a, expect, defect in cases]
+
+
+@pytest.mark.parametrize("name,expect", _startup_params())
+def test_bad_startup_parameter_one_line(startup_results, name, expect):
+    """A node started with a bad parameter value (``--ros-args -p``) exits with status 2
+    and one error line ``<node>: error: ...`` naming the parameter and the value."""
+    rc, err = startup_results[name]
+    lines = [ln for ln in err.splitlines() if ln.strip() and not ln.startswith("[INFO]")]
+    assert rc == 2, f"exit status {rc} (None: still running after 10 s)\n{err[-1500:]}"
+    assert "Traceback" not in err, err
+    assert len(lines) == 1 and ": error: " in lines[0], lines
+    for e in expect:
+        assert e in lines[0], (e, lines[0])
