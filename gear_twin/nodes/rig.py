@@ -271,6 +271,7 @@ def run_scenario(scenario: str = 'sweep', *, out: str | Path | None = None,
     ctx = Context()
     rclpy.init(args=['--ros-args', '--params-file', str(pfile)], context=ctx)
     stop = C.StopOnSignal()
+    blas = C.BlasThreads()          # one OpenBLAS thread while the twin runs (see there)
     nodes: dict[str, Any] = {}
     executor = None
     error = ''
@@ -349,6 +350,7 @@ def run_scenario(scenario: str = 'sweep', *, out: str | Path | None = None,
             else None, timings=timings)
     finally:
         stop.restore()
+        blas.restore()
         rec_node = nodes.get('recorder')
         if rec_node is not None:
             rec_node.close()
