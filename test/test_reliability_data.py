@@ -6,7 +6,8 @@ names, NaN / inf / out-of-order samples). Each must give ONE clear error line na
 bag, or an analysis; the test says which is expected:
 
 * analysed as usual: unrelated extra topics (ignored), out-of-order stamps (the reader
-  sorts by header stamp), a truncated bag after ``gear_twin.bagio.recover`` (the messages
+  sorts by header stamp), NaN / inf samples (dropped with a warning), a truncated bag
+  with ``gear-twin analyze --recover`` or after ``gear_twin.bagio.recover`` (the messages
   of the chunks completed before the cut; the LTE of that part agrees with the full bag);
 * one error line: truncated / corrupt without recovery, empty or garbage files, missing
   MCAP file, bad metadata.yaml, no contract topic, wrong type or joint names.
@@ -260,16 +261,32 @@ def test_truncated_bag_recovered_and_analysed(good_bag, good_result, tmp_path, f
     assert _ptp(json.loads(run.stdout)) == pytest.approx(_ptp(good_result), rel=0.03)
 
 
-@pytest.mark.xfail(strict=True, reason="open finding: gear-twin analyze refuses a truncated "
-                   "MCAP ('File end magic is invalid') instead of analysing the complete "
-                   "chunks before the cut with a warning (bagio.recover can read them)")
-def test_truncated_bag_analysed_directly(good_bag, good_result, tmp_path):
-    cut = copy_bag(good_bag, tmp_path / "cut", keep_fraction=0.6)
-    run = run_cli(["analyze", cut, "--json"])
+@pytest.mark.parametrize("keep_metadata", [True, False], ids=["cut-copy", "unfinished"])
+def test_truncated_bag_analysed_with_recover(good_bag, good_result, tmp_path, keep_metadata):
+    """``gear-twin analyze --recover`` on a bag cut at 60 % (a cut copy with its
+    metadata.yaml, or an unfinished recording without one): the complete chunks before
+    the cut are analysed, with a warning that says so; the LTE agrees with the full bag
+    (±3 %)."""
+    cut = copy_bag(good_bag, tmp_path / "cut", keep_fraction=0.6,
+                   keep_metadata=keep_metadata)
+    run = run_cli(["analyze", cut, "--recover", "--json"])
     assert run.rc == 0, run.describe()
     res = json.loads(run.stdout)
     assert _ptp(res) == pytest.approx(_ptp(good_result), rel=0.03)
+    # at most one 64 kB chunk (~600 samples) beyond the cut is lost
+    assert 0.6 * N - 700 <= res["topics"]["/rig/gratings"] < N
     assert any("truncated" in w for w in res["warnings"]), res["warnings"]
+
+
+@pytest.mark.parametrize("keep_metadata", [True, False], ids=["cut-copy", "unfinished"])
+@pytest.mark.xfail(strict=True, reason="open finding: without --recover, analyze refuses a "
+                   "truncated bag with the reader's words ('File end magic is invalid.' / "
+                   "'... try gear_twin.bagio.recover') and does not name the remedy "
+                   "'gear-twin analyze --recover'")
+def test_truncated_bag_refusal_names_the_remedy(good_bag, tmp_path, keep_metadata):
+    cut = copy_bag(good_bag, tmp_path / "cut", keep_fraction=0.6,
+                   keep_metadata=keep_metadata)
+    assert_one_line_error(run_cli(["analyze", cut]), repr(str(cut)), "--recover")
 
 
 # --------------------------------------------------------------------------- property

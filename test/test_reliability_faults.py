@@ -121,54 +121,89 @@ def test_recorder_sigkill_loses_at_most_the_last_flush_interval(ros, procs, tmp_
 
 
 # --------------------------------------------------------------------------- SIGINT / SIGTERM
-NODES = ("lte_estimator", "gear_dynamics", "motor_torque", "optimizer", "recorder")
+#: the producer first, so that its tail can reach the recorder; the recorder last
+NODES = ("gear_dynamics", "lte_estimator", "motor_torque", "optimizer", "recorder")
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
-def test_signal_finalises_every_node(ros, procs, tmp_path, sig):
-    """The twin graph as five processes (config/twin_params.yaml), running flat out: each
-    node in turn gets SIGINT / SIGTERM while the others keep running. Each exits with
-    status 0 within 10 s and without a traceback; the recorder (signalled last) leaves
-    a complete bag: metadata.yaml whose counts equal what an independent MCAP decoder
-    (mcap-ros2-support) reads, and that ``gear-twin analyze`` analyses."""
+@pytest.fixture(scope="module", params=[signal.SIGINT, signal.SIGTERM],
+                ids=["SIGINT", "SIGTERM"])
+def signal_run(request, tmp_path_factory):
+    """The twin graph as five processes (config/twin_params.yaml), running flat out; each
+    node in turn gets the signal while the others keep running (gear_dynamics first, then
+    2 s for its last samples to reach the consumers, the recorder last). Returns the exit
+    statuses, the outputs and the recorded counts."""
     from sensor_msgs.msg import JointState
 
     from gear_twin import bagio
     from gear_twin import topics as T
     from gear_twin.nodes import _common as C
 
-    bag = tmp_path / "bag"
-    params = {"recorder": {"output": str(bag)},
-              "gear_dynamics": {"steps_per_mesh": 16}}
-    started = {}
-    for name in NODES:
-        started[name] = start_node(name, params.get(name, {}), log=tmp_path / f"{name}.log",
-                                   params_file=PARAMS_FILE)
-        procs.append(started[name])
-    seen = {"n": 0}
-    ros.node("listener").create_subscription(
-        JointState, T.GRATINGS, lambda m: seen.__setitem__("n", seen["n"] + 1),
-        C.sample_qos())
-    assert ros.spin_until(lambda: seen["n"] >= 2000, 45.0), \
-        "the graph never streamed:\n" + "\n".join(
-            f"--- {n}\n{_log_text(tmp_path / f'{n}.log')[-1500:]}" for n in NODES)
+    sig = request.param
+    tmp = tmp_path_factory.mktemp(signal.Signals(sig).name)
+    bag = tmp / "bag"
+    params = {"recorder": {"output": str(bag)}, "gear_dynamics": {"steps_per_mesh": 16}}
+    started = {n: start_node(n, params.get(n, {}), log=tmp / f"{n}.log",
+                             params_file=PARAMS_FILE) for n in NODES}
+    ros = RosHarness()
+    out = {"sig": sig, "rc": {}, "log": {}, "bag": bag}
+    try:
+        seen = {"n": 0}
+        ros.node("listener").create_subscription(
+            JointState, T.GRATINGS, lambda m: seen.__setitem__("n", seen["n"] + 1),
+            C.sample_qos())
+        streamed = ros.spin_until(lambda: seen["n"] >= 1000, 45.0)
+        assert streamed, "the graph never streamed:\n" + "\n".join(
+            f"--- {n}\n{_log_text(tmp / f'{n}.log')[-1500:]}" for n in NODES)
+        for name in NODES:
+            ros.spin_for(2.0 if name == "lte_estimator" else 0.3)
+            t0 = time.monotonic()
+            out["rc"][name] = stop_process(started[name], sig, timeout_s=10.0)
+            out.setdefault("seconds", {})[name] = time.monotonic() - t0
+            out["log"][name] = _log_text(tmp / f"{name}.log")
+    finally:
+        ros.close()
+        for p in started.values():
+            stop_process(p, signal.SIGKILL, 5)
+    out["counts"] = bagio.bag_counts(bag) if (bag / "metadata.yaml").exists() else {}
+    return out
+
+
+def test_signal_every_node_exits_cleanly(signal_run):
+    """SIGINT / SIGTERM: each node exits with status 0 within 10 s and prints no
+    traceback; the recorder (signalled last) leaves a complete bag: metadata.yaml whose
+    counts equal what an independent MCAP decoder (mcap-ros2-support) reads, and that
+    ``gear-twin analyze`` analyses."""
+    from gear_twin import bagio
+
     problems = []
     for name in NODES:
-        ros.spin_for(0.5)
-        t0 = time.monotonic()
-        rc = stop_process(started[name], sig, timeout_s=10.0)
-        log = _log_text(tmp_path / f"{name}.log")
+        rc, log = signal_run["rc"][name], signal_run["log"][name]
         if rc != 0:
-            problems.append(f"{name}: exit status {rc} after {time.monotonic() - t0:.1f} s")
+            problems.append(f"{name}: exit status {rc}")
         if "Traceback" in log or "Exception in" in log:
             problems.append(f"{name}: traceback in its output:\n{log[-1200:]}")
     assert not problems, "\n".join(problems)
-    meta = bagio.bag_counts(bag)
-    assert meta.get("/rig/gratings", 0) > 1000
-    assert bagio.mcap_ros2_counts(bag) == {t: n for t, n in meta.items() if n}
-    run = run_cli(["analyze", bag, "--json"])
+    meta = signal_run["counts"]
+    assert meta.get("/rig/gratings", 0) > 1000, meta
+    assert bagio.mcap_ros2_counts(signal_run["bag"]) == {t: n for t, n in meta.items() if n}
+    run = run_cli(["analyze", signal_run["bag"], "--json"])
     assert run.rc == 0, run.describe()
-    report(f"signal_{signal.Signals(sig).name}", recorded=meta)
+    report(f"signal_{signal.Signals(signal_run['sig']).name}", recorded=meta,
+           stop_seconds={k: round(v, 2) for k, v in signal_run["seconds"].items()})
+
+
+@pytest.mark.xfail(strict=True, reason="open defect: nodes/gear_dynamics.py exits on SIGINT / "
+                   "SIGTERM without delivering what it already published: up to "
+                   "max_lag_steps samples per topic in flight are lost (bag counts of "
+                   "/rig/gratings, /rig/truth, /rig/loa_accel differ by hundreds to "
+                   "thousands); expected: stop stepping, wait (bounded) until the flow "
+                   "consumers confirm the last stamp / the publishers are acknowledged")
+def test_signal_gear_dynamics_delivers_its_tail(signal_run):
+    """gear_dynamics publishes one /rig/gratings, /rig/truth and /rig/loa_accel message
+    per step: after its signal (and 2 s), the recorder holds the same number of each, and
+    the estimator's /rig/lte one per grating sample."""
+    c = signal_run["counts"]
+    assert c["/rig/gratings"] == c["/rig/truth"] == c["/rig/loa_accel"] == c["/rig/lte"], c
 
 
 # --------------------------------------------------------------------------- load

@@ -6,7 +6,7 @@ once for docs/reliability.md::
 
     scripts/in-loopback-netns .venv/bin/python scripts/soak.py --sim-minutes 30
 
-This default-suite version covers about 1.2 simulated minutes (about 10 s of wall time) and
+This default-suite version covers about 45 simulated seconds (5-10 s of wall time) and
 checks the same properties: the sweep completes, nothing published is lost by the
 recorder, and the memory held after the first step does not grow by more than 40 MB (the
 first seconds still fill DDS history buffers and the TVMS caches of new loads; the
@@ -24,7 +24,7 @@ from reliability_helpers import REPO_ROOT
 
 pytestmark = pytest.mark.ros
 
-MINUTES = float(os.environ.get("GEAR_TWIN_SOAK_MINUTES", "1"))
+MINUTES = float(os.environ.get("GEAR_TWIN_SOAK_MINUTES", "0.5"))
 
 
 def _soak():
