@@ -175,15 +175,28 @@ def test_rejection_reason_arrives_over_the_parameter_service(graph) -> None:
 
 
 def test_out_of_range_override_at_start_up_is_refused() -> None:
-    """A params-file / launch override outside the range stops the node from starting,
-    naming the parameter and the range."""
+    """A params-file / launch override outside the range (descriptor) or refused by the
+    node's own validation stops the node from starting, naming the parameter."""
     from rclpy.exceptions import InvalidParameterValueException
 
     from gear_twin.nodes.motor_torque import MotorTorque
+    from gear_twin.errors import GearTwinError
+    from gear_twin.nodes.gear_dynamics import GearDynamics
+    from gear_twin.nodes.optimizer import Optimizer
     g = Graph()
     try:
         with pytest.raises(InvalidParameterValueException, match='torque_Nm.*out of range'):
             g.add(MotorTorque, torque_Nm=-3.0)
+        # the nodes' own checks run on the start-up values too (not only on updates)
+        with pytest.raises(GearTwinError, match='program_torques_Nm'):
+            g.add(MotorTorque, program_torques_Nm=[-5.0], program_speeds_rpm=[14.0],
+                  program_dwell_s=[1.0])
+        with pytest.raises(GearTwinError, match="mode = 'bogus'"):
+            g.add(Optimizer, mode='bogus')
+        with pytest.raises(GearTwinError, match='loads_Nm'):
+            g.add(Optimizer, loads_Nm=[0.0])
+        with pytest.raises(GearTwinError, match="did you mean 'scheme1'"):
+            g.add(GearDynamics, scheme='schem1', flow_consumers=[])
     finally:
         g.close()
 

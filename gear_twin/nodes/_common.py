@@ -199,6 +199,18 @@ def check_array_range(name: str, values: Iterable[Any], lo: float, hi: float,
     return None
 
 
+def validate_startup(node: Node, validate: Callable[[list], SetParametersResult]) -> None:
+    """Run a node's validation callback on every declared parameter (the start-up values
+    of the params file / ``-p`` overrides), as it runs on later updates; a refusal raises
+    :class:`~gear_twin.errors.GearTwinError` with the reason (one line at start-up)."""
+    from gear_twin.errors import GearTwinError
+
+    params = [node.get_parameter(name) for name in sorted(node._parameters)]
+    res = validate(params)
+    if not res.successful:
+        raise GearTwinError(res.reason)
+
+
 def result(reason: str | None) -> SetParametersResult:
     """SetParametersResult: successful when ``reason`` is None."""
     return SetParametersResult(successful=reason is None, reason=reason or '')
@@ -438,6 +450,35 @@ class StopOnSignal:
 
 
 
+def _init_quietly(init: Callable[[], None]) -> str:
+    """Run ``init`` (rclpy.init) with the C-level stderr captured: on success the
+    captured text is written out again; on failure it is returned, with the exception,
+    as one line (rcl logs its own '[ERROR] ... Failed to parse' line first otherwise)."""
+    import os
+    import sys
+    import tempfile
+
+    sys.stderr.flush()
+    with tempfile.TemporaryFile() as cap:
+        saved = os.dup(2)
+        os.dup2(cap.fileno(), 2)
+        error = None
+        try:
+            init()
+        except Exception as exc:  # noqa: BLE001 - reported as one line below
+            error = exc
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        cap.seek(0)
+        text = cap.read().decode(errors='replace')
+    if error is None:
+        if text:
+            sys.stderr.write(text)
+        return ''
+    return ' '.join(f'{error}'.split())
+
+
 def spin_main(node_class, args=None, *, prog: str) -> int:
     """The body of every node's ``main``: network default, init, spin, clean shutdown.
 
@@ -458,7 +499,11 @@ def spin_main(node_class, args=None, *, prog: str) -> int:
     from rclpy.signals import SignalHandlerOptions
 
     ensure_localhost_discovery()
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    failure = _init_quietly(lambda: rclpy.init(args=args,
+                                               signal_handler_options=SignalHandlerOptions.NO))
+    if failure:               # rcl refused the command line (e.g. '-p name:=' empty)
+        sys.stderr.write(f'{prog}: error: cannot start: {failure}\n')
+        return 2
     stop = StopOnSignal()
     blas = BlasThreads()
     node = None

@@ -129,8 +129,10 @@ class GearDynamics(Node):
         C.declare_flow_params(self, ['recorder', 'lte_estimator'])
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._applied)
-
         self.cfg = cfg
+        self.geo = None
+        C.validate_startup(self, self._validate)
+
         self.published: Counter[str] = Counter()
         qs = C.sample_qos()
         self.pub_clock = self.create_publisher(Clock, T.CLOCK, C.clock_qos())
@@ -197,6 +199,9 @@ class GearDynamics(Node):
             b = p.get('modification_b', self.get_parameter('modification_b').value)
             try:
                 Modification(float(a), float(b))
+                if self.geo is None:
+                    from gear_twin.geometry import GearGeometry
+                    self.geo = GearGeometry.from_config(self.cfg)
                 bmax = max_b(self.geo, self.cfg.modification)
             except GearTwinError as exc:
                 return C.result(f'modification (a={a!r}, b={b!r}): {exc}')

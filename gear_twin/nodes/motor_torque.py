@@ -67,6 +67,7 @@ class MotorTorque(Node):
                       'drive state rate in simulated time (Hz)')
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._applied)
+        C.validate_startup(self, self._validate)
 
         ratio = self.get_parameter('gear_ratio').value
         if not ratio:

@@ -158,7 +158,9 @@ class Optimizer(Node):
                     read_only=True)
         C.str_param(self, 'estimator_node', 'lte_estimator', 'name of the estimator node',
                     read_only=True)
+        self.running = False
         self.add_on_set_parameters_callback(self._validate)
+        C.validate_startup(self, self._validate)
 
         dyn = self.get_parameter('dynamics_node').value
         mot = self.get_parameter('motor_node').value
