@@ -383,8 +383,9 @@ def _section_lte(b: ReportBuilder, schemes: dict[str, _Scheme]) -> None:
         for s in _pairs_for(T, schemes):
             r = b.ltca(s, [T])[0]
             ph = np.append(r.phases, 1.0)
-            lte = np.append(r.lte_arcsec, r.lte_arcsec[0])
-            ax.plot(ph, lte, label=f"{s.label}: ptp {r.lte_ptp_arcsec:.2f}″", **_style(s.name))
+            lte = np.append(r.lte_arcsec, r.lte_arcsec[0]) - r.lte_mean_arcsec
+            ax.plot(ph, lte, label=f"{s.label}: ptp {r.lte_ptp_arcsec:.2f}″, mean "
+                                   f"{r.lte_mean_arcsec:.1f}″", **_style(s.name))
             rows.append([f"{T:g}", s.label, r.lte_ptp_arcsec, r.lte_mean_arcsec,
                          float(np.ptp(r.lte_um))])
             out.setdefault(f"{T:g}", {})[s.name] = {"ptp_arcsec": r.lte_ptp_arcsec,
@@ -394,13 +395,15 @@ def _section_lte(b: ReportBuilder, schemes: dict[str, _Scheme]) -> None:
         ax.set_xlim(0, 1)
         ax.grid(alpha=0.3)
         _legend_below(ax)
-    axes[0].set_ylabel("loaded TE (arcsec of the gear, lag > 0)")
-    fig.suptitle("LTCA: loaded transmission error, unmodified vs modified", fontsize=11)
+    axes[0].set_ylabel("loaded TE − its mean (arcsec of the gear, lag > 0)")
+    fig.suptitle("LTCA: loaded transmission error over a mesh cycle, unmodified vs "
+                 "modified (mean removed; the means are in the legends)", fontsize=11)
     fig.tight_layout()
     f = b.save(fig, "lte_curves")
     b.numbers["lte_curves"] = out
     b.add("lte", "4. LTE curves at 100, 300, 400 N·m (paper Figs. 14–16)",
-          b.img(f, "Loaded TE over one mesh cycle (mean included: the elastic approach). "
+          b.img(f, "Loaded TE over one mesh cycle, its mean (the elastic approach plus the "
+                   "relief the load has to close) removed so that the fluctuations compare. "
                    "Each load: unmodified, the paper's scheme optimised for that load "
                    "(printed a, b; dashed) and our GA optimum for that load (solid).") +
           _table(["load (N·m)", "scheme", "LTE ptp (arcsec)", "LTE mean (arcsec)",
