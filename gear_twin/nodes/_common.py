@@ -344,6 +344,20 @@ class FlowGate:
         """True when every active consumer has reported the last published sample."""
         return not self.consumers or self.lag() == 0
 
+    def wait_drained(self, executor, publishers=(), timeout_s: float = 5.0) -> bool:
+        """Spin ``executor`` until every consumer has caught up and the ``publishers``
+        are acknowledged (reliable QoS), at most ``timeout_s`` wall seconds."""
+        from rclpy.duration import Duration
+
+        end = time.monotonic() + timeout_s
+        while not self.drained() and time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.02)
+        ok = self.drained()
+        for pub in publishers:
+            left = max(0.0, end - time.monotonic())
+            ok = pub.wait_for_all_acked(Duration(seconds=min(1.0, left) or 0.01)) and ok
+        return ok
+
 
 def declare_flow_params(node: Node, default_consumers: Sequence[str]) -> None:
     """The flow-control parameters shared by producers."""
@@ -515,6 +529,9 @@ def spin_main(node_class, args=None, *, prog: str) -> int:
         # spin_once in a loop rather than spin(): the loop sees a signal within 0.1 s
         while rclpy.ok() and not stop.signal and not getattr(node, 'exit_now', False):
             executor.spin_once(timeout_sec=0.1)
+        drain = getattr(node, 'drain', None)
+        if drain is not None and rclpy.ok():
+            drain(executor)     # a producer delivers what it already published
     except (GearTwinError, ParameterException) as exc:
         # a bad parameter value (rclpy names it and the range) or file: one line
         sys.stderr.write(f'{prog}: error: {" ".join(str(exc).split())}\n')

@@ -147,6 +147,12 @@ class BagPlayer(Node):
             self.published[T.CLOCK] += 1
             self._last_clock = t_ns
 
+    def drain(self, executor, timeout_s: float = 5.0) -> bool:
+        """Stop replaying; wait (bounded) until the consumers have what was published."""
+        self.done = True
+        return self.gate.wait_drained(executor, list(self.pubs.values()) + [self.clock_pub],
+                                      timeout_s)
+
     @property
     def exit_now(self) -> bool:
         """spin_main ends when this is true: replay finished and exit_when_done."""

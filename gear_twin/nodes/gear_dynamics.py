@@ -442,6 +442,15 @@ class GearDynamics(Node):
         self._step(n)
         self.wall_stepping += time.perf_counter() - t0
 
+    def drain(self, executor, timeout_s: float = 5.0) -> bool:
+        """Stop stepping and wait (bounded) until the flow consumers have every sample
+        published so far and the reliable publishers are acknowledged - called by the
+        node's main on SIGINT / SIGTERM, so a stopped simulation loses nothing in flight."""
+        self.finished = True
+        return self.gate.wait_drained(executor, (self.pub_gratings, self.pub_truth,
+                                                 self.pub_accel, self.pub_status,
+                                                 self.pub_clock), timeout_s)
+
     def _continue_time(self) -> None:
         """A gear_dynamics (re)started into a running graph continues its simulated time
         after the newest sample the flow consumers report (their transient-local

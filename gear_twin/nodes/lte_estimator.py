@@ -145,6 +145,14 @@ class LteEstimatorNode(Node):
             if 'scheme' in v:
                 self.scheme = v['scheme']
 
+    def drain(self, executor, timeout_s: float = 3.0) -> bool:
+        """On SIGINT / SIGTERM: wait (bounded) until the reliable subscribers have
+        acknowledged every /rig/lte and summary message already published."""
+        from rclpy.duration import Duration
+        del executor
+        ok = self.pub_lte.wait_for_all_acked(Duration(seconds=timeout_s))
+        return self.pub_summary.wait_for_all_acked(Duration(seconds=1.0)) and ok
+
     # ------------------------------------------------------------------ outputs
     def summary_values(self) -> list[tuple[str, str]]:
         s = self.estimator.summary()
