@@ -295,10 +295,8 @@ def read_bag(path: str | Path, topics: Iterable[str] | None = None, *,
     try:
         return read_bag_strict(path, topics)
     except DataError as first:
-        if not recover:
-            raise
         # only a file that lacks the MCAP end magic (cut short / writer killed) is
-        # recovered; any other damage stays the error it is
+        # recoverable; any other damage stays the error it is
         magic = b"\x89MCAP0\r\n"
         files = sorted(path.glob("*.mcap")) if path.is_dir() else []
 
@@ -313,6 +311,10 @@ def read_bag(path: str | Path, topics: Iterable[str] | None = None, *,
 
         if not files or not any(truncated(f) for f in files):
             raise
+        if not recover:
+            raise DataError(f"bag {str(path)!r} is truncated or unfinished (its MCAP file "
+                            f"has no end); analyse its complete chunks with "
+                            f"'gear-twin analyze --recover'") from None
         tmp = Path(tempfile.mkdtemp(prefix="gear_twin_recover_"))
         try:
             try:
@@ -583,6 +585,12 @@ def analyze_lte(t: np.ndarray, pinion: np.ndarray, gear: np.ndarray,
     (δ · r_b2) if ``base_radius_gear`` (m) is given. ``ptp_arcsec`` is the headline: the
     mean over complete mesh cycles of the per-cycle peak-to-peak.
     """
+    with np.errstate(over="ignore", invalid="ignore"):   # damaged data: NaN, not noise
+        return _analyze_lte(t, pinion, gear, teeth, base_radius_gear, spectrum,
+                            mesh_harmonics)
+
+
+def _analyze_lte(t, pinion, gear, teeth, base_radius_gear, spectrum, mesh_harmonics):
     from gear_twin import lte as _lte
 
     z1, z2 = int(teeth[0]), int(teeth[1])
@@ -754,7 +762,7 @@ def detect_segments(drive: Drive | None, t_range: tuple[float, float],
 def rms_over_mesh_periods(t: np.ndarray, a: np.ndarray, speed_rad_s: float,
                           z1: int) -> dict | None:
     """Eq. 35: RMS of ``a`` over the last whole number of mesh periods in the window."""
-    if t.size < 4 or not (speed_rad_s > 0):
+    if t.size < 4 or not (speed_rad_s > 0) or not math.isfinite(speed_rad_s):
         return None
     period = 2 * math.pi / (z1 * speed_rad_s)
     span = t[-1] - t[0]
@@ -765,8 +773,9 @@ def rms_over_mesh_periods(t: np.ndarray, a: np.ndarray, speed_rad_s: float,
         dt = float(np.median(np.diff(t)))
         keep = t > t[-1] - n * period + 0.5 * dt
         t, a = t[keep], a[keep]
-    return {"rms": float(np.sqrt(np.mean(a * a))), "mean": float(np.mean(a)),
-            "ptp": float(np.ptp(a)), "samples": int(a.size), "mesh_periods": int(n)}
+    with np.errstate(over="ignore", invalid="ignore"):
+        return {"rms": float(np.sqrt(np.mean(a * a))), "mean": float(np.mean(a)),
+                "ptp": float(np.ptp(a)), "samples": int(a.size), "mesh_periods": int(n)}
 
 
 # --------------------------------------------------------------------------- whole bag

@@ -74,6 +74,8 @@ _ALIAS = {alias: canon for canon, (_q, aliases) in COLUMNS.items() for alias in 
 
 #: default rate of the /rig/drive and /clock messages written from a log (Hz)
 DEFAULT_DRIVE_RATE_HZ = 200.0
+#: latest time a bag can stamp (s): builtin_interfaces/Time has an int32 sec field
+MAX_TIME_S = float(2**31 - 1)
 
 
 def _unit_factor(quantity: str, unit: str, where: str) -> float:
@@ -288,12 +290,24 @@ def read_csv(path: str | Path, *, time_unit: str | None = None,
 
     t = series["time"]
     dt = np.diff(t)
+    ti = columns.index("time")
     bad = np.flatnonzero(dt <= 0)
     if bad.size:
         k = int(bad[0]) + 1
-        raise DataError(f"{name} line {row_lines[k]}, column 'time': {data[k, columns.index('time')]!r} "
-                        f"does not increase (previous {data[k - 1, columns.index('time')]!r} "
+        raise DataError(f"{name} line {row_lines[k]}, column 'time': {data[k, ti]!r} "
+                        f"does not increase (previous {data[k - 1, ti]!r} "
                         f"at line {row_lines[k - 1]})")
+    # a bag stamps in whole nanoseconds: closer samples would share a stamp
+    bad = np.flatnonzero(dt < 1e-9)
+    if bad.size:
+        k = int(bad[0]) + 1
+        raise DataError(f"{name} line {row_lines[k]}, column 'time': {data[k, ti]!r} is "
+                        f"{dt[k - 1]:.3g} s after the previous sample (line "
+                        f"{row_lines[k - 1]}); a bag resolves 1 ns")
+    if t[-1] - min(t[0], 0.0) > MAX_TIME_S:
+        k = int(np.argmax(t - min(t[0], 0.0) > MAX_TIME_S))
+        raise DataError(f"{name} line {row_lines[k]}, column 'time': {data[k, ti]!r} is "
+                        f"beyond the bag's time range ({MAX_TIME_S:.3g} s)")
 
     notes = []
     for canon in ("pinion", "gear"):
@@ -322,7 +336,7 @@ def smoothed_speed(t: np.ndarray, angle: np.ndarray, window_s: float = 0.05) -> 
     n = t.size
     if n < 3:
         return np.full(n, (angle[-1] - angle[0]) / (t[-1] - t[0]))
-    half = max(1, int(round(0.5 * window_s / float(np.median(np.diff(t))))))
+    half = int(min(n, max(1, round(0.5 * window_s / float(np.median(np.diff(t)))))))
     out = np.empty(n)
     c1 = np.concatenate(([0.0], np.cumsum(t)))
     c2 = np.concatenate(([0.0], np.cumsum(t * t)))
@@ -387,11 +401,16 @@ def write_bag(log: MeasuredLog, out: str | Path, *,
         seg = x[s:e]
         return float(np.mean(seg)) if np.all(np.isfinite(seg)) else float("nan")
 
-    stamps = [bagio.seconds_to_ns(v) for v in t]
+    # bag and header times must be >= 0: a log that starts at a negative time (times
+    # relative to a trigger) is shifted to start at 0; the shift is in the metadata
+    offset = -float(t[0]) if t[0] < 0 else 0.0
+    stamps = [bagio.seconds_to_ns(v + offset) for v in t]
     custom = {"gear_twin.source": log.source, "gear_twin.producer": "gear-twin import-csv",
               "gear_twin.units": " ".join(f"{k}={v}" for k, v in log.units.items())}
     if log.teeth is not None:
         custom["gear_twin.teeth"] = f"{log.teeth[0]} {log.teeth[1]}"
+    if offset:
+        custom["gear_twin.time_offset_s"] = repr(offset)
     writer = bagio.BagWriter(out, overwrite=overwrite)
     try:
         for topic, msgtype in ((CLOCK, "rosgraph_msgs/msg/Clock"),
@@ -438,7 +457,7 @@ def export_csv(bag: str | Path, out: str | Path, *, overwrite: bool = False) -> 
     d = data.drive
     if d is not None and d.t.size:
         idx = np.clip(np.searchsorted(d.t, g.t, side="right") - 1, 0, d.t.size - 1)
-        if np.any(np.isfinite(d.torque_in)):
+        if np.all(np.isfinite(d.torque_in)):      # (a partly logged torque: left out)
             cols.append("torque")
             series.append(d.torque_in[idx])
             units.append("torque=N*m")

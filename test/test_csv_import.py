@@ -218,3 +218,56 @@ def test_cli_import_and_errors(tmp_path):
                        timeout=60)
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert "line 4, column 'gear'" in r.stderr
+
+
+@pytest.mark.ros
+def test_twin_lte_experiment_exported_to_csv_round_trip(tmp_path):
+    """A real twin run (the LTE experiment on the ROS graph, 0.5 gear revolutions,
+    gratings with their ±1″ error and noise) → CSV → bag: the analysis of the re-imported
+    bag gives the same ptp per mesh cycle as the analysis of the recording (0.01″), and
+    that equals the lte_estimator node's own value (0.01″; same window: the optimizer's
+    LTE window is in the bag)."""
+    from gear_twin.nodes.rig import run_scenario
+
+    res = run_scenario("lte-experiment", out=tmp_path / "lte", lte_revolutions=0.5,
+                       timeout_s=120)
+    assert res.ok, res.error
+    csv = tmp_path / "twin.csv"
+    export_csv(res.bag, csv)
+    back = tmp_path / "back"
+    write_bag(read_csv(csv, teeth=(22, 59)), back)
+    a = analyze_bag(res.bag)
+    seg_a = max((s for s in a["segments"] if s["lte"]), key=lambda s: s["lte"]["mesh_cycles"])
+    assert seg_a["window_source"] == "/optimizer/status"
+    assert abs(seg_a["lte"]["ptp_arcsec"] - res.lte["lte_ptp_per_mesh_arcsec"]) < 0.01
+    b = analyze_bag(back, settle=0.0, segments=False)
+    # the re-imported bag has no optimizer rows: analyse the same window explicitly
+    from gear_twin.analysis import analyze_lte, read_bag
+    g = read_bag(back).gratings
+    t0, t1 = seg_a["lte_window_s"]
+    sl = (g.t >= t0) & (g.t <= t1)
+    lte_b = analyze_lte(g.t[sl], g.pinion[sl], g.gear[sl], (22, 59))
+    assert abs(lte_b["ptp_arcsec"] - seg_a["lte"]["ptp_arcsec"]) < 0.01
+    assert b["segments"][0]["lte"]["samples"] == int(read_csv(csv).n)
+
+
+def test_negative_times_shift_and_sub_ns_steps_refused(tmp_path):
+    """Times relative to a trigger (negative first) are shifted to start at 0 in the bag
+    (the shift is in the metadata, the LTE unchanged); steps below the bag's 1 ns
+    resolution are refused naming the line."""
+    import yaml
+
+    t = np.arange(-2.0, 10.0, 0.004)
+    p = 14 * 6 * (t + 2.0)
+    g = p * 22 / 59 + 2.5 * np.cos(np.radians(22 * p)) / 3600
+    rows = "\n".join(f"{a:.4f},{b:.9f},{c:.9f}" for a, b, c in zip(t, p, g))
+    f = _write(tmp_path, GOOD_HEAD + rows)
+    bag = tmp_path / "bag"
+    write_bag(read_csv(f, teeth=(22, 59)), bag)
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert float(meta["custom_data"]["gear_twin.time_offset_s"]) == pytest.approx(2.0)
+    assert meta["starting_time"]["nanoseconds_since_epoch"] == 0
+    r = analyze_bag(bag, settle=0.0)["segments"][0]
+    assert r["t_start_s"] == 0.0 and r["lte"]["ptp_arcsec"] == pytest.approx(5.0, abs=0.01)
+    with pytest.raises(DataError, match=r"line 4, column 'time'.*1 ns"):
+        read_csv(_write(tmp_path, GOOD_HEAD + "0,0,0\n1e-12,1,1\n", "ns.csv"))
