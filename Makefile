@@ -12,7 +12,7 @@ NETNS = scripts/in-loopback-netns
 PYTEST_ARGS ?=
 
 .DEFAULT_GOAL := help
-.PHONY: help setup demo test bench report clean distclean
+.PHONY: help setup demo test bench report figures clean distclean
 
 help:  ## list the targets
 	@echo "gear_twin make targets:"
@@ -42,6 +42,9 @@ bench: setup  ## benchmarks of the science core
 
 report: setup  ## HTML report with figures
 	$(NETNS) $(VENV)/bin/gear-twin report
+
+figures: setup  ## regenerate the README figures in docs/figures/
+	$(NETNS) $(PY) scripts/readme_figures.py
 
 clean:  ## remove build output and caches (keeps .venv, bags/, reports/)
 	rm -rf build install log dist .eggs *.egg-info .pytest_cache .hypothesis

@@ -23,6 +23,9 @@
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
+  <!-- launch/twin.launch.py, for full ROS installs (not used by the venv workflow) -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
 
   <!-- Python runtime (rosdep keys) -->
   <exec_depend>python3-numpy</exec_depend>

@@ -14,6 +14,7 @@ import argparse
 import importlib
 import json
 import math
+import os
 import sys
 from typing import Any, Sequence
 
@@ -31,6 +32,7 @@ COMMANDS: dict[str, str] = {
     "bench": "benchmarks of the science core",
     "rig": "run the ROS 2 twin graph for a scenario and record it",
     "import-csv": "import a measured grating log (CSV) into a rosbag2 MCAP",
+    "export-csv": "export the gratings of a bag as a CSV grating log",
     "analyze": "analyse a recorded or measured bag",
     "compare": "compare a measured and a simulated LTE",
     "report": "HTML report with figures",
@@ -102,6 +104,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         return int(args._run(args) or 0)
+    except BrokenPipeError:
+        # the reader of stdout went away (e.g. `| head`): not an error of ours
+        try:
+            sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silence the flush at exit
+        except OSError:
+            pass
+        return 0
     except GearTwinError as exc:
         sys.stderr.write(f"gear-twin: error: {exc}\n")
         return 2

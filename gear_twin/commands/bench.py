@@ -15,11 +15,13 @@ import time
 
 HELP = "benchmarks of the science core (medians over repeats, ratios in the same run)"
 SUITES = ("surfaces", "ltca", "dynamics")
+#: suites run only when asked for with --only (rig needs the loopback netns, ~30 s)
+OPTIONAL_SUITES = ("rig",)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
     parser.add_argument("--repeats", type=int, default=7, help="repeats per figure (>= 3)")
-    parser.add_argument("--only", choices=SUITES, action="append",
+    parser.add_argument("--only", choices=SUITES + OPTIONAL_SUITES, action="append",
                         help="run only this suite (repeatable)")
 
 
