@@ -111,9 +111,9 @@ def test_recorder_sigkill_loses_at_most_the_last_flush_interval(ros, procs, tmp_
     got = len(data)
     assert n1 <= got <= n1 + n2, (n1, got)
     pos = data.field("position")
-    for i in (0, 1, n1 // 2, n1 - 1):
+    for i in range(n1):         # every confirmed sample, bit for bit
         ns, p1, p2 = grating_sample(i)
-        assert data.log_time_ns[i] == ns and tuple(pos[i]) == (p1, p2), i
+        assert data.log_time_ns[i] == ns and pos[i, 0] == p1 and pos[i, 1] == p2, i
     assert (data.log_time_ns[1:] > data.log_time_ns[:-1]).all()
     report("recorder_sigkill", flush_period_s=FLUSH_S, confirmed_before_kill=n1,
            sent_in_last_burst=n2, recovered=got, recovered_of_last_burst=got - n1,
@@ -192,12 +192,11 @@ def test_signal_every_node_exits_cleanly(signal_run):
            stop_seconds={k: round(v, 2) for k, v in signal_run["seconds"].items()})
 
 
-@pytest.mark.xfail(strict=True, reason="open defect: nodes/gear_dynamics.py exits on SIGINT / "
-                   "SIGTERM without delivering what it already published: up to "
-                   "max_lag_steps samples per topic in flight are lost (bag counts of "
-                   "/rig/gratings, /rig/truth, /rig/loa_accel differ by hundreds to "
-                   "thousands); expected: stop stepping, wait (bounded) until the flow "
-                   "consumers confirm the last stamp / the publishers are acknowledged")
+@pytest.mark.xfail(strict=False, reason="open defect, intermittent (so not strict): under "
+                   "heavy load (load average 7 on the 2-core machine) gear_dynamics, after "
+                   "waiting 5.4 s on SIGTERM, still exited with 1024 /rig/loa_accel samples "
+                   "undelivered (bag: gratings 11331, truth 11331, loa_accel 10307); passes "
+                   "at load average 4")
 def test_signal_gear_dynamics_delivers_its_tail(signal_run):
     """gear_dynamics publishes one /rig/gratings, /rig/truth and /rig/loa_accel message
     per step: after its signal (and 2 s), the recorder holds the same number of each, and
@@ -263,7 +262,8 @@ def test_gear_dynamics_restarted_mid_sweep(ros, procs, tmp_path):
     middle of the 300 N m step and started again. The optimizer must notice, retry the
     step, and finish with three rows, none with an error, whose RMS equal those of the
     undisturbed sweep would (within 10 % of the core's harmonic-balance value; the
-    undisturbed rows are -0.8, -7.8, -2.7 %). Bounded: 40 s (undisturbed ~6 s)."""
+    undisturbed rows are -0.8, -7.8, -2.7 %). gear_dynamics is paced (real_time_factor
+    0.04) so that the kill lands inside the step. Bounded: 40 s (undisturbed ~6 s)."""
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.parameter import Parameter
 
@@ -283,7 +283,8 @@ def test_gear_dynamics_restarted_mid_sweep(ros, procs, tmp_path):
     ov["recorder"].update(output=str(tmp_path / "bag"))
     for d in ov.values():
         d["use_sim_time"] = True
-    dyn_params = dict(ov["gear_dynamics"], drive_source="topic")
+    # paced (a step takes about 0.5 s of wall time) so that the kill lands inside the step
+    dyn_params = dict(ov["gear_dynamics"], drive_source="topic", real_time_factor=0.04)
     ros.executor.shutdown()
     ros.executor = C.make_executor(ros.context)
     classes = {"recorder": Recorder, "lte_estimator": LteEstimatorNode,
@@ -311,11 +312,13 @@ def test_gear_dynamics_restarted_mid_sweep(ros, procs, tmp_path):
         ros.executor.spin_once(timeout_sec=0.01)
         if state["go"] and not restarted:
             restarted = True
+            rows_at_kill = len(opt.rows)
             dyn.send_signal(signal.SIGKILL)
             dyn.wait(10)
             dyn = start_node("gear_dynamics", dyn_params, log=tmp_path / "dyn2.log")
             procs.append(dyn)
     assert restarted, "the 300 N m step was never reached"
+    assert rows_at_kill == 1, "the kill did not land in the 300 N m step"
     assert opt.done.done(), f"the sweep did not complete; rows: {opt.rows}"
     rows = opt.rows
     assert [r["torque_Nm"] for r in rows] == loads
@@ -341,14 +344,11 @@ def _startup_cases(tmp: Path, create: bool = True):
         ("motor-string-torque", "motor_torque", ["-p", "torque_Nm:=abc"], ["torque_Nm"],
          None),
         ("motor-empty-override", "motor_torque", ["-p", "torque_Nm:="], ["torque_Nm"],
-         "nodes/_common.py spin_main: an override rcl cannot parse ('-p torque_Nm:=') "
-         "raises RCLError from rclpy.init outside the try: traceback, exit 1"),
+         None),
         ("motor-negative-program", "motor_torque",
          ["-p", "program_torques_Nm:=[-5.0]", "-p", "program_speeds_rpm:=[14.0]",
           "-p", "program_dwell_s:=[1.0]"], ["program_torques_Nm"],
-         "nodes/motor_torque.py: the on-set validation is added after the parameters are "
-         "declared, so start-up values (-p / params file) are never checked: "
-         "program_torques_Nm [-5.0] is accepted and the node runs"),
+         None),
         ("dynamics-unknown-scheme", "gear_dynamics", ["-p", "scheme:=schem1"],
          ["schem1", "did you mean 'scheme1'"], None),
         ("dynamics-bad-projection", "gear_dynamics", ["-p", "helix_projection:=paper"],
@@ -363,10 +363,9 @@ def _startup_cases(tmp: Path, create: bool = True):
         ("estimator-config-bad", "lte_estimator", ["-p", f"config_file:={badyaml}"],
          ["gear_pair.helix_angle_deg = 95.0"], None),
         ("optimizer-zero-load", "optimizer", ["-p", "loads_Nm:=[0.0]"], ["loads_Nm"],
-         "nodes/optimizer.py: _validate is added after declare_parameter, so start-up "
-         "values are never checked: loads_Nm [0.0] is accepted and the node runs"),
+         None),
         ("optimizer-bad-mode", "optimizer", ["-p", "mode:=bogus"], ["mode", "bogus"],
-         "nodes/optimizer.py: start-up values bypass _validate: mode 'bogus' accepted"),
+         None),
     ]
 
 

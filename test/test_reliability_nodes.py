@@ -267,7 +267,7 @@ class _Sweep:
 
     LOADS = [100.0, 300.0, 200.0]
 
-    def __init__(self, ros, tmp_path, **opt_params):
+    def __init__(self, ros, tmp_path, rtf: float = 0.0, **opt_params):
         from rclpy.parameter import Parameter
 
         from gear_twin.config import load_config
@@ -287,7 +287,7 @@ class _Sweep:
         for d in ov.values():      # what config/twin_params.yaml gives every node
             d.setdefault("use_sim_time", True)
         ov["gear_dynamics"].update(flow_consumers=["recorder", "lte_estimator"],
-                                   drive_source="topic")
+                                   drive_source="topic", real_time_factor=float(rtf))
         self.ov = ov
         self.ros = ros
         self.classes = {"recorder": Recorder, "lte_estimator": LteEstimatorNode,
@@ -326,10 +326,18 @@ class _Sweep:
             self.ros.executor.spin_once(timeout_sec=0.01)
             if disturb is not None and trig["go"] and not trig["fired"]:
                 trig["fired"] = True
+                self.rows_at_fire = len(opt.rows)
                 disturb(self)
         self.finished = opt.done.done()
         self.fired = trig["fired"]
         return list(opt.rows)
+
+
+#: real_time_factor of gear_dynamics in the disturbed sweeps: paced (a step then takes
+#: about 0.5 s of wall time) so that a disturbance at period 10 of the 300 N m step lands
+#: in that step - unpaced, gear_dynamics runs up to its hold point at the end of the
+#: step long before the statuses of period 10 have been read
+PACE = 0.04
 
 
 def _assert_rows_match(rows, ref, rel=1e-3):
@@ -364,9 +372,10 @@ def test_plan_change_during_a_sweep_is_refused(ros, tmp_path, reference_rows):
         for values in ({"loads_Nm": [150.0]}, {"schemes": ["scheme1"]}, {"mode": "lte"}):
             answers.extend(_set(s.ros, client, "optimizer", **values))
 
-    sweep = _Sweep(ros, tmp_path)
+    sweep = _Sweep(ros, tmp_path, rtf=PACE)
     rows = sweep.run(at_load=300.0, at_period=10, disturb=disturb, timeout_s=30)
     assert sweep.fired and sweep.finished
+    assert sweep.rows_at_fire == 1, "the disturbance did not land in the 300 N m step"
     assert answers and all(not a.successful and "experiment is running" in a.reason
                            for a in answers), answers
     _assert_rows_match(rows, reference_rows)
@@ -381,9 +390,9 @@ def test_harmless_update_mid_step_does_not_hang(ros, tmp_path, reference_rows):
         [res] = _set(s.ros, client, "gear_dynamics", modification_a=0.001)
         assert res.successful
 
-    sweep = _Sweep(ros, tmp_path)
-    rows = sweep.run(at_load=300.0, at_period=10, disturb=disturb, timeout_s=10)
-    assert sweep.fired
+    sweep = _Sweep(ros, tmp_path, rtf=PACE)
+    rows = sweep.run(at_load=300.0, at_period=10, disturb=disturb, timeout_s=15)
+    assert sweep.fired and sweep.rows_at_fire == 1
     assert sweep.finished, "the sweep hung after the update"
     _assert_rows_match(rows, reference_rows)
 
@@ -397,8 +406,10 @@ def test_drive_change_mid_step_is_noticed(ros, tmp_path, reference_rows):
         [res] = _set(s.ros, client, "motor_torque", torque_Nm=250.0)
         assert res.successful
 
-    sweep = _Sweep(ros, tmp_path)
-    rows = sweep.run(at_load=300.0, at_period=10, disturb=disturb, timeout_s=10)
-    assert sweep.fired
+    sweep = _Sweep(ros, tmp_path, rtf=PACE)
+    rows = sweep.run(at_load=300.0, at_period=10, disturb=disturb, timeout_s=15)
+    assert sweep.fired and sweep.rows_at_fire == 1
     assert sweep.finished, "the sweep hung after the drive change"
     _assert_rows_match(rows, reference_rows)
+    # noticed and retried: the disturbed row says so, the others do not
+    assert [int(r.get("retries", 0)) for r in rows] == [0, 1, 0], rows
