@@ -98,9 +98,9 @@ def _damaged(kind: str, good: Path, tmp: Path) -> Path:
 
 
 ERROR_CASES = [
-    ("truncated-half", ["cannot open bag"]),
-    ("truncated-no-metadata", ["no metadata.yaml", "recover"]),
-    ("truncated-in-header", ["cannot open bag"]),
+    ("truncated-half", ["truncated", "--recover"]),
+    ("truncated-no-metadata", ["truncated", "--recover"]),
+    ("truncated-in-header", ["truncated", "--recover"]),
     ("bytes-flipped-summary", []),
     ("bytes-flipped-everywhere", []),
     ("zero-bytes", ["empty"]),
@@ -279,11 +279,8 @@ def test_truncated_bag_analysed_with_recover(good_bag, good_result, tmp_path, ke
 
 
 @pytest.mark.parametrize("keep_metadata", [True, False], ids=["cut-copy", "unfinished"])
-@pytest.mark.xfail(strict=True, reason="open finding: without --recover, analyze refuses a "
-                   "truncated bag with the reader's words ('File end magic is invalid.' / "
-                   "'... try gear_twin.bagio.recover') and does not name the remedy "
-                   "'gear-twin analyze --recover'")
 def test_truncated_bag_refusal_names_the_remedy(good_bag, tmp_path, keep_metadata):
+    """Without --recover the truncated bag is refused, and the line names the remedy."""
     cut = copy_bag(good_bag, tmp_path / "cut", keep_fraction=0.6,
                    keep_metadata=keep_metadata)
     assert_one_line_error(run_cli(["analyze", cut]), repr(str(cut)), "--recover")

@@ -192,11 +192,6 @@ def test_csv_importer_random_text(text, unit):
 @example(text="pinion,gear,time\n0.004,0.0,-1.0\n0.008,0.0,0.0\n0.012,0.0,1.0", unit="deg")
 @example(text="pinion,gear,time\n0.004,0.0,-7.8e-282\n0.008,0.0,0.0\n0.012,0.0,2.1e-109",
          unit="deg")
-@pytest.mark.xfail(strict=True, reason="open defect: csv_import.write_bag accepts what "
-                   "read_csv accepted but crashes on negative times (struct.error 'argument "
-                   "out of range' in bagio.BagWriter.write: MCAP log time is unsigned) and on "
-                   "time steps far below 1 ns (OverflowError in smoothed_speed: "
-                   "int(round(0.5 * window / dt)))")
 def test_csv_import_then_bag_random_text(text, unit):
     """What read_csv accepts, write_bag (gear-twin import-csv) writes - or refuses with a
     DataError / GearTwinError (one line): never another exception."""
