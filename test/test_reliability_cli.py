@@ -116,11 +116,7 @@ OPTION_CASES = [
     ("tvms-fit-loads-equal", ["tvms", "--fit-loads", "100,100,400"],
      ["--fit-loads = '100,100,400'", "three different"]),
     ("tvms-negative-harmonics", ["tvms", "--harmonics", "-1"], ["--harmonics = -1"]),
-    pytest.param("tvms-infinite-range", ["tvms", "--loads=100:inf:50"],
-                 ["--loads", "inf"], marks=xfail(
-                     "commands/_modification_args.py number_list('100:inf:50') raises "
-                     "OverflowError (traceback) instead of GearTwinError"),
-                 id="tvms-infinite-range"),
+    ("tvms-infinite-range", ["tvms", "--loads=100:inf:50"], ["--loads", "inf"]),
     # working conditions and GA options (optimize, schemes, dynamics)
     ("optimize-empty-load-range", ["optimize", "--loads", "400:100:50", *QUICK_GA],
      ["--loads", "'400:100:50'"]),
@@ -142,16 +138,9 @@ OPTION_CASES = [
     ("optimize-population-1", ["optimize", "--pop", "1", "--generations", "1",
                                "--stiffness", "synthetic", "--workers", "1", "--quiet"],
      ["--pop 1"]),
-    pytest.param("optimize-empty-loads-string", ["optimize", "--loads=", *QUICK_GA],
-                 ["--loads", "''"], marks=xfail(
-                     "commands/_opt_args.py conditions_from_args: --loads '' (empty) is "
-                     "taken as 'not given' and the GA runs on the config's loads"),
-                 id="optimize-empty-loads-string"),
-    pytest.param("optimize-infinite-range", ["optimize", "--loads=100:inf:50", *QUICK_GA],
-                 ["--loads", "inf"], marks=xfail(
-                     "commands/_opt_args.py parse_list('100:inf:50') raises OverflowError "
-                     "(traceback) instead of GearTwinError"),
-                 id="optimize-infinite-range"),
+    ("optimize-empty-loads-string", ["optimize", "--loads=", *QUICK_GA], ["--loads", "''"]),
+    ("optimize-infinite-range", ["optimize", "--loads=100:inf:50", *QUICK_GA],
+     ["--loads", "inf"]),
     ("schemes-empty-load-range", ["schemes", "--skip-ga", "--loads", "300:100:50",
                                   "--stiffness", "synthetic"], ["--loads", "'300:100:50'"]),
     ("dynamics-nan-torque", ["dynamics", "--torque", "nan", "--stiffness", "synthetic"],
@@ -164,12 +153,7 @@ OPTION_CASES = [
                                  "synthetic"], ["--tip-relief-um", "nan"]),
     ("dynamics-unknown-scheme", ["dynamics", "--scheme", "nope", "--stiffness",
                                  "synthetic"], ["'nope'", "not defined"]),
-    pytest.param("dynamics-inf-torque", ["dynamics", "--torque", "inf"], ["--torque", "inf"],
-                 marks=xfail("commands/dynamics.py run: --torque inf passes the "
-                             "`not v > 0` check; the error names 'torque_Nm' (not "
-                             "--torque) and a numpy RuntimeWarning from tvms.py is printed "
-                             "first (three stderr lines)"),
-                 id="dynamics-inf-torque"),
+    ("dynamics-inf-torque", ["dynamics", "--torque", "inf"], ["--torque", "inf"]),
     pytest.param("dynamics-b-beyond-eq31-synthetic", ["dynamics", "--b", "10",
                                                       "--stiffness", "synthetic"],
                  ["--b", "10"], id="dynamics-b-beyond-eq31-synthetic"),

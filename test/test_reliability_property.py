@@ -246,8 +246,6 @@ def _check_list(parse, text):
 @settings(max_examples=150 * _SCALE, **FAST)
 @given(text=_LIST_TEXT, which=st.sampled_from(["loads", "speeds_rpm"]))
 @example(text="100:inf:50", which="loads")
-@pytest.mark.xfail(strict=True, reason="open defect: commands/_opt_args.py parse_list "
-                   "raises OverflowError for '100:inf:50'")
 def test_opt_args_conditions(text, which):
     """``--loads`` / ``--speeds-rpm`` of dynamics / optimize / schemes, through
     ``conditions_from_args`` (parse_list + make_conditions, what the commands call):
@@ -276,8 +274,6 @@ _cfg_cache: dict = {}
 @settings(max_examples=150 * _SCALE, **FAST)
 @given(text=_LIST_TEXT)
 @example(text="100:inf:50")
-@pytest.mark.xfail(strict=True, reason="open defect: commands/_modification_args.py "
-                   "number_list raises OverflowError for '100:inf:50'")
 def test_modification_args_number_list(text):
     """``--loads`` / ``--fit-loads`` of tvms: GearTwinError (one line) or finite numbers."""
     from gear_twin.commands._modification_args import number_list

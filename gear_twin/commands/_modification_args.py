@@ -70,6 +70,9 @@ def number_list(option: str, text: str) -> list[float]:
             parts = [float(p) for p in s.split(":")]
             if len(parts) != 3:
                 raise ValueError
+            if not all(math.isfinite(p) for p in parts):
+                raise GearTwinError(f"{option} = {text!r}: start, stop and step must be "
+                                    f"finite")
             a, b, st = parts
             if st <= 0 or b < a:
                 raise GearTwinError(f"{option} = {text!r}: needs start:stop:step with "

@@ -23,6 +23,8 @@ def parse_list(text: str, option: str) -> list[float]:
             parts = [float(p) for p in s.split(":")]
             if len(parts) != 3:
                 raise ValueError
+            if not all(math.isfinite(p) for p in parts):
+                raise GearTwinError(f"{option} {text!r}: start, stop and step must be finite")
             a, b, st = parts
             if st <= 0 or b < a:
                 raise GearTwinError(f"{option} {text!r}: needs start:stop:step with "
@@ -34,6 +36,9 @@ def parse_list(text: str, option: str) -> list[float]:
         vals = [float(p) for p in s.split(",") if p.strip()]
         if not vals:
             raise ValueError
+        bad = [v for v in vals if not math.isfinite(v)]
+        if bad:
+            raise GearTwinError(f"{option} {text!r}: {bad[0]:g} is not a finite number")
         return vals
     except ValueError:
         raise GearTwinError(f"{option} {text!r}: expected numbers like 100:400:50 or "
@@ -77,11 +82,13 @@ def add_ga_args(parser: argparse.ArgumentParser) -> None:
 def conditions_from_args(args, cfg):
     """Working conditions from ``--loads/--speeds-rpm/--weights`` over the config."""
     from gear_twin.objective import make_conditions
-    loads = parse_list(args.loads, "--loads") if args.loads else list(cfg.operating.loads)
-    speeds = parse_list(args.speeds_rpm, "--speeds-rpm") if args.speeds_rpm \
+    # an option given empty (--loads=) is an error, not "use the default"
+    loads = parse_list(args.loads, "--loads") if args.loads is not None \
+        else list(cfg.operating.loads)
+    speeds = parse_list(args.speeds_rpm, "--speeds-rpm") if args.speeds_rpm is not None \
         else list(cfg.operating.speeds_rpm)
-    weights = parse_list(args.weights, "--weights") if args.weights else None
-    if weights is None and not args.loads and not args.speeds_rpm:
+    weights = parse_list(args.weights, "--weights") if args.weights is not None else None
+    if weights is None and args.loads is None and args.speeds_rpm is None:
         weights = list(cfg.operating.weights)
     return make_conditions(loads, speeds, weights, ("--loads", "--speeds-rpm", "--weights"))
 

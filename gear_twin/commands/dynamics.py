@@ -8,6 +8,7 @@ line of action (Eq. 35), the dynamic factor and the curves over one mesh period.
 from __future__ import annotations
 
 import argparse
+import math
 import time
 
 HELP = "12-DOF periodic response (harmonic balance) at one torque and speed"
@@ -63,8 +64,8 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
     cfg = load_config(args.config)
     speed = float(args.speed_rpm if args.speed_rpm is not None else cfg.operating.speeds_rpm[0])
     for opt, v in (("--torque", args.torque), ("--speed-rpm", speed)):
-        if not v > 0 or v != v:
-            raise GearTwinError(f"{opt} {v:g}: must be > 0")
+        if not (v > 0 and math.isfinite(v)):
+            raise GearTwinError(f"{opt} {v:g}: must be a positive finite number")
     if args.points is not None and args.points < 2:
         raise GearTwinError(f"--points {args.points}: must be >= 2")
     ctx = oa.context_from_args(args, cfg, (Condition(float(args.torque), speed, 1.0),))
