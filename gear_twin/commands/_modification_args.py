@@ -63,33 +63,13 @@ def integer_in(option: str, value, default: int, lo: int, hi: int) -> int:
 
 
 def number_list(option: str, text: str) -> list[float]:
-    """``a,b,c`` or ``start:stop:step`` (stop included) as positive numbers."""
-    s = str(text).strip()
-    try:
-        if ":" in s:
-            parts = [float(p) for p in s.split(":")]
-            if len(parts) != 3:
-                raise ValueError
-            if not all(math.isfinite(p) for p in parts):
-                raise GearTwinError(f"{option} = {text!r}: start, stop and step must be "
-                                    f"finite")
-            a, b, st = parts
-            if st <= 0 or b < a:
-                raise GearTwinError(f"{option} = {text!r}: needs start:stop:step with "
-                                    f"step > 0 and stop >= start")
-            n = int(math.floor((b - a) / st + 1e-9)) + 1
-            if n > 1000:
-                raise GearTwinError(f"{option} = {text!r}: more than 1000 values")
-            vals = [a + i * st for i in range(n)]
-        else:
-            vals = [float(p) for p in s.split(",") if p.strip()]
-            if not vals:
-                raise ValueError
-    except ValueError:
-        raise GearTwinError(f"{option} = {text!r}: expected numbers like 100,250,400 or "
-                            f"100:400:50") from None
+    """``a,b,c`` or ``start:stop:step`` (stop included) as positive numbers (at most 1000):
+    :func:`gear_twin.commands._opt_args.parse_list` plus the positivity check."""
+    from gear_twin.commands._opt_args import parse_list
+
+    vals = parse_list(text, option, max_values=1000)
     for v in vals:
-        if not math.isfinite(v) or v <= 0:
+        if v <= 0:
             raise GearTwinError(f"{option} = {text!r}: every value must be > 0 "
                                 f"(got {v:g})")
     return vals

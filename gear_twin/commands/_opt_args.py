@@ -15,8 +15,9 @@ import os
 from gear_twin.errors import GearTwinError
 
 
-def parse_list(text: str, option: str) -> list[float]:
-    """``a:b:s`` (inclusive range) or comma-separated numbers; errors name ``option``."""
+def parse_list(text: str, option: str, max_values: int = 10000) -> list[float]:
+    """``a:b:s`` (inclusive range) or comma-separated finite numbers (at most
+    ``max_values``); errors name ``option``."""
     s = str(text).strip()
     try:
         if ":" in s:
@@ -30,8 +31,8 @@ def parse_list(text: str, option: str) -> list[float]:
                 raise GearTwinError(f"{option} {text!r}: needs start:stop:step with "
                                     f"step > 0 and stop >= start")
             n = int(math.floor((b - a) / st + 1e-9)) + 1
-            if n > 10000:
-                raise GearTwinError(f"{option} {text!r}: more than 10000 values")
+            if n > max_values:
+                raise GearTwinError(f"{option} {text!r}: more than {max_values} values")
             return [a + i * st for i in range(n)]
         vals = [float(p) for p in s.split(",") if p.strip()]
         if not vals:
