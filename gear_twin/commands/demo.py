@@ -48,6 +48,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
                         help="evaluator processes (default: the number of cores)")
 
 
+#: short labels of the steps for the summary line (by the start of the step's name)
+_SHORT_STEP_NAMES = (("checking", "checks"), ("optimisation", "GA"),
+                     ("the sweep", "twin sweep"), ("the LTE", "LTE experiment"),
+                     ("the synthetic", "example log import"), ("analysis", "analysis"),
+                     ("the report", "report"))
+
+
+def _short_step_name(name: str) -> str:
+    for prefix, short in _SHORT_STEP_NAMES:
+        if name.startswith(prefix):
+            return short
+    return name.split(":")[0].split(" (")[0]
+
+
 class _Steps:
     def __init__(self, say):
         self.say = say
@@ -497,5 +511,5 @@ def _summary_table(s: dict, t4: dict, cfg, total: float) -> str:
     t = s.get("timings_s", {})
     if t:
         lines.append("time per step: " + ", ".join(
-            f"{k.split(':')[0].split(' (')[0][:28]} {v:.0f} s" for k, v in t.items()))
+            f"{_short_step_name(k)} {v:.0f} s" for k, v in t.items()))
     return "\n".join(lines)
