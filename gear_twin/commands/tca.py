@@ -21,18 +21,8 @@ HELP = "unloaded tooth contact analysis: geometric transmission error and contac
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
-    g = parser.add_argument_group("modification (one way; default unmodified)")
-    g.add_argument("--a", type=float, default=None, metavar="A",
-                   help="profile coefficient a of Eq. 24 (1/mm), >= 0")
-    g.add_argument("--b", type=float, default=None, metavar="B",
-                   help="axial coefficient b of Eq. 27 (1/axial_length_unit), >= 0")
-    g.add_argument("--tip-relief-um", type=float, default=None, metavar="R",
-                   help="tip relief at the end of the path of contact (um of normal "
-                        "deviation)")
-    g.add_argument("--crown-um", type=float, default=None, metavar="C",
-                   help="crown at the pinion face ends relative to mid-face (um)")
-    g.add_argument("--scheme", default=None, metavar="NAME",
-                   help="a scheme of the config (Table 3: scheme1..scheme4, or unmodified)")
+    from gear_twin.commands._modification_args import add_modification_arguments
+    add_modification_arguments(parser)
     parser.add_argument("--positions", type=int, default=None, metavar="N",
                         help="mesh positions per mesh cycle (default: "
                              "ltca.positions_per_mesh_cycle)")
