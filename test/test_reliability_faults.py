@@ -192,11 +192,6 @@ def test_signal_every_node_exits_cleanly(signal_run):
            stop_seconds={k: round(v, 2) for k, v in signal_run["seconds"].items()})
 
 
-@pytest.mark.xfail(strict=False, reason="open defect, intermittent (so not strict): under "
-                   "heavy load (load average 7 on the 2-core machine) gear_dynamics, after "
-                   "waiting 5.4 s on SIGTERM, still exited with 1024 /rig/loa_accel samples "
-                   "undelivered (bag: gratings 11331, truth 11331, loa_accel 10307); passes "
-                   "at load average 4")
 def test_signal_gear_dynamics_delivers_its_tail(signal_run):
     """gear_dynamics publishes one /rig/gratings, /rig/truth and /rig/loa_accel message
     per step: after its signal (and 2 s), the recorder holds the same number of each, and

@@ -30,6 +30,7 @@ the next step. The state carries on continuously through torque / speed / TVMS c
 """
 from __future__ import annotations
 
+import bisect
 import math
 import sys
 import time
@@ -58,6 +59,9 @@ GRATING_PARAMS = {'grating_error', 'grating_noise', 'grating_quantise',
 B_LIMIT = 1.0
 MIN_TORQUE_NM = 0.1
 MIN_SPEED_RPM = 0.01
+#: on a stop, wall s the per-step publishers are still waited for (acknowledgments of
+#: readers that are not flow consumers) after the flow consumers confirmed the tail
+ACK_GRACE_S = 1.0
 
 
 class GearDynamics(Node):
@@ -154,6 +158,7 @@ class GearDynamics(Node):
         self._t_off = 0.0
         self._p_off = 0.0
         self._last_t = 0.0
+        self._last_stamp: int | None = None   # ns of the newest published step
         self._wall0: float | None = None
         self._sim0 = 0.0
         self.wall_stepping = 0.0
@@ -442,14 +447,95 @@ class GearDynamics(Node):
         self._step(n)
         self.wall_stepping += time.perf_counter() - t0
 
-    def drain(self, executor, timeout_s: float = 5.0) -> bool:
-        """Stop stepping and wait (bounded) until the flow consumers have every sample
-        published so far and the reliable publishers are acknowledged - called by the
-        node's main on SIGINT / SIGTERM, so a stopped simulation loses nothing in flight."""
+    def drain(self, executor, timeout_s: float | None = None) -> bool:
+        """Stop stepping, then wait until the tail of every per-step topic is delivered -
+        called by the node's main on SIGINT / SIGTERM, so a stopped simulation loses
+        nothing in flight.
+
+        Delivered means that every active flow consumer has reported on /rig/flow the
+        stamp of the last step published (the recorder reports the oldest of the newest
+        stamps of all its sample topics, so /rig/gratings, /rig/truth and /rig/loa_accel
+        must all have arrived). The per-step publishers stay alive meanwhile: a sample
+        lost on the transport is repaired only on the writer's next heartbeat, seconds
+        later on a loaded machine, with everything behind it held back in order. Then
+        their acknowledgments (``wait_for_all_acked``) are waited for at most
+        ``ACK_GRACE_S`` more (without flow consumers they are the criterion). At most
+        ``timeout_s`` wall seconds in all (default: ``flow_timeout_s``); on giving up a
+        warning names the consumers, how many samples each lacks, and the published
+        counts. Returns True when the tail was delivered."""
+        from rclpy.duration import Duration
+
         self.finished = True
-        return self.gate.wait_drained(executor, (self.pub_gratings, self.pub_truth,
-                                                 self.pub_accel, self.pub_status,
-                                                 self.pub_clock), timeout_s)
+        if timeout_s is None:
+            timeout_s = float(self._param('flow_timeout_s'))
+        t0 = time.monotonic()
+        end = t0 + timeout_s
+        last = self._last_stamp
+        gate = self.gate
+        per_step = [(T.GRATINGS, self.pub_gratings), (T.TRUTH, self.pub_truth),
+                    (T.LOA_ACCEL, self.pub_accel)]
+        unacked = {topic: pub for topic, pub in per_step if self.published[topic]}
+        poll = Duration(nanoseconds=1_000_000)
+
+        def behind() -> dict[str, int]:
+            """Active consumers that have not confirmed ``last``: samples they lack."""
+            if last is None or not gate.consumers:
+                return {}
+            gate.lag()          # trims the stamps every consumer has confirmed
+            out = {}
+            for c in gate.active:
+                got = gate.progress.get(c, -1)
+                if got < last:
+                    out[c] = len(gate._stamps) - bisect.bisect_right(gate._stamps, got)
+            return out
+
+        t_conf = t_ack = None
+        while True:
+            for topic in list(unacked):
+                if unacked[topic].wait_for_all_acked(poll):
+                    del unacked[topic]
+            lacking = behind()
+            now = time.monotonic()
+            if not lacking and t_conf is None:
+                t_conf = now
+            if not unacked and t_ack is None:
+                t_ack = now
+            if not lacking and (not unacked or (gate.consumers and
+                                                now - t_conf >= ACK_GRACE_S)):
+                break
+            if now >= end:
+                break
+            executor.spin_once(timeout_sec=0.01)
+        for pub in (self.pub_status, self.pub_clock):   # briefly: not per-step samples
+            pub.wait_for_all_acked(Duration(seconds=max(0.01, min(0.2, end - time.monotonic()))))
+        waited = time.monotonic() - t0
+        counts = ', '.join(f'{t} {self.published[t]}' for t, _ in per_step)
+        tail = f'the tail up to {(last or 0) * 1e-9:.6f} s'
+        if lacking:
+            parts = [f'{c} lacks {n} samples (confirmed up to '
+                     f'{max(gate.progress.get(c, -1), 0) * 1e-9:.6f} s)'
+                     for c, n in lacking.items()]
+            if unacked:
+                parts.append('not acknowledged by every reader: ' + ', '.join(unacked))
+            self.get_logger().warning(
+                f'stopping: gave up after {waited:.2f} s (flow_timeout_s) waiting for '
+                f'{tail} to be delivered: {"; ".join(parts)}; published {counts}')
+            return False
+        if unacked and not gate.consumers:
+            self.get_logger().warning(
+                f'stopping: gave up after {waited:.2f} s (flow_timeout_s): {tail} not '
+                f'acknowledged by every reader of {", ".join(unacked)}; published {counts}')
+            return False
+        dropped = f' (not waited for: {", ".join(sorted(gate.dropped))})' if gate.dropped \
+            else ''
+        acked = f'acknowledged by every reader in {t_ack - t0:.2f} s' if not unacked else (
+            f'acknowledgments of {", ".join(unacked)} still pending after {waited:.2f} s '
+            f'(a reader acknowledges on the writer\'s next heartbeat)')
+        confirmed = f'confirmed by the flow consumers in {t_conf - t0:.2f} s{dropped}' \
+            if gate.consumers else 'no flow consumers'
+        self.get_logger().info(f'stopped: {tail} delivered: {confirmed}, {acked}; '
+                               f'published {counts}')
+        return True
 
     def _continue_time(self) -> None:
         """A gear_dynamics (re)started into a running graph continues its simulated time
@@ -515,6 +601,7 @@ class GearDynamics(Node):
             self.published[T.TRUTH] += n
             self.published[T.LOA_ACCEL] += n
         self.gate.published(stamps)
+        self._last_stamp = stamps[-1]
         self._last_t = float(t[-1])
         self.pub_clock.publish(Clock(clock=C.to_stamp(stamps[-1])))
         self.published[T.CLOCK] += 1
