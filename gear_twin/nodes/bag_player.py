@@ -147,11 +147,19 @@ class BagPlayer(Node):
             self.published[T.CLOCK] += 1
             self._last_clock = t_ns
 
-    def drain(self, executor, timeout_s: float = 5.0) -> bool:
-        """Stop replaying; wait (bounded) until the consumers have what was published."""
+    def drain(self, executor, timeout_s: float | None = None) -> bool:
+        """Stop replaying; wait (at most ``flow_timeout_s``) until the consumers have what
+        was published, and say so if they do not."""
         self.done = True
-        return self.gate.wait_drained(executor, list(self.pubs.values()) + [self.clock_pub],
-                                      timeout_s)
+        if timeout_s is None:
+            timeout_s = float(self.get_parameter('flow_timeout_s').value)
+        ok = self.gate.wait_drained(executor, list(self.pubs.values()) + [self.clock_pub],
+                                    timeout_s)
+        if not ok:
+            self.get_logger().warning(
+                f'stopping: the flow consumers had not confirmed every replayed sample '
+                f'after {timeout_s:g} s (flow_timeout_s); the tail may be missing downstream')
+        return ok
 
     @property
     def exit_now(self) -> bool:
