@@ -88,8 +88,9 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
     if args.revolutions is not None and not args.revolutions > 0:
         raise GearTwinError(f'--revolutions {args.revolutions}: must be > 0')
     kw = dict(
-        loads=parse_list(args.loads, '--loads') if args.loads else None,
-        speeds_rpm=parse_list(args.speeds_rpm, '--speeds-rpm') if args.speeds_rpm else None,
+        loads=parse_list(args.loads, '--loads') if args.loads is not None else None,
+        speeds_rpm=(parse_list(args.speeds_rpm, '--speeds-rpm')
+                    if args.speeds_rpm is not None else None),
         schemes=[s.strip() for s in args.schemes.split(',') if s.strip()]
         if args.schemes else None,
         modifications=_mods(args.modification), steps_per_mesh=args.steps_per_mesh,
