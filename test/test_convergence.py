@@ -11,23 +11,11 @@ import numpy as np
 import pytest
 
 from gear_twin import tvms
-from gear_twin.config import load_config
-from gear_twin.geometry import GearGeometry
 from gear_twin.modification import Modification
 from gear_twin.objective import EvaluationContext, evaluate, make_conditions
 
 REFERENCE = (96, 48)
 TORQUE_NM = 250.0
-
-
-@pytest.fixture(scope="module")
-def cfg():
-    return load_config()
-
-
-@pytest.fixture(scope="module")
-def geo(cfg):
-    return GearGeometry.from_config(cfg)
 
 
 @pytest.fixture(scope="module")

@@ -16,11 +16,6 @@ from gear_twin.errors import GearTwinError
 
 
 @pytest.fixture(scope="module")
-def cfg():
-    return load_config()
-
-
-@pytest.fixture(scope="module")
 def model(cfg):
     return DynamicModel(cfg)
 

@@ -19,16 +19,6 @@ from gear_twin.tvms import gaps_for
 
 
 @pytest.fixture(scope="module")
-def cfg():
-    return load_config()
-
-
-@pytest.fixture(scope="module")
-def geo(cfg):
-    return GearGeometry.from_config(cfg)
-
-
-@pytest.fixture(scope="module")
 def comp(geo):
     return build_compliance(geo, 48, 24)
 

@@ -12,22 +12,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from gear_twin.config import load_config
 from gear_twin.errors import GearTwinError
-from gear_twin.geometry import GearGeometry
 from gear_twin.modification import (Modification, PhysicalModification, crown_ends,
                                     from_physical, max_b, to_physical)
 from gear_twin.surfaces import deviation_full
-
-
-@pytest.fixture(scope="module")
-def cfg():
-    return load_config()
-
-
-@pytest.fixture(scope="module")
-def geo(cfg):
-    return GearGeometry.from_config(cfg)
 
 
 def _schemes(cfg):

@@ -7,16 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from gear_twin.config import load_config
 from gear_twin.errors import GearTwinError
 from gear_twin.evaluator import Evaluator
 from gear_twin.objective import (Condition, EvaluationContext, PhysicalCandidate,
                                  SyntheticProvider, evaluate, make_conditions)
-
-
-@pytest.fixture(scope="module")
-def cfg():
-    return load_config()
 
 
 @pytest.fixture(scope="module")

@@ -14,19 +14,7 @@ import pytest
 from scipy.optimize import brentq
 
 from gear_twin import surfaces as S
-from gear_twin.config import load_config
-from gear_twin.geometry import GearGeometry
 from gear_twin.modification import Modification
-
-
-@pytest.fixture(scope="module")
-def cfg():
-    return load_config()
-
-
-@pytest.fixture(scope="module")
-def geo(cfg):
-    return GearGeometry.from_config(cfg)
 
 
 def _flank_grid(geo, member, frame, n_u=15, n_d=11):

@@ -33,16 +33,6 @@ from gear_twin.tca import ARCSEC_PER_RAD, gap_field, run_tca
 
 
 @pytest.fixture(scope="module")
-def cfg():
-    return load_config()
-
-
-@pytest.fixture(scope="module")
-def geo(cfg):
-    return GearGeometry.from_config(cfg)
-
-
-@pytest.fixture(scope="module")
 def spur():
     c = load_config(overrides={"gear_pair": {"helix_angle_deg": 0.0}})
     return c, GearGeometry.from_config(c)

@@ -10,20 +10,8 @@ import pytest
 from gear_twin import compliance as cm
 from gear_twin import tvms
 from gear_twin.cli import main
-from gear_twin.config import load_config
-from gear_twin.geometry import GearGeometry
 from gear_twin.ltca import solve_many
 from gear_twin.modification import Modification
-
-
-@pytest.fixture(scope="module")
-def cfg():
-    return load_config()
-
-
-@pytest.fixture(scope="module")
-def geo(cfg):
-    return GearGeometry.from_config(cfg)
 
 
 @pytest.fixture(scope="module")
