@@ -8,7 +8,7 @@ Works for both ways the package is installed:
 * ``pip install .`` / ``pip install -e .`` in a plain venv: the console scripts land in
   the venv's ``bin/``, and ``config/`` is also shipped inside the package as
   ``gear_twin/_config`` (mapped with ``package_dir``, no copy in the source tree), so
-  :mod:`gear_twin.resources` finds the embedded defaults without an ament index.
+  :mod:`gear_twin.runtime.resources` finds the embedded defaults without an ament index.
 """
 
 import os
@@ -63,7 +63,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'gear-twin = gear_twin.cli:main',
+            'gear-twin = gear_twin.cli.main:main',
             'motor_torque = gear_twin.nodes.motor_torque:main',
             'gear_dynamics = gear_twin.nodes.gear_dynamics:main',
             'lte_estimator = gear_twin.nodes.lte_estimator:main',

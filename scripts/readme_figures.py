@@ -5,7 +5,7 @@
     python scripts/readme_figures.py --from-report reports/demo   # copy from `make demo`
     make figures                                          # the same as the first line
 
-The figures are the report's (:mod:`gear_twin.report`):
+The figures are the report's (:mod:`gear_twin.report.builder`):
 
 * ``docs/figures/lte_curves.png``   — LTE unmodified vs modified at 100/300/400 N·m
   (the paper's Figs. 14–16);
@@ -43,7 +43,7 @@ def main(argv=None) -> int:
     tmp = None
     src = Path(args.from_report) if args.from_report else None
     if src is None:
-        from gear_twin.report import build_report
+        from gear_twin.report.builder import build_report
         tmp = tempfile.mkdtemp(prefix="gear_twin_figures_")
         src = Path(tmp)
         build_report(out_dir=src, quick=args.quick,

@@ -78,20 +78,20 @@ def repo_root() -> Path:
 
 @pytest.fixture(scope='session')
 def default_config_path() -> Path:
-    """The embedded default config, as the package finds it (gear_twin.resources)."""
-    from gear_twin.resources import config_path
+    """The embedded default config, as the package finds it (gear_twin.runtime.resources)."""
+    from gear_twin.runtime.resources import config_path
     return config_path('bev_input_stage.yaml')
 
 
 @pytest.fixture(scope="session")
 def cfg():
     """The embedded default config (the paper's pair); frozen, so shared by all tests."""
-    from gear_twin.config import load_config
+    from gear_twin.config.loader import load_config
     return load_config()
 
 
 @pytest.fixture(scope="session")
 def geo(cfg):
     """GearGeometry of the embedded default config."""
-    from gear_twin.geometry import GearGeometry
+    from gear_twin.core.geometry import GearGeometry
     return GearGeometry.from_config(cfg)

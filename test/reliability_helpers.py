@@ -76,7 +76,7 @@ def _alarm(seconds: float):
 
 
 def run_cli(argv: Sequence[str], timeout_s: float = 60.0) -> CliRun:
-    """``gear_twin.cli.main(argv)`` in this process, as the console script runs it.
+    """``gear_twin.cli.main.main(argv)`` in this process, as the console script runs it.
 
     stdout / stderr are captured; Python warnings are rendered into stderr exactly as the
     interpreter would print them (``file:line: Category: message`` + source line), and an
@@ -84,7 +84,7 @@ def run_cli(argv: Sequence[str], timeout_s: float = 60.0) -> CliRun:
     (exit status 1) - so ``'Traceback' in run.stderr`` means a real run shows one.
     A run longer than ``timeout_s`` is stopped (rc None, 'HUNG' in stderr).
     """
-    from gear_twin.cli import main
+    from gear_twin.cli.main import main
 
     argv = [str(a) for a in argv]
     out, err = io.StringIO(), io.StringIO()
@@ -113,13 +113,13 @@ def run_cli(argv: Sequence[str], timeout_s: float = 60.0) -> CliRun:
 
 def run_cli_process(argv: Sequence[str], timeout_s: float = 60.0,
                     cwd: str | Path | None = None) -> CliRun:
-    """``python -m gear_twin.cli argv`` in a subprocess (the real process boundary)."""
+    """``python -m gear_twin.cli.main argv`` in a subprocess (the real process boundary)."""
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join([str(REPO_ROOT)] + [p for p in
                                          env.get("PYTHONPATH", "").split(os.pathsep) if p])
     t0 = time.perf_counter()
     try:
-        proc = subprocess.run([sys.executable, "-m", "gear_twin.cli", *map(str, argv)],
+        proc = subprocess.run([sys.executable, "-m", "gear_twin.cli.main", *map(str, argv)],
                               capture_output=True, text=True, timeout=timeout_s, env=env,
                               cwd=str(cwd or REPO_ROOT), stdin=subprocess.DEVNULL)
         return CliRun(list(map(str, argv)), proc.returncode, proc.stdout, proc.stderr,
@@ -314,7 +314,7 @@ def write_grating_bag(path: str | Path, *, n: int = 4000, rate_hz: float = 250.0
     order in which the samples are written (a permutation of range(n); default in
     order). Small chunks (``chunk_size``) so that a truncated copy keeps several complete
     chunks. ``extra(writer, i, ns)`` is called after each sample."""
-    from gear_twin import bagio
+    from gear_twin.io.bag import bagio
 
     z1, z2 = teeth
     w1 = speed_rpm * 2 * math.pi / 60
@@ -449,7 +449,7 @@ class RosHarness:
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
 
-        from gear_twin.rosenv import ensure_localhost_discovery
+        from gear_twin.runtime.rosenv import ensure_localhost_discovery
 
         assert ensure_localhost_discovery() == "LOCALHOST"
         self.rclpy = rclpy

@@ -1,4 +1,4 @@
-"""Bag analysis (gear_twin.analysis, gear-twin analyze).
+"""Bag analysis (gear_twin.analysis.analyze, gear-twin analyze).
 
 Tolerances:
 * order amplitudes 1 % (issue 6); the synthetic signals are noise-free, so a correct
@@ -17,8 +17,8 @@ import sys
 import numpy as np
 import pytest
 
-from gear_twin import bagio
-from gear_twin.analysis import (ARCSEC_PER_RAD, Drive, StatusMessage, analyze_bag,
+from gear_twin.io.bag import bagio
+from gear_twin.analysis.analyze import (ARCSEC_PER_RAD, Drive, StatusMessage, analyze_bag,
                                 analyze_lte, detect_segments, lte_from_angles,
                                 order_amplitudes, order_spectrum, rms_over_mesh_periods)
 from gear_twin.errors import DataError
@@ -201,7 +201,7 @@ def test_analyze_sweep_bag_per_segment(tmp_path):
 
 def test_cli_analyze_json_and_errors(tmp_path):
     _sweep_bag(tmp_path / "sweep")
-    r = subprocess.run([sys.executable, "-m", "gear_twin.cli", "analyze",
+    r = subprocess.run([sys.executable, "-m", "gear_twin.cli.main", "analyze",
                         str(tmp_path / "sweep"), "--json", "--spectrum", "--plot",
                         str(tmp_path / "a.png")], capture_output=True, text=True, timeout=90)
     assert r.returncode == 0, r.stderr
@@ -209,7 +209,7 @@ def test_cli_analyze_json_and_errors(tmp_path):
     assert len(data["segments"]) == 3 and "spectrum" in data["segments"][0]["lte"]
     assert (tmp_path / "a.png").stat().st_size > 10_000
     for bad in (tmp_path / "nothing", tmp_path):
-        r = subprocess.run([sys.executable, "-m", "gear_twin.cli", "analyze", str(bad)],
+        r = subprocess.run([sys.executable, "-m", "gear_twin.cli.main", "analyze", str(bad)],
                            capture_output=True, text=True, timeout=60)
         assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
         assert r.stderr.strip().splitlines()[-1].startswith("gear-twin: error: ")

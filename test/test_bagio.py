@@ -1,4 +1,4 @@
-"""rosbag2/MCAP writing and reading (gear_twin.bagio): every twin type round-trips, the
+"""rosbag2/MCAP writing and reading (gear_twin.io.bag.bagio): every twin type round-trips, the
 bag opens with rosbags AnyReader and with mcap-ros2-support, metadata.yaml counts,
 flushing and recovery of an unfinished recording, errors. Core only (no rclpy)."""
 from __future__ import annotations
@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 import yaml
 
-from gear_twin import bagio
-from gear_twin import topics as T
+from gear_twin.io.bag import bagio
+from gear_twin.io import topics as T
 from gear_twin.errors import DataError
 
 
@@ -170,8 +170,8 @@ def test_core_modules_do_not_import_rclpy() -> None:
     command imports before checking the network setting) never pull in rclpy."""
     import subprocess
     import sys
-    code = ('import sys; import gear_twin.grating, gear_twin.lte, gear_twin.bagio, '
-            'gear_twin.topics, gear_twin.nodes.rig; '
+    code = ('import sys; import gear_twin.core.rig.grating, gear_twin.core.lte.estimator, gear_twin.io.bag.bagio, '
+            'gear_twin.io.topics, gear_twin.nodes.rig; '
             'print("rclpy" in sys.modules)')
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          cwd=Path(__file__).resolve().parents[1], timeout=60)

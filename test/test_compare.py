@@ -1,4 +1,4 @@
-"""Measured vs. simulated comparison (gear_twin.compare, gear-twin compare).
+"""Measured vs. simulated comparison (gear_twin.analysis.compare, gear-twin compare).
 
 Two synthetic runs of the paper's check: the same mesh-periodic LTE shape scaled to
 6.8″ (measured) and 6.9″ (simulated) peak-to-peak, started at different mesh phases,
@@ -20,8 +20,8 @@ import sys
 import numpy as np
 import pytest
 
-from gear_twin.compare import compare_bags, mesh_phase_shift, plot_compare, without_curves
-from gear_twin.csv_import import MeasuredLog, write_bag
+from gear_twin.analysis.compare import compare_bags, mesh_phase_shift, plot_compare, without_curves
+from gear_twin.io.csv_import import MeasuredLog, write_bag
 from gear_twin.errors import DataError
 
 Z1, Z2 = 22, 59
@@ -100,7 +100,7 @@ def test_mismatched_pairs_and_cli_errors(bags, tmp_path):
     other = make_bag(tmp_path / "other", 6.9, 0.0, 14.0, 250.0, 12.0, teeth=(23, 59))
     with pytest.raises(DataError, match="different pairs"):
         compare_bags(meas, other)
-    r = subprocess.run([sys.executable, "-m", "gear_twin.cli", "compare", str(meas),
+    r = subprocess.run([sys.executable, "-m", "gear_twin.cli.main", "compare", str(meas),
                         str(tmp_path / "missing")], capture_output=True, text=True,
                        timeout=60)
     assert r.returncode == 2 and "Traceback" not in r.stderr
@@ -109,7 +109,7 @@ def test_mismatched_pairs_and_cli_errors(bags, tmp_path):
 
 def test_cli_compare_json(bags, tmp_path):
     meas, sim = bags
-    r = subprocess.run([sys.executable, "-m", "gear_twin.cli", "compare", str(meas),
+    r = subprocess.run([sys.executable, "-m", "gear_twin.cli.main", "compare", str(meas),
                         str(sim), "--json", "--plot", str(tmp_path / "c.png")],
                        capture_output=True, text=True, timeout=90)
     assert r.returncode == 0, r.stderr

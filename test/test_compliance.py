@@ -1,4 +1,4 @@
-"""Tooth compliance (gear_twin.compliance): reciprocity, definiteness, the tooth profile,
+"""Tooth compliance (gear_twin.core.contact.compliance): reciprocity, definiteness, the tooth profile,
 the slice integrals against closed forms, Sainsot's formula, the face-width kernel, cache.
 """
 import math
@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from gear_twin import compliance as cm
-from gear_twin.config import load_config
-from gear_twin.geometry import GearGeometry, involute
+from gear_twin.core.contact import compliance as cm
+from gear_twin.config.loader import load_config
+from gear_twin.core.geometry import GearGeometry, involute
 
 
 @pytest.fixture(scope="module")

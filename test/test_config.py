@@ -6,7 +6,7 @@ import textwrap
 
 import pytest
 
-from gear_twin.config import load_config
+from gear_twin.config.loader import load_config
 from gear_twin.errors import ConfigError
 
 
@@ -79,7 +79,7 @@ def test_missing_file_and_cli_exit_status(tmp_path):
         load_config(tmp_path / "nope.yaml")
     bad = tmp_path / "bad.yaml"
     bad.write_text("gear_pair:\n  helix_angle_deg: 95\n")
-    proc = subprocess.run([sys.executable, "-m", "gear_twin.cli", "geometry", "--config",
+    proc = subprocess.run([sys.executable, "-m", "gear_twin.cli.main", "geometry", "--config",
                            str(bad)], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
     assert proc.stdout == ""

@@ -10,9 +10,9 @@ cells per line (its harmonics 1..12 agree with 96 x 96 to 0.002 % of the mean).
 import numpy as np
 import pytest
 
-from gear_twin import tvms
-from gear_twin.modification import Modification
-from gear_twin.objective import EvaluationContext, evaluate, make_conditions
+from gear_twin.core.contact import tvms
+from gear_twin.core.flank.modification import Modification
+from gear_twin.core.optimize.objective import EvaluationContext, evaluate, make_conditions
 
 REFERENCE = (96, 48)
 TORQUE_NM = 250.0

@@ -1,4 +1,4 @@
-"""CSV grating logs in and out of bags (gear_twin.csv_import, gear-twin import-csv).
+"""CSV grating logs in and out of bags (gear_twin.io.csv_import, gear-twin import-csv).
 
 Tolerances:
 * round trip ptp 0.01″ (issue 6): the CSV keeps angles to 1e-8 deg = 3.6e-5″ and the bag
@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gear_twin.analysis import analyze_bag
-from gear_twin.csv_import import export_csv, read_csv, write_bag
+from gear_twin.analysis.analyze import analyze_bag
+from gear_twin.io.csv_import import export_csv, read_csv, write_bag
 from gear_twin.errors import DataError
 
 DATA = Path(__file__).parent / "data"
@@ -28,7 +28,7 @@ AS = 180.0 / math.pi * 3600.0
 
 def direct_ptp_per_mesh(t, p_deg, g_deg, z1=22, z2=59, skip=0.1):
     """Eq. 36 and the mean per-mesh-cycle ptp, computed here from the raw columns
-    (independent of gear_twin.analysis / gear_twin.lte)."""
+    (independent of gear_twin.analysis.analyze / gear_twin.core.lte.estimator)."""
     i0 = int(np.searchsorted(t, t[0] + skip * (t[-1] - t[0])))
     p = np.radians(p_deg[i0:])
     g = np.radians(g_deg[i0:])
@@ -78,8 +78,8 @@ def test_example_round_trip_reproduces_ptp(tmp_path):
 def _simulated_bag(path: Path, seconds=6.0, rate=2000.0):
     """A twin-like recording: gratings at 2 kHz from the core grating model (±1″ class,
     noise, quantisation) on a known LTE, plus a drive topic with a load step."""
-    from gear_twin import bagio
-    from gear_twin.grating import CircularGrating, GratingSpec
+    from gear_twin.io.bag import bagio
+    from gear_twin.core.rig.grating import CircularGrating, GratingSpec
 
     z1, z2 = 22, 59
     t = np.arange(0.0, seconds, 1.0 / rate)
@@ -199,7 +199,7 @@ def test_units_options_delimiters_aliases_and_wrapping(tmp_path):
 
 def test_cli_import_and_errors(tmp_path):
     out = tmp_path / "bag"
-    cmd = [sys.executable, "-m", "gear_twin.cli", "import-csv", str(EXAMPLE), "--out",
+    cmd = [sys.executable, "-m", "gear_twin.cli.main", "import-csv", str(EXAMPLE), "--out",
            str(out), "--json"]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
@@ -213,7 +213,7 @@ def test_cli_import_and_errors(tmp_path):
     assert r.stderr.strip().splitlines()[-1].startswith("gear-twin: error: output bag")
     assert "Traceback" not in r.stderr
     bad = _write(tmp_path, GOOD_HEAD + "0,0,0\n0.1,1,x7\n")
-    r = subprocess.run([sys.executable, "-m", "gear_twin.cli", "import-csv", str(bad),
+    r = subprocess.run([sys.executable, "-m", "gear_twin.cli.main", "import-csv", str(bad),
                         "--out", str(tmp_path / "b2")], capture_output=True, text=True,
                        timeout=60)
     assert r.returncode == 2 and "Traceback" not in r.stderr
@@ -242,7 +242,7 @@ def test_twin_lte_experiment_exported_to_csv_round_trip(tmp_path):
     assert abs(seg_a["lte"]["ptp_arcsec"] - res.lte["lte_ptp_per_mesh_arcsec"]) < 0.01
     b = analyze_bag(back, settle=0.0, segments=False)
     # the re-imported bag has no optimizer rows: analyse the same window explicitly
-    from gear_twin.analysis import analyze_lte, read_bag
+    from gear_twin.analysis.analyze import analyze_lte, read_bag
     g = read_bag(back).gratings
     t0, t1 = seg_a["lte_window_s"]
     sl = (g.t >= t0) & (g.t <= t1)

@@ -1,6 +1,6 @@
 """Tests of the 12-DOF model, the harmonic-balance solver, the transient reference and the
-time stepper (gear_twin.dynamics). Mostly on synthetic stiffness curves (fast, independent
-of the LTCA); one end-to-end test on the LTCA TVMS when gear_twin.tvms is present."""
+time stepper (gear_twin.core.dynamics.model). Mostly on synthetic stiffness curves (fast, independent
+of the LTCA); one end-to-end test on the LTCA TVMS when gear_twin.core.contact.tvms is present."""
 from __future__ import annotations
 
 import math
@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from gear_twin.config import load_config
-from gear_twin.dynamics import (DynamicModel, MeshStiffness, TimeStepper,
+from gear_twin.config.loader import load_config
+from gear_twin.core.dynamics.model import (DynamicModel, MeshStiffness, TimeStepper,
                                 synthetic_stiffness)
 from gear_twin.errors import GearTwinError
 
@@ -330,9 +330,9 @@ def test_end_to_end_ltca_tvms(cfg, model):
     at 1 rpm the LOA displacement tends to the LTCA's static approach Z (the secant TVMS
     is F_n/Z with F_n = T/(r_b1 cos β_b) = our F̄ for the 'base' projection): 1e-3 of
     the mean (the TVMS is a fit, Eq. 23; the dynamics is exact on it)."""
-    tvms = pytest.importorskip("gear_twin.tvms")
-    from gear_twin.geometry import GearGeometry
-    from gear_twin.modification import Modification
+    tvms = pytest.importorskip("gear_twin.core.contact.tvms")
+    from gear_twin.core.geometry import GearGeometry
+    from gear_twin.core.flank.modification import Modification
 
     geo = GearGeometry.from_config(cfg)
     tm = tvms.tvms_for_modification(cfg, geo, Modification(0.0, 0.0))

@@ -1,6 +1,6 @@
 """Geometry of the paper's pair against independent closed-form relations.
 
-Each check uses a formula *different* from the one in gear_twin/geometry.py, so a wrong
+Each check uses a formula *different* from the one in gear_twin/core/geometry.py, so a wrong
 implementation cannot agree with itself. Tolerances are round-off level (1e-9 relative)
 unless stated.
 """
@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from gear_twin.config import load_config
-from gear_twin.geometry import GearGeometry, involute
+from gear_twin.config.loader import load_config
+from gear_twin.core.geometry import GearGeometry, involute
 
 Z1, Z2, MN, AN, BETA, X1, X2 = 22, 59, 2.0, math.radians(18.5), math.radians(32.0), 0.4578, -0.31
 
@@ -106,7 +106,7 @@ def test_blank_masses_positive_and_scale(geo):
 
 def test_geometry_cli_json(capsys):
     import json
-    from gear_twin.cli import main
+    from gear_twin.cli.main import main
     assert main(["geometry", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     for key in ("center_distance_mm", "transverse_pressure_angle_deg",

@@ -1,4 +1,4 @@
-"""The RPN 886 grating model (gear_twin.grating): resolution, systematic error, noise,
+"""The RPN 886 grating model (gear_twin.core.rig.grating): resolution, systematic error, noise,
 seeding, switches. Core only (no rclpy)."""
 from __future__ import annotations
 
@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from gear_twin.config import load_config
+from gear_twin.config.loader import load_config
 from gear_twin.errors import ConfigError
-from gear_twin.grating import ARCSEC, CircularGrating, GratingPair, GratingSpec
+from gear_twin.core.rig.grating import ARCSEC, CircularGrating, GratingPair, GratingSpec
 
 
 def test_resolution_of_rpn886() -> None:

@@ -1,4 +1,4 @@
-"""Hertzian line contact (gear_twin.hertz) against independent numerical solutions.
+"""Hertzian line contact (gear_twin.core.contact.hertz) against independent numerical solutions.
 
 The closed forms are checked against numbers computed here by quadrature of the
 elementary 2-D half-space solutions (Flamant line load), not against the same formulas.
@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from gear_twin import hertz
-from gear_twin.config import load_config
-from gear_twin.geometry import GearGeometry
+from gear_twin.core.contact import hertz
+from gear_twin.config.loader import load_config
+from gear_twin.core.geometry import GearGeometry
 
 E, NU = 210e9, 0.3
 

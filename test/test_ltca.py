@@ -1,4 +1,4 @@
-"""Loaded TCA (gear_twin.ltca): ISO 6336-1 comparison, KKT conditions of the contact
+"""Loaded TCA (gear_twin.core.contact.ltca): ISO 6336-1 comparison, KKT conditions of the contact
 problem, an independent QP solution, convergence, the Section 3.1 LTE experiment, the
 modified-vs-unmodified comparison and the ``gear-twin ltca`` command.
 """
@@ -9,13 +9,13 @@ import numpy as np
 import pytest
 from scipy import optimize
 
-from gear_twin import ltca
-from gear_twin.cli import main
-from gear_twin.compliance import build_compliance
-from gear_twin.config import load_config
-from gear_twin.geometry import GearGeometry
-from gear_twin.modification import Modification
-from gear_twin.tvms import gaps_for
+from gear_twin.core.contact import ltca
+from gear_twin.cli.main import main
+from gear_twin.core.contact.compliance import build_compliance
+from gear_twin.config.loader import load_config
+from gear_twin.core.geometry import GearGeometry
+from gear_twin.core.flank.modification import Modification
+from gear_twin.core.contact.tvms import gaps_for
 
 
 @pytest.fixture(scope="module")
@@ -77,7 +77,7 @@ def test_against_independent_qp_solution(cfg, geo, comp):
     at the solution, (1) is the convex QP min ½ pᵀ(C + H)p + gᵀp, p >= 0, Σp = F_n. SLSQP
     (scipy, an independent algorithm) must give the same loads within 1e-4 F_n (SLSQP's
     tolerance) and the same approach within 1e-4 relative."""
-    from gear_twin.hertz import approach
+    from gear_twin.core.contact.hertz import approach
     gaps = gaps_for(cfg, geo, _scheme(cfg, "scheme1"), comp)
     res = ltca.solve(comp, gaps, 100.0)
     k = 7

@@ -1,4 +1,4 @@
-"""The Eq. 36 estimator core (gear_twin.lte): δ from the two angles, streaming, rejection
+"""The Eq. 36 estimator core (gear_twin.core.lte.estimator): δ from the two angles, streaming, rejection
 of bad samples, the summary (ptp per mesh / per revolution, mesh-order amplitudes) and
 the order spectrum. Core only (no rclpy)."""
 from __future__ import annotations
@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from gear_twin.grating import ARCSEC, GratingPair, GratingSpec
-from gear_twin.lte import LteEstimator, lte_from_angles, order_spectrum, summarize
+from gear_twin.core.rig.grating import ARCSEC, GratingPair, GratingSpec
+from gear_twin.core.lte.estimator import LteEstimator, lte_from_angles, order_spectrum, summarize
 
 Z1, Z2 = 22, 59
 I12 = Z2 / Z1

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from gear_twin.errors import GearTwinError
-from gear_twin.modification import (Modification, PhysicalModification, crown_ends,
+from gear_twin.core.flank.modification import (Modification, PhysicalModification, crown_ends,
                                     from_physical, max_b, to_physical)
-from gear_twin.surfaces import deviation_full
+from gear_twin.core.flank.surfaces import deviation_full
 
 
 def _schemes(cfg):

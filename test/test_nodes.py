@@ -28,7 +28,7 @@ class Graph:
         import rclpy
         from rclpy.context import Context
 
-        from gear_twin.rosenv import ensure_localhost_discovery
+        from gear_twin.runtime.rosenv import ensure_localhost_discovery
 
         assert ensure_localhost_discovery() == 'LOCALHOST'
         self.rclpy = rclpy
@@ -210,8 +210,8 @@ def test_recorder_records_every_message(graph, tmp_path) -> None:
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
 
-    from gear_twin import bagio
-    from gear_twin import topics as T
+    from gear_twin.io.bag import bagio
+    from gear_twin.io import topics as T
     from gear_twin.nodes import _common as C
     from gear_twin.nodes.recorder import Recorder
 
@@ -266,8 +266,8 @@ def test_recorder_process_finalises_the_bag_on_a_signal(graph, tmp_path, sig) ->
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Header
 
-    from gear_twin import bagio
-    from gear_twin import topics as T
+    from gear_twin.io.bag import bagio
+    from gear_twin.io import topics as T
     from gear_twin.nodes import _common as C
 
     bag = tmp_path / 'sig'
@@ -303,8 +303,8 @@ def test_recorder_process_finalises_the_bag_on_a_signal(graph, tmp_path, sig) ->
 # --------------------------------------------------------------------------- player
 def _grating_bag(path: Path, n: int = 2000) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A 'measured' bag: /clock + /rig/gratings of a pinion at 600 rpm, δ at mesh order."""
-    from gear_twin import bagio
-    from gear_twin import topics as T
+    from gear_twin.io.bag import bagio
+    from gear_twin.io import topics as T
     k = np.arange(n)
     t_ns = 1_000_000 + k * 500_000                    # 2 kHz for 1 s
     p1 = 20 * math.pi * (t_ns * 1e-9)
@@ -323,9 +323,9 @@ def test_player_replays_a_bag_into_the_estimator_and_a_new_recording(graph, tmp_
     """bag_player (rate 0, flow-controlled) -> lte_estimator + recorder: every sample
     arrives, the estimator's δ equal the core estimator's on the same angles (exactly:
     the CDR doubles are passed unchanged), the player's /clock drives sim time."""
-    from gear_twin import bagio
-    from gear_twin import topics as T
-    from gear_twin.lte import LteEstimator
+    from gear_twin.io.bag import bagio
+    from gear_twin.io import topics as T
+    from gear_twin.core.lte.estimator import LteEstimator
     from gear_twin.nodes.bag_player import BagPlayer
     from gear_twin.nodes.lte_estimator import LteEstimatorNode
     from gear_twin.nodes.recorder import Recorder
@@ -375,7 +375,7 @@ def test_motor_programme_ramps_dwells_and_ripples(graph) -> None:
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
 
-    from gear_twin import topics as T
+    from gear_twin.io import topics as T
     from gear_twin.nodes import _common as C
     from gear_twin.nodes.motor_torque import MotorTorque
 
@@ -423,7 +423,7 @@ def test_dynamics_rebuilds_the_tvms_when_the_modification_changes(graph) -> None
     from rclpy.parameter import Parameter
     from sensor_msgs.msg import JointState
 
-    from gear_twin import topics as T
+    from gear_twin.io import topics as T
     from gear_twin.nodes import _common as C
     from gear_twin.nodes.gear_dynamics import GearDynamics
 
@@ -463,7 +463,7 @@ def test_flow_control_keeps_the_producer_within_its_window(graph) -> None:
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Header
 
-    from gear_twin import topics as T
+    from gear_twin.io import topics as T
     from gear_twin.nodes import _common as C
     from gear_twin.nodes.gear_dynamics import GearDynamics
 
@@ -495,7 +495,7 @@ def test_estimator_node_rejects_bad_samples_and_reports_them(graph) -> None:
     from sensor_msgs.msg import JointState
     from std_srvs.srv import Trigger
 
-    from gear_twin import topics as T
+    from gear_twin.io import topics as T
     from gear_twin.nodes import _common as C
     from gear_twin.nodes.lte_estimator import LteEstimatorNode
 
@@ -538,7 +538,7 @@ def test_stamp_is_read_from_rclpy_serialized_bytes() -> None:
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
 
-    from gear_twin import bagio
+    from gear_twin.io.bag import bagio
     from gear_twin.nodes import _common as C
     m = JointState(name=['pinion', 'gear'], position=[1.5, -2.25])
     m.header.stamp = C.to_stamp(42_000_000_007)

@@ -1,5 +1,5 @@
 """Tests of the working conditions, the Eq. 34 objective and the evaluator back ends
-(gear_twin.objective, gear_twin.evaluator)."""
+(gear_twin.core.optimize.objective, gear_twin.core.optimize.evaluator)."""
 from __future__ import annotations
 
 import math
@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from gear_twin.errors import GearTwinError
-from gear_twin.evaluator import Evaluator
-from gear_twin.objective import (Condition, EvaluationContext, PhysicalCandidate,
+from gear_twin.core.optimize.evaluator import Evaluator
+from gear_twin.core.optimize.objective import (Condition, EvaluationContext, PhysicalCandidate,
                                  SyntheticProvider, evaluate, make_conditions)
 
 
@@ -103,8 +103,8 @@ def test_end_to_end_ltca_candidate(cfg):
     finite, positive RMS; the paper's scheme 4 evaluates; the unmodified pair's RMS grows
     with load (its TVMS shape is load-independent up to Hertz, so the excitation scales
     with the force)."""
-    pytest.importorskip("gear_twin.tvms")
-    from gear_twin.modification import Modification
+    pytest.importorskip("gear_twin.core.contact.tvms")
+    from gear_twin.core.flank.modification import Modification
     ctx = EvaluationContext.from_config(cfg)
     un = evaluate(Modification(0.0, 0.0), ctx)
     s4 = evaluate(Modification(cfg.scheme("scheme4").a, cfg.scheme("scheme4").b), ctx)

@@ -1,4 +1,4 @@
-"""Tests of the GA (gear_twin.optimize), the Table 3/4 machinery (gear_twin.schemes) and
+"""Tests of the GA (gear_twin.core.optimize.ga), the Table 3/4 machinery (gear_twin.core.optimize.schemes) and
 the command-line front ends of dynamics / optimize / schemes."""
 from __future__ import annotations
 
@@ -6,12 +6,12 @@ import json
 
 import pytest
 
-from gear_twin.cli import main
-from gear_twin.config import load_config
-from gear_twin.evaluator import Evaluator
-from gear_twin.objective import Condition, EvaluationContext, SyntheticProvider
-from gear_twin.optimize import optimize
-from gear_twin import schemes
+from gear_twin.cli.main import main
+from gear_twin.config.loader import load_config
+from gear_twin.core.optimize.evaluator import Evaluator
+from gear_twin.core.optimize.objective import Condition, EvaluationContext, SyntheticProvider
+from gear_twin.core.optimize.ga import optimize
+from gear_twin.core.optimize import schemes
 
 
 @pytest.fixture(scope="module")

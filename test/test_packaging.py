@@ -151,7 +151,7 @@ def test_requirements_are_pinned() -> None:
 
 def test_config_found_in_source_tree(monkeypatch: pytest.MonkeyPatch,
                                      default_config_path: Path) -> None:
-    from gear_twin import resources
+    from gear_twin.runtime import resources
     monkeypatch.delenv(resources.CONFIG_DIR_VAR, raising=False)
     assert resources.config_dir() == REPO / 'config'
     assert default_config_path == REPO / 'config' / DEFAULT_CONFIG
@@ -159,7 +159,7 @@ def test_config_found_in_source_tree(monkeypatch: pytest.MonkeyPatch,
 
 def test_config_dir_override(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     """$GEAR_TWIN_CONFIG_DIR wins, and files it lacks fall through to the embedded ones."""
-    from gear_twin import resources
+    from gear_twin.runtime import resources
     (tmp_path / 'extra.yaml').write_text('a: 1\n')
     monkeypatch.setenv(resources.CONFIG_DIR_VAR, str(tmp_path))
     assert resources.config_dir() == tmp_path
@@ -169,7 +169,7 @@ def test_config_dir_override(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) ->
 
 def test_config_errors_name_the_problem(monkeypatch: pytest.MonkeyPatch,
                                         tmp_path: Path) -> None:
-    from gear_twin import resources
+    from gear_twin.runtime import resources
     from gear_twin.errors import ConfigError
     with pytest.raises(ConfigError, match='no_such.yaml'):
         resources.config_path('no_such.yaml')
@@ -266,7 +266,7 @@ def test_colcon_installed_script_runs(colcon_install: Path, tmp_path: Path) -> N
 ])
 def test_colcon_installed_package_finds_config(colcon_install: Path, tmp_path: Path,
                                                ament: bool, expected: str) -> None:
-    code = ('import gear_twin, gear_twin.resources as r; '
+    code = ('import gear_twin, gear_twin.runtime.resources as r; '
             'print(gear_twin.__file__); print(r.config_path("%s"))' % DEFAULT_CONFIG)
     proc = _run_installed(colcon_install, [sys.executable, '-c', code], ament=ament,
                           cwd=tmp_path)
@@ -302,7 +302,7 @@ def test_wheel_install_finds_config(tmp_path: Path) -> None:
     env = dict(os.environ, PYTHONPATH=str(target))
     for var in ('AMENT_PREFIX_PATH', 'GEAR_TWIN_CONFIG_DIR'):
         env.pop(var, None)
-    code = ('import gear_twin.resources as r; print(r.config_path("%s"))' % DEFAULT_CONFIG)
+    code = ('import gear_twin.runtime.resources as r; print(r.config_path("%s"))' % DEFAULT_CONFIG)
     proc = subprocess.run([sys.executable, '-c', code], cwd=tmp_path, env=env,
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr

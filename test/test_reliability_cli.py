@@ -1,6 +1,6 @@
 """Reliability (issue 7, part 1): bad input through the real command line.
 
-Every case runs ``gear_twin.cli.main(argv)`` exactly as the console script does
+Every case runs ``gear_twin.cli.main.main(argv)`` exactly as the console script does
 (:func:`reliability_helpers.run_cli`: stdout, stderr and Python warnings captured, an
 escaping exception rendered as the traceback a real run would print), and must
 

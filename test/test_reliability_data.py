@@ -7,7 +7,7 @@ bag, or an analysis; the test says which is expected:
 
 * analysed as usual: unrelated extra topics (ignored), out-of-order stamps (the reader
   sorts by header stamp), NaN / inf samples (dropped with a warning), a truncated bag
-  with ``gear-twin analyze --recover`` or after ``gear_twin.bagio.recover`` (the messages
+  with ``gear-twin analyze --recover`` or after ``gear_twin.io.bag.bagio.recover`` (the messages
   of the chunks completed before the cut; the LTE of that part agrees with the full bag);
 * one error line: truncated / corrupt without recovery, empty or garbage files, missing
   MCAP file, bad metadata.yaml, no contract topic, wrong type or joint names.
@@ -121,7 +121,7 @@ def test_damaged_bag_one_line_error(good_bag, tmp_path, kind, expect):
 
 
 def _bag_with(tmp: Path, name: str, topics: dict[str, str], n: int = 10) -> Path:
-    from gear_twin import bagio
+    from gear_twin.io.bag import bagio
     ts = bagio.typestore().types
     path = tmp / name
     with bagio.BagWriter(path) as w:
@@ -193,7 +193,7 @@ def test_non_ros_mcap(tmp_path):
 # --------------------------------------------------------------------------- still analysed
 def test_unrelated_extra_topics_are_ignored(tmp_path, good_result):
     """A twin bag that also carries foreign topics: analysed as if they were absent."""
-    from gear_twin import bagio
+    from gear_twin.io.bag import bagio
     S = bagio.typestore().types["std_msgs/msg/String"]
     seen = {"done": False}
 
@@ -244,7 +244,7 @@ def test_truncated_bag_recovered_and_analysed(good_bag, good_result, tmp_path, f
     stopped): ``bagio.recover`` keeps every message of the chunks completed before the
     cut - a prefix of the recording, in order - and the recovered bag analyses to the
     same LTE (±3 %: fewer mesh cycles)."""
-    from gear_twin import bagio
+    from gear_twin.io.bag import bagio
 
     cut = copy_bag(good_bag, tmp_path / "cut", keep_fraction=fraction)
     res = bagio.recover(cut, tmp_path / "rec")
@@ -317,7 +317,7 @@ def test_damaged_bags_analyze_never_crash(small_bag, tmp_path_factory, flips, se
                                           region):
     """Random byte flips (anywhere / in the header / in the summary) and cuts of a valid
     bag: ``analyze_bag`` raises only DataError / GearTwinError (one line) or succeeds."""
-    from gear_twin.analysis import analyze_bag
+    from gear_twin.analysis.analyze import analyze_bag
 
     bag = copy_bag(small_bag, tmp_path_factory.mktemp("dmg") / "b", keep_fraction=cut,
                    flips=flips, seed=seed, flip_range=region)
@@ -340,7 +340,7 @@ def test_damaged_bags_recover_never_crash(small_bag, tmp_path_factory, flips, se
                                           region, schema):
     """The same damage (and a corrupt schema record in the summary) given to
     ``bagio.recover``: DataError / GearTwinError (one line) or a recovered bag."""
-    from gear_twin import bagio
+    from gear_twin.io.bag import bagio
 
     d = tmp_path_factory.mktemp("rec")
     bag = copy_bag(small_bag, d / "b", keep_fraction=cut, flips=flips, seed=seed,

@@ -64,7 +64,7 @@ def _source(ros, consumers):
     """A grating publisher with the twin's flow control (it waits for ``consumers``)."""
     from sensor_msgs.msg import JointState
 
-    from gear_twin import topics as T
+    from gear_twin.io import topics as T
     from gear_twin.nodes import _common as C
 
     node = ros.node("grating_source")
@@ -84,9 +84,9 @@ def test_recorder_sigkill_loses_at_most_the_last_flush_interval(ros, procs, tmp_
     """The recorder (flush_period_s = 0.5 s) records 5000 samples, which it confirms on
     /rig/flow; 3 flush periods later 3000 more are sent and the recorder is killed with
     SIGKILL at once. The unfinished bag (no metadata.yaml) is refused by analyze with a
-    hint; ``gear_twin.bagio.recover`` rebuilds a bag holding every one of the first 5000
+    hint; ``gear_twin.io.bag.bagio.recover`` rebuilds a bag holding every one of the first 5000
     samples, unchanged and in order (plus whatever of the last burst was flushed)."""
-    from gear_twin import bagio
+    from gear_twin.io.bag import bagio
 
     bag = tmp_path / "killed"
     rec = start_node("recorder", {"output": str(bag), "flush_period_s": FLUSH_S},
@@ -134,8 +134,8 @@ def signal_run(request, tmp_path_factory):
     statuses, the outputs and the recorded counts."""
     from sensor_msgs.msg import JointState
 
-    from gear_twin import bagio
-    from gear_twin import topics as T
+    from gear_twin.io.bag import bagio
+    from gear_twin.io import topics as T
     from gear_twin.nodes import _common as C
 
     sig = request.param
@@ -173,7 +173,7 @@ def test_signal_every_node_exits_cleanly(signal_run):
     traceback; the recorder (signalled last) leaves a complete bag: metadata.yaml whose
     counts equal what an independent MCAP decoder (mcap-ros2-support) reads, and that
     ``gear-twin analyze`` analyses."""
-    from gear_twin import bagio
+    from gear_twin.io.bag import bagio
 
     problems = []
     for name in NODES:
@@ -210,7 +210,7 @@ def test_sustained_stream_every_sample_recorded_and_estimated(ros, procs, tmp_pa
     the recorder's RSS is flat (the last third within 15 MB of the first third's max)."""
     from std_srvs.srv import Trigger
 
-    from gear_twin import bagio
+    from gear_twin.io.bag import bagio
 
     bag = tmp_path / "load"
     rec = start_node("recorder", {"output": str(bag)}, log=tmp_path / "recorder.log")
@@ -262,8 +262,8 @@ def test_gear_dynamics_restarted_mid_sweep(ros, procs, tmp_path):
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.parameter import Parameter
 
-    from gear_twin import topics as T
-    from gear_twin.config import load_config
+    from gear_twin.io import topics as T
+    from gear_twin.config.loader import load_config
     from gear_twin.nodes import _common as C
     from gear_twin.nodes.lte_estimator import LteEstimatorNode
     from gear_twin.nodes.motor_torque import MotorTorque

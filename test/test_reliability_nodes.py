@@ -59,7 +59,7 @@ def _feed(ros, samples, estimator, timeout_s=20.0):
     from sensor_msgs.msg import JointState
     from std_srvs.srv import Trigger
 
-    from gear_twin import topics as T
+    from gear_twin.io import topics as T
     from gear_twin.nodes import _common as C
 
     pub_node = ros.node(f"bad_sample_source_{len(ros.nodes)}")
@@ -141,7 +141,7 @@ def test_estimator_summary_topic_reports_rejections(ros):
     """The counts also go out on /rig/lte/summary (what the recorder keeps)."""
     from diagnostic_msgs.msg import DiagnosticArray
 
-    from gear_twin import topics as T
+    from gear_twin.io import topics as T
     from gear_twin.nodes import _common as C
 
     est = _estimator(ros)
@@ -270,7 +270,7 @@ class _Sweep:
     def __init__(self, ros, tmp_path, rtf: float = 0.0, **opt_params):
         from rclpy.parameter import Parameter
 
-        from gear_twin.config import load_config
+        from gear_twin.config.loader import load_config
         from gear_twin.nodes.gear_dynamics import GearDynamics
         from gear_twin.nodes.lte_estimator import LteEstimatorNode
         from gear_twin.nodes.motor_torque import MotorTorque
@@ -304,7 +304,7 @@ class _Sweep:
     def run(self, *, at_load=None, at_period=10, disturb=None, timeout_s=30.0):
         from diagnostic_msgs.msg import DiagnosticArray
 
-        from gear_twin import topics as T
+        from gear_twin.io import topics as T
         from gear_twin.nodes import _common as C
 
         trig = {"go": False, "fired": False}

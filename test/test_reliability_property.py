@@ -35,7 +35,7 @@ _DEFAULT_TEXT = None
 
 def _default_tree() -> dict:
     global _DEFAULT_TEXT
-    from gear_twin.config import default_config_path
+    from gear_twin.config.loader import default_config_path
     if _DEFAULT_TEXT is None:
         _DEFAULT_TEXT = Path(default_config_path()).read_text()
     return yaml.safe_load(_DEFAULT_TEXT)
@@ -53,7 +53,7 @@ def _tmpdir():
 
 
 def _load_text(text: str):
-    from gear_twin.config import load_config
+    from gear_twin.config.loader import load_config
     with _tmpdir() as d:
         f = d / "user.yaml"
         f.write_text(text, encoding="utf-8")
@@ -66,7 +66,7 @@ def _check_loader(text: str) -> None:
     except GearTwinError as exc:
         _one_line(exc)
     else:   # accepted: the result is a consistent config
-        from gear_twin.geometry import GearGeometry
+        from gear_twin.core.geometry import GearGeometry
         geo = GearGeometry.from_config(cfg)
         assert all(math.isfinite(x) for x in (cfg.pair.normal_module, cfg.pair.helix_angle))
         assert geo is not None
@@ -117,8 +117,8 @@ def test_loader_mutated_embedded_default(tree):
     """The same mutations applied to the embedded default itself (GEAR_TWIN_CONFIG_DIR
     points at the mutated copy), so deleted keys are really missing: ConfigError naming
     the key, or a valid config."""
-    from gear_twin.config import load_config
-    from gear_twin.resources import CONFIG_DIR_VAR
+    from gear_twin.config.loader import load_config
+    from gear_twin.runtime.resources import CONFIG_DIR_VAR
 
     with _tmpdir() as d:
         (d / "bev_input_stage.yaml").write_text(yaml.safe_dump(tree, allow_unicode=True))
@@ -139,9 +139,9 @@ def test_loader_mutated_embedded_default(tree):
 def test_mutation_strategy_reaches_missing_keys():
     """The deletion mutation of the embedded default really produces 'is missing'
     errors (the strategy is not vacuous)."""
-    from gear_twin.config import load_config
+    from gear_twin.config.loader import load_config
     from gear_twin.errors import ConfigError
-    from gear_twin.resources import CONFIG_DIR_VAR
+    from gear_twin.runtime.resources import CONFIG_DIR_VAR
 
     tree = mutate(_default_tree(), ("gear_pair", "teeth"), "delete", None)
     with _tmpdir() as d:
@@ -160,7 +160,7 @@ def test_mutation_strategy_reaches_missing_keys():
 
 # --------------------------------------------------------------------------- CSV importer
 def _read(d: Path, text: str, unit):
-    from gear_twin.csv_import import read_csv
+    from gear_twin.io.csv_import import read_csv
     f = d / "log.csv"
     f.write_text(text, encoding="utf-8")
     return read_csv(f, angle_unit=unit, time_unit="s" if unit else None)
@@ -195,7 +195,7 @@ def test_csv_importer_random_text(text, unit):
 def test_csv_import_then_bag_random_text(text, unit):
     """What read_csv accepts, write_bag (gear-twin import-csv) writes - or refuses with a
     DataError / GearTwinError (one line): never another exception."""
-    from gear_twin.csv_import import with_teeth, write_bag
+    from gear_twin.io.csv_import import with_teeth, write_bag
 
     with _tmpdir() as d:
         try:
@@ -214,7 +214,7 @@ def test_csv_import_then_bag_random_text(text, unit):
 @given(blob=st.binary(max_size=300))
 def test_csv_importer_random_bytes(blob):
     """Random bytes as a CSV file (not UTF-8, NUL bytes, ...): only DataError or success."""
-    from gear_twin.csv_import import read_csv
+    from gear_twin.io.csv_import import read_csv
 
     with _tmpdir() as d:
         f = d / "log.csv"
@@ -252,8 +252,8 @@ def test_opt_args_conditions(text, which):
     GearTwinError (one line) or working conditions with finite positive values."""
     import argparse
 
-    from gear_twin.commands._opt_args import conditions_from_args
-    from gear_twin.config import load_config
+    from gear_twin.cli.commands._opt_args import conditions_from_args
+    from gear_twin.config.loader import load_config
 
     cfg = _cfg_cache.get("cfg") or _cfg_cache.setdefault("cfg", load_config())
     ns = argparse.Namespace(loads=None, speeds_rpm=None, weights=None)
@@ -276,5 +276,5 @@ _cfg_cache: dict = {}
 @example(text="100:inf:50")
 def test_modification_args_number_list(text):
     """``--loads`` / ``--fit-loads`` of tvms: GearTwinError (one line) or finite numbers."""
-    from gear_twin.commands._modification_args import number_list
+    from gear_twin.cli.commands._modification_args import number_list
     _check_list(lambda s: number_list("--loads", s), text)

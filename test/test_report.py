@@ -28,8 +28,8 @@ FIGS = ("tca_te", "lte_curves", "tvms", "accel_ours", "accel_paper", "objective_
 def report(tmp_path_factory):
     import os
     os.environ.pop("DISPLAY", None)          # headless
-    from gear_twin.csv_import import read_csv, write_bag
-    from gear_twin.report import build_report
+    from gear_twin.io.csv_import import read_csv, write_bag
+    from gear_twin.report.builder import build_report
     d = tmp_path_factory.mktemp("report")
     bag = d / "measured"
     write_bag(read_csv(EXAMPLE), bag)
@@ -61,12 +61,12 @@ def test_figures_exist_non_empty_and_linked(report):
 
 def test_tables_carry_the_computed_numbers(report):
     res, html, _out = report
-    from gear_twin.config import load_config
-    from gear_twin.geometry import GearGeometry
-    from gear_twin.ltca import solve
-    from gear_twin.modification import Modification
-    from gear_twin.report import _fmt
-    from gear_twin.tvms import compliance_for, gaps_for
+    from gear_twin.config.loader import load_config
+    from gear_twin.core.geometry import GearGeometry
+    from gear_twin.core.contact.ltca import solve
+    from gear_twin.core.flank.modification import Modification
+    from gear_twin.report.builder import _fmt
+    from gear_twin.core.contact.tvms import compliance_for, gaps_for
 
     cfg = load_config()
     geo = GearGeometry.from_config(cfg)
@@ -96,7 +96,7 @@ def test_tables_carry_the_computed_numbers(report):
 
 
 def test_cli_report_errors_are_one_line(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "gear_twin.cli", "report", "--quick",
+    r = subprocess.run([sys.executable, "-m", "gear_twin.cli.main", "report", "--quick",
                         "--out", str(tmp_path / "r"), "--measured", str(tmp_path / "none")],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "Traceback" not in r.stderr
@@ -127,8 +127,8 @@ def _fields(ts, msgtype: str, path: list[str]) -> bool:
 
 
 def test_foxglove_layout_names_contract_topics_and_fields():
-    from gear_twin import topics
-    from gear_twin.bagio import typestore
+    from gear_twin.io import topics
+    from gear_twin.io.bag.bagio import typestore
 
     layout = json.loads((ROOT / "config" / "foxglove_layout.json").read_text())
     cfg = layout["configById"]

@@ -33,7 +33,7 @@ ros = pytest.mark.ros
 def _check_bag(res, decode_all: bool = True) -> None:
     """Nothing lost: the bag's index counts (AnyReader) equal the published counts of
     every recorded topic, and (decode_all) mcap-ros2-support decodes every message."""
-    from gear_twin import bagio
+    from gear_twin.io.bag import bagio
     assert res.lost == {}, res.lost
     counts = bagio.bag_counts(res.bag)
     assert {t: n for t, n in counts.items() if n} == res.published
@@ -44,8 +44,8 @@ def _check_bag(res, decode_all: bool = True) -> None:
 @ros
 @pytest.mark.parametrize('grating_error', [True, False])
 def test_lte_experiment_matches_the_core_ltca(tmp_path, grating_error) -> None:
-    from gear_twin.config import load_config
-    from gear_twin.grating import GratingPair, GratingSpec
+    from gear_twin.config.loader import load_config
+    from gear_twin.core.rig.grating import GratingPair, GratingSpec
     from gear_twin.nodes.rig import run_scenario
 
     cfg = load_config()
@@ -75,9 +75,9 @@ def test_sweep_of_the_four_schemes_and_unmodified_matches_the_core(tmp_path) -> 
     """Table 4 on the twin (each operating point started at its periodic state, 5 mesh
     periods each): RMS within 1 % of the harmonic-balance steady state; the RMS
     recomputed from the recorded /rig/loa_accel over each row's window equals the row."""
-    from gear_twin import bagio
-    from gear_twin import topics as T
-    from gear_twin.config import load_config
+    from gear_twin.io.bag import bagio
+    from gear_twin.io import topics as T
+    from gear_twin.config.loader import load_config
     from gear_twin.nodes.rig import run_scenario
 
     cfg = load_config()
@@ -152,7 +152,7 @@ def _env(**extra):
 
 def test_rig_command_refuses_a_wider_discovery_range(tmp_path) -> None:
     """Not a ROS test: the command stops before rclpy is imported, with one line."""
-    p = subprocess.run([sys.executable, '-m', 'gear_twin.cli', 'rig', '--scenario', 'sweep',
+    p = subprocess.run([sys.executable, '-m', 'gear_twin.cli.main', 'rig', '--scenario', 'sweep',
                         '--out', str(tmp_path / 'x')], env=_env(
                             ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET'),
                        capture_output=True, text=True, timeout=60)
@@ -164,7 +164,7 @@ def test_rig_command_refuses_a_wider_discovery_range(tmp_path) -> None:
 
 
 def test_rig_command_rejects_bad_options(tmp_path, capsys) -> None:
-    from gear_twin.cli import main
+    from gear_twin.cli.main import main
     assert main(['rig', '--scenario', 'sweep', '--loads', '100:50:10']) == 2
     assert 'error: --loads' in capsys.readouterr().err
     assert main(['rig', '--scenario', 'sweep', '--schemes', 'schemeX',
@@ -174,7 +174,7 @@ def test_rig_command_rejects_bad_options(tmp_path, capsys) -> None:
 
 @ros
 def test_rig_command_runs_the_lte_experiment(tmp_path, capfd) -> None:
-    from gear_twin.cli import main
+    from gear_twin.cli.main import main
     out = tmp_path / 'cli-lte'
     status = main(['rig', '--scenario', 'lte-experiment', '--out', str(out), '--json',
                    '--revolutions', '0.25'])
@@ -188,9 +188,9 @@ def test_rig_command_runs_the_lte_experiment(tmp_path, capfd) -> None:
 def test_sigint_during_a_sweep_finalises_the_bag(tmp_path) -> None:
     """``gear-twin rig`` interrupted (SIGINT) mid-sweep: it stops, says so (exit 1), and
     the bag is complete: metadata.yaml, both decoders, counts = what was published."""
-    from gear_twin import bagio
+    from gear_twin.io.bag import bagio
     out = tmp_path / 'sig'
-    proc = subprocess.Popen([sys.executable, '-m', 'gear_twin.cli', 'rig', '--scenario',
+    proc = subprocess.Popen([sys.executable, '-m', 'gear_twin.cli.main', 'rig', '--scenario',
                              'sweep', '--out', str(out)], env=_env(),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:

@@ -33,7 +33,7 @@ def test_twenty_reliable_messages_arrive_in_order() -> None:
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from std_msgs.msg import String
 
-    from gear_twin.rosenv import ensure_localhost_discovery
+    from gear_twin.runtime.rosenv import ensure_localhost_discovery
 
     assert ensure_localhost_discovery() == 'LOCALHOST'
     qos = QoSProfile(depth=N_MESSAGES + 10, history=HistoryPolicy.KEEP_LAST,

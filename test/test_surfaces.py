@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from gear_twin import surfaces as S
-from gear_twin.modification import Modification
+from gear_twin.core.flank import surfaces as S
+from gear_twin.core.flank.modification import Modification
 
 
 def _flank_grid(geo, member, frame, n_u=15, n_d=11):
@@ -242,8 +242,8 @@ def test_building_a_model_for_a_new_modification_is_fast(geo, cfg):
     < 25 ms (measured ~1.6 ms on the 2-core dev machine; 15x margin for a loaded CI)."""
     import time
 
-    from gear_twin.contact_grid import ContactGrid
-    from gear_twin.tca import GapField
+    from gear_twin.core.contact.contact_grid import ContactGrid
+    from gear_twin.core.flank.tca import GapField
     grid = ContactGrid.build(geo, 48, 24)
     times = []
     for i in range(12):

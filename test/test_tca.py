@@ -23,13 +23,13 @@ import math
 import numpy as np
 import pytest
 
-from gear_twin import cli
-from gear_twin.config import load_config
-from gear_twin.contact_grid import ContactGrid
-from gear_twin.geometry import GearGeometry
-from gear_twin.modification import Modification
-from gear_twin.surfaces import deviation_map
-from gear_twin.tca import ARCSEC_PER_RAD, gap_field, run_tca
+from gear_twin.cli import main as cli
+from gear_twin.config.loader import load_config
+from gear_twin.core.contact.contact_grid import ContactGrid
+from gear_twin.core.geometry import GearGeometry
+from gear_twin.core.flank.modification import Modification
+from gear_twin.core.flank.surfaces import deviation_map
+from gear_twin.core.flank.tca import ARCSEC_PER_RAD, gap_field, run_tca
 
 
 @pytest.fixture(scope="module")

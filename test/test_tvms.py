@@ -1,4 +1,4 @@
-"""TVMS from the three-load fit (gear_twin.tvms): Eq. 23 through the fit loads, the fit
+"""TVMS from the three-load fit (gear_twin.core.contact.tvms): Eq. 23 through the fit loads, the fit
 error against direct LTCA at other loads, the tangent definition, the Fourier series,
 reuse of the cached compliance and the ``gear-twin tvms`` command.
 """
@@ -7,11 +7,11 @@ import json
 import numpy as np
 import pytest
 
-from gear_twin import compliance as cm
-from gear_twin import tvms
-from gear_twin.cli import main
-from gear_twin.ltca import solve_many
-from gear_twin.modification import Modification
+from gear_twin.core.contact import compliance as cm
+from gear_twin.core.contact import tvms
+from gear_twin.cli.main import main
+from gear_twin.core.contact.ltca import solve_many
+from gear_twin.core.flank.modification import Modification
 
 
 @pytest.fixture(scope="module")

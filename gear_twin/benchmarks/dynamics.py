@@ -38,13 +38,13 @@ def _median_ms(fn, repeats: int, inner: int = 1) -> float:
 def run(repeats: int = 7) -> dict:  # noqa: D103
     import numpy as np
 
-    from gear_twin.config import load_config
-    from gear_twin.dynamics import DynamicModel, TimeStepper
-    from gear_twin.evaluator import Evaluator
-    from gear_twin.geometry import GearGeometry
-    from gear_twin.modification import Modification
-    from gear_twin.objective import EvaluationContext, PhysicalCandidate, evaluate
-    from gear_twin.optimize import optimize
+    from gear_twin.config.loader import load_config
+    from gear_twin.core.dynamics.model import DynamicModel, TimeStepper
+    from gear_twin.core.optimize.evaluator import Evaluator
+    from gear_twin.core.geometry import GearGeometry
+    from gear_twin.core.flank.modification import Modification
+    from gear_twin.core.optimize.objective import EvaluationContext, PhysicalCandidate, evaluate
+    from gear_twin.core.optimize.ga import optimize
 
     cfg = load_config()
     geo = GearGeometry.from_config(cfg)
@@ -55,9 +55,9 @@ def run(repeats: int = 7) -> dict:  # noqa: D103
         k = ctx.provider.curves(Modification(0.0, 0.0), [250.0])[0]
         out["stiffness"] = "ltca"
     except ImportError:  # pragma: no cover - the LTCA TVMS ships with the package
-        from gear_twin.dynamics import synthetic_stiffness
+        from gear_twin.core.dynamics.model import synthetic_stiffness
         k = synthetic_stiffness(48, 4.5e8, 0.1, "smooth")
-        out["stiffness"] = "synthetic (gear_twin.tvms missing)"
+        out["stiffness"] = "synthetic (gear_twin.core.contact.tvms missing)"
     T, speed = 250.0, 5000.0
     rec = model.receptance(speed)
     out["steady_state_per_load_ms"] = _median_ms(

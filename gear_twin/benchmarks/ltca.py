@@ -8,7 +8,7 @@
   contact grid, tooth profiles, compliance);
 * ``ltca_one_load_s``: one LTCA at one load for a new candidate (TCA gaps + solve);
 * ``tvms_three_load_s``: a three-load TVMS for a new candidate (the optimizer's call
-  :func:`gear_twin.tvms.tvms_for_modification`, cached compliance);
+  :func:`gear_twin.core.contact.tvms.tvms_for_modification`, cached compliance);
 * ``tvms_three_load_uncached_s``: the same with the compliance rebuilt every time;
 * ``ratio_uncached_over_cached``: the two previous figures divided, measured in the same
   run.
@@ -25,7 +25,7 @@ import numpy as np
 
 
 def _candidates(n: int, seed: int = 7):
-    from gear_twin.modification import Modification
+    from gear_twin.core.flank.modification import Modification
     rng = np.random.default_rng(seed)
     # inside the Table 3 box (a 7e-3..1.1e-2 1/mm, b 1.5e-3..5e-3 1/cm)
     return [Modification(float(a), float(b)) for a, b in
@@ -33,7 +33,8 @@ def _candidates(n: int, seed: int = 7):
 
 
 def _clear_all() -> None:
-    from gear_twin import compliance, contact_grid
+    from gear_twin.core.contact import compliance
+    from gear_twin.core.contact import contact_grid
     compliance.clear_cache()
     cache_clear = getattr(getattr(contact_grid, "_build", None), "cache_clear", None)
     if cache_clear:
@@ -42,11 +43,11 @@ def _clear_all() -> None:
 
 def run(repeats: int = 7) -> dict:
     """Medians (s) of the LTCA/TVMS pieces and the cached/uncached ratio (module doc)."""
-    from gear_twin.compliance import build_compliance
-    from gear_twin.config import load_config
-    from gear_twin.geometry import GearGeometry
-    from gear_twin.ltca import solve
-    from gear_twin.tvms import gaps_for, tvms_for_modification
+    from gear_twin.core.contact.compliance import build_compliance
+    from gear_twin.config.loader import load_config
+    from gear_twin.core.geometry import GearGeometry
+    from gear_twin.core.contact.ltca import solve
+    from gear_twin.core.contact.tvms import gaps_for, tvms_for_modification
 
     repeats = max(3, int(repeats))
     cfg = load_config()
@@ -102,12 +103,12 @@ def convergence(positions=(24, 48, 96), points=(12, 16, 24, 32, 48, 64),
     Positions are varied at the default points per line and points at the default
     positions (the two are nearly independent).
     """
-    from gear_twin.compliance import build_compliance
-    from gear_twin.config import load_config
-    from gear_twin.geometry import GearGeometry
-    from gear_twin.ltca import solve_many
-    from gear_twin.modification import Modification
-    from gear_twin.tvms import gaps_for
+    from gear_twin.core.contact.compliance import build_compliance
+    from gear_twin.config.loader import load_config
+    from gear_twin.core.geometry import GearGeometry
+    from gear_twin.core.contact.ltca import solve_many
+    from gear_twin.core.flank.modification import Modification
+    from gear_twin.core.contact.tvms import gaps_for
 
     cfg = load_config()
     geo = GearGeometry.from_config(cfg)

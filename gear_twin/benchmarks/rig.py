@@ -32,7 +32,7 @@ from pathlib import Path
 
 
 def run(repeats: int = 3) -> dict:
-    from gear_twin import topics as T
+    from gear_twin.io import topics as T
     from gear_twin.nodes.rig import run_scenario
 
     out: dict = {'load_average_before': os.getloadavg()[0]}

@@ -4,13 +4,13 @@
 (``ltca.positions_per_mesh_cycle`` x ``ltca.points_per_contact_line``), medians over
 ``repeats`` (every repeat a different modification, so nothing is cached) of
 
-* ``model_build_s``: :meth:`gear_twin.surfaces.DeviationModel.build` for a new (a, b);
+* ``model_build_s``: :meth:`gear_twin.core.flank.surfaces.DeviationModel.build` for a new (a, b);
 * ``grid_gaps_s``: the gaps of every cell of the contact grid from a built model;
 * ``build_plus_gaps_s``: the two together (the optimizer's per-candidate cost);
 * ``to_physical_s`` / ``from_physical_s``: the conversions (uncached model);
-* ``tca_s``: :func:`gear_twin.tca.run_tca` (continuous minimum along the lines);
+* ``tca_s``: :func:`gear_twin.core.flank.tca.run_tca` (continuous minimum along the lines);
 * ``fast_per_point_s`` / ``full_per_point_s``: the deviation at one flank point by the
-  fast model and by the full-generation reference (:func:`gear_twin.surfaces.deviation_full`),
+  fast model and by the full-generation reference (:func:`gear_twin.core.flank.surfaces.deviation_full`),
   and ``ratio_full_over_fast`` measured in the same run.
 """
 from __future__ import annotations
@@ -32,12 +32,12 @@ def _median(fn, repeats: int) -> float:
 
 def run(repeats: int = 7) -> dict:
     """Medians (s) over ``repeats``; see the module docstring for the figures."""
-    from gear_twin.config import load_config
-    from gear_twin.contact_grid import ContactGrid
-    from gear_twin.geometry import GearGeometry
-    from gear_twin.modification import Modification, from_physical, to_physical
-    from gear_twin.surfaces import DeviationModel, deviation_full
-    from gear_twin.tca import GapField, run_tca
+    from gear_twin.config.loader import load_config
+    from gear_twin.core.contact.contact_grid import ContactGrid
+    from gear_twin.core.geometry import GearGeometry
+    from gear_twin.core.flank.modification import Modification, from_physical, to_physical
+    from gear_twin.core.flank.surfaces import DeviationModel, deviation_full
+    from gear_twin.core.flank.tca import GapField, run_tca
 
     cfg = load_config()
     geo = GearGeometry.from_config(cfg)

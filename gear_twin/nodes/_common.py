@@ -31,7 +31,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Header
 
-from gear_twin import topics as T
+from gear_twin.io import topics as T
 
 #: history depth of the per-sample streams (must exceed every producer's max_lag_steps)
 SAMPLE_DEPTH = 20000
@@ -62,7 +62,7 @@ def clock_qos(depth: int = 1000) -> QoSProfile:
 
 def qos_metadata(qos: QoSProfile) -> dict[str, Any]:
     """A QoS profile in the rosbag2 metadata layout (for the recorder)."""
-    from gear_twin.bagio import qos_profile
+    from gear_twin.io.bag.bagio import qos_profile
     return qos_profile(reliable=qos.reliability == ReliabilityPolicy.RELIABLE,
                        depth=qos.depth,
                        transient_local=qos.durability == DurabilityPolicy.TRANSIENT_LOCAL,
@@ -508,7 +508,7 @@ def spin_main(node_class, args=None, *, prog: str) -> int:
     from rclpy.executors import ExternalShutdownException
 
     from gear_twin.errors import GearTwinError
-    from gear_twin.rosenv import ensure_localhost_discovery
+    from gear_twin.runtime.rosenv import ensure_localhost_discovery
 
     from rclpy.signals import SignalHandlerOptions
 

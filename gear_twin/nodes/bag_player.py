@@ -25,7 +25,7 @@ from rclpy.node import Node
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 
-from gear_twin import topics as T
+from gear_twin.io import topics as T
 from gear_twin.errors import GearTwinError
 from gear_twin.nodes import _common as C
 from gear_twin.nodes.recorder import message_class, qos_for
@@ -55,7 +55,7 @@ class BagPlayer(Node):
         C.declare_flow_params(self, [])
         if not bag:
             raise GearTwinError('bag_player: parameter bag is empty; give -p bag:=PATH')
-        from gear_twin.bagio import _open_reader
+        from gear_twin.io.bag.bagio import _open_reader
         self.bag = Path(bag)
         self._reader = _open_reader(self.bag)
         wanted = set(self.get_parameter('topics').value or [])

@@ -1,16 +1,16 @@
 """``gear_dynamics``: the simulated gear pair — owner of ``/clock``.
 
-Integrates the 12-DOF model (:class:`gear_twin.dynamics.TimeStepper`: fixed steps of
+Integrates the 12-DOF model (:class:`gear_twin.core.dynamics.model.TimeStepper`: fixed steps of
 1/``steps_per_mesh`` of a mesh cycle, exact transition matrices) with the TVMS of the
-current modification and load (:mod:`gear_twin.tvms` through
-:class:`gear_twin.objective.TvmsProvider`: LTCA at the three fit loads, Eq. 23). The
+current modification and load (:mod:`gear_twin.core.contact.tvms` through
+:class:`gear_twin.core.optimize.objective.TvmsProvider`: LTCA at the three fit loads, Eq. 23). The
 operating point follows ``/rig/drive`` (``drive_source: topic``; the torque and speed
 set-points of motor_torque) or the ``torque_Nm`` / ``speed_rpm`` parameters.
 
 Per step it publishes, stamped with the simulated time of the step's end:
 
 * ``/rig/gratings`` — the two circular-grating readings (RPN 886 model,
-  :mod:`gear_twin.grating`: 90 000 lines, interpolation, ±accuracy systematic error,
+  :mod:`gear_twin.core.rig.grating`: 90 000 lines, interpolation, ±accuracy systematic error,
   noise; seedable, each part switchable by parameters);
 * ``/rig/truth`` — true pinion / gear angles (rad), LOA displacement y (m); velocities
   (rad/s: the imposed rigid speeds; m/s: ẏ); effort [0, 0, mesh force N];
@@ -42,7 +42,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from gear_twin import topics as T
+from gear_twin.io import topics as T
 from gear_twin.errors import GearTwinError
 from gear_twin.nodes import _common as C
 
@@ -69,8 +69,8 @@ class GearDynamics(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('gear_dynamics', **kwargs)
-        from gear_twin.config import load_config
-        from gear_twin.modification import A_MAX
+        from gear_twin.config.loader import load_config
+        from gear_twin.core.flank.modification import A_MAX
 
         C.str_param(self, 'config_file', '', 'gear_twin config YAML (empty: the embedded '
                     'default): pair, supports, damping, grating defaults')
@@ -83,7 +83,7 @@ class GearDynamics(Node):
         C.float_param(self, 'modification_b', 0.0, 0.0, B_LIMIT,
                       'axial modification coefficient b (1/unit of '
                       'modification.axial_length_unit, Eq. 27), when scheme is empty; the '
-                      'geometry admits less (gear_twin.modification.max_b)')
+                      'geometry admits less (gear_twin.core.flank.modification.max_b)')
         C.int_param(self, 'steps_per_mesh', 48, 8, 1024, 'integration steps per mesh cycle')
         C.int_param(self, 'substeps', 0, 0, 64,
                     'Magnus substeps per step (0: automatic from the highest natural frequency)')
@@ -187,7 +187,7 @@ class GearDynamics(Node):
                 return C.result(f'parameter scheme: {exc}')
         if 'config_file' in p:
             try:
-                from gear_twin.config import load_config
+                from gear_twin.config.loader import load_config
                 load_config(p['config_file'] or None)
             except GearTwinError as exc:
                 return C.result(f'parameter config_file: {exc}')
@@ -199,13 +199,13 @@ class GearDynamics(Node):
                 if reason:
                     return C.result(reason)
         if p.keys() & {'modification_a', 'modification_b'}:
-            from gear_twin.modification import Modification, max_b
+            from gear_twin.core.flank.modification import Modification, max_b
             a = p.get('modification_a', self.get_parameter('modification_a').value)
             b = p.get('modification_b', self.get_parameter('modification_b').value)
             try:
                 Modification(float(a), float(b))
                 if self.geo is None:
-                    from gear_twin.geometry import GearGeometry
+                    from gear_twin.core.geometry import GearGeometry
                     self.geo = GearGeometry.from_config(self.cfg)
                 bmax = max_b(self.geo, self.cfg.modification)
             except GearTwinError as exc:
@@ -236,7 +236,7 @@ class GearDynamics(Node):
     # ------------------------------------------------------------------ building
     def modification(self):
         """(name, Modification) in effect: the scheme, or the a / b parameters."""
-        from gear_twin.modification import Modification
+        from gear_twin.core.flank.modification import Modification
         name = self._param('scheme')
         if name:
             s = self.cfg.scheme(name)
@@ -254,13 +254,13 @@ class GearDynamics(Node):
 
     def _build(self) -> None:
         """Apply pending model / modification / grating / operating-point changes."""
-        from gear_twin.dynamics import DynamicModel, TimeStepper
-        from gear_twin.geometry import GearGeometry
-        from gear_twin.objective import TvmsProvider
+        from gear_twin.core.dynamics.model import DynamicModel, TimeStepper
+        from gear_twin.core.geometry import GearGeometry
+        from gear_twin.core.optimize.objective import TvmsProvider
 
         rebuild = self._dirty_model
         if rebuild:
-            from gear_twin.config import config_with, load_config
+            from gear_twin.config.loader import config_with, load_config
             cfg = load_config(self._param('config_file') or None)
             cfg = config_with(cfg, {'dynamics': {
                 'mesh_damping_ratio': float(self._param('mesh_damping_ratio')),
@@ -298,7 +298,7 @@ class GearDynamics(Node):
             self.tvms = tv
             self._curve_torque = None
         if self._dirty_grating:
-            from gear_twin.grating import GratingPair, GratingSpec
+            from gear_twin.core.rig.grating import GratingPair, GratingSpec
             spec = GratingSpec(
                 lines=int(self._param('grating_lines')),
                 interpolation=int(self._param('grating_interpolation')),

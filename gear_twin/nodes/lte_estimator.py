@@ -32,9 +32,9 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from gear_twin import topics as T
-from gear_twin.grating import ARCSEC
-from gear_twin.lte import LteEstimator
+from gear_twin.io import topics as T
+from gear_twin.core.rig.grating import ARCSEC
+from gear_twin.core.lte.estimator import LteEstimator
 from gear_twin.nodes import _common as C
 
 SUMMARY_NAME = 'lte_estimator: LTE summary'
@@ -60,8 +60,8 @@ class LteEstimatorNode(Node):
         C.int_param(self, 'flow_report_every', 256, 1, 100000,
                     'samples between progress reports on /rig/flow')
 
-        from gear_twin.config import load_config
-        from gear_twin.geometry import GearGeometry
+        from gear_twin.config.loader import load_config
+        from gear_twin.core.geometry import GearGeometry
         cfg = load_config(self.get_parameter('config_file').value or None)
         geo = GearGeometry.from_config(cfg)
         self.teeth = tuple(cfg.pair.teeth)

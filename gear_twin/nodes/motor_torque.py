@@ -24,7 +24,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from gear_twin import topics as T
+from gear_twin.io import topics as T
 from gear_twin.nodes import _common as C
 
 #: tachometer range of the paper's rig (Section 3.1): 8500 rpm, 2000 N·m full scale
@@ -71,7 +71,7 @@ class MotorTorque(Node):
 
         ratio = self.get_parameter('gear_ratio').value
         if not ratio:
-            from gear_twin.config import load_config
+            from gear_twin.config.loader import load_config
             cfg = load_config(self.get_parameter('config_file').value or None)
             ratio = cfg.pair.teeth[1] / cfg.pair.teeth[0]
         self.gear_ratio = float(ratio)

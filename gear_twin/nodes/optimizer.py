@@ -27,7 +27,7 @@ At the end it publishes ``optimizer: table`` (per scheme the RMS per load and th
 the Table 4 analogue) and completes ``done``. ``mode``: ``sweep`` (``schemes`` and
 ``modifications`` (a, b pairs) × ``loads_Nm`` × ``speeds_rpm``), ``lte`` (Section 3.1:
 ``lte_scheme`` at ``lte_torque_Nm`` / ``lte_speed_rpm``), ``optimize`` (the GA of
-:mod:`gear_twin.optimize` over loads × speeds in a worker thread, then its optimum and the
+:mod:`gear_twin.core.optimize.ga` over loads × speeds in a worker thread, then its optimum and the
 unmodified pair swept on the twin; each row carries the GA's predicted RMS), ``idle``.
 ``~/start_sweep`` (std_srvs/Trigger) starts the configured mode; ``autostart`` at once.
 """
@@ -50,7 +50,7 @@ from rclpy.task import Future
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
-from gear_twin import topics as T
+from gear_twin.io import topics as T
 from gear_twin.nodes import _common as C
 
 ROW_NAME = 'optimizer: row'
@@ -101,7 +101,7 @@ class Optimizer(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('optimizer', **kwargs)
-        from gear_twin.config import load_config
+        from gear_twin.config.loader import load_config
 
         C.str_param(self, 'config_file', '', 'gear_twin config YAML (empty: embedded '
                     'default): schemes, working range, GA settings', read_only=True)
@@ -519,8 +519,8 @@ class Optimizer(Node):
     # ------------------------------------------------------------------ GA
     def _run_ga(self) -> None:
         try:
-            from gear_twin.objective import EvaluationContext, make_conditions
-            from gear_twin.optimize import optimize
+            from gear_twin.core.optimize.objective import EvaluationContext, make_conditions
+            from gear_twin.core.optimize.ga import optimize
 
             conds = make_conditions(self._p('loads_Nm'), self._p('speeds_rpm'))
             ctx = EvaluationContext.from_config(self.cfg, conditions=conds)

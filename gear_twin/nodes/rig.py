@@ -20,7 +20,7 @@ Scenarios
     ``cfg.operating``); per row the twin's RMS acceleration next to the core's
     harmonic-balance value.
 ``optimize``
-    The GA (:func:`gear_twin.optimize.optimize`) over the loads × speeds, then its optimum
+    The GA (:func:`gear_twin.core.optimize.ga.optimize`) over the loads × speeds, then its optimum
     and the unmodified pair swept on the twin.
 
 Everything is recorded (``out``, default ``bags/<scenario>-<date>-<time>``).
@@ -41,7 +41,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
-from gear_twin import topics as T
+from gear_twin.io import topics as T
 from gear_twin.errors import GearTwinError
 
 SCENARIOS = ('lte-experiment', 'sweep', 'optimize')
@@ -51,7 +51,7 @@ MODE = {'lte-experiment': 'lte', 'sweep': 'sweep', 'optimize': 'optimize'}
 def check_network_env() -> None:
     """Refuse (GearTwinError, one line) unless ROS_AUTOMATIC_DISCOVERY_RANGE is unset or
     LOCALHOST: the twin must never announce itself beyond this machine (DESIGN.md §8)."""
-    from gear_twin.rosenv import DEFAULT_DISCOVERY_RANGE, DISCOVERY_RANGE_VAR
+    from gear_twin.runtime.rosenv import DEFAULT_DISCOVERY_RANGE, DISCOVERY_RANGE_VAR
 
     value = os.environ.get(DISCOVERY_RANGE_VAR, '')
     if value and value != DEFAULT_DISCOVERY_RANGE:
@@ -198,10 +198,10 @@ def _merge(base: dict[str, dict[str, Any]], extra: Mapping[str, Mapping[str, Any
 
 def _ltca_reference(cfg, scheme: str, torque: float) -> dict[str, float]:
     """The core LTCA LTE of the scheme at the torque (what the estimator must match)."""
-    from gear_twin.geometry import GearGeometry
-    from gear_twin.ltca import solve
-    from gear_twin.modification import Modification
-    from gear_twin.tvms import compliance_for, gaps_for
+    from gear_twin.core.geometry import GearGeometry
+    from gear_twin.core.contact.ltca import solve
+    from gear_twin.core.flank.modification import Modification
+    from gear_twin.core.contact.tvms import compliance_for, gaps_for
 
     geo = GearGeometry.from_config(cfg)
     s = cfg.scheme(scheme)
@@ -236,9 +236,9 @@ def run_scenario(scenario: str = 'sweep', *, out: str | Path | None = None,
     Raises GearTwinError for a bad argument or a discovery range other than LOCALHOST.
     """
     check_network_env()
-    from gear_twin.config import load_config
-    from gear_twin.resources import config_path
-    from gear_twin.rosenv import ensure_localhost_discovery
+    from gear_twin.config.loader import load_config
+    from gear_twin.runtime.resources import config_path
+    from gear_twin.runtime.rosenv import ensure_localhost_discovery
 
     t_start = time.monotonic()
     cfg = load_config(config)
@@ -336,7 +336,7 @@ def run_scenario(scenario: str = 'sweep', *, out: str | Path | None = None,
             opt.rows[0].update(extra)
         rec.custom_data.update({
             'gear_twin.scenario': scenario,
-            'gear_twin.config': cfg.source,
+            'gear_twin.config.loader': cfg.source,
             'gear_twin.published_counts': json.dumps(published, sort_keys=True),
             'gear_twin.rows': json.dumps(opt.rows, default=str),
         })

@@ -1,0 +1,92 @@
+"""``gear-twin analyze``: LTE, order spectrum, RMS acceleration and segments of a bag."""
+from __future__ import annotations
+
+import argparse
+
+HELP = ("analyse a recorded or imported bag: LTE peak-to-peak per mesh cycle / revolution, "
+        "order spectrum, RMS acceleration, per drive segment")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
+    parser.add_argument("bags", metavar="BAG", nargs="+", help="rosbag2 directory (MCAP)")
+    parser.add_argument("--settle", type=float, default=0.1, metavar="FRACTION",
+                        help="leading fraction of each segment skipped as transient "
+                             "(default 0.1)")
+    parser.add_argument("--teeth", nargs=2, type=int, metavar=("Z1", "Z2"), default=None,
+                        help="tooth numbers (default: the bag's metadata, else the config)")
+    parser.add_argument("--spectrum", action="store_true",
+                        help="include the FFT order spectrum (up to 6x the mesh order) in "
+                             "the JSON")
+    parser.add_argument("--no-segments", action="store_true",
+                        help="analyse the whole bag as one segment")
+    parser.add_argument("--recover", action="store_true",
+                        help="analyse the complete chunks of a truncated / unfinished bag "
+                             "(with a warning) instead of refusing it")
+    parser.add_argument("--plot", metavar="FILE.png", default=None,
+                        help="plot the LTE and its order spectrum (first bag, longest "
+                             "segment)")
+
+
+def _f(v, fmt="{:.3f}"):
+    return "-" if v is None else fmt.format(v)
+
+
+def table_for(res: dict) -> str:
+    """A readable per-segment table of :func:`gear_twin.analysis.analyze.analyze_bag`'s result."""
+    lines = [f"bag {res['bag']}  (z1/z2 = {res['teeth'][0]}/{res['teeth'][1]}, "
+             f"{res['t_end_s'] - res['t_start_s']:.3f} s, topics: "
+             + ", ".join(f"{k} {v}" for k, v in sorted(res["topics"].items())) + ")"]
+    hdr = (f"{'seg':>3} {'t0 s':>9} {'t1 s':>9} {'torque':>8} {'speed':>8} {'scheme':>12} "
+           f"{'LTE ptp':>8} {'sync':>7} {'rev1':>7} {'rev2':>7} {'mesh1':>7} "
+           f"{'RMS acc':>9}")
+    lines += [hdr, f"{'':>3} {'':>9} {'':>9} {'N m':>8} {'rpm':>8} {'':>12} "
+                   f"{'arcsec':>8} {'arcsec':>7} {'arcsec':>7} {'arcsec':>7} {'arcsec':>7} "
+                   f"{'m/s^2':>9}"]
+    for s in res["segments"]:
+        lte = s.get("lte") or {}
+        rev1 = (lte.get("ptp_pinion_rev_arcsec") or {}).get("mean")
+        rev2 = (lte.get("ptp_gear_rev_arcsec") or {}).get("mean")
+        mesh1 = next((o["amplitude_arcsec"] for o in lte.get("orders", [])
+                      if o["name"] == "mesh x1"), None)
+        lines.append(f"{s['index']:>3} {s['t_start_s']:>9.3f} {s['t_end_s']:>9.3f} "
+                     f"{_f(s['torque_Nm'], '{:.1f}'):>8} {_f(s['speed_rpm'], '{:.1f}'):>8} "
+                     f"{(s['scheme'] or '-')[:12]:>12} {_f(lte.get('ptp_arcsec')):>8} "
+                     f"{_f(lte.get('ptp_sync_average_arcsec')):>7} {_f(rev1):>7} "
+                     f"{_f(rev2):>7} {_f(mesh1):>7} "
+                     f"{_f(s.get('rms_accel_m_s2'), '{:.4f}'):>9}")
+    lines.append("LTE ptp: mean per-mesh-cycle peak-to-peak (arcsec of the gear); sync: of "
+                 "the mesh-synchronous average; rev1/rev2: per pinion / gear revolution; "
+                 "mesh1: mesh-order amplitude")
+    for w in res.get("warnings", []):
+        lines.append(f"warning: {w}")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:  # noqa: D103
+    from gear_twin.analysis.analyze import analyze_bag, progress
+    from gear_twin.cli.main import emit
+    from gear_twin.errors import GearTwinError
+
+    if not (0.0 <= args.settle < 1.0):
+        raise GearTwinError(f"--settle {args.settle}: must be in [0, 1)")
+    results = []
+    for bag in args.bags:
+        progress(f"analyze: reading {bag}")
+        results.append(analyze_bag(bag, teeth=args.teeth, settle=args.settle,
+                                   spectrum=args.spectrum or bool(args.plot),
+                                   segments=not args.no_segments, recover=args.recover))
+    if args.plot:
+        from gear_twin.analysis.compare import plot_analysis
+        plot_analysis(args.bags[0], results[0], args.plot, settle=args.settle,
+                      teeth=args.teeth)
+        progress(f"analyze: plot written to {args.plot}")
+        for r in results:
+            r["plot"] = args.plot
+    if not args.spectrum:
+        for r in results:
+            for s in r["segments"]:
+                if s.get("lte"):
+                    s["lte"].pop("spectrum", None)
+    data = results[0] if len(results) == 1 else {"bags": results}
+    emit(args, data, "\n\n".join(table_for(r) for r in results))
+    return 0

@@ -1,0 +1,55 @@
+"""``gear-twin bench``: cost of the pieces of the science core (medians and ratios).
+
+Each module in :mod:`gear_twin.benchmarks` provides ``run(repeats) -> dict``; this command
+runs them in one process so that ratios (cached vs. uncached, fast vs. reference path) are
+measured in the same run. Absolute times on a shared 2-core machine are noisy; the ratios
+are the robust figures.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import platform
+import sys
+import time
+
+HELP = "benchmarks of the science core (medians over repeats, ratios in the same run)"
+SUITES = ("surfaces", "ltca", "dynamics")
+#: suites run only when asked for with --only (rig needs the loopback netns, ~30 s)
+OPTIONAL_SUITES = ("rig",)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
+    parser.add_argument("--repeats", type=int, default=7, help="repeats per figure (>= 3)")
+    parser.add_argument("--only", choices=SUITES + OPTIONAL_SUITES, action="append",
+                        help="run only this suite (repeatable)")
+
+
+def run(args: argparse.Namespace) -> int:  # noqa: D103
+    from gear_twin.cli.main import emit
+    from gear_twin.errors import GearTwinError
+
+    if args.repeats < 3:
+        raise GearTwinError(f"--repeats {args.repeats}: must be >= 3 for a median")
+    out: dict = {"machine": {"python": platform.python_version(),
+                             "processor": platform.machine(),
+                             "cpus": __import__("os").cpu_count()}}
+    for name in args.only or SUITES:
+        try:
+            module = importlib.import_module(f"gear_twin.benchmarks.{name}")
+        except ModuleNotFoundError as exc:
+            out[name] = {"skipped": f"not available: {exc.name}"}
+            continue
+        sys.stderr.write(f"bench: {name} ...\n")
+        t0 = time.perf_counter()
+        out[name] = module.run(args.repeats)
+        out[name]["suite_wall_s"] = time.perf_counter() - t0
+    lines = []
+    for suite, figures in out.items():
+        if suite == "machine":
+            continue
+        lines.append(f"[{suite}]")
+        for k, v in figures.items():
+            lines.append(f"  {k:<44} {v:.6g}" if isinstance(v, float) else f"  {k:<44} {v}")
+    emit(args, out, "\n".join(lines))
+    return 0

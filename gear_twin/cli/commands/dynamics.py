@@ -1,0 +1,101 @@
+"""``gear-twin dynamics``: periodic response of the 12-DOF model at one torque and speed.
+
+Harmonic balance (Eqs. 1-20, :meth:`gear_twin.core.dynamics.model.DynamicModel.steady_state`) on the
+TVMS of the chosen modification at that torque; prints the RMS acceleration along the
+line of action (Eq. 35), the dynamic factor and the curves over one mesh period.
+``--verify`` also runs the transient reference (``solve_ivp``) and reports the difference.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+HELP = "12-DOF periodic response (harmonic balance) at one torque and speed"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
+    from gear_twin.cli.commands import _opt_args as oa
+    parser.add_argument("--torque", type=float, default=250.0, metavar="NM",
+                        help="pinion torque N m (default 250)")
+    parser.add_argument("--speed-rpm", type=float, default=None, metavar="RPM",
+                        help="pinion speed rpm (default: the first operating.speeds_rpm, 5000)")
+    try:   # the shared modification options of the LTCA / TCA commands
+        from gear_twin.cli.commands._modification_args import add_modification_arguments
+    except ImportError:  # pragma: no cover - older tree
+        add_modification_arguments = oa.add_modification_args
+    add_modification_arguments(parser)
+    oa.add_stiffness_arg(parser)
+    parser.add_argument("--points", type=int, default=None, metavar="M",
+                        help="samples of the curves per mesh period (default 4 x harmonics)")
+    parser.add_argument("--verify", action="store_true",
+                        help="also integrate the transient reference (solve_ivp) to the "
+                             "periodic state and report the RMS difference")
+
+
+def _table(d: dict) -> str:
+    rows = [("torque (N m)", f"{d['torque_Nm']:g}"), ("speed (rpm)", f"{d['speed_rpm']:g}"),
+            ("modification", f"{d['modification'].get('source', '')} "
+                             f"(a {d['modification']['a']:.5g} 1/mm, "
+                             f"b {d['modification']['b']:.5g})"),
+            ("mesh frequency (Hz)", f"{d['mesh_frequency_Hz']:.2f}"),
+            ("mean mesh stiffness (N/m)", f"{d['mean_stiffness_N_per_m']:.4e}"),
+            ("static mesh force (N)", f"{d['static_force_N']:.2f}"),
+            ("mean LOA displacement (um)", f"{d['mean_loa_disp_m'] * 1e6:.4f}"),
+            ("LOA displacement ptp (um)", f"{d['loa_disp_ptp_m'] * 1e6:.4f}"),
+            ("RMS acceleration X (m/s^2)", f"{d['rms_accel_m_s2']:.5g}"),
+            ("dynamic factor", f"{d['dynamic_factor']:.5f}"),
+            ("elapsed (s)", f"{d['elapsed_s']:.4f}")]
+    if "transient" in d:
+        t = d["transient"]
+        rows.append(("transient RMS (m/s^2)", f"{t['rms_accel_m_s2']:.5g} "
+                     f"(rel. diff {t['relative_difference']:.2e}, {t['periods']} periods, "
+                     f"{t['elapsed_s']:.2f} s)"))
+    return "\n".join(f"{k:<30} {v}" for k, v in rows)
+
+
+def run(args: argparse.Namespace) -> int:  # noqa: D103
+    from gear_twin.cli.main import emit
+    from gear_twin.cli.commands import _opt_args as oa
+    from gear_twin.config.loader import load_config
+    from gear_twin.errors import GearTwinError
+    from gear_twin.core.optimize.objective import Condition
+
+    cfg = load_config(args.config)
+    speed = float(args.speed_rpm if args.speed_rpm is not None else cfg.operating.speeds_rpm[0])
+    for opt, v in (("--torque", args.torque), ("--speed-rpm", speed)):
+        if not (v > 0 and math.isfinite(v)):
+            raise GearTwinError(f"{opt} {v:g}: must be a positive finite number")
+    if args.points is not None and args.points < 2:
+        raise GearTwinError(f"--points {args.points}: must be >= 2")
+    ctx = oa.context_from_args(args, cfg, (Condition(float(args.torque), speed, 1.0),))
+    try:
+        from gear_twin.cli.commands._modification_args import resolve_modification
+        mod, label = resolve_modification(args, cfg, ctx.geo)
+        desc = {"source": label}
+    except ImportError:  # pragma: no cover - older tree
+        cand, desc = oa.candidate_from_args(args, cfg)
+        mod = ctx.modification(cand)
+    t0 = time.perf_counter()
+    curve = ctx.provider.curves(mod, [float(args.torque)])[0]
+    ss = ctx.model.steady_state(curve, float(args.torque), speed,
+                                receptance=ctx.receptances[speed], points=args.points)
+    elapsed = time.perf_counter() - t0
+    out = {"config": cfg.source, "stiffness": ctx.provider.name,
+           "helix_projection": cfg.dynamics.helix_projection,
+           "harmonics": cfg.dynamics.harmonics,
+           "modification": dict(desc, a=mod.a, b=mod.b),
+           "mean_stiffness_N_per_m": float(curve.mean()),
+           "tvms_N_per_m": curve}
+    out.update(ss.as_dict(curves=True))
+    out["elapsed_s"] = elapsed
+    if args.verify:
+        t1 = time.perf_counter()
+        tr = ctx.model.transient(curve, float(args.torque), speed, points=args.points)
+        out["transient"] = {"rms_accel_m_s2": tr["rms_accel_m_s2"],
+                            "relative_difference": tr["rms_accel_m_s2"] / ss.rms_discrete() - 1
+                            if ss.rms_discrete() > 0 else 0.0,
+                            "periods": tr["periods"], "converged": tr["converged"],
+                            "elapsed_s": time.perf_counter() - t1}
+    emit(args, out, _table(out))
+    return 0

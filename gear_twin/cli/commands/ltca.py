@@ -1,0 +1,114 @@
+"""``gear-twin ltca``: loaded tooth contact analysis at one pinion torque.
+
+Example::
+
+    gear-twin ltca --torque 100 --scheme scheme1 --json
+    gear-twin ltca --torque 382 --positions 96 --points 32
+    gear-twin ltca --torque 250 --tip-relief-um 20 --crown-um 8
+
+Prints the loaded transmission error (arcsec of the gear and µm along the transverse line
+of action), the mesh stiffness K = F_n / Z (N/m, normal direction) with the ISO 6336-1
+comparison, the maximum Hertz pressure, the load share per tooth pair and the edge / tip
+contact flags. Units are in the key names.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+HELP = "loaded tooth contact analysis at one torque (LTE, mesh stiffness, load share)"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
+    from gear_twin.cli.commands._modification_args import add_modification_arguments
+
+    parser.add_argument("--torque", type=float, required=True, metavar="NM",
+                        help="pinion torque (N m), > 0")
+    add_modification_arguments(parser)
+    parser.add_argument("--positions", type=int, default=None, metavar="N",
+                        help="mesh positions per mesh cycle (default: "
+                             "ltca.positions_per_mesh_cycle)")
+    parser.add_argument("--points", type=int, default=None, metavar="N",
+                        help="cells per contact line (default: ltca.points_per_contact_line)")
+
+
+def _table(d: dict) -> str:
+    lines = [
+        f"modification ({d['modification_source']}): a = {d['a']:.6g} 1/mm, "
+        f"b = {d['b']:.6g} 1/{d['axial_length_unit']}",
+        f"torque {d['torque_Nm']:g} N m -> normal force {d['normal_force_N']:.1f} N; "
+        f"{d['positions']} positions x {d['points_per_line']} cells per line",
+        f"LTE peak-to-peak {d['lte_ptp_arcsec']:.3f} arcsec ({d['lte_ptp_um']:.3f} um "
+        f"along the transverse LOA), mean {d['lte_mean_arcsec']:.3f} arcsec",
+        f"mesh stiffness (normal) mean {d['mesh_stiffness_mean_N_per_m']:.4e} N/m, "
+        f"peak-to-peak {d['mesh_stiffness_ptp_N_per_m']:.4e} N/m",
+        f"  transverse mean {d['mesh_stiffness_transverse_mean_N_per_m']:.4e} N/m vs "
+        f"ISO 6336-1 c_gamma_alpha*b {d['iso6336_c_gamma_alpha_b_N_per_m']:.4e} N/m "
+        f"(ratio {d['ratio_to_iso6336']:.3f})",
+        f"max contact pressure {d['max_contact_pressure_MPa']:.0f} MPa; edge contact "
+        f"{d['edge_contact']}; tip contact {d['tip_contact']} (pinion tip "
+        f"{d['tip_contact_pinion']}, gear tip {d['tip_contact_gear']})",
+        f"elapsed {d['elapsed_s']:.3f} s",
+        "",
+        f"{'phase':>7} {'LTE (arcsec)':>13} {'K (N/m)':>12}  load share per pair "
+        f"{d['load_share']['pair_ids']}",
+    ]
+    step = max(1, len(d["phases"]) // 48)
+    for k in range(0, len(d["phases"]), step):
+        share = " ".join(f"{x:5.3f}" for x in d["load_share"]["share"][k])
+        lines.append(f"{d['phases'][k]:7.4f} {d['lte_arcsec'][k]:13.4f} "
+                     f"{d['mesh_stiffness_N_per_m'][k]:12.4e}  {share}")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:  # noqa: D103
+    from gear_twin.cli.main import emit
+    from gear_twin.cli.commands._modification_args import (integer_in, positive_number,
+                                                       resolve_modification)
+    from gear_twin.config.loader import load_config
+    from gear_twin.core.geometry import GearGeometry
+    from gear_twin.core.contact.ltca import solve
+    from gear_twin.core.flank.modification import to_physical
+    from gear_twin.core.contact.tvms import compliance_for, gaps_for
+
+    t0 = time.perf_counter()
+    torque = positive_number("--torque", args.torque, 1e6, "N m")
+    cfg = load_config(args.config)
+    geo = GearGeometry.from_config(cfg)
+    positions = integer_in("--positions", args.positions,
+                           cfg.ltca.positions_per_mesh_cycle, 8, 512)
+    points = integer_in("--points", args.points, cfg.ltca.points_per_contact_line, 4, 200)
+    mod, source = resolve_modification(args, cfg, geo)
+    comp = compliance_for(cfg, geo, positions, points)
+    res = solve(comp, gaps_for(cfg, geo, mod, comp), torque)
+    elapsed = time.perf_counter() - t0
+    cb2 = math.cos(geo.base_helix_angle) ** 2
+    iso = geo.iso6336().mesh_stiffness_alpha * geo.common_face_width * 1e9   # N/m
+    s = res.summary()
+    data = {
+        "config": cfg.source,
+        "modification_source": source,
+        "a": mod.a, "b": mod.b, "axial_length_unit": cfg.modification.axial_length_unit,
+        **to_physical(mod, geo, cfg.modification).as_um(),
+        "positions": positions, "points_per_line": points,
+        **{k: v for k, v in s.items() if k != "kkt"},
+        "phases": res.phases,
+        "lte_arcsec": res.lte_arcsec,
+        "lte_um": res.lte_um,
+        "mesh_stiffness_N_per_m": res.stiffness,
+        "mesh_stiffness_transverse_mean_N_per_m": float(res.stiffness.mean() * cb2),
+        "iso6336_c_gamma_alpha_b_N_per_m": iso,
+        "ratio_to_iso6336": float(res.stiffness.mean() * cb2 / iso),
+        "load_share": {"pair_ids": res.pair_ids, "share": res.load_share},
+        "kkt": s["kkt"],
+        "elapsed_s": elapsed,
+        "notes": {
+            "lte": "normal approach Z; arcsec of the gear = Z / (r_b2 cos beta_b); "
+                   "positive = gear lags",
+            "stiffness": "K = F_n / Z (normal direction, Eq. 21 with P = F_n); transverse "
+                         "= K cos^2(beta_b), the direction of ISO 6336-1 c_gamma_alpha",
+        },
+    }
+    emit(args, data, _table(data))
+    return 0

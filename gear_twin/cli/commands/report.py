@@ -1,0 +1,67 @@
+"""``gear-twin report``: the HTML report with figures (Table 3 / 4 analogues, Figs. 11-26)."""
+from __future__ import annotations
+
+import argparse
+
+HELP = ("HTML report with PNG figures: geometry, TCA, LTE, TVMS, LOA acceleration, "
+        "Table 3/4 analogues, objective map, measured vs simulated")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
+    parser.add_argument("--out", metavar="DIR", default="reports/latest",
+                        help="output folder (index.html, report.json, fig_*.png; default "
+                             "reports/latest)")
+    parser.add_argument("--measured", metavar="BAG", default=None,
+                        help="a measured bag (gear-twin import-csv) for the measured-vs-"
+                             "simulated section")
+    parser.add_argument("--simulated", metavar="BAG", default=None,
+                        help="the simulated bag to compare it with (default: the core "
+                             "LTCA of the LTE-experiment scheme)")
+    parser.add_argument("--quick", action="store_true",
+                        help="coarse grids and a token GA (seconds instead of minutes)")
+    parser.add_argument("--no-ga", action="store_true",
+                        help="skip the GA (no Table 3 analogue; the paper's schemes only)")
+    parser.add_argument("--backend", choices=("serial", "pool", "dask"), default=None,
+                        help="evaluator back end for the GA and the objective map "
+                             "(default: pool, serial with --quick)")
+    parser.add_argument("--workers", type=int, default=None, metavar="N",
+                        help="process-pool size (default: the number of cores, at most 2 "
+                             "unless given)")
+    parser.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
+                        help="Dask scheduler for --backend dask")
+
+
+def run(args: argparse.Namespace) -> int:  # noqa: D103
+    import os
+
+    from gear_twin.analysis.analyze import progress
+    from gear_twin.cli.main import emit
+    from gear_twin.config.loader import load_config
+    from gear_twin.errors import GearTwinError
+    from gear_twin.report.builder import build_report
+
+    if args.workers is not None and args.workers < 1:
+        raise GearTwinError(f"--workers {args.workers}: must be >= 1")
+    cfg = load_config(args.config)
+    evaluator = None
+    backend = args.backend or ("serial" if args.quick else "pool")
+    if backend != "serial" or args.workers:
+        from gear_twin.core.optimize.evaluator import Evaluator
+        from gear_twin.core.optimize.objective import EvaluationContext
+        workers = args.workers or min(2, os.cpu_count() or 1)
+        evaluator = Evaluator(EvaluationContext.from_config(cfg), backend=backend,
+                              workers=workers, scheduler=args.scheduler)
+    try:
+        res = build_report(cfg, args.out, quick=args.quick, measured=args.measured,
+                           simulated=args.simulated, evaluator=evaluator,
+                           run_ga=not args.no_ga, progress=progress)
+    finally:
+        if evaluator is not None:
+            evaluator.close()
+    data = {"html": res["html"], "json": res["json"], "figures": res["figures"],
+            "skipped": res["skipped"]}
+    lines = [f"report     {res['html']}", f"numbers    {res['json']}",
+             f"figures    {len(res['figures'])} PNG files in {args.out}"]
+    lines += [f"skipped    {k}: {v}" for k, v in res["skipped"].items()]
+    emit(args, data, "\n".join(lines))
+    return 0

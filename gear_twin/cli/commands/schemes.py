@@ -1,0 +1,79 @@
+"""``gear-twin schemes``: the paper's Table 3 and Table 4, computed by our model.
+
+Table 3 analogue: our GA optimum at 100, 300 and 400 N m and over the full working range
+(four GA runs with the ``--pop/--generations/--seed`` settings). Table 4 analogue: the RMS
+acceleration at the working loads and the average for those four schemes, the unmodified
+pair and the paper's printed coefficients evaluated by our model, with the check of the
+paper's claim. ``--skip-ga`` evaluates only the paper's schemes and the unmodified pair.
+"""
+from __future__ import annotations
+
+import argparse
+
+HELP = "Table 3 / Table 4 analogues computed by our model (GA optima + paper schemes)"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
+    from gear_twin.cli.commands import _opt_args as oa
+    oa.add_conditions_args(parser)
+    oa.add_ga_args(parser)
+    oa.add_backend_args(parser)
+    oa.add_stiffness_arg(parser)
+    parser.add_argument("--skip-ga", action="store_true",
+                        help="no GA runs: Table 4 for the paper's schemes and unmodified only")
+    parser.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+
+
+def _fmt(v, f="{:.4g}"):
+    return "-" if v is None else f.format(v)
+
+
+def _table(d: dict) -> str:
+    lines = []
+    if d["table3"]:
+        lines.append("Table 3 analogue (our GA optima; b in 1/" + d["axial_length_unit"] + ")")
+        lines.append(f"{'scheme':<12} {'a (1/mm)':>10} {'b':>10} {'tip um':>8} {'crown um':>9}"
+                     f" {'objective':>10}   paper a, b")
+        for r in d["table3"]:
+            p = r["paper"]
+            lines.append(f"{r['name']:<12} {r['a']:>10.4g} {r['b']:>10.4g} "
+                         f"{r['tip_relief_um']:>8.2f} {r['crown_um']:>9.2f} "
+                         f"{r['objective_m_s2']:>10.4g}   "
+                         + ("-" if p is None else f"{p['a']:.4g}, {p['b']:.4g}"))
+        lines.append("")
+    t4 = d["table4"]
+    loads = t4[0]["loads_Nm"]
+    lines.append("Table 4 analogue: RMS acceleration along the line of action (m/s^2)")
+    lines.append(f"{'load N m':<10}" + "".join(f"{r['name'][:14]:>15}" for r in t4))
+    for i, T in enumerate(loads):
+        lines.append(f"{T:<10g}" + "".join(f"{r['rms_m_s2'][i]:>15.5g}" for r in t4))
+    lines.append(f"{'average':<10}" + "".join(f"{r['average_m_s2']:>15.5g}" for r in t4))
+    c = d.get("claim")
+    if c and c.get("holds") is not None:
+        lines.append("")
+        lines.append(f"claim: full-range optimum lowest average: {c['full_range_lowest_average']}"
+                     f"; single-load optima win only near their load: "
+                     f"{c['single_load_wins_only_near_own_load']}")
+        lines.append("winner per load: " + ", ".join(f"{k}: {v}" for k, v in
+                                                      c["winner_per_load"].items()))
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:  # noqa: D103
+    from gear_twin.cli.main import emit
+    from gear_twin.cli.commands import _opt_args as oa
+    from gear_twin.config.loader import load_config
+    from gear_twin.core.optimize import schemes
+
+    cfg = load_config(args.config)
+    conds = oa.conditions_from_args(args, cfg)
+    ctx = oa.context_from_args(args, cfg, conds)
+    if args.skip_ga:
+        out = schemes.run(ctx, None, skip_ga=True)
+    else:
+        with oa.evaluator_from_args(args, ctx) as ev:
+            out = schemes.run(ctx, ev, population=args.pop, generations=args.generations,
+                              seed=args.seed, progress=not args.quiet)
+    out["config"] = cfg.source
+    emit(args, out, _table(out))
+    return 0

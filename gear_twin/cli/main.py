@@ -1,0 +1,123 @@
+"""The ``gear-twin`` command line: a thin dispatcher over :mod:`gear_twin.cli.commands`.
+
+Each sub-command lives in ``gear_twin/cli/commands/<name>.py`` (dashes in the command name
+become underscores) and provides ``HELP``, ``add_arguments(parser)`` and
+``run(args) -> int``. Modules are imported lazily so ``gear-twin geometry`` never pays
+for rclpy, pymoo or matplotlib.
+
+User errors (:class:`gear_twin.errors.GearTwinError`) are printed as one line on stderr,
+exit status 2; never a traceback.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import math
+import os
+import sys
+from typing import Any, Sequence
+
+from gear_twin.errors import GearTwinError
+
+#: sub-command name -> one-line help shown when the module cannot be imported yet
+COMMANDS: dict[str, str] = {
+    "geometry": "derived geometry and ISO 6336-1 stiffness of the gear pair",
+    "tca": "unloaded tooth contact analysis (geometric transmission error)",
+    "ltca": "loaded tooth contact analysis at one torque",
+    "tvms": "time-varying mesh stiffness from the three-load fit",
+    "dynamics": "12-DOF periodic response at one torque and speed",
+    "optimize": "genetic algorithm over the modification (full working range)",
+    "schemes": "Table 3 / Table 4 analogues computed by our model",
+    "bench": "benchmarks of the science core",
+    "rig": "run the ROS 2 twin graph for a scenario and record it",
+    "import-csv": "import a measured grating log (CSV) into a rosbag2 MCAP",
+    "export-csv": "export the gratings of a bag as a CSV grating log",
+    "analyze": "analyse a recorded or measured bag",
+    "compare": "compare a measured and a simulated LTE",
+    "report": "HTML report with figures",
+    "demo": "the main job on the embedded default",
+}
+
+
+def _module_name(command: str) -> str:
+    return "gear_twin.cli.commands." + command.replace("-", "_")
+
+
+def _finite(obj: Any) -> Any:
+    """Replace NaN/inf by None so that the JSON output is strict JSON."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {str(k): _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    if hasattr(obj, "tolist"):  # numpy arrays and scalars
+        return _finite(obj.tolist())
+    return obj
+
+
+def emit(args: argparse.Namespace, data: dict, table: str | None = None) -> None:
+    """Print ``data`` as JSON (``--json``) or ``table`` (a readable text) on stdout."""
+    if getattr(args, "json", False) or table is None:
+        json.dump(_finite(data), sys.stdout, indent=2, allow_nan=False)
+        sys.stdout.write("\n")
+    else:
+        sys.stdout.write(table.rstrip("\n") + "\n")
+    sys.stdout.flush()
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports bad options as our one-line error with exit status 2."""
+
+    def error(self, message: str) -> None:  # noqa: D401 - argparse API
+        self.exit(2, f"gear-twin: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="gear-twin", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name, fallback_help in COMMANDS.items():
+        try:
+            module = importlib.import_module(_module_name(name))
+        except ModuleNotFoundError as exc:
+            if exc.name != _module_name(name):
+                raise
+            continue  # not implemented in this build: not offered
+        p = sub.add_parser(name, help=getattr(module, "HELP", fallback_help),
+                           description=getattr(module, "HELP", fallback_help))
+        p.add_argument("--config", metavar="FILE", default=None,
+                       help="gear pair / rig config (YAML); default: the embedded "
+                            "config/bev_input_stage.yaml")
+        p.add_argument("--json", action="store_true", help="machine-readable JSON output")
+        module.add_arguments(p)
+        p.set_defaults(_run=module.run)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``gear-twin``; returns the process exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "_run", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args._run(args) or 0)
+    except BrokenPipeError:
+        # the reader of stdout went away (e.g. `| head`): not an error of ours
+        try:
+            sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silence the flush at exit
+        except OSError:
+            pass
+        return 0
+    except GearTwinError as exc:
+        sys.stderr.write(f"gear-twin: error: {exc}\n")
+        return 2
+    except KeyboardInterrupt:
+        sys.stderr.write("gear-twin: interrupted\n")
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

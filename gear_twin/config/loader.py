@@ -1,0 +1,573 @@
+"""Configuration: load, merge and validate a gear pair / rig description.
+
+The embedded default ``config/bev_input_stage.yaml`` is the paper's pair (Table 2) with the
+documented defaults of DESIGN.md §5. A user file may be partial: it is deep-merged over the
+default. Every value is checked (type, range, unknown keys, physical consistency) and a
+bad one raises :class:`~gear_twin.errors.ConfigError` with a one-line message naming the
+dotted key and the value, e.g.::
+
+    gear_pair.helix_angle_deg = 95.0: must be in [0, 45] deg
+
+Config files carry units in their key names (mm, deg, rpm, GPa); the dataclasses below
+are SI (m, rad, Pa, N·m, rad/s) except where a field name says otherwise.
+
+Example
+-------
+>>> cfg = load_config()
+>>> cfg.pair.teeth
+(22, 59)
+>>> round(cfg.pair.normal_module * 1e3, 3)
+2.0
+"""
+from __future__ import annotations
+
+import copy
+import difflib
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+from gear_twin.errors import ConfigError
+
+DEFAULT_CONFIG_NAME = "bev_input_stage.yaml"
+_FLOAT_RE = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
+
+
+# --------------------------------------------------------------------------- dataclasses
+@dataclass(frozen=True)
+class PairConfig:
+    """Macro-geometry of the pair; tuples are (pinion, gear). SI units."""
+
+    teeth: tuple[int, int]
+    hand: tuple[str, str]
+    normal_module: float                 # m
+    normal_pressure_angle: float         # rad
+    helix_angle: float                   # rad (reference cylinder)
+    face_width: tuple[float, float]      # m
+    profile_shift: tuple[float, float]   # x (dimensionless)
+    center_distance: float | None        # m, None: from the profile-shift sum
+    tip_diameter: tuple[float, float] | None  # m, None: DESIGN.md §5 formula
+    bore_diameter: tuple[float, float]   # m
+
+
+@dataclass(frozen=True)
+class MaterialConfig:
+    youngs_modulus: float   # Pa
+    poisson_ratio: float
+    density: float          # kg/m^3
+
+
+@dataclass(frozen=True)
+class RackConfig:
+    """Basic rack profile coefficients (multiples of the normal module)."""
+
+    addendum_coefficient: float     # h_aP*
+    dedendum_coefficient: float     # h_fP*
+    root_radius_coefficient: float  # rho_fP*
+
+
+@dataclass(frozen=True)
+class SupportConfig:
+    """Bearing supports, (pinion, gear)."""
+
+    radial: tuple[float, float]   # N/m (x and y)
+    axial: tuple[float, float]    # N/m (z)
+    tilt: tuple[float, float]     # N·m/rad (theta_x and theta_y)
+    damping_ratio: float
+
+
+@dataclass(frozen=True)
+class DynamicsConfig:
+    mesh_damping_ratio: float
+    helix_projection: str                       # "base" | "reference"
+    harmonics: int
+    mass: tuple[float, float] | None            # kg
+    polar_inertia: tuple[float, float] | None   # kg m^2
+    diametral_inertia: tuple[float, float] | None  # kg m^2
+
+
+@dataclass(frozen=True)
+class LtcaConfig:
+    positions_per_mesh_cycle: int
+    points_per_contact_line: int
+    fit_loads: tuple[float, float, float]   # N·m (pinion torque)
+    stiffness_definition: str               # "secant" | "tangent"
+
+
+@dataclass(frozen=True)
+class ModificationConfig:
+    axial_length_unit: str                   # "mm" | "cm" | "m"
+    tip_relief_bounds: tuple[float, float]   # m
+    crown_bounds: tuple[float, float]        # m
+
+
+@dataclass(frozen=True)
+class OperatingConfig:
+    loads: tuple[float, ...]        # N·m pinion torque
+    speeds_rpm: tuple[float, ...]   # pinion speed
+    weights: tuple[float, ...]      # one per (load, speed), load-major, normalised to sum 1
+
+    @property
+    def conditions(self) -> tuple[tuple[float, float, float], ...]:
+        """(torque N·m, speed rpm, weight) for every working condition, load-major."""
+        out = []
+        i = 0
+        for load in self.loads:
+            for speed in self.speeds_rpm:
+                out.append((load, speed, self.weights[i]))
+                i += 1
+        return tuple(out)
+
+
+@dataclass(frozen=True)
+class LteExperimentConfig:
+    torque: float      # N·m
+    speed_rpm: float
+    scheme: str
+
+
+@dataclass(frozen=True)
+class GratingConfig:
+    lines: int
+    interpolation: int
+    accuracy_arcsec: float
+    error_harmonics: tuple[int, ...]
+    noise_arcsec: float
+    seed: int
+
+
+@dataclass(frozen=True)
+class OptimizerConfig:
+    population: int
+    generations: int
+    seed: int
+
+
+@dataclass(frozen=True)
+class Scheme:
+    """A modification in the paper's coefficients (see :mod:`gear_twin.core.flank.modification`)."""
+
+    name: str
+    label: str
+    a: float
+    b: float
+
+
+@dataclass(frozen=True)
+class Config:
+    pair: PairConfig
+    material: MaterialConfig
+    rack: RackConfig
+    supports: SupportConfig
+    dynamics: DynamicsConfig
+    ltca: LtcaConfig
+    modification: ModificationConfig
+    operating: OperatingConfig
+    lte_experiment: LteExperimentConfig
+    grating: GratingConfig
+    optimizer: OptimizerConfig
+    schemes: tuple[Scheme, ...]
+    paper_reference: Mapping[str, Any] = field(default_factory=dict)
+    source: str = "<embedded default>"
+    raw: Mapping[str, Any] = field(default_factory=dict, repr=False, compare=False)
+
+    def scheme(self, name: str) -> Scheme:
+        """The scheme called ``name`` (``unmodified`` gives a = b = 0)."""
+        if name == "unmodified":
+            return Scheme("unmodified", "Unmodified", 0.0, 0.0)
+        for s in self.schemes:
+            if s.name == name:
+                return s
+        names = [s.name for s in self.schemes] + ["unmodified"]
+        raise ConfigError(f"scheme {name!r} is not defined{_did_you_mean(name, names)}; "
+                          f"known: {', '.join(names)}")
+
+
+# --------------------------------------------------------------------------- validation
+def _did_you_mean(word: str, options) -> str:
+    match = difflib.get_close_matches(str(word), list(options), n=1, cutoff=0.6)
+    return f" (did you mean {match[0]!r}?)" if match else ""
+
+
+def _fmt(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+class _Checker:
+    """Typed access to one mapping of the raw config with dotted-key error messages."""
+
+    def __init__(self, data: Any, prefix: str) -> None:
+        if not isinstance(data, Mapping):
+            raise ConfigError(f"{prefix} = {_fmt(data)}: must be a mapping of keys")
+        self.data = data
+        self.prefix = prefix
+
+    def key(self, name: str) -> str:
+        return f"{self.prefix}.{name}" if self.prefix else name
+
+    def fail(self, name: str, value: Any, why: str) -> None:
+        raise ConfigError(f"{self.key(name)} = {_fmt(value)}: {why}")
+
+    def get(self, name: str) -> Any:
+        if name not in self.data:
+            raise ConfigError(f"{self.key(name)} is missing")
+        return self.data[name]
+
+    def sub(self, name: str) -> "_Checker":
+        return _Checker(self.get(name), self.key(name))
+
+    def no_unknown(self, known) -> None:
+        for k in self.data:
+            if k not in known:
+                raise ConfigError(f"{self.key(str(k))}: unknown key"
+                                  f"{_did_you_mean(k, known)}")
+
+    def number(self, name: str, lo: float | None = None, hi: float | None = None,
+               unit: str = "", open_lo: bool = False, value: Any = None,
+               key_suffix: str = "") -> float:
+        v = self.get(name) if value is None else value
+        label = name + key_suffix
+        if isinstance(v, str) and _FLOAT_RE.match(v.strip()):
+            v = float(v)  # YAML 1.1 reads 8.08e8 (no dot, no sign) as a string
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            self.fail(label, v, "must be a number")
+        try:
+            v = float(v)
+        except OverflowError:  # an integer literal beyond the float range
+            self.fail(label, v, "must be finite")
+        if not math.isfinite(v):
+            self.fail(label, v, "must be finite")
+        u = f" {unit}" if unit else ""
+        if lo is not None and (v < lo or (open_lo and v <= lo)):
+            if hi is None:
+                self.fail(label, v, f"must be {'>' if open_lo else '>='} {lo:g}{u}")
+            self.fail(label, v, f"must be in {'(' if open_lo else '['}{lo:g}, {hi:g}]{u}")
+        if hi is not None and v > hi:
+            if lo is None:
+                self.fail(label, v, f"must be <= {hi:g}{u}")
+            self.fail(label, v, f"must be in {'(' if open_lo else '['}{lo:g}, {hi:g}]{u}")
+        return v
+
+    def integer(self, name: str, lo: int | None = None, hi: int | None = None,
+                value: Any = None, key_suffix: str = "") -> int:
+        v = self.get(name) if value is None else value
+        label = name + key_suffix
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or \
+                (isinstance(v, float) and (not math.isfinite(v) or v != int(v))):
+            self.fail(label, v, "must be an integer")
+        v = int(v)
+        if (lo is not None and v < lo) or (hi is not None and v > hi):
+            rng = f"[{lo}, {hi}]" if hi is not None else f">= {lo}"
+            self.fail(label, v, f"must be {'in ' if hi is not None else ''}{rng}")
+        return v
+
+    def choice(self, name: str, options) -> str:
+        v = self.get(name)
+        if not isinstance(v, str) or v not in options:
+            self.fail(name, v, f"must be one of {', '.join(options)}"
+                      f"{_did_you_mean(v, options) if isinstance(v, str) else ''}")
+        return v
+
+    def string(self, name: str) -> str:
+        v = self.get(name)
+        if not isinstance(v, str) or not v.strip():
+            self.fail(name, v, "must be a non-empty string")
+        return v
+
+    def seq(self, name: str, length: int | None = None, min_len: int = 1,
+            allow_none: bool = False) -> list | None:
+        v = self.get(name)
+        if v is None and allow_none:
+            return None
+        if not isinstance(v, (list, tuple)):
+            self.fail(name, v, f"must be a list{f' of {length} values' if length else ''}")
+        if length is not None and len(v) != length:
+            self.fail(name, v, f"must be a list of {length} values "
+                      f"({'[pinion, gear]' if length == 2 else ''})".replace(" ()", ""))
+        if len(v) < min_len:
+            self.fail(name, v, "must not be empty" if min_len == 1
+                      else f"needs at least {min_len} values")
+        return list(v)
+
+    def pair_numbers(self, name: str, lo=None, hi=None, unit="", open_lo=False,
+                     scale: float = 1.0, allow_none: bool = False):
+        v = self.seq(name, 2, allow_none=allow_none)
+        if v is None:
+            return None
+        return tuple(self.number(name, lo, hi, unit, open_lo, value=x,
+                                 key_suffix=f"[{i}]") * scale for i, x in enumerate(v))
+
+    def numbers(self, name: str, lo=None, hi=None, unit="", open_lo=False,
+                scale: float = 1.0, allow_none: bool = False, min_len: int = 1):
+        v = self.seq(name, allow_none=allow_none, min_len=min_len)
+        if v is None:
+            return None
+        return tuple(self.number(name, lo, hi, unit, open_lo, value=x,
+                                 key_suffix=f"[{i}]") * scale for i, x in enumerate(v))
+
+
+_DEG = math.pi / 180.0
+_MM = 1e-3
+_UM = 1e-6
+
+_SECTIONS = ("gear_pair", "material", "basic_rack", "supports", "dynamics", "ltca",
+             "modification", "operating", "lte_experiment", "grating", "optimizer",
+             "schemes", "paper_reference")
+
+
+def _parse_pair(c: _Checker) -> PairConfig:
+    c.no_unknown(("teeth", "hand", "normal_module_mm", "normal_pressure_angle_deg",
+                  "helix_angle_deg", "face_width_mm", "profile_shift", "center_distance_mm",
+                  "tip_diameter_mm", "bore_diameter_mm"))
+    teeth_raw = c.seq("teeth", 2)
+    teeth = tuple(c.integer("teeth", 6, 500, value=t, key_suffix=f"[{i}]")
+                  for i, t in enumerate(teeth_raw))
+    hands = c.seq("hand", 2)
+    for i, h in enumerate(hands):
+        if h not in ("right", "left"):
+            c.fail(f"hand[{i}]", h, "must be 'right' or 'left'")
+    beta = c.number("helix_angle_deg", 0.0, 45.0, "deg") * _DEG
+    if beta > 0 and hands[0] == hands[1]:
+        c.fail("hand", hands, "an external helical pair needs opposite hands")
+    mn = c.number("normal_module_mm", 0.1, 50.0, "mm") * _MM
+    alpha = c.number("normal_pressure_angle_deg", 10.0, 30.0, "deg") * _DEG
+    b = c.pair_numbers("face_width_mm", 0.0, 1000.0, "mm", open_lo=True, scale=_MM)
+    x = c.pair_numbers("profile_shift", -1.5, 2.0)
+    a = c.get("center_distance_mm")
+    center = None if a is None else c.number("center_distance_mm", 0.0, 1e5, "mm",
+                                             open_lo=True) * _MM
+    tip = c.pair_numbers("tip_diameter_mm", 0.0, 1e5, "mm", open_lo=True, scale=_MM,
+                         allow_none=True)
+    bore = c.pair_numbers("bore_diameter_mm", 0.0, 1e5, "mm", scale=_MM)
+    return PairConfig(teeth=teeth, hand=(hands[0], hands[1]), normal_module=mn,
+                      normal_pressure_angle=alpha, helix_angle=beta, face_width=b,
+                      profile_shift=x, center_distance=center, tip_diameter=tip,
+                      bore_diameter=bore)
+
+
+def _parse(raw: Mapping[str, Any], source: str) -> Config:
+    top = _Checker(raw, "")
+    top.no_unknown(_SECTIONS)
+    pair = _parse_pair(top.sub("gear_pair"))
+
+    c = top.sub("material")
+    c.no_unknown(("youngs_modulus_GPa", "poisson_ratio", "density_kg_m3"))
+    material = MaterialConfig(c.number("youngs_modulus_GPa", 1.0, 1000.0, "GPa") * 1e9,
+                              c.number("poisson_ratio", 0.0, 0.5, open_lo=True),
+                              c.number("density_kg_m3", 100.0, 30000.0, "kg/m^3"))
+
+    c = top.sub("basic_rack")
+    c.no_unknown(("addendum_coefficient", "dedendum_coefficient", "root_radius_coefficient"))
+    rack = RackConfig(c.number("addendum_coefficient", 0.5, 1.5),
+                      c.number("dedendum_coefficient", 0.8, 1.8),
+                      c.number("root_radius_coefficient", 0.0, 0.6))
+    if rack.dedendum_coefficient <= rack.addendum_coefficient:
+        c.fail("dedendum_coefficient", rack.dedendum_coefficient,
+               f"must exceed addendum_coefficient ({rack.addendum_coefficient:g})")
+
+    c = top.sub("supports")
+    c.no_unknown(("radial_N_per_m", "axial_N_per_m", "tilt_Nm_per_rad", "damping_ratio"))
+    supports = SupportConfig(c.pair_numbers("radial_N_per_m", 0.0, 1e13, "N/m", True),
+                             c.pair_numbers("axial_N_per_m", 0.0, 1e13, "N/m", True),
+                             c.pair_numbers("tilt_Nm_per_rad", 0.0, 1e12, "N m/rad", True),
+                             c.number("damping_ratio", 0.0, 1.0))
+
+    c = top.sub("dynamics")
+    c.no_unknown(("mesh_damping_ratio", "helix_projection", "harmonics", "mass_kg",
+                  "polar_inertia_kg_m2", "diametral_inertia_kg_m2"))
+    dynamics = DynamicsConfig(
+        c.number("mesh_damping_ratio", 0.0, 1.0),
+        c.choice("helix_projection", ("base", "reference")),
+        c.integer("harmonics", 4, 512),
+        c.pair_numbers("mass_kg", 0.0, 1e5, "kg", True, allow_none=True),
+        c.pair_numbers("polar_inertia_kg_m2", 0.0, 1e4, "kg m^2", True, allow_none=True),
+        c.pair_numbers("diametral_inertia_kg_m2", 0.0, 1e4, "kg m^2", True,
+                       allow_none=True))
+
+    c = top.sub("ltca")
+    c.no_unknown(("positions_per_mesh_cycle", "points_per_contact_line", "fit_loads_Nm",
+                  "stiffness_definition"))
+    fit = c.seq("fit_loads_Nm", 3)
+    fit_loads = tuple(c.number("fit_loads_Nm", 0.0, 1e6, "N m", True, value=v,
+                               key_suffix=f"[{i}]") for i, v in enumerate(fit))
+    if len(set(fit_loads)) != 3:
+        c.fail("fit_loads_Nm", list(fit), "needs three different loads")
+    ltca = LtcaConfig(c.integer("positions_per_mesh_cycle", 8, 512),
+                      c.integer("points_per_contact_line", 4, 200),
+                      tuple(sorted(fit_loads)),
+                      c.choice("stiffness_definition", ("secant", "tangent")))
+
+    c = top.sub("modification")
+    c.no_unknown(("axial_length_unit", "bounds"))
+    unit = c.choice("axial_length_unit", ("mm", "cm", "m"))
+    bc = c.sub("bounds")
+    bc.no_unknown(("tip_relief_um", "crown_um"))
+    tip_b = bc.pair_numbers("tip_relief_um", 0.0, 1000.0, "um", scale=_UM)
+    crown_b = bc.pair_numbers("crown_um", 0.0, 1000.0, "um", scale=_UM)
+    for name, (lo, hi) in (("tip_relief_um", tip_b), ("crown_um", crown_b)):
+        if hi <= lo:
+            bc.fail(name, [lo / _UM, hi / _UM], "upper bound must exceed the lower bound")
+    modification = ModificationConfig(unit, tip_b, crown_b)
+
+    c = top.sub("operating")
+    c.no_unknown(("loads_Nm", "speeds_rpm", "weights"))
+    loads = c.numbers("loads_Nm", 0.0, 1e6, "N m", True)
+    speeds = c.numbers("speeds_rpm", 0.0, 1e5, "rpm", True)
+    n_cond = len(loads) * len(speeds)
+    w = c.numbers("weights", 0.0, None, allow_none=True)
+    if w is None:
+        w = (1.0,) * n_cond
+    elif len(w) != n_cond:
+        c.fail("weights", list(w), f"needs one weight per load x speed ({n_cond})")
+    if sum(w) <= 0:
+        c.fail("weights", list(w), "must not all be zero")
+    total = sum(w)
+    operating = OperatingConfig(loads, speeds, tuple(x / total for x in w))
+
+    schemes_raw = top.get("schemes")
+    if not isinstance(schemes_raw, list):
+        top.fail("schemes", schemes_raw, "must be a list of {name, label, a, b}")
+    schemes = []
+    for i, s in enumerate(schemes_raw):
+        sc = _Checker(s, f"schemes[{i}]")
+        sc.no_unknown(("name", "label", "a", "b"))
+        name = sc.string("name")
+        if name == "unmodified" or name in [x.name for x in schemes]:
+            sc.fail("name", name, "must be unique and not 'unmodified'")
+        schemes.append(Scheme(name, str(s.get("label", name)),
+                              sc.number("a", 0.0, 1.0, "1/mm"),
+                              sc.number("b", 0.0, 1.0)))
+
+    c = top.sub("lte_experiment")
+    c.no_unknown(("torque_Nm", "speed_rpm", "scheme"))
+    lte = LteExperimentConfig(c.number("torque_Nm", 0.0, 1e6, "N m", True),
+                              c.number("speed_rpm", 0.0, 1e5, "rpm", True),
+                              c.string("scheme"))
+    known = [s.name for s in schemes] + ["unmodified"]
+    if lte.scheme not in known:
+        c.fail("scheme", lte.scheme, f"is not a defined scheme{_did_you_mean(lte.scheme, known)}")
+
+    c = top.sub("grating")
+    c.no_unknown(("lines", "interpolation", "accuracy_arcsec", "error_harmonics",
+                  "noise_arcsec", "seed"))
+    harm = c.seq("error_harmonics", min_len=0)
+    grating = GratingConfig(c.integer("lines", 100, 10_000_000),
+                            c.integer("interpolation", 1, 1_000_000),
+                            c.number("accuracy_arcsec", 0.0, 100.0, "arcsec"),
+                            tuple(c.integer("error_harmonics", 1, 1000, value=h,
+                                            key_suffix=f"[{i}]") for i, h in enumerate(harm)),
+                            c.number("noise_arcsec", 0.0, 100.0, "arcsec"),
+                            c.integer("seed", 0, 2**32 - 1))
+
+    c = top.sub("optimizer")
+    c.no_unknown(("population", "generations", "seed"))
+    optimizer = OptimizerConfig(c.integer("population", 2, 100_000),
+                                c.integer("generations", 1, 100_000),
+                                c.integer("seed", 0, 2**32 - 1))
+
+    ref = raw.get("paper_reference", {}) or {}
+    if not isinstance(ref, Mapping):
+        top.fail("paper_reference", ref, "must be a mapping")
+
+    cfg = Config(pair, material, rack, supports, dynamics, ltca, modification, operating,
+                 lte, grating, optimizer, tuple(schemes), ref, source, raw)
+    _check_physics(cfg)
+    return cfg
+
+
+def _check_physics(cfg: Config) -> None:
+    """Physical consistency: interference, undercut, contact ratio >= 1 (via geometry)."""
+    from gear_twin.core.geometry import GearGeometry  # local: geometry imports this module
+
+    GearGeometry.from_config(cfg)  # raises ConfigError naming the key on inconsistency
+
+
+# --------------------------------------------------------------------------- loading
+def deep_merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict:
+    """``over`` merged into a copy of ``base`` (mappings merged, everything else replaced)."""
+    out = copy.deepcopy(dict(base))
+    for k, v in over.items():
+        if isinstance(v, Mapping) and isinstance(out.get(k), Mapping):
+            out[k] = deep_merge(out[k], v)
+        else:
+            out[k] = copy.deepcopy(v)
+    return out
+
+
+def default_config_path() -> Path:
+    """Path of the embedded default ``bev_input_stage.yaml``."""
+    try:
+        from gear_twin.runtime.resources import config_path
+        return Path(config_path(DEFAULT_CONFIG_NAME))
+    except ImportError:  # pragma: no cover - resources.py ships with the package
+        return Path(__file__).resolve().parents[2] / "config" / DEFAULT_CONFIG_NAME
+
+
+def _read_yaml(path: Path) -> Mapping[str, Any]:
+    # a FIFO, socket or device would block or never end: refuse anything but a file
+    if path.exists() and not path.is_dir() and not path.is_file():
+        raise ConfigError(f"config file {str(path)!r} is not a regular file "
+                          f"(a FIFO, socket or device)")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"config file {str(path)!r} does not exist") from None
+    except IsADirectoryError:
+        raise ConfigError(f"config file {str(path)!r} is a directory") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"config file {str(path)!r} is not UTF-8 text (byte "
+                          f"0x{exc.object[exc.start]:02x} at offset {exc.start})") from None
+    except OSError as exc:
+        raise ConfigError(f"config file {str(path)!r} cannot be read: "
+                          f"{exc.strerror or type(exc).__name__}") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise ConfigError(f"config file {str(path)!r} is not valid YAML{where}") from None
+    except RecursionError:
+        raise ConfigError(f"config file {str(path)!r} is nested too deeply to be a "
+                          f"gear_twin config") from None
+    if data is None:
+        data = {}
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"config file {str(path)!r}: top level must be a mapping of "
+                          f"sections, got {type(data).__name__}")
+    return data
+
+
+def load_config(path: str | Path | None = None,
+                overrides: Mapping[str, Any] | None = None) -> Config:
+    """Load and validate a config.
+
+    Parameters
+    ----------
+    path : file to merge over the embedded default (None: the default alone).
+    overrides : nested mapping merged last (same keys and units as the YAML).
+
+    Raises
+    ------
+    ConfigError : one line naming the bad key and value.
+    """
+    default = _read_yaml(default_config_path())
+    raw: Mapping[str, Any] = default
+    source = "<embedded default>"
+    if path is not None:
+        user = _read_yaml(Path(path))
+        raw = deep_merge(raw, user)
+        source = str(path)
+    if overrides:
+        raw = deep_merge(raw, overrides)
+    return _parse(raw, source)
+
+
+def config_with(cfg: Config, overrides: Mapping[str, Any]) -> Config:
+    """A new validated config: ``cfg``'s raw values with ``overrides`` merged in."""
+    return _parse(deep_merge(cfg.raw, overrides), cfg.source)
+

@@ -1,0 +1,361 @@
+"""Loaded tooth contact analysis (LTCA): load distribution, loaded TE, load share.
+
+At every mesh position (a :class:`~gear_twin.core.contact.compliance.ToothCompliance` holds the contact
+cells of all tooth pairs in mesh and their compliance) the contact problem is the
+complementarity problem, for the cell loads p (N, normal to the flanks) and the rigid
+approach Z (m, normal direction: the relative rotation of the bodies, the same at all
+cells):
+
+    h_i(p, Z) = g_i + Σ_j C_ij p_j + δ_H,i(p_i) − Z   (gap after loading, m)
+    p_i >= 0,   h_i >= 0,   p_i h_i = 0,   Σ_i p_i = F_n,                           (1)
+
+g the initial (unloaded) normal gaps of the modified flanks (from :mod:`gear_twin.core.flank.tca`),
+C the tooth compliance (bending, shear, axial, foundation, face-width coupling) and
+δ_H(p) the nonlinear Hertzian approach of each cell's line contact
+(:func:`gear_twin.core.contact.hertz.approach`, load per unit length p_i / ℓ_i). The normal force is
+F_n = T / (r_b1 cos β_b) for a pinion torque T.
+
+Solver: semismooth Newton = primal-dual active set (PDAS, Hintermüller–Ito–Kunisch 2002)
+with a Newton linearisation of δ_H, batched over all mesh positions × loads with fixed-
+size padded matrices and masks. One iteration: active set A = {i : p_i − c h_i > 0};
+solve (C + diag δ_H')_AA p_A = Z 1 − r_A with Σ p = F_n (Schur complement on Z, one
+batched ``np.linalg.solve`` with two right-hand sides), p_I = 0. It stops when the active
+set repeats and the Newton step is below ``tol``·F_n (quadratic convergence: the error left
+is ~tol² F_n); the KKT conditions are then checked
+(:attr:`LtcaResult.kkt`). Systems that do not settle within ``max_iter`` fall back to a
+serial projected active-set loop (:func:`_fallback`).
+
+Loaded transmission error: Z (the normal approach, m) → rotation of the gear θ2 =
+Z / (r_b2 cos β_b), reported in arcsec; along the transverse line of action Z / cos β_b
+(µm). Mesh stiffness K = F_n / Z (N/m, normal direction — the k_m of Eq. 13 and the
+K_t = P/Z of Eq. 21 with P the normal force and Z the normal approach).
+
+Example
+-------
+>>> from gear_twin.config.loader import load_config
+>>> from gear_twin.core.geometry import GearGeometry
+>>> from gear_twin.core.contact.compliance import build_compliance
+>>> geo = GearGeometry.from_config(load_config())
+>>> comp = build_compliance(geo, 48, 24)
+>>> res = solve(comp, np.zeros(comp.mask.shape), 382.0)      # unmodified
+>>> bool(abs(res.loads.sum(axis=1) / res.normal_force - 1).max() < 1e-9)
+True
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gear_twin.core.contact.compliance import ToothCompliance
+from gear_twin.core.contact.hertz import approach_and_slope, max_pressure
+
+__all__ = ["LtcaResult", "solve", "solve_many", "normal_force", "ARCSEC_PER_RAD",
+           "LOAD_THRESHOLD"]
+
+ARCSEC_PER_RAD = 180.0 / math.pi * 3600.0
+#: a cell "carries load" (edge / tip contact flags) above this fraction of F_n
+LOAD_THRESHOLD = 1e-4
+
+
+def normal_force(geo, torque_Nm: float) -> float:
+    """F_n = T / (r_b1 cos β_b) (N) for the pinion torque T (N·m)."""
+    return float(torque_Nm) / (geo.base_radius[0] * math.cos(geo.base_helix_angle))
+
+
+@dataclass(frozen=True, eq=False)
+class LtcaResult:
+    """LTCA at one torque over one mesh cycle. Arrays over positions (n,) or cells
+    (n, max_cells, padded, see ``mask``). SI units unless the name says otherwise."""
+
+    torque_Nm: float
+    normal_force: float           # N
+    phases: np.ndarray            # (n,) fraction of the mesh cycle
+    approach: np.ndarray          # (n,) m, normal approach Z (loaded TE, normal direction)
+    lte_arcsec: np.ndarray        # (n,) arcsec of the gear, Z / (r_b2 cos β_b)
+    lte_um: np.ndarray            # (n,) µm along the transverse line of action
+    stiffness: np.ndarray         # (n,) N/m, K = F_n / Z
+    loads: np.ndarray             # (n, m) N per cell
+    gaps_loaded: np.ndarray       # (n, m) m, gap after loading (>= 0)
+    pressure: np.ndarray          # (n, m) Pa, Hertz p0 per cell
+    mask: np.ndarray              # (n, m) real cells
+    pair: np.ndarray              # (n, m) tooth-pair index of the cells
+    pair_ids: np.ndarray          # (P,) tooth-pair indices present in the cycle
+    load_share: np.ndarray        # (n, P) fraction of F_n per tooth pair
+    edge_load: np.ndarray         # (n,) fraction of F_n on face-end cells
+    tip_load: np.ndarray          # (n, 2) fraction of F_n on cells at the path ends:
+    #                               [:, 0] pinion tip (end E), [:, 1] gear tip (start A)
+    iterations: int
+    kkt: dict = field(default_factory=dict)
+
+    @property
+    def lte(self) -> np.ndarray:
+        """The loaded transmission error as the normal approach Z (m)."""
+        return self.approach
+
+    @property
+    def lte_ptp_arcsec(self) -> float:
+        return float(np.ptp(self.lte_arcsec))
+
+    @property
+    def lte_mean_arcsec(self) -> float:
+        return float(np.mean(self.lte_arcsec))
+
+    @property
+    def max_pressure(self) -> float:
+        """Maximum Hertz pressure over the cycle (Pa)."""
+        return float(self.pressure.max())
+
+    @property
+    def edge_contact(self) -> bool:
+        """True if a face-end cell carries more than LOAD_THRESHOLD·F_n anywhere."""
+        return bool((self.edge_load > LOAD_THRESHOLD).any())
+
+    @property
+    def tip_contact(self) -> bool:
+        """True if a cell at the start or end of the path of contact carries more than
+        LOAD_THRESHOLD·F_n anywhere (contact at the tip of either gear)."""
+        return bool((self.tip_load > LOAD_THRESHOLD).any())
+
+    @property
+    def tip_contact_pinion(self) -> bool:
+        """Load at the end of the path (the pinion tip, where the tip relief acts)."""
+        return bool((self.tip_load[:, 0] > LOAD_THRESHOLD).any())
+
+    @property
+    def tip_contact_gear(self) -> bool:
+        """Load at the start of the path (the gear tip on the pinion root)."""
+        return bool((self.tip_load[:, 1] > LOAD_THRESHOLD).any())
+
+    def summary(self) -> dict:
+        """The figures of ``gear-twin ltca`` (units in the names)."""
+        return {
+            "torque_Nm": self.torque_Nm,
+            "normal_force_N": self.normal_force,
+            "lte_ptp_arcsec": self.lte_ptp_arcsec,
+            "lte_mean_arcsec": self.lte_mean_arcsec,
+            "lte_ptp_um": float(np.ptp(self.lte_um)),
+            "mesh_stiffness_mean_N_per_m": float(self.stiffness.mean()),
+            "mesh_stiffness_ptp_N_per_m": float(np.ptp(self.stiffness)),
+            "max_contact_pressure_MPa": self.max_pressure / 1e6,
+            "edge_contact": self.edge_contact,
+            "tip_contact": self.tip_contact,
+            "tip_contact_pinion": self.tip_contact_pinion,
+            "tip_contact_gear": self.tip_contact_gear,
+            "max_edge_load_fraction": float(self.edge_load.max()),
+            "max_tip_load_fraction_pinion": float(self.tip_load[:, 0].max()),
+            "max_tip_load_fraction_gear": float(self.tip_load[:, 1].max()),
+            "iterations": self.iterations,
+            "kkt": dict(self.kkt),
+        }
+
+
+# --------------------------------------------------------------------------- solver
+def _hertz(comp: ToothCompliance, p: np.ndarray):
+    """δ_H (m) and dδ_H/dp (m/N) per cell for cell loads p (..., n, m)."""
+    E, nu = comp.youngs_modulus, comp.poisson_ratio
+    q = p / comp.length
+    d, slope = approach_and_slope(q, comp.radius_eff, E, nu, E, nu, comp.depth[0],
+                                  comp.depth[1])
+    return d, slope / comp.length
+
+
+def _pdas(comp: ToothCompliance, gaps: np.ndarray, F: np.ndarray, tol: float,
+          max_iter: int):
+    """Batched semismooth Newton / PDAS for (1). gaps (L, n, m), F (L,) -> p, Z, h, it,
+    converged flags (L, n). Only the systems not yet converged are iterated."""
+    C = comp.C
+    mask = comp.mask
+    L = F.size
+    n, m = mask.shape
+    B = L * n
+    # flatten (load, position) -> system index b
+    Cb = np.broadcast_to(C, (L, n, m, m)).reshape(B, m, m)
+    maskb = np.broadcast_to(mask, (L, n, m)).reshape(B, m)
+    Fb = np.repeat(F, n)                                     # (B,)
+    g = np.where(maskb, np.asarray(gaps).reshape(B, m), 0.0)
+    length = np.broadcast_to(comp.length, (L, n, m)).reshape(B, m)
+    Reff = np.broadcast_to(comp.radius_eff, (L, n, m)).reshape(B, m)
+    d1 = np.broadcast_to(comp.depth[0], (L, n, m)).reshape(B, m)
+    d2 = np.broadcast_to(comp.depth[1], (L, n, m)).reshape(B, m)
+    E, nu = comp.youngs_modulus, comp.poisson_ratio
+    ncell = maskb.sum(axis=1)
+    c_scale = 1.0 / np.median(np.einsum("kii->ki", C)[mask])    # N/m, PDAS parameter
+    p_floor = (1e-6 * Fb / ncell)[:, None]                    # N, Newton floor of δ_H
+    eye = np.eye(m)
+    # start: every cell active (one Newton step then gives a good active set)
+    active = maskb.copy()
+    p = np.where(active, (Fb / ncell)[:, None], 0.0)
+    Z = np.zeros(B)
+    h = np.zeros((B, m))
+    converged = np.zeros(B, dtype=bool)
+    todo = np.arange(B)
+    it = 0
+    # δ_H and its slope at the linearisation point of the systems still iterating
+    dH, slope = approach_and_slope(np.maximum(p, p_floor) / length, Reff, E, nu, E, nu,
+                                   d1, d2)
+    for it in range(1, max_iter + 1):
+        a = active[todo]
+        pt = p[todo]
+        Ct = Cb[todo]
+        ell, Rt, d1t, d2t = length[todo], Reff[todo], d1[todo], d2[todo]
+        gt, Ft, mt = g[todo], Fb[todo], maskb[todo]
+        plin = np.maximum(pt, p_floor[todo])
+        T = slope / ell
+        r = gt + dH - T * plin                                # linearised δ_H
+        af = a.astype(float)
+        M = Ct * (af[:, :, None] * af[:, None, :]) + np.where(a, T, 1.0)[:, :, None] * eye
+        rhs = np.stack([af, af * r], axis=-1)
+        X = np.linalg.solve(M, rhs)
+        x1, x2 = X[..., 0], X[..., 1]
+        Zt = (Ft + x2.sum(axis=1)) / x1.sum(axis=1)
+        p_new = np.where(a, Zt[:, None] * x1 - x2, 0.0)
+        # δ_H at the new iterate (also the next linearisation point)
+        plin_new = np.maximum(p_new, p_floor[todo])
+        dH_new, slope_new = approach_and_slope(plin_new / ell, Rt, E, nu, E, nu, d1t, d2t)
+        # (below the floor δ_H is scaled linearly to 0; the exact gaps are recomputed
+        # after convergence)
+        dH_gap = dH_new * np.clip(p_new / plin_new, 0.0, 1.0)
+        ht = gt + np.einsum("bij,bj->bi", Ct, p_new) + dH_gap - Zt[:, None]
+        ht = np.where(mt, ht, 0.0)
+        step = np.abs(p_new - pt).max(axis=1)
+        new_a = mt & (p_new - c_scale * ht > 0)
+        done = (new_a == a).all(axis=1) & (step <= tol * Ft) & \
+            (np.where(mt, p_new, 0.0).min(axis=1) >= 0)
+        p[todo], Z[todo], h[todo] = p_new, Zt, ht
+        active[todo] = new_a
+        converged[todo] = done
+        keep = ~done
+        todo = todo[keep]
+        dH, slope = dH_new[keep], slope_new[keep]
+        if todo.size == 0:
+            break
+    return (p.reshape(L, n, m), Z.reshape(L, n), h.reshape(L, n, m), it,
+            converged.reshape(L, n))
+
+
+def _fallback(comp: ToothCompliance, g: np.ndarray, F: float, k: int, tol: float):
+    """Serial robust solve of (1) at position k: secant-Hertz fixed point around a
+    primal active-set QP (min ½ pᵀ M p + gᵀ p, p >= 0, Σ p = F)."""
+    mask = comp.mask[k]
+    idx = np.nonzero(mask)[0]
+    C = comp.C[k][np.ix_(idx, idx)]
+    gk = g[idx]
+    nc = idx.size
+    p = np.full(nc, F / nc)
+    E, nu = comp.youngs_modulus, comp.poisson_ratio
+    ell, R = comp.length[k, idx], comp.radius_eff[k, idx]
+    d1, d2 = comp.depth[0, k, idx], comp.depth[1, k, idx]
+    Z = 0.0
+    for _ in range(200):
+        q = np.maximum(p, 1e-9 * F / nc) / ell
+        dH, _ = approach_and_slope(q, R, E, nu, E, nu, d1, d2)
+        Hs = dH / (q * ell)                                 # secant m/N
+        M = C + np.diag(Hs)
+        active = np.ones(nc, dtype=bool)
+        for _inner in range(4 * nc + 10):
+            a = np.nonzero(active)[0]
+            Ma = M[np.ix_(a, a)]
+            x1 = np.linalg.solve(Ma, np.ones(a.size))
+            x2 = np.linalg.solve(Ma, gk[a])
+            Z = (F + x2.sum()) / x1.sum()
+            pa = Z * x1 - x2
+            if (pa < 0).any():
+                # drop the most negative load
+                active[a[np.argmin(pa)]] = False
+                continue
+            pn = np.zeros(nc)
+            pn[a] = pa
+            h = gk + M @ pn - Z
+            viol = np.where(~active, h, np.inf)
+            j = int(np.argmin(viol))
+            if viol[j] < -1e-15:
+                active[j] = True
+                continue
+            break
+        done = np.abs(pn - p).max() <= min(tol, 1e-12) * F   # linear (secant) rate
+        p = pn
+        if done:
+            break
+    out = np.zeros(mask.size)
+    out[idx] = p
+    return out, Z
+
+
+def solve_many(comp: ToothCompliance, gaps: np.ndarray, torques_Nm, *, tol: float = 1e-6,
+               max_iter: int = 40) -> list[LtcaResult]:
+    """LTCA at several pinion torques (N·m) for the same modification, batched.
+
+    ``gaps``: initial normal gaps (m), shape (n_positions, max_cells) as
+    ``comp.mask`` (values on padded cells are ignored), e.g. from
+    :func:`gear_twin.core.flank.tca.gap_field`. Returns one :class:`LtcaResult` per torque.
+    """
+    geo = comp.geometry
+    torques = np.atleast_1d(np.asarray(torques_Nm, dtype=float))
+    if (torques <= 0).any():
+        raise ValueError("torques must be > 0 N·m")
+    gaps = np.asarray(gaps, dtype=float)
+    if gaps.shape != comp.mask.shape:
+        raise ValueError(f"gaps shape {gaps.shape} != cells {comp.mask.shape}")
+    F = np.array([normal_force(geo, t) for t in torques])
+    L = F.size
+    g = np.broadcast_to(gaps, (L,) + gaps.shape)
+    p, Z, h, it, conv = _pdas(comp, g, F, tol, max_iter)
+    if not conv.all():
+        for li, k in zip(*np.nonzero(~conv)):
+            pk, zk = _fallback(comp, gaps[k], F[li], k, tol)
+            p[li, k] = pk
+            Z[li, k] = zk
+    # exact gaps after loading (nonlinear δ_H at the final loads)
+    p = np.where(comp.mask, p, 0.0)
+    dH, _ = _hertz(comp, np.maximum(p, 0.0))
+    h = np.where(comp.mask, g + np.einsum("kij,lkj->lki", comp.C, p) + dH - Z[..., None], 0.0)
+    return [_result(comp, torques[i], F[i], p[i], Z[i], h[i], it, conv[i])
+            for i in range(L)]
+
+
+def solve(comp: ToothCompliance, gaps: np.ndarray, torque_Nm: float, **kw) -> LtcaResult:
+    """LTCA at one pinion torque (N·m); see :func:`solve_many`."""
+    return solve_many(comp, gaps, [torque_Nm], **kw)[0]
+
+
+def _result(comp, T, F, p, Z, h, it, conv) -> LtcaResult:
+    geo = comp.geometry
+    mask = comp.mask
+    cb = math.cos(geo.base_helix_angle)
+    p = np.where(mask, p, 0.0)
+    # Hertz pressure per cell
+    p0 = np.where(mask, max_pressure(np.maximum(p, 0) / comp.length, comp.radius_eff,
+                                     comp.contact_modulus), 0.0)
+    # load share per tooth pair
+    pair_ids = np.unique(comp.pair[mask])
+    share = np.stack([np.where(mask & (comp.pair == j), p, 0.0).sum(axis=1)
+                      for j in pair_ids], axis=1) / F
+    # edge (face-end cells) and tip (path-end cells) loads
+    ppl = comp.grid.points_per_line
+    edge = mask & ((comp.face_index == 0) | (comp.face_index == ppl - 1))
+    s_a, s_e = geo.path_of_contact
+    ds = max(comp.grid.cell_width * math.tan(geo.base_helix_angle),
+             geo.transverse_base_pitch / comp.n_positions)
+    tip_e = mask & (comp.roll >= s_e - ds)
+    tip_a = mask & (comp.roll <= s_a + ds)
+    edge_load = np.where(edge, p, 0.0).sum(axis=1) / F
+    tip_load = np.stack([np.where(tip_e, p, 0.0).sum(axis=1),
+                         np.where(tip_a, p, 0.0).sum(axis=1)], axis=1) / F
+    scale_h = np.abs(Z).max() + 1e-30
+    kkt = {
+        "force_error_rel": float(np.abs(p.sum(axis=1) / F - 1).max()),
+        "min_load_N": float(np.where(mask, p, np.inf).min()),
+        "max_penetration_m": float(max(0.0, -np.where(mask, h, np.inf).min())),
+        "max_complementarity_m": float(np.abs(np.where(mask, p * h, 0.0)).max() / F),
+        "max_active_gap_rel": float(np.abs(np.where(p > 0, h, 0.0)).max() / scale_h),
+        "converged_batched": bool(np.all(conv)),
+    }
+    rb2 = geo.base_radius[1]
+    return LtcaResult(
+        torque_Nm=float(T), normal_force=float(F), phases=comp.phases, approach=Z.copy(),
+        lte_arcsec=Z / (rb2 * cb) * ARCSEC_PER_RAD, lte_um=Z / cb * 1e6,
+        stiffness=F / Z, loads=p, gaps_loaded=h, pressure=p0, mask=mask, pair=comp.pair,
+        pair_ids=pair_ids, load_share=share, edge_load=edge_load, tip_load=tip_load,
+        iterations=int(it), kkt=kkt)

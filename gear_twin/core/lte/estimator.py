@@ -1,0 +1,419 @@
+"""Loaded transmission error from two circular gratings (paper Eq. 36), streaming.
+
+    δ = Δφ2 − Δφ2' = Δφ2 − Δφ1 / i12                                    (Eq. 36)
+
+Δφ1, Δφ2 are the pinion and gear angles measured since the *reference* — the first
+accepted sample of a run — and i12 = z2 / z1. δ is an angle of the gear (rad; reported
+also in arcsec and, multiplied by the gear base radius r_b2, in µm along the transverse
+line of action). Under load the gear lags, so δ is negative and its variation over a
+mesh cycle is the loaded transmission error the paper compares (6.9″ vs. 6.8″).
+
+:class:`LteEstimator` takes samples one at a time or in chunks; a sample with a NaN /
+infinite value or a stamp not later than the last accepted one is rejected, counted by
+reason and never enters the state. :meth:`LteEstimator.summary` gives the peak-to-peak per
+mesh cycle (mesh cycles counted in the pinion angle: z1 per pinion revolution), per gear
+revolution, and the mesh-order amplitudes from the order spectrum in the pinion angle
+domain (:func:`order_spectrum`).
+
+Example
+-------
+>>> import numpy as np
+>>> est = LteEstimator(teeth=(22, 59))
+>>> phi1 = np.linspace(0.0, 4 * np.pi, 4001)          # two pinion revolutions
+>>> delta = 2e-6 * np.sin(22 * phi1)                   # 2 µrad at the mesh order
+>>> phi2 = phi1 * 22 / 59 + delta                      # gear angle giving that δ
+>>> _ = est.push(np.arange(phi1.size) * 1e-3, phi1, phi2)
+>>> s = est.summary()
+>>> round(s.mesh_order_amplitudes_arcsec[0] / (2e-6 / ARCSEC), 3)
+1.0
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+
+from gear_twin.core.rig.grating import ARCSEC
+
+#: reasons a sample is rejected
+REJECT_REASONS = ('nonfinite', 'out_of_order', 'duplicate')
+
+
+def lte_from_angles(phi1: Any, phi2: Any, gear_ratio: float,
+                    reference: tuple[float, float] | None = None) -> np.ndarray:
+    """δ = (φ2 − φ2₀) − (φ1 − φ1₀) / i12 (rad of the gear), Eq. 36.
+
+    ``reference`` = (φ1₀, φ2₀); default: the first sample.
+    """
+    p1 = np.asarray(phi1, dtype=float)
+    p2 = np.asarray(phi2, dtype=float)
+    if reference is None:
+        reference = (float(p1.flat[0]), float(p2.flat[0])) if p1.size else (0.0, 0.0)
+    return (p2 - reference[1]) - (p1 - reference[0]) / gear_ratio
+
+
+@dataclass(frozen=True)
+class OrderSpectrum:
+    """Single-sided amplitude spectrum over an angle: ``amplitude[i]`` of ``order[i]``
+    (cycles per revolution of the shaft whose angle was given); amplitude 0 is the mean."""
+
+    order: np.ndarray
+    amplitude: np.ndarray
+    periods: int          # whole periods analysed
+    period: float         # rad
+
+    def at(self, order: float) -> float:
+        """Amplitude of the bin nearest to ``order`` (NaN when outside the spectrum)."""
+        if not self.order.size:
+            return math.nan
+        i = int(round(order * self.periods * self.period / (2 * math.pi)))
+        return float(self.amplitude[i]) if 0 <= i < self.amplitude.size else math.nan
+
+
+def order_spectrum(angle: Any, signal: Any, *, period: float = 2 * math.pi,
+                   points_per_period: int | None = None) -> OrderSpectrum:
+    """Amplitude spectrum of ``signal`` sampled at the (monotonic) shaft ``angle`` (rad).
+
+    The largest whole number of ``period`` s from ``angle[0]`` is resampled uniformly
+    in angle (cubic spline; ``points_per_period`` default: the sample density rounded up
+    to a power of two, at least 16) and Fourier transformed. Orders are per revolution
+    (2π), so with ``period = 2π/z1`` the mesh order z1 and its harmonics fall on bins.
+    An empty spectrum is returned when less than one period is covered.
+    """
+    a = np.asarray(angle, dtype=float)
+    y = np.asarray(signal, dtype=float)
+    empty = OrderSpectrum(np.zeros(0), np.zeros(0), 0, period)
+    if a.size != y.size:
+        return empty
+    ok = np.isfinite(a) & np.isfinite(y)
+    if not ok.all():
+        a, y = a[ok], y[ok]
+    if a.size < 4:
+        return empty
+    if a[-1] < a[0]:
+        a = -a  # a shaft turning the negative way: use the magnitude of the angle
+    step = np.diff(a)
+    spacing = float(np.median(step))
+    # the record stands for span + one spacing of angle (each sample its interval)
+    span = a[-1] - a[0] + max(spacing, 0.0)
+    n_periods = int(math.floor(span / period + 1e-6))
+    if n_periods < 1 or spacing <= 0:
+        return empty
+    per = (n_periods * period) / spacing
+    uniform = np.all(np.abs(step - spacing) <= 1e-6 * spacing) and \
+        abs(per - round(per)) < 1e-6 and round(per) <= a.size
+    if uniform:
+        # equally spaced samples over whole periods: transform them as they are
+        n = int(round(per))
+        ys = y[:n]
+    else:
+        if points_per_period is None:
+            density = a.size / (span / period)
+            points_per_period = max(16, 1 << int(math.ceil(math.log2(max(density, 1.0)))))
+        n = n_periods * int(points_per_period)
+        grid = a[0] + np.arange(n) * (n_periods * period / n)
+        keep = np.concatenate(([True], step > 0))   # a spline needs increasing angles
+        try:
+            from scipy.interpolate import CubicSpline
+            ys = CubicSpline(a[keep], y[keep])(grid)
+        except (ImportError, ValueError):
+            ys = np.interp(grid, a[keep], y[keep])
+    spec = np.fft.rfft(ys) / n
+    amp = np.abs(spec)
+    amp[1:] *= 2.0
+    if n % 2 == 0:
+        amp[-1] /= 2.0
+    order = np.arange(amp.size) * (2 * math.pi) / (n_periods * period)
+    return OrderSpectrum(order, amp, n_periods, period)
+
+
+def _cycle_ptp(index: np.ndarray, values: np.ndarray, complete: int) -> np.ndarray:
+    """Peak-to-peak of ``values`` per integer ``index`` 0..complete-1 (sorted index)."""
+    if complete < 1 or not values.size:
+        return np.zeros(0)
+    mask = (index >= 0) & (index < complete)
+    idx, val = index[mask], values[mask]
+    if not idx.size:
+        return np.zeros(0)
+    if np.any(np.diff(idx) < 0):
+        order = np.argsort(idx, kind='stable')
+        idx, val = idx[order], val[order]
+    starts = np.flatnonzero(np.concatenate(([True], np.diff(idx) != 0)))
+    hi = np.maximum.reduceat(val, starts)
+    lo = np.minimum.reduceat(val, starts)
+    present = idx[starts]
+    out = np.full(complete, np.nan)
+    out[present] = hi - lo
+    return out[np.isfinite(out)]
+
+
+@dataclass(frozen=True)
+class LteSummary:
+    """Summary of the LTE over the samples since the last reset. Angles in arcsec of the
+    gear (δ), the µm values along the transverse line of action (δ · r_b2)."""
+
+    samples: int
+    t_start: float                      # s (stamp of the first sample)
+    t_end: float                        # s
+    pinion_revolutions: float
+    gear_revolutions: float
+    mesh_cycles: int                    # complete mesh cycles analysed
+    mean_arcsec: float
+    ptp_arcsec: float                   # over the whole window
+    ptp_per_mesh_arcsec: float          # mean over complete mesh cycles
+    ptp_per_mesh_max_arcsec: float
+    ptp_per_mesh_min_arcsec: float
+    ptp_per_rev_arcsec: float           # mean over complete gear revolutions (NaN: none)
+    ptp_per_mesh_um: float
+    mesh_orders: tuple[float, ...]      # orders per pinion revolution (h · z1)
+    mesh_order_amplitudes_arcsec: tuple[float, ...]
+    rejected: dict[str, int] = field(default_factory=dict)
+    dropped: int = 0                    # oldest samples dropped by the window bound
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    def key_values(self) -> list[tuple[str, str]]:
+        """Flat (key, value) strings for a diagnostic_msgs/KeyValue list."""
+        out: list[tuple[str, str]] = []
+        for k, v in self.as_dict().items():
+            if k == 'mesh_orders':
+                continue
+            if k == 'mesh_order_amplitudes_arcsec':
+                for o, amp in zip(self.mesh_orders, v):
+                    out.append((f'mesh_order_{o:g}_amplitude_arcsec', f'{amp:.9g}'))
+            elif k == 'rejected':
+                for reason in REJECT_REASONS:
+                    out.append((f'rejected_{reason}', str(int(v.get(reason, 0)))))
+            elif isinstance(v, float):
+                out.append((k, f'{v:.9g}'))
+            else:
+                out.append((k, str(v)))
+        return out
+
+
+class LteEstimator:
+    """Eq. 36 on a stream of grating samples, with the summary of :class:`LteSummary`.
+
+    Parameters
+    ----------
+    teeth : (z1, z2); i12 = z2 / z1 unless ``gear_ratio`` is given.
+    gear_base_radius : r_b2 (m) for the µm values (0: those are NaN).
+    max_samples : window bound; beyond it the oldest half is dropped (counted).
+    mesh_harmonics : number of mesh-order harmonics in the summary.
+    """
+
+    def __init__(self, teeth: Sequence[int] = (22, 59), *, gear_ratio: float | None = None,
+                 gear_base_radius: float = 0.0, max_samples: int = 1 << 20,
+                 mesh_harmonics: int = 5) -> None:
+        self.teeth = (int(teeth[0]), int(teeth[1]))
+        if min(self.teeth) < 1:
+            raise ValueError(f'teeth {teeth!r}: must be >= 1')
+        self.gear_ratio = float(gear_ratio) if gear_ratio else self.teeth[1] / self.teeth[0]
+        if not (math.isfinite(self.gear_ratio) and self.gear_ratio > 0):
+            raise ValueError(f'gear_ratio {gear_ratio!r}: must be a finite number > 0')
+        self.gear_base_radius = float(gear_base_radius)
+        self.max_samples = max(16, int(max_samples))
+        self.mesh_harmonics = int(mesh_harmonics)
+        self.rejected = {r: 0 for r in REJECT_REASONS}
+        self.reset()
+
+    # ------------------------------------------------------------------ state
+    def reset(self) -> None:
+        """Start a new run: the next accepted sample becomes the reference. The rejection
+        counts are kept (they count over the estimator's life)."""
+        self.reference: tuple[float, float] | None = None
+        self.last_stamp = -math.inf
+        self._cap = 1024
+        self._t = np.empty(self._cap)
+        self._p1 = np.empty(self._cap)
+        self._d = np.empty(self._cap)
+        self._n = 0
+        self._pending: list[tuple[float, float, float]] = []
+        self.dropped = 0
+        self.accepted = 0
+
+    def _append(self, t: np.ndarray, p1: np.ndarray, d: np.ndarray) -> None:
+        k = t.size
+        if self._n + k > self.max_samples:
+            keep = max(0, min(self._n, self.max_samples // 2 - k))
+            drop = self._n - keep
+            if drop:
+                for arr in (self._t, self._p1, self._d):
+                    arr[:keep] = arr[drop:self._n]
+                self._n = keep
+                self.dropped += drop
+            if k > self.max_samples // 2:   # a huge chunk: keep its newest part only
+                self.dropped += k - self.max_samples // 2
+                t, p1, d = (x[-(self.max_samples // 2):] for x in (t, p1, d))
+                k = t.size
+        if self._n + k > self._cap:
+            cap = self._cap
+            while self._n + k > cap:
+                cap *= 2
+            for name in ('_t', '_p1', '_d'):
+                new = np.empty(cap)
+                new[:self._n] = getattr(self, name)[:self._n]
+                setattr(self, name, new)
+            self._cap = cap
+        self._t[self._n:self._n + k] = t
+        self._p1[self._n:self._n + k] = p1
+        self._d[self._n:self._n + k] = d
+        self._n += k
+
+    def push(self, stamp: Any, phi1: Any, phi2: Any) -> tuple[np.ndarray, np.ndarray]:
+        """Add samples (scalars or equal-length arrays; stamps in s, angles in rad).
+
+        Returns ``(stamps, delta)`` of the accepted samples (δ in rad of the gear).
+        Rejected samples (non-finite value or stamp; stamp equal to / earlier than the
+        last accepted one) are counted in :attr:`rejected`.
+        """
+        t = np.atleast_1d(np.asarray(stamp, dtype=float))
+        p1 = np.atleast_1d(np.asarray(phi1, dtype=float))
+        p2 = np.atleast_1d(np.asarray(phi2, dtype=float))
+        self._flush_pending()
+        if not (t.shape == p1.shape == p2.shape) or t.ndim != 1:
+            raise ValueError(f'stamp, phi1, phi2 must have one equal length, got '
+                             f'{t.shape}, {p1.shape}, {p2.shape}')
+        finite = np.isfinite(t) & np.isfinite(p1) & np.isfinite(p2)
+        self.rejected['nonfinite'] += int(np.count_nonzero(~finite))
+        tf = np.where(finite, t, -math.inf)
+        prior = np.maximum.accumulate(np.concatenate(([self.last_stamp], tf)))[:-1]
+        ok = finite & (t > prior)
+        dup = finite & (t == prior)
+        self.rejected['duplicate'] += int(np.count_nonzero(dup))
+        self.rejected['out_of_order'] += int(np.count_nonzero(finite & ~ok & ~dup))
+        if not ok.any():
+            return np.zeros(0), np.zeros(0)
+        t, p1, p2 = t[ok], p1[ok], p2[ok]
+        if self.reference is None:
+            self.reference = (float(p1[0]), float(p2[0]))
+        d = lte_from_angles(p1, p2, self.gear_ratio, self.reference)
+        self._append(t, p1, d)
+        self.last_stamp = float(t[-1])
+        self.accepted += t.size
+        return t, d
+
+    def push_sample(self, stamp: float, phi1: float, phi2: float) -> float | None:
+        """One sample (s, rad, rad) without numpy overhead; returns δ (rad) or None if
+        the sample is rejected. Same rules and counts as :meth:`push`."""
+        if not (math.isfinite(stamp) and math.isfinite(phi1) and math.isfinite(phi2)):
+            self.rejected['nonfinite'] += 1
+            return None
+        if stamp <= self.last_stamp:
+            self.rejected['duplicate' if stamp == self.last_stamp else 'out_of_order'] += 1
+            return None
+        if self.reference is None:
+            self.reference = (float(phi1), float(phi2))
+        d = (phi2 - self.reference[1]) - (phi1 - self.reference[0]) / self.gear_ratio
+        self._pending.append((stamp, phi1, d))
+        if len(self._pending) >= 4096:
+            self._flush_pending()
+        self.last_stamp = stamp
+        self.accepted += 1
+        return d
+
+    def _flush_pending(self) -> None:
+        if self._pending:
+            arr = np.asarray(self._pending, dtype=float)
+            self._pending = []
+            self._append(arr[:, 0], arr[:, 1], arr[:, 2])
+
+    # ------------------------------------------------------------------ data
+    @property
+    def size(self) -> int:
+        self._flush_pending()
+        return self._n
+
+    @property
+    def stamps(self) -> np.ndarray:
+        self._flush_pending()
+        return self._t[:self._n].copy()
+
+    @property
+    def delta(self) -> np.ndarray:
+        """δ (rad of the gear) of the samples in the window."""
+        self._flush_pending()
+        return self._d[:self._n].copy()
+
+    @property
+    def pinion_angle(self) -> np.ndarray:
+        """Δφ1 (rad) since the reference, of the samples in the window."""
+        self._flush_pending()
+        ref = self.reference[0] if self.reference else 0.0
+        return self._p1[:self._n] - ref
+
+    def summary(self) -> LteSummary:
+        """The :class:`LteSummary` of the samples since the last :meth:`reset`."""
+        return summarize(self.stamps, self.pinion_angle, self.delta, self.teeth,
+                         gear_ratio=self.gear_ratio, gear_base_radius=self.gear_base_radius,
+                         mesh_harmonics=self.mesh_harmonics, rejected=dict(self.rejected),
+                         dropped=self.dropped)
+
+
+def summarize(stamps: Any, pinion_angle: Any, delta: Any, teeth: Sequence[int], *,
+              gear_ratio: float | None = None, gear_base_radius: float = 0.0,
+              mesh_harmonics: int = 5, rejected: dict[str, int] | None = None,
+              dropped: int = 0) -> LteSummary:
+    """Summary of an LTE record: ``pinion_angle`` Δφ1 (rad, from the start of the mesh
+    counting), ``delta`` δ (rad of the gear). Mesh cycle m holds the samples with
+    ``floor(z1 Δφ1 / 2π) = m`` (Δφ1 taken from the first sample), gear revolution r those
+    with ``floor(Δφ1 / (2π i12)) = r``; only complete ones are used. Samples with a
+    NaN / inf stamp, angle or δ are dropped and added to ``rejected['nonfinite']``."""
+    z1, z2 = int(teeth[0]), int(teeth[1])
+    i12 = float(gear_ratio) if gear_ratio else z2 / z1
+    t = np.asarray(stamps, dtype=float)
+    p1 = np.asarray(pinion_angle, dtype=float)
+    d = np.asarray(delta, dtype=float)
+    rejected = dict(rejected or {})
+    finite = np.isfinite(t) & np.isfinite(p1) & np.isfinite(d)
+    if not finite.all():        # a record with NaN / inf samples: drop them, count them
+        rejected['nonfinite'] = rejected.get('nonfinite', 0) + int((~finite).sum())
+        t, p1, d = t[finite], p1[finite], d[finite]
+    nan = math.nan
+    orders = tuple(float(h * z1) for h in range(1, mesh_harmonics + 1))
+    if not d.size:
+        return LteSummary(0, nan, nan, 0.0, 0.0, 0, nan, nan, nan, nan, nan, nan, nan,
+                          orders, tuple(nan for _ in orders), rejected, dropped)
+    rel = np.abs(p1 - p1[0])
+    # each sample stands for its interval: a cycle is complete when the samples reach
+    # within 1.5 spacings of its end (the last sample of a uniformly sampled cycle lies
+    # one spacing before the next cycle's first)
+    spacing = float(np.median(np.diff(rel))) if rel.size > 1 else 0.0
+    mesh_pos = rel * z1 / (2 * math.pi)
+    complete_mesh = int(math.floor(mesh_pos[-1] + 1.5 * spacing * z1 / (2 * math.pi)
+                                   + 1e-9))
+    mesh_ptp = _cycle_ptp(np.floor(mesh_pos + 1e-9).astype(np.int64), d, complete_mesh)
+    rev_pos = rel / (2 * math.pi * i12)
+    complete_rev = int(math.floor(rev_pos[-1] + 1.5 * spacing / (2 * math.pi * i12)
+                                  + 1e-9))
+    rev_ptp = _cycle_ptp(np.floor(rev_pos + 1e-9).astype(np.int64), d, complete_rev)
+    d_as = d / ARCSEC
+    period = 2 * math.pi if rel[-1] + spacing >= 2 * math.pi * (1 - 1e-6) else \
+        2 * math.pi / z1
+    spec = order_spectrum(rel, d_as, period=period)
+    amps = tuple(spec.at(o) for o in orders)
+
+    def mean_or_nan(x: np.ndarray) -> float:
+        return float(np.mean(x)) if x.size else nan
+
+    ptp_mesh = mean_or_nan(mesh_ptp)
+    return LteSummary(
+        samples=int(d.size), t_start=float(t[0]), t_end=float(t[-1]),
+        pinion_revolutions=float(rel[-1] / (2 * math.pi)),
+        gear_revolutions=float(rev_pos[-1]),
+        mesh_cycles=int(mesh_ptp.size),
+        mean_arcsec=float(np.mean(d_as)),
+        ptp_arcsec=float(np.ptp(d_as)),
+        ptp_per_mesh_arcsec=ptp_mesh / ARCSEC,
+        ptp_per_mesh_max_arcsec=float(np.max(mesh_ptp)) / ARCSEC if mesh_ptp.size else nan,
+        ptp_per_mesh_min_arcsec=float(np.min(mesh_ptp)) / ARCSEC if mesh_ptp.size else nan,
+        ptp_per_rev_arcsec=mean_or_nan(rev_ptp) / ARCSEC,
+        ptp_per_mesh_um=ptp_mesh * gear_base_radius * 1e6 if gear_base_radius else nan,
+        mesh_orders=orders,
+        mesh_order_amplitudes_arcsec=amps,
+        rejected=rejected,
+        dropped=int(dropped),
+    )

@@ -1,0 +1,188 @@
+"""Genetic algorithm over the tooth-surface modification (paper Section 2.4, Fig. 9).
+
+Design variables: the physical amounts (pinion tip relief, crown; µm) inside the box
+``cfg.modification.bounds`` — the GA never sees the paper's coefficients, whose scale
+depends on the interpretation of b (DESIGN.md §4); each candidate is converted to (a, b)
+by :func:`gear_twin.core.flank.modification.from_physical` inside the evaluation. Fitness: Eq. 34
+over the working conditions of the context (:func:`gear_twin.core.optimize.objective.evaluate`),
+through one :class:`~gear_twin.core.optimize.evaluator.Evaluator` (serial, process pool or Dask).
+
+Algorithm: pymoo's single-objective ``GA`` (tournament selection, SBX crossover,
+polynomial mutation, duplicate elimination), ``population`` × ``generations`` from
+``cfg.optimizer`` unless given, seeded (``seed``) — the same seed gives the same result
+on every back end (the evaluator preserves order and is deterministic). Progress (one
+line per generation: generation, best objective, evaluations/s) on stderr.
+
+Example
+-------
+>>> from gear_twin.config.loader import load_config
+>>> from gear_twin.core.optimize.objective import EvaluationContext, SyntheticProvider
+>>> ctx = EvaluationContext.from_config(load_config(), provider=SyntheticProvider())
+>>> res = optimize(ctx, population=8, generations=3, seed=1, progress=False)
+>>> res.evaluations <= 24 and res.best.objective > 0
+True
+"""
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+from gear_twin.errors import GearTwinError
+
+
+@dataclass(frozen=True)
+class OptimizationResult:
+    """Best modification found: coefficients, physical amounts, per-condition RMS."""
+
+    best: Any                      # gear_twin.core.optimize.objective.Evaluation (with .physical)
+    evaluations: int
+    generations: int
+    population: int
+    seed: int
+    elapsed_s: float
+    backend: str
+    workers: int
+    history: tuple = field(default=(), repr=False)   # (generation, best objective, evals)
+
+    @property
+    def objective(self) -> float:
+        return self.best.objective
+
+    def as_dict(self) -> dict:
+        b = self.best
+        phys = b.physical
+        best = {"a": b.a, "b": b.b,
+                "tip_relief_um": phys.tip_relief * 1e6 if phys else None,
+                "crown_um": phys.crown * 1e6 if phys else None}
+        return {
+            "best": best,
+            "objective_m_s2": b.objective,
+            "per_load_rms_m_s2": list(b.per_condition_rms),
+            "conditions": [{"torque_Nm": c.torque_Nm, "speed_rpm": c.speed_rpm,
+                            "weight": c.weight} for c in b.conditions],
+            "evaluations": self.evaluations, "generations": self.generations,
+            "population": self.population, "seed": self.seed,
+            "elapsed_s": self.elapsed_s, "backend": self.backend, "workers": self.workers,
+            "history": [{"generation": g, "best_objective_m_s2": f, "evaluations": e}
+                        for g, f, e in self.history],
+        }
+
+
+def _bounds_um(cfg, bounds) -> tuple[np.ndarray, np.ndarray]:
+    if bounds is None:
+        tb, cb = cfg.modification.tip_relief_bounds, cfg.modification.crown_bounds
+        bounds = ((tb[0] * 1e6, tb[1] * 1e6), (cb[0] * 1e6, cb[1] * 1e6))
+    (t0, t1), (c0, c1) = bounds
+    for name, lo, hi in (("tip_relief_um", t0, t1), ("crown_um", c0, c1)):
+        if not (math.isfinite(lo) and math.isfinite(hi)) or lo < 0 or hi <= lo:
+            raise GearTwinError(f"modification.bounds.{name} = [{lo:g}, {hi:g}]: needs "
+                                f"0 <= lower < upper")
+    return np.array([t0, c0], float), np.array([t1, c1], float)
+
+
+class _Progress:
+    """One stderr line per generation (or a user callable(gen, best, evals, rate))."""
+
+    def __init__(self, progress, generations: int, stream=None) -> None:
+        self.fn = progress if callable(progress) else None
+        self.enabled = bool(progress)
+        self.generations = generations
+        self.stream = stream or sys.stderr
+        self.t0 = time.perf_counter()
+
+    def __call__(self, gen: int, best: float, evals: int) -> None:
+        if not self.enabled:
+            return
+        dt = max(time.perf_counter() - self.t0, 1e-9)
+        rate = evals / dt
+        if self.fn is not None:
+            self.fn(gen, best, evals, rate)
+            return
+        self.stream.write(f"optimize: generation {gen:>3}/{self.generations}  best "
+                          f"{best:.5g} m/s^2  evaluations {evals}  {rate:.1f} evals/s\n")
+        self.stream.flush()
+
+
+def optimize(ctx, evaluator=None, population: int | None = None,
+             generations: int | None = None, seed: int | None = None,
+             bounds=None, conditions=None, progress: bool | Callable = True,
+             backend: str = "serial", workers: int | None = None,
+             scheduler: Any = None) -> OptimizationResult:
+    """Minimise Eq. 34 over (tip relief, crown) in ``bounds`` (µm; default the config's).
+
+    Parameters
+    ----------
+    ctx : :class:`~gear_twin.core.optimize.objective.EvaluationContext` (conditions, provider).
+    evaluator : an open :class:`~gear_twin.core.optimize.evaluator.Evaluator` on ``ctx`` (reused and
+        left open); default: one made from ``backend`` / ``workers`` / ``scheduler``
+        and closed at the end.
+    population, generations, seed : GA settings (default ``cfg.optimizer``).
+    conditions : working conditions for this run (default: the context's).
+    progress : True (stderr lines), False, or ``callable(gen, best, evals, rate)``.
+    """
+    from pymoo.algorithms.soo.nonconvex.ga import GA
+    from pymoo.core.callback import Callback
+    from pymoo.core.problem import Problem
+    from pymoo.optimize import minimize
+
+    from gear_twin.core.optimize.evaluator import Evaluator
+    from gear_twin.core.optimize.objective import PhysicalCandidate
+
+    ocfg = ctx.cfg.optimizer
+    pop = int(population if population is not None else ocfg.population)
+    gens = int(generations if generations is not None else ocfg.generations)
+    seed = int(seed if seed is not None else ocfg.seed)
+    if pop < 2:
+        raise GearTwinError(f"--pop {pop}: must be >= 2")
+    if gens < 1:
+        raise GearTwinError(f"--generations {gens}: must be >= 1")
+    if seed < 0:
+        raise GearTwinError(f"--seed {seed}: must be >= 0")
+    lo, hi = _bounds_um(ctx.cfg, bounds)
+    conds = None if conditions is None else tuple(conditions)
+    own = evaluator is None
+    ev = evaluator or Evaluator(ctx, backend=backend, workers=workers, scheduler=scheduler)
+    record: dict = {}
+    n0 = ev.evaluations
+    t0 = time.perf_counter()
+    prog = _Progress(progress, gens)
+
+    class _Problem(Problem):
+        def __init__(self):
+            super().__init__(n_var=2, n_obj=1, xl=lo, xu=hi)
+
+        def _evaluate(self, X, out, *args, **kwargs):
+            cands = [PhysicalCandidate(float(x[0]) * 1e-6, float(x[1]) * 1e-6) for x in X]
+            res = ev.map(cands, conditions=conds)
+            for x, r in zip(X, res):
+                record[(float(x[0]), float(x[1]))] = r
+            out["F"] = np.array([[r.objective] for r in res])
+
+    history = []
+
+    class _Cb(Callback):
+        def notify(self, algorithm):
+            gen = algorithm.n_gen
+            best = float(algorithm.opt.get("F")[0, 0])
+            evals = ev.evaluations - n0
+            history.append((int(gen), best, int(evals)))
+            prog(gen, best, evals)
+
+    try:
+        res = minimize(_Problem(), GA(pop_size=pop, eliminate_duplicates=True),
+                       ("n_gen", gens), seed=seed, verbose=False, callback=_Cb(),
+                       save_history=False)
+        x = res.X
+        best = record[(float(x[0]), float(x[1]))]
+    finally:
+        if own:
+            ev.close()
+    return OptimizationResult(best=best, evaluations=ev.evaluations - n0, generations=gens,
+                              population=pop, seed=seed,
+                              elapsed_s=time.perf_counter() - t0, backend=ev.backend,
+                              workers=ev.workers, history=tuple(history))

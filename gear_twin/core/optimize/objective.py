@@ -1,0 +1,285 @@
+"""The full-working-condition objective (paper Eqs. 34-35) over loads × speeds × weights.
+
+For a modification, every working condition i (pinion torque T_i, pinion speed n_i,
+weight w_i) gets the RMS vibration acceleration along the line of action X_i (Eq. 35,
+:meth:`gear_twin.core.dynamics.model.DynamicModel.rms_accel`: harmonic balance on the TVMS of that
+modification at T_i), and the objective is
+
+    f = Σ_i w_i X_i,   Σ_i w_i = 1                                            (Eq. 34)
+
+which is the paper's plain mean ``Σ X / N`` for equal weights (the default: the 7 loads
+100, 150, …, 400 N·m at 5000 rpm). Unequal weights make it a duty-cycle mean.
+
+Cost per candidate: one TVMS model (three LTCA solves at ``cfg.ltca.fit_loads``, Eq. 23,
+on the cached compliance) and one (2N+1) harmonic-balance solve per condition on the
+receptance cached per speed (:class:`EvaluationContext`).
+
+Where the stiffness comes from is a *provider*: :class:`TvmsProvider` (the real one,
+``gear_twin.core.contact.tvms.tvms_for_modification`` on the geometry's cached compliance) or
+:class:`SyntheticProvider` (a closed-form stand-in with the same interface, for fast
+tests of the optimiser and the evaluator back ends; never used for results).
+
+Example
+-------
+>>> from gear_twin.config.loader import load_config
+>>> ctx = EvaluationContext.from_config(load_config(), provider=SyntheticProvider())
+>>> ev = evaluate(PhysicalCandidate(20e-6, 10e-6), ctx)
+>>> len(ev.per_condition_rms), ev.objective > 0
+(7, True)
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+
+from gear_twin.errors import GearTwinError
+
+
+# =========================================================================== conditions
+@dataclass(frozen=True)
+class Condition:
+    """One working condition: pinion torque (N·m), pinion speed (rpm), weight (sum 1)."""
+
+    torque_Nm: float
+    speed_rpm: float
+    weight: float
+
+
+def make_conditions(loads: Sequence[float], speeds_rpm: Sequence[float],
+                    weights: Sequence[float] | None = None,
+                    names: tuple[str, str, str] = ("loads", "speeds", "weights")
+                    ) -> tuple[Condition, ...]:
+    """Loads × speeds (load-major) with weights normalised to sum 1 (None: equal).
+
+    Raises GearTwinError naming the option (``names``) for an empty list, a value <= 0,
+    a wrong number of weights or all-zero / negative weights.
+    """
+    loads = [float(v) for v in loads]
+    speeds = [float(v) for v in speeds_rpm]
+    for name, vals, unit in ((names[0], loads, "N m"), (names[1], speeds, "rpm")):
+        if not vals:
+            raise GearTwinError(f"{name}: needs at least one value")
+        for v in vals:
+            if not math.isfinite(v) or v <= 0:
+                raise GearTwinError(f"{name} value {v:g}: must be a positive {unit} value")
+    n = len(loads) * len(speeds)
+    if weights is None:
+        w = [1.0] * n
+    else:
+        w = [float(v) for v in weights]
+        if len(w) != n:
+            raise GearTwinError(f"{names[2]}: {len(w)} values given, needs one per "
+                                f"load x speed ({len(loads)} x {len(speeds)} = {n})")
+        if any((not math.isfinite(v)) or v < 0 for v in w) or sum(w) <= 0:
+            raise GearTwinError(f"{names[2]} = {w}: must be >= 0 and not all zero")
+    total = sum(w)
+    out, i = [], 0
+    for T in loads:
+        for s in speeds:
+            out.append(Condition(T, s, w[i] / total))
+            i += 1
+    return tuple(out)
+
+
+def conditions_from_config(cfg) -> tuple[Condition, ...]:
+    """``cfg.operating.conditions`` as :class:`Condition` objects."""
+    return tuple(Condition(float(T), float(s), float(w))
+                 for T, s, w in cfg.operating.conditions)
+
+
+# =========================================================================== candidates
+@dataclass(frozen=True)
+class PhysicalCandidate:
+    """A modification given by physical amounts (m): pinion tip relief and crown."""
+
+    tip_relief: float
+    crown: float
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Result of :func:`evaluate` (SI: m/s²). ``per_condition_rms[i]`` is X (Eq. 35)
+    at ``conditions[i]``; ``objective`` = Σ w_i X_i (Eq. 34)."""
+
+    a: float
+    b: float
+    per_condition_rms: tuple[float, ...]
+    objective: float
+    conditions: tuple[Condition, ...] = field(repr=False)
+    dynamic_factor: tuple[float, ...] = field(default=(), repr=False)
+    physical: PhysicalCandidate | None = None
+
+    def as_dict(self) -> dict:
+        out = {"a": self.a, "b": self.b, "objective_m_s2": self.objective,
+               "per_condition": [
+                   {"torque_Nm": c.torque_Nm, "speed_rpm": c.speed_rpm, "weight": c.weight,
+                    "rms_accel_m_s2": x, "dynamic_factor": d}
+                   for c, x, d in zip(self.conditions, self.per_condition_rms,
+                                      self.dynamic_factor or [None] * len(self.conditions))]}
+        if self.physical is not None:
+            out["tip_relief_um"] = self.physical.tip_relief * 1e6
+            out["crown_um"] = self.physical.crown * 1e6
+        return out
+
+
+# =========================================================================== providers
+class TvmsProvider:
+    """Mesh stiffness from LTCA: ``gear_twin.core.contact.tvms.tvms_for_modification`` (three-load
+    fit, Eqs. 21-23) on the geometry's compliance, built once and reused.
+
+    ``curves(mod, torques)`` → list of (n_positions,) arrays (N/m, normal direction).
+    """
+
+    name = "ltca"
+
+    def __init__(self, cfg, geo, compliance=None) -> None:
+        self.cfg, self.geo = cfg, geo
+        self._compliance = compliance
+
+    @property
+    def compliance(self):
+        if self._compliance is None:
+            from gear_twin.core.contact.compliance import build_compliance
+            self._compliance = build_compliance(self.geo, self.cfg.ltca.positions_per_mesh_cycle,
+                                                self.cfg.ltca.points_per_contact_line)
+        return self._compliance
+
+    def tvms_model(self, mod):
+        from gear_twin.core.contact.tvms import tvms_for_modification
+        return tvms_for_modification(self.cfg, self.geo, mod, self.compliance)
+
+    def curves(self, mod, torques) -> list:
+        model = self.tvms_model(mod)
+        return [np.asarray(model.stiffness(float(T)), dtype=float) for T in torques]
+
+    def from_physical(self, cand: PhysicalCandidate):
+        from gear_twin.core.flank.modification import from_physical
+        return from_physical(cand.tip_relief, cand.crown, self.geo, self.cfg.modification)
+
+    def to_physical(self, mod) -> PhysicalCandidate:
+        from gear_twin.core.flank.modification import to_physical
+        p = to_physical(mod, self.geo, self.cfg.modification)
+        return PhysicalCandidate(p.tip_relief, p.crown)
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_compliance"] = self.compliance   # ship the built compliance to workers
+        return state
+
+
+class SyntheticProvider:
+    """A closed-form stand-in for the LTCA stiffness (tests and benchmarks only).
+
+    Helical-like smooth curve (``synthetic_stiffness(kind='smooth')``), mean
+    ``k0 (T/250)^0.08 (1 − 0.003·crown_µm)`` and relative ripple
+    ``r0 |1 − tip_µm / (20 (T/250)^0.8)| + 0.004 crown_µm/10 + 0.01`` — the ripple
+    vanishes where the tip relief matches the load's deflection, so single-load optima
+    differ from the full-range optimum, as in the paper. Physical ↔ coefficients:
+    tip_µm = 6000 a, crown_µm = 26000 b (roughly the real pair's scale).
+    """
+
+    name = "synthetic"
+
+    def __init__(self, n: int = 48, k0: float = 4.5e8, r0: float = 0.06) -> None:
+        self.n, self.k0, self.r0 = int(n), float(k0), float(r0)
+
+    def _tip_crown_um(self, mod) -> tuple[float, float]:
+        return 6000.0 * mod.a, 26000.0 * mod.b
+
+    def curves(self, mod, torques) -> list:
+        from gear_twin.core.dynamics.model import synthetic_stiffness
+        tip, crown = self._tip_crown_um(mod)
+        out = []
+        for T in torques:
+            s = float(T) / 250.0
+            mean = self.k0 * s ** 0.08 * (1.0 - 0.003 * crown)
+            ripple = self.r0 * abs(1.0 - tip / (20.0 * s ** 0.8)) + 0.0004 * crown + 0.01
+            out.append(synthetic_stiffness(self.n, mean, ripple, "smooth"))
+        return out
+
+    def from_physical(self, cand: PhysicalCandidate):
+        from gear_twin.core.flank.modification import Modification
+        return Modification(cand.tip_relief * 1e6 / 6000.0, cand.crown * 1e6 / 26000.0)
+
+    def to_physical(self, mod) -> PhysicalCandidate:
+        tip, crown = self._tip_crown_um(mod)
+        return PhysicalCandidate(tip * 1e-6, crown * 1e-6)
+
+
+# =========================================================================== context
+class EvaluationContext:
+    """Everything :func:`evaluate` reuses between candidates: config, geometry, the
+    dynamic model, the working conditions, the stiffness provider (with its compliance)
+    and the receptance H(nω_m) per speed. Picklable (the process pool and Dask workers
+    receive one copy each)."""
+
+    def __init__(self, cfg, geo, model, conditions, provider) -> None:
+        self.cfg, self.geo, self.model = cfg, geo, model
+        self.conditions = tuple(conditions)
+        if not self.conditions:
+            raise GearTwinError("working conditions: none given")
+        self.provider = provider
+        self.torques = tuple(sorted({c.torque_Nm for c in self.conditions}))
+        self.receptances = {s: model.receptance(s)
+                            for s in sorted({c.speed_rpm for c in self.conditions})}
+
+    @classmethod
+    def from_config(cls, cfg, conditions=None, provider=None, geo=None,
+                    compliance=None) -> "EvaluationContext":
+        """Context for ``cfg`` (conditions default: ``cfg.operating``; provider default:
+        :class:`TvmsProvider`)."""
+        from gear_twin.core.dynamics.model import DynamicModel
+        from gear_twin.core.geometry import GearGeometry
+
+        geo = geo or GearGeometry.from_config(cfg)
+        model = DynamicModel(cfg, geo)
+        conditions = conditions_from_config(cfg) if conditions is None else conditions
+        provider = provider or TvmsProvider(cfg, geo, compliance)
+        return cls(cfg, geo, model, conditions, provider)
+
+    def with_conditions(self, conditions) -> "EvaluationContext":
+        """The same context (shared provider / compliance) for other conditions."""
+        return EvaluationContext(self.cfg, self.geo, self.model, conditions, self.provider)
+
+    def modification(self, candidate):
+        """A Modification from a Modification, a PhysicalCandidate or an (a, b) pair."""
+        from gear_twin.core.flank.modification import Modification
+        if isinstance(candidate, PhysicalCandidate):
+            return self.provider.from_physical(candidate)
+        if isinstance(candidate, Modification):
+            return candidate
+        a, b = candidate
+        return Modification(float(a), float(b))
+
+
+def evaluate(mod, ctx: EvaluationContext, with_dynamic_factor: bool = False) -> Evaluation:
+    """Eq. 34 objective and Eq. 35 RMS accelerations of one modification.
+
+    Parameters
+    ----------
+    mod : :class:`~gear_twin.core.flank.modification.Modification`, :class:`PhysicalCandidate`
+        (tip relief, crown in m) or an (a, b) pair.
+    ctx : :class:`EvaluationContext`.
+    with_dynamic_factor : also compute the dynamic factors (full steady state per
+        condition; ~2x slower).
+    """
+    physical = mod if isinstance(mod, PhysicalCandidate) else None
+    m = ctx.modification(mod)
+    curves = dict(zip(ctx.torques, ctx.provider.curves(m, ctx.torques)))
+    rms, dyn = [], []
+    for c in ctx.conditions:
+        rec = ctx.receptances[c.speed_rpm]
+        if with_dynamic_factor:
+            ss = ctx.model.steady_state(curves[c.torque_Nm], c.torque_Nm, c.speed_rpm,
+                                        receptance=rec)
+            rms.append(ss.rms_accel_m_s2)
+            dyn.append(ss.dynamic_factor)
+        else:
+            rms.append(ctx.model.rms_accel(curves[c.torque_Nm], c.torque_Nm, c.speed_rpm,
+                                           receptance=rec))
+    objective = float(sum(c.weight * x for c, x in zip(ctx.conditions, rms)))
+    return Evaluation(float(m.a), float(m.b), tuple(rms), objective, ctx.conditions,
+                      tuple(dyn), physical)

@@ -1,0 +1,483 @@
+"""Measured grating logs (CSV) in and out of rosbag2 MCAP bags with the twin's topics.
+
+A rig's data logger writes the two circular-grating angles (and, if it has them, the
+torque-meter and tachometer readings) as a CSV file. :func:`read_csv` parses such a file
+into a :class:`MeasuredLog` (SI units), :func:`write_bag` writes it as a rosbag2
+directory with MCAP storage carrying the same topics as the twin (``/clock``,
+``/rig/gratings``, ``/rig/drive``), so that ``gear-twin analyze`` and ``gear-twin
+compare`` treat measured and simulated runs alike. :func:`export_csv` goes the other way
+(a recorded twin bag to the same CSV format), which is how a simulated run is handed to
+a tool that reads the rig's CSV files, and how the round trip is tested.
+
+The format is documented in ``docs/measured-data.md``; in short::
+
+    # gear_twin grating log
+    # units: time=s pinion=deg gear=deg torque=N*m speed=rpm
+    # teeth: 22 59
+    time,pinion,gear,torque,speed
+    0.000000,0.00000000,0.00000000,100.10,14.002
+    0.004000,0.33600512,0.12528003,99.97,14.001
+
+Required columns ``time``, ``pinion``, ``gear`` (grating angles, unwrapped or wrapped
+modulo one revolution: wrapped angles are unwrapped); optional ``torque`` (drive torque
+on the pinion), ``brake_torque`` (brake torque on the gear shaft), ``speed`` (pinion
+speed), ``gear_speed``. Every bad line raises :class:`~gear_twin.errors.DataError` whose
+one-line message names the file, the line number and the column.
+
+Example
+-------
+>>> from pathlib import Path
+>>> log = read_csv(Path(__file__).parents[2] / "test/data/measured_lte_example.csv")
+>>> log.teeth
+(22, 59)
+>>> round(log.torque_Nm.mean())
+100
+"""
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from gear_twin.errors import DataError, GearTwinError
+
+# --------------------------------------------------------------------------- units
+#: unit name -> factor to SI, per quantity
+TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6, "ns": 1e-9}
+ANGLE_UNITS = {"rad": 1.0, "mrad": 1e-3, "urad": 1e-6, "µrad": 1e-6,
+               "deg": math.pi / 180.0, "arcmin": math.pi / 180.0 / 60.0,
+               "arcsec": math.pi / 180.0 / 3600.0, "rev": 2.0 * math.pi}
+TORQUE_UNITS = {"N*m": 1.0, "N.m": 1.0, "N·m": 1.0, "Nm": 1.0, "N m": 1.0,
+                "kN*m": 1e3, "kNm": 1e3, "kN.m": 1e3}
+SPEED_UNITS = {"rpm": 2.0 * math.pi / 60.0, "r/min": 2.0 * math.pi / 60.0,
+               "rad/s": 1.0, "deg/s": math.pi / 180.0, "Hz": 2.0 * math.pi,
+               "rev/s": 2.0 * math.pi}
+
+#: canonical column -> (quantity, accepted aliases)
+COLUMNS: dict[str, tuple[str, tuple[str, ...]]] = {
+    "time": ("time", ("time", "t", "timestamp")),
+    "pinion": ("angle", ("pinion", "pinion_angle", "phi1", "angle1", "input_angle")),
+    "gear": ("angle", ("gear", "gear_angle", "phi2", "angle2", "output_angle")),
+    "torque": ("torque", ("torque", "drive_torque", "input_torque", "pinion_torque")),
+    "brake_torque": ("torque", ("brake_torque", "output_torque", "gear_torque")),
+    "speed": ("speed", ("speed", "pinion_speed", "input_speed")),
+    "gear_speed": ("speed", ("gear_speed", "output_speed")),
+}
+REQUIRED = ("time", "pinion", "gear")
+_UNIT_TABLES = {"time": TIME_UNITS, "angle": ANGLE_UNITS, "torque": TORQUE_UNITS,
+                "speed": SPEED_UNITS}
+_ALIAS = {alias: canon for canon, (_q, aliases) in COLUMNS.items() for alias in aliases}
+
+#: default rate of the /rig/drive and /clock messages written from a log (Hz)
+DEFAULT_DRIVE_RATE_HZ = 200.0
+#: latest time a bag can stamp (s): builtin_interfaces/Time has an int32 sec field
+MAX_TIME_S = float(2**31 - 1)
+
+
+def _unit_factor(quantity: str, unit: str, where: str) -> float:
+    table = _UNIT_TABLES[quantity]
+    if unit in table:
+        return table[unit]
+    folded = {k.lower(): v for k, v in table.items()}
+    if unit.lower() in folded:
+        return folded[unit.lower()]
+    raise DataError(f"{where}: unknown {quantity} unit {unit!r}; "
+                    f"known: {', '.join(k for k in table if k.isascii())}")
+
+
+# --------------------------------------------------------------------------- the log
+@dataclass(frozen=True)
+class MeasuredLog:
+    """A grating log in SI units (s, rad, N·m, rad/s); optional series are ``None``.
+
+    ``pinion_rad`` / ``gear_rad`` are unwrapped measured angles (as logged, including
+    their sign convention); ``units`` records the unit each column was read in;
+    ``meta`` holds the header key/values (``# key: value`` lines) and notes of the import.
+    """
+
+    time_s: np.ndarray
+    pinion_rad: np.ndarray
+    gear_rad: np.ndarray
+    torque_Nm: np.ndarray | None = None
+    brake_torque_Nm: np.ndarray | None = None
+    speed_rad_s: np.ndarray | None = None
+    gear_speed_rad_s: np.ndarray | None = None
+    teeth: tuple[int, int] | None = None
+    units: Mapping[str, str] = field(default_factory=dict)
+    meta: Mapping[str, str] = field(default_factory=dict)
+    source: str = ""
+
+    @property
+    def n(self) -> int:
+        return int(self.time_s.size)
+
+    @property
+    def sample_rate_hz(self) -> float:
+        """Median sample rate (Hz)."""
+        return float(1.0 / np.median(np.diff(self.time_s))) if self.n > 1 else float("nan")
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.time_s[-1] - self.time_s[0]) if self.n else 0.0
+
+
+def _parse_units_line(text: str, where: str) -> dict[str, str]:
+    """``time=s pinion=deg torque=N*m`` (separated by spaces, commas or semicolons)."""
+    out: dict[str, str] = {}
+    for item in re.split(r"[\s,;]+", text.strip()):
+        if not item:
+            continue
+        if "=" not in item:
+            raise DataError(f"{where}: units entry {item!r} must read column=unit, "
+                            f"e.g. 'pinion=deg'")
+        col, unit = (s.strip() for s in item.split("=", 1))
+        canon = _ALIAS.get(col.lower())
+        if canon is None:
+            raise DataError(f"{where}: units entry names an unknown column {col!r}; "
+                            f"known: {', '.join(COLUMNS)}")
+        _unit_factor(COLUMNS[canon][0], unit, f"{where}, column {col!r}")
+        out[canon] = unit
+    return out
+
+
+def _split(line: str, delimiter: str | None) -> list[str]:
+    if delimiter is None:
+        return line.split()
+    return [f.strip() for f in line.split(delimiter)]
+
+
+def _detect_delimiter(header: str) -> str | None:
+    for d in (",", ";", "\t"):
+        if d in header:
+            return d
+    return None  # runs of white space
+
+
+def read_csv(path: str | Path, *, time_unit: str | None = None,
+             angle_unit: str | None = None, torque_unit: str | None = None,
+             speed_unit: str | None = None, teeth: Sequence[int] | None = None,
+             unwrap: bool = True) -> MeasuredLog:
+    """Parse a grating log CSV (format: module docstring, ``docs/measured-data.md``).
+
+    Units come from the ``# units:`` header line; an option given here overrides the
+    header for every column of its quantity (``angle_unit`` for ``pinion`` and ``gear``,
+    and so on). A column without a unit is an error that says how to give one.
+
+    Raises
+    ------
+    DataError : one line naming the file, the line number and the column.
+    """
+    path = Path(path)
+    name = str(path)
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise DataError(f"CSV file {name!r} does not exist") from None
+    except IsADirectoryError:
+        raise DataError(f"CSV file {name!r} is a directory") from None
+    except OSError as exc:
+        raise DataError(f"CSV file {name!r} cannot be read: {exc.strerror or exc}") from None
+    if raw.startswith(b"\xef\xbb\xbf"):
+        raw = raw[3:]
+    lines = raw.split(b"\n")
+
+    header_units: dict[str, str] = {}
+    meta: dict[str, str] = {}
+    columns: list[str] | None = None
+    col_names_raw: list[str] = []
+    delimiter: str | None = None
+    rows: list[list[float]] = []
+    row_lines: list[int] = []
+    for lineno, blob in enumerate(lines, start=1):
+        try:
+            line = blob.decode("utf-8").rstrip("\r")
+        except UnicodeDecodeError:
+            raise DataError(f"{name} line {lineno}: not UTF-8 text") from None
+        stripped = line.strip()
+        if not stripped:
+            continue
+        where = f"{name} line {lineno}"
+        if stripped.startswith("#"):
+            body = stripped.lstrip("#").strip()
+            if ":" in body:
+                key, value = (s.strip() for s in body.split(":", 1))
+                key = key.lower()
+                if key == "units":
+                    header_units.update(_parse_units_line(value, where))
+                elif re.fullmatch(r"[a-z][a-z0-9_ ]*", key):
+                    meta[key.replace(" ", "_")] = value
+                    if key == "teeth" and teeth is None:
+                        nums = re.findall(r"\d+", value)
+                        if len(nums) != 2 or min(int(x) for x in nums) < 1:
+                            raise DataError(f"{where}: '# teeth:' needs two positive "
+                                            f"integers (pinion gear), got {value!r}")
+                        teeth = (int(nums[0]), int(nums[1]))
+            continue
+        if columns is None:
+            delimiter = _detect_delimiter(stripped)
+            col_names_raw = _split(stripped, delimiter)
+            columns = []
+            for i, c in enumerate(col_names_raw, start=1):
+                canon = _ALIAS.get(c.strip().lower())
+                if canon is None:
+                    try:
+                        float(c)
+                    except ValueError:
+                        pass
+                    else:
+                        raise DataError(f"{where}: the first non-comment line must be "
+                                        f"the column names ({', '.join(REQUIRED)}, ...), "
+                                        f"got numbers")
+                    raise DataError(f"{where}, column {i}: unknown column name {c!r}; "
+                                    f"known: {', '.join(COLUMNS)}")
+                if canon in columns:
+                    raise DataError(f"{where}, column {i}: column {c!r} given twice")
+                columns.append(canon)
+            missing = [c for c in REQUIRED if c not in columns]
+            if missing:
+                raise DataError(f"{where}: required column(s) {', '.join(missing)} "
+                                f"missing (columns: {', '.join(col_names_raw)})")
+            continue
+        fields = _split(stripped, delimiter)
+        if len(fields) != len(columns):
+            raise DataError(f"{where}: {len(fields)} fields, expected {len(columns)} "
+                            f"({', '.join(col_names_raw)})")
+        try:
+            values = [float(f) for f in fields]
+        except ValueError:
+            values = []
+            for i, f in enumerate(fields):
+                try:
+                    values.append(float(f))
+                except ValueError:
+                    raise DataError(f"{where}, column {col_names_raw[i]!r}: {f!r} is not "
+                                    f"a number") from None
+        for i, v in enumerate(values):
+            if not math.isfinite(v):
+                raise DataError(f"{where}, column {col_names_raw[i]!r}: {fields[i]!r} is "
+                                f"not a finite number")
+        rows.append(values)
+        row_lines.append(lineno)
+
+    if columns is None:
+        raise DataError(f"{name}: no column-name line and no data (an empty log?)")
+    if len(rows) < 2:
+        raise DataError(f"{name}: {len(rows)} data row(s); a log needs at least 2")
+
+    # units: options override the header
+    units: dict[str, str] = {}
+    overrides = {"time": time_unit, "angle": angle_unit, "torque": torque_unit,
+                 "speed": speed_unit}
+    for canon in columns:
+        quantity = COLUMNS[canon][0]
+        unit = overrides[quantity] or header_units.get(canon)
+        if unit is None:
+            opt = {"time": "--time-unit", "angle": "--angle-unit",
+                   "torque": "--torque-unit", "speed": "--speed-unit"}[quantity]
+            raise DataError(f"{name}: no unit for column {canon!r}: add a header line "
+                            f"'# units: {canon}=...' or pass {opt}")
+        _unit_factor(quantity, unit, f"{name}, column {canon!r}")
+        units[canon] = unit
+
+    data = np.asarray(rows, dtype=float)
+    series: dict[str, np.ndarray] = {}
+    for i, canon in enumerate(columns):
+        series[canon] = data[:, i] * _unit_factor(COLUMNS[canon][0], units[canon], name)
+
+    t = series["time"]
+    dt = np.diff(t)
+    ti = columns.index("time")
+    bad = np.flatnonzero(dt <= 0)
+    if bad.size:
+        k = int(bad[0]) + 1
+        raise DataError(f"{name} line {row_lines[k]}, column 'time': {data[k, ti]!r} "
+                        f"does not increase (previous {data[k - 1, ti]!r} "
+                        f"at line {row_lines[k - 1]})")
+    # a bag stamps in whole nanoseconds: closer samples would share a stamp
+    bad = np.flatnonzero(dt < 1e-9)
+    if bad.size:
+        k = int(bad[0]) + 1
+        raise DataError(f"{name} line {row_lines[k]}, column 'time': {data[k, ti]!r} is "
+                        f"{dt[k - 1]:.3g} s after the previous sample (line "
+                        f"{row_lines[k - 1]}); a bag resolves 1 ns")
+    if t[-1] - min(t[0], 0.0) > MAX_TIME_S:
+        k = int(np.argmax(t - min(t[0], 0.0) > MAX_TIME_S))
+        raise DataError(f"{name} line {row_lines[k]}, column 'time': {data[k, ti]!r} is "
+                        f"beyond the bag's time range ({MAX_TIME_S:.3g} s)")
+
+    notes = []
+    for canon in ("pinion", "gear"):
+        a = series[canon]
+        step = np.diff(a)
+        if unwrap and np.any(np.abs(step) > math.pi):
+            series[canon] = np.unwrap(a)
+            notes.append(f"{canon} angle unwrapped")
+    if teeth is not None:
+        teeth = (int(teeth[0]), int(teeth[1]))
+        if min(teeth) < 1:
+            raise DataError(f"teeth {teeth}: must be two positive integers")
+    if notes:
+        meta["import_notes"] = "; ".join(notes)
+    return MeasuredLog(
+        time_s=t, pinion_rad=series["pinion"], gear_rad=series["gear"],
+        torque_Nm=series.get("torque"), brake_torque_Nm=series.get("brake_torque"),
+        speed_rad_s=series.get("speed"), gear_speed_rad_s=series.get("gear_speed"),
+        teeth=teeth, units=units, meta=meta, source=name)
+
+
+# --------------------------------------------------------------------------- bag output
+def smoothed_speed(t: np.ndarray, angle: np.ndarray, window_s: float = 0.05) -> np.ndarray:
+    """Angular speed (rad/s) from sampled angles: slope of a least-squares line over a
+    centred window of ``window_s`` (at least 3 samples), so grating noise is averaged."""
+    n = t.size
+    if n < 3:
+        return np.full(n, (angle[-1] - angle[0]) / (t[-1] - t[0]))
+    half = int(min(n, max(1, round(0.5 * window_s / float(np.median(np.diff(t)))))))
+    out = np.empty(n)
+    c1 = np.concatenate(([0.0], np.cumsum(t)))
+    c2 = np.concatenate(([0.0], np.cumsum(t * t)))
+    ca = np.concatenate(([0.0], np.cumsum(angle)))
+    cta = np.concatenate(([0.0], np.cumsum(t * angle)))
+    idx = np.arange(n)
+    lo = np.clip(idx - half, 0, n - 1)
+    hi = np.clip(idx + half, 0, n - 1) + 1
+    m = hi - lo
+    st, stt = c1[hi] - c1[lo], c2[hi] - c2[lo]
+    sa, sta = ca[hi] - ca[lo], cta[hi] - cta[lo]
+    den = m * stt - st * st
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out = (m * sta - st * sa) / den
+    return out
+
+
+def write_bag(log: MeasuredLog, out: str | Path, *,
+              drive_rate_hz: float = DEFAULT_DRIVE_RATE_HZ, overwrite: bool = False) -> dict:
+    """Write ``log`` as a rosbag2 directory (MCAP storage) with the twin's topics.
+
+    * ``/rig/gratings`` — one ``sensor_msgs/JointState`` per row, name
+      ``['pinion', 'gear']``, position = the measured angles (rad, unwrapped);
+    * ``/rig/drive`` — ``JointState`` name ``['input', 'output']`` at ``drive_rate_hz``:
+      velocity = [pinion, gear] (rad/s) from the speed columns, else from the angles
+      (least-squares slope over 50 ms); effort = [drive torque, brake torque] (N·m),
+      NaN where the log has no such column (rows averaged over each drive interval);
+    * ``/clock`` — ``rosgraph_msgs/Clock`` at every drive message.
+
+    Every message is stamped (header and bag time) with the log's time. The bag is
+    written by :class:`gear_twin.io.bag.bagio.BagWriter` (the recorder's writer), with the
+    source file, units and teeth in the metadata's ``custom_data``. Returns the bag path
+    and the per-topic message counts.
+
+    Raises
+    ------
+    DataError : ``out`` exists (and ``overwrite`` is false) or cannot be written.
+    """
+    from gear_twin.io.bag import bagio
+    from gear_twin.io.topics import CLOCK, DRIVE, DRIVE_NAMES, GRATING_NAMES, GRATINGS
+
+    out = Path(out)
+    if not (drive_rate_hz > 0 and math.isfinite(drive_rate_hz)):
+        raise GearTwinError(f"drive rate {drive_rate_hz!r} Hz: must be a number > 0")
+    if out.exists() and not overwrite:
+        raise DataError(f"output bag {str(out)!r} already exists (choose another --out "
+                        f"or pass --force)")
+    t = log.time_s
+    w1 = log.speed_rad_s if log.speed_rad_s is not None else smoothed_speed(t, log.pinion_rad)
+    w2 = (log.gear_speed_rad_s if log.gear_speed_rad_s is not None
+          else smoothed_speed(t, log.gear_rad))
+    nan = np.full(t.size, np.nan)
+    tq_in = log.torque_Nm if log.torque_Nm is not None else nan
+    tq_out = log.brake_torque_Nm if log.brake_torque_Nm is not None else nan
+
+    # drive intervals: consecutive rows grouped by floor((t - t0) * rate)
+    bins = np.floor((t - t[0]) * drive_rate_hz + 1e-9).astype(np.int64)
+    starts = np.flatnonzero(np.concatenate(([True], np.diff(bins) > 0)))
+    ends = np.concatenate((starts[1:], [t.size]))
+
+    def avg(x, s, e):
+        seg = x[s:e]
+        return float(np.mean(seg)) if np.all(np.isfinite(seg)) else float("nan")
+
+    # bag and header times must be >= 0: a log that starts at a negative time (times
+    # relative to a trigger) is shifted to start at 0; the shift is in the metadata
+    offset = -float(t[0]) if t[0] < 0 else 0.0
+    stamps = [bagio.seconds_to_ns(v + offset) for v in t]
+    custom = {"gear_twin.source": log.source, "gear_twin.producer": "gear-twin import-csv",
+              "gear_twin.units": " ".join(f"{k}={v}" for k, v in log.units.items())}
+    if log.teeth is not None:
+        custom["gear_twin.teeth"] = f"{log.teeth[0]} {log.teeth[1]}"
+    if offset:
+        custom["gear_twin.time_offset_s"] = repr(offset)
+    writer = bagio.BagWriter(out, overwrite=overwrite)
+    try:
+        for topic, msgtype in ((CLOCK, "rosgraph_msgs/msg/Clock"),
+                               (GRATINGS, "sensor_msgs/msg/JointState"),
+                               (DRIVE, "sensor_msgs/msg/JointState")):
+            writer.add_topic(topic, msgtype)
+        di = 0
+        for i in range(t.size):
+            ns = stamps[i]
+            if di < starts.size and i == starts[di]:
+                s, e = starts[di], ends[di]
+                writer.write_message(CLOCK, ns, bagio.clock(ns))
+                writer.write_message(DRIVE, ns, bagio.joint_state(
+                    ns, DRIVE_NAMES, velocity=(avg(w1, s, e), avg(w2, s, e)),
+                    effort=(avg(tq_in, s, e), avg(tq_out, s, e))))
+                di += 1
+            writer.write_message(GRATINGS, ns, bagio.joint_state(
+                ns, GRATING_NAMES, position=(log.pinion_rad[i], log.gear_rad[i])))
+    finally:
+        counts = writer.close(custom)
+    return {"bag": str(out), "messages": dict(counts)}
+
+
+# --------------------------------------------------------------------------- export
+def export_csv(bag: str | Path, out: str | Path, *, overwrite: bool = False) -> dict:
+    """Write the ``/rig/gratings`` (and ``/rig/drive``) of a bag as a grating-log CSV.
+
+    Angles in rad with 17 significant digits (lossless for float64), time in s (9
+    decimals = the bag's ns resolution), torque and speed (zero-order hold of the drive
+    topic) in N·m and rpm. The result reads back with :func:`read_csv`.
+    """
+    from gear_twin.analysis.analyze import read_bag
+
+    out = Path(out)
+    if out.exists() and not overwrite:
+        raise DataError(f"output CSV {str(out)!r} already exists (pass --force)")
+    data = read_bag(bag, topics=("/rig/gratings", "/rig/drive"))
+    g = data.gratings
+    if g is None or g.t.size < 2:
+        raise DataError(f"bag {str(bag)!r} has no /rig/gratings messages to export")
+    cols = ["time", "pinion", "gear"]
+    series = [g.t, g.pinion, g.gear]
+    units = ["time=s", "pinion=rad", "gear=rad"]
+    d = data.drive
+    if d is not None and d.t.size:
+        idx = np.clip(np.searchsorted(d.t, g.t, side="right") - 1, 0, d.t.size - 1)
+        if np.all(np.isfinite(d.torque_in)):      # (a partly logged torque: left out)
+            cols.append("torque")
+            series.append(d.torque_in[idx])
+            units.append("torque=N*m")
+        cols.append("speed")
+        series.append(d.speed_in[idx] * 60.0 / (2 * math.pi))
+        units.append("speed=rpm")
+    fmt = ["%.9f", "%.17g", "%.17g"] + ["%.6f"] * (len(cols) - 3)
+    header = [f"# gear_twin grating log exported from {bag}",
+              "# units: " + " ".join(units)]
+    if data.teeth is not None:
+        header.append(f"# teeth: {data.teeth[0]} {data.teeth[1]}")
+    try:
+        with open(out, "w", encoding="utf-8") as fh:
+            fh.write("\n".join(header) + "\n" + ",".join(cols) + "\n")
+            np.savetxt(fh, np.column_stack(series), fmt=fmt, delimiter=",")
+    except OSError as exc:
+        raise DataError(f"cannot write {str(out)!r}: {exc.strerror}") from None
+    return {"csv": str(out), "rows": int(g.t.size), "columns": cols}
+
+
+def with_teeth(log: MeasuredLog, teeth: Sequence[int]) -> MeasuredLog:
+    """A copy of ``log`` with the tooth numbers set (pinion, gear)."""
+    return replace(log, teeth=(int(teeth[0]), int(teeth[1])))
