@@ -515,7 +515,7 @@ def publish_gratings(ros: "RosHarness", node, pub, gate, first: int, n: int, *,
     the flow gate allows (``gate`` None: no flow control). Returns (published, seconds)."""
     from sensor_msgs.msg import JointState
 
-    from gear_twin.nodes import _common as C
+    from gear_twin.nodes.qos import to_stamp
 
     msg = JointState()
     msg.name = ["pinion", "gear"]
@@ -530,7 +530,7 @@ def publish_gratings(ros: "RosHarness", node, pub, gate, first: int, n: int, *,
         stamps = []
         for _ in range(k):
             ns, p1, p2 = grating_sample(i)
-            msg.header.stamp = C.to_stamp(ns)
+            msg.header.stamp = to_stamp(ns)
             msg.position = [p1, p2]
             pub.publish(msg)
             stamps.append(ns)

@@ -50,7 +50,7 @@ class Graph:
         return node
 
     def start(self):
-        from gear_twin.nodes._common import make_executor
+        from gear_twin.nodes.spin import make_executor
         self.executor = make_executor(self.ctx)
         for n in self.nodes:
             self.executor.add_node(n)
@@ -212,28 +212,29 @@ def test_recorder_records_every_message(graph, tmp_path) -> None:
 
     from gear_twin.io.bag import bagio
     from gear_twin.io import topics as T
-    from gear_twin.nodes import _common as C
+    from gear_twin.nodes.diagnostics import diagnostic
+    from gear_twin.nodes.qos import clock_qos, sample_qos, status_qos, to_stamp
     from gear_twin.nodes.recorder import Recorder
 
     bag = tmp_path / 'rec'
     rec = graph.add(Recorder, output=str(bag))
     pub_node = _plain(graph, 'test_publisher')
-    pg = pub_node.create_publisher(JointState, T.GRATINGS, C.sample_qos())
-    pd = pub_node.create_publisher(DiagnosticArray, T.LTE_SUMMARY, C.status_qos())
-    pc = pub_node.create_publisher(Clock, T.CLOCK, C.clock_qos())
+    pg = pub_node.create_publisher(JointState, T.GRATINGS, sample_qos())
+    pd = pub_node.create_publisher(DiagnosticArray, T.LTE_SUMMARY, status_qos())
+    pc = pub_node.create_publisher(Clock, T.CLOCK, clock_qos())
     graph.start()
     assert graph.spin_until(lambda: pg.get_subscription_count() >= 1 and
                             pd.get_subscription_count() >= 1 and
                             pc.get_subscription_count() >= 1, 10)
     msg = JointState(name=['pinion', 'gear'])
     for i in range(3000):
-        msg.header.stamp = C.to_stamp(1_000_000 + 1000 * i)
+        msg.header.stamp = to_stamp(1_000_000 + 1000 * i)
         msg.position = [i * 1e-3, i * 2e-3]
         pg.publish(msg)
         if i % 100 == 0:
-            pc.publish(Clock(clock=C.to_stamp(1_000_000 + 1000 * i)))
+            pc.publish(Clock(clock=to_stamp(1_000_000 + 1000 * i)))
         if i % 60 == 0:
-            pd.publish(C.diagnostic(1_000_000 + 1000 * i, 'x', [('i', i)]))
+            pd.publish(diagnostic(1_000_000 + 1000 * i, 'x', [('i', i)]))
         if i % 500 == 0:
             graph.spin_for(0.001)
     want = {T.GRATINGS: 3000, T.CLOCK: 30, T.LTE_SUMMARY: 50}
@@ -268,23 +269,23 @@ def test_recorder_process_finalises_the_bag_on_a_signal(graph, tmp_path, sig) ->
 
     from gear_twin.io.bag import bagio
     from gear_twin.io import topics as T
-    from gear_twin.nodes import _common as C
+    from gear_twin.nodes.qos import from_stamp, sample_qos, status_qos, to_stamp
 
     bag = tmp_path / 'sig'
     proc = _node_process('gear_twin.nodes.recorder',
                          {'output': str(bag), 'flush_period_s': 0.2}, tmp_path)
     try:
         node = _plain(graph, 'sig_publisher')
-        pub = node.create_publisher(JointState, T.GRATINGS, C.sample_qos())
+        pub = node.create_publisher(JointState, T.GRATINGS, sample_qos())
         progress = []
         node.create_subscription(Header, T.FLOW, lambda m: progress.append(
-            C.from_stamp(m.stamp)) if m.frame_id == 'recorder' else None, C.status_qos(100))
+            from_stamp(m.stamp)) if m.frame_id == 'recorder' else None, status_qos(100))
         graph.start()
         assert graph.spin_until(lambda: pub.get_subscription_count() >= 1, 20), \
             'the recorder process never subscribed'
         msg = JointState(name=['pinion', 'gear'])
         for i in range(500):
-            msg.header.stamp = C.to_stamp(1000 * (i + 1))
+            msg.header.stamp = to_stamp(1000 * (i + 1))
             msg.position = [float(i), float(i)]
             pub.publish(msg)
         assert graph.spin_until(lambda: progress and max(progress) >= 500_000, 20)
@@ -376,7 +377,7 @@ def test_motor_programme_ramps_dwells_and_ripples(graph) -> None:
     from sensor_msgs.msg import JointState
 
     from gear_twin.io import topics as T
-    from gear_twin.nodes import _common as C
+    from gear_twin.nodes.qos import clock_qos, from_stamp, status_qos, to_stamp
     from gear_twin.nodes.motor_torque import MotorTorque
 
     motor = graph.add(MotorTorque, use_sim_time=True, torque_Nm=100.0, speed_rpm=1000.0,
@@ -385,15 +386,15 @@ def test_motor_programme_ramps_dwells_and_ripples(graph) -> None:
                       program_dwell_s=[0.3, 0.3], publish_rate_hz=200.0,
                       ripple_order=2.0, ripple_amplitude_Nm=5.0)
     node = _plain(graph, 'clock_and_listener')
-    clock = node.create_publisher(Clock, T.CLOCK, C.clock_qos())
+    clock = node.create_publisher(Clock, T.CLOCK, clock_qos())
     got = []
     node.create_subscription(JointState, T.DRIVE, lambda m: got.append(
-        (C.from_stamp(m.header.stamp) * 1e-9, list(m.velocity), list(m.effort))),
-        C.status_qos())
+        (from_stamp(m.header.stamp) * 1e-9, list(m.velocity), list(m.effort))),
+        status_qos())
     graph.start()
     assert graph.spin_until(lambda: clock.get_subscription_count() >= 1 and got, 10)
     for k in range(1, 241):                          # 1.2 s of simulated time
-        clock.publish(Clock(clock=C.to_stamp(k * 5_000_000)))
+        clock.publish(Clock(clock=to_stamp(k * 5_000_000)))
         graph.spin_until(lambda: got and got[-1][0] >= k * 0.005 - 1e-9, 2)
     assert motor.program_done
     t = np.array([g[0] for g in got])
@@ -424,7 +425,8 @@ def test_dynamics_rebuilds_the_tvms_when_the_modification_changes(graph) -> None
     from sensor_msgs.msg import JointState
 
     from gear_twin.io import topics as T
-    from gear_twin.nodes import _common as C
+    from gear_twin.nodes.diagnostics import values_dict
+    from gear_twin.nodes.qos import from_stamp, sample_qos, status_qos
     from gear_twin.nodes.gear_dynamics import GearDynamics
 
     dyn = graph.add(GearDynamics, drive_source='parameters', torque_Nm=200.0,
@@ -433,10 +435,10 @@ def test_dynamics_rebuilds_the_tvms_when_the_modification_changes(graph) -> None
     node = _plain(graph, 'dyn_listener')
     status, stamps = [], []
     node.create_subscription(DiagnosticArray, T.DYNAMICS_STATUS, lambda m: status.extend(
-        C.values_dict(s) for s in m.status if s.name == 'gear_dynamics: mesh period'),
-        C.status_qos())
+        values_dict(s) for s in m.status if s.name == 'gear_dynamics: mesh period'),
+        status_qos())
     node.create_subscription(JointState, T.GRATINGS, lambda m: stamps.append(
-        C.from_stamp(m.header.stamp)), C.sample_qos())
+        from_stamp(m.header.stamp)), sample_qos())
     graph.start()
     assert graph.spin_until(lambda: len(status) >= 3, 20)
     first = status[-1]
@@ -464,7 +466,7 @@ def test_flow_control_keeps_the_producer_within_its_window(graph) -> None:
     from std_msgs.msg import Header
 
     from gear_twin.io import topics as T
-    from gear_twin.nodes import _common as C
+    from gear_twin.nodes.qos import from_stamp, sample_qos, status_qos, to_stamp
     from gear_twin.nodes.gear_dynamics import GearDynamics
 
     graph.add(GearDynamics, drive_source='parameters', torque_Nm=200.0, speed_rpm=5000.0,
@@ -472,16 +474,16 @@ def test_flow_control_keeps_the_producer_within_its_window(graph) -> None:
     node = _plain(graph, 'slow_consumer')
     got = []
     node.create_subscription(JointState, T.GRATINGS, lambda m: got.append(
-        C.from_stamp(m.header.stamp)), C.sample_qos())
-    flow = node.create_publisher(Header, T.FLOW, C.status_qos(100))
+        from_stamp(m.header.stamp)), sample_qos())
+    flow = node.create_publisher(Header, T.FLOW, status_qos(100))
     graph.start()
     graph.spin_for(0.5)
     assert got == []                                   # not ready: nothing published
-    flow.publish(Header(frame_id='slow_consumer', stamp=C.to_stamp(0)))
+    flow.publish(Header(frame_id='slow_consumer', stamp=to_stamp(0)))
     assert graph.spin_until(lambda: len(got) >= 100, 10)
     graph.spin_for(0.5)
     assert len(got) == 100
-    flow.publish(Header(frame_id='slow_consumer', stamp=C.to_stamp(got[59])))
+    flow.publish(Header(frame_id='slow_consumer', stamp=to_stamp(got[59])))
     assert graph.spin_until(lambda: len(got) >= 160, 10)
     graph.spin_for(0.5)
     assert len(got) == 160
@@ -496,15 +498,15 @@ def test_estimator_node_rejects_bad_samples_and_reports_them(graph) -> None:
     from std_srvs.srv import Trigger
 
     from gear_twin.io import topics as T
-    from gear_twin.nodes import _common as C
+    from gear_twin.nodes.qos import sample_qos, to_stamp
     from gear_twin.nodes.lte_estimator import LteEstimatorNode
 
     graph.add(LteEstimatorNode, summary_period_s=0.0)
     node = _plain(graph, 'feeder')
-    pub = node.create_publisher(JointState, T.GRATINGS, C.sample_qos())
+    pub = node.create_publisher(JointState, T.GRATINGS, sample_qos())
     lte = []
     node.create_subscription(PointStamped, T.LTE, lambda m: lte.append(m.point.y),
-                             C.sample_qos())
+                             sample_qos())
     cli = node.create_client(Trigger, '/lte_estimator/summarize')
     graph.start()
     assert graph.spin_until(lambda: pub.get_subscription_count() >= 1 and
@@ -512,7 +514,7 @@ def test_estimator_node_rejects_bad_samples_and_reports_them(graph) -> None:
     good = 0
     for i in range(1, 201):
         m = JointState(name=['pinion', 'gear'])
-        m.header.stamp = C.to_stamp(1000 * i)
+        m.header.stamp = to_stamp(1000 * i)
         m.position = [i * 1e-3, i * 1e-3 * 22 / 59]
         pub.publish(m)
         good += 1
@@ -520,7 +522,7 @@ def test_estimator_node_rejects_bad_samples_and_reports_them(graph) -> None:
             for stamp, pos in ((1000 * i, [1.0, 2.0]), (1000 * i - 500, [1.0, 2.0]),
                                (1000 * i + 1, [math.nan, 2.0]), (1000 * i + 2, [1.0])):
                 b = JointState(name=['pinion', 'gear'])
-                b.header.stamp = C.to_stamp(stamp)
+                b.header.stamp = to_stamp(stamp)
                 b.position = pos
                 pub.publish(b)
     assert graph.spin_until(lambda: len(lte) == good, 10)
@@ -539,7 +541,7 @@ def test_stamp_is_read_from_rclpy_serialized_bytes() -> None:
     from sensor_msgs.msg import JointState
 
     from gear_twin.io.bag import bagio
-    from gear_twin.nodes import _common as C
+    from gear_twin.nodes.qos import to_stamp
     m = JointState(name=['pinion', 'gear'], position=[1.5, -2.25])
-    m.header.stamp = C.to_stamp(42_000_000_007)
+    m.header.stamp = to_stamp(42_000_000_007)
     assert bagio.stamp_ns_from_cdr(serialize_message(m)) == 42_000_000_007

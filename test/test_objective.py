@@ -9,7 +9,8 @@ import pytest
 
 from gear_twin.errors import GearTwinError
 from gear_twin.core.optimize.evaluator import Evaluator
-from gear_twin.core.optimize.objective import (Condition, EvaluationContext, PhysicalCandidate,
+from gear_twin.core.flank.modification import PhysicalModification
+from gear_twin.core.optimize.objective import (Condition, EvaluationContext,
                                  SyntheticProvider, evaluate, make_conditions)
 
 
@@ -18,7 +19,7 @@ def ctx(cfg):
     return EvaluationContext.from_config(cfg, provider=SyntheticProvider())
 
 
-CANDS = [PhysicalCandidate(t * 1e-6, c * 1e-6) for t in (0.0, 12.5, 31.0, 60.0)
+CANDS = [PhysicalModification(t * 1e-6, c * 1e-6) for t in (0.0, 12.5, 31.0, 60.0)
          for c in (0.0, 7.0, 30.0)]
 
 
@@ -42,14 +43,14 @@ def test_objective_is_weighted_mean_of_eq35(ctx):
     """objective = Σ w X (Eq. 34; equal weights = the paper's mean, 1e-12); each X equals
     a direct harmonic-balance solve on the provider's curve (the context's cached
     receptance changes nothing, 1e-12)."""
-    ev = evaluate(PhysicalCandidate(20e-6, 5e-6), ctx)
+    ev = evaluate(PhysicalModification(20e-6, 5e-6), ctx)
     assert ev.objective == pytest.approx(np.mean(ev.per_condition_rms), rel=1e-12)
-    mod = ctx.modification(PhysicalCandidate(20e-6, 5e-6))
+    mod = ctx.modification(PhysicalModification(20e-6, 5e-6))
     k = ctx.provider.curves(mod, [300.0])[0]
     direct = ctx.model.steady_state(k, 300.0, 5000.0).rms_accel_m_s2
     assert ev.per_condition_rms[4] == pytest.approx(direct, rel=1e-12)
     duty = ctx.with_conditions(make_conditions([100, 400], [5000], [3, 1]))
-    e2 = evaluate(PhysicalCandidate(20e-6, 5e-6), duty)
+    e2 = evaluate(PhysicalModification(20e-6, 5e-6), duty)
     assert e2.objective == pytest.approx(0.75 * e2.per_condition_rms[0]
                                          + 0.25 * e2.per_condition_rms[1], rel=1e-12)
     assert e2.per_condition_rms[0] == pytest.approx(ev.per_condition_rms[0], rel=1e-12)
@@ -59,8 +60,8 @@ def test_multi_speed_conditions(ctx):
     """Loads x speeds: a speed gets its own receptance; the 5000 rpm entries equal the
     single-speed context's (1e-12)."""
     both = ctx.with_conditions(make_conditions([100, 250], [3000, 5000]))
-    e = evaluate(PhysicalCandidate(10e-6, 0.0), both)
-    single = evaluate(PhysicalCandidate(10e-6, 0.0), ctx)
+    e = evaluate(PhysicalModification(10e-6, 0.0), both)
+    single = evaluate(PhysicalModification(10e-6, 0.0), ctx)
     assert len(e.per_condition_rms) == 4
     assert e.per_condition_rms[1] == pytest.approx(single.per_condition_rms[0], rel=1e-12)
     assert e.per_condition_rms[0] != pytest.approx(e.per_condition_rms[1], rel=1e-3)

@@ -65,11 +65,12 @@ def _source(ros, consumers):
     from sensor_msgs.msg import JointState
 
     from gear_twin.io import topics as T
-    from gear_twin.nodes import _common as C
+    from gear_twin.nodes.flow import DEFAULT_MAX_LAG, FlowGate
+    from gear_twin.nodes.qos import sample_qos
 
     node = ros.node("grating_source")
-    pub = node.create_publisher(JointState, T.GRATINGS, C.sample_qos())
-    gate = C.FlowGate(node, consumers, max_lag=C.DEFAULT_MAX_LAG, timeout_s=60.0)
+    pub = node.create_publisher(JointState, T.GRATINGS, sample_qos())
+    gate = FlowGate(node, consumers, max_lag=DEFAULT_MAX_LAG, timeout_s=60.0)
     assert ros.spin_until(lambda: gate.ready() and
                           pub.get_subscription_count() >= len(consumers), 30.0), \
         "the consumers never reported on /rig/flow"
@@ -136,7 +137,7 @@ def signal_run(request, tmp_path_factory):
 
     from gear_twin.io.bag import bagio
     from gear_twin.io import topics as T
-    from gear_twin.nodes import _common as C
+    from gear_twin.nodes.qos import sample_qos
 
     sig = request.param
     tmp = tmp_path_factory.mktemp(signal.Signals(sig).name)
@@ -150,7 +151,7 @@ def signal_run(request, tmp_path_factory):
         seen = {"n": 0}
         ros.node("listener").create_subscription(
             JointState, T.GRATINGS, lambda m: seen.__setitem__("n", seen["n"] + 1),
-            C.sample_qos())
+            sample_qos())
         streamed = ros.spin_until(lambda: seen["n"] >= 1000, 45.0)
         assert streamed, "the graph never streamed:\n" + "\n".join(
             f"--- {n}\n{_log_text(tmp / f'{n}.log')[-1500:]}" for n in NODES)
@@ -264,7 +265,9 @@ def test_gear_dynamics_restarted_mid_sweep(ros, procs, tmp_path):
 
     from gear_twin.io import topics as T
     from gear_twin.config.loader import load_config
-    from gear_twin.nodes import _common as C
+    from gear_twin.nodes.diagnostics import values_dict
+    from gear_twin.nodes.qos import status_qos
+    from gear_twin.nodes.spin import make_executor
     from gear_twin.nodes.lte_estimator import LteEstimatorNode
     from gear_twin.nodes.motor_torque import MotorTorque
     from gear_twin.nodes.optimizer import Optimizer
@@ -281,7 +284,7 @@ def test_gear_dynamics_restarted_mid_sweep(ros, procs, tmp_path):
     # paced (a step takes about 0.5 s of wall time) so that the kill lands inside the step
     dyn_params = dict(ov["gear_dynamics"], drive_source="topic", real_time_factor=0.04)
     ros.executor.shutdown()
-    ros.executor = C.make_executor(ros.context)
+    ros.executor = make_executor(ros.context)
     classes = {"recorder": Recorder, "lte_estimator": LteEstimatorNode,
                "optimizer": Optimizer, "motor_torque": MotorTorque}
     nodes = {n: ros.add(c(context=ros.context, parameter_overrides=[
@@ -292,14 +295,14 @@ def test_gear_dynamics_restarted_mid_sweep(ros, procs, tmp_path):
 
     def on_status(msg):
         for st in msg.status:
-            v = C.values_dict(st)
+            v = values_dict(st)
             if st.name == "gear_dynamics: mesh period" and \
                     abs(float(v.get("torque_Nm", 0)) - 300.0) < 1e-9 and \
                     int(v.get("period_index", 0)) >= 10:
                 state["go"] = True
 
     ros.node("watcher").create_subscription(DiagnosticArray, T.DYNAMICS_STATUS, on_status,
-                                            C.status_qos())
+                                            status_qos())
     opt = nodes["optimizer"]
     deadline = time.monotonic() + 40.0
     restarted = False

@@ -60,17 +60,17 @@ def _feed(ros, samples, estimator, timeout_s=20.0):
     from std_srvs.srv import Trigger
 
     from gear_twin.io import topics as T
-    from gear_twin.nodes import _common as C
+    from gear_twin.nodes.qos import sample_qos, to_stamp
 
     pub_node = ros.node(f"bad_sample_source_{len(ros.nodes)}")
-    pub = pub_node.create_publisher(JointState, T.GRATINGS, C.sample_qos())
+    pub = pub_node.create_publisher(JointState, T.GRATINGS, sample_qos())
     assert ros.spin_until(lambda: pub.get_subscription_count() >= 1, 10.0)
     start = estimator.received
     for s in samples:
         msg = JointState()
         t, pos = s[0], s[1:]
         ns = int(round(t * 1e9))
-        msg.header.stamp = C.to_stamp(ns)
+        msg.header.stamp = to_stamp(ns)
         msg.name = ["pinion", "gear"][:len(pos)]
         msg.position = [float(x) for x in pos]
         pub.publish(msg)
@@ -142,13 +142,14 @@ def test_estimator_summary_topic_reports_rejections(ros):
     from diagnostic_msgs.msg import DiagnosticArray
 
     from gear_twin.io import topics as T
-    from gear_twin.nodes import _common as C
+    from gear_twin.nodes.diagnostics import values_dict
+    from gear_twin.nodes.qos import status_qos
 
     est = _estimator(ros)
     seen = []
     ros.node("summary_listener").create_subscription(
         DiagnosticArray, T.LTE_SUMMARY,
-        lambda m: seen.extend(C.values_dict(s) for s in m.status), C.status_qos())
+        lambda m: seen.extend(values_dict(s) for s in m.status), status_qos())
     clean = _clean(400)
     samples = clean[:200] + [(clean[199][0] + 1e-4, math.nan, 0.0),
                              (clean[10][0], 0.0, 0.0)] + clean[200:]
@@ -295,9 +296,9 @@ class _Sweep:
                         "gear_dynamics": GearDynamics}
         self.params = {n: [Parameter(k, value=v) for k, v in d.items()]
                        for n, d in ov.items()}
-        from gear_twin.nodes import _common as C
+        from gear_twin.nodes.spin import make_executor
         ros.executor.shutdown()
-        ros.executor = C.make_executor(ros.context)   # the events executor, as the rig
+        ros.executor = make_executor(ros.context)   # the events executor, as the rig
         self.nodes = {n: ros.add(c(context=ros.context, parameter_overrides=self.params[n]))
                       for n, c in self.classes.items()}
 
@@ -305,13 +306,14 @@ class _Sweep:
         from diagnostic_msgs.msg import DiagnosticArray
 
         from gear_twin.io import topics as T
-        from gear_twin.nodes import _common as C
+        from gear_twin.nodes.diagnostics import values_dict
+        from gear_twin.nodes.qos import status_qos
 
         trig = {"go": False, "fired": False}
 
         def on_status(msg):
             for st in msg.status:
-                v = C.values_dict(st)
+                v = values_dict(st)
                 if st.name == "gear_dynamics: mesh period" and at_load is not None and \
                         abs(float(v["torque_Nm"]) - at_load) < 1e-9 and \
                         int(v["period_index"]) >= at_period:
@@ -319,7 +321,7 @@ class _Sweep:
 
         watcher = self.ros.node(f"watcher_{len(self.ros.nodes)}")
         watcher.create_subscription(DiagnosticArray, T.DYNAMICS_STATUS, on_status,
-                                    C.status_qos())
+                                    status_qos())
         opt = self.nodes["optimizer"]
         deadline = time.monotonic() + timeout_s
         while not opt.done.done() and time.monotonic() < deadline:

@@ -42,8 +42,8 @@ def run(repeats: int = 7) -> dict:  # noqa: D103
     from gear_twin.core.dynamics.model import DynamicModel, TimeStepper
     from gear_twin.core.optimize.evaluator import Evaluator
     from gear_twin.core.geometry import GearGeometry
-    from gear_twin.core.flank.modification import Modification
-    from gear_twin.core.optimize.objective import EvaluationContext, PhysicalCandidate, evaluate
+    from gear_twin.core.flank.modification import Modification, PhysicalModification
+    from gear_twin.core.optimize.objective import EvaluationContext, evaluate
     from gear_twin.core.optimize.ga import optimize
 
     cfg = load_config()
@@ -100,7 +100,7 @@ def run(repeats: int = 7) -> dict:  # noqa: D103
 
     # one full candidate (three-load TVMS + 7 loads), distinct modifications
     rng = np.random.default_rng(0)
-    cands = [PhysicalCandidate(float(rng.uniform(5, 55)) * 1e-6, float(rng.uniform(1, 29)) * 1e-6)
+    cands = [PhysicalModification(float(rng.uniform(5, 55)) * 1e-6, float(rng.uniform(1, 29)) * 1e-6)
              for _ in range(repeats + 1)]
     evaluate(cands[0], ctx)                                    # warm caches
     ts = []

@@ -22,188 +22,36 @@ Example
 from __future__ import annotations
 
 import copy
-import difflib
 import math
 import re
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
 import yaml
 
-from gear_twin.errors import ConfigError
+from gear_twin.config.schema import (Config, DynamicsConfig, GratingConfig, LteExperimentConfig,
+                                     LtcaConfig, MaterialConfig, ModificationConfig,
+                                     OperatingConfig, OptimizerConfig, PairConfig, RackConfig,
+                                     Scheme, SupportConfig)
+from gear_twin.core.geometry import GearGeometry
+from gear_twin.errors import ConfigError, did_you_mean, short_repr
+
 
 DEFAULT_CONFIG_NAME = "bev_input_stage.yaml"
+
+
+
 _FLOAT_RE = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
 
 
-# --------------------------------------------------------------------------- dataclasses
-@dataclass(frozen=True)
-class PairConfig:
-    """Macro-geometry of the pair; tuples are (pinion, gear). SI units."""
-
-    teeth: tuple[int, int]
-    hand: tuple[str, str]
-    normal_module: float                 # m
-    normal_pressure_angle: float         # rad
-    helix_angle: float                   # rad (reference cylinder)
-    face_width: tuple[float, float]      # m
-    profile_shift: tuple[float, float]   # x (dimensionless)
-    center_distance: float | None        # m, None: from the profile-shift sum
-    tip_diameter: tuple[float, float] | None  # m, None: DESIGN.md §5 formula
-    bore_diameter: tuple[float, float]   # m
-
-
-@dataclass(frozen=True)
-class MaterialConfig:
-    youngs_modulus: float   # Pa
-    poisson_ratio: float
-    density: float          # kg/m^3
-
-
-@dataclass(frozen=True)
-class RackConfig:
-    """Basic rack profile coefficients (multiples of the normal module)."""
-
-    addendum_coefficient: float     # h_aP*
-    dedendum_coefficient: float     # h_fP*
-    root_radius_coefficient: float  # rho_fP*
-
-
-@dataclass(frozen=True)
-class SupportConfig:
-    """Bearing supports, (pinion, gear)."""
-
-    radial: tuple[float, float]   # N/m (x and y)
-    axial: tuple[float, float]    # N/m (z)
-    tilt: tuple[float, float]     # N·m/rad (theta_x and theta_y)
-    damping_ratio: float
-
-
-@dataclass(frozen=True)
-class DynamicsConfig:
-    mesh_damping_ratio: float
-    helix_projection: str                       # "base" | "reference"
-    harmonics: int
-    mass: tuple[float, float] | None            # kg
-    polar_inertia: tuple[float, float] | None   # kg m^2
-    diametral_inertia: tuple[float, float] | None  # kg m^2
-
-
-@dataclass(frozen=True)
-class LtcaConfig:
-    positions_per_mesh_cycle: int
-    points_per_contact_line: int
-    fit_loads: tuple[float, float, float]   # N·m (pinion torque)
-    stiffness_definition: str               # "secant" | "tangent"
-
-
-@dataclass(frozen=True)
-class ModificationConfig:
-    axial_length_unit: str                   # "mm" | "cm" | "m"
-    tip_relief_bounds: tuple[float, float]   # m
-    crown_bounds: tuple[float, float]        # m
-
-
-@dataclass(frozen=True)
-class OperatingConfig:
-    loads: tuple[float, ...]        # N·m pinion torque
-    speeds_rpm: tuple[float, ...]   # pinion speed
-    weights: tuple[float, ...]      # one per (load, speed), load-major, normalised to sum 1
-
-    @property
-    def conditions(self) -> tuple[tuple[float, float, float], ...]:
-        """(torque N·m, speed rpm, weight) for every working condition, load-major."""
-        out = []
-        i = 0
-        for load in self.loads:
-            for speed in self.speeds_rpm:
-                out.append((load, speed, self.weights[i]))
-                i += 1
-        return tuple(out)
-
-
-@dataclass(frozen=True)
-class LteExperimentConfig:
-    torque: float      # N·m
-    speed_rpm: float
-    scheme: str
-
-
-@dataclass(frozen=True)
-class GratingConfig:
-    lines: int
-    interpolation: int
-    accuracy_arcsec: float
-    error_harmonics: tuple[int, ...]
-    noise_arcsec: float
-    seed: int
-
-
-@dataclass(frozen=True)
-class OptimizerConfig:
-    population: int
-    generations: int
-    seed: int
-
-
-@dataclass(frozen=True)
-class Scheme:
-    """A modification in the paper's coefficients (see :mod:`gear_twin.core.flank.modification`)."""
-
-    name: str
-    label: str
-    a: float
-    b: float
-
-
-@dataclass(frozen=True)
-class Config:
-    pair: PairConfig
-    material: MaterialConfig
-    rack: RackConfig
-    supports: SupportConfig
-    dynamics: DynamicsConfig
-    ltca: LtcaConfig
-    modification: ModificationConfig
-    operating: OperatingConfig
-    lte_experiment: LteExperimentConfig
-    grating: GratingConfig
-    optimizer: OptimizerConfig
-    schemes: tuple[Scheme, ...]
-    paper_reference: Mapping[str, Any] = field(default_factory=dict)
-    source: str = "<embedded default>"
-    raw: Mapping[str, Any] = field(default_factory=dict, repr=False, compare=False)
-
-    def scheme(self, name: str) -> Scheme:
-        """The scheme called ``name`` (``unmodified`` gives a = b = 0)."""
-        if name == "unmodified":
-            return Scheme("unmodified", "Unmodified", 0.0, 0.0)
-        for s in self.schemes:
-            if s.name == name:
-                return s
-        names = [s.name for s in self.schemes] + ["unmodified"]
-        raise ConfigError(f"scheme {name!r} is not defined{_did_you_mean(name, names)}; "
-                          f"known: {', '.join(names)}")
-
 
 # --------------------------------------------------------------------------- validation
-def _did_you_mean(word: str, options) -> str:
-    match = difflib.get_close_matches(str(word), list(options), n=1, cutoff=0.6)
-    return f" (did you mean {match[0]!r}?)" if match else ""
-
-
-def _fmt(value: Any) -> str:
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
-
-
 class _Checker:
     """Typed access to one mapping of the raw config with dotted-key error messages."""
 
     def __init__(self, data: Any, prefix: str) -> None:
         if not isinstance(data, Mapping):
-            raise ConfigError(f"{prefix} = {_fmt(data)}: must be a mapping of keys")
+            raise ConfigError(f"{prefix} = {short_repr(data)}: must be a mapping of keys")
         self.data = data
         self.prefix = prefix
 
@@ -211,7 +59,7 @@ class _Checker:
         return f"{self.prefix}.{name}" if self.prefix else name
 
     def fail(self, name: str, value: Any, why: str) -> None:
-        raise ConfigError(f"{self.key(name)} = {_fmt(value)}: {why}")
+        raise ConfigError(f"{self.key(name)} = {short_repr(value)}: {why}")
 
     def get(self, name: str) -> Any:
         if name not in self.data:
@@ -225,7 +73,7 @@ class _Checker:
         for k in self.data:
             if k not in known:
                 raise ConfigError(f"{self.key(str(k))}: unknown key"
-                                  f"{_did_you_mean(k, known)}")
+                                  f"{did_you_mean(k, known)}")
 
     def number(self, name: str, lo: float | None = None, hi: float | None = None,
                unit: str = "", open_lo: bool = False, value: Any = None,
@@ -270,7 +118,7 @@ class _Checker:
         v = self.get(name)
         if not isinstance(v, str) or v not in options:
             self.fail(name, v, f"must be one of {', '.join(options)}"
-                      f"{_did_you_mean(v, options) if isinstance(v, str) else ''}")
+                      f"{did_you_mean(v, options) if isinstance(v, str) else ''}")
         return v
 
     def string(self, name: str) -> str:
@@ -311,13 +159,23 @@ class _Checker:
                                  key_suffix=f"[{i}]") * scale for i, x in enumerate(v))
 
 
+
 _DEG = math.pi / 180.0
+
+
+
 _MM = 1e-3
+
+
+
 _UM = 1e-6
+
+
 
 _SECTIONS = ("gear_pair", "material", "basic_rack", "supports", "dynamics", "ltca",
              "modification", "operating", "lte_experiment", "grating", "optimizer",
              "schemes", "paper_reference")
+
 
 
 def _parse_pair(c: _Checker) -> PairConfig:
@@ -348,6 +206,7 @@ def _parse_pair(c: _Checker) -> PairConfig:
                       normal_pressure_angle=alpha, helix_angle=beta, face_width=b,
                       profile_shift=x, center_distance=center, tip_diameter=tip,
                       bore_diameter=bore)
+
 
 
 def _parse(raw: Mapping[str, Any], source: str) -> Config:
@@ -450,7 +309,7 @@ def _parse(raw: Mapping[str, Any], source: str) -> Config:
                               c.string("scheme"))
     known = [s.name for s in schemes] + ["unmodified"]
     if lte.scheme not in known:
-        c.fail("scheme", lte.scheme, f"is not a defined scheme{_did_you_mean(lte.scheme, known)}")
+        c.fail("scheme", lte.scheme, f"is not a defined scheme{did_you_mean(lte.scheme, known)}")
 
     c = top.sub("grating")
     c.no_unknown(("lines", "interpolation", "accuracy_arcsec", "error_harmonics",
@@ -480,11 +339,11 @@ def _parse(raw: Mapping[str, Any], source: str) -> Config:
     return cfg
 
 
+
 def _check_physics(cfg: Config) -> None:
     """Physical consistency: interference, undercut, contact ratio >= 1 (via geometry)."""
-    from gear_twin.core.geometry import GearGeometry  # local: geometry imports this module
-
     GearGeometry.from_config(cfg)  # raises ConfigError naming the key on inconsistency
+
 
 
 # --------------------------------------------------------------------------- loading
@@ -499,6 +358,7 @@ def deep_merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict:
     return out
 
 
+
 def default_config_path() -> Path:
     """Path of the embedded default ``bev_input_stage.yaml``."""
     try:
@@ -506,6 +366,7 @@ def default_config_path() -> Path:
         return Path(config_path(DEFAULT_CONFIG_NAME))
     except ImportError:  # pragma: no cover - resources.py ships with the package
         return Path(__file__).resolve().parents[2] / "config" / DEFAULT_CONFIG_NAME
+
 
 
 def _read_yaml(path: Path) -> Mapping[str, Any]:
@@ -542,6 +403,7 @@ def _read_yaml(path: Path) -> Mapping[str, Any]:
     return data
 
 
+
 def load_config(path: str | Path | None = None,
                 overrides: Mapping[str, Any] | None = None) -> Config:
     """Load and validate a config.
@@ -567,7 +429,7 @@ def load_config(path: str | Path | None = None,
     return _parse(raw, source)
 
 
+
 def config_with(cfg: Config, overrides: Mapping[str, Any]) -> Config:
     """A new validated config: ``cfg``'s raw values with ``overrides`` merged in."""
     return _parse(deep_merge(cfg.raw, overrides), cfg.source)
-

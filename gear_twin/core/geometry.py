@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from gear_twin.config.loader import Config, MaterialConfig, PairConfig, RackConfig
+from gear_twin.config.schema import Config, MaterialConfig, PairConfig, RackConfig
 from gear_twin.errors import ConfigError
 
 # ISO 6336-1:2019 Table 9 (coefficients of the single stiffness q', method B)

@@ -27,7 +27,10 @@ from rosgraph_msgs.msg import Clock
 
 from gear_twin.io import topics as T
 from gear_twin.errors import GearTwinError
-from gear_twin.nodes import _common as C
+from gear_twin.nodes.flow import declare_flow_params, make_gate
+from gear_twin.nodes.params import array_param, bool_param, float_param, int_param, str_param
+from gear_twin.nodes.qos import clock_qos, steady_clock, to_stamp
+from gear_twin.nodes.spin import spin_main
 from gear_twin.nodes.recorder import message_class, qos_for
 
 
@@ -36,23 +39,23 @@ class BagPlayer(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('bag_player', **kwargs)
-        bag = C.str_param(self, 'bag', '', 'bag directory (or .mcap file) to replay',
+        bag = str_param(self, 'bag', '', 'bag directory (or .mcap file) to replay',
                           read_only=True)
-        C.float_param(self, 'rate', 1.0, 0.0, 1e5,
+        float_param(self, 'rate', 1.0, 0.0, 1e5,
                       'replay speed relative to the recording (0: as fast as possible, '
                       'flow-controlled)')
-        C.array_param(self, 'topics', [], 'string',
+        array_param(self, 'topics', [], 'string',
                       'topics to replay (empty: every topic except /clock)', read_only=True)
-        C.bool_param(self, 'publish_clock', True, 'publish /clock from the bag time')
-        C.float_param(self, 'clock_period_s', 0.0, 0.0, 10.0,
+        bool_param(self, 'publish_clock', True, 'publish /clock from the bag time')
+        float_param(self, 'clock_period_s', 0.0, 0.0, 10.0,
                       'least bag time between /clock messages (0: before every newer '
                       'message)')
-        C.float_param(self, 'start_delay_s', 0.5, 0.0, 600.0,
+        float_param(self, 'start_delay_s', 0.5, 0.0, 600.0,
                       'wall seconds to wait before the first message (subscribers match)')
-        C.bool_param(self, 'loop', False, 'start again at the end (stamps then repeat)')
-        C.int_param(self, 'batch', 500, 1, 1000000, 'most messages per timer tick')
-        C.bool_param(self, 'exit_when_done', True, 'main() returns when the bag is done')
-        C.declare_flow_params(self, [])
+        bool_param(self, 'loop', False, 'start again at the end (stamps then repeat)')
+        int_param(self, 'batch', 500, 1, 1000000, 'most messages per timer tick')
+        bool_param(self, 'exit_when_done', True, 'main() returns when the bag is done')
+        declare_flow_params(self, [])
         if not bag:
             raise GearTwinError('bag_player: parameter bag is empty; give -p bag:=PATH')
         from gear_twin.io.bag.bagio import _open_reader
@@ -75,8 +78,8 @@ class BagPlayer(Node):
             if c.topic not in self.pubs:
                 self.pubs[c.topic] = self.create_publisher(message_class(c.msgtype), c.topic,
                                                            qos_for(c.topic))
-        self.clock_pub = self.create_publisher(Clock, T.CLOCK, C.clock_qos())
-        self.gate = C.make_gate(self)
+        self.clock_pub = self.create_publisher(Clock, T.CLOCK, clock_qos())
+        self.gate = make_gate(self)
         self.published: Counter[str] = Counter()
         self.done = False
         self.finished = Future()   # done and every flow consumer has caught up
@@ -86,7 +89,7 @@ class BagPlayer(Node):
         self._t0_wall: float | None = None
         self._last_clock = -1
         self._start = time.monotonic()
-        self.timer = self.create_timer(0.001, self._tick, clock=C.steady_clock())
+        self.timer = self.create_timer(0.001, self._tick, clock=steady_clock())
         self.get_logger().info(f'replaying {len(conns)} topics of {self.bag}')
 
     def _messages(self):
@@ -143,7 +146,7 @@ class BagPlayer(Node):
         period = int(self.get_parameter('clock_period_s').value * 1e9)
         if force or t_ns > self._last_clock and (self._last_clock < 0 or
                                                   t_ns - self._last_clock >= period):
-            self.clock_pub.publish(Clock(clock=C.to_stamp(t_ns)))
+            self.clock_pub.publish(Clock(clock=to_stamp(t_ns)))
             self.published[T.CLOCK] += 1
             self._last_clock = t_ns
 
@@ -179,7 +182,7 @@ class BagPlayer(Node):
 
 
 def main(args=None) -> None:
-    sys.exit(C.spin_main(BagPlayer, args, prog='bag_player'))
+    sys.exit(spin_main(BagPlayer, args, prog='bag_player'))
 
 
 if __name__ == '__main__':

@@ -30,7 +30,6 @@ the next step. The state carries on continuously through torque / speed / TVMS c
 """
 from __future__ import annotations
 
-import bisect
 import math
 import sys
 import time
@@ -44,7 +43,11 @@ from sensor_msgs.msg import JointState
 
 from gear_twin.io import topics as T
 from gear_twin.errors import GearTwinError
-from gear_twin.nodes import _common as C
+from gear_twin.nodes.diagnostics import diagnostic
+from gear_twin.nodes.flow import declare_flow_params, make_gate
+from gear_twin.nodes.params import bool_param, check_choice, float_param, int_param, result, str_param, validate_startup
+from gear_twin.nodes.qos import clock_qos, sample_qos, status_qos, steady_clock, to_stamp
+from gear_twin.nodes.spin import spin_main
 
 STATUS_NAME = 'gear_dynamics: mesh period'
 STATE_NAME = 'gear_dynamics: state'
@@ -72,82 +75,82 @@ class GearDynamics(Node):
         from gear_twin.config.loader import load_config
         from gear_twin.core.flank.modification import A_MAX
 
-        C.str_param(self, 'config_file', '', 'gear_twin config YAML (empty: the embedded '
+        str_param(self, 'config_file', '', 'gear_twin config YAML (empty: the embedded '
                     'default): pair, supports, damping, grating defaults')
         cfg = load_config(self.get_parameter('config_file').value or None)
-        C.str_param(self, 'scheme', cfg.lte_experiment.scheme,
+        str_param(self, 'scheme', cfg.lte_experiment.scheme,
                     'named modification of the config (scheme1..4, unmodified); empty: '
                     'use modification_a / modification_b')
-        C.float_param(self, 'modification_a', 0.0, 0.0, A_MAX,
+        float_param(self, 'modification_a', 0.0, 0.0, A_MAX,
                       'profile modification coefficient a (1/mm, Eq. 24), when scheme is empty')
-        C.float_param(self, 'modification_b', 0.0, 0.0, B_LIMIT,
+        float_param(self, 'modification_b', 0.0, 0.0, B_LIMIT,
                       'axial modification coefficient b (1/unit of '
                       'modification.axial_length_unit, Eq. 27), when scheme is empty; the '
                       'geometry admits less (gear_twin.core.flank.modification.max_b)')
-        C.int_param(self, 'steps_per_mesh', 48, 8, 1024, 'integration steps per mesh cycle')
-        C.int_param(self, 'substeps', 0, 0, 64,
+        int_param(self, 'steps_per_mesh', 48, 8, 1024, 'integration steps per mesh cycle')
+        int_param(self, 'substeps', 0, 0, 64,
                     'Magnus substeps per step (0: automatic from the highest natural frequency)')
-        C.float_param(self, 'mesh_damping_ratio', cfg.dynamics.mesh_damping_ratio, 0.0, 1.0,
+        float_param(self, 'mesh_damping_ratio', cfg.dynamics.mesh_damping_ratio, 0.0, 1.0,
                       'mesh damping ratio xi of Eq. 17')
-        C.str_param(self, 'helix_projection', cfg.dynamics.helix_projection,
+        str_param(self, 'helix_projection', cfg.dynamics.helix_projection,
                     'helix angle of the mesh projection (Eq. 13)',
                     choices=('base', 'reference'))
-        C.str_param(self, 'drive_source', 'topic',
+        str_param(self, 'drive_source', 'topic',
                     'operating point from /rig/drive (topic) or from torque_Nm / speed_rpm',
                     choices=('topic', 'parameters'))
-        C.float_param(self, 'torque_Nm', cfg.lte_experiment.torque, MIN_TORQUE_NM, 2000.0,
+        float_param(self, 'torque_Nm', cfg.lte_experiment.torque, MIN_TORQUE_NM, 2000.0,
                       'pinion torque when drive_source is parameters (N m)')
-        C.float_param(self, 'speed_rpm', cfg.lte_experiment.speed_rpm, MIN_SPEED_RPM, 8500.0,
+        float_param(self, 'speed_rpm', cfg.lte_experiment.speed_rpm, MIN_SPEED_RPM, 8500.0,
                       'pinion speed when drive_source is parameters (rpm)')
-        C.str_param(self, 'initial', 'periodic', 'initial state: the periodic steady state '
+        str_param(self, 'initial', 'periodic', 'initial state: the periodic steady state '
                     'or static equilibrium', choices=('periodic', 'static'), read_only=True)
-        C.bool_param(self, 'transient', True,
+        bool_param(self, 'transient', True,
                      'on a change of load, speed or modification carry the state on (the '
                      'physical transient); false: restart at the new periodic state')
-        C.float_param(self, 'tvms_torque_step_Nm', 0.0, 0.0, 1000.0,
+        float_param(self, 'tvms_torque_step_Nm', 0.0, 0.0, 1000.0,
                       'new TVMS curve only when the torque moved this much (0: always)')
         g = cfg.grating
-        C.bool_param(self, 'grating_error', True, 'add the gratings\' systematic error')
-        C.bool_param(self, 'grating_noise', True, 'add the gratings\' position noise')
-        C.bool_param(self, 'grating_quantise', True, 'quantise to the interpolation step')
-        C.float_param(self, 'grating_accuracy_arcsec', g.accuracy_arcsec, 0.0, 100.0,
+        bool_param(self, 'grating_error', True, 'add the gratings\' systematic error')
+        bool_param(self, 'grating_noise', True, 'add the gratings\' position noise')
+        bool_param(self, 'grating_quantise', True, 'quantise to the interpolation step')
+        float_param(self, 'grating_accuracy_arcsec', g.accuracy_arcsec, 0.0, 100.0,
                       '+- system accuracy of each grating (arcsec)')
-        C.float_param(self, 'grating_noise_arcsec', g.noise_arcsec, 0.0, 10.0,
+        float_param(self, 'grating_noise_arcsec', g.noise_arcsec, 0.0, 10.0,
                       'position noise, 1 sigma (arcsec)')
-        C.int_param(self, 'grating_lines', g.lines, 1, 10_000_000, 'lines per revolution')
-        C.int_param(self, 'grating_interpolation', g.interpolation, 1, 1_000_000,
+        int_param(self, 'grating_lines', g.lines, 1, 10_000_000, 'lines per revolution')
+        int_param(self, 'grating_interpolation', g.interpolation, 1, 1_000_000,
                     'interpolation steps per signal period')
-        C.int_param(self, 'grating_seed', g.seed, 0, 2**31 - 1, 'seed of the grating errors')
-        C.int_param(self, 'batch_steps', 256, 1, 100_000, 'most steps per timer tick')
-        C.float_param(self, 'real_time_factor', 0.0, 0.0, 1e9,
+        int_param(self, 'grating_seed', g.seed, 0, 2**31 - 1, 'seed of the grating errors')
+        int_param(self, 'batch_steps', 256, 1, 100_000, 'most steps per timer tick')
+        float_param(self, 'real_time_factor', 0.0, 0.0, 1e9,
                       'simulated / wall time (0: as fast as the flow control allows)')
-        C.float_param(self, 'duration_s', 0.0, 0.0, 1e9,
+        float_param(self, 'duration_s', 0.0, 0.0, 1e9,
                       'stop after this simulated time (0: run until shut down)')
-        C.int_param(self, 'status_every_mesh', 1, 1, 1_000_000,
+        int_param(self, 'status_every_mesh', 1, 1, 1_000_000,
                     'mesh periods per /rig/dynamics/status message')
-        C.bool_param(self, 'paused', False, 'hold the simulation (time stops)')
-        C.float_param(self, 'hold_at_s', 0.0, 0.0, 1e9,
+        bool_param(self, 'paused', False, 'hold the simulation (time stops)')
+        float_param(self, 'hold_at_s', 0.0, 0.0, 1e9,
                       'hold when the simulated time reaches this (0: no hold); the optimizer '
                       'sets it to the end of a collection window')
-        C.bool_param(self, 'publish_truth', True, 'publish /rig/truth and /rig/loa_accel')
-        C.declare_flow_params(self, ['recorder', 'lte_estimator'])
+        bool_param(self, 'publish_truth', True, 'publish /rig/truth and /rig/loa_accel')
+        declare_flow_params(self, ['recorder', 'lte_estimator'])
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._applied)
         self.cfg = cfg
         self.geo = None
-        C.validate_startup(self, self._validate)
+        validate_startup(self, self._validate)
 
         self.published: Counter[str] = Counter()
-        qs = C.sample_qos()
-        self.pub_clock = self.create_publisher(Clock, T.CLOCK, C.clock_qos())
+        qs = sample_qos()
+        self.pub_clock = self.create_publisher(Clock, T.CLOCK, clock_qos())
         self.pub_gratings = self.create_publisher(JointState, T.GRATINGS, qs)
         self.pub_truth = self.create_publisher(JointState, T.TRUTH, qs)
         self.pub_accel = self.create_publisher(AccelStamped, T.LOA_ACCEL, qs)
         self.pub_status = self.create_publisher(DiagnosticArray, T.DYNAMICS_STATUS,
-                                                C.status_qos())
-        self.gate = C.make_gate(self)
+                                                status_qos())
+        self.gate = make_gate(self)
         self.drive: tuple[float, float] | None = None
-        self.create_subscription(JointState, T.DRIVE, self._on_drive, C.status_qos())
+        self.create_subscription(JointState, T.DRIVE, self._on_drive, status_qos())
 
         self._tvms_cache: OrderedDict = OrderedDict()
         self.tvms_builds = 0
@@ -173,8 +176,8 @@ class GearDynamics(Node):
         self._started = False
         self._build()
         self._msgs()
-        self.timer = self.create_timer(0.001, self._tick, clock=C.steady_clock())
-        self.pub_clock.publish(Clock(clock=C.to_stamp(0)))
+        self.timer = self.create_timer(0.001, self._tick, clock=steady_clock())
+        self.pub_clock.publish(Clock(clock=to_stamp(0)))
         self.published[T.CLOCK] += 1
 
     # ------------------------------------------------------------------ parameters
@@ -184,20 +187,20 @@ class GearDynamics(Node):
             try:
                 self.cfg.scheme(p['scheme'])
             except GearTwinError as exc:
-                return C.result(f'parameter scheme: {exc}')
+                return result(f'parameter scheme: {exc}')
         if 'config_file' in p:
             try:
                 from gear_twin.config.loader import load_config
                 load_config(p['config_file'] or None)
             except GearTwinError as exc:
-                return C.result(f'parameter config_file: {exc}')
+                return result(f'parameter config_file: {exc}')
         for name in ('helix_projection', 'drive_source'):
             if name in p:
                 choices = ('base', 'reference') if name == 'helix_projection' else \
                     ('topic', 'parameters')
-                reason = C.check_choice(name, p[name], choices)
+                reason = check_choice(name, p[name], choices)
                 if reason:
-                    return C.result(reason)
+                    return result(reason)
         if p.keys() & {'modification_a', 'modification_b'}:
             from gear_twin.core.flank.modification import Modification, max_b
             a = p.get('modification_a', self.get_parameter('modification_a').value)
@@ -209,11 +212,11 @@ class GearDynamics(Node):
                     self.geo = GearGeometry.from_config(self.cfg)
                 bmax = max_b(self.geo, self.cfg.modification)
             except GearTwinError as exc:
-                return C.result(f'modification (a={a!r}, b={b!r}): {exc}')
+                return result(f'modification (a={a!r}, b={b!r}): {exc}')
             if b > bmax:
-                return C.result(f'parameter modification_b = {b!r}: this geometry admits '
+                return result(f'parameter modification_b = {b!r}: this geometry admits '
                                 f'b <= {bmax:.6g} (1/{self.cfg.modification.axial_length_unit})')
-        return C.result(None)
+        return result(None)
 
     def _applied(self, params) -> None:
         names = {q.name for q in params}
@@ -257,6 +260,7 @@ class GearDynamics(Node):
         from gear_twin.core.dynamics.model import DynamicModel, TimeStepper
         from gear_twin.core.geometry import GearGeometry
         from gear_twin.core.optimize.objective import TvmsProvider
+        from gear_twin.core.pair import GearPair
 
         rebuild = self._dirty_model
         if rebuild:
@@ -272,7 +276,7 @@ class GearDynamics(Node):
             self.cfg, self.geo = cfg, geo
             self.model = DynamicModel(cfg, geo)
             if not same_geo or not hasattr(self, 'provider'):
-                self.provider = TvmsProvider(cfg, geo)
+                self.provider = TvmsProvider(GearPair(cfg, geo))
                 self._tvms_cache.clear()
             self.model_builds += 1
             self._dirty_mod = True
@@ -479,15 +483,7 @@ class GearDynamics(Node):
 
         def behind() -> dict[str, int]:
             """Active consumers that have not confirmed ``last``: samples they lack."""
-            if last is None or not gate.consumers:
-                return {}
-            gate.lag()          # trims the stamps every consumer has confirmed
-            out = {}
-            for c in gate.active:
-                got = gate.progress.get(c, -1)
-                if got < last:
-                    out[c] = len(gate._stamps) - bisect.bisect_right(gate._stamps, got)
-            return out
+            return gate.unconfirmed(last)
 
         t_conf = t_ack = None
         while True:
@@ -603,7 +599,7 @@ class GearDynamics(Node):
         self.gate.published(stamps)
         self._last_stamp = stamps[-1]
         self._last_t = float(t[-1])
-        self.pub_clock.publish(Clock(clock=C.to_stamp(stamps[-1])))
+        self.pub_clock.publish(Clock(clock=to_stamp(stamps[-1])))
         self.published[T.CLOCK] += 1
 
     def _publish_state(self, state: str, hold_at: float) -> None:
@@ -613,7 +609,7 @@ class GearDynamics(Node):
                 ('op_id', self.op_id), ('period_index', self.period_index),
                 ('published_gratings', self.published[T.GRATINGS])]
         stamp = int(round(self._last_t * 1e9))
-        self.pub_status.publish(C.diagnostic(stamp, STATE_NAME, vals))
+        self.pub_status.publish(diagnostic(stamp, STATE_NAME, vals))
         self.published[T.DYNAMICS_STATUS] += 1
 
     def _publish_status(self, stamp_ns: int, t_end: float) -> None:
@@ -640,7 +636,7 @@ class GearDynamics(Node):
             ('published_clock', self.published[T.CLOCK]),
             ('published_status', self.published[T.DYNAMICS_STATUS] + 1),
         ]
-        self.pub_status.publish(C.diagnostic(stamp_ns, STATUS_NAME, vals))
+        self.pub_status.publish(diagnostic(stamp_ns, STATUS_NAME, vals))
         self.published[T.DYNAMICS_STATUS] += 1
         self._acc_sum = 0.0
         self._acc_n = 0
@@ -649,7 +645,7 @@ class GearDynamics(Node):
 
 
 def main(args=None) -> None:
-    sys.exit(C.spin_main(GearDynamics, args, prog='gear_dynamics'))
+    sys.exit(spin_main(GearDynamics, args, prog='gear_dynamics'))
 
 
 if __name__ == '__main__':

@@ -35,7 +35,11 @@ from std_srvs.srv import Trigger
 from gear_twin.io import topics as T
 from gear_twin.core.rig.grating import ARCSEC
 from gear_twin.core.lte.estimator import LteEstimator
-from gear_twin.nodes import _common as C
+from gear_twin.nodes.diagnostics import diagnostic, values_dict
+from gear_twin.nodes.flow import FlowReporter
+from gear_twin.nodes.params import bool_param, float_param, int_param, str_param
+from gear_twin.nodes.qos import from_stamp, sample_qos, status_qos
+from gear_twin.nodes.spin import spin_main
 
 SUMMARY_NAME = 'lte_estimator: LTE summary'
 
@@ -45,19 +49,19 @@ class LteEstimatorNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('lte_estimator', **kwargs)
-        C.str_param(self, 'config_file', '', 'gear_twin config YAML (empty: the embedded '
+        str_param(self, 'config_file', '', 'gear_twin config YAML (empty: the embedded '
                     'default) - gives the teeth, ratio and base radius', read_only=True)
-        C.float_param(self, 'gear_ratio', 0.0, 0.0, 100.0,
+        float_param(self, 'gear_ratio', 0.0, 0.0, 100.0,
                       'i12 of Eq. 36 (0: z2/z1 of the config)', read_only=True)
-        C.float_param(self, 'summary_period_s', 1.0, 0.0, 1e6,
+        float_param(self, 'summary_period_s', 1.0, 0.0, 1e6,
                       'summary period in simulated time (0: only on ~/summarize)')
-        C.int_param(self, 'max_window_samples', 1 << 21, 1000, 1 << 27,
+        int_param(self, 'max_window_samples', 1 << 21, 1000, 1 << 27,
                     'samples kept for the summary (the oldest half is dropped beyond)',
                     read_only=True)
-        C.int_param(self, 'mesh_harmonics', 5, 1, 50,
+        int_param(self, 'mesh_harmonics', 5, 1, 50,
                     'mesh-order harmonics in the summary', read_only=True)
-        C.bool_param(self, 'publish_lte', True, 'publish /rig/lte for every sample')
-        C.int_param(self, 'flow_report_every', 256, 1, 100000,
+        bool_param(self, 'publish_lte', True, 'publish /rig/lte for every sample')
+        int_param(self, 'flow_report_every', 256, 1, 100000,
                     'samples between progress reports on /rig/flow')
 
         from gear_twin.config.loader import load_config
@@ -80,21 +84,21 @@ class LteEstimatorNode(Node):
         self.scheme = ''
         self.last_summary = None
 
-        self.pub_lte = self.create_publisher(PointStamped, T.LTE, C.sample_qos())
+        self.pub_lte = self.create_publisher(PointStamped, T.LTE, sample_qos())
         self.pub_summary = self.create_publisher(DiagnosticArray, T.LTE_SUMMARY,
-                                                 C.status_qos())
+                                                 status_qos())
         self._pt = PointStamped()
         self._pt.header.frame_id = T.FRAME_ID
-        self.create_subscription(JointState, T.GRATINGS, self._on_gratings, C.sample_qos())
-        self.create_subscription(JointState, T.DRIVE, self._on_drive, C.status_qos())
+        self.create_subscription(JointState, T.GRATINGS, self._on_gratings, sample_qos())
+        self.create_subscription(JointState, T.DRIVE, self._on_drive, status_qos())
         self.create_subscription(DiagnosticArray, T.DYNAMICS_STATUS, self._on_dyn_status,
-                                 C.status_qos())
+                                 status_qos())
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.create_service(Trigger, '~/summarize', self._on_summarize)
         self._timer = None
         self._make_timer()
         self.add_post_set_parameters_callback(self._applied)
-        self.flow = C.FlowReporter(self,
+        self.flow = FlowReporter(self,
                                    report_every=self.get_parameter('flow_report_every').value)
 
     def _make_timer(self) -> None:
@@ -117,7 +121,7 @@ class LteEstimatorNode(Node):
     # ------------------------------------------------------------------ inputs
     def _on_gratings(self, msg: JointState) -> None:
         self.received += 1
-        ns = C.from_stamp(msg.header.stamp)
+        ns = from_stamp(msg.header.stamp)
         pos = msg.position
         if len(pos) < 2:
             self.malformed += 1
@@ -141,7 +145,7 @@ class LteEstimatorNode(Node):
 
     def _on_dyn_status(self, msg: DiagnosticArray) -> None:
         for st in msg.status:
-            v = C.values_dict(st)
+            v = values_dict(st)
             if 'scheme' in v:
                 self.scheme = v['scheme']
 
@@ -170,7 +174,7 @@ class LteEstimatorNode(Node):
         last = self.estimator.last_stamp
         if math.isfinite(last):
             stamp = max(stamp, int(round(last * 1e9)))
-        self.pub_summary.publish(C.diagnostic(stamp, SUMMARY_NAME, vals))
+        self.pub_summary.publish(diagnostic(stamp, SUMMARY_NAME, vals))
         self.published[T.LTE_SUMMARY] += 1
         return dict(vals)
 
@@ -194,7 +198,7 @@ class LteEstimatorNode(Node):
 
 
 def main(args=None) -> None:
-    sys.exit(C.spin_main(LteEstimatorNode, args, prog='lte_estimator'))
+    sys.exit(spin_main(LteEstimatorNode, args, prog='lte_estimator'))
 
 
 if __name__ == '__main__':

@@ -25,7 +25,9 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from gear_twin.io import topics as T
-from gear_twin.nodes import _common as C
+from gear_twin.nodes.params import array_param, bool_param, check_array_range, float_param, result, str_param, validate_startup
+from gear_twin.nodes.qos import status_qos
+from gear_twin.nodes.spin import spin_main
 
 #: tachometer range of the paper's rig (Section 3.1): 8500 rpm, 2000 N·m full scale
 MAX_SPEED_RPM = 8500.0
@@ -37,37 +39,37 @@ class MotorTorque(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('motor_torque', **kwargs)
-        C.str_param(self, 'config_file', '', 'gear_twin config YAML (empty: the embedded '
+        str_param(self, 'config_file', '', 'gear_twin config YAML (empty: the embedded '
                     'default) - gives the gear ratio', read_only=True)
-        C.float_param(self, 'gear_ratio', 0.0, 0.0, 100.0,
+        float_param(self, 'gear_ratio', 0.0, 0.0, 100.0,
                       'i12 = z2/z1 for the gear speed and brake torque (0: from the config)')
-        C.float_param(self, 'torque_Nm', 100.0, 0.0, MAX_TORQUE_NM,
+        float_param(self, 'torque_Nm', 100.0, 0.0, MAX_TORQUE_NM,
                       'drive torque set-point on the pinion (N m)')
-        C.float_param(self, 'speed_rpm', 5000.0, 0.0, MAX_SPEED_RPM,
+        float_param(self, 'speed_rpm', 5000.0, 0.0, MAX_SPEED_RPM,
                       'pinion speed set-point (rpm)')
-        C.float_param(self, 'torque_ramp_Nm_per_s', 0.0, 0.0, 1e7,
+        float_param(self, 'torque_ramp_Nm_per_s', 0.0, 0.0, 1e7,
                       'torque ramp rate in simulated time (0: step change)')
-        C.float_param(self, 'speed_ramp_rpm_per_s', 0.0, 0.0, 1e8,
+        float_param(self, 'speed_ramp_rpm_per_s', 0.0, 0.0, 1e8,
                       'speed ramp rate in simulated time (0: step change)')
-        C.array_param(self, 'program_torques_Nm', [], 'double',
+        array_param(self, 'program_torques_Nm', [], 'double',
                       'load programme: torque of each step (N m); empty: no programme',
                       constraints=f'each in [0, {MAX_TORQUE_NM:g}]')
-        C.array_param(self, 'program_speeds_rpm', [], 'double',
+        array_param(self, 'program_speeds_rpm', [], 'double',
                       'load programme: speed of each step (rpm), same length',
                       constraints=f'each in [0, {MAX_SPEED_RPM:g}]')
-        C.array_param(self, 'program_dwell_s', [], 'double',
+        array_param(self, 'program_dwell_s', [], 'double',
                       'load programme: dwell of each step after its ramp (s, simulated)',
                       constraints='each in [0, 1e6]')
-        C.bool_param(self, 'program_loop', False, 'repeat the programme')
-        C.float_param(self, 'ripple_order', 0.0, 0.0, 1000.0,
+        bool_param(self, 'program_loop', False, 'repeat the programme')
+        float_param(self, 'ripple_order', 0.0, 0.0, 1000.0,
                       'torque ripple order per pinion revolution (0: none)')
-        C.float_param(self, 'ripple_amplitude_Nm', 0.0, 0.0, 500.0,
+        float_param(self, 'ripple_amplitude_Nm', 0.0, 0.0, 500.0,
                       'torque ripple amplitude (N m)')
-        C.float_param(self, 'publish_rate_hz', 100.0, 0.1, 1e5,
+        float_param(self, 'publish_rate_hz', 100.0, 0.1, 1e5,
                       'drive state rate in simulated time (Hz)')
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._applied)
-        C.validate_startup(self, self._validate)
+        validate_startup(self, self._validate)
 
         ratio = self.get_parameter('gear_ratio').value
         if not ratio:
@@ -85,7 +87,7 @@ class MotorTorque(Node):
         self._dwell_until: float | None = None
         self.program_done = False
 
-        self.pub = self.create_publisher(JointState, T.DRIVE, C.status_qos(1000))
+        self.pub = self.create_publisher(JointState, T.DRIVE, status_qos(1000))
         self._msg = JointState()
         self._msg.header.frame_id = T.FRAME_ID
         self._msg.name = list(T.DRIVE_NAMES)
@@ -102,15 +104,15 @@ class MotorTorque(Node):
                          ('program_speeds_rpm', MAX_SPEED_RPM),
                          ('program_dwell_s', 1e6)):
             if name in p:
-                reason = C.check_array_range(name, p[name], 0.0, hi)
+                reason = check_array_range(name, p[name], 0.0, hi)
                 if reason:
-                    return C.result(reason)
+                    return result(reason)
         lengths = {n: len(p.get(n, self.get_parameter(n).value) or [])
                    for n in ('program_torques_Nm', 'program_speeds_rpm', 'program_dwell_s')}
         if len(set(lengths.values())) > 1:
-            return C.result('program_torques_Nm, program_speeds_rpm and program_dwell_s '
+            return result('program_torques_Nm, program_speeds_rpm and program_dwell_s '
                             f'must have the same length, got {lengths}')
-        return C.result(None)
+        return result(None)
 
     def _applied(self, params) -> None:
         names = {q.name for q in params}
@@ -205,7 +207,7 @@ def _ramp(value: float, target: float, rate: float, dt: float) -> float:
 
 
 def main(args=None) -> None:
-    sys.exit(C.spin_main(MotorTorque, args, prog='motor_torque'))
+    sys.exit(spin_main(MotorTorque, args, prog='motor_torque'))
 
 
 if __name__ == '__main__':

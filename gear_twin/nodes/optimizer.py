@@ -51,7 +51,10 @@ from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
 from gear_twin.io import topics as T
-from gear_twin.nodes import _common as C
+from gear_twin.nodes.diagnostics import diagnostic, values_dict
+from gear_twin.nodes.params import array_param, bool_param, check_array_range, check_choice, float_param, int_param, result, str_param, validate_startup
+from gear_twin.nodes.qos import from_stamp, status_qos, steady_clock
+from gear_twin.nodes.spin import spin_main
 
 ROW_NAME = 'optimizer: row'
 TABLE_NAME = 'optimizer: table'
@@ -103,64 +106,64 @@ class Optimizer(Node):
         super().__init__('optimizer', **kwargs)
         from gear_twin.config.loader import load_config
 
-        C.str_param(self, 'config_file', '', 'gear_twin config YAML (empty: embedded '
+        str_param(self, 'config_file', '', 'gear_twin config YAML (empty: embedded '
                     'default): schemes, working range, GA settings', read_only=True)
         cfg = load_config(self.get_parameter('config_file').value or None)
         self.cfg = cfg
-        C.str_param(self, 'mode', 'sweep', 'what ~/start_sweep runs', choices=MODES)
-        C.bool_param(self, 'autostart', False, 'start the mode as soon as the graph is up')
-        C.array_param(self, 'schemes', [s.name for s in cfg.schemes] + ['unmodified'],
+        str_param(self, 'mode', 'sweep', 'what ~/start_sweep runs', choices=MODES)
+        bool_param(self, 'autostart', False, 'start the mode as soon as the graph is up')
+        array_param(self, 'schemes', [s.name for s in cfg.schemes] + ['unmodified'],
                       'string', 'config schemes of the sweep')
-        C.array_param(self, 'modifications', [], 'double',
+        array_param(self, 'modifications', [], 'double',
                       'extra modifications of the sweep as flat a, b pairs '
                       '[a1, b1, a2, b2, ...]')
-        C.array_param(self, 'loads_Nm', list(cfg.operating.loads), 'double',
+        array_param(self, 'loads_Nm', list(cfg.operating.loads), 'double',
                       'pinion torques of the sweep (N m)', constraints='each in [0.1, 2000]')
-        C.array_param(self, 'speeds_rpm', list(cfg.operating.speeds_rpm), 'double',
+        array_param(self, 'speeds_rpm', list(cfg.operating.speeds_rpm), 'double',
                       'pinion speeds of the sweep (rpm)', constraints='each in [0.01, 8500]')
-        C.int_param(self, 'settle_periods', 20, 0, 1_000_000,
+        int_param(self, 'settle_periods', 20, 0, 1_000_000,
                     'least mesh periods after a change before the periodic test')
-        C.int_param(self, 'settle_window', 3, 1, 1000,
+        int_param(self, 'settle_window', 3, 1, 1000,
                     'successive period RMS changes that must stay within settle_tol')
-        C.float_param(self, 'settle_tol', 1e-4, 0.0, 1.0,
+        float_param(self, 'settle_tol', 1e-4, 0.0, 1.0,
                       'relative agreement of successive period RMS values')
-        C.int_param(self, 'max_settle_periods', 5000, 1, 100_000_000,
+        int_param(self, 'max_settle_periods', 5000, 1, 100_000_000,
                     'most mesh periods to wait for the periodic state')
-        C.int_param(self, 'collect_periods', 10, 1, 100_000_000,
+        int_param(self, 'collect_periods', 10, 1, 100_000_000,
                     'mesh periods over which the RMS is taken')
-        C.str_param(self, 'lte_scheme', cfg.lte_experiment.scheme, 'LTE experiment scheme')
-        C.float_param(self, 'lte_torque_Nm', cfg.lte_experiment.torque, 0.1, 2000.0,
+        str_param(self, 'lte_scheme', cfg.lte_experiment.scheme, 'LTE experiment scheme')
+        float_param(self, 'lte_torque_Nm', cfg.lte_experiment.torque, 0.1, 2000.0,
                       'LTE experiment torque (N m)')
-        C.float_param(self, 'lte_speed_rpm', cfg.lte_experiment.speed_rpm, 0.01, 8500.0,
+        float_param(self, 'lte_speed_rpm', cfg.lte_experiment.speed_rpm, 0.01, 8500.0,
                       'LTE experiment speed (rpm)')
-        C.float_param(self, 'lte_revolutions', 1.0, 0.01, 1e6,
+        float_param(self, 'lte_revolutions', 1.0, 0.01, 1e6,
                       'gear revolutions of the LTE run')
-        C.int_param(self, 'ga_population', cfg.optimizer.population, 2, 100_000,
+        int_param(self, 'ga_population', cfg.optimizer.population, 2, 100_000,
                     'GA population')
-        C.int_param(self, 'ga_generations', cfg.optimizer.generations, 1, 100_000,
+        int_param(self, 'ga_generations', cfg.optimizer.generations, 1, 100_000,
                     'GA generations')
-        C.int_param(self, 'ga_seed', cfg.optimizer.seed, 0, 2**31 - 1, 'GA seed')
-        C.str_param(self, 'ga_backend', 'serial', 'GA evaluator back end',
+        int_param(self, 'ga_seed', cfg.optimizer.seed, 0, 2**31 - 1, 'GA seed')
+        str_param(self, 'ga_backend', 'serial', 'GA evaluator back end',
                     choices=('serial', 'pool', 'dask'))
-        C.int_param(self, 'ga_workers', 0, 0, 1024, 'pool workers (0: all cores)')
-        C.str_param(self, 'ga_scheduler', '', 'dask scheduler address (ga_backend dask)')
-        C.float_param(self, 'service_timeout_s', 60.0, 0.1, 3600.0,
+        int_param(self, 'ga_workers', 0, 0, 1024, 'pool workers (0: all cores)')
+        str_param(self, 'ga_scheduler', '', 'dask scheduler address (ga_backend dask)')
+        float_param(self, 'service_timeout_s', 60.0, 0.1, 3600.0,
                       'wall seconds to wait for a service or a node\'s progress')
-        C.int_param(self, 'max_retries', 2, 0, 100,
+        int_param(self, 'max_retries', 2, 0, 100,
                     'retries of a step whose operating point someone else changed')
-        C.float_param(self, 'step_timeout_s', 600.0, 1.0, 1e6,
+        float_param(self, 'step_timeout_s', 600.0, 1.0, 1e6,
                       'wall seconds a step may take before it fails with a row error')
-        C.bool_param(self, 'use_estimator', True,
+        bool_param(self, 'use_estimator', True,
                      'reset the LTE estimator per step and put its summary in the rows')
-        C.str_param(self, 'dynamics_node', 'gear_dynamics', 'name of the dynamics node',
+        str_param(self, 'dynamics_node', 'gear_dynamics', 'name of the dynamics node',
                     read_only=True)
-        C.str_param(self, 'motor_node', 'motor_torque', 'name of the motor node',
+        str_param(self, 'motor_node', 'motor_torque', 'name of the motor node',
                     read_only=True)
-        C.str_param(self, 'estimator_node', 'lte_estimator', 'name of the estimator node',
+        str_param(self, 'estimator_node', 'lte_estimator', 'name of the estimator node',
                     read_only=True)
         self.running = False
         self.add_on_set_parameters_callback(self._validate)
-        C.validate_startup(self, self._validate)
+        validate_startup(self, self._validate)
 
         dyn = self.get_parameter('dynamics_node').value
         mot = self.get_parameter('motor_node').value
@@ -173,10 +176,10 @@ class Optimizer(Node):
         self.cli_reset = self.create_client(Trigger, f'/{est}/reset')
         self.cli_summary = self.create_client(Trigger, f'/{est}/summarize')
         self.pub = self.create_publisher(DiagnosticArray, T.OPTIMIZER_STATUS,
-                                         C.status_qos())
+                                         status_qos())
         self.create_subscription(DiagnosticArray, T.DYNAMICS_STATUS, self._on_status,
-                                 C.status_qos())
-        self.create_subscription(Header, T.FLOW, self._on_flow, C.status_qos(100))
+                                 status_qos())
+        self.create_subscription(Header, T.FLOW, self._on_flow, status_qos(100))
         self.create_service(Trigger, '~/start_sweep', self._on_start)
         self.published: Counter[str] = Counter()
         self.done = Future()
@@ -192,7 +195,7 @@ class Optimizer(Node):
         self._wait: Any = None
         self._wait_since = 0.0
         self._ga_thread: threading.Thread | None = None
-        self.timer = self.create_timer(0.002, self._tick, clock=C.steady_clock())
+        self.timer = self.create_timer(0.002, self._tick, clock=steady_clock())
         if self.get_parameter('autostart').value:
             self.start(self.get_parameter('mode').value)
 
@@ -200,17 +203,17 @@ class Optimizer(Node):
     def _validate(self, params):
         p = {q.name: q.value for q in params}
         if 'mode' in p:
-            r = C.check_choice('mode', p['mode'], MODES)
+            r = check_choice('mode', p['mode'], MODES)
             if r:
-                return C.result(r)
+                return result(r)
         for name, lo, hi, unit in (('loads_Nm', 0.1, 2000.0, 'N m'),
                                    ('speeds_rpm', 0.01, 8500.0, 'rpm')):
             if name in p:
-                r = C.check_array_range(name, p[name], lo, hi, unit, nonempty=True)
+                r = check_array_range(name, p[name], lo, hi, unit, nonempty=True)
                 if r:
-                    return C.result(r)
+                    return result(r)
         if 'modifications' in p and len(p['modifications']) % 2:
-            return C.result('parameter modifications: give a, b pairs (even length), got '
+            return result('parameter modifications: give a, b pairs (even length), got '
                             f'{len(p["modifications"])} values')
         for name in ('schemes', 'lte_scheme'):
             if name in p:
@@ -218,11 +221,11 @@ class Optimizer(Node):
                     try:
                         self.cfg.scheme(s)
                     except Exception as exc:  # ConfigError names the scheme
-                        return C.result(f'parameter {name}: {exc}')
+                        return result(f'parameter {name}: {exc}')
         if self.running and p.keys() & {'schemes', 'modifications', 'loads_Nm',
                                         'speeds_rpm', 'mode'}:
-            return C.result('an experiment is running: its plan cannot change now')
-        return C.result(None)
+            return result('an experiment is running: its plan cannot change now')
+        return result(None)
 
     def _p(self, name):
         return self.get_parameter(name).value
@@ -328,14 +331,14 @@ class Optimizer(Node):
     def _on_status(self, msg: DiagnosticArray) -> None:
         for st in msg.status:
             if st.name == 'gear_dynamics: mesh period':
-                self._periods.append(C.values_dict(st))
+                self._periods.append(values_dict(st))
             elif st.name == 'gear_dynamics: state':
-                self._states.append(C.values_dict(st))
+                self._states.append(values_dict(st))
 
     def _on_flow(self, msg: Header) -> None:
         if msg.frame_id == self._est_name:
             self.estimator_progress_ns = max(self.estimator_progress_ns,
-                                             C.from_stamp(msg.stamp))
+                                             from_stamp(msg.stamp))
 
     def _pop_period(self):
         return self._periods.pop(0) if self._periods else None
@@ -604,7 +607,7 @@ class Optimizer(Node):
 
     def _publish(self, name: str, vals, level: int = 0, message: str = '') -> None:
         stamp = self.get_clock().now().nanoseconds
-        self.pub.publish(C.diagnostic(stamp, name, vals, level=level, message=message))
+        self.pub.publish(diagnostic(stamp, name, vals, level=level, message=message))
         self.published[T.OPTIMIZER_STATUS] += 1
 
     def _state(self, message: str, vals=()) -> None:
@@ -647,7 +650,7 @@ class Optimizer(Node):
 
 
 def main(args=None) -> None:
-    sys.exit(C.spin_main(Optimizer, args, prog='optimizer'))
+    sys.exit(spin_main(Optimizer, args, prog='optimizer'))
 
 
 if __name__ == '__main__':

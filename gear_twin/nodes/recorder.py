@@ -27,7 +27,10 @@ from rclpy.node import Node
 from gear_twin.io import topics as T
 from gear_twin.io.bag.bagio import BagWriter, stamp_ns_from_cdr
 from gear_twin.errors import GearTwinError
-from gear_twin.nodes import _common as C
+from gear_twin.nodes.flow import FlowReporter
+from gear_twin.nodes.params import array_param, bool_param, check_choice, float_param, int_param, str_param
+from gear_twin.nodes.qos import clock_qos, qos_metadata, sample_qos, status_qos, steady_clock
+from gear_twin.nodes.spin import spin_main
 
 
 def message_class(msgtype: str):
@@ -42,10 +45,10 @@ def message_class(msgtype: str):
 
 def qos_for(topic: str):
     if topic == T.CLOCK:
-        return C.clock_qos()
+        return clock_qos()
     if topic in T.SAMPLE_TOPICS:
-        return C.sample_qos()
-    return C.status_qos()
+        return sample_qos()
+    return status_qos()
 
 
 def parse_topics(entries) -> dict[str, str]:
@@ -71,24 +74,24 @@ class Recorder(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('recorder', **kwargs)
-        out = C.str_param(self, 'output', '', 'bag directory to create (empty: '
+        out = str_param(self, 'output', '', 'bag directory to create (empty: '
                           'bags/twin-<date>-<time>)', read_only=True)
-        entries = C.array_param(self, 'topics', list(T.RECORDED_TOPICS), 'string',
+        entries = array_param(self, 'topics', list(T.RECORDED_TOPICS), 'string',
                                 'topics to record: contract names or name:pkg/msg/Type',
                                 read_only=True)
-        C.float_param(self, 'flush_period_s', 1.0, 0.01, 3600.0,
+        float_param(self, 'flush_period_s', 1.0, 0.01, 3600.0,
                       'wall seconds between flushes of the open chunk to the OS')
-        C.int_param(self, 'chunk_size', 1 << 20, 4096, 1 << 28,
+        int_param(self, 'chunk_size', 1 << 20, 4096, 1 << 28,
                     'MCAP chunk size (bytes, uncompressed)', read_only=True)
-        C.str_param(self, 'compression', 'zstd', 'MCAP chunk compression',
+        str_param(self, 'compression', 'zstd', 'MCAP chunk compression',
                     choices=('zstd', 'lz4', 'none'), read_only=True)
-        C.bool_param(self, 'overwrite', False, 'replace an existing bag at output',
+        bool_param(self, 'overwrite', False, 'replace an existing bag at output',
                      read_only=True)
-        C.array_param(self, 'flow_topics', list(T.SAMPLE_TOPICS), 'string',
+        array_param(self, 'flow_topics', list(T.SAMPLE_TOPICS), 'string',
                       'sample topics whose progress is reported on /rig/flow')
-        C.int_param(self, 'flow_report_every', 256, 1, 100000,
+        int_param(self, 'flow_report_every', 256, 1, 100000,
                     'messages between progress reports on /rig/flow')
-        reason = C.check_choice('compression', self.get_parameter('compression').value,
+        reason = check_choice('compression', self.get_parameter('compression').value,
                                 ('zstd', 'lz4', 'none'))
         if reason:
             raise GearTwinError(reason)
@@ -109,14 +112,14 @@ class Recorder(Node):
         self._subs = []
         for topic, msgtype in self.topic_types.items():
             qos = qos_for(topic)
-            self.writer.add_topic(topic, msgtype, qos=[C.qos_metadata(qos)])
+            self.writer.add_topic(topic, msgtype, qos=[qos_metadata(qos)])
             cls = message_class(msgtype)
             stamped = msgtype in T.STAMP_FIRST_TYPES
             self._subs.append(self.create_subscription(
                 cls, topic, self._callback(topic, stamped), qos, raw=True))
         self._flush_timer = self.create_timer(self.get_parameter('flush_period_s').value,
-                                              self.flush, clock=C.steady_clock())
-        self.flow = C.FlowReporter(self,
+                                              self.flush, clock=steady_clock())
+        self.flow = FlowReporter(self,
                                    report_every=self.get_parameter('flow_report_every').value)
         self.get_logger().info(f'recording {len(self.topic_types)} topics to {self.bag}')
 
@@ -126,7 +129,7 @@ class Recorder(Node):
             self.destroy_timer(self._flush_timer)
             self._flush_timer = self.create_timer(
                 self.get_parameter('flush_period_s').value, self.flush,
-                clock=C.steady_clock())
+                clock=steady_clock())
         if 'flow_topics' in names:
             self.flow_topics = set(self.get_parameter('flow_topics').value or [])
         if 'flow_report_every' in names:
@@ -180,7 +183,7 @@ class Recorder(Node):
 
 
 def main(args=None) -> None:
-    sys.exit(C.spin_main(Recorder, args, prog='recorder'))
+    sys.exit(spin_main(Recorder, args, prog='recorder'))
 
 
 if __name__ == '__main__':

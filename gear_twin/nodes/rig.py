@@ -1,7 +1,7 @@
 """The whole twin graph in one process: ``gear-twin rig`` and :func:`run_scenario`.
 
 One rclpy context, the six nodes (recorder, lte_estimator, optimizer, motor_torque,
-gear_dynamics; no bag_player) in one executor (:func:`gear_twin.nodes._common.make_executor`,
+gear_dynamics; no bag_player) in one executor (:func:`gear_twin.nodes.spin.make_executor`,
 the events executor by default), real DDS between them (Fast DDS, loopback discovery).
 Why one process: start-up is paid once (about a second instead of six), the run is
 deterministic for a seed, and the result (rows, counts) comes back as Python objects;
@@ -258,7 +258,9 @@ def run_scenario(scenario: str = 'sweep', *, out: str | Path | None = None,
     from rclpy.context import Context
     from rclpy.parameter import Parameter
 
-    from gear_twin.nodes import _common as C
+    from gear_twin.nodes.spin import StopOnSignal, make_executor
+
+    from gear_twin.runtime.blas import BlasThreads
     from gear_twin.nodes.gear_dynamics import GearDynamics
     from gear_twin.nodes.lte_estimator import LteEstimatorNode
     from gear_twin.nodes.motor_torque import MotorTorque
@@ -270,8 +272,8 @@ def run_scenario(scenario: str = 'sweep', *, out: str | Path | None = None,
 
     ctx = Context()
     rclpy.init(args=['--ros-args', '--params-file', str(pfile)], context=ctx)
-    stop = C.StopOnSignal()
-    blas = C.BlasThreads()          # one OpenBLAS thread while the twin runs (see there)
+    stop = StopOnSignal()
+    blas = BlasThreads()          # one OpenBLAS thread while the twin runs (see there)
     nodes: dict[str, Any] = {}
     executor = None
     error = ''
@@ -288,7 +290,7 @@ def run_scenario(scenario: str = 'sweep', *, out: str | Path | None = None,
                     raise
                 raise GearTwinError(f'{name}: {exc}') from None
         rec, opt, dyn = nodes['recorder'], nodes['optimizer'], nodes['gear_dynamics']
-        executor = C.make_executor(ctx)
+        executor = make_executor(ctx)
         for n in nodes.values():
             executor.add_node(n)
         timings['startup_s'] = time.monotonic() - t_start

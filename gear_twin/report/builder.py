@@ -578,14 +578,14 @@ def _section_table4(b: ReportBuilder, res: Mapping | None, schemes: dict[str, _S
 def _section_map(b: ReportBuilder, schemes: dict[str, _Scheme], evaluator) -> None:
     import matplotlib.pyplot as plt
     from gear_twin.core.optimize.evaluator import Evaluator
-    from gear_twin.core.optimize.objective import PhysicalCandidate
+    from gear_twin.core.flank.modification import PhysicalModification
 
     (t_lo, t_hi) = b.cfg.modification.tip_relief_bounds
     (c_lo, c_hi) = b.cfg.modification.crown_bounds
     nt, nc = (6, 5) if b.quick else (16, 13)
     tips = np.linspace(t_lo, t_hi, nt)
     crowns = np.linspace(c_lo, c_hi, nc)
-    cands = [PhysicalCandidate(float(t), float(c)) for c in crowns for t in tips]
+    cands = [PhysicalModification(float(t), float(c)) for c in crowns for t in tips]
     own = evaluator is None
     ev = evaluator or Evaluator(b.ctx, backend="serial" if b.quick else "pool",
                                 workers=None if b.quick else min(2, os.cpu_count() or 1))

@@ -129,7 +129,7 @@ def add_modification_args(parser: argparse.ArgumentParser) -> None:
 def candidate_from_args(args, cfg):
     """(candidate, description dict) from the modification options (exclusive groups)."""
     from gear_twin.core.flank.modification import Modification
-    from gear_twin.core.optimize.objective import PhysicalCandidate
+    from gear_twin.core.flank.modification import PhysicalModification
 
     coef = args.a is not None or args.b is not None
     phys = args.tip_relief_um is not None or args.crown_um is not None
@@ -146,7 +146,7 @@ def candidate_from_args(args, cfg):
         for opt, v in (("--tip-relief-um", t), ("--crown-um", c)):
             if not math.isfinite(v) or v < 0:
                 raise GearTwinError(f"{opt} {v:g}: must be >= 0")
-        return PhysicalCandidate(t * 1e-6, c * 1e-6), {"tip_relief_um": t, "crown_um": c}
+        return PhysicalModification(t * 1e-6, c * 1e-6), {"tip_relief_um": t, "crown_um": c}
     a = 0.0 if args.a is None else float(args.a)
     b = 0.0 if args.b is None else float(args.b)
     try:

@@ -52,6 +52,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from gear_twin.units import to_um
 from gear_twin.errors import GearTwinError
 
 #: metres per unit of the axial coordinate of Eq. 27-32 (``axial_length_unit``)
@@ -102,17 +103,22 @@ def check_modification(mod: Modification, names: tuple[str, str] = ("a", "b")) -
 
 @dataclass(frozen=True)
 class PhysicalModification:
-    """Physical amounts of a modification, metres of normal deviation (see module doc)."""
+    """Physical amounts of a modification, metres of normal deviation (see module doc).
+
+    The one physical modification type: a design candidate (the optimizer's genes) gives
+    tip relief and crown; one measured on a generated flank (:func:`to_physical`) also
+    carries the root relief.
+    """
 
     tip_relief: float   # at the end of the path of contact (pinion active tip), mid-face
-    root_relief: float  # at the start of the active profile (SAP), mid-face
     crown: float        # at the pinion face ends relative to mid-face, reference circle
+    root_relief: float | None = None  # at the start of the active profile (SAP), mid-face
 
-    def as_um(self) -> dict[str, float]:
+    def as_um(self) -> dict[str, float | None]:
         """{'tip_relief_um', 'root_relief_um', 'crown_um'} in micrometres."""
-        return {"tip_relief_um": self.tip_relief * 1e6,
-                "root_relief_um": self.root_relief * 1e6,
-                "crown_um": self.crown * 1e6}
+        return {"tip_relief_um": to_um(self.tip_relief),
+                "root_relief_um": None if self.root_relief is None else to_um(self.root_relief),
+                "crown_um": to_um(self.crown)}
 
 
 def _points(geo):
@@ -150,8 +156,8 @@ def to_physical(mod: Modification, geo, mcfg) -> PhysicalModification:
     model = _model(geo, mod, _unit(mcfg))
     s_tip, s_sap, _, _ = _points(geo)
     lo, hi = crown_ends(mod, geo, mcfg)
-    return PhysicalModification(float(model(s_tip, 0.0)), float(model(s_sap, 0.0)),
-                                0.5 * (lo + hi))
+    return PhysicalModification(tip_relief=float(model(s_tip, 0.0)), crown=0.5 * (lo + hi),
+                                root_relief=float(model(s_sap, 0.0)))
 
 
 def _amounts(a: float, b: float, geo, unit: str) -> tuple[float, float]:

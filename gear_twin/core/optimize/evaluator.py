@@ -20,10 +20,10 @@ CPUs, BLAS kernels may differ in the last bits.
 Example
 -------
 >>> from gear_twin.config.loader import load_config
->>> from gear_twin.core.optimize.objective import EvaluationContext, SyntheticProvider, PhysicalCandidate
+>>> from gear_twin.core.optimize.objective import EvaluationContext, SyntheticProvider
 >>> ctx = EvaluationContext.from_config(load_config(), provider=SyntheticProvider())
 >>> with Evaluator(ctx, backend="serial") as ev:
-...     res = ev.map([PhysicalCandidate(10e-6, 5e-6), PhysicalCandidate(20e-6, 5e-6)])
+...     res = ev.map([PhysicalModification(10e-6, 5e-6), PhysicalModification(20e-6, 5e-6)])
 >>> len(res)
 2
 """

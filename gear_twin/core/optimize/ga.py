@@ -131,7 +131,7 @@ def optimize(ctx, evaluator=None, population: int | None = None,
     from pymoo.optimize import minimize
 
     from gear_twin.core.optimize.evaluator import Evaluator
-    from gear_twin.core.optimize.objective import PhysicalCandidate
+    from gear_twin.core.flank.modification import PhysicalModification
 
     ocfg = ctx.cfg.optimizer
     pop = int(population if population is not None else ocfg.population)
@@ -157,7 +157,7 @@ def optimize(ctx, evaluator=None, population: int | None = None,
             super().__init__(n_var=2, n_obj=1, xl=lo, xu=hi)
 
         def _evaluate(self, X, out, *args, **kwargs):
-            cands = [PhysicalCandidate(float(x[0]) * 1e-6, float(x[1]) * 1e-6) for x in X]
+            cands = [PhysicalModification(float(x[0]) * 1e-6, float(x[1]) * 1e-6) for x in X]
             res = ev.map(cands, conditions=conds)
             for x, r in zip(X, res):
                 record[(float(x[0]), float(x[1]))] = r

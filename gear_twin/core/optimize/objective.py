@@ -15,7 +15,7 @@ on the cached compliance) and one (2N+1) harmonic-balance solve per condition on
 receptance cached per speed (:class:`EvaluationContext`).
 
 Where the stiffness comes from is a *provider*: :class:`TvmsProvider` (the real one,
-``gear_twin.core.contact.tvms.tvms_for_modification`` on the geometry's cached compliance) or
+the three-load fit of :class:`gear_twin.core.pair.GearPair` on its cached compliance) or
 :class:`SyntheticProvider` (a closed-form stand-in with the same interface, for fast
 tests of the optimiser and the evaluator back ends; never used for results).
 
@@ -23,7 +23,7 @@ Example
 -------
 >>> from gear_twin.config.loader import load_config
 >>> ctx = EvaluationContext.from_config(load_config(), provider=SyntheticProvider())
->>> ev = evaluate(PhysicalCandidate(20e-6, 10e-6), ctx)
+>>> ev = evaluate(PhysicalModification(20e-6, 10e-6), ctx)
 >>> len(ev.per_condition_rms), ev.objective > 0
 (7, True)
 """
@@ -35,7 +35,11 @@ from typing import Sequence
 
 import numpy as np
 
+from gear_twin.core.dynamics.model import DynamicModel, synthetic_stiffness
+from gear_twin.core.flank.modification import Modification, PhysicalModification
+from gear_twin.core.pair import GearPair
 from gear_twin.errors import GearTwinError
+from gear_twin.units import from_um, to_um
 
 
 # =========================================================================== conditions
@@ -92,14 +96,6 @@ def conditions_from_config(cfg) -> tuple[Condition, ...]:
 
 # =========================================================================== candidates
 @dataclass(frozen=True)
-class PhysicalCandidate:
-    """A modification given by physical amounts (m): pinion tip relief and crown."""
-
-    tip_relief: float
-    crown: float
-
-
-@dataclass(frozen=True)
 class Evaluation:
     """Result of :func:`evaluate` (SI: m/s²). ``per_condition_rms[i]`` is X (Eq. 35)
     at ``conditions[i]``; ``objective`` = Σ w_i X_i (Eq. 34)."""
@@ -110,7 +106,7 @@ class Evaluation:
     objective: float
     conditions: tuple[Condition, ...] = field(repr=False)
     dynamic_factor: tuple[float, ...] = field(default=(), repr=False)
-    physical: PhysicalCandidate | None = None
+    physical: PhysicalModification | None = None
 
     def as_dict(self) -> dict:
         out = {"a": self.a, "b": self.b, "objective_m_s2": self.objective,
@@ -120,54 +116,40 @@ class Evaluation:
                    for c, x, d in zip(self.conditions, self.per_condition_rms,
                                       self.dynamic_factor or [None] * len(self.conditions))]}
         if self.physical is not None:
-            out["tip_relief_um"] = self.physical.tip_relief * 1e6
-            out["crown_um"] = self.physical.crown * 1e6
+            out["tip_relief_um"] = to_um(self.physical.tip_relief)
+            out["crown_um"] = to_um(self.physical.crown)
         return out
 
 
 # =========================================================================== providers
 class TvmsProvider:
-    """Mesh stiffness from LTCA: ``gear_twin.core.contact.tvms.tvms_for_modification`` (three-load
-    fit, Eqs. 21-23) on the geometry's compliance, built once and reused.
+    """Mesh stiffness from LTCA: the three-load fit (Eqs. 21-23) of
+    :meth:`gear_twin.core.pair.GearPair.tvms` on the pair's cached compliance.
 
     ``curves(mod, torques)`` → list of (n_positions,) arrays (N/m, normal direction).
     """
 
     name = "ltca"
 
-    def __init__(self, cfg, geo, compliance=None) -> None:
-        self.cfg, self.geo = cfg, geo
-        self._compliance = compliance
+    def __init__(self, pair: GearPair) -> None:
+        self.pair = pair
 
     @property
     def compliance(self):
-        if self._compliance is None:
-            from gear_twin.core.contact.compliance import build_compliance
-            self._compliance = build_compliance(self.geo, self.cfg.ltca.positions_per_mesh_cycle,
-                                                self.cfg.ltca.points_per_contact_line)
-        return self._compliance
+        return self.pair.compliance
 
     def tvms_model(self, mod):
-        from gear_twin.core.contact.tvms import tvms_for_modification
-        return tvms_for_modification(self.cfg, self.geo, mod, self.compliance)
+        return self.pair.tvms(mod)
 
     def curves(self, mod, torques) -> list:
         model = self.tvms_model(mod)
         return [np.asarray(model.stiffness(float(T)), dtype=float) for T in torques]
 
-    def from_physical(self, cand: PhysicalCandidate):
-        from gear_twin.core.flank.modification import from_physical
-        return from_physical(cand.tip_relief, cand.crown, self.geo, self.cfg.modification)
+    def from_physical(self, cand: PhysicalModification) -> Modification:
+        return self.pair.from_physical(cand)
 
-    def to_physical(self, mod) -> PhysicalCandidate:
-        from gear_twin.core.flank.modification import to_physical
-        p = to_physical(mod, self.geo, self.cfg.modification)
-        return PhysicalCandidate(p.tip_relief, p.crown)
-
-    def __getstate__(self):
-        state = self.__dict__.copy()
-        state["_compliance"] = self.compliance   # ship the built compliance to workers
-        return state
+    def to_physical(self, mod) -> PhysicalModification:
+        return self.pair.to_physical(mod)
 
 
 class SyntheticProvider:
@@ -190,7 +172,6 @@ class SyntheticProvider:
         return 6000.0 * mod.a, 26000.0 * mod.b
 
     def curves(self, mod, torques) -> list:
-        from gear_twin.core.dynamics.model import synthetic_stiffness
         tip, crown = self._tip_crown_um(mod)
         out = []
         for T in torques:
@@ -200,24 +181,24 @@ class SyntheticProvider:
             out.append(synthetic_stiffness(self.n, mean, ripple, "smooth"))
         return out
 
-    def from_physical(self, cand: PhysicalCandidate):
-        from gear_twin.core.flank.modification import Modification
-        return Modification(cand.tip_relief * 1e6 / 6000.0, cand.crown * 1e6 / 26000.0)
+    def from_physical(self, cand: PhysicalModification) -> Modification:
+        return Modification(to_um(cand.tip_relief) / 6000.0, to_um(cand.crown) / 26000.0)
 
-    def to_physical(self, mod) -> PhysicalCandidate:
+    def to_physical(self, mod) -> PhysicalModification:
         tip, crown = self._tip_crown_um(mod)
-        return PhysicalCandidate(tip * 1e-6, crown * 1e-6)
+        return PhysicalModification(from_um(tip), from_um(crown))
 
 
 # =========================================================================== context
 class EvaluationContext:
-    """Everything :func:`evaluate` reuses between candidates: config, geometry, the
-    dynamic model, the working conditions, the stiffness provider (with its compliance)
-    and the receptance H(nω_m) per speed. Picklable (the process pool and Dask workers
-    receive one copy each)."""
+    """Everything :func:`evaluate` reuses between candidates: the gear pair (config,
+    geometry, compliance), the dynamic model, the working conditions, the stiffness
+    provider and the receptance H(nω_m) per speed. Picklable (the process pool and Dask
+    workers receive one copy each)."""
 
-    def __init__(self, cfg, geo, model, conditions, provider) -> None:
-        self.cfg, self.geo, self.model = cfg, geo, model
+    def __init__(self, pair: GearPair, model, conditions, provider) -> None:
+        self.pair, self.model = pair, model
+        self.cfg, self.geo = pair.cfg, pair.geo
         self.conditions = tuple(conditions)
         if not self.conditions:
             raise GearTwinError("working conditions: none given")
@@ -228,26 +209,22 @@ class EvaluationContext:
 
     @classmethod
     def from_config(cls, cfg, conditions=None, provider=None, geo=None,
-                    compliance=None) -> "EvaluationContext":
-        """Context for ``cfg`` (conditions default: ``cfg.operating``; provider default:
-        :class:`TvmsProvider`)."""
-        from gear_twin.core.dynamics.model import DynamicModel
-        from gear_twin.core.geometry import GearGeometry
-
-        geo = geo or GearGeometry.from_config(cfg)
-        model = DynamicModel(cfg, geo)
-        conditions = conditions_from_config(cfg) if conditions is None else conditions
-        provider = provider or TvmsProvider(cfg, geo, compliance)
-        return cls(cfg, geo, model, conditions, provider)
+                    compliance=None, pair: GearPair | None = None) -> "EvaluationContext":
+        """Context for ``cfg`` or ``pair`` (conditions default: ``cfg.operating``;
+        provider default: :class:`TvmsProvider` on the pair)."""
+        pair = pair or GearPair(cfg, geo, compliance)
+        model = DynamicModel(pair.cfg, pair.geo)
+        conditions = conditions_from_config(pair.cfg) if conditions is None else conditions
+        provider = provider or TvmsProvider(pair)
+        return cls(pair, model, conditions, provider)
 
     def with_conditions(self, conditions) -> "EvaluationContext":
         """The same context (shared provider / compliance) for other conditions."""
-        return EvaluationContext(self.cfg, self.geo, self.model, conditions, self.provider)
+        return EvaluationContext(self.pair, self.model, conditions, self.provider)
 
-    def modification(self, candidate):
-        """A Modification from a Modification, a PhysicalCandidate or an (a, b) pair."""
-        from gear_twin.core.flank.modification import Modification
-        if isinstance(candidate, PhysicalCandidate):
+    def modification(self, candidate) -> Modification:
+        """A Modification from a Modification, a PhysicalModification or an (a, b) pair."""
+        if isinstance(candidate, PhysicalModification):
             return self.provider.from_physical(candidate)
         if isinstance(candidate, Modification):
             return candidate
@@ -260,13 +237,13 @@ def evaluate(mod, ctx: EvaluationContext, with_dynamic_factor: bool = False) -> 
 
     Parameters
     ----------
-    mod : :class:`~gear_twin.core.flank.modification.Modification`, :class:`PhysicalCandidate`
+    mod : :class:`~gear_twin.core.flank.modification.Modification`, :class:`PhysicalModification`
         (tip relief, crown in m) or an (a, b) pair.
     ctx : :class:`EvaluationContext`.
     with_dynamic_factor : also compute the dynamic factors (full steady state per
         condition; ~2x slower).
     """
-    physical = mod if isinstance(mod, PhysicalCandidate) else None
+    physical = mod if isinstance(mod, PhysicalModification) else None
     m = ctx.modification(mod)
     curves = dict(zip(ctx.torques, ctx.provider.curves(m, ctx.torques)))
     rms, dyn = [], []

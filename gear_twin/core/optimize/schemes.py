@@ -88,7 +88,7 @@ def table4(ctx, schemes: dict[str, tuple[str, Any]], evaluator=None,
     """RMS acceleration per load and average for each scheme.
 
     ``schemes``: name → (label, candidate) with candidate a Modification,
-    PhysicalCandidate or (a, b). ``loads`` default: the context's conditions.
+    PhysicalModification or (a, b). ``loads`` default: the context's conditions.
     Rows: ``name``, ``label``, ``a``, ``b``, ``tip_relief_um``, ``crown_um``,
     ``loads_Nm``, ``rms_m_s2`` (per condition), ``average_m_s2`` (Eq. 34, the context's
     weights), ``dynamic_factor``.

@@ -1,0 +1,140 @@
+"""GearPair: one gear pair's config, geometry and the caches built from them.
+
+Everything downstream of the config needs the same three things: the :class:`Config`,
+the derived :class:`~gear_twin.core.geometry.GearGeometry` and the tooth compliance
+(:func:`~gear_twin.core.contact.compliance.build_compliance`, the expensive part) at the
+config's discretisation (``ltca.positions_per_mesh_cycle`` × ``ltca.points_per_contact_line``).
+A :class:`GearPair` owns them and caches what is computed from them per modification:
+
+* the unloaded-TCA gaps of a modification (:func:`gear_twin.core.flank.tca.gap_field`),
+* LTCA results per (modification, torque) (:func:`gear_twin.core.contact.ltca.solve_many`),
+* the three-load TVMS fit per (modification, stiffness definition)
+  (:func:`gear_twin.core.contact.tvms.fit`, Eqs. 21-23).
+
+It is the one such cache of the product: the optimizer's stiffness provider, the report,
+the ``gear_dynamics`` plant and the CLI commands all hold a ``GearPair``. It pickles with
+its built compliance and without the per-modification caches (process-pool and Dask
+workers receive one copy each).
+"""
+from __future__ import annotations
+
+from collections import OrderedDict
+from typing import Any, Sequence
+
+import numpy as np
+
+from gear_twin.config.schema import Config
+
+from gear_twin.config.loader import load_config
+from gear_twin.core.contact.compliance import ToothCompliance, build_compliance
+from gear_twin.core.contact.ltca import LtcaResult, solve_many
+from gear_twin.core.contact.tvms import TvmsModel, fit
+from gear_twin.core.flank.modification import (Modification, PhysicalModification,
+                                               from_physical, to_physical)
+from gear_twin.core.flank.tca import gap_field
+from gear_twin.core.geometry import GearGeometry
+
+#: modifications whose gaps / LTCA results / TVMS fits are kept (least recently used go)
+CACHE_SIZE = 32
+
+
+def _key(mod: Modification) -> tuple[float, float]:
+    return (float(mod.a), float(mod.b))
+
+
+class _Lru(OrderedDict):
+    """A small least-recently-used dict (``CACHE_SIZE`` entries)."""
+
+    def get_or(self, key, make):
+        if key in self:
+            self.move_to_end(key)
+            return self[key]
+        value = self[key] = make()
+        while len(self) > CACHE_SIZE:
+            self.popitem(last=False)
+        return value
+
+
+class GearPair:
+    """A gear pair: ``cfg``, ``geo`` and the compliance / gap / LTCA / TVMS caches.
+
+    ``compliance`` may be given (an already built one, e.g. at another discretisation);
+    by default it is built on first use at the config's discretisation.
+    """
+
+    def __init__(self, cfg: Config | None = None, geo: GearGeometry | None = None,
+                 compliance: ToothCompliance | None = None) -> None:
+        self.cfg = cfg if cfg is not None else load_config()
+        self.geo = geo if geo is not None else GearGeometry.from_config(self.cfg)
+        self._compliance = compliance
+        self._clear()
+
+    def _clear(self) -> None:
+        self._gaps: _Lru = _Lru()
+        self._ltca: _Lru = _Lru()
+        self._tvms: _Lru = _Lru()
+
+    # ------------------------------------------------------------------ compliance
+    @property
+    def compliance(self) -> ToothCompliance:
+        """The tooth compliance (m/N) at the config's discretisation (built once)."""
+        if self._compliance is None:
+            self._compliance = build_compliance(self.geo,
+                                                self.cfg.ltca.positions_per_mesh_cycle,
+                                                self.cfg.ltca.points_per_contact_line)
+        return self._compliance
+
+    # ------------------------------------------------------------------ modifications
+    def modification(self, candidate: Any) -> Modification:
+        """A :class:`Modification` from a Modification, a :class:`PhysicalModification`
+        (tip relief and crown, m), anything with ``a`` and ``b`` (a config scheme) or an
+        ``(a, b)`` pair."""
+        if isinstance(candidate, Modification):
+            return candidate
+        if isinstance(candidate, PhysicalModification):
+            return self.from_physical(candidate)
+        if hasattr(candidate, "a") and hasattr(candidate, "b"):
+            return Modification(float(candidate.a), float(candidate.b))
+        a, b = candidate
+        return Modification(float(a), float(b))
+
+    def to_physical(self, mod: Modification) -> PhysicalModification:
+        """Tip relief, root relief and crown (m) of ``mod`` measured on the pinion flank."""
+        return to_physical(mod, self.geo, self.cfg.modification)
+
+    def from_physical(self, physical: PhysicalModification) -> Modification:
+        """The (a, b) that give ``physical.tip_relief`` and ``physical.crown`` (m)."""
+        return from_physical(physical.tip_relief, physical.crown, self.geo,
+                             self.cfg.modification)
+
+    # ------------------------------------------------------------------ cached analyses
+    def gaps(self, mod: Modification) -> np.ndarray:
+        """Initial normal gaps (m) of the compliance's contact cells for ``mod``."""
+        mod = self.modification(mod)
+        return self._gaps.get_or(_key(mod), lambda: gap_field(
+            self.geo, mod, self.cfg.modification).padded(self.compliance.grid))
+
+    def ltca(self, mod: Modification, torques_Nm: Sequence[float]) -> list[LtcaResult]:
+        """LTCA results of ``mod`` at ``torques_Nm`` (N·m), cached per torque."""
+        mod = self.modification(mod)
+        per_torque = self._ltca.get_or(_key(mod), dict)
+        todo = [float(T) for T in torques_Nm if float(T) not in per_torque]
+        if todo:
+            for T, r in zip(todo, solve_many(self.compliance, self.gaps(mod), todo)):
+                per_torque[T] = r
+        return [per_torque[float(T)] for T in torques_Nm]
+
+    def tvms(self, mod: Modification, definition: str | None = None) -> TvmsModel:
+        """TVMS model of ``mod``: the three-load fit (Eqs. 21-23) at ``ltca.fit_loads``."""
+        mod = self.modification(mod)
+        definition = definition or self.cfg.ltca.stiffness_definition
+        return self._tvms.get_or(_key(mod) + (definition,), lambda: fit(
+            self.ltca(mod, self.cfg.ltca.fit_loads), definition))
+
+    # ------------------------------------------------------------------ pickling
+    def __getstate__(self) -> dict:
+        return {"cfg": self.cfg, "geo": self.geo, "_compliance": self.compliance}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._clear()
