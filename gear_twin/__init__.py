@@ -13,7 +13,10 @@ which BLAS threads only add overhead — on a busy 2-core machine a 22×22 ``exp
 pool / Dask instead. This only takes effect when ``gear_twin`` is imported before numpy.
 """
 import os as _os
-from gear_twin.runtime.rosenv import ensure_localhost_discovery as _ensure_localhost_discovery
+
+from gear_twin.runtime.rosenv import (
+    ensure_localhost_discovery as _ensure_localhost_discovery,
+)
 
 __version__ = '0.1.0'
 

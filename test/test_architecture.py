@@ -8,7 +8,8 @@ the file and line to change:
    (and, outside ``nodes/``, the ROS client libraries and ``gear_twin.nodes``, which load
    rclpy), or inside ``try: ... except ImportError``;
 3. layering: the science core (``core/``, ``config/``, ``units``, ``errors``) imports no
-   ROS package and nothing of ``io/``, ``analysis/``, ``report/``, ``nodes/``, ``cli/``;
+   ROS package and nothing but ``runtime/`` (resources, thread limits) of the outer
+   layers ``io/``, ``analysis/``, ``report/``, ``nodes/``, ``cli/``;
    ``io/``, ``analysis/``, ``report/`` never import ``nodes/`` or ``cli/``;
 4. unit conversions are written once (``gear_twin/units.py``): no other module multiplies
    or divides by 1e6 / 1e-6 or by π/30-style rpm factors, or defines an arcsecond;
@@ -189,7 +190,7 @@ def test_core_imports_no_ros_and_no_outer_layer():
             if _top(node) in ROS_PACKAGES:
                 bad.append(f"{mod}:{node.lineno} imports {ast.unparse(node)}")
             for t in _resolve(mod, node):
-                if _area(t) not in CORE and t != "gear_twin":
+                if _area(t) not in CORE + ("runtime",) and t != "gear_twin":
                     bad.append(f"{mod}:{node.lineno} imports {t}")
     assert not bad, bad
 

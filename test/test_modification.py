@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from gear_twin.errors import GearTwinError
-from gear_twin.core.flank.modification import (Modification, PhysicalModification, crown_ends,
-                                    from_physical, max_b, to_physical)
+from gear_twin.core.flank.modification import Modification, PhysicalModification
+from gear_twin.core.flank.physical import crown_ends, from_physical, max_b, to_physical
 from gear_twin.core.flank.surfaces import deviation_full
 
 

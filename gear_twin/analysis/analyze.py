@@ -35,14 +35,23 @@ from __future__ import annotations
 
 import math
 import re
-import sys
-from dataclasses import dataclass, field
+import shutil
+import struct
+import tempfile
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
+import yaml
 
+from gear_twin.config.loader import load_config
+from gear_twin.core.geometry import GearGeometry
+from gear_twin.core.lte import estimator as _lte
 from gear_twin.errors import DataError, GearTwinError
+from gear_twin.io.bag import bagio
+from gear_twin.io.topics import TOPIC_TYPES
+from gear_twin.units import to_um
 
 ARCSEC_PER_RAD = 180.0 / math.pi * 3600.0
 
@@ -53,12 +62,6 @@ LOA_ACCEL = "/rig/loa_accel"
 TRUTH = "/rig/truth"
 CLOCK = "/clock"
 STATUS_TOPICS = ("/rig/lte/summary", "/optimizer/status", "/rig/dynamics/status")
-
-
-def progress(message: str) -> None:
-    """One progress line on stderr (stdout stays clean for --json)."""
-    sys.stderr.write(f"gear-twin: {message}\n")
-    sys.stderr.flush()
 
 
 # --------------------------------------------------------------------------- bag data
@@ -111,7 +114,6 @@ def _custom_data(path: Path) -> dict:
     if meta is None or not meta.is_file():
         return {}
     try:
-        import yaml
         doc = yaml.safe_load(meta.read_text(encoding="utf-8")) or {}
         info = doc.get("rosbag2_bagfile_information", {}) or {}
         return {str(k): str(v) for k, v in (info.get("custom_data") or {}).items()}
@@ -147,7 +149,6 @@ def _align(pos: int, n: int) -> int:
 def _layout(raw: bytes, msgtype: str) -> dict | None:
     """Byte offsets of the fields of one little-endian CDR message of ``msgtype``:
     ``{'fixed': [(start, end)], field: (offset, count)}``; None if not parseable."""
-    import struct
 
     if len(raw) < 16 or raw[1] != 1:
         return None
@@ -222,13 +223,11 @@ def _read_fast(path: Path, topics: Sequence[str]) -> tuple[dict, set]:
     """Stamps and arrays of the high-rate topics, decoded in bulk; returns (per-topic
     arrays, topics that need the general decoder). Spot-checked against rosbags'
     decoder (first, middle, last message)."""
-    from gear_twin.io.bag import bagio
 
     raws: dict[str, list] = {}
     types: dict[str, str] = {}
     reader = bagio._open_reader(path)
     try:
-        from gear_twin.io.topics import TOPIC_TYPES
         conns = [c for c in reader.connections if c.topic in topics and
                  c.msgtype in _FAST_TYPES and c.msgtype == TOPIC_TYPES.get(c.topic)]
         if not conns:      # (an empty list would mean "every topic" to the reader)
@@ -286,10 +285,7 @@ def read_bag(path: str | Path, topics: Iterable[str] | None = None, *,
     magic) is read through :func:`gear_twin.io.bag.bagio.recover` — every complete chunk before
     the damage — with a warning in ``BagData.warnings``; without it, such a bag is the
     one-line error of the reader (``gear-twin analyze --recover`` opts in)."""
-    import shutil
-    import tempfile
 
-    from gear_twin.io.bag import bagio
 
     path = Path(path)
     try:
@@ -332,7 +328,6 @@ def read_bag(path: str | Path, topics: Iterable[str] | None = None, *,
         note = (f"bag {str(path)!r} is truncated or unfinished ({first}); analysed the "
                 f"{sum(rec['messages'].values())} messages of its complete chunks "
                 f"(gear_twin.io.bag.bagio.recover)")
-        from dataclasses import replace
         return replace(data, path=str(path), warnings=data.warnings + (note,),
                        custom=_custom_data(path) or data.custom)
 
@@ -350,8 +345,6 @@ def read_bag_strict(path: str | Path, topics: Iterable[str] | None = None) -> Ba
     DataError : the bag is missing, unreadable, or a contract topic has the wrong type
         or layout (named in the message).
     """
-    from gear_twin.io.bag import bagio
-    from gear_twin.io.topics import TOPIC_TYPES
 
     path = Path(path)
     if path.is_dir() and not (path / "metadata.yaml").is_file() and \
@@ -456,7 +449,6 @@ def lte_from_angles(pinion: np.ndarray, gear: np.ndarray,
         raise DataError(f"gear/pinion rotation ratio {ratio:.5g} from the gratings "
                         f"contradicts z1/z2 = {z1}/{z2} = {z1 / z2:.5g} (wrong teeth, or "
                         f"an angle column in the wrong unit?)")
-    from gear_twin.core.lte import estimator as _lte
     return theta, _lte.lte_from_angles(theta, s2 * d2, z2 / z1, reference=(0.0, 0.0))
 
 
@@ -556,7 +548,6 @@ def order_spectrum(theta: np.ndarray, x: np.ndarray, teeth: Sequence[int]):
     orders (the mesh order z1 and its harmonics) fall on bins; for the gear's orders use
     :func:`order_amplitudes`.
     """
-    from gear_twin.core.lte import estimator as _lte
 
     z1 = int(teeth[0])
     span = float(theta[-1] - theta[0])
@@ -591,8 +582,6 @@ def analyze_lte(t: np.ndarray, pinion: np.ndarray, gear: np.ndarray,
 
 
 def _analyze_lte(t, pinion, gear, teeth, base_radius_gear, spectrum, mesh_harmonics):
-    from gear_twin.core.lte import estimator as _lte
-
     z1, z2 = int(teeth[0]), int(teeth[1])
     t = np.asarray(t, float)
     theta, delta = lte_from_angles(np.asarray(pinion, float), np.asarray(gear, float),
@@ -636,7 +625,7 @@ def _analyze_lte(t, pinion, gear, teeth, base_radius_gear, spectrum, mesh_harmon
         out["warning"] = (f"only {density:.1f} samples per mesh cycle: per-cycle "
                           f"peak-to-peak values are unreliable")
     if base_radius_gear:
-        f = base_radius_gear / ARCSEC_PER_RAD * 1e6
+        f = to_um(base_radius_gear / ARCSEC_PER_RAD)
         out["ptp_um"] = fin(summ.ptp_per_mesh_um)
         out["ptp_sync_average_um"] = (out["ptp_sync_average_arcsec"] * f
                                       if out["ptp_sync_average_arcsec"] is not None else None)
@@ -828,7 +817,6 @@ def _drop_nonfinite(data: BagData) -> tuple[BagData, list[str]]:
     """Samples with a non-finite stamp or value removed (gratings: either angle; drive:
     the speeds — a NaN torque means "not logged" and stays; LOA acceleration), with one
     warning per topic naming how many were dropped."""
-    from dataclasses import replace
 
     notes: list[str] = []
     ch: dict[str, Any] = {}
@@ -886,8 +874,6 @@ def analyze_bag(path: str | Path | BagData, *, teeth: Sequence[int] | None = Non
     if teeth is None:
         teeth = data.teeth
     if teeth is None or base_radius_gear is None:
-        from gear_twin.config.loader import load_config
-        from gear_twin.core.geometry import GearGeometry
         geo = GearGeometry.from_config(load_config())
         if teeth is None:
             teeth = geo.teeth

@@ -32,8 +32,16 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from gear_twin.analysis.analyze import (ARCSEC_PER_RAD, BagData, analyze_bag, lte_from_angles,
-                                read_bag, segment_slice, synchronous_average)
+from gear_twin.analysis.analyze import (
+    ARCSEC_PER_RAD,
+    BagData,
+    analyze_bag,
+    lte_from_angles,
+    order_spectrum,
+    read_bag,
+    segment_slice,
+    synchronous_average,
+)
 from gear_twin.errors import DataError, GearTwinError
 
 SYNC_POINTS = 128
@@ -311,7 +319,6 @@ def plot_analysis(bag: str | Path | BagData, result: dict, out: str | Path, *,
                   segment: int | None = None) -> str:
     """LTE of one segment (whole window and a zoom on a few mesh cycles) and its order
     spectrum, for ``gear-twin analyze --plot``."""
-    from gear_twin.analysis.analyze import order_spectrum
 
     plt = _mpl()
     data = bag if isinstance(bag, BagData) else read_bag(bag)

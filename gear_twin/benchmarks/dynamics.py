@@ -24,6 +24,17 @@ import os
 import statistics
 import time
 
+import numpy as np
+
+from gear_twin.config.loader import load_config
+from gear_twin.core.dynamics.model import DynamicModel, TimeStepper, synthetic_stiffness
+from gear_twin.core.flank.modification import Modification, PhysicalModification
+from gear_twin.core.geometry import GearGeometry
+from gear_twin.core.optimize.evaluator import Evaluator
+from gear_twin.core.optimize.ga import optimize
+from gear_twin.core.optimize.objective import EvaluationContext, evaluate
+from gear_twin.units import from_um, to_um
+
 
 def _median_ms(fn, repeats: int, inner: int = 1) -> float:
     ts = []
@@ -36,15 +47,7 @@ def _median_ms(fn, repeats: int, inner: int = 1) -> float:
 
 
 def run(repeats: int = 7) -> dict:  # noqa: D103
-    import numpy as np
 
-    from gear_twin.config.loader import load_config
-    from gear_twin.core.dynamics.model import DynamicModel, TimeStepper
-    from gear_twin.core.optimize.evaluator import Evaluator
-    from gear_twin.core.geometry import GearGeometry
-    from gear_twin.core.flank.modification import Modification, PhysicalModification
-    from gear_twin.core.optimize.objective import EvaluationContext, evaluate
-    from gear_twin.core.optimize.ga import optimize
 
     cfg = load_config()
     geo = GearGeometry.from_config(cfg)
@@ -55,7 +58,6 @@ def run(repeats: int = 7) -> dict:  # noqa: D103
         k = ctx.provider.curves(Modification(0.0, 0.0), [250.0])[0]
         out["stiffness"] = "ltca"
     except ImportError:  # pragma: no cover - the LTCA TVMS ships with the package
-        from gear_twin.core.dynamics.model import synthetic_stiffness
         k = synthetic_stiffness(48, 4.5e8, 0.1, "smooth")
         out["stiffness"] = "synthetic (gear_twin.core.contact.tvms missing)"
     T, speed = 250.0, 5000.0
@@ -100,7 +102,7 @@ def run(repeats: int = 7) -> dict:  # noqa: D103
 
     # one full candidate (three-load TVMS + 7 loads), distinct modifications
     rng = np.random.default_rng(0)
-    cands = [PhysicalModification(float(rng.uniform(5, 55)) * 1e-6, float(rng.uniform(1, 29)) * 1e-6)
+    cands = [PhysicalModification(from_um(float(rng.uniform(5, 55))), from_um(float(rng.uniform(1, 29))))
              for _ in range(repeats + 1)]
     evaluate(cands[0], ctx)                                    # warm caches
     ts = []
@@ -140,8 +142,8 @@ def run(repeats: int = 7) -> dict:  # noqa: D103
         out["ga_evals_per_s"] = res.evaluations / out["ga_wall_s"]
         out["ga_workers"] = workers
         out["ga_best_objective_m_s2"] = res.objective
-        out["ga_best"] = {"tip_relief_um": res.best.physical.tip_relief * 1e6,
-                          "crown_um": res.best.physical.crown * 1e6,
+        out["ga_best"] = {"tip_relief_um": to_um(res.best.physical.tip_relief),
+                          "crown_um": to_um(res.best.physical.crown),
                           "a": res.best.a, "b": res.best.b}
     else:
         out["ga_skipped"] = f"estimate {estimate:.0f} s (GEAR_TWIN_BENCH_GA=1 forces it)"

@@ -23,9 +23,16 @@ import time
 
 import numpy as np
 
+from gear_twin.config.loader import load_config
+from gear_twin.core.contact import compliance, contact_grid
+from gear_twin.core.contact.compliance import build_compliance
+from gear_twin.core.contact.ltca import solve, solve_many
+from gear_twin.core.contact.tvms import gaps_for, tvms_for_modification
+from gear_twin.core.flank.modification import Modification
+from gear_twin.core.geometry import GearGeometry
+
 
 def _candidates(n: int, seed: int = 7):
-    from gear_twin.core.flank.modification import Modification
     rng = np.random.default_rng(seed)
     # inside the Table 3 box (a 7e-3..1.1e-2 1/mm, b 1.5e-3..5e-3 1/cm)
     return [Modification(float(a), float(b)) for a, b in
@@ -33,8 +40,6 @@ def _candidates(n: int, seed: int = 7):
 
 
 def _clear_all() -> None:
-    from gear_twin.core.contact import compliance
-    from gear_twin.core.contact import contact_grid
     compliance.clear_cache()
     cache_clear = getattr(getattr(contact_grid, "_build", None), "cache_clear", None)
     if cache_clear:
@@ -43,11 +48,6 @@ def _clear_all() -> None:
 
 def run(repeats: int = 7) -> dict:
     """Medians (s) of the LTCA/TVMS pieces and the cached/uncached ratio (module doc)."""
-    from gear_twin.core.contact.compliance import build_compliance
-    from gear_twin.config.loader import load_config
-    from gear_twin.core.geometry import GearGeometry
-    from gear_twin.core.contact.ltca import solve
-    from gear_twin.core.contact.tvms import gaps_for, tvms_for_modification
 
     repeats = max(3, int(repeats))
     cfg = load_config()
@@ -103,12 +103,6 @@ def convergence(positions=(24, 48, 96), points=(12, 16, 24, 32, 48, 64),
     Positions are varied at the default points per line and points at the default
     positions (the two are nearly independent).
     """
-    from gear_twin.core.contact.compliance import build_compliance
-    from gear_twin.config.loader import load_config
-    from gear_twin.core.geometry import GearGeometry
-    from gear_twin.core.contact.ltca import solve_many
-    from gear_twin.core.flank.modification import Modification
-    from gear_twin.core.contact.tvms import gaps_for
 
     cfg = load_config()
     geo = GearGeometry.from_config(cfg)

@@ -30,9 +30,10 @@ import tempfile
 import time
 from pathlib import Path
 
+from gear_twin.io import topics as T
+
 
 def run(repeats: int = 3) -> dict:
-    from gear_twin.io import topics as T
     from gear_twin.nodes.rig import run_scenario
 
     out: dict = {'load_average_before': os.getloadavg()[0]}

@@ -20,6 +20,15 @@ import time
 
 import numpy as np
 
+from gear_twin.config.loader import load_config
+from gear_twin.core.contact.contact_grid import ContactGrid
+from gear_twin.core.flank.modification import Modification
+from gear_twin.core.flank.physical import from_physical, to_physical
+from gear_twin.core.flank.surfaces import DeviationModel, deviation_full
+from gear_twin.core.flank.tca import GapField, run_tca
+from gear_twin.core.geometry import GearGeometry
+from gear_twin.units import from_um
+
 
 def _median(fn, repeats: int) -> float:
     times = []
@@ -32,12 +41,6 @@ def _median(fn, repeats: int) -> float:
 
 def run(repeats: int = 7) -> dict:
     """Medians (s) over ``repeats``; see the module docstring for the figures."""
-    from gear_twin.config.loader import load_config
-    from gear_twin.core.contact.contact_grid import ContactGrid
-    from gear_twin.core.geometry import GearGeometry
-    from gear_twin.core.flank.modification import Modification, from_physical, to_physical
-    from gear_twin.core.flank.surfaces import DeviationModel, deviation_full
-    from gear_twin.core.flank.tca import GapField, run_tca
 
     cfg = load_config()
     geo = GearGeometry.from_config(cfg)
@@ -59,7 +62,7 @@ def run(repeats: int = 7) -> dict:
         lambda i: to_physical(mod(i + 2000), geo, mcfg), repeats)
     from_physical(2e-5, 1e-5, geo, mcfg)  # per-geometry bounds, cached once
     out["from_physical_s"] = _median(
-        lambda i: from_physical(2e-5 + 1e-6 * i, 1e-5 + 5e-7 * i, geo, mcfg), repeats)
+        lambda i: from_physical(2e-5 + from_um(i), 1e-5 + 5e-7 * i, geo, mcfg), repeats)
     out["tca_s"] = _median(lambda i: run_tca(geo, mod(i + 3000), mcfg, grid=grid), repeats)
     s, z = np.meshgrid(np.linspace(*geo.path_of_contact, 10), np.linspace(-0.016, 0.016, 10))
     m = mod(0)

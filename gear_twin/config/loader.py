@@ -29,13 +29,23 @@ from typing import Any, Mapping
 
 import yaml
 
-from gear_twin.config.schema import (Config, DynamicsConfig, GratingConfig, LteExperimentConfig,
-                                     LtcaConfig, MaterialConfig, ModificationConfig,
-                                     OperatingConfig, OptimizerConfig, PairConfig, RackConfig,
-                                     Scheme, SupportConfig)
+from gear_twin.config.schema import (
+    Config,
+    DynamicsConfig,
+    GratingConfig,
+    LtcaConfig,
+    LteExperimentConfig,
+    MaterialConfig,
+    ModificationConfig,
+    OperatingConfig,
+    OptimizerConfig,
+    PairConfig,
+    RackConfig,
+    Scheme,
+    SupportConfig,
+)
 from gear_twin.core.geometry import GearGeometry
 from gear_twin.errors import ConfigError, did_you_mean, short_repr
-
 
 DEFAULT_CONFIG_NAME = "bev_input_stage.yaml"
 

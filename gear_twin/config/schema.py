@@ -10,7 +10,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
-
 from gear_twin.errors import ConfigError, did_you_mean
 
 

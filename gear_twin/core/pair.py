@@ -23,14 +23,13 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from gear_twin.config.schema import Config
-
 from gear_twin.config.loader import load_config
+from gear_twin.config.schema import Config
 from gear_twin.core.contact.compliance import ToothCompliance, build_compliance
 from gear_twin.core.contact.ltca import LtcaResult, solve_many
 from gear_twin.core.contact.tvms import TvmsModel, fit
-from gear_twin.core.flank.modification import (Modification, PhysicalModification,
-                                               from_physical, to_physical)
+from gear_twin.core.flank.modification import Modification, PhysicalModification
+from gear_twin.core.flank.physical import from_physical, to_physical
 from gear_twin.core.flank.tca import gap_field
 from gear_twin.core.geometry import GearGeometry
 

@@ -28,6 +28,10 @@ import sys
 from pathlib import Path
 from typing import Any, Sequence
 
+import numpy as np
+
+from gear_twin.io.bag.bagio import read_bag
+
 
 def custom_sweep(out: str | Path, loads: Sequence[float], speeds_rpm: Sequence[float],
                  modifications: Sequence[tuple[float, float]], *, steady: bool = True,
@@ -37,9 +41,7 @@ def custom_sweep(out: str | Path, loads: Sequence[float], speeds_rpm: Sequence[f
     ``a``, ``b``, ``torque_Nm``, ``speed_rpm``, ``rms_bag_m_s2`` (recomputed from the
     recorded acceleration), ``rms_row_m_s2`` (the optimizer's row), ``rms_core_m_s2``
     (harmonic balance), ``samples``, ``lte_ptp_per_mesh_arcsec``."""
-    import numpy as np
 
-    from gear_twin.io.bag.bagio import read_bag
     from gear_twin.nodes.rig import run_scenario
 
     res = run_scenario('sweep', out=out, config=config, overwrite=overwrite,

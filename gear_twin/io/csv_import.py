@@ -43,7 +43,10 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from gear_twin.analysis.analyze import read_bag
 from gear_twin.errors import DataError, GearTwinError
+from gear_twin.io.bag import bagio
+from gear_twin.io.topics import CLOCK, DRIVE, DRIVE_NAMES, GRATING_NAMES, GRATINGS
 
 # --------------------------------------------------------------------------- units
 #: unit name -> factor to SI, per quantity
@@ -375,8 +378,6 @@ def write_bag(log: MeasuredLog, out: str | Path, *,
     ------
     DataError : ``out`` exists (and ``overwrite`` is false) or cannot be written.
     """
-    from gear_twin.io.bag import bagio
-    from gear_twin.io.topics import CLOCK, DRIVE, DRIVE_NAMES, GRATING_NAMES, GRATINGS
 
     out = Path(out)
     if not (drive_rate_hz > 0 and math.isfinite(drive_rate_hz)):
@@ -442,7 +443,6 @@ def export_csv(bag: str | Path, out: str | Path, *, overwrite: bool = False) -> 
     decimals = the bag's ns resolution), torque and speed (zero-order hold of the drive
     topic) in N·m and rpm. The result reads back with :func:`read_csv`.
     """
-    from gear_twin.analysis.analyze import read_bag
 
     out = Path(out)
     if out.exists() and not overwrite:

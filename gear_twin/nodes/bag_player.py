@@ -25,13 +25,20 @@ from rclpy.node import Node
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 
-from gear_twin.io import topics as T
 from gear_twin.errors import GearTwinError
+from gear_twin.io import topics as T
+from gear_twin.io.bag.bagio import _open_reader
 from gear_twin.nodes.flow import declare_flow_params, make_gate
-from gear_twin.nodes.params import array_param, bool_param, float_param, int_param, str_param
+from gear_twin.nodes.params import (
+    array_param,
+    bool_param,
+    float_param,
+    int_param,
+    str_param,
+)
 from gear_twin.nodes.qos import clock_qos, steady_clock, to_stamp
-from gear_twin.nodes.spin import spin_main
 from gear_twin.nodes.recorder import message_class, qos_for
+from gear_twin.nodes.spin import spin_main
 
 
 class BagPlayer(Node):
@@ -58,7 +65,6 @@ class BagPlayer(Node):
         declare_flow_params(self, [])
         if not bag:
             raise GearTwinError('bag_player: parameter bag is empty; give -p bag:=PATH')
-        from gear_twin.io.bag.bagio import _open_reader
         self.bag = Path(bag)
         self._reader = _open_reader(self.bag)
         wanted = set(self.get_parameter('topics').value or [])

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from typing import Any, Iterable
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
 from gear_twin.io import topics as T
 from gear_twin.nodes.qos import to_stamp
 
@@ -11,7 +13,6 @@ from gear_twin.nodes.qos import to_stamp
 def diagnostic(stamp_ns: int, name: str, values: Iterable[tuple[str, Any]], *,
                level: int = 0, message: str = '', hardware_id: str = 'gear_twin'):
     """A diagnostic_msgs/DiagnosticArray with one status."""
-    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
     arr = DiagnosticArray()
     arr.header.stamp = to_stamp(stamp_ns)

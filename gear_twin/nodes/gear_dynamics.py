@@ -37,16 +37,39 @@ from collections import Counter, OrderedDict
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import AccelStamped
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from gear_twin.io import topics as T
+from gear_twin.config.loader import config_with, load_config
+from gear_twin.core.dynamics.model import DynamicModel, TimeStepper
+from gear_twin.core.flank.modification import A_MAX, Modification
+from gear_twin.core.flank.physical import max_b
+from gear_twin.core.geometry import GearGeometry
+from gear_twin.core.optimize.objective import TvmsProvider
+from gear_twin.core.pair import GearPair
+from gear_twin.core.rig.grating import GratingPair, GratingSpec
 from gear_twin.errors import GearTwinError
+from gear_twin.io import topics as T
 from gear_twin.nodes.diagnostics import diagnostic
 from gear_twin.nodes.flow import declare_flow_params, make_gate
-from gear_twin.nodes.params import bool_param, check_choice, float_param, int_param, result, str_param, validate_startup
-from gear_twin.nodes.qos import clock_qos, sample_qos, status_qos, steady_clock, to_stamp
+from gear_twin.nodes.params import (
+    bool_param,
+    check_choice,
+    float_param,
+    int_param,
+    result,
+    str_param,
+    validate_startup,
+)
+from gear_twin.nodes.qos import (
+    clock_qos,
+    sample_qos,
+    status_qos,
+    steady_clock,
+    to_stamp,
+)
 from gear_twin.nodes.spin import spin_main
 
 STATUS_NAME = 'gear_dynamics: mesh period'
@@ -72,8 +95,6 @@ class GearDynamics(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('gear_dynamics', **kwargs)
-        from gear_twin.config.loader import load_config
-        from gear_twin.core.flank.modification import A_MAX
 
         str_param(self, 'config_file', '', 'gear_twin config YAML (empty: the embedded '
                     'default): pair, supports, damping, grating defaults')
@@ -86,7 +107,7 @@ class GearDynamics(Node):
         float_param(self, 'modification_b', 0.0, 0.0, B_LIMIT,
                       'axial modification coefficient b (1/unit of '
                       'modification.axial_length_unit, Eq. 27), when scheme is empty; the '
-                      'geometry admits less (gear_twin.core.flank.modification.max_b)')
+                      'geometry admits less (gear_twin.core.flank.physical.max_b)')
         int_param(self, 'steps_per_mesh', 48, 8, 1024, 'integration steps per mesh cycle')
         int_param(self, 'substeps', 0, 0, 64,
                     'Magnus substeps per step (0: automatic from the highest natural frequency)')
@@ -190,7 +211,6 @@ class GearDynamics(Node):
                 return result(f'parameter scheme: {exc}')
         if 'config_file' in p:
             try:
-                from gear_twin.config.loader import load_config
                 load_config(p['config_file'] or None)
             except GearTwinError as exc:
                 return result(f'parameter config_file: {exc}')
@@ -202,13 +222,11 @@ class GearDynamics(Node):
                 if reason:
                     return result(reason)
         if p.keys() & {'modification_a', 'modification_b'}:
-            from gear_twin.core.flank.modification import Modification, max_b
             a = p.get('modification_a', self.get_parameter('modification_a').value)
             b = p.get('modification_b', self.get_parameter('modification_b').value)
             try:
                 Modification(float(a), float(b))
                 if self.geo is None:
-                    from gear_twin.core.geometry import GearGeometry
                     self.geo = GearGeometry.from_config(self.cfg)
                 bmax = max_b(self.geo, self.cfg.modification)
             except GearTwinError as exc:
@@ -239,7 +257,6 @@ class GearDynamics(Node):
     # ------------------------------------------------------------------ building
     def modification(self):
         """(name, Modification) in effect: the scheme, or the a / b parameters."""
-        from gear_twin.core.flank.modification import Modification
         name = self._param('scheme')
         if name:
             s = self.cfg.scheme(name)
@@ -257,14 +274,9 @@ class GearDynamics(Node):
 
     def _build(self) -> None:
         """Apply pending model / modification / grating / operating-point changes."""
-        from gear_twin.core.dynamics.model import DynamicModel, TimeStepper
-        from gear_twin.core.geometry import GearGeometry
-        from gear_twin.core.optimize.objective import TvmsProvider
-        from gear_twin.core.pair import GearPair
 
         rebuild = self._dirty_model
         if rebuild:
-            from gear_twin.config.loader import config_with, load_config
             cfg = load_config(self._param('config_file') or None)
             cfg = config_with(cfg, {'dynamics': {
                 'mesh_damping_ratio': float(self._param('mesh_damping_ratio')),
@@ -302,7 +314,6 @@ class GearDynamics(Node):
             self.tvms = tv
             self._curve_torque = None
         if self._dirty_grating:
-            from gear_twin.core.rig.grating import GratingPair, GratingSpec
             spec = GratingSpec(
                 lines=int(self._param('grating_lines')),
                 interpolation=int(self._param('grating_interpolation')),
@@ -467,7 +478,6 @@ class GearDynamics(Node):
         ``timeout_s`` wall seconds in all (default: ``flow_timeout_s``); on giving up a
         warning names the consumers, how many samples each lacks, and the published
         counts. Returns True when the tail was delivered."""
-        from rclpy.duration import Duration
 
         self.finished = True
         if timeout_s is None:

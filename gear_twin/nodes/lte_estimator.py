@@ -28,18 +28,22 @@ from collections import Counter
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
+from rclpy.duration import Duration
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from gear_twin.io import topics as T
-from gear_twin.core.rig.grating import ARCSEC
+from gear_twin.config.loader import load_config
+from gear_twin.core.geometry import GearGeometry
 from gear_twin.core.lte.estimator import LteEstimator
+from gear_twin.core.rig.grating import ARCSEC
+from gear_twin.io import topics as T
 from gear_twin.nodes.diagnostics import diagnostic, values_dict
 from gear_twin.nodes.flow import FlowReporter
 from gear_twin.nodes.params import bool_param, float_param, int_param, str_param
 from gear_twin.nodes.qos import from_stamp, sample_qos, status_qos
 from gear_twin.nodes.spin import spin_main
+from gear_twin.units import to_um
 
 SUMMARY_NAME = 'lte_estimator: LTE summary'
 
@@ -64,8 +68,6 @@ class LteEstimatorNode(Node):
         int_param(self, 'flow_report_every', 256, 1, 100000,
                     'samples between progress reports on /rig/flow')
 
-        from gear_twin.config.loader import load_config
-        from gear_twin.core.geometry import GearGeometry
         cfg = load_config(self.get_parameter('config_file').value or None)
         geo = GearGeometry.from_config(cfg)
         self.teeth = tuple(cfg.pair.teeth)
@@ -134,7 +136,7 @@ class LteEstimatorNode(Node):
             pt.header.stamp = msg.header.stamp
             pt.point.x = d
             pt.point.y = d / ARCSEC
-            pt.point.z = d * self.rb2 * 1e6
+            pt.point.z = to_um(d * self.rb2)
             self.pub_lte.publish(pt)
             self.published[T.LTE] += 1
         self.flow.note(ns)
@@ -152,7 +154,6 @@ class LteEstimatorNode(Node):
     def drain(self, executor, timeout_s: float = 3.0) -> bool:
         """On SIGINT / SIGTERM: wait (bounded) until the reliable subscribers have
         acknowledged every /rig/lte and summary message already published."""
-        from rclpy.duration import Duration
         del executor
         ok = self.pub_lte.wait_for_all_acked(Duration(seconds=timeout_s))
         return self.pub_summary.wait_for_all_acked(Duration(seconds=1.0)) and ok

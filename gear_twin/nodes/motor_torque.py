@@ -24,8 +24,17 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
+from gear_twin.config.loader import load_config
 from gear_twin.io import topics as T
-from gear_twin.nodes.params import array_param, bool_param, check_array_range, float_param, result, str_param, validate_startup
+from gear_twin.nodes.params import (
+    array_param,
+    bool_param,
+    check_array_range,
+    float_param,
+    result,
+    str_param,
+    validate_startup,
+)
 from gear_twin.nodes.qos import status_qos
 from gear_twin.nodes.spin import spin_main
 
@@ -73,7 +82,6 @@ class MotorTorque(Node):
 
         ratio = self.get_parameter('gear_ratio').value
         if not ratio:
-            from gear_twin.config.loader import load_config
             cfg = load_config(self.get_parameter('config_file').value or None)
             ratio = cfg.pair.teeth[1] / cfg.pair.teeth[0]
         self.gear_ratio = float(ratio)

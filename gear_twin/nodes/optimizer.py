@@ -50,9 +50,22 @@ from rclpy.task import Future
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
+from gear_twin.config.loader import load_config
+from gear_twin.core.optimize.ga import optimize
+from gear_twin.core.optimize.objective import EvaluationContext, make_conditions
 from gear_twin.io import topics as T
 from gear_twin.nodes.diagnostics import diagnostic, values_dict
-from gear_twin.nodes.params import array_param, bool_param, check_array_range, check_choice, float_param, int_param, result, str_param, validate_startup
+from gear_twin.nodes.params import (
+    array_param,
+    bool_param,
+    check_array_range,
+    check_choice,
+    float_param,
+    int_param,
+    result,
+    str_param,
+    validate_startup,
+)
 from gear_twin.nodes.qos import from_stamp, status_qos, steady_clock
 from gear_twin.nodes.spin import spin_main
 
@@ -104,7 +117,6 @@ class Optimizer(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('optimizer', **kwargs)
-        from gear_twin.config.loader import load_config
 
         str_param(self, 'config_file', '', 'gear_twin config YAML (empty: embedded '
                     'default): schemes, working range, GA settings', read_only=True)
@@ -522,9 +534,6 @@ class Optimizer(Node):
     # ------------------------------------------------------------------ GA
     def _run_ga(self) -> None:
         try:
-            from gear_twin.core.optimize.objective import EvaluationContext, make_conditions
-            from gear_twin.core.optimize.ga import optimize
-
             conds = make_conditions(self._p('loads_Nm'), self._p('speeds_rpm'))
             ctx = EvaluationContext.from_config(self.cfg, conditions=conds)
             res = optimize(ctx, population=self._p('ga_population'),

@@ -24,12 +24,25 @@ from pathlib import Path
 
 from rclpy.node import Node
 
+from gear_twin.errors import GearTwinError
 from gear_twin.io import topics as T
 from gear_twin.io.bag.bagio import BagWriter, stamp_ns_from_cdr
-from gear_twin.errors import GearTwinError
 from gear_twin.nodes.flow import FlowReporter
-from gear_twin.nodes.params import array_param, bool_param, check_choice, float_param, int_param, str_param
-from gear_twin.nodes.qos import clock_qos, qos_metadata, sample_qos, status_qos, steady_clock
+from gear_twin.nodes.params import (
+    array_param,
+    bool_param,
+    check_choice,
+    float_param,
+    int_param,
+    str_param,
+)
+from gear_twin.nodes.qos import (
+    clock_qos,
+    qos_metadata,
+    sample_qos,
+    status_qos,
+    steady_clock,
+)
 from gear_twin.nodes.spin import spin_main
 
 

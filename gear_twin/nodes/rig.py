@@ -41,8 +41,30 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
-from gear_twin.io import topics as T
+import rclpy
+from rclpy.context import Context
+from rclpy.parameter import Parameter
+
+from gear_twin.config.loader import load_config
+from gear_twin.core.contact.ltca import solve
+from gear_twin.core.contact.tvms import compliance_for, gaps_for
+from gear_twin.core.flank.modification import Modification
+from gear_twin.core.geometry import GearGeometry
 from gear_twin.errors import GearTwinError
+from gear_twin.io import topics as T
+from gear_twin.nodes.gear_dynamics import GearDynamics
+from gear_twin.nodes.lte_estimator import LteEstimatorNode
+from gear_twin.nodes.motor_torque import MotorTorque
+from gear_twin.nodes.optimizer import Optimizer
+from gear_twin.nodes.recorder import Recorder
+from gear_twin.nodes.spin import StopOnSignal, make_executor
+from gear_twin.runtime.blas import BlasThreads
+from gear_twin.runtime.resources import config_path
+from gear_twin.runtime.rosenv import (
+    DEFAULT_DISCOVERY_RANGE,
+    DISCOVERY_RANGE_VAR,
+    ensure_localhost_discovery,
+)
 
 SCENARIOS = ('lte-experiment', 'sweep', 'optimize')
 MODE = {'lte-experiment': 'lte', 'sweep': 'sweep', 'optimize': 'optimize'}
@@ -51,7 +73,6 @@ MODE = {'lte-experiment': 'lte', 'sweep': 'sweep', 'optimize': 'optimize'}
 def check_network_env() -> None:
     """Refuse (GearTwinError, one line) unless ROS_AUTOMATIC_DISCOVERY_RANGE is unset or
     LOCALHOST: the twin must never announce itself beyond this machine (DESIGN.md §8)."""
-    from gear_twin.runtime.rosenv import DEFAULT_DISCOVERY_RANGE, DISCOVERY_RANGE_VAR
 
     value = os.environ.get(DISCOVERY_RANGE_VAR, '')
     if value and value != DEFAULT_DISCOVERY_RANGE:
@@ -198,10 +219,6 @@ def _merge(base: dict[str, dict[str, Any]], extra: Mapping[str, Mapping[str, Any
 
 def _ltca_reference(cfg, scheme: str, torque: float) -> dict[str, float]:
     """The core LTCA LTE of the scheme at the torque (what the estimator must match)."""
-    from gear_twin.core.geometry import GearGeometry
-    from gear_twin.core.contact.ltca import solve
-    from gear_twin.core.flank.modification import Modification
-    from gear_twin.core.contact.tvms import compliance_for, gaps_for
 
     geo = GearGeometry.from_config(cfg)
     s = cfg.scheme(scheme)
@@ -236,9 +253,6 @@ def run_scenario(scenario: str = 'sweep', *, out: str | Path | None = None,
     Raises GearTwinError for a bad argument or a discovery range other than LOCALHOST.
     """
     check_network_env()
-    from gear_twin.config.loader import load_config
-    from gear_twin.runtime.resources import config_path
-    from gear_twin.runtime.rosenv import ensure_localhost_discovery
 
     t_start = time.monotonic()
     cfg = load_config(config)
@@ -254,18 +268,8 @@ def run_scenario(scenario: str = 'sweep', *, out: str | Path | None = None,
         raise GearTwinError(f'parameter file {str(pfile)!r} not found')
 
     ensure_localhost_discovery()
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.parameter import Parameter
 
-    from gear_twin.nodes.spin import StopOnSignal, make_executor
 
-    from gear_twin.runtime.blas import BlasThreads
-    from gear_twin.nodes.gear_dynamics import GearDynamics
-    from gear_twin.nodes.lte_estimator import LteEstimatorNode
-    from gear_twin.nodes.motor_torque import MotorTorque
-    from gear_twin.nodes.optimizer import Optimizer
-    from gear_twin.nodes.recorder import Recorder
 
     def plist(d: Mapping[str, Any]) -> list:
         return [_parameter(Parameter, k, v) for k, v in d.items()]

@@ -47,7 +47,6 @@ class StopOnSignal:
     Only in the main thread (elsewhere signals cannot be handled)."""
 
     def __init__(self) -> None:
-
         self.signal = ''
         self._old: dict[int, Any] = {}
         if threading.current_thread() is not threading.main_thread():

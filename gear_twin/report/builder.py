@@ -45,7 +45,20 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from gear_twin.analysis import compare as cmp
+from gear_twin.config.loader import load_config
+from gear_twin.core.contact.ltca import solve_many
+from gear_twin.core.contact.tvms import compliance_for, fit, gaps_for
+from gear_twin.core.flank.modification import Modification, PhysicalModification
+from gear_twin.core.flank.physical import to_physical
+from gear_twin.core.flank.tca import run_tca
+from gear_twin.core.geometry import GearGeometry
+from gear_twin.core.optimize.evaluator import Evaluator
+from gear_twin.core.optimize.objective import EvaluationContext
+from gear_twin.core.optimize.schemes import run as run_schemes
+from gear_twin.core.optimize.schemes import table4
 from gear_twin.errors import DataError
+from gear_twin.units import to_um
 
 #: loads of the paper's Figs. 14-19 (N·m) and their single-load schemes
 FIG_LOADS = (100.0, 300.0, 400.0)
@@ -160,21 +173,18 @@ class ReportBuilder:
     @property
     def geo(self):
         if self._geo is None:
-            from gear_twin.core.geometry import GearGeometry
             self._geo = GearGeometry.from_config(self.cfg)
         return self._geo
 
     @property
     def comp(self):
         if self._comp is None:
-            from gear_twin.core.contact.tvms import compliance_for
             self._comp = compliance_for(self.cfg, self.geo)
         return self._comp
 
     @property
     def ctx(self):
         if self._ctx is None:
-            from gear_twin.core.optimize.objective import EvaluationContext
             self._ctx = EvaluationContext.from_config(self.cfg, geo=self.geo)
         return self._ctx
 
@@ -185,13 +195,10 @@ class ReportBuilder:
         return self._dyn
 
     def modification(self, s: _Scheme):
-        from gear_twin.core.flank.modification import Modification
         return Modification(float(s.a), float(s.b))
 
     def ltca(self, s: _Scheme, torques: Sequence[float]):
         """LTCA results of scheme ``s`` at ``torques`` (cached per scheme and torque)."""
-        from gear_twin.core.contact.ltca import solve_many
-        from gear_twin.core.contact.tvms import gaps_for
         key = (s.a, s.b)
         cache = self._ltca_cache.setdefault(key, {})
         todo = [float(T) for T in torques if float(T) not in cache]
@@ -205,7 +212,6 @@ class ReportBuilder:
         return [cache[float(T)] for T in torques]
 
     def tvms(self, s: _Scheme):
-        from gear_twin.core.contact.tvms import fit
         key = (s.a, s.b)
         if key not in self._tvms_cache:
             self._tvms_cache[key] = fit(self.ltca(s, self.cfg.ltca.fit_loads),
@@ -240,7 +246,6 @@ class ReportBuilder:
 # =========================================================================== schemes
 def _scheme_set(b: ReportBuilder, table3: Sequence[Mapping] | None) -> dict[str, _Scheme]:
     """unmodified, the paper's Table 3 rows (paper_scheme1..4), our GA rows (ours_*)."""
-    from gear_twin.core.flank.modification import Modification, to_physical
 
     out: dict[str, _Scheme] = {"unmodified": _Scheme("unmodified", "Unmodified", 0.0, 0.0,
                                                      0.0, 0.0)}
@@ -248,7 +253,7 @@ def _scheme_set(b: ReportBuilder, table3: Sequence[Mapping] | None) -> dict[str,
         ph = to_physical(Modification(s.a, s.b), b.geo, b.cfg.modification)
         num = s.name.replace("scheme", "")
         out[f"paper_{s.name}"] = _Scheme(f"paper_{s.name}", f"Paper scheme {num} (printed a, b)",
-                                        s.a, s.b, ph.tip_relief * 1e6, ph.crown * 1e6)
+                                        s.a, s.b, to_um(ph.tip_relief), to_um(ph.crown))
     names = {"ours_100": "Ours, 100 N·m", "ours_300": "Ours, 300 N·m",
              "ours_400": "Ours, 400 N·m", "ours_full": "Ours, full range"}
     for r in table3 or ():
@@ -333,7 +338,6 @@ def _section_schemes(b: ReportBuilder, schemes: dict[str, _Scheme], res: Mapping
 
 def _section_tca(b: ReportBuilder, schemes: dict[str, _Scheme]) -> None:
     import matplotlib.pyplot as plt
-    from gear_twin.core.flank.tca import run_tca
 
     n = 24 if b.quick else b.cfg.ltca.positions_per_mesh_cycle
     fig, ax = plt.subplots(figsize=(9, 5.6))
@@ -520,14 +524,11 @@ def _section_accel(b: ReportBuilder, schemes: dict[str, _Scheme]) -> None:
 
 
 def _section_table4(b: ReportBuilder, res: Mapping | None, schemes: dict[str, _Scheme]) -> None:
-    from gear_twin.core.optimize.schemes import paper_schemes, table4
-
     if res and res.get("table4"):
         rows4 = list(res["table4"])
     else:
         sch = {n: (schemes[n].label, (schemes[n].a, schemes[n].b)) for n in schemes}
         rows4 = table4(b.ctx, sch)
-    del paper_schemes
     by = {r["name"]: r for r in rows4}
     ref = dict(b.cfg.paper_reference.get("table4_rms_m_s2", {}))
     loads = [float(x) for x in by[next(iter(by))]["loads_Nm"]]
@@ -577,8 +578,6 @@ def _section_table4(b: ReportBuilder, res: Mapping | None, schemes: dict[str, _S
 
 def _section_map(b: ReportBuilder, schemes: dict[str, _Scheme], evaluator) -> None:
     import matplotlib.pyplot as plt
-    from gear_twin.core.optimize.evaluator import Evaluator
-    from gear_twin.core.flank.modification import PhysicalModification
 
     (t_lo, t_hi) = b.cfg.modification.tip_relief_bounds
     (c_lo, c_hi) = b.cfg.modification.crown_bounds
@@ -600,7 +599,7 @@ def _section_map(b: ReportBuilder, schemes: dict[str, _Scheme], evaluator) -> No
     dt = time.perf_counter() - t0
     F = np.array([r.objective for r in res]).reshape(nc, nt)
     fig, ax = plt.subplots(figsize=(9.5, 7.6))
-    T, C = np.meshgrid(tips * 1e6, crowns * 1e6)
+    T, C = np.meshgrid(to_um(tips), to_um(crowns))
     pcm = ax.contourf(T, C, F, levels=20, cmap="viridis")
     ax.contour(T, C, F, levels=10, colors="white", linewidths=0.4, alpha=0.6)
     cb = fig.colorbar(pcm, ax=ax)
@@ -614,10 +613,10 @@ def _section_map(b: ReportBuilder, schemes: dict[str, _Scheme], evaluator) -> No
         if s.tip_relief_um is None or s.crown_um is None or n == "unmodified":
             continue
         marker = "o" if n.startswith("ours") else "s"
-        inside = (t_lo * 1e6 - 1e-9 <= s.tip_relief_um <= t_hi * 1e6 + 1e-9 and
-                  c_lo * 1e6 - 1e-9 <= s.crown_um <= c_hi * 1e6 + 1e-9)
-        x = min(max(s.tip_relief_um, t_lo * 1e6), t_hi * 1e6)
-        y = min(max(s.crown_um, c_lo * 1e6), c_hi * 1e6)
+        inside = (to_um(t_lo) - 1e-9 <= s.tip_relief_um <= to_um(t_hi) + 1e-9 and
+                  to_um(c_lo) - 1e-9 <= s.crown_um <= to_um(c_hi) + 1e-9)
+        x = min(max(s.tip_relief_um, to_um(t_lo)), to_um(t_hi))
+        y = min(max(s.crown_um, to_um(c_lo)), to_um(c_hi))
         ax.plot(x, y, marker, color=_color(n), mec="white", ms=9 if n == "ours_full" else 7,
                 clip_on=False,
                 label=f"{s.label}: {s.tip_relief_um:.1f} / {s.crown_um:.1f} µm" +
@@ -629,8 +628,8 @@ def _section_map(b: ReportBuilder, schemes: dict[str, _Scheme], evaluator) -> No
     _legend_below(ax, ncol=2, fontsize=7)
     fig.tight_layout()
     f = b.save(fig, "objective_map")
-    b.numbers["objective_map"] = {"tip_relief_um": (tips * 1e6).tolist(),
-                                  "crown_um": (crowns * 1e6).tolist(),
+    b.numbers["objective_map"] = {"tip_relief_um": (to_um(tips)).tolist(),
+                                  "crown_um": (to_um(crowns)).tolist(),
                                   "objective_m_s2": F.tolist(),
                                   "grid_min": {"tip_relief_um": float(T.ravel()[i]),
                                                "crown_um": float(C.ravel()[i]),
@@ -684,7 +683,6 @@ def _section_measured(b: ReportBuilder, measured: str | Path | None,
         b.skip("measured", "10. Measured vs simulated LTE (paper Section 3.1, Figs. 12–13)",
                "no measured bag given (gear-twin report --measured BAG)")
         return
-    from gear_twin.analysis import compare as cmp
 
     exp = b.cfg.lte_experiment
     if simulated is not None:
@@ -807,7 +805,6 @@ def build_report(cfg=None, out_dir: str | Path = "reports/latest", *, quick: boo
 
     Returns ``{"html", "json", "figures", "numbers", "skipped"}``.
     """
-    from gear_twin.config.loader import load_config
 
     cfg = cfg or load_config()
     out = Path(out_dir)
@@ -832,8 +829,6 @@ def build_report(cfg=None, out_dir: str | Path = "reports/latest", *, quick: boo
     res = schemes_result
     ga_note = ""
     if res is None and run_ga:
-        from gear_twin.core.optimize.evaluator import Evaluator
-        from gear_twin.core.optimize.schemes import run as run_schemes
         pop, gens = (6, 2) if quick else (None, None)
         b.say(f"[2/{steps}] Table 3 / 4 analogues: GA "
               f"({'population 6, 2 generations' if quick else 'cfg.optimizer settings'})")

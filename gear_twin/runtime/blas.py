@@ -32,7 +32,6 @@ class BlasThreads:
     """
 
     def __init__(self, n: int | None = None) -> None:
-
         if n is None:
             try:
                 n = int(os.environ.get(BLAS_THREADS_VAR, '1'))

@@ -12,7 +12,15 @@ import argparse
 import math
 import os
 
+from gear_twin.core.flank.modification import Modification, PhysicalModification
+from gear_twin.core.optimize.evaluator import Evaluator
+from gear_twin.core.optimize.objective import (
+    EvaluationContext,
+    SyntheticProvider,
+    make_conditions,
+)
 from gear_twin.errors import GearTwinError
+from gear_twin.units import from_um
 
 
 def parse_list(text: str, option: str, max_values: int = 10000) -> list[float]:
@@ -82,7 +90,6 @@ def add_ga_args(parser: argparse.ArgumentParser) -> None:
 
 def conditions_from_args(args, cfg):
     """Working conditions from ``--loads/--speeds-rpm/--weights`` over the config."""
-    from gear_twin.core.optimize.objective import make_conditions
     # an option given empty (--loads=) is an error, not "use the default"
     loads = parse_list(args.loads, "--loads") if args.loads is not None \
         else list(cfg.operating.loads)
@@ -95,13 +102,11 @@ def conditions_from_args(args, cfg):
 
 
 def context_from_args(args, cfg, conditions=None):
-    from gear_twin.core.optimize.objective import EvaluationContext, SyntheticProvider
     provider = SyntheticProvider() if getattr(args, "stiffness", "ltca") == "synthetic" else None
     return EvaluationContext.from_config(cfg, conditions=conditions, provider=provider)
 
 
 def evaluator_from_args(args, ctx):
-    from gear_twin.core.optimize.evaluator import Evaluator
     if args.scheduler:
         return Evaluator(ctx, backend="dask", scheduler=args.scheduler)
     n = args.workers if args.workers is not None else (os.cpu_count() or 1)
@@ -128,8 +133,6 @@ def add_modification_args(parser: argparse.ArgumentParser) -> None:
 
 def candidate_from_args(args, cfg):
     """(candidate, description dict) from the modification options (exclusive groups)."""
-    from gear_twin.core.flank.modification import Modification
-    from gear_twin.core.flank.modification import PhysicalModification
 
     coef = args.a is not None or args.b is not None
     phys = args.tip_relief_um is not None or args.crown_um is not None
@@ -146,7 +149,7 @@ def candidate_from_args(args, cfg):
         for opt, v in (("--tip-relief-um", t), ("--crown-um", c)):
             if not math.isfinite(v) or v < 0:
                 raise GearTwinError(f"{opt} {v:g}: must be >= 0")
-        return PhysicalModification(t * 1e-6, c * 1e-6), {"tip_relief_um": t, "crown_um": c}
+        return PhysicalModification(from_um(t), from_um(c)), {"tip_relief_um": t, "crown_um": c}
     a = 0.0 if args.a is None else float(args.a)
     b = 0.0 if args.b is None else float(args.b)
     try:

@@ -3,6 +3,12 @@ from __future__ import annotations
 
 import argparse
 
+from gear_twin.analysis.analyze import analyze_bag
+from gear_twin.runtime.progress import progress
+from gear_twin.analysis.compare import plot_analysis
+from gear_twin.cli.main import emit
+from gear_twin.errors import GearTwinError
+
 HELP = ("analyse a recorded or imported bag: LTE peak-to-peak per mesh cycle / revolution, "
         "order spectrum, RMS acceleration, per drive segment")
 
@@ -63,9 +69,6 @@ def table_for(res: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-    from gear_twin.analysis.analyze import analyze_bag, progress
-    from gear_twin.cli.main import emit
-    from gear_twin.errors import GearTwinError
 
     if not (0.0 <= args.settle < 1.0):
         raise GearTwinError(f"--settle {args.settle}: must be in [0, 1)")
@@ -76,7 +79,6 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
                                    spectrum=args.spectrum or bool(args.plot),
                                    segments=not args.no_segments, recover=args.recover))
     if args.plot:
-        from gear_twin.analysis.compare import plot_analysis
         plot_analysis(args.bags[0], results[0], args.plot, settle=args.settle,
                       teeth=args.teeth)
         progress(f"analyze: plot written to {args.plot}")

@@ -13,6 +13,9 @@ import platform
 import sys
 import time
 
+from gear_twin.cli.main import emit
+from gear_twin.errors import GearTwinError
+
 HELP = "benchmarks of the science core (medians over repeats, ratios in the same run)"
 SUITES = ("surfaces", "ltca", "dynamics")
 #: suites run only when asked for with --only (rig needs the loopback netns, ~30 s)
@@ -26,8 +29,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-    from gear_twin.cli.main import emit
-    from gear_twin.errors import GearTwinError
 
     if args.repeats < 3:
         raise GearTwinError(f"--repeats {args.repeats}: must be >= 3 for a median")

@@ -3,6 +3,11 @@ from __future__ import annotations
 
 import argparse
 
+from gear_twin.runtime.progress import progress
+from gear_twin.analysis.compare import compare_bags, plot_compare, without_curves
+from gear_twin.cli.main import emit
+from gear_twin.errors import GearTwinError
+
 HELP = ("compare a measured and a simulated LTE: peak-to-peak and mesh-order amplitude "
         "differences after angle-domain alignment, overlay plot")
 
@@ -64,10 +69,6 @@ def table_for(r: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-    from gear_twin.analysis.analyze import progress
-    from gear_twin.cli.main import emit
-    from gear_twin.analysis.compare import compare_bags, plot_compare, without_curves
-    from gear_twin.errors import GearTwinError
 
     if not (0.0 <= args.settle < 1.0):
         raise GearTwinError(f"--settle {args.settle}: must be in [0, 1)")

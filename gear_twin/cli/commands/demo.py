@@ -24,9 +24,24 @@ from __future__ import annotations
 import argparse
 import importlib
 import math
+import multiprocessing
 import os
+import sys
 import time
 from pathlib import Path
+
+from gear_twin.analysis.analyze import analyze_bag
+from gear_twin.runtime.progress import progress as say
+from gear_twin.cli.main import emit
+from gear_twin.config.loader import load_config
+from gear_twin.core.optimize import schemes
+from gear_twin.core.optimize.evaluator import Evaluator
+from gear_twin.core.optimize.ga import optimize
+from gear_twin.core.optimize.objective import EvaluationContext
+from gear_twin.errors import GearTwinError
+from gear_twin.io.csv_import import read_csv, write_bag
+from gear_twin.report.builder import _jsonable, build_report, plot_twin_sweep
+from gear_twin.units import to_um
 
 HELP = ("the main job: full-range optimisation, the twin's sweep and LTE experiment "
         "(recorded), analysis and the report")
@@ -102,9 +117,7 @@ def _missing(modules) -> list[str]:
 
 def _twin_child(conn, scenario: str, kw: dict) -> None:
     """Child process: run one twin scenario, send ("ok", result) or ("error", message)."""
-    import sys
 
-    from gear_twin.errors import GearTwinError
     from gear_twin.nodes.rig import run_scenario
 
     def say(m: str) -> None:
@@ -126,9 +139,7 @@ def run_twin(scenario: str, timeout_s: float = 900.0, **kw):
     """:func:`gear_twin.nodes.rig.run_scenario` in a child process (spawned, so that each
     run gets a fresh rclpy and DDS state, and a hang or crash cannot take the demo down).
     Raises GearTwinError (one line) on an error, a crash or after ``timeout_s``."""
-    import multiprocessing
 
-    from gear_twin.errors import GearTwinError
 
     mp = multiprocessing.get_context("spawn")
     parent, child = mp.Pipe(duplex=False)
@@ -173,10 +184,6 @@ def _scheme_label(name: str, ours_ab) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-    from gear_twin.analysis.analyze import progress as say
-    from gear_twin.cli.main import emit
-    from gear_twin.config.loader import load_config
-    from gear_twin.errors import GearTwinError
 
     if args.workers is not None and args.workers < 1:
         raise GearTwinError(f"--workers {args.workers}: must be >= 1")
@@ -203,8 +210,6 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
                             "): nothing to demonstrate")
 
     # ---------------------------------------------------------------- 2. GA
-    from gear_twin.core.optimize.evaluator import Evaluator
-    from gear_twin.core.optimize.objective import EvaluationContext
 
     st.start(2, "optimisation: GA for the full working range and the single loads "
                 "(Table 3 / Table 4 analogues)")
@@ -291,7 +296,6 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
             st.skip("example log", "test/data/measured_lte_example.csv is not here (not a "
                                    "source checkout)")
         else:
-            from gear_twin.io.csv_import import read_csv, write_bag
             example_bag = bags_dir / "demo-example-measured"
             write_bag(read_csv(csv), example_bag, overwrite=True)
             summary["bags"]["example_measured"] = str(example_bag)
@@ -300,7 +304,6 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
 
         # ------------------------------------------------------------ 6. analysis
         st.start(6, "analysis of the recordings")
-        from gear_twin.analysis.analyze import analyze_bag
         ours_ab = (full["a"], full["b"]) if full else None
         if sweep_res is not None:
             say(f"demo: analysing {sweep_res.bag}")
@@ -315,7 +318,6 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
 
         # ------------------------------------------------------------ 7. report
         st.start(7, f"the report in {out_dir}")
-        from gear_twin.report.builder import build_report
         rep = build_report(cfg, out_dir, quick=quick, measured=example_bag,
                            simulated=lte_res.bag if lte_res is not None else None,
                            schemes_result=res, twin=twin, evaluator=ev, progress=say,
@@ -340,8 +342,6 @@ def _schemes_run(ctx, ev, full_ga: tuple[int, int], single_ga: tuple[int, int]) 
     """:func:`gear_twin.core.optimize.schemes.run` with its own GA budget for the single-load runs:
     the Table 3 rows (``ours_100`` … ``ours_full``), the Table 4 analogue of them and of
     the paper's printed schemes, the claim check."""
-    from gear_twin.core.optimize import schemes
-    from gear_twin.core.optimize.ga import optimize
 
     paper = {s.name: s for s in ctx.cfg.schemes}
     pnames = {100.0: "scheme1", 300.0: "scheme2", 400.0: "scheme3"}
@@ -352,7 +352,6 @@ def _schemes_run(ctx, ev, full_ga: tuple[int, int], single_ga: tuple[int, int]) 
                  "scheme4", full_ga))
     t3 = []
     for name, label, conds, pname, (pop, gens) in runs:
-        import sys
         sys.stderr.write(f"schemes: GA for {label} ({pop} x {gens})\n")
         r = optimize(ctx, evaluator=ev, population=pop, generations=gens,
                      conditions=conds, progress=True)
@@ -360,8 +359,8 @@ def _schemes_run(ctx, ev, full_ga: tuple[int, int], single_ga: tuple[int, int]) 
         t3.append({"name": name, "label": label,
                    "conditions": [{"torque_Nm": c.torque_Nm, "speed_rpm": c.speed_rpm,
                                    "weight": c.weight} for c in conds],
-                   "a": b.a, "b": b.b, "tip_relief_um": b.physical.tip_relief * 1e6,
-                   "crown_um": b.physical.crown * 1e6, "objective_m_s2": b.objective,
+                   "a": b.a, "b": b.b, "tip_relief_um": to_um(b.physical.tip_relief),
+                   "crown_um": to_um(b.physical.crown), "objective_m_s2": b.objective,
                    "evaluations": r.evaluations, "elapsed_s": r.elapsed_s,
                    "population": pop, "generations": gens,
                    "paper": None if p is None else {"name": p.name, "a": p.a, "b": p.b}})
@@ -381,13 +380,11 @@ def _schemes_run(ctx, ev, full_ga: tuple[int, int], single_ga: tuple[int, int]) 
 
 
 def _jsonable_summary(s: dict) -> dict:
-    from gear_twin.report.builder import _jsonable
     return _jsonable(s)
 
 
 def _sweep_summary(sr, ana: dict, t4: dict, ours_ab, out_dir: Path, cfg) -> dict:
     """Rows of the twin sweep: graph RMS, core RMS, bag analysis, and a figure."""
-    from gear_twin.report.builder import plot_twin_sweep
 
     segs = ana["segments"]
     rows, rel = [], []

@@ -11,11 +11,17 @@ import argparse
 import math
 import time
 
+from gear_twin.cli.commands import _opt_args as oa
+from gear_twin.cli.main import emit
+from gear_twin.config.loader import load_config
+from gear_twin.core.optimize.objective import Condition
+from gear_twin.errors import GearTwinError
+from gear_twin.units import to_um
+
 HELP = "12-DOF periodic response (harmonic balance) at one torque and speed"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
-    from gear_twin.cli.commands import _opt_args as oa
     parser.add_argument("--torque", type=float, default=250.0, metavar="NM",
                         help="pinion torque N m (default 250)")
     parser.add_argument("--speed-rpm", type=float, default=None, metavar="RPM",
@@ -41,8 +47,8 @@ def _table(d: dict) -> str:
             ("mesh frequency (Hz)", f"{d['mesh_frequency_Hz']:.2f}"),
             ("mean mesh stiffness (N/m)", f"{d['mean_stiffness_N_per_m']:.4e}"),
             ("static mesh force (N)", f"{d['static_force_N']:.2f}"),
-            ("mean LOA displacement (um)", f"{d['mean_loa_disp_m'] * 1e6:.4f}"),
-            ("LOA displacement ptp (um)", f"{d['loa_disp_ptp_m'] * 1e6:.4f}"),
+            ("mean LOA displacement (um)", f"{to_um(d['mean_loa_disp_m']):.4f}"),
+            ("LOA displacement ptp (um)", f"{to_um(d['loa_disp_ptp_m']):.4f}"),
             ("RMS acceleration X (m/s^2)", f"{d['rms_accel_m_s2']:.5g}"),
             ("dynamic factor", f"{d['dynamic_factor']:.5f}"),
             ("elapsed (s)", f"{d['elapsed_s']:.4f}")]
@@ -55,11 +61,6 @@ def _table(d: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-    from gear_twin.cli.main import emit
-    from gear_twin.cli.commands import _opt_args as oa
-    from gear_twin.config.loader import load_config
-    from gear_twin.errors import GearTwinError
-    from gear_twin.core.optimize.objective import Condition
 
     cfg = load_config(args.config)
     speed = float(args.speed_rpm if args.speed_rpm is not None else cfg.operating.speeds_rpm[0])

@@ -3,6 +3,10 @@ from __future__ import annotations
 
 import argparse
 
+from gear_twin.runtime.progress import progress
+from gear_twin.cli.main import emit
+from gear_twin.io.csv_import import export_csv
+
 HELP = ("write a bag's /rig/gratings and /rig/drive as a grating-log CSV (the format of "
         "import-csv, docs/measured-data.md)")
 
@@ -14,9 +18,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-    from gear_twin.analysis.analyze import progress
-    from gear_twin.cli.main import emit
-    from gear_twin.io.csv_import import export_csv
 
     progress(f"export-csv: {args.bag} -> {args.out}")
     res = export_csv(args.bag, args.out, overwrite=args.force)

@@ -3,6 +3,10 @@ from __future__ import annotations
 
 import argparse
 
+from gear_twin.cli.main import emit
+from gear_twin.config.loader import load_config
+from gear_twin.core.geometry import GearGeometry
+
 HELP = "derived geometry and ISO 6336-1 (method B) stiffness of the gear pair"
 
 
@@ -41,9 +45,6 @@ def _table(s: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-    from gear_twin.cli.main import emit
-    from gear_twin.config.loader import load_config
-    from gear_twin.core.geometry import GearGeometry
 
     cfg = load_config(args.config)
     summary = GearGeometry.from_config(cfg).summary()

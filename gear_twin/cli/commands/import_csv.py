@@ -2,9 +2,22 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
-from gear_twin.io.csv_import import (ANGLE_UNITS, DEFAULT_DRIVE_RATE_HZ, SPEED_UNITS,
-                                  TIME_UNITS, TORQUE_UNITS)
+from gear_twin.runtime.progress import progress
+from gear_twin.cli.main import emit
+from gear_twin.config.loader import load_config
+from gear_twin.errors import GearTwinError
+from gear_twin.io.csv_import import (
+    ANGLE_UNITS,
+    DEFAULT_DRIVE_RATE_HZ,
+    SPEED_UNITS,
+    TIME_UNITS,
+    TORQUE_UNITS,
+    read_csv,
+    with_teeth,
+    write_bag,
+)
 
 HELP = "import a measured grating log (CSV) into a rosbag2 MCAP bag (docs/measured-data.md)"
 
@@ -39,12 +52,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-    from gear_twin.analysis.analyze import progress
-    from gear_twin.cli.main import emit
-    from gear_twin.io.csv_import import read_csv, with_teeth, write_bag
-    from gear_twin.errors import GearTwinError
 
-    from pathlib import Path
 
     if Path(args.out).exists() and not args.force:
         raise GearTwinError(f"output bag {args.out!r} already exists (choose another "
@@ -56,7 +64,6 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
                    teeth=args.teeth, unwrap=not args.no_unwrap)
     teeth_source = "option" if args.teeth else "file"
     if log.teeth is None:
-        from gear_twin.config.loader import load_config
         log = with_teeth(log, load_config(args.config).pair.teeth)
         teeth_source = "config"
     progress(f"import-csv: {log.n} rows, {log.duration_s:.3f} s at "

@@ -17,11 +17,23 @@ import argparse
 import math
 import time
 
+from gear_twin.cli.commands._modification_args import (
+    add_modification_arguments,
+    integer_in,
+    positive_number,
+    resolve_modification,
+)
+from gear_twin.cli.main import emit
+from gear_twin.config.loader import load_config
+from gear_twin.core.contact.ltca import solve
+from gear_twin.core.contact.tvms import compliance_for, gaps_for
+from gear_twin.core.flank.physical import to_physical
+from gear_twin.core.geometry import GearGeometry
+
 HELP = "loaded tooth contact analysis at one torque (LTE, mesh stiffness, load share)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
-    from gear_twin.cli.commands._modification_args import add_modification_arguments
 
     parser.add_argument("--torque", type=float, required=True, metavar="NM",
                         help="pinion torque (N m), > 0")
@@ -63,14 +75,6 @@ def _table(d: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-    from gear_twin.cli.main import emit
-    from gear_twin.cli.commands._modification_args import (integer_in, positive_number,
-                                                       resolve_modification)
-    from gear_twin.config.loader import load_config
-    from gear_twin.core.geometry import GearGeometry
-    from gear_twin.core.contact.ltca import solve
-    from gear_twin.core.flank.modification import to_physical
-    from gear_twin.core.contact.tvms import compliance_for, gaps_for
 
     t0 = time.perf_counter()
     torque = positive_number("--torque", args.torque, 1e6, "N m")

@@ -11,11 +11,16 @@ from __future__ import annotations
 
 import argparse
 
+from gear_twin.cli.commands import _opt_args as oa
+from gear_twin.cli.main import emit
+from gear_twin.config.loader import load_config
+from gear_twin.core.optimize.ga import optimize
+from gear_twin.units import to_um
+
 HELP = "genetic algorithm over the modification (full working range, Eq. 34)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
-    from gear_twin.cli.commands import _opt_args as oa
     oa.add_conditions_args(parser)
     oa.add_ga_args(parser)
     oa.add_backend_args(parser)
@@ -40,10 +45,6 @@ def _table(d: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-    from gear_twin.cli.main import emit
-    from gear_twin.cli.commands import _opt_args as oa
-    from gear_twin.config.loader import load_config
-    from gear_twin.core.optimize.ga import optimize
 
     cfg = load_config(args.config)
     conds = oa.conditions_from_args(args, cfg)
@@ -54,7 +55,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
     out = res.as_dict()
     out.update({"config": cfg.source, "stiffness": ctx.provider.name,
                 "axial_length_unit": cfg.modification.axial_length_unit,
-                "bounds_um": {"tip_relief": [v * 1e6 for v in cfg.modification.tip_relief_bounds],
-                              "crown": [v * 1e6 for v in cfg.modification.crown_bounds]}})
+                "bounds_um": {"tip_relief": [to_um(v) for v in cfg.modification.tip_relief_bounds],
+                              "crown": [to_um(v) for v in cfg.modification.crown_bounds]}})
     emit(args, out, _table(out))
     return 0

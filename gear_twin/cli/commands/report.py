@@ -2,6 +2,15 @@
 from __future__ import annotations
 
 import argparse
+import os
+
+from gear_twin.runtime.progress import progress
+from gear_twin.cli.main import emit
+from gear_twin.config.loader import load_config
+from gear_twin.core.optimize.evaluator import Evaluator
+from gear_twin.core.optimize.objective import EvaluationContext
+from gear_twin.errors import GearTwinError
+from gear_twin.report.builder import build_report
 
 HELP = ("HTML report with PNG figures: geometry, TCA, LTE, TVMS, LOA acceleration, "
         "Table 3/4 analogues, objective map, measured vs simulated")
@@ -32,13 +41,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-    import os
 
-    from gear_twin.analysis.analyze import progress
-    from gear_twin.cli.main import emit
-    from gear_twin.config.loader import load_config
-    from gear_twin.errors import GearTwinError
-    from gear_twin.report.builder import build_report
 
     if args.workers is not None and args.workers < 1:
         raise GearTwinError(f"--workers {args.workers}: must be >= 1")
@@ -46,8 +49,6 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
     evaluator = None
     backend = args.backend or ("serial" if args.quick else "pool")
     if backend != "serial" or args.workers:
-        from gear_twin.core.optimize.evaluator import Evaluator
-        from gear_twin.core.optimize.objective import EvaluationContext
         workers = args.workers or min(2, os.cpu_count() or 1)
         evaluator = Evaluator(EvaluationContext.from_config(cfg), backend=backend,
                               workers=workers, scheduler=args.scheduler)

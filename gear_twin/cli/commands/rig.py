@@ -15,6 +15,10 @@ from __future__ import annotations
 import argparse
 import sys
 
+from gear_twin.cli.commands._opt_args import parse_list
+from gear_twin.cli.main import emit
+from gear_twin.errors import GearTwinError
+
 HELP = "run the ROS 2 twin graph for a scenario and record it (rosbag2 / MCAP)"
 SCENARIOS = ('lte-experiment', 'sweep', 'optimize')
 
@@ -61,7 +65,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
 
 
 def _mods(values):
-    from gear_twin.errors import GearTwinError
     out = []
     for v in values or ():
         try:
@@ -76,9 +79,6 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
     from gear_twin.nodes.rig import check_network_env
     check_network_env()          # before rclpy is even imported
 
-    from gear_twin.cli.main import emit
-    from gear_twin.cli.commands._opt_args import parse_list
-    from gear_twin.errors import GearTwinError
     from gear_twin.nodes.rig import rows_table, run_scenario
 
     for name in ('steps_per_mesh', 'collect_periods', 'population', 'generations'):

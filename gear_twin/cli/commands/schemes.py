@@ -10,11 +10,15 @@ from __future__ import annotations
 
 import argparse
 
+from gear_twin.cli.commands import _opt_args as oa
+from gear_twin.cli.main import emit
+from gear_twin.config.loader import load_config
+from gear_twin.core.optimize import schemes
+
 HELP = "Table 3 / Table 4 analogues computed by our model (GA optima + paper schemes)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
-    from gear_twin.cli.commands import _opt_args as oa
     oa.add_conditions_args(parser)
     oa.add_ga_args(parser)
     oa.add_backend_args(parser)
@@ -60,10 +64,6 @@ def _table(d: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-    from gear_twin.cli.main import emit
-    from gear_twin.cli.commands import _opt_args as oa
-    from gear_twin.config.loader import load_config
-    from gear_twin.core.optimize import schemes
 
     cfg = load_config(args.config)
     conds = oa.conditions_from_args(args, cfg)

@@ -4,7 +4,7 @@ The modification is given one of three ways (default: unmodified):
 
 * ``--a A --b B``: the paper's coefficients (a in 1/mm, b in 1/axial unit of the config);
 * ``--tip-relief-um R --crown-um C``: physical amounts (converted with
-  :func:`gear_twin.core.flank.modification.from_physical`);
+  :func:`gear_twin.core.flank.physical.from_physical`);
 * ``--scheme NAME``: a Table 3 scheme of the config (``unmodified`` too).
 
 Example::
@@ -15,13 +15,22 @@ Example::
 from __future__ import annotations
 
 import argparse
-import math
+
+import numpy as np
+
+from gear_twin.cli.commands._modification_args import (add_modification_arguments,
+                                                      bounded_integer, resolve_modification)
+from gear_twin.cli.main import emit
+from gear_twin.config.loader import load_config
+from gear_twin.core.flank.physical import to_physical
+from gear_twin.core.flank.tca import run_tca
+from gear_twin.core.geometry import GearGeometry
+from gear_twin.units import to_um
 
 HELP = "unloaded tooth contact analysis: geometric transmission error and contact path"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
-    from gear_twin.cli.commands._modification_args import add_modification_arguments
     add_modification_arguments(parser)
     parser.add_argument("--positions", type=int, default=None, metavar="N",
                         help="mesh positions per mesh cycle (default: "
@@ -30,70 +39,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
                         help="cells per contact line (default: ltca.points_per_contact_line)")
     parser.add_argument("--flank", choices=("drive", "coast"), default="drive",
                         help="pinion flank in contact (default drive)")
-
-
-def _number(name: str, value, lo: float = 0.0, hi: float | None = None,
-            unit: str = "") -> float:
-    from gear_twin.errors import GearTwinError
-    u = f" {unit}" if unit else ""
-    if value is None:
-        return 0.0
-    if not math.isfinite(value):
-        raise GearTwinError(f"{name} = {value!r}: must be finite")
-    if value < lo or (hi is not None and value > hi):
-        rng = f"in [{lo:g}, {hi:g}]" if hi is not None else f">= {lo:g}"
-        raise GearTwinError(f"{name} = {value:g}: must be {rng}{u}")
-    return float(value)
-
-
-def _integer(name: str, value, default: int, lo: int, hi: int) -> int:
-    from gear_twin.errors import GearTwinError
-    if value is None:
-        return default
-    if not lo <= value <= hi:
-        raise GearTwinError(f"{name} = {value}: must be in [{lo}, {hi}]")
-    return int(value)
-
-
-def resolve_modification(args: argparse.Namespace, cfg, geo):
-    """(Modification, source label) from the mutually exclusive option groups."""
-    from gear_twin.errors import GearTwinError
-    from gear_twin.core.flank.modification import A_MAX, Modification, from_physical, max_b
-    from gear_twin.core.flank.surfaces import a_limit
-
-    coeff = args.a is not None or args.b is not None
-    phys = args.tip_relief_um is not None or args.crown_um is not None
-    if sum((coeff, phys, args.scheme is not None)) > 1:
-        given = [o for o, on in (("--a/--b", coeff), ("--tip-relief-um/--crown-um", phys),
-                                 (f"--scheme {args.scheme}", args.scheme is not None)) if on]
-        raise GearTwinError(f"{' and '.join(given)}: give the modification one way only")
-    unit = cfg.modification.axial_length_unit
-    if args.scheme is not None:
-        names = [s.name for s in cfg.schemes] + ["unmodified"]
-        if args.scheme not in names:
-            raise GearTwinError(f"--scheme = {args.scheme!r}: not defined; known: "
-                                f"{', '.join(names)}")
-        return Modification.from_scheme(cfg.scheme(args.scheme)), f"scheme {args.scheme}"
-    if phys:
-        r = _number("--tip-relief-um", args.tip_relief_um, unit="um")
-        c = _number("--crown-um", args.crown_um, unit="um")
-        try:
-            return from_physical(r * 1e-6, c * 1e-6, geo, cfg.modification), "physical"
-        except GearTwinError as exc:
-            text = str(exc)
-            option = "--crown-um" if text.startswith("crown") else "--tip-relief-um"
-            value = c if option == "--crown-um" else r
-            raise GearTwinError(f"{option} = {value:g}: {text.split(': ', 1)[-1]}") from None
-    a = _number("--a", args.a, 0.0, A_MAX, "(1/mm)")
-    b = _number("--b", args.b, 0.0, None, f"(1/{unit})")
-    if a > a_limit(geo):
-        raise GearTwinError(f"--a = {a:g}: the parabolic rack undercuts the active profile "
-                            f"of this pinion above a = {a_limit(geo):.4g} (1/mm)")
-    if b > max_b(geo, cfg.modification):
-        raise GearTwinError(f"--b = {b:g}: must be <= {max_b(geo, cfg.modification):.4g} "
-                            f"(1/{unit}; beyond, Eq. 31 has no real root on this face or the "
-                            f"crown exceeds 2 mm)")
-    return Modification(a, b), "coefficients"
 
 
 def _table(d: dict) -> str:
@@ -128,19 +73,13 @@ def _table(d: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-    import numpy as np
 
-    from gear_twin.cli.main import emit
-    from gear_twin.config.loader import load_config
-    from gear_twin.core.geometry import GearGeometry
-    from gear_twin.core.flank.modification import to_physical
-    from gear_twin.core.flank.tca import run_tca
 
     cfg = load_config(args.config)
     geo = GearGeometry.from_config(cfg)
-    positions = _integer("--positions", args.positions, cfg.ltca.positions_per_mesh_cycle,
+    positions = bounded_integer("--positions", args.positions, cfg.ltca.positions_per_mesh_cycle,
                          4, 4096)
-    points = _integer("--points", args.points, cfg.ltca.points_per_contact_line, 2, 1000)
+    points = bounded_integer("--points", args.points, cfg.ltca.points_per_contact_line, 2, 1000)
     mod, source = resolve_modification(args, cfg, geo)
     phys = to_physical(mod, geo, cfg.modification)
     res = run_tca(geo, mod, cfg.modification, positions, points, args.flank)
@@ -156,7 +95,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
         "te_arcsec": res.te_arcsec,
         "te_cells_ptp_arcsec": float(np.ptp(res.te_cells_arcsec)),
         "te_cells_arcsec": res.te_cells_arcsec,
-        "approach_um": res.approach * 1e6,
+        "approach_um": to_um(res.approach),
         "phases": res.phases,
         "contact_path": {
             "tooth_cycle": path["tooth_cycle"],
@@ -165,7 +104,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
             "roll_mm": path["roll"] * 1e3,
             "radius_mm": path["radius"] * 1e3,
             "face_mm": path["face"] * 1e3,
-            "gap_um": path["gap"] * 1e6,
+            "gap_um": to_um(path["gap"]),
             "in_contact": path["in_contact"],
         },
         "te_sign": "positive = gear lags its ideal position (Eq. 36 delta = -TE)",

@@ -16,11 +16,27 @@ from __future__ import annotations
 import argparse
 import time
 
+import numpy as np
+
+from gear_twin.cli.commands._modification_args import (
+    add_modification_arguments,
+    integer_in,
+    number_list,
+    resolve_modification,
+)
+from gear_twin.cli.main import emit
+from gear_twin.config.loader import load_config
+from gear_twin.core.contact.ltca import solve_many
+from gear_twin.core.contact.tvms import compliance_for, fit, fit_error, gaps_for
+from gear_twin.core.flank.physical import to_physical
+from gear_twin.core.geometry import GearGeometry
+from gear_twin.errors import GearTwinError
+from gear_twin.units import to_um
+
 HELP = "time-varying mesh stiffness from the three-load LTCA fit (Eqs. 21-23)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
-    from gear_twin.cli.commands._modification_args import add_modification_arguments
 
     parser.add_argument("--loads", metavar="LIST", default="100:400:50",
                         help="pinion torques N m: a,b,c or start:stop:step "
@@ -65,17 +81,7 @@ def _table(d: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-    import numpy as np
 
-    from gear_twin.cli.main import emit
-    from gear_twin.cli.commands._modification_args import (integer_in, number_list,
-                                                       resolve_modification)
-    from gear_twin.config.loader import load_config
-    from gear_twin.errors import GearTwinError
-    from gear_twin.core.geometry import GearGeometry
-    from gear_twin.core.contact.ltca import solve_many
-    from gear_twin.core.flank.modification import to_physical
-    from gear_twin.core.contact.tvms import compliance_for, fit, fit_error, gaps_for
 
     t0 = time.perf_counter()
     loads = number_list("--loads", args.loads)
@@ -115,7 +121,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
             "mesh_stiffness_mean_N_per_m": s["mesh_stiffness_mean_N_per_m"],
             "mesh_stiffness_ptp_N_per_m": s["mesh_stiffness_ptp_N_per_m"],
             "mesh_stiffness_N_per_m": s["mesh_stiffness_N_per_m"],
-            "deflection_um": (model.deflection(t) * 1e6).tolist(),
+            "deflection_um": (to_um(model.deflection(t))).tolist(),
             "fourier_abs_N_per_m": abs(fc).tolist(),
             "fourier_phase_rad": np.angle(fc).tolist(),
         }

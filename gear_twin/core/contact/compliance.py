@@ -27,7 +27,6 @@ For each gear k (pinion 0, gear 1) and each pair of cells (i, j) of the same too
   G = E/(2(1 + ν)), κ = 1.2. With α = α_r − ψ(r) the angle between the transverse load
   and the perpendicular of the centre-line (α_r the pressure angle, ψ the half tooth
   angle at the contact radius) the sections and components are (``section`` option):
-
   - ``transverse`` (the common helical "slice method"): transverse spur slices loaded by
     the transverse component of the normal force, c = cos β_b cos α, s = cos β_b sin α,
     w = 1 — the deflection along the transverse line of action projected on the normal.
@@ -106,8 +105,12 @@ from pathlib import Path
 import numpy as np
 
 from gear_twin.core.contact.contact_grid import ContactGrid
+from gear_twin.core.contact.hertz import (
+    contact_modulus,
+    effective_radius,
+    normal_curvature_radii,
+)
 from gear_twin.core.geometry import GearGeometry, involute
-from gear_twin.core.contact.hertz import contact_modulus, effective_radius, normal_curvature_radii
 
 __all__ = ["ToothProfile", "tooth_profile", "ToothCompliance", "ComplianceOptions",
            "build_compliance",

@@ -5,7 +5,6 @@ cells of all tooth pairs in mesh and their compliance) the contact problem is th
 complementarity problem, for the cell loads p (N, normal to the flanks) and the rigid
 approach Z (m, normal direction: the relative rotation of the bodies, the same at all
 cells):
-
     h_i(p, Z) = g_i + Σ_j C_ij p_j + δ_H,i(p_i) − Z   (gap after loading, m)
     p_i >= 0,   h_i >= 0,   p_i h_i = 0,   Σ_i p_i = F_n,                           (1)
 
@@ -50,6 +49,7 @@ import numpy as np
 
 from gear_twin.core.contact.compliance import ToothCompliance
 from gear_twin.core.contact.hertz import approach_and_slope, max_pressure
+from gear_twin.units import to_um
 
 __all__ = ["LtcaResult", "solve", "solve_many", "normal_force", "ARCSEC_PER_RAD",
            "LOAD_THRESHOLD"]
@@ -355,7 +355,7 @@ def _result(comp, T, F, p, Z, h, it, conv) -> LtcaResult:
     rb2 = geo.base_radius[1]
     return LtcaResult(
         torque_Nm=float(T), normal_force=float(F), phases=comp.phases, approach=Z.copy(),
-        lte_arcsec=Z / (rb2 * cb) * ARCSEC_PER_RAD, lte_um=Z / cb * 1e6,
+        lte_arcsec=Z / (rb2 * cb) * ARCSEC_PER_RAD, lte_um=to_um(Z / cb),
         stiffness=F / Z, loads=p, gaps_loaded=h, pressure=p0, mask=mask, pair=comp.pair,
         pair_ids=pair_ids, load_share=share, edge_load=edge_load, tip_load=tip_load,
         iterations=int(it), kkt=kkt)

@@ -47,6 +47,7 @@ import numpy as np
 
 from gear_twin.core.contact.compliance import ToothCompliance, build_compliance
 from gear_twin.core.contact.ltca import LtcaResult, normal_force, solve_many
+from gear_twin.core.flank.tca import gap_field
 
 __all__ = ["TvmsModel", "fit", "tvms_for_modification", "fit_error", "compliance_for",
            "gaps_for"]
@@ -168,7 +169,6 @@ def compliance_for(cfg, geo, n_positions: int | None = None,
 def gaps_for(cfg, geo, mod, comp: ToothCompliance) -> np.ndarray:
     """Initial normal gaps (m) of the cells of ``comp`` for the modification ``mod``,
     from the unloaded TCA of the generated surfaces (:func:`gear_twin.core.flank.tca.gap_field`)."""
-    from gear_twin.core.flank.tca import gap_field
     return gap_field(geo, mod, cfg.modification).padded(comp.grid)
 
 

@@ -103,7 +103,10 @@ from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.integrate import solve_ivp
+from scipy.linalg import eigh, expm
 
+from gear_twin.core.geometry import GearGeometry
 from gear_twin.errors import GearTwinError
 
 #: names of the 12 DOFs of the full model
@@ -329,8 +332,6 @@ class DynamicModel:
     """
 
     def __init__(self, cfg, geo=None) -> None:
-        from gear_twin.core.geometry import GearGeometry
-
         if geo is None:
             geo = GearGeometry.from_config(cfg)
         self.cfg = cfg
@@ -523,7 +524,6 @@ class DynamicModel:
 
     def natural_frequencies(self, k_m: float) -> np.ndarray:
         """Undamped natural frequencies (Hz) of the reduced model with constant k_m."""
-        from scipy.linalg import eigh
         r = self.reduced_matrices(k_m)
         w2 = eigh(r["K"], r["M"], eigvals_only=True)
         return np.sqrt(np.clip(w2, 0, None)) / (2 * math.pi)
@@ -658,7 +658,6 @@ class DynamicModel:
         ``rms_accel_m_s2`` (Eq. 35 over the M points), ``periods`` integrated,
         ``converged``, ``nfev``.
         """
-        from scipy.integrate import solve_ivp
 
         torque = _check_positive("torque_Nm", torque_Nm)
         speed = _check_positive("speed_rpm", speed_rpm)
@@ -880,7 +879,6 @@ class TimeStepper:
 
     def _transitions(self, ks: MeshStiffness, speed: float):
         """Φ_p (S, 22, 22) of the homogeneous system over phase step p → p+1."""
-        from scipy.linalg import expm
 
         model = self.model
         S = self.steps_per_mesh

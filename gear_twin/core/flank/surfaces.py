@@ -110,10 +110,15 @@ from functools import lru_cache
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from gear_twin.errors import GearTwinError
+from gear_twin.core.flank.modification import (
+    A_MAX,
+    LENGTH_UNITS,
+    PROFILE_UNIT,
+    Modification,
+    check_modification,
+)
 from gear_twin.core.geometry import GearGeometry, involute
-from gear_twin.core.flank.modification import (LENGTH_UNITS, PROFILE_UNIT, Modification,
-                                    check_modification)
+from gear_twin.errors import GearTwinError
 
 FLANKS = ("drive", "coast")
 MEMBERS = {"pinion": 0, "gear": 1}
@@ -514,7 +519,6 @@ def transverse_section(geo: GearGeometry, a: float, n: int = 241,
 def a_limit(geo: GearGeometry) -> float:
     """Largest profile coefficient a (1/mm, to 1e-4 relative) for which the parabolic rack
     generates the whole active profile without a fold (undercut), capped at A_MAX."""
-    from gear_twin.core.flank.modification import A_MAX
 
     def ok(a):
         try:

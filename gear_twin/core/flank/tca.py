@@ -44,9 +44,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from gear_twin.core.contact.contact_grid import ContactGrid
-from gear_twin.core.geometry import GearGeometry
 from gear_twin.core.flank.modification import Modification
 from gear_twin.core.flank.surfaces import DeviationModel, deviation_model
+from gear_twin.core.geometry import GearGeometry
 
 ARCSEC_PER_RAD = 180.0 / math.pi * 3600.0
 #: samples per grid cell along a contact line for the continuous minimum

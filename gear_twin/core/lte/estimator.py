@@ -36,6 +36,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from gear_twin.core.rig.grating import ARCSEC
+from gear_twin.units import to_um
 
 #: reasons a sample is rejected
 REJECT_REASONS = ('nonfinite', 'out_of_order', 'duplicate')
@@ -411,7 +412,7 @@ def summarize(stamps: Any, pinion_angle: Any, delta: Any, teeth: Sequence[int], 
         ptp_per_mesh_max_arcsec=float(np.max(mesh_ptp)) / ARCSEC if mesh_ptp.size else nan,
         ptp_per_mesh_min_arcsec=float(np.min(mesh_ptp)) / ARCSEC if mesh_ptp.size else nan,
         ptp_per_rev_arcsec=mean_or_nan(rev_ptp) / ARCSEC,
-        ptp_per_mesh_um=ptp_mesh * gear_base_radius * 1e6 if gear_base_radius else nan,
+        ptp_per_mesh_um=to_um(ptp_mesh * gear_base_radius) if gear_base_radius else nan,
         mesh_orders=orders,
         mesh_order_amplitudes_arcsec=amps,
         rejected=rejected,

@@ -30,11 +30,14 @@ Example
 from __future__ import annotations
 
 import math
+import multiprocessing
 import os
 import pickle
 import time
+from concurrent.futures import ProcessPoolExecutor
 from typing import Any, Sequence
 
+from gear_twin.core.optimize.objective import evaluate
 from gear_twin.errors import GearTwinError
 
 BACKENDS = ("serial", "pool", "dask")
@@ -71,14 +74,12 @@ def _with_conditions(ctx, conditions):
 
 
 def _pool_eval(task):
-    from gear_twin.core.optimize.objective import evaluate
     chunk, conditions = task
     ctx = _with_conditions(_WORKER_CTX, conditions)
     return [evaluate(c, ctx) for c in chunk]
 
 
 def _dask_eval(task, ctx):
-    from gear_twin.core.optimize.objective import evaluate
     chunk, conditions = task
     ctx = _with_conditions(ctx, conditions)
     return [evaluate(c, ctx) for c in chunk]
@@ -152,8 +153,6 @@ class Evaluator:
 
     def _ensure_pool(self):
         if self._pool is None:
-            import multiprocessing
-            from concurrent.futures import ProcessPoolExecutor
             blob = pickle.dumps(self.ctx, protocol=pickle.HIGHEST_PROTOCOL)
             saved = {v: os.environ.get(v) for v in _THREAD_VARS}
             try:
@@ -185,7 +184,6 @@ class Evaluator:
         context's working conditions for this call (e.g. a single-load optimum); the
         workers keep their context (and compliance) and derive the variant once.
         """
-        from gear_twin.core.optimize.objective import evaluate
 
         cands = list(candidates)
         t0 = time.perf_counter()

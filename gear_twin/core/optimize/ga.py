@@ -3,7 +3,7 @@
 Design variables: the physical amounts (pinion tip relief, crown; µm) inside the box
 ``cfg.modification.bounds`` — the GA never sees the paper's coefficients, whose scale
 depends on the interpretation of b (DESIGN.md §4); each candidate is converted to (a, b)
-by :func:`gear_twin.core.flank.modification.from_physical` inside the evaluation. Fitness: Eq. 34
+by :func:`gear_twin.core.flank.physical.from_physical` inside the evaluation. Fitness: Eq. 34
 over the working conditions of the context (:func:`gear_twin.core.optimize.objective.evaluate`),
 through one :class:`~gear_twin.core.optimize.evaluator.Evaluator` (serial, process pool or Dask).
 
@@ -32,7 +32,10 @@ from typing import Any, Callable
 
 import numpy as np
 
+from gear_twin.core.flank.modification import PhysicalModification
+from gear_twin.core.optimize.evaluator import Evaluator
 from gear_twin.errors import GearTwinError
+from gear_twin.units import from_um, to_um
 
 
 @dataclass(frozen=True)
@@ -57,8 +60,8 @@ class OptimizationResult:
         b = self.best
         phys = b.physical
         best = {"a": b.a, "b": b.b,
-                "tip_relief_um": phys.tip_relief * 1e6 if phys else None,
-                "crown_um": phys.crown * 1e6 if phys else None}
+                "tip_relief_um": to_um(phys.tip_relief) if phys else None,
+                "crown_um": to_um(phys.crown) if phys else None}
         return {
             "best": best,
             "objective_m_s2": b.objective,
@@ -76,7 +79,7 @@ class OptimizationResult:
 def _bounds_um(cfg, bounds) -> tuple[np.ndarray, np.ndarray]:
     if bounds is None:
         tb, cb = cfg.modification.tip_relief_bounds, cfg.modification.crown_bounds
-        bounds = ((tb[0] * 1e6, tb[1] * 1e6), (cb[0] * 1e6, cb[1] * 1e6))
+        bounds = ((to_um(tb[0]), to_um(tb[1])), (to_um(cb[0]), to_um(cb[1])))
     (t0, t1), (c0, c1) = bounds
     for name, lo, hi in (("tip_relief_um", t0, t1), ("crown_um", c0, c1)):
         if not (math.isfinite(lo) and math.isfinite(hi)) or lo < 0 or hi <= lo:
@@ -130,8 +133,6 @@ def optimize(ctx, evaluator=None, population: int | None = None,
     from pymoo.core.problem import Problem
     from pymoo.optimize import minimize
 
-    from gear_twin.core.optimize.evaluator import Evaluator
-    from gear_twin.core.flank.modification import PhysicalModification
 
     ocfg = ctx.cfg.optimizer
     pop = int(population if population is not None else ocfg.population)
@@ -157,7 +158,7 @@ def optimize(ctx, evaluator=None, population: int | None = None,
             super().__init__(n_var=2, n_obj=1, xl=lo, xu=hi)
 
         def _evaluate(self, X, out, *args, **kwargs):
-            cands = [PhysicalModification(float(x[0]) * 1e-6, float(x[1]) * 1e-6) for x in X]
+            cands = [PhysicalModification(from_um(float(x[0])), from_um(float(x[1]))) for x in X]
             res = ev.map(cands, conditions=conds)
             for x, r in zip(X, res):
                 record[(float(x[0]), float(x[1]))] = r

@@ -25,9 +25,13 @@ Example
 """
 from __future__ import annotations
 
+import sys
 from typing import Any
 
-from gear_twin.core.optimize.objective import Condition
+from gear_twin.core.flank.modification import Modification
+from gear_twin.core.optimize.ga import optimize
+from gear_twin.core.optimize.objective import Condition, evaluate
+from gear_twin.units import to_um
 
 #: Table 3 single-load optima of the paper (N·m)
 SINGLE_LOADS = (100.0, 300.0, 400.0)
@@ -51,7 +55,6 @@ def table3(ctx, evaluator, loads=SINGLE_LOADS, population=None, generations=None
     ``b``, ``tip_relief_um``, ``crown_um``, ``objective_m_s2`` (on its own conditions),
     ``evaluations``, ``elapsed_s``, ``paper`` (the printed row: a, b).
     """
-    from gear_twin.core.optimize.ga import optimize
 
     paper = {s.name: s for s in ctx.cfg.schemes}
     paper_names = {100.0: "scheme1", 300.0: "scheme2", 400.0: "scheme3"}
@@ -62,7 +65,6 @@ def table3(ctx, evaluator, loads=SINGLE_LOADS, population=None, generations=None
     rows = []
     for name, label, conds, pname in runs:
         if progress:
-            import sys
             sys.stderr.write(f"schemes: GA for {label}\n")
         res = optimize(ctx, evaluator=evaluator, population=population,
                        generations=generations, seed=seed, conditions=conds,
@@ -74,8 +76,8 @@ def table3(ctx, evaluator, loads=SINGLE_LOADS, population=None, generations=None
             "conditions": [{"torque_Nm": c.torque_Nm, "speed_rpm": c.speed_rpm,
                             "weight": c.weight} for c in conds],
             "a": b.a, "b": b.b,
-            "tip_relief_um": b.physical.tip_relief * 1e6,
-            "crown_um": b.physical.crown * 1e6,
+            "tip_relief_um": to_um(b.physical.tip_relief),
+            "crown_um": to_um(b.physical.crown),
             "objective_m_s2": b.objective, "evaluations": res.evaluations,
             "elapsed_s": res.elapsed_s,
             "paper": None if p is None else {"name": p.name, "a": p.a, "b": p.b},
@@ -93,7 +95,6 @@ def table4(ctx, schemes: dict[str, tuple[str, Any]], evaluator=None,
     ``loads_Nm``, ``rms_m_s2`` (per condition), ``average_m_s2`` (Eq. 34, the context's
     weights), ``dynamic_factor``.
     """
-    from gear_twin.core.optimize.objective import evaluate
 
     conds = ctx.conditions if loads is None else tuple(
         Condition(float(T), s, 1.0 / (len(loads) * len(_speeds(ctx))))
@@ -113,8 +114,8 @@ def table4(ctx, schemes: dict[str, tuple[str, Any]], evaluator=None,
                 phys = None
         rows.append({
             "name": n, "label": schemes[n][0], "a": ev.a, "b": ev.b,
-            "tip_relief_um": None if phys is None else phys.tip_relief * 1e6,
-            "crown_um": None if phys is None else phys.crown * 1e6,
+            "tip_relief_um": None if phys is None else to_um(phys.tip_relief),
+            "crown_um": None if phys is None else to_um(phys.crown),
             "loads_Nm": [c.torque_Nm for c in conds],
             "speeds_rpm": [c.speed_rpm for c in conds],
             "rms_m_s2": list(ev.per_condition_rms), "average_m_s2": ev.objective,
@@ -125,7 +126,6 @@ def table4(ctx, schemes: dict[str, tuple[str, Any]], evaluator=None,
 
 def paper_schemes(cfg) -> dict[str, tuple[str, Any]]:
     """The paper's printed Table 3 rows (``paper_scheme1`` …) and the unmodified pair."""
-    from gear_twin.core.flank.modification import Modification
     out = {f"paper_{s.name}": (f"Paper {s.label}", Modification(s.a, s.b)) for s in cfg.schemes}
     out["unmodified"] = ("Unmodified", Modification(0.0, 0.0))
     return out

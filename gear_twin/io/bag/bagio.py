@@ -45,11 +45,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
+import lz4.frame
 import numpy as np
 import yaml
+import zstandard
+from mcap.reader import make_reader
+from mcap.records import Channel, Message, Schema
+from mcap.stream_reader import StreamReader
+from mcap_ros2.decoder import DecoderFactory
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
 
 from gear_twin.errors import DataError
-from gear_twin.io.topics import STAMP_FIRST_TYPES
 
 #: chunk size (bytes, uncompressed) of the MCAP writer
 DEFAULT_CHUNK_SIZE = 1 << 20
@@ -64,7 +71,6 @@ def typestore():
     """The ``rosbags`` type store of ROS 2 Jazzy (cached)."""
     global _TYPESTORE
     if _TYPESTORE is None:
-        from rosbags.typesys import Stores, get_typestore
         _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
     return _TYPESTORE
 
@@ -204,10 +210,8 @@ class McapStream:
         self.chunk_size = int(chunk_size)
         self.compression = compression
         if compression == 'zstd':
-            import zstandard
             self._compress = zstandard.ZstdCompressor(level=1).compress
         elif compression == 'lz4':
-            import lz4.frame
             self._compress = lz4.frame.compress
         else:
             self._compress = None
@@ -546,8 +550,6 @@ def recover(path: str | Path, out: str | Path | None = None) -> dict[str, Any]:
     Recovery command: ``python -c "from gear_twin.io.bag.bagio import recover;
     print(recover('bags/run1'))"`` (writes ``bags/run1-recovered``).
     """
-    from mcap.records import Channel, Message, Schema
-    from mcap.stream_reader import StreamReader
 
     src = Path(path)
     if not src.exists():
@@ -706,8 +708,6 @@ def _collect(topic: str, msgtype: str, log: list[int], msgs: list[Any]) -> Topic
 
 
 def _open_reader(path: Path):
-    from rosbags.highlevel import AnyReader
-
     if not path.exists():
         raise DataError(f'bag {str(path)!r} does not exist')
     try:
@@ -763,8 +763,6 @@ def bag_counts(path: str | Path) -> dict[str, int]:
 def mcap_ros2_counts(path: str | Path, topics: Iterable[str] | None = None) -> dict[str, int]:
     """Decode every message (of ``topics``, default all) of the bag's MCAP file(s) with
     ``mcap-ros2-support``; returns the per-topic counts of decoded messages."""
-    from mcap.reader import make_reader
-    from mcap_ros2.decoder import DecoderFactory
 
     path = Path(path)
     files = sorted(path.glob('*.mcap')) if path.is_dir() else [path]

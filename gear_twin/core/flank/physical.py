@@ -1,0 +1,166 @@
+"""Physical amounts of a modification, measured on the generated pinion flank.
+
+:func:`to_physical` measures tip relief, root relief and crown (m, normal deviation from
+the involute helicoid, :func:`gear_twin.core.flank.surfaces.deviation_map`) of a
+:class:`~gear_twin.core.flank.modification.Modification` (a, b); :func:`from_physical` is
+its inverse for (tip relief, crown). Where each amount is measured is stated in
+:mod:`gear_twin.core.flank.modification`.
+
+Tip relief depends on a only; crown on b (and, below 0.01 um, on a); so
+:func:`from_physical` solves a from the tip relief, then b from the crown, and is the exact
+inverse of :func:`to_physical` (to 1e-14 m on the amounts).
+
+Example
+-------
+>>> from gear_twin.config.loader import load_config
+>>> from gear_twin.core.geometry import GearGeometry
+>>> cfg = load_config(); geo = GearGeometry.from_config(cfg)
+>>> phys = to_physical(Modification(7.45e-3, 2.54e-3), geo, cfg.modification)
+>>> [round(v, 1) for v in phys.as_um().values()]   # tip, root, crown (um), scheme 4
+[46.1, 8.6, 65.6]
+>>> m = from_physical(phys.tip_relief, phys.crown, geo, cfg.modification)
+>>> round(m.a, 6), round(m.b, 6)
+(0.00745, 0.00254)
+"""
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import numpy as np
+
+from gear_twin.core.flank import surfaces
+from gear_twin.core.flank.modification import (
+    LENGTH_UNITS,
+    MAX_CROWN,
+    SOLVE_TOL,
+    Modification,
+    PhysicalModification,
+)
+from gear_twin.core.flank.surfaces import a_limit, flank_frame
+from gear_twin.errors import GearTwinError
+from gear_twin.units import to_um
+
+
+def _points(geo):
+    """(s_tip, s_sap, s_ref, half pinion face) in m: where the amounts are measured."""
+    s_sap, s_tip = geo.path_of_contact
+    s_ref = geo.base_radius[0] * math.tan(geo.transverse_pressure_angle)
+    return s_tip, s_sap, s_ref, geo.face_width[0] / 2
+
+
+def _unit(mcfg) -> str:
+    unit = mcfg.axial_length_unit
+    if unit not in LENGTH_UNITS:
+        raise GearTwinError(f"modification.axial_length_unit = {unit!r}: must be one of "
+                            f"{', '.join(LENGTH_UNITS)}")
+    return unit
+
+
+def _model(geo, mod: Modification, unit: str, cached: bool = True):
+    if cached:
+        return surfaces.deviation_model(geo, mod, unit, "drive")
+    return surfaces.DeviationModel.build(geo, mod, unit, "drive")
+
+
+def crown_ends(mod: Modification, geo, mcfg) -> tuple[float, float]:
+    """Crown (m) at the two pinion face ends (face = -b_1/2, +b_1/2), reference circle."""
+    model = _model(geo, mod, _unit(mcfg))
+    _, _, s_ref, half = _points(geo)
+    mid = float(model(s_ref, 0.0))
+    return float(model(s_ref, -half)) - mid, float(model(s_ref, half)) - mid
+
+
+def to_physical(mod: Modification, geo, mcfg) -> PhysicalModification:
+    """Physical amounts of ``mod`` measured on the generated pinion flank (m)."""
+    model = _model(geo, mod, _unit(mcfg))
+    s_tip, s_sap, _, _ = _points(geo)
+    lo, hi = crown_ends(mod, geo, mcfg)
+    return PhysicalModification(tip_relief=float(model(s_tip, 0.0)), crown=0.5 * (lo + hi),
+                                root_relief=float(model(s_sap, 0.0)))
+
+
+def _amounts(a: float, b: float, geo, unit: str) -> tuple[float, float]:
+    """(tip relief, crown) in m of Modification(a, b), from a freshly built model."""
+    model = _model(geo, Modification(a, b), unit, cached=False)
+    s_tip, _, s_ref, half = _points(geo)
+    v = model(np.array([s_tip, s_ref, s_ref, s_ref]), np.array([0.0, -half, half, 0.0]))
+    return float(v[0]), float(0.5 * (v[1] + v[2]) - v[3])
+
+
+def max_b(geo, mcfg) -> float:
+    """Largest admitted b (1/unit): the smaller of the limit where Eq. 31 stops having a
+    real root on the pinion face (times 0.999) and the b that gives MAX_CROWN (2 mm) of
+    Delta_y at the face ends."""
+    return _max_b(geo, _unit(mcfg))
+
+
+@lru_cache(maxsize=32)
+def _max_b(geo, unit: str) -> float:
+    L = LENGTH_UNITS[unit]
+    frame = flank_frame(geo, 0, "drive")
+    z_end = frame.half_face / L
+    by_crown = MAX_CROWN / L / z_end ** 2
+    r = geo.tip_radius[0] + 0.3 * geo.normal_module
+    tg = r * abs(math.tan(frame.beta_s)) / frame.r_ref
+    if tg == 0:
+        return by_crown
+    cg = 1 / math.sqrt(1 + tg * tg)
+    return min(by_crown, 0.999 * cg * cg / (4 * z_end * tg * cg))
+
+
+@lru_cache(maxsize=32)
+def _reach(geo, unit: str) -> tuple[float, float, float, float, float, float, float, float]:
+    """(a_max, b_max, tip at a_max, crown at b_max, a_ref, b_ref, tip(a_ref), crown(b_ref))
+    of a geometry: the bounds and first secant slopes of :func:`from_physical`."""
+    amax, bmax = a_limit(geo), _max_b(geo, unit)
+    a_ref, b_ref = 0.25 * amax, 0.25 * bmax
+    return (amax, bmax, _amounts(amax, 0.0, geo, unit)[0], _amounts(0.0, bmax, geo, unit)[1],
+            a_ref, b_ref, _amounts(a_ref, 0.0, geo, unit)[0],
+            _amounts(0.0, b_ref, geo, unit)[1])
+
+
+def from_physical(tip_relief: float, crown: float, geo, mcfg) -> Modification:
+    """(a, b) giving ``tip_relief`` and ``crown`` (m) on the generated flank.
+
+    Inverse of :func:`to_physical` (the root relief then follows from a). The tip relief
+    depends on a (and ~1e-6 relatively on b), the crown on b (and ~1e-4 on a): the 2 x 2
+    system is solved by per-coefficient secant steps to 1e-14 m, typically in 4-6
+    evaluations (~2 ms). Raises GearTwinError naming the amount if it is negative, not
+    finite or out of reach (a <= :func:`gear_twin.core.flank.surfaces.a_limit`, b <= :func:`max_b`).
+    """
+    unit = _unit(mcfg)
+    for name, v in (("tip relief", tip_relief), ("crown", crown)):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
+                or v < 0:
+            raise GearTwinError(f"{name} = {v!r} m: must be finite and >= 0")
+    amax, bmax, top_tip, top_crown, a_ref, b_ref, t_ref, c_ref = _reach(geo, unit)
+    if tip_relief > top_tip:
+        raise GearTwinError(f"tip relief = {to_um(tip_relief):g} um: more than the "
+                            f"{to_um(top_tip):.1f} um reachable with a <= {amax:.4g} (1/mm; "
+                            f"a larger a undercuts the active profile)")
+    if crown > top_crown:
+        raise GearTwinError(f"crown = {to_um(crown):g} um: more than the {to_um(top_crown):.1f}"
+                            f" um reachable with b <= {bmax:.4g} (1/{unit})")
+    # first guesses from chords through the origin (T(0, b) = 0, C(a, 0) = 0)
+    a, b = tip_relief * a_ref / t_ref, crown * b_ref / c_ref
+    ka, kb = t_ref / a_ref, c_ref / b_ref          # secant slopes dT/da, dC/db
+    prev = None
+    for _ in range(40):
+        t, c = _amounts(a, b, geo, unit)
+        ea, eb = t - tip_relief, c - crown
+        if abs(ea) <= SOLVE_TOL and abs(eb) <= SOLVE_TOL:
+            break
+        if prev is not None:
+            (pa, pb, pt, pc) = prev
+            if a != pa and t != pt:
+                ka = (t - pt) / (a - pa)
+            if b != pb and c != pc:
+                kb = (c - pc) / (b - pb)
+        prev = (a, b, t, c)
+        a = min(max(a - ea / ka, 0.0), amax) if tip_relief > 0 else 0.0
+        b = min(max(b - eb / kb, 0.0), bmax) if crown > 0 else 0.0
+    else:
+        raise GearTwinError(f"tip relief = {to_um(tip_relief):g} um, crown = "
+                            f"{to_um(crown):g} um: no (a, b) found")
+    return Modification(a, b)
