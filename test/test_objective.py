@@ -9,7 +9,7 @@ import pytest
 
 from gear_twin.errors import GearTwinError
 from gear_twin.core.optimize.evaluator import Evaluator
-from gear_twin.core.flank.modification import PhysicalModification
+from gear_twin.core.flank.modification import Modification, PhysicalModification
 from gear_twin.core.optimize.objective import (Condition, EvaluationContext,
                                  SyntheticProvider, evaluate, make_conditions)
 
@@ -25,7 +25,8 @@ CANDS = [PhysicalModification(t * 1e-6, c * 1e-6) for t in (0.0, 12.5, 31.0, 60.
 
 def test_conditions_default_paper_and_weights(cfg):
     """Default: the paper's 7 loads at 5000 rpm, equal weights (Eq. 34 mean). Weights are
-    normalised, load-major; bad lists raise one-line errors naming the option."""
+    normalised, load-major; bad lists raise one-line errors naming the quantity (the CLI
+    maps it to its option)."""
     c = EvaluationContext.from_config(cfg, provider=SyntheticProvider()).conditions
     assert [x.torque_Nm for x in c] == [100.0, 150.0, 200.0, 250.0, 300.0, 350.0, 400.0]
     assert {x.speed_rpm for x in c} == {5000.0}
@@ -33,10 +34,12 @@ def test_conditions_default_paper_and_weights(cfg):
     w = make_conditions([100, 200], [3000, 5000], [1, 1, 2, 0])
     assert [(x.torque_Nm, x.speed_rpm, x.weight) for x in w] == \
         [(100.0, 3000.0, 0.25), (100.0, 5000.0, 0.25), (200.0, 3000.0, 0.5), (200.0, 5000.0, 0.0)]
-    with pytest.raises(GearTwinError, match="--weights"):
-        make_conditions([100], [5000, 6000], [1], ("--loads", "--speeds-rpm", "--weights"))
-    with pytest.raises(GearTwinError, match="--loads value -5"):
-        make_conditions([-5], [5000], None, ("--loads", "--speeds-rpm", "--weights"))
+    with pytest.raises(GearTwinError, match="^weights: 1 values given"):
+        make_conditions([100], [5000, 6000], [1])
+    with pytest.raises(GearTwinError, match="^loads value -5"):
+        make_conditions([-5], [5000], None)
+    with pytest.raises(GearTwinError, match="^speeds_rpm: needs at least one value"):
+        make_conditions([100], [])
 
 
 def test_objective_is_weighted_mean_of_eq35(ctx):
@@ -90,12 +93,15 @@ def test_backends_identical(ctx):
 
 
 def test_evaluator_errors(ctx):
-    """Bad back-end settings are one-line GearTwinErrors naming the option."""
-    with pytest.raises(GearTwinError, match="backend"):
+    """Bad back-end settings are one-line GearTwinErrors naming the quantity (not a CLI
+    option: the optimizer node calls the evaluator too)."""
+    with pytest.raises(GearTwinError, match="^backend = 'mpi': must be one of"):
         Evaluator(ctx, "mpi")
-    with pytest.raises(GearTwinError, match="--scheduler"):
+    with pytest.raises(GearTwinError, match="^scheduler = '127.0.0.1:8786': give the"):
         Evaluator(ctx, "dask", scheduler="127.0.0.1:8786")
-    with pytest.raises(GearTwinError, match="--workers"):
+    with pytest.raises(GearTwinError, match="^scheduler: the dask back end needs"):
+        Evaluator(ctx, "dask")
+    with pytest.raises(GearTwinError, match=r"^workers = 0: must be >= 1"):
         Evaluator(ctx, "pool", workers=0)
 
 
@@ -104,8 +110,6 @@ def test_end_to_end_ltca_candidate(cfg):
     finite, positive RMS; the paper's scheme 4 evaluates; the unmodified pair's RMS grows
     with load (its TVMS shape is load-independent up to Hertz, so the excitation scales
     with the force)."""
-    pytest.importorskip("gear_twin.core.contact.tvms")
-    from gear_twin.core.flank.modification import Modification
     ctx = EvaluationContext.from_config(cfg)
     un = evaluate(Modification(0.0, 0.0), ctx)
     s4 = evaluate(Modification(cfg.scheme("scheme4").a, cfg.scheme("scheme4").b), ctx)

@@ -7,11 +7,23 @@ import json
 import pytest
 
 from gear_twin.cli.main import main
+from gear_twin.cli.options import as_option_error
 from gear_twin.config.loader import load_config
-from gear_twin.core.optimize.evaluator import Evaluator
-from gear_twin.core.optimize.objective import Condition, EvaluationContext, SyntheticProvider
-from gear_twin.core.optimize.ga import optimize
 from gear_twin.core.optimize import schemes
+from gear_twin.core.optimize.evaluator import Evaluator
+from gear_twin.core.optimize.ga import optimize
+from gear_twin.core.optimize.objective import Condition, EvaluationContext, SyntheticProvider
+from gear_twin.errors import GearTwinError
+
+#: the JSON keys of the rows, in order, as `gear-twin schemes --json` has always printed them
+TABLE3_KEYS = ["name", "label", "conditions", "a", "b", "tip_relief_um", "crown_um",
+               "objective_m_s2", "evaluations", "elapsed_s", "paper"]
+TABLE4_KEYS = ["name", "label", "a", "b", "tip_relief_um", "crown_um", "loads_Nm",
+               "speeds_rpm", "rms_m_s2", "average_m_s2", "dynamic_factor"]
+SCHEMES_KEYS = ["table3", "table4", "claim", "paper_table3", "paper_table4",
+                "axial_length_unit", "stiffness_provider"]
+GA_KEYS = ["best", "objective_m_s2", "per_load_rms_m_s2", "conditions", "evaluations",
+           "generations", "population", "seed", "elapsed_s", "backend", "workers", "history"]
 
 
 @pytest.fixture(scope="module")
@@ -54,7 +66,10 @@ def test_claim_check_logic():
     loads = [100, 150, 200, 250, 300, 350, 400]
 
     def rows(tab):
-        return [{"name": n, "loads_Nm": loads, "rms_m_s2": v, "average_m_s2": sum(v) / 7}
+        return [schemes.Table4Row(name=n, label=n, a=0.0, b=0.0, tip_relief_um=None,
+                                  crown_um=None, loads_Nm=tuple(loads),
+                                  speeds_rpm=(5000.0,) * 7, rms_m_s2=tuple(v),
+                                  average_m_s2=sum(v) / 7)
                 for n, v in tab.items()]
     good = {"ours_100": [1, 5, 9, 9, 9, 9, 9], "ours_300": [9, 9, 9, 4, 1, 2, 6],
             "ours_400": [9, 9, 9, 9, 8, 3, 1], "ours_full": [2, 2, 2, 2, 2, 2, 2]}
@@ -70,11 +85,61 @@ def test_claim_check_logic():
 def test_table4_rows(ctx):
     """Table 4 analogue: one row per scheme, 7 loads, the average is Eq. 34 (1e-12)."""
     rows = schemes.table4(ctx, schemes.paper_schemes(ctx.cfg))
-    assert [r["name"] for r in rows] == ["paper_scheme1", "paper_scheme2", "paper_scheme3",
-                                         "paper_scheme4", "unmodified"]
+    assert [r.name for r in rows] == ["paper_scheme1", "paper_scheme2", "paper_scheme3",
+                                      "paper_scheme4", "unmodified"]
     for r in rows:
-        assert len(r["rms_m_s2"]) == 7
-        assert r["average_m_s2"] == pytest.approx(sum(r["rms_m_s2"]) / 7, rel=1e-12)
+        assert len(r.rms_m_s2) == 7 and len(r.dynamic_factor) == 7
+        assert r.average_m_s2 == pytest.approx(sum(r.rms_m_s2) / 7, rel=1e-12)
+        assert list(r.to_dict()) == TABLE4_KEYS
+
+
+def test_scheme_tables_to_dict_keep_their_keys(ctx):
+    """The Table 3 / Table 4 rows and the whole result give exactly the JSON keys (in
+    order) the commands print; the rows of a run with a per-row GA budget (the demo's)
+    also carry population and generations before ``paper``, and our Table 4 rows take
+    the GA's physical amounts exactly (no round trip through (a, b))."""
+    res = schemes.run(ctx, None, population=4, generations=1, seed=3, progress=False)
+    d = res.to_dict()
+    assert list(d) == SCHEMES_KEYS
+    assert [r["name"] for r in d["table3"]] == ["ours_100", "ours_300", "ours_400",
+                                                "ours_full"]
+    assert all(list(r) == TABLE3_KEYS for r in d["table3"])
+    assert all(list(r) == TABLE4_KEYS for r in d["table4"])
+    assert d["table3"][0]["paper"] == {"name": "scheme1", "a": ctx.cfg.scheme("scheme1").a,
+                                       "b": ctx.cfg.scheme("scheme1").b}
+    t4 = {r.name: r for r in res.table4}
+    for r in res.table3:
+        assert (t4[r.name].tip_relief_um, t4[r.name].crown_um) == (r.tip_relief_um,
+                                                                   r.crown_um)
+    assert d["claim"] is not None and d["claim"]["holds"] in (True, False)
+    with Evaluator(ctx, "serial") as ev:
+        rows = schemes.table3(ctx, ev, loads=(100.0,), population=6, generations=2,
+                              seed=3, progress=False, single_load_budget=(4, 1))
+    assert [r.budget for r in rows] == [(4, 1), (6, 2)]
+    assert list(rows[0].to_dict())[-3:] == ["population", "generations", "paper"]
+    assert rows[0].evaluations <= 4 and rows[1].evaluations <= 12
+
+
+def test_ga_result_to_dict_and_quantity_errors(ctx):
+    """The GA result's JSON keys are the documented ones; bad GA settings raise errors
+    naming the quantity (the optimizer node calls the GA too), which the CLI maps to its
+    options (``population = 1`` -> ``--pop 1``, ``weights = [..]`` -> ``--weights = [..]``)."""
+    res = optimize(ctx, population=4, generations=1, seed=2, progress=False)
+    assert list(res.to_dict()) == GA_KEYS
+    for kw, text in ((dict(population=1), "population = 1: must be >= 2"),
+                     (dict(generations=0), "generations = 0: must be >= 1"),
+                     (dict(seed=-1), "seed = -1: must be >= 0")):
+        with pytest.raises(GearTwinError) as exc:
+            optimize(ctx, **{"population": 4, "generations": 1, **kw}, progress=False)
+        assert str(exc.value) == text
+    assert str(as_option_error(GearTwinError("population = 1: must be >= 2"))) == \
+        "--pop 1: must be >= 2"
+    assert str(as_option_error(GearTwinError("weights = [0.0]: must be >= 0"))) == \
+        "--weights = [0.0]: must be >= 0"
+    assert str(as_option_error(GearTwinError("speeds_rpm: needs at least one value"))) == \
+        "--speeds-rpm: needs at least one value"
+    assert str(as_option_error(GearTwinError("grating.seed = -1: bad"))) == \
+        "grating.seed = -1: bad"
 
 
 def test_cli_dynamics_optimize_schemes(capsys):

@@ -246,13 +246,13 @@ def _check_list(parse, text):
 @settings(max_examples=150 * _SCALE, **FAST)
 @given(text=_LIST_TEXT, which=st.sampled_from(["loads", "speeds_rpm"]))
 @example(text="100:inf:50", which="loads")
-def test_opt_args_conditions(text, which):
+def test_options_conditions(text, which):
     """``--loads`` / ``--speeds-rpm`` of dynamics / optimize / schemes, through
     ``conditions_from_args`` (parse_list + make_conditions, what the commands call):
     GearTwinError (one line) or working conditions with finite positive values."""
     import argparse
 
-    from gear_twin.cli.commands._opt_args import conditions_from_args
+    from gear_twin.cli.options import conditions_from_args
     from gear_twin.config.loader import load_config
 
     cfg = _cfg_cache.get("cfg") or _cfg_cache.setdefault("cfg", load_config())
@@ -274,7 +274,7 @@ _cfg_cache: dict = {}
 @settings(max_examples=150 * _SCALE, **FAST)
 @given(text=_LIST_TEXT)
 @example(text="100:inf:50")
-def test_modification_args_number_list(text):
+def test_options_number_list(text):
     """``--loads`` / ``--fit-loads`` of tvms: GearTwinError (one line) or finite numbers."""
-    from gear_twin.cli.commands._modification_args import number_list
+    from gear_twin.cli.options import number_list
     _check_list(lambda s: number_list("--loads", s), text)

@@ -2,8 +2,9 @@
 
 Each sub-command lives in ``gear_twin/cli/commands/<name>.py`` (dashes in the command name
 become underscores) and provides ``HELP``, ``add_arguments(parser)`` and
-``run(args) -> int``. Modules are imported lazily so ``gear-twin geometry`` never pays
-for rclpy, pymoo or matplotlib.
+``run(args) -> int``; :data:`COMMANDS` lists the names. The command modules import
+rclpy, pymoo and matplotlib only where they use them, so ``gear-twin geometry`` never
+pays for them.
 
 User errors (:class:`gear_twin.errors.GearTwinError`) are printed as one line on stderr,
 exit status 2; never a traceback.
@@ -20,24 +21,10 @@ from typing import Any, Sequence
 
 from gear_twin.errors import GearTwinError
 
-#: sub-command name -> one-line help shown when the module cannot be imported yet
-COMMANDS: dict[str, str] = {
-    "geometry": "derived geometry and ISO 6336-1 stiffness of the gear pair",
-    "tca": "unloaded tooth contact analysis (geometric transmission error)",
-    "ltca": "loaded tooth contact analysis at one torque",
-    "tvms": "time-varying mesh stiffness from the three-load fit",
-    "dynamics": "12-DOF periodic response at one torque and speed",
-    "optimize": "genetic algorithm over the modification (full working range)",
-    "schemes": "Table 3 / Table 4 analogues computed by our model",
-    "bench": "benchmarks of the science core",
-    "rig": "run the ROS 2 twin graph for a scenario and record it",
-    "import-csv": "import a measured grating log (CSV) into a rosbag2 MCAP",
-    "export-csv": "export the gratings of a bag as a CSV grating log",
-    "analyze": "analyse a recorded or measured bag",
-    "compare": "compare a measured and a simulated LTE",
-    "report": "HTML report with figures",
-    "demo": "the main job on the embedded default",
-}
+#: the sub-commands in the order ``gear-twin --help`` lists them; each module's ``HELP`` is
+#: its one-line help
+COMMANDS = ("geometry", "tca", "ltca", "tvms", "dynamics", "optimize", "schemes", "bench",
+            "rig", "import-csv", "export-csv", "analyze", "compare", "report", "demo")
 
 
 def _module_name(command: str) -> str:
@@ -77,15 +64,9 @@ class _Parser(argparse.ArgumentParser):
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="gear-twin", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    for name, fallback_help in COMMANDS.items():
-        try:
-            module = importlib.import_module(_module_name(name))
-        except ModuleNotFoundError as exc:
-            if exc.name != _module_name(name):
-                raise
-            continue  # not implemented in this build: not offered
-        p = sub.add_parser(name, help=getattr(module, "HELP", fallback_help),
-                           description=getattr(module, "HELP", fallback_help))
+    for name in COMMANDS:
+        module = importlib.import_module(_module_name(name))
+        p = sub.add_parser(name, help=module.HELP, description=module.HELP)
         p.add_argument("--config", metavar="FILE", default=None,
                        help="gear pair / rig config (YAML); default: the embedded "
                             "config/bev_input_stage.yaml")

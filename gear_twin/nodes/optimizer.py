@@ -541,7 +541,7 @@ class Optimizer(Node):
                            progress=False, backend=self._p('ga_backend'),
                            workers=self._p('ga_workers') or None,
                            scheduler=self._p('ga_scheduler') or None)
-            self.ga_result = res.as_dict()
+            self.ga_result = res.to_dict()
         except Exception as exc:  # reported on the status topic, never kills the node
             self.ga_result = {'error': f'{type(exc).__name__}: {exc}'}
 

@@ -528,7 +528,7 @@ def _section_table4(b: ReportBuilder, res: Mapping | None, schemes: dict[str, _S
         rows4 = list(res["table4"])
     else:
         sch = {n: (schemes[n].label, (schemes[n].a, schemes[n].b)) for n in schemes}
-        rows4 = table4(b.ctx, sch)
+        rows4 = [r.to_dict() for r in table4(b.ctx, sch)]
     by = {r["name"]: r for r in rows4}
     ref = dict(b.cfg.paper_reference.get("table4_rms_m_s2", {}))
     loads = [float(x) for x in by[next(iter(by))]["loads_Nm"]]
@@ -837,7 +837,7 @@ def build_report(cfg=None, out_dir: str | Path = "reports/latest", *, quick: boo
                                     workers=None if quick else min(2, os.cpu_count() or 1))
         try:
             res = run_schemes(b.ctx, ev, population=pop, generations=gens,
-                              progress=bool(progress))
+                              progress=bool(progress)).to_dict()
         finally:
             if own:
                 ev.close()

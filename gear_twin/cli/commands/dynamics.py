@@ -11,7 +11,7 @@ import argparse
 import math
 import time
 
-from gear_twin.cli.commands import _opt_args as oa
+from gear_twin.cli import options as oa
 from gear_twin.cli.main import emit
 from gear_twin.config.loader import load_config
 from gear_twin.core.optimize.objective import Condition
@@ -26,11 +26,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
                         help="pinion torque N m (default 250)")
     parser.add_argument("--speed-rpm", type=float, default=None, metavar="RPM",
                         help="pinion speed rpm (default: the first operating.speeds_rpm, 5000)")
-    try:   # the shared modification options of the LTCA / TCA commands
-        from gear_twin.cli.commands._modification_args import add_modification_arguments
-    except ImportError:  # pragma: no cover - older tree
-        add_modification_arguments = oa.add_modification_args
-    add_modification_arguments(parser)
+    oa.add_modification_arguments(parser)
     oa.add_stiffness_arg(parser)
     parser.add_argument("--points", type=int, default=None, metavar="M",
                         help="samples of the curves per mesh period (default 4 x harmonics)")
@@ -61,7 +57,6 @@ def _table(d: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-
     cfg = load_config(args.config)
     speed = float(args.speed_rpm if args.speed_rpm is not None else cfg.operating.speeds_rpm[0])
     for opt, v in (("--torque", args.torque), ("--speed-rpm", speed)):
@@ -70,13 +65,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
     if args.points is not None and args.points < 2:
         raise GearTwinError(f"--points {args.points}: must be >= 2")
     ctx = oa.context_from_args(args, cfg, (Condition(float(args.torque), speed, 1.0),))
-    try:
-        from gear_twin.cli.commands._modification_args import resolve_modification
-        mod, label = resolve_modification(args, cfg, ctx.geo)
-        desc = {"source": label}
-    except ImportError:  # pragma: no cover - older tree
-        cand, desc = oa.candidate_from_args(args, cfg)
-        mod = ctx.modification(cand)
+    mod, label = oa.resolve_modification(args, ctx.pair)
     t0 = time.perf_counter()
     curve = ctx.provider.curves(mod, [float(args.torque)])[0]
     ss = ctx.model.steady_state(curve, float(args.torque), speed,
@@ -85,7 +74,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
     out = {"config": cfg.source, "stiffness": ctx.provider.name,
            "helix_projection": cfg.dynamics.helix_projection,
            "harmonics": cfg.dynamics.harmonics,
-           "modification": dict(desc, a=mod.a, b=mod.b),
+           "modification": {"source": label, "a": mod.a, "b": mod.b},
            "mean_stiffness_N_per_m": float(curve.mean()),
            "tvms_N_per_m": curve}
     out.update(ss.as_dict(curves=True))

@@ -17,24 +17,23 @@ import argparse
 import math
 import time
 
-from gear_twin.cli.commands._modification_args import (
+from gear_twin.cli.main import emit
+from gear_twin.cli.options import (
     add_modification_arguments,
     integer_in,
+    pair_at,
     positive_number,
     resolve_modification,
 )
-from gear_twin.cli.main import emit
 from gear_twin.config.loader import load_config
-from gear_twin.core.contact.ltca import solve
-from gear_twin.core.contact.tvms import compliance_for, gaps_for
-from gear_twin.core.flank.physical import to_physical
-from gear_twin.core.geometry import GearGeometry
+from gear_twin.core.pair import GearPair
 
 HELP = "loaded tooth contact analysis at one torque (LTE, mesh stiffness, load share)"
+#: the largest --torque accepted (N m)
+MAX_TORQUE_NM = 1e6
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
-
     parser.add_argument("--torque", type=float, required=True, metavar="NM",
                         help="pinion torque (N m), > 0")
     add_modification_arguments(parser)
@@ -75,17 +74,17 @@ def _table(d: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-
     t0 = time.perf_counter()
-    torque = positive_number("--torque", args.torque, 1e6, "N m")
+    torque = positive_number("--torque", args.torque, MAX_TORQUE_NM, "N m")
     cfg = load_config(args.config)
-    geo = GearGeometry.from_config(cfg)
+    pair = GearPair(cfg)
+    geo = pair.geo
     positions = integer_in("--positions", args.positions,
                            cfg.ltca.positions_per_mesh_cycle, 8, 512)
     points = integer_in("--points", args.points, cfg.ltca.points_per_contact_line, 4, 200)
-    mod, source = resolve_modification(args, cfg, geo)
-    comp = compliance_for(cfg, geo, positions, points)
-    res = solve(comp, gaps_for(cfg, geo, mod, comp), torque)
+    mod, source = resolve_modification(args, pair)
+    pair = pair_at(pair, positions, points)
+    res = pair.ltca(mod, [torque])[0]
     elapsed = time.perf_counter() - t0
     cb2 = math.cos(geo.base_helix_angle) ** 2
     iso = geo.iso6336().mesh_stiffness_alpha * geo.common_face_width * 1e9   # N/m
@@ -94,7 +93,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
         "config": cfg.source,
         "modification_source": source,
         "a": mod.a, "b": mod.b, "axial_length_unit": cfg.modification.axial_length_unit,
-        **to_physical(mod, geo, cfg.modification).as_um(),
+        **pair.to_physical(mod).as_um(),
         "positions": positions, "points_per_line": points,
         **{k: v for k, v in s.items() if k != "kkt"},
         "phases": res.phases,

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import argparse
 
-from gear_twin.cli.commands import _opt_args as oa
+from gear_twin.cli import options as oa
 from gear_twin.cli.main import emit
 from gear_twin.config.loader import load_config
 from gear_twin.core.optimize.ga import optimize
@@ -45,14 +45,13 @@ def _table(d: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-
     cfg = load_config(args.config)
     conds = oa.conditions_from_args(args, cfg)
     ctx = oa.context_from_args(args, cfg, conds)
-    with oa.evaluator_from_args(args, ctx) as ev:
+    with oa.evaluator_from_args(args, ctx) as ev, oa.core_quantities_as_options():
         res = optimize(ctx, evaluator=ev, population=args.pop, generations=args.generations,
                        seed=args.seed, progress=not args.quiet)
-    out = res.as_dict()
+    out = res.to_dict()
     out.update({"config": cfg.source, "stiffness": ctx.provider.name,
                 "axial_length_unit": cfg.modification.axial_length_unit,
                 "bounds_um": {"tip_relief": [to_um(v) for v in cfg.modification.tip_relief_bounds],

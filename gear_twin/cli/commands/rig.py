@@ -15,8 +15,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from gear_twin.cli.commands._opt_args import parse_list
 from gear_twin.cli.main import emit
+from gear_twin.cli.options import parse_list
 from gear_twin.errors import GearTwinError
 
 HELP = "run the ROS 2 twin graph for a scenario and record it (rosbag2 / MCAP)"

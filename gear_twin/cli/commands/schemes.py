@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import argparse
 
-from gear_twin.cli.commands import _opt_args as oa
+from gear_twin.cli import options as oa
 from gear_twin.cli.main import emit
 from gear_twin.config.loader import load_config
 from gear_twin.core.optimize import schemes
@@ -64,16 +64,16 @@ def _table(d: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-
     cfg = load_config(args.config)
     conds = oa.conditions_from_args(args, cfg)
     ctx = oa.context_from_args(args, cfg, conds)
     if args.skip_ga:
-        out = schemes.run(ctx, None, skip_ga=True)
+        res = schemes.run(ctx, None, skip_ga=True)
     else:
-        with oa.evaluator_from_args(args, ctx) as ev:
-            out = schemes.run(ctx, ev, population=args.pop, generations=args.generations,
+        with oa.evaluator_from_args(args, ctx) as ev, oa.core_quantities_as_options():
+            res = schemes.run(ctx, ev, population=args.pop, generations=args.generations,
                               seed=args.seed, progress=not args.quiet)
+    out = res.to_dict()
     out["config"] = cfg.source
     emit(args, out, _table(out))
     return 0

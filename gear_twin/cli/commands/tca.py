@@ -18,13 +18,11 @@ import argparse
 
 import numpy as np
 
-from gear_twin.cli.commands._modification_args import (add_modification_arguments,
-                                                      bounded_integer, resolve_modification)
 from gear_twin.cli.main import emit
+from gear_twin.cli.options import add_modification_arguments, integer_in, resolve_modification
 from gear_twin.config.loader import load_config
-from gear_twin.core.flank.physical import to_physical
 from gear_twin.core.flank.tca import run_tca
-from gear_twin.core.geometry import GearGeometry
+from gear_twin.core.pair import GearPair
 from gear_twin.units import to_um
 
 HELP = "unloaded tooth contact analysis: geometric transmission error and contact path"
@@ -73,16 +71,14 @@ def _table(d: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-
-
     cfg = load_config(args.config)
-    geo = GearGeometry.from_config(cfg)
-    positions = bounded_integer("--positions", args.positions, cfg.ltca.positions_per_mesh_cycle,
-                         4, 4096)
-    points = bounded_integer("--points", args.points, cfg.ltca.points_per_contact_line, 2, 1000)
-    mod, source = resolve_modification(args, cfg, geo)
-    phys = to_physical(mod, geo, cfg.modification)
-    res = run_tca(geo, mod, cfg.modification, positions, points, args.flank)
+    pair = GearPair(cfg)
+    positions = integer_in("--positions", args.positions, cfg.ltca.positions_per_mesh_cycle,
+                           4, 4096)
+    points = integer_in("--points", args.points, cfg.ltca.points_per_contact_line, 2, 1000)
+    mod, source = resolve_modification(args, pair)
+    phys = pair.to_physical(mod)
+    res = run_tca(pair.geo, mod, cfg.modification, positions, points, args.flank)
     path = res.contact_path()
     data = {
         "config": cfg.source,

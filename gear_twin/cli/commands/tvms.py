@@ -18,26 +18,26 @@ import time
 
 import numpy as np
 
-from gear_twin.cli.commands._modification_args import (
+from gear_twin.cli.main import emit
+from gear_twin.cli.options import (
     add_modification_arguments,
     integer_in,
     number_list,
+    pair_at,
     resolve_modification,
 )
-from gear_twin.cli.main import emit
 from gear_twin.config.loader import load_config
-from gear_twin.core.contact.ltca import solve_many
-from gear_twin.core.contact.tvms import compliance_for, fit, fit_error, gaps_for
-from gear_twin.core.flank.physical import to_physical
-from gear_twin.core.geometry import GearGeometry
+from gear_twin.core.contact.tvms import fit, fit_error
+from gear_twin.core.pair import GearPair
 from gear_twin.errors import GearTwinError
 from gear_twin.units import to_um
 
 HELP = "time-varying mesh stiffness from the three-load LTCA fit (Eqs. 21-23)"
+#: a requested load this close to a fit load (N m) is that fit load
+SAME_LOAD_NM = 1e-9
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
-
     parser.add_argument("--loads", metavar="LIST", default="100:400:50",
                         help="pinion torques N m: a,b,c or start:stop:step "
                              "(default 100:400:50)")
@@ -81,12 +81,10 @@ def _table(d: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-
-
     t0 = time.perf_counter()
     loads = number_list("--loads", args.loads)
     cfg = load_config(args.config)
-    geo = GearGeometry.from_config(cfg)
+    pair = GearPair(cfg)
     fit_loads = number_list("--fit-loads", args.fit_loads) if args.fit_loads \
         else list(cfg.ltca.fit_loads)
     if len(fit_loads) != 3 or len(set(fit_loads)) != 3:
@@ -98,17 +96,16 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
                            cfg.ltca.positions_per_mesh_cycle, 8, 512)
     points = integer_in("--points", args.points, cfg.ltca.points_per_contact_line, 4, 200)
     definition = args.definition or cfg.ltca.stiffness_definition
-    mod, source = resolve_modification(args, cfg, geo)
-    comp = compliance_for(cfg, geo, positions, points)
-    gaps = gaps_for(cfg, geo, mod, comp)
-    model = fit(solve_many(comp, gaps, sorted(fit_loads)), definition)
+    mod, source = resolve_modification(args, pair)
+    pair = pair_at(pair, positions, points)
+    model = fit(pair.ltca(mod, sorted(fit_loads)), definition)
     checks = {}
     if not args.no_check:
         # the secant fit is exact at the fit loads; the tangent (a derivative) is not
         others = [t for t in loads if definition == "tangent"
-                  or min(abs(t - f) for f in fit_loads) > 1e-9]
+                  or min(abs(t - f) for f in fit_loads) > SAME_LOAD_NM]
         if others:
-            for e in fit_error(model, comp, gaps, others, definition):
+            for e in fit_error(model, pair.compliance, pair.gaps(mod), others, definition):
                 e.pop("ltca")
                 checks[e["torque_Nm"]] = e
     per_load = []
@@ -117,7 +114,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
         fc = model.fourier(t, args.harmonics, definition)
         entry = {
             "torque_Nm": t,
-            "is_fit_load": any(abs(t - f) <= 1e-9 for f in fit_loads),
+            "is_fit_load": any(abs(t - f) <= SAME_LOAD_NM for f in fit_loads),
             "mesh_stiffness_mean_N_per_m": s["mesh_stiffness_mean_N_per_m"],
             "mesh_stiffness_ptp_N_per_m": s["mesh_stiffness_ptp_N_per_m"],
             "mesh_stiffness_N_per_m": s["mesh_stiffness_N_per_m"],
@@ -136,7 +133,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
         "config": cfg.source,
         "modification_source": source,
         "a": mod.a, "b": mod.b, "axial_length_unit": cfg.modification.axial_length_unit,
-        **to_physical(mod, geo, cfg.modification).as_um(),
+        **pair.to_physical(mod).as_um(),
         "positions": positions, "points_per_line": points,
         "fit_loads_Nm": sorted(fit_loads),
         "definition": definition,

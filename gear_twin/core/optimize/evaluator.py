@@ -106,7 +106,7 @@ class Evaluator:
     def __init__(self, ctx, backend: str = "serial", workers: int | None = None,
                  scheduler: Any = None, chunk: int | None = None) -> None:
         if backend not in BACKENDS:
-            raise GearTwinError(f"backend {backend!r}: must be one of {', '.join(BACKENDS)}")
+            raise GearTwinError(f"backend = {backend!r}: must be one of {', '.join(BACKENDS)}")
         self.ctx = ctx
         self.backend = backend
         self.chunk = chunk
@@ -119,11 +119,12 @@ class Evaluator:
         if backend == "pool":
             n = (os.cpu_count() or 1) if workers is None else int(workers)
             if n < 1:
-                raise GearTwinError(f"--workers {workers}: must be >= 1")
+                raise GearTwinError(f"workers = {workers}: must be >= 1")
             self.workers = n
         elif backend == "dask":
             if scheduler is None:
-                raise GearTwinError("dask back end: needs --scheduler tcp://HOST:PORT")
+                raise GearTwinError("scheduler: the dask back end needs a scheduler address "
+                                    "tcp://HOST:PORT")
             self._connect(scheduler)
         else:
             self.workers = 1
@@ -139,12 +140,12 @@ class Evaluator:
         else:
             addr = str(scheduler)
             if "://" not in addr:
-                raise GearTwinError(f"--scheduler {addr!r}: give the address as "
+                raise GearTwinError(f"scheduler = {addr!r}: give the address as "
                                     f"tcp://HOST:PORT")
             try:
                 self._client = Client(addr, timeout="10s", set_as_default=False)
             except (OSError, TimeoutError) as exc:
-                raise GearTwinError(f"--scheduler {addr}: cannot connect "
+                raise GearTwinError(f"scheduler = {addr}: cannot connect "
                                     f"({type(exc).__name__})") from None
             self._own_client = True
         info = self._client.scheduler_info()

@@ -56,7 +56,8 @@ class OptimizationResult:
     def objective(self) -> float:
         return self.best.objective
 
-    def as_dict(self) -> dict:
+    def to_dict(self) -> dict:
+        """The JSON form (``gear-twin optimize --json``, the optimizer node's result)."""
         b = self.best
         phys = b.physical
         best = {"a": b.a, "b": b.b,
@@ -124,7 +125,8 @@ def optimize(ctx, evaluator=None, population: int | None = None,
     evaluator : an open :class:`~gear_twin.core.optimize.evaluator.Evaluator` on ``ctx`` (reused and
         left open); default: one made from ``backend`` / ``workers`` / ``scheduler``
         and closed at the end.
-    population, generations, seed : GA settings (default ``cfg.optimizer``).
+    population, generations, seed : GA settings (default ``cfg.optimizer``); a
+        GearTwinError names the quantity (``population = 1: must be >= 2``).
     conditions : working conditions for this run (default: the context's).
     progress : True (stderr lines), False, or ``callable(gen, best, evals, rate)``.
     """
@@ -133,17 +135,16 @@ def optimize(ctx, evaluator=None, population: int | None = None,
     from pymoo.core.problem import Problem
     from pymoo.optimize import minimize
 
-
     ocfg = ctx.cfg.optimizer
     pop = int(population if population is not None else ocfg.population)
     gens = int(generations if generations is not None else ocfg.generations)
     seed = int(seed if seed is not None else ocfg.seed)
     if pop < 2:
-        raise GearTwinError(f"--pop {pop}: must be >= 2")
+        raise GearTwinError(f"population = {pop}: must be >= 2")
     if gens < 1:
-        raise GearTwinError(f"--generations {gens}: must be >= 1")
+        raise GearTwinError(f"generations = {gens}: must be >= 1")
     if seed < 0:
-        raise GearTwinError(f"--seed {seed}: must be >= 0")
+        raise GearTwinError(f"seed = {seed}: must be >= 0")
     lo, hi = _bounds_um(ctx.cfg, bounds)
     conds = None if conditions is None else tuple(conditions)
     own = evaluator is None

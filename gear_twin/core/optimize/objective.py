@@ -53,17 +53,15 @@ class Condition:
 
 
 def make_conditions(loads: Sequence[float], speeds_rpm: Sequence[float],
-                    weights: Sequence[float] | None = None,
-                    names: tuple[str, str, str] = ("loads", "speeds", "weights")
-                    ) -> tuple[Condition, ...]:
+                    weights: Sequence[float] | None = None) -> tuple[Condition, ...]:
     """Loads × speeds (load-major) with weights normalised to sum 1 (None: equal).
 
-    Raises GearTwinError naming the option (``names``) for an empty list, a value <= 0,
-    a wrong number of weights or all-zero / negative weights.
+    Raises GearTwinError naming the quantity (``loads``, ``speeds_rpm``, ``weights``) for
+    an empty list, a value <= 0, a wrong number of weights or all-zero / negative weights.
     """
     loads = [float(v) for v in loads]
     speeds = [float(v) for v in speeds_rpm]
-    for name, vals, unit in ((names[0], loads, "N m"), (names[1], speeds, "rpm")):
+    for name, vals, unit in (("loads", loads, "N m"), ("speeds_rpm", speeds, "rpm")):
         if not vals:
             raise GearTwinError(f"{name}: needs at least one value")
         for v in vals:
@@ -75,10 +73,10 @@ def make_conditions(loads: Sequence[float], speeds_rpm: Sequence[float],
     else:
         w = [float(v) for v in weights]
         if len(w) != n:
-            raise GearTwinError(f"{names[2]}: {len(w)} values given, needs one per "
+            raise GearTwinError(f"weights: {len(w)} values given, needs one per "
                                 f"load x speed ({len(loads)} x {len(speeds)} = {n})")
         if any((not math.isfinite(v)) or v < 0 for v in w) or sum(w) <= 0:
-            raise GearTwinError(f"{names[2]} = {w}: must be >= 0 and not all zero")
+            raise GearTwinError(f"weights = {w}: must be >= 0 and not all zero")
     total = sum(w)
     out, i = [], 0
     for T in loads:
@@ -107,18 +105,6 @@ class Evaluation:
     conditions: tuple[Condition, ...] = field(repr=False)
     dynamic_factor: tuple[float, ...] = field(default=(), repr=False)
     physical: PhysicalModification | None = None
-
-    def as_dict(self) -> dict:
-        out = {"a": self.a, "b": self.b, "objective_m_s2": self.objective,
-               "per_condition": [
-                   {"torque_Nm": c.torque_Nm, "speed_rpm": c.speed_rpm, "weight": c.weight,
-                    "rms_accel_m_s2": x, "dynamic_factor": d}
-                   for c, x, d in zip(self.conditions, self.per_condition_rms,
-                                      self.dynamic_factor or [None] * len(self.conditions))]}
-        if self.physical is not None:
-            out["tip_relief_um"] = to_um(self.physical.tip_relief)
-            out["crown_um"] = to_um(self.physical.crown)
-        return out
 
 
 # =========================================================================== providers

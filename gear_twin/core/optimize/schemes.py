@@ -7,6 +7,8 @@
   (Eq. 35) at 100, 150, …, 400 N·m and the average (Eq. 34) for our four schemes, the
   unmodified pair and the paper's printed Table 3 coefficients evaluated by our model
   (b read in ``cfg.modification.axial_length_unit``, see :mod:`gear_twin.core.flank.modification`).
+* :func:`run` gathers both and the claim check in a :class:`SchemesResult`; the rows are
+  :class:`Table3Row` / :class:`Table4Row`, each with one ``to_dict()`` for the JSON.
 * :func:`check_claim`: the paper's main claim — the full-range optimum has the lowest
   average of the four schemes, while single-load optima win only near their own load.
 
@@ -20,14 +22,16 @@ Example
 >>> from gear_twin.core.optimize.objective import EvaluationContext, SyntheticProvider
 >>> ctx = EvaluationContext.from_config(load_config(), provider=SyntheticProvider())
 >>> rows = table4(ctx, {"unmodified": ("Unmodified", (0.0, 0.0))})
->>> rows[0]["name"], len(rows[0]["rms_m_s2"])
-('unmodified', 7)
+>>> rows[0].name, len(rows[0].rms_m_s2), sorted(rows[0].to_dict())[:3]
+('unmodified', 7, ['a', 'average_m_s2', 'b'])
 """
 from __future__ import annotations
 
 import sys
-from typing import Any
+from dataclasses import dataclass, replace
+from typing import Any, Sequence
 
+from gear_twin.config.schema import Scheme
 from gear_twin.core.flank.modification import Modification
 from gear_twin.core.optimize.ga import optimize
 from gear_twin.core.optimize.objective import Condition, evaluate
@@ -35,6 +39,76 @@ from gear_twin.units import to_um
 
 #: Table 3 single-load optima of the paper (N·m)
 SINGLE_LOADS = (100.0, 300.0, 400.0)
+#: the paper's Table 3 row next to our optimum at a single load (and the full range)
+PAPER_ROW_OF_LOAD = {100.0: "scheme1", 300.0: "scheme2", 400.0: "scheme3"}
+PAPER_ROW_FULL_RANGE = "scheme4"
+
+
+def _conditions_dicts(conditions: Sequence[Condition]) -> list[dict]:
+    return [{"torque_Nm": c.torque_Nm, "speed_rpm": c.speed_rpm, "weight": c.weight}
+            for c in conditions]
+
+
+@dataclass(frozen=True)
+class Table3Row:
+    """One GA optimum of the Table 3 analogue: coefficients (a in 1/mm, b in 1/axial
+    unit), physical amounts (µm), the Eq. 34 objective on its own ``conditions`` (m/s²),
+    the GA's cost, the paper's printed row it corresponds to (or None) and, where the GA
+    budget differs between rows, ``budget`` = (population, generations)."""
+
+    name: str
+    label: str
+    conditions: tuple[Condition, ...]
+    a: float
+    b: float
+    tip_relief_um: float
+    crown_um: float
+    objective_m_s2: float
+    evaluations: int
+    elapsed_s: float
+    paper: Scheme | None = None
+    budget: tuple[int, int] | None = None
+
+    def to_dict(self) -> dict:
+        """The JSON row (``table3[]`` of ``gear-twin schemes --json``)."""
+        out = {"name": self.name, "label": self.label,
+               "conditions": _conditions_dicts(self.conditions),
+               "a": self.a, "b": self.b, "tip_relief_um": self.tip_relief_um,
+               "crown_um": self.crown_um, "objective_m_s2": self.objective_m_s2,
+               "evaluations": self.evaluations, "elapsed_s": self.elapsed_s}
+        if self.budget is not None:
+            out["population"], out["generations"] = self.budget
+        p = self.paper
+        out["paper"] = None if p is None else {"name": p.name, "a": p.a, "b": p.b}
+        return out
+
+
+@dataclass(frozen=True)
+class Table4Row:
+    """One scheme of the Table 4 analogue: RMS acceleration along the line of action
+    (Eq. 35, m/s²) per working condition, the Eq. 34 average, the dynamic factors (when
+    computed) and the scheme's coefficients and physical amounts (µm; None if unknown)."""
+
+    name: str
+    label: str
+    a: float
+    b: float
+    tip_relief_um: float | None
+    crown_um: float | None
+    loads_Nm: tuple[float, ...]
+    speeds_rpm: tuple[float, ...]
+    rms_m_s2: tuple[float, ...]
+    average_m_s2: float
+    dynamic_factor: tuple[float, ...] | None = None
+
+    def to_dict(self) -> dict:
+        """The JSON row (``table4[]`` of ``gear-twin schemes --json``)."""
+        return {"name": self.name, "label": self.label, "a": self.a, "b": self.b,
+                "tip_relief_um": self.tip_relief_um, "crown_um": self.crown_um,
+                "loads_Nm": list(self.loads_Nm), "speeds_rpm": list(self.speeds_rpm),
+                "rms_m_s2": list(self.rms_m_s2), "average_m_s2": self.average_m_s2,
+                "dynamic_factor": None if self.dynamic_factor is None
+                else list(self.dynamic_factor)}
 
 
 def _speeds(ctx) -> list[float]:
@@ -48,54 +122,53 @@ def single_load_conditions(ctx, torque: float) -> tuple[Condition, ...]:
 
 
 def table3(ctx, evaluator, loads=SINGLE_LOADS, population=None, generations=None,
-           seed=None, progress=True) -> list[dict]:
-    """Our GA optima: one per single load in ``loads`` and one over the full range.
+           seed=None, progress=True,
+           single_load_budget: tuple[int, int] | None = None) -> list[Table3Row]:
+    """Our GA optima: one per single load in ``loads`` (rows ``ours_100`` …) and one over
+    the full range (``ours_full``), each on its own conditions.
 
-    Rows: ``name`` (``ours_100`` …, ``ours_full``), ``label``, ``conditions``, ``a``,
-    ``b``, ``tip_relief_um``, ``crown_um``, ``objective_m_s2`` (on its own conditions),
-    ``evaluations``, ``elapsed_s``, ``paper`` (the printed row: a, b).
+    ``population`` / ``generations`` (default ``cfg.optimizer``) for every run, or, with
+    ``single_load_budget`` = (population, generations), that smaller budget for the
+    single-load runs; the rows then record their budget.
     """
-
     paper = {s.name: s for s in ctx.cfg.schemes}
-    paper_names = {100.0: "scheme1", 300.0: "scheme2", 400.0: "scheme3"}
+    full_budget = (population, generations)
+    if single_load_budget is not None:
+        ocfg = ctx.cfg.optimizer
+        full_budget = (population if population is not None else ocfg.population,
+                       generations if generations is not None else ocfg.generations)
     runs = [(f"ours_{int(T)}", f"Our optimum at {T:g} N m", single_load_conditions(ctx, T),
-             paper_names.get(float(T))) for T in loads]
+             PAPER_ROW_OF_LOAD.get(float(T)), single_load_budget or full_budget)
+            for T in loads]
     runs.append(("ours_full", "Our optimum over the full working range", ctx.conditions,
-                 "scheme4"))
+                 PAPER_ROW_FULL_RANGE, full_budget))
     rows = []
-    for name, label, conds, pname in runs:
+    for name, label, conds, pname, (pop, gens) in runs:
         if progress:
-            sys.stderr.write(f"schemes: GA for {label}\n")
-        res = optimize(ctx, evaluator=evaluator, population=population,
-                       generations=generations, seed=seed, conditions=conds,
-                       progress=progress)
+            budget = "" if single_load_budget is None else f" ({pop} x {gens})"
+            sys.stderr.write(f"schemes: GA for {label}{budget}\n")
+        res = optimize(ctx, evaluator=evaluator, population=pop, generations=gens,
+                       seed=seed, conditions=conds, progress=progress)
         b = res.best
-        p = paper.get(pname)
-        rows.append({
-            "name": name, "label": label,
-            "conditions": [{"torque_Nm": c.torque_Nm, "speed_rpm": c.speed_rpm,
-                            "weight": c.weight} for c in conds],
-            "a": b.a, "b": b.b,
-            "tip_relief_um": to_um(b.physical.tip_relief),
-            "crown_um": to_um(b.physical.crown),
-            "objective_m_s2": b.objective, "evaluations": res.evaluations,
-            "elapsed_s": res.elapsed_s,
-            "paper": None if p is None else {"name": p.name, "a": p.a, "b": p.b},
-        })
+        rows.append(Table3Row(
+            name=name, label=label, conditions=tuple(conds), a=b.a, b=b.b,
+            tip_relief_um=to_um(b.physical.tip_relief), crown_um=to_um(b.physical.crown),
+            objective_m_s2=b.objective, evaluations=res.evaluations,
+            elapsed_s=res.elapsed_s, paper=paper.get(pname),
+            budget=None if single_load_budget is None else (res.population,
+                                                            res.generations)))
     return rows
 
 
 def table4(ctx, schemes: dict[str, tuple[str, Any]], evaluator=None,
-           loads=None) -> list[dict]:
+           loads=None) -> list[Table4Row]:
     """RMS acceleration per load and average for each scheme.
 
     ``schemes``: name → (label, candidate) with candidate a Modification,
-    PhysicalModification or (a, b). ``loads`` default: the context's conditions.
-    Rows: ``name``, ``label``, ``a``, ``b``, ``tip_relief_um``, ``crown_um``,
-    ``loads_Nm``, ``rms_m_s2`` (per condition), ``average_m_s2`` (Eq. 34, the context's
-    weights), ``dynamic_factor``.
+    PhysicalModification or (a, b). ``loads`` default: the context's conditions. The
+    average is Eq. 34 with the context's weights; the dynamic factors are computed on the
+    serial path (``evaluator`` None) only.
     """
-
     conds = ctx.conditions if loads is None else tuple(
         Condition(float(T), s, 1.0 / (len(loads) * len(_speeds(ctx))))
         for T in loads for s in _speeds(ctx))
@@ -112,15 +185,14 @@ def table4(ctx, schemes: dict[str, tuple[str, Any]], evaluator=None,
                 phys = ctx.provider.to_physical(c2.modification((ev.a, ev.b)))
             except Exception:  # noqa: BLE001 - physical amounts are informative only
                 phys = None
-        rows.append({
-            "name": n, "label": schemes[n][0], "a": ev.a, "b": ev.b,
-            "tip_relief_um": None if phys is None else to_um(phys.tip_relief),
-            "crown_um": None if phys is None else to_um(phys.crown),
-            "loads_Nm": [c.torque_Nm for c in conds],
-            "speeds_rpm": [c.speed_rpm for c in conds],
-            "rms_m_s2": list(ev.per_condition_rms), "average_m_s2": ev.objective,
-            "dynamic_factor": list(ev.dynamic_factor) if ev.dynamic_factor else None,
-        })
+        rows.append(Table4Row(
+            name=n, label=schemes[n][0], a=ev.a, b=ev.b,
+            tip_relief_um=None if phys is None else to_um(phys.tip_relief),
+            crown_um=None if phys is None else to_um(phys.crown),
+            loads_Nm=tuple(c.torque_Nm for c in conds),
+            speeds_rpm=tuple(c.speed_rpm for c in conds),
+            rms_m_s2=tuple(ev.per_condition_rms), average_m_s2=ev.objective,
+            dynamic_factor=tuple(ev.dynamic_factor) if ev.dynamic_factor else None))
     return rows
 
 
@@ -131,7 +203,16 @@ def paper_schemes(cfg) -> dict[str, tuple[str, Any]]:
     return out
 
 
-def check_claim(rows: list[dict], ours=("ours_100", "ours_300", "ours_400", "ours_full"),
+def table4_schemes(cfg, table3_rows: Sequence[Table3Row]) -> dict[str, tuple[str, Any]]:
+    """The schemes of the Table 4 analogue: our GA optima, the paper's printed rows and
+    the unmodified pair (name → (label, candidate))."""
+    out: dict[str, tuple[str, Any]] = {r.name: (r.label, (r.a, r.b)) for r in table3_rows}
+    out.update(paper_schemes(cfg))
+    return out
+
+
+def check_claim(rows: Sequence[Table4Row],
+                ours=("ours_100", "ours_300", "ours_400", "ours_full"),
                 near_Nm: float = 100.0) -> dict:
     """The paper's claim on the Table 4 rows of our four schemes.
 
@@ -140,18 +221,18 @@ def check_claim(rows: list[dict], ours=("ours_100", "ours_300", "ours_400", "our
     ``single_load_wins_only_near_own_load`` (each single-load optimum wins only at loads
     within ``near_Nm`` of its own load), and ``holds`` (both).
     """
-    by = {r["name"]: r for r in rows if r["name"] in ours}
+    by = {r.name: r for r in rows if r.name in ours}
     missing = [n for n in ours if n not in by]
     if missing:
         return {"holds": None, "missing": missing}
-    avg = {n: by[n]["average_m_s2"] for n in ours}
+    avg = {n: by[n].average_m_s2 for n in ours}
     full = ours[-1]
     lowest = min(avg, key=avg.get)
-    loads = by[full]["loads_Nm"]
+    loads = by[full].loads_Nm
     winner = {}
-    wins = {n: [] for n in ours}
+    wins: dict[str, list] = {n: [] for n in ours}
     for i, T in enumerate(loads):
-        w = min(ours, key=lambda n: by[n]["rms_m_s2"][i])
+        w = min(ours, key=lambda n: by[n].rms_m_s2[i])
         winner[str(T)] = w
         wins[w].append(T)
     near = True
@@ -170,25 +251,49 @@ def paper_table4(cfg) -> dict:
     return dict(cfg.paper_reference.get("table4_rms_m_s2", {}))
 
 
+@dataclass(frozen=True)
+class SchemesResult:
+    """Table 3 and Table 4 analogues, the claim check (None without GA rows) and the
+    paper's printed tables."""
+
+    table3: tuple[Table3Row, ...]
+    table4: tuple[Table4Row, ...]
+    claim: dict | None
+    paper_table3: tuple[Scheme, ...]
+    paper_table4: dict
+    axial_length_unit: str
+    stiffness_provider: str
+
+    @classmethod
+    def of(cls, ctx, table3_rows: Sequence[Table3Row],
+           table4_rows: Sequence[Table4Row]) -> "SchemesResult":
+        """The result of these rows; our Table 4 rows take the GA's physical amounts
+        (exact: no round trip through (a, b))."""
+        ga = {r.name: r for r in table3_rows}
+        t4 = tuple(replace(r, tip_relief_um=ga[r.name].tip_relief_um,
+                           crown_um=ga[r.name].crown_um) if r.name in ga else r
+                   for r in table4_rows)
+        return cls(table3=tuple(table3_rows), table4=t4,
+                   claim=check_claim(t4) if table3_rows else None,
+                   paper_table3=tuple(ctx.cfg.schemes), paper_table4=paper_table4(ctx.cfg),
+                   axial_length_unit=ctx.cfg.modification.axial_length_unit,
+                   stiffness_provider=getattr(ctx.provider, "name", "?"))
+
+    def to_dict(self) -> dict:
+        """The JSON form (``gear-twin schemes --json`` without ``config``)."""
+        return {"table3": [r.to_dict() for r in self.table3],
+                "table4": [r.to_dict() for r in self.table4], "claim": self.claim,
+                "paper_table3": [{"name": s.name, "label": s.label, "a": s.a, "b": s.b}
+                                 for s in self.paper_table3],
+                "paper_table4": self.paper_table4,
+                "axial_length_unit": self.axial_length_unit,
+                "stiffness_provider": self.stiffness_provider}
+
+
 def run(ctx, evaluator, population=None, generations=None, seed=None, progress=True,
-        skip_ga: bool = False) -> dict:
-    """Table 3 (unless ``skip_ga``) and Table 4 analogues, the claim check, the paper's
-    printed values."""
+        skip_ga: bool = False) -> SchemesResult:
+    """Table 3 (unless ``skip_ga``) and Table 4 analogues (serial, with dynamic factors),
+    the claim check, the paper's printed values."""
     t3 = [] if skip_ga else table3(ctx, evaluator, population=population,
                                    generations=generations, seed=seed, progress=progress)
-    schemes: dict = {}
-    for r in t3:
-        schemes[r["name"]] = (r["label"], (r["a"], r["b"]))
-    schemes.update(paper_schemes(ctx.cfg))
-    t4 = table4(ctx, schemes, evaluator=None)
-    # the GA's physical amounts are exact for our rows (no round trip through (a, b))
-    for r in t4:
-        for g in t3:
-            if g["name"] == r["name"]:
-                r["tip_relief_um"], r["crown_um"] = g["tip_relief_um"], g["crown_um"]
-    return {"table3": t3, "table4": t4, "claim": check_claim(t4) if t3 else None,
-            "paper_table3": [{"name": s.name, "label": s.label, "a": s.a, "b": s.b}
-                             for s in ctx.cfg.schemes],
-            "paper_table4": paper_table4(ctx.cfg),
-            "axial_length_unit": ctx.cfg.modification.axial_length_unit,
-            "stiffness_provider": getattr(ctx.provider, "name", "?")}
+    return SchemesResult.of(ctx, t3, table4(ctx, table4_schemes(ctx.cfg, t3)))

@@ -1,0 +1,302 @@
+"""The command-line options shared by several ``gear-twin`` commands (one definition each).
+
+* **Modification** (``tca``, ``ltca``, ``tvms``, ``dynamics``), one of three ways (default:
+  unmodified): ``--a A --b B`` (the paper's coefficients, a in 1/mm, b in 1/axial unit of
+  the config), ``--tip-relief-um R --crown-um C`` (physical amounts, converted with
+  :func:`gear_twin.core.flank.physical.from_physical`) or ``--scheme NAME`` (a Table 3
+  scheme of the config, or ``unmodified``); :func:`resolve_modification` checks them
+  (mutual exclusion, ranges, undercut and Eq. 31 limits) with one-line errors naming the
+  option.
+* **Working conditions** (``optimize``, ``schemes``): ``--loads 100:400:50``
+  (start:stop:step, stop included) or ``100,150,400``; ``--speeds-rpm 5000`` or
+  ``3000,5000``; ``--weights 1,2,1,…`` (one per load × speed, load-major).
+* **GA** ``--pop/--generations/--seed``; **back end** ``--workers N`` (process pool,
+  default all cores; 1 = serial in-process) or ``--scheduler tcp://HOST:PORT`` (Dask);
+  **stiffness** ``--stiffness ltca`` (default, the LTCA-based TVMS) or ``synthetic``
+  (closed-form stand-in, quick trials only).
+* Bounded numbers and integers (:func:`positive_number`, :func:`integer_in`) and number
+  lists (:func:`parse_list`, :func:`number_list`).
+
+The science core names quantities in its errors (``population = 1: must be >= 2``);
+:func:`core_quantities_as_options` maps them to the options of this command line
+(:data:`QUANTITY_OPTIONS`: ``--pop 1: must be >= 2``).
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+from contextlib import contextmanager
+from typing import Iterator, Mapping
+
+from gear_twin.core.contact.compliance import build_compliance
+from gear_twin.core.flank.modification import A_MAX, Modification, PhysicalModification
+from gear_twin.core.flank.physical import max_b
+from gear_twin.core.flank.surfaces import a_limit
+from gear_twin.core.optimize.evaluator import Evaluator
+from gear_twin.core.optimize.objective import (
+    Condition,
+    EvaluationContext,
+    SyntheticProvider,
+    make_conditions,
+)
+from gear_twin.core.pair import GearPair
+from gear_twin.errors import GearTwinError
+from gear_twin.units import from_um
+
+#: quantity named by a core error -> the command-line option that sets it
+QUANTITY_OPTIONS: dict[str, str] = {
+    "population": "--pop", "generations": "--generations", "seed": "--seed",
+    "workers": "--workers", "scheduler": "--scheduler",
+    "loads": "--loads", "speeds_rpm": "--speeds-rpm", "weights": "--weights",
+}
+#: the options this command line prints as ``--option = value`` (the others, as it always
+#: has, ``--option value``)
+EQUALS_STYLE = frozenset({"--weights"})
+#: a range start:stop:step closer than this (relative to the step) to a whole number of
+#: steps includes the stop value (100:400:50 gives 400 despite rounding)
+RANGE_STOP_TOL = 1e-9
+
+
+# =========================================================================== core errors
+def as_option_error(exc: GearTwinError,
+                    names: Mapping[str, str] = QUANTITY_OPTIONS) -> GearTwinError:
+    """``exc`` with the quantity it starts with replaced by its option:
+    ``population = 1: …`` -> ``--pop 1: …`` (``--weights = …``: :data:`EQUALS_STYLE`),
+    ``weights: …`` -> ``--weights: …``; other errors unchanged."""
+    text = str(exc)
+    for quantity, option in names.items():
+        if text.startswith(quantity + " = "):
+            sep = " = " if option in EQUALS_STYLE else " "
+            return type(exc)(option + sep + text[len(quantity) + 3:])
+        if text.startswith((quantity + " ", quantity + ":")):
+            return type(exc)(option + text[len(quantity):])
+    return exc
+
+
+@contextmanager
+def core_quantities_as_options(names: Mapping[str, str] = QUANTITY_OPTIONS) -> Iterator[None]:
+    """Re-raise the core's GearTwinErrors of the block with option names
+    (:func:`as_option_error`)."""
+    try:
+        yield
+    except GearTwinError as exc:
+        raise as_option_error(exc, names) from None
+
+
+# =========================================================================== numbers
+def parse_list(text: str, option: str, max_values: int = 10000) -> list[float]:
+    """``a:b:s`` (inclusive range) or comma-separated finite numbers (at most
+    ``max_values``); errors name ``option``."""
+    s = str(text).strip()
+    try:
+        if ":" in s:
+            parts = [float(p) for p in s.split(":")]
+            if len(parts) != 3:
+                raise ValueError
+            if not all(math.isfinite(p) for p in parts):
+                raise GearTwinError(f"{option} {text!r}: start, stop and step must be finite")
+            a, b, st = parts
+            if st <= 0 or b < a:
+                raise GearTwinError(f"{option} {text!r}: needs start:stop:step with "
+                                    f"step > 0 and stop >= start")
+            n = int(math.floor((b - a) / st + RANGE_STOP_TOL)) + 1
+            if n > max_values:
+                raise GearTwinError(f"{option} {text!r}: more than {max_values} values")
+            return [a + i * st for i in range(n)]
+        vals = [float(p) for p in s.split(",") if p.strip()]
+        if not vals:
+            raise ValueError
+        bad = [v for v in vals if not math.isfinite(v)]
+        if bad:
+            raise GearTwinError(f"{option} {text!r}: {bad[0]:g} is not a finite number")
+        return vals
+    except ValueError:
+        raise GearTwinError(f"{option} {text!r}: expected numbers like 100:400:50 or "
+                            f"100,250,400") from None
+
+
+def number_list(option: str, text: str) -> list[float]:
+    """``a,b,c`` or ``start:stop:step`` (stop included) as positive numbers (at most 1000):
+    :func:`parse_list` plus the positivity check."""
+    vals = parse_list(text, option, max_values=1000)
+    for v in vals:
+        if v <= 0:
+            raise GearTwinError(f"{option} = {text!r}: every value must be > 0 "
+                                f"(got {v:g})")
+    return vals
+
+
+def nonnegative_number(option: str, value, hi: float | None = None,
+                       unit: str = "") -> float:
+    """``value`` (0 if None) as a finite number >= 0 (and <= hi), else GearTwinError
+    naming ``option``."""
+    u = f" {unit}" if unit else ""
+    if value is None:
+        return 0.0
+    if not math.isfinite(value):
+        raise GearTwinError(f"{option} = {value!r}: must be finite")
+    if value < 0 or (hi is not None and value > hi):
+        rng = f"in [0, {hi:g}]" if hi is not None else ">= 0"
+        raise GearTwinError(f"{option} = {value:g}: must be {rng}{u}")
+    return float(value)
+
+
+def positive_number(option: str, value, hi: float | None = None, unit: str = "") -> float:
+    """``value`` as a finite number > 0 (and <= hi), else GearTwinError naming ``option``."""
+    u = f" {unit}" if unit else ""
+    if value is None or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise GearTwinError(f"{option} = {value!r}: must be a finite number{u}")
+    if value <= 0 or (hi is not None and value > hi):
+        rng = f"in (0, {hi:g}]" if hi is not None else "> 0"
+        raise GearTwinError(f"{option} = {value:g}: must be {rng}{u}")
+    return float(value)
+
+
+def integer_in(option: str, value, default: int, lo: int, hi: int) -> int:
+    """``value`` (or ``default`` if None) as an int in [lo, hi], else GearTwinError."""
+    if value is None:
+        return int(default)
+    if not lo <= value <= hi:
+        raise GearTwinError(f"{option} = {value}: must be in [{lo}, {hi}]")
+    return int(value)
+
+
+# =========================================================================== modification
+def add_modification_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add --a/--b, --tip-relief-um/--crown-um and --scheme to ``parser``."""
+    g = parser.add_argument_group("modification (one way; default unmodified)")
+    g.add_argument("--a", type=float, default=None, metavar="A",
+                   help="profile coefficient a of Eq. 24 (1/mm), >= 0")
+    g.add_argument("--b", type=float, default=None, metavar="B",
+                   help="axial coefficient b of Eq. 27 (1/axial_length_unit), >= 0")
+    g.add_argument("--tip-relief-um", type=float, default=None, metavar="R",
+                   help="tip relief at the end of the path of contact (um of normal "
+                        "deviation)")
+    g.add_argument("--crown-um", type=float, default=None, metavar="C",
+                   help="crown at the pinion face ends relative to mid-face (um)")
+    g.add_argument("--scheme", default=None, metavar="NAME",
+                   help="a scheme of the config (Table 3: scheme1..scheme4, or unmodified)")
+
+
+def resolve_modification(args: argparse.Namespace, pair: GearPair
+                         ) -> tuple[Modification, str]:
+    """(Modification, source label) of ``pair`` from the mutually exclusive option groups."""
+    cfg, geo = pair.cfg, pair.geo
+    coeff = args.a is not None or args.b is not None
+    phys = args.tip_relief_um is not None or args.crown_um is not None
+    if sum((coeff, phys, args.scheme is not None)) > 1:
+        given = [o for o, on in (("--a/--b", coeff), ("--tip-relief-um/--crown-um", phys),
+                                 (f"--scheme {args.scheme}", args.scheme is not None)) if on]
+        raise GearTwinError(f"{' and '.join(given)}: give the modification one way only")
+    unit = cfg.modification.axial_length_unit
+    if args.scheme is not None:
+        names = [s.name for s in cfg.schemes] + ["unmodified"]
+        if args.scheme not in names:
+            raise GearTwinError(f"--scheme = {args.scheme!r}: not defined; known: "
+                                f"{', '.join(names)}")
+        return Modification.from_scheme(cfg.scheme(args.scheme)), f"scheme {args.scheme}"
+    if phys:
+        r = nonnegative_number("--tip-relief-um", args.tip_relief_um, unit="um")
+        c = nonnegative_number("--crown-um", args.crown_um, unit="um")
+        try:
+            return pair.from_physical(PhysicalModification(from_um(r), from_um(c))), "physical"
+        except GearTwinError as exc:
+            text = str(exc)
+            option = "--crown-um" if text.startswith("crown") else "--tip-relief-um"
+            value = c if option == "--crown-um" else r
+            raise GearTwinError(f"{option} = {value:g}: {text.split(': ', 1)[-1]}") from None
+    a = nonnegative_number("--a", args.a, A_MAX, "(1/mm)")
+    b = nonnegative_number("--b", args.b, None, f"(1/{unit})")
+    if a > a_limit(geo):
+        raise GearTwinError(f"--a = {a:g}: the parabolic rack undercuts the active profile "
+                            f"of this pinion above a = {a_limit(geo):.4g} (1/mm)")
+    if b > max_b(geo, cfg.modification):
+        raise GearTwinError(f"--b = {b:g}: must be <= {max_b(geo, cfg.modification):.4g} "
+                            f"(1/{unit}; beyond, Eq. 31 has no real root on this face or the "
+                            f"crown exceeds 2 mm)")
+    return Modification(a, b), "coefficients"
+
+
+def pair_at(pair: GearPair, positions: int, points: int) -> GearPair:
+    """``pair``, or the same gear pair with its compliance at ``positions`` mesh positions
+    × ``points`` cells per contact line (``--positions`` / ``--points``) where these differ
+    from the config's."""
+    ltca = pair.cfg.ltca
+    if (positions, points) == (ltca.positions_per_mesh_cycle, ltca.points_per_contact_line):
+        return pair
+    return GearPair(pair.cfg, pair.geo, build_compliance(pair.geo, positions, points))
+
+
+# =========================================================================== optimizer
+def add_stiffness_arg(parser: argparse.ArgumentParser) -> None:
+    """``--stiffness ltca|synthetic``."""
+    parser.add_argument("--stiffness", choices=("ltca", "synthetic"), default="ltca",
+                        help="mesh stiffness source: ltca (TVMS from the three-load LTCA "
+                             "fit, default) or synthetic (closed-form stand-in, trials only)")
+
+
+def add_conditions_args(parser: argparse.ArgumentParser) -> None:
+    """``--loads``, ``--speeds-rpm``, ``--weights``."""
+    parser.add_argument("--loads", metavar="LIST", default=None,
+                        help="pinion torques N m: start:stop:step or a,b,c "
+                             "(default: operating.loads_Nm of the config, 100:400:50)")
+    parser.add_argument("--speeds-rpm", metavar="LIST", default=None,
+                        help="pinion speeds rpm (default: operating.speeds_rpm, 5000)")
+    parser.add_argument("--weights", metavar="LIST", default=None,
+                        help="duty-cycle weights, one per load x speed, load-major "
+                             "(default: equal, the paper's Eq. 34 mean)")
+
+
+def add_backend_args(parser: argparse.ArgumentParser) -> None:
+    """``--workers N`` or ``--scheduler ADDR`` (mutually exclusive)."""
+    g = parser.add_mutually_exclusive_group()
+    g.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="local process pool size (default: all cores); 1 = serial")
+    g.add_argument("--scheduler", metavar="ADDR", default=None,
+                   help="Dask scheduler tcp://HOST:PORT (dask.distributed)")
+
+
+def add_ga_args(parser: argparse.ArgumentParser) -> None:
+    """``--pop``, ``--generations``, ``--seed``."""
+    parser.add_argument("--pop", type=int, default=None, metavar="N",
+                        help="GA population (default: optimizer.population)")
+    parser.add_argument("--generations", type=int, default=None, metavar="N",
+                        help="GA generations (default: optimizer.generations)")
+    parser.add_argument("--seed", type=int, default=None, metavar="S",
+                        help="GA seed (default: optimizer.seed)")
+
+
+def conditions_from_args(args: argparse.Namespace, cfg) -> tuple[Condition, ...]:
+    """Working conditions from ``--loads/--speeds-rpm/--weights`` over the config."""
+    # an option given empty (--loads=) is an error, not "use the default"
+    loads = parse_list(args.loads, "--loads") if args.loads is not None \
+        else list(cfg.operating.loads)
+    speeds = parse_list(args.speeds_rpm, "--speeds-rpm") if args.speeds_rpm is not None \
+        else list(cfg.operating.speeds_rpm)
+    weights = parse_list(args.weights, "--weights") if args.weights is not None else None
+    if weights is None and args.loads is None and args.speeds_rpm is None:
+        weights = list(cfg.operating.weights)
+    with core_quantities_as_options():
+        return make_conditions(loads, speeds, weights)
+
+
+def context_from_args(args: argparse.Namespace, cfg,
+                      conditions=None) -> EvaluationContext:
+    """The evaluation context of the config's gear pair with the ``--stiffness`` provider."""
+    provider = SyntheticProvider() if getattr(args, "stiffness", "ltca") == "synthetic" else None
+    return EvaluationContext.from_config(cfg, conditions=conditions, provider=provider,
+                                         pair=GearPair(cfg))
+
+
+def evaluator_from_args(args: argparse.Namespace, ctx: EvaluationContext) -> Evaluator:
+    """The evaluator of ``--workers`` / ``--scheduler`` (default: a pool of all cores)."""
+    with core_quantities_as_options():
+        if args.scheduler:
+            return Evaluator(ctx, backend="dask", scheduler=args.scheduler)
+        n = args.workers if args.workers is not None else (os.cpu_count() or 1)
+        if n < 1:
+            raise GearTwinError(f"--workers {n}: must be >= 1")
+        if n == 1:
+            return Evaluator(ctx, backend="serial")
+        return Evaluator(ctx, backend="pool", workers=n)

@@ -1,0 +1,409 @@
+"""The demo pipeline (``gear-twin demo``, ``make demo``): the main job on one config.
+
+Steps (progress on stderr through :func:`gear_twin.runtime.progress.progress`):
+
+1. check that the ROS 2 twin can be loaded here (rclpy, :mod:`gear_twin.nodes.rig`);
+2. the optimisation: the GA (core, process-pool evaluator) for the full working range
+   and, with half the population and generations, for the single loads 100 / 300 /
+   400 N·m — the Table 3 analogue — and the Table 4 analogue of all schemes
+   (:mod:`gear_twin.core.optimize.schemes`);
+3. the sweep on the twin, recorded: the paper's four schemes, the unmodified pair and
+   our full-range optimum × the working loads (``run_scenario('sweep')``);
+4. the LTE experiment on the twin, recorded (``cfg.lte_experiment``);
+5. the synthetic example grating log (``test/data/measured_lte_example.csv``, a source
+   checkout only) imported as a "measured" bag — a check of the measured-data path, not
+   a measurement;
+6. analysis of the bags (per segment: RMS acceleration, LTE) against the core;
+7. the report (``<out>/index.html``).
+
+A step whose piece is missing (rclpy, the example log) is skipped with one line saying
+why; the rest runs. Each twin scenario runs in a spawned child process
+(:func:`run_twin`), so that it gets a fresh rclpy / DDS state and a hang or a crash
+cannot take the demo down. :func:`run_demo` returns a :class:`DemoResult` (one
+``to_dict()`` for the JSON; the step timings in ``timings_s``).
+"""
+from __future__ import annotations
+
+import importlib
+import math
+import multiprocessing
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+from gear_twin.analysis.analyze import analyze_bag
+from gear_twin.config.schema import Config
+from gear_twin.core.optimize import schemes
+from gear_twin.core.optimize.evaluator import Evaluator
+from gear_twin.core.optimize.objective import EvaluationContext
+from gear_twin.errors import GearTwinError
+from gear_twin.io.csv_import import read_csv, write_bag
+from gear_twin.report.builder import build_report, plot_twin_sweep
+from gear_twin.runtime.progress import progress
+
+STEPS = 7
+#: GA budget of ``--quick``: population x generations of the full-range run
+QUICK_GA = (10, 4)
+#: loads of the twin sweep with ``--quick`` (N m)
+QUICK_LOADS = (100.0, 250.0, 400.0)
+#: a bag segment belongs to a sweep row when their RMS accelerations agree this closely
+#: (relative; the recorder stores the graph's value, rounding aside they are equal)
+SEGMENT_MATCH_REL_TOL = 1e-6
+#: wall seconds before a twin scenario is abandoned
+TWIN_TIMEOUT_S = 900.0
+#: the Python modules the twin needs (checked in step 1)
+ROS_PIECES = ("rclpy", "gear_twin.nodes.rig")
+EXAMPLE_CSV = Path(__file__).resolve().parents[2] / "test" / "data" / "measured_lte_example.csv"
+MEASURED_NOTE = ("The 'measured' bag here is the SYNTHETIC example log "
+                 "test/data/measured_lte_example.csv (made by test/data/make_example_csv.py): "
+                 "it exercises the measured-data path, it is not a measurement. The paper's "
+                 "check compares a real rig measurement (6.8″) with the model (6.9″).")
+
+
+@dataclass
+class DemoResult:
+    """What the demo made: the report, the bags, the skipped steps (name → why), the
+    Table 3 / Table 4 analogues, the twin's summaries, the measured-vs-simulated
+    comparison of the report and the timings (s; per step name)."""
+
+    report: str | None = None
+    bags: dict[str, str] = field(default_factory=dict)
+    skipped: dict[str, str] = field(default_factory=dict)
+    schemes: schemes.SchemesResult | None = None
+    twin_sweep: dict | None = None
+    twin_lte: dict | None = None
+    measured_vs_simulated: dict | None = None
+    elapsed_s: float = 0.0
+    timings_s: dict[str, float] = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        """The JSON form (``gear-twin demo --json``)."""
+        out: dict[str, Any] = {"report": self.report, "bags": self.bags,
+                               "skipped": self.skipped}
+        if self.schemes is not None:
+            out["ga"] = {"table3": [r.to_dict() for r in self.schemes.table3],
+                         "claim": self.schemes.claim}
+        if self.twin_sweep is not None:
+            out["twin_sweep"] = self.twin_sweep
+        if self.twin_lte is not None:
+            out["twin_lte"] = self.twin_lte
+        out["measured_vs_simulated"] = self.measured_vs_simulated
+        out["elapsed_s"] = self.elapsed_s
+        out["timings_s"] = self.timings_s
+        return out
+
+
+class _Steps:
+    """Numbered progress lines, skipped steps and the wall time per step."""
+
+    def __init__(self, say: Callable[[str], None], skipped: dict[str, str],
+                 timings: dict[str, float]) -> None:
+        self.say = say
+        self.t0 = time.perf_counter()
+        self.skipped = skipped
+        self.timings = timings
+        self._t = 0.0
+        self._name: str | None = None
+
+    def start(self, i: int, name: str) -> None:
+        self._close()
+        self._t, self._name = time.perf_counter(), name
+        self.say(f"demo: [{i}/{STEPS}] {name} (at {time.perf_counter() - self.t0:.0f} s)")
+
+    def _close(self) -> None:
+        if self._name is not None:
+            self.timings[self._name] = time.perf_counter() - self._t
+        self._name = None
+
+    def skip(self, name: str, why: str) -> None:
+        self.skipped[name] = why
+        self.say(f"demo: SKIPPED {name}: {why}")
+
+    def done(self) -> float:
+        self._close()
+        return time.perf_counter() - self.t0
+
+
+def missing_ros_pieces() -> list[str]:
+    """The :data:`ROS_PIECES` that cannot be imported here, each with the reason."""
+    out = []
+    for m in ROS_PIECES:
+        try:
+            importlib.import_module(m)
+        except Exception as exc:  # noqa: BLE001 - ImportError, or a ROS install failing on import
+            out.append(f"{m} ({type(exc).__name__}: {str(exc).splitlines()[0][:80]})")
+    return out
+
+
+# =========================================================================== the twin
+def _twin_child(conn, scenario: str, kw: dict) -> None:
+    """Child process: run one twin scenario, send ("ok", result) or ("error", message)."""
+    from gear_twin.nodes.rig import run_scenario
+
+    try:
+        res = run_scenario(scenario, progress=lambda m: progress(f"demo: twin {m.strip()}"),
+                           **kw)
+        conn.send(("ok", res))
+    except GearTwinError as exc:
+        conn.send(("error", str(exc)))
+    except Exception as exc:  # noqa: BLE001 - reported as one line by the parent
+        conn.send(("error", f"{type(exc).__name__}: {exc}"))
+    finally:
+        conn.close()
+
+
+def run_twin(scenario: str, timeout_s: float = TWIN_TIMEOUT_S, **kw):
+    """:func:`gear_twin.nodes.rig.run_scenario` in a child process (spawned, so that each
+    run gets a fresh rclpy and DDS state, and a hang or crash cannot take the demo down).
+    Raises GearTwinError (one line) on an error, a crash or after ``timeout_s``."""
+    mp = multiprocessing.get_context("spawn")
+    parent, child = mp.Pipe(duplex=False)
+    proc = mp.Process(target=_twin_child, args=(child, scenario, kw), daemon=True)
+    proc.start()
+    child.close()
+    try:
+        if not parent.poll(timeout_s):
+            raise GearTwinError(f"the twin's {scenario} scenario did not finish in "
+                                f"{timeout_s:g} s; stopped it")
+        try:
+            status, value = parent.recv()
+        except EOFError:
+            proc.join(5)
+            raise GearTwinError(f"the twin's {scenario} process died (exit code "
+                                f"{proc.exitcode})") from None
+    finally:
+        if proc.is_alive():
+            proc.join(10)
+        if proc.is_alive():
+            proc.terminate()
+            proc.join(5)
+        parent.close()
+    if status != "ok":
+        raise GearTwinError(f"twin {scenario}: {value}")
+    return value
+
+
+def _scheme_label(name: str, ours_ab) -> str:
+    if name == "unmodified":
+        return "Unmodified"
+    if name.startswith("scheme"):
+        return f"Paper scheme {name[6:]} (printed a, b)"
+    if ours_ab and name.startswith("a="):
+        return "Ours, full range (GA)"
+    return name
+
+
+def _sweep_summary(sr, ana: dict, ours_ab, out_dir: Path, cfg: Config) -> dict:
+    """Rows of the twin sweep: graph RMS, core RMS, bag analysis, and a figure."""
+    segs = ana["segments"]
+    rows, rel = [], []
+    for r in sr.rows:
+        if "error" in r:
+            rows.append([_scheme_label(r.get("scheme", "?"), ours_ab), f"{r.get('torque_Nm')}",
+                         None, None, None, None, None])
+            continue
+        seg = next((s for s in segs if s.get("twin") and
+                    abs(s["twin"].get("rms_accel_m_s2", math.nan) - r["rms_accel_m_s2"])
+                    <= SEGMENT_MATCH_REL_TOL * abs(r["rms_accel_m_s2"])), None)
+        rows.append([_scheme_label(r["scheme"], ours_ab), f"{r['torque_Nm']:g}",
+                     r["rms_accel_m_s2"], r["rms_accel_hb_m_s2"], f"{100 * r['rms_rel_diff']:+.3f} %",
+                     seg["rms_accel_m_s2"] if seg else None,
+                     (seg.get("lte") or {}).get("ptp_arcsec") if seg else None])
+        rel.append(abs(r["rms_rel_diff"]))
+    labels = {r["scheme"]: _scheme_label(r["scheme"], ours_ab) for r in sr.rows
+              if "scheme" in r}
+    fig = plot_twin_sweep(sr.rows, Path(out_dir) / "fig_twin_sweep.png", labels,
+                          dict(cfg.paper_reference.get("table4_rms_m_s2", {})))
+    lost = sr.lost
+    stats = {"rows": len(sr.rows), "max_abs_rel_diff": max(rel) if rel else None,
+             "recorded_messages": sum(sr.recorded.values()), "lost": lost,
+             "wall_s": sr.wall_s, "sim_s": sr.sim_s, "segments_found": len(segs),
+             "bag": str(sr.bag)}
+    return {"title": "Sweep on the twin (Table 4 on the ROS graph)", "bag": str(sr.bag),
+            "note": f"{len(sr.rows)} rows, {stats['recorded_messages']} messages recorded, "
+                    f"{'nothing lost' if not lost else f'LOST {lost}'}; {len(segs)} "
+                    f"segments found in the bag by the analysis; largest |graph − core| "
+                    f"{100 * (stats['max_abs_rel_diff'] or 0):.3f} %",
+            "headers": ["scheme", "load (N·m)", "twin RMS (m/s²)", "core RMS (m/s²)",
+                        "twin − core", "bag analysis RMS (m/s²)", "bag LTE ptp (arcsec)"],
+            "rows": rows, "digits": 3, "figure": fig,
+            "caption": "RMS acceleration along the line of action from the recorded "
+                       "sweep (markers) and the core's harmonic balance (lines).",
+            "stats": stats}
+
+
+def _lte_summary(lr, ana: dict, cfg: Config) -> dict:
+    row = lr.lte or {}
+    seg = max((s for s in ana["segments"] if s.get("lte")),
+              key=lambda s: s["lte"]["mesh_cycles"], default=None)
+    ref = cfg.paper_reference.get("lte_experiment_ptp_arcsec", {})
+    lte = (seg or {}).get("lte") or {}
+    rows = [["estimator node: ptp per mesh cycle (arcsec)", row.get("lte_ptp_per_mesh_arcsec")],
+            ["bag analysis: ptp per mesh cycle (arcsec)", lte.get("ptp_arcsec")],
+            ["bag analysis: ptp of the synchronous average (arcsec)",
+             lte.get("ptp_sync_average_arcsec")],
+            ["core LTCA: LTE ptp (arcsec)", row.get("ltca_ptp_arcsec")],
+            ["bag analysis: mesh-order amplitude (arcsec)",
+             next((o["amplitude_arcsec"] for o in lte.get("orders", [])
+                   if o["name"] == "mesh x1"), None)],
+            ["paper: simulated LTE amplitude (arcsec)", ref.get("simulated")],
+            ["paper: measured LTE amplitude (arcsec)", ref.get("measured")]]
+    stats = {"estimator_ptp_arcsec": row.get("lte_ptp_per_mesh_arcsec"),
+             "analysis_ptp_arcsec": lte.get("ptp_arcsec"),
+             "analysis_sync_ptp_arcsec": lte.get("ptp_sync_average_arcsec"),
+             "ltca_ptp_arcsec": row.get("ltca_ptp_arcsec"),
+             "paper": dict(ref), "bag": str(lr.bag), "wall_s": lr.wall_s, "sim_s": lr.sim_s,
+             "real_time_factor": lr.real_time_factor, "lost": lr.lost}
+    return {"title": "LTE experiment on the twin (Section 3.1)", "bag": str(lr.bag),
+            "note": f"{lr.sim_s:.1f} s simulated in {lr.wall_s:.1f} s; gratings with their "
+                    f"±{cfg.grating.accuracy_arcsec:g}″ systematic error and noise",
+            "headers": ["quantity", "value"], "rows": rows, "digits": 3, "stats": stats}
+
+
+# =========================================================================== the steps
+def _optimise(cfg: Config, ctx, ev, quick: bool, say) -> schemes.SchemesResult:
+    """Step 2: the Table 3 rows (single loads on half the budget) and Table 4."""
+    pop, gens = QUICK_GA if quick else (cfg.optimizer.population, cfg.optimizer.generations)
+    # the single-load optima (Table 3 rows 1-3) with half the population and generations:
+    # they only set the context of the full-range optimum, the demo's main result
+    spop, sgens = (max(4, pop // 2), max(2, gens // 2))
+    say(f"demo: GA full range: population {pop} x {gens} generations; single loads "
+        f"100/300/400 N m: {spop} x {sgens}; seed {cfg.optimizer.seed}, {ev.backend} "
+        f"evaluator with {ev.workers} worker(s)")
+    t3 = schemes.table3(ctx, ev, population=pop, generations=gens,
+                        single_load_budget=(spop, sgens))
+    t4 = schemes.table4(ctx, schemes.table4_schemes(cfg, t3), evaluator=ev)
+    return schemes.SchemesResult.of(ctx, t3, t4)
+
+
+def _sweep(st: _Steps, result: DemoResult, cfg: Config, config: str | None, loads,
+           sweep_bag: Path, full, twin: dict, ros_ok: bool, why_ros: str):
+    """Step 3: the sweep on the twin (our optimum too, if the twin takes it)."""
+    if not ros_ok:
+        st.skip("twin sweep", why_ros)
+        twin["sweep"] = {"title": "Sweep on the twin", "skipped": why_ros}
+        return None
+    mods = [(full.a, full.b)] if full else None
+    kw = dict(out=sweep_bag, overwrite=True, config=config, loads=loads,
+              schemes=[s.name for s in cfg.schemes] + ["unmodified"])
+    sweep_res = None
+    try:
+        try:
+            sweep_res = run_twin("sweep", modifications=mods, **kw)
+        except GearTwinError as exc:
+            if not mods or "modifications" not in str(exc):
+                raise
+            st.skip("our optimum on the twin", f"the twin refused the modification as a "
+                    f"parameter ({exc}); sweeping the paper's schemes only")
+            sweep_res = run_twin("sweep", **kw)
+    except GearTwinError as exc:
+        st.skip("twin sweep", str(exc))
+        twin["sweep"] = {"title": "Sweep on the twin", "skipped": str(exc)}
+    if sweep_res is not None:
+        result.bags["sweep"] = str(sweep_res.bag)
+        if not sweep_res.ok:
+            st.say(f"demo: the sweep reported a problem: {sweep_res.error or 'row errors'}")
+    return sweep_res
+
+
+def _lte_experiment(st: _Steps, result: DemoResult, config: str | None, lte_bag: Path,
+                    quick: bool, twin: dict, ros_ok: bool, why_ros: str):
+    """Step 4: the LTE experiment on the twin."""
+    if not ros_ok:
+        st.skip("twin LTE experiment", why_ros)
+        twin["lte"] = {"title": "LTE experiment on the twin", "skipped": why_ros}
+        return None
+    try:
+        lte_res = run_twin("lte-experiment", out=lte_bag, overwrite=True, config=config,
+                           lte_revolutions=1.0 if quick else 2.0)
+    except GearTwinError as exc:
+        st.skip("twin LTE experiment", str(exc))
+        twin["lte"] = {"title": "LTE experiment on the twin", "skipped": str(exc)}
+        return None
+    result.bags["lte_experiment"] = str(lte_res.bag)
+    return lte_res
+
+
+def run_demo(cfg: Config, *, config: str | None = None, out_dir: str | Path = "reports/demo",
+             bags_dir: str | Path = "bags", quick: bool = False, ros: bool = True,
+             workers: int | None = None,
+             say: Callable[[str], None] = progress) -> DemoResult:
+    """Run the seven steps (module docstring) on ``cfg`` (read from the file ``config``,
+    None: the embedded default; the twin reads it again). ``workers``: evaluator
+    processes (default: the number of cores); ``ros=False`` skips the twin."""
+    result = DemoResult()
+    st = _Steps(say, result.skipped, result.timings_s)
+    out_dir, bags_dir = Path(out_dir), Path(bags_dir)
+
+    st.start(1, "checking the pieces")
+    ros_missing = missing_ros_pieces() if ros else []
+    for m in ros_missing:
+        say(f"demo: missing ROS piece {m}")
+
+    st.start(2, "optimisation: GA for the full working range and the single loads "
+                "(Table 3 / Table 4 analogues)")
+    ctx = EvaluationContext.from_config(cfg)
+    n = workers or (os.cpu_count() or 1)
+    ev = Evaluator(ctx, backend="pool" if n > 1 else "serial", workers=n)
+    try:
+        res = result.schemes = _optimise(cfg, ctx, ev, quick, say)
+        full = next((r for r in res.table3 if r.name == "ours_full"), None)
+        if full:
+            say(f"demo: full-range optimum: tip relief {full.tip_relief_um:.1f} um, "
+                f"crown {full.crown_um:.1f} um (a = {full.a:.4g} 1/mm, b = "
+                f"{full.b:.4g} 1/{cfg.modification.axial_length_unit}), objective "
+                f"{full.objective_m_s2:.4g} m/s^2")
+
+        twin: dict = {}
+        ros_ok = ros and not ros_missing
+        why_ros = "--no-ros given" if not ros else "; ".join(ros_missing)
+        loads = list(QUICK_LOADS) if quick else list(cfg.operating.loads)
+        sweep_bag = bags_dir / "demo-sweep"
+        lte_bag = bags_dir / "demo-lte-experiment"
+        st.start(3, f"the sweep on the twin: 4 schemes + unmodified + our optimum x "
+                    f"{len(loads)} loads, recorded to {sweep_bag}")
+        sweep_res = _sweep(st, result, cfg, config, loads, sweep_bag, full, twin, ros_ok,
+                           why_ros)
+        lx = cfg.lte_experiment
+        st.start(4, f"the LTE experiment on the twin ({lx.torque:g} N m, "
+                    f"{lx.speed_rpm:g} rpm, {lx.scheme}), recorded to {lte_bag}")
+        lte_res = _lte_experiment(st, result, config, lte_bag, quick, twin, ros_ok, why_ros)
+
+        st.start(5, "the synthetic example grating log as a 'measured' bag")
+        example_bag = None
+        if not EXAMPLE_CSV.is_file():
+            st.skip("example log", "test/data/measured_lte_example.csv is not here (not a "
+                                   "source checkout)")
+        else:
+            example_bag = bags_dir / "demo-example-measured"
+            write_bag(read_csv(EXAMPLE_CSV), example_bag, overwrite=True)
+            result.bags["example_measured"] = str(example_bag)
+            say(f"demo: {EXAMPLE_CSV.name} -> {example_bag} (SYNTHETIC data: checks the "
+                f"measured-data path, it is not a measurement)")
+
+        st.start(6, "analysis of the recordings")
+        ours_ab = (full.a, full.b) if full else None
+        if sweep_res is not None:
+            say(f"demo: analysing {sweep_res.bag}")
+            twin["sweep"] = _sweep_summary(sweep_res, analyze_bag(sweep_res.bag), ours_ab,
+                                           out_dir, cfg)
+            result.twin_sweep = twin["sweep"]["stats"]
+        if lte_res is not None:
+            say(f"demo: analysing {lte_res.bag}")
+            twin["lte"] = _lte_summary(lte_res, analyze_bag(lte_res.bag), cfg)
+            result.twin_lte = twin["lte"]["stats"]
+
+        st.start(7, f"the report in {out_dir}")
+        rep = build_report(cfg, out_dir, quick=quick, measured=example_bag,
+                           simulated=lte_res.bag if lte_res is not None else None,
+                           schemes_result=res.to_dict(), twin=twin, evaluator=ev,
+                           progress=say,
+                           measured_note=None if example_bag is None else MEASURED_NOTE)
+        result.report = rep["html"]
+        result.measured_vs_simulated = rep["numbers"].get("measured_vs_simulated")
+    finally:
+        ev.close()
+    result.elapsed_s = st.done()
+    return result
