@@ -8,7 +8,7 @@
   contact grid, tooth profiles, compliance);
 * ``ltca_one_load_s``: one LTCA at one load for a new candidate (TCA gaps + solve);
 * ``tvms_three_load_s``: a three-load TVMS for a new candidate (the optimizer's call
-  :func:`gear_twin.core.contact.tvms.tvms_for_modification`, cached compliance);
+  :meth:`gear_twin.core.pair.GearPair.tvms`, cached compliance);
 * ``tvms_three_load_uncached_s``: the same with the compliance rebuilt every time;
 * ``ratio_uncached_over_cached``: the two previous figures divided, measured in the same
   run.
@@ -26,10 +26,9 @@ import numpy as np
 from gear_twin.config.loader import load_config
 from gear_twin.core.contact import compliance, contact_grid
 from gear_twin.core.contact.compliance import build_compliance
-from gear_twin.core.contact.ltca import solve, solve_many
-from gear_twin.core.contact.tvms import gaps_for, tvms_for_modification
 from gear_twin.core.flank.modification import Modification
 from gear_twin.core.geometry import GearGeometry
+from gear_twin.core.pair import GearPair
 
 
 def _candidates(n: int, seed: int = 7):
@@ -48,7 +47,6 @@ def _clear_all() -> None:
 
 def run(repeats: int = 7) -> dict:
     """Medians (s) of the LTCA/TVMS pieces and the cached/uncached ratio (module doc)."""
-
     repeats = max(3, int(repeats))
     cfg = load_config()
     geo = GearGeometry.from_config(cfg)
@@ -56,7 +54,7 @@ def run(repeats: int = 7) -> dict:
     cands = iter(_candidates(4 * repeats + 4))
     # warm up imports and numpy
     comp = build_compliance(geo, npos, ppl)
-    tvms_for_modification(cfg, geo, next(cands), comp)
+    GearPair(cfg, geo, comp).tvms(next(cands))
 
     build, one, three, three_unc = [], [], [], []
     for _ in range(repeats):
@@ -64,21 +62,22 @@ def run(repeats: int = 7) -> dict:
         t = time.perf_counter()
         comp = build_compliance(geo, npos, ppl)
         build.append(time.perf_counter() - t)
+        pair = GearPair(cfg, geo, comp)
 
         mod = next(cands)
         t = time.perf_counter()
-        solve(comp, gaps_for(cfg, geo, mod, comp), cfg.ltca.fit_loads[1])
+        pair.ltca(mod, [cfg.ltca.fit_loads[1]])
         one.append(time.perf_counter() - t)
 
         mod = next(cands)
         t = time.perf_counter()
-        tvms_for_modification(cfg, geo, mod, comp)
+        pair.tvms(mod)
         three.append(time.perf_counter() - t)
 
         mod = next(cands)
         _clear_all()
         t = time.perf_counter()
-        tvms_for_modification(cfg, geo, mod, build_compliance(geo, npos, ppl))
+        GearPair(cfg, geo, build_compliance(geo, npos, ppl)).tvms(mod)
         three_unc.append(time.perf_counter() - t)
     med = statistics.median
     return {
@@ -103,7 +102,6 @@ def convergence(positions=(24, 48, 96), points=(12, 16, 24, 32, 48, 64),
     Positions are varied at the default points per line and points at the default
     positions (the two are nearly independent).
     """
-
     cfg = load_config()
     geo = GearGeometry.from_config(cfg)
     npos0, ppl0 = cfg.ltca.positions_per_mesh_cycle, cfg.ltca.points_per_contact_line
@@ -112,11 +110,12 @@ def convergence(positions=(24, 48, 96), points=(12, 16, 24, 32, 48, 64),
     cases = [(p, ppl0) for p in positions] + [(npos0, q) for q in points if q != ppl0]
     rows = []
     for npos, ppl in cases:
-        comp = build_compliance(geo, npos, ppl)
+        pair = GearPair(cfg, geo, build_compliance(geo, npos, ppl))
+        comp = pair.compliance
         for name, mod in mods.items():
-            gaps = gaps_for(cfg, geo, mod, comp)
+            pair.gaps(mod)              # the TCA gaps first: the timing is the solve only
             t = time.perf_counter()
-            res = solve_many(comp, gaps, list(torques))
+            res = pair.ltca(mod, list(torques))
             dt = time.perf_counter() - t
             for r in res:
                 rows.append({"positions": npos, "points_per_line": ppl,

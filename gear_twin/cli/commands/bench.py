@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import platform
 import sys
 import time
@@ -29,12 +30,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-
     if args.repeats < 3:
         raise GearTwinError(f"--repeats {args.repeats}: must be >= 3 for a median")
     out: dict = {"machine": {"python": platform.python_version(),
                              "processor": platform.machine(),
-                             "cpus": __import__("os").cpu_count()}}
+                             "cpus": os.cpu_count()}}
     for name in args.only or SUITES:
         try:
             module = importlib.import_module(f"gear_twin.benchmarks.{name}")

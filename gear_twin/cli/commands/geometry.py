@@ -45,7 +45,6 @@ def _table(s: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-
     cfg = load_config(args.config)
     summary = GearGeometry.from_config(cfg).summary()
     summary["config"] = cfg.source

@@ -46,7 +46,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from gear_twin.core.contact.compliance import ToothCompliance, build_compliance
-from gear_twin.core.contact.ltca import LtcaResult, normal_force, solve_many
+from gear_twin.core.contact.ltca import LtcaResult, solve_many
 from gear_twin.core.flank.tca import gap_field
 
 __all__ = ["TvmsModel", "fit", "tvms_for_modification", "fit_error", "compliance_for",
@@ -221,9 +221,3 @@ def _tangent_direct(comp, gaps, r: LtcaResult, rel_step: float = 1e-3) -> np.nda
     lo, hi = solve_many(comp, gaps, [r.torque_Nm * (1 - rel_step),
                                      r.torque_Nm * (1 + rel_step)])
     return (hi.normal_force - lo.normal_force) / (hi.approach - lo.approach)
-
-
-def force_per_torque(geo) -> float:
-    """1 / (r_b1 cos β_b): N of normal force per N·m of pinion torque."""
-    return normal_force(geo, 1.0)
-
