@@ -20,6 +20,7 @@ CPUs, BLAS kernels may differ in the last bits.
 Example
 -------
 >>> from gear_twin.config.loader import load_config
+>>> from gear_twin.core.flank.modification import PhysicalModification
 >>> from gear_twin.core.optimize.objective import EvaluationContext, SyntheticProvider
 >>> ctx = EvaluationContext.from_config(load_config(), provider=SyntheticProvider())
 >>> with Evaluator(ctx, backend="serial") as ev:
@@ -33,7 +34,6 @@ import math
 import multiprocessing
 import os
 import pickle
-import time
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any, Sequence
 
@@ -100,7 +100,7 @@ class Evaluator:
     scheduler : Dask scheduler address ``tcp://HOST:PORT`` or a ``distributed.Client``.
     chunk : candidates per task (default: spread each batch evenly, >= 1).
 
-    Attributes: ``evaluations`` (count), ``busy_s`` (wall time inside :meth:`map`).
+    Attribute ``evaluations``: the number of candidates evaluated so far.
     """
 
     def __init__(self, ctx, backend: str = "serial", workers: int | None = None,
@@ -111,7 +111,6 @@ class Evaluator:
         self.backend = backend
         self.chunk = chunk
         self.evaluations = 0
-        self.busy_s = 0.0
         self._pool = None
         self._client = None
         self._own_client = False
@@ -185,9 +184,7 @@ class Evaluator:
         context's working conditions for this call (e.g. a single-load optimum); the
         workers keep their context (and compliance) and derive the variant once.
         """
-
         cands = list(candidates)
-        t0 = time.perf_counter()
         if not cands:
             return []
         conditions = None if conditions is None else tuple(conditions)
@@ -202,7 +199,6 @@ class Evaluator:
             futs = self._client.map(_dask_eval, tasks, ctx=self._ctx_future, pure=False)
             out = [r for part in self._client.gather(futs) for r in part]
         self.evaluations += len(cands)
-        self.busy_s += time.perf_counter() - t0
         return out
 
     def close(self) -> None:
@@ -226,9 +222,6 @@ class Evaluator:
 
     def __exit__(self, *exc) -> None:
         self.close()
-
-    def describe(self) -> dict:
-        return {"backend": self.backend, "workers": self.workers}
 
 
 def _noop(i):

@@ -120,10 +120,6 @@ class TvmsProvider:
     def __init__(self, pair: GearPair) -> None:
         self.pair = pair
 
-    @property
-    def compliance(self):
-        return self.pair.compliance
-
     def tvms_model(self, mod):
         return self.pair.tvms(mod)
 
