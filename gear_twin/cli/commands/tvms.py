@@ -90,8 +90,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
     if len(fit_loads) != 3 or len(set(fit_loads)) != 3:
         raise GearTwinError(f"--fit-loads = {args.fit_loads!r}: needs three different "
                             f"loads")
-    if args.harmonics < 0 or args.harmonics > 512:
-        raise GearTwinError(f"--harmonics = {args.harmonics}: must be in [0, 512]")
+    harmonics = integer_in("--harmonics", args.harmonics, 8, 0, 512)
     positions = integer_in("--positions", args.positions,
                            cfg.ltca.positions_per_mesh_cycle, 8, 512)
     points = integer_in("--points", args.points, cfg.ltca.points_per_contact_line, 4, 200)
@@ -111,7 +110,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
     per_load = []
     for t in loads:
         s = model.summary(t, definition)
-        fc = model.fourier(t, args.harmonics, definition)
+        fc = model.fourier(t, harmonics, definition)
         entry = {
             "torque_Nm": t,
             "is_fit_load": any(abs(t - f) <= SAME_LOAD_NM for f in fit_loads),
