@@ -6,8 +6,8 @@ import json
 
 import pytest
 
-from gear_twin.cli.main import main
-from gear_twin.cli.options import as_option_error
+from gear_twin.cli.main import build_parser, main
+from gear_twin.cli.options import QUANTITY_OPTIONS, as_option_error
 from gear_twin.config.loader import load_config
 from gear_twin.core.optimize import schemes
 from gear_twin.core.optimize.evaluator import Evaluator
@@ -140,6 +140,17 @@ def test_ga_result_to_dict_and_quantity_errors(ctx):
         "--speeds-rpm: needs at least one value"
     assert str(as_option_error(GearTwinError("grating.seed = -1: bad"))) == \
         "grating.seed = -1: bad"
+
+
+def test_dispatcher_maps_only_the_commands_own_options():
+    """Each command maps the core's quantities to the options it has: optimize all the
+    GA, back-end and list options, report only --workers / --scheduler, geometry none (a
+    core error there is printed as the core wrote it)."""
+    sub = next(a for a in build_parser()._actions if a.dest == "command").choices
+    assert sub["optimize"].get_default("_quantity_options") == QUANTITY_OPTIONS
+    assert sub["report"].get_default("_quantity_options") == {"workers": "--workers",
+                                                              "scheduler": "--scheduler"}
+    assert sub["geometry"].get_default("_quantity_options") == {}
 
 
 def test_cli_dynamics_optimize_schemes(capsys):

@@ -7,7 +7,8 @@ rclpy, pymoo and matplotlib only where they use them, so ``gear-twin geometry`` 
 pays for them.
 
 User errors (:class:`gear_twin.errors.GearTwinError`) are printed as one line on stderr,
-exit status 2; never a traceback.
+exit status 2; never a traceback. A quantity the core names in an error is replaced by the
+command's option for it (:func:`gear_twin.cli.options.as_option_error`).
 """
 from __future__ import annotations
 
@@ -19,6 +20,7 @@ import os
 import sys
 from typing import Any, Sequence
 
+from gear_twin.cli.options import as_option_error, quantity_options
 from gear_twin.errors import GearTwinError
 
 #: the sub-commands in the order ``gear-twin --help`` lists them; each module's ``HELP`` is
@@ -72,7 +74,7 @@ def build_parser() -> argparse.ArgumentParser:
                             "config/bev_input_stage.yaml")
         p.add_argument("--json", action="store_true", help="machine-readable JSON output")
         module.add_arguments(p)
-        p.set_defaults(_run=module.run)
+        p.set_defaults(_run=module.run, _quantity_options=quantity_options(p))
     return parser
 
 
@@ -92,8 +94,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         except OSError:
             pass
         return 0
-    except GearTwinError as exc:
-        sys.stderr.write(f"gear-twin: error: {exc}\n")
+    except GearTwinError as exc:   # the core names quantities: say the option
+        sys.stderr.write(f"gear-twin: error: {as_option_error(exc, args._quantity_options)}\n")
         return 2
     except KeyboardInterrupt:
         sys.stderr.write("gear-twin: interrupted\n")

@@ -18,16 +18,17 @@
   lists (:func:`parse_list`, :func:`number_list`).
 
 The science core names quantities in its errors (``population = 1: must be >= 2``);
-:func:`core_quantities_as_options` maps them to the options of this command line
-(:data:`QUANTITY_OPTIONS`: ``--pop 1: must be >= 2``).
+:func:`as_option_error` maps them to the options of this command line
+(:data:`QUANTITY_OPTIONS`: ``--pop 1: must be >= 2``); the dispatcher
+(:mod:`gear_twin.cli.main`) does so for every command, with the quantities whose option
+the command has (:func:`quantity_options`).
 """
 from __future__ import annotations
 
 import argparse
 import math
 import os
-from contextlib import contextmanager
-from typing import Iterator, Mapping
+from typing import Mapping
 
 from gear_twin.core.contact.compliance import build_compliance
 from gear_twin.core.flank.modification import A_MAX, Modification, PhysicalModification
@@ -74,14 +75,10 @@ def as_option_error(exc: GearTwinError,
     return exc
 
 
-@contextmanager
-def core_quantities_as_options(names: Mapping[str, str] = QUANTITY_OPTIONS) -> Iterator[None]:
-    """Re-raise the core's GearTwinErrors of the block with option names
-    (:func:`as_option_error`)."""
-    try:
-        yield
-    except GearTwinError as exc:
-        raise as_option_error(exc, names) from None
+def quantity_options(parser: argparse.ArgumentParser) -> dict[str, str]:
+    """The entries of :data:`QUANTITY_OPTIONS` whose option ``parser`` has."""
+    given = {s for action in parser._actions for s in action.option_strings}
+    return {q: o for q, o in QUANTITY_OPTIONS.items() if o in given}
 
 
 # =========================================================================== numbers
@@ -277,8 +274,7 @@ def conditions_from_args(args: argparse.Namespace, cfg) -> tuple[Condition, ...]
     weights = parse_list(args.weights, "--weights") if args.weights is not None else None
     if weights is None and args.loads is None and args.speeds_rpm is None:
         weights = list(cfg.operating.weights)
-    with core_quantities_as_options():
-        return make_conditions(loads, speeds, weights)
+    return make_conditions(loads, speeds, weights)
 
 
 def context_from_args(args: argparse.Namespace, cfg,
@@ -291,12 +287,11 @@ def context_from_args(args: argparse.Namespace, cfg,
 
 def evaluator_from_args(args: argparse.Namespace, ctx: EvaluationContext) -> Evaluator:
     """The evaluator of ``--workers`` / ``--scheduler`` (default: a pool of all cores)."""
-    with core_quantities_as_options():
-        if args.scheduler:
-            return Evaluator(ctx, backend="dask", scheduler=args.scheduler)
-        n = args.workers if args.workers is not None else (os.cpu_count() or 1)
-        if n < 1:
-            raise GearTwinError(f"--workers {n}: must be >= 1")
-        if n == 1:
-            return Evaluator(ctx, backend="serial")
-        return Evaluator(ctx, backend="pool", workers=n)
+    if args.scheduler:
+        return Evaluator(ctx, backend="dask", scheduler=args.scheduler)
+    n = args.workers if args.workers is not None else (os.cpu_count() or 1)
+    if n < 1:
+        raise GearTwinError(f"--workers {n}: must be >= 1")
+    if n == 1:
+        return Evaluator(ctx, backend="serial")
+    return Evaluator(ctx, backend="pool", workers=n)

@@ -48,7 +48,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
     cfg = load_config(args.config)
     conds = oa.conditions_from_args(args, cfg)
     ctx = oa.context_from_args(args, cfg, conds)
-    with oa.evaluator_from_args(args, ctx) as ev, oa.core_quantities_as_options():
+    with oa.evaluator_from_args(args, ctx) as ev:
         res = optimize(ctx, evaluator=ev, population=args.pop, generations=args.generations,
                        seed=args.seed, progress=not args.quiet)
     out = res.to_dict()

@@ -70,7 +70,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
     if args.skip_ga:
         res = schemes.run(ctx, None, skip_ga=True)
     else:
-        with oa.evaluator_from_args(args, ctx) as ev, oa.core_quantities_as_options():
+        with oa.evaluator_from_args(args, ctx) as ev:
             res = schemes.run(ctx, ev, population=args.pop, generations=args.generations,
                               seed=args.seed, progress=not args.quiet)
     out = res.to_dict()
