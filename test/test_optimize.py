@@ -7,7 +7,7 @@ import json
 import pytest
 
 from gear_twin.cli.main import build_parser, main
-from gear_twin.cli.options import QUANTITY_OPTIONS, as_option_error
+from gear_twin.cli.options import QUANTITY_OPTIONS, as_option_error, quantity_options
 from gear_twin.config.loader import load_config
 from gear_twin.core.optimize import schemes
 from gear_twin.core.optimize.evaluator import Evaluator
@@ -144,13 +144,18 @@ def test_ga_result_to_dict_and_quantity_errors(ctx):
 
 def test_dispatcher_maps_only_the_commands_own_options():
     """Each command maps the core's quantities to the options it has: optimize all the
-    GA, back-end and list options, report only --workers / --scheduler, geometry none (a
-    core error there is printed as the core wrote it)."""
-    sub = next(a for a in build_parser()._actions if a.dest == "command").choices
-    assert sub["optimize"].get_default("_quantity_options") == QUANTITY_OPTIONS
-    assert sub["report"].get_default("_quantity_options") == {"workers": "--workers",
-                                                              "scheduler": "--scheduler"}
-    assert sub["geometry"].get_default("_quantity_options") == {}
+    GA, back-end and list options, report only --workers / --scheduler, rig not
+    ``population`` (its option is --population, not --pop), geometry none (a core error
+    there is printed as the core wrote it)."""
+    parser = build_parser()
+
+    def names(*argv):
+        return quantity_options(parser.parse_args(list(argv)))
+    assert names("optimize") == QUANTITY_OPTIONS
+    assert names("report") == {"workers": "--workers", "scheduler": "--scheduler"}
+    assert names("rig", "--scenario", "sweep") == {         # its GA size is --population
+        "generations": "--generations", "loads": "--loads", "speeds_rpm": "--speeds-rpm"}
+    assert names("geometry") == {}
 
 
 def test_cli_dynamics_optimize_schemes(capsys):

@@ -75,10 +75,11 @@ def as_option_error(exc: GearTwinError,
     return exc
 
 
-def quantity_options(parser: argparse.ArgumentParser) -> dict[str, str]:
-    """The entries of :data:`QUANTITY_OPTIONS` whose option ``parser`` has."""
-    given = {s for action in parser._actions for s in action.option_strings}
-    return {q: o for q, o in QUANTITY_OPTIONS.items() if o in given}
+def quantity_options(args: argparse.Namespace) -> dict[str, str]:
+    """The entries of :data:`QUANTITY_OPTIONS` whose option the command of ``args`` has
+    (``--speeds-rpm`` is ``args.speeds_rpm``)."""
+    return {q: o for q, o in QUANTITY_OPTIONS.items()
+            if hasattr(args, o.lstrip("-").replace("-", "_"))}
 
 
 # =========================================================================== numbers
