@@ -16,9 +16,9 @@ the file-level cases (directory, FIFO, binary garbage, non-YAML, nested too deep
 out of float range), plus config errors reached through the CLI. The file-level cases
 also run in a real subprocess (a FIFO would block a process forever if it were opened).
 
-Cases marked ``xfail(strict=True)`` are open defects in other owners' files (listed in
-docs/reliability.md, "Open findings"); strict, so the fix makes them fail loudly until the
-mark is removed.
+A case marked ``pytest.mark.xfail(strict=True)`` (none at present) is an open defect in
+another owner's file (listed in docs/reliability.md, "Open findings"); strict, so the fix
+makes it fail loudly until the mark is removed.
 """
 from __future__ import annotations
 
@@ -34,10 +34,6 @@ CSV = Path(__file__).parent / "data" / "measured_lte_example.csv"
 #: silently accepted (so that an xfail case that "passes" the parser still ends fast)
 QUICK_GA = ["--pop", "2", "--generations", "1", "--stiffness", "synthetic", "--workers",
             "1", "--quiet"]
-
-
-def xfail(reason: str):
-    return pytest.mark.xfail(strict=True, reason=f"open defect: {reason}")
 
 
 # (id, config-file text or None, argv after the command, expected substrings)
@@ -154,12 +150,11 @@ OPTION_CASES = [
     ("dynamics-unknown-scheme", ["dynamics", "--scheme", "nope", "--stiffness",
                                  "synthetic"], ["'nope'", "not defined"]),
     ("dynamics-inf-torque", ["dynamics", "--torque", "inf"], ["--torque", "inf"]),
-    pytest.param("dynamics-b-beyond-eq31-synthetic", ["dynamics", "--b", "10",
-                                                      "--stiffness", "synthetic"],
-                 ["--b", "10"], id="dynamics-b-beyond-eq31-synthetic"),
-    pytest.param("dynamics-tip-relief-1e9-synthetic", ["dynamics", "--tip-relief-um",
-                                                       "1e9", "--stiffness", "synthetic"],
-                 ["--tip-relief-um", "1e+09"], id="dynamics-tip-relief-1e9-synthetic"),
+    ("dynamics-b-beyond-eq31-synthetic", ["dynamics", "--b", "10", "--stiffness",
+                                          "synthetic"], ["--b", "10"]),
+    ("dynamics-tip-relief-1e9-synthetic", ["dynamics", "--tip-relief-um", "1e9",
+                                           "--stiffness", "synthetic"],
+     ["--tip-relief-um", "1e+09"]),
     # data commands
     ("analyze-settle-out-of-range", ["analyze", "no-such-bag", "--settle", "1.5"],
      ["--settle 1.5"]),
@@ -200,7 +195,7 @@ def test_bad_option(tmp_path, name, argv, expect):
 def test_table_has_at_least_30_bad_inputs():
     """Issue 7 asks for at least 30 bad inputs; count the cases that are not open defects
     (xfail) separately so the floor holds without them."""
-    plain = [c for c in CONFIG_CASES + OPTION_CASES if not hasattr(c, "marks")]
+    plain = [c for c in CONFIG_CASES + OPTION_CASES if not getattr(c, "marks", ())]
     assert len(plain) >= 30, len(plain)
     assert len(CONFIG_CASES) + len(OPTION_CASES) + len(FILE_CASES) >= 60
 
