@@ -1,0 +1,1 @@
+"""Pipelines chaining the core, the twin, the analysis and the report (``gear-twin demo``)."""
