@@ -62,3 +62,7 @@ def from_um(length_um):
 def to_arcsec(angle_rad):
     """Angle in radians -> arcseconds (works on floats and numpy arrays)."""
     return angle_rad * ARCSEC_PER_RAD
+
+
+#: one millisecond in seconds
+MS = 1e-3

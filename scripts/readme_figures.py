@@ -5,7 +5,8 @@
     python scripts/readme_figures.py --from-report reports/demo   # copy from `make demo`
     make figures                                          # the same as the first line
 
-The figures are the report's (:mod:`gear_twin.report.builder`):
+The figures are the report's (:mod:`gear_twin.report.builder`; one module per section
+under :mod:`gear_twin.report.sections`):
 
 * ``docs/figures/lte_curves.png``   — LTE unmodified vs modified at 100/300/400 N·m
   (the paper's Figs. 14–16);

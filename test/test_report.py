@@ -62,24 +62,24 @@ def test_figures_exist_non_empty_and_linked(report):
 def test_tables_carry_the_computed_numbers(report):
     res, html, _out = report
     from gear_twin.config.loader import load_config
-    from gear_twin.core.geometry import GearGeometry
     from gear_twin.core.contact.ltca import solve
     from gear_twin.core.flank.modification import Modification
-    from gear_twin.report.builder import _fmt
-    from gear_twin.core.contact.tvms import compliance_for, gaps_for
+    from gear_twin.core.pair import GearPair
+    from gear_twin.report.html import format_number
 
     cfg = load_config()
-    geo = GearGeometry.from_config(cfg)
-    comp = compliance_for(cfg, geo)
-    # LTE ptp at 100 N m, unmodified and paper scheme 1, computed here
+    pair = GearPair(cfg)
+    geo = pair.geo
+    # LTE ptp at 100 N m, unmodified and paper scheme 1, computed here (one LTCA solve on
+    # the pair's compliance and gaps, not through its LTCA cache)
     for mod in (Modification(0.0, 0.0), Modification(cfg.schemes[0].a, cfg.schemes[0].b)):
-        r = solve(comp, gaps_for(cfg, geo, mod, comp), 100.0)
-        assert f"<td>{_fmt(r.lte_ptp_arcsec, 3)}</td>" in html, r.lte_ptp_arcsec
+        r = solve(pair.compliance, pair.gaps(mod), 100.0)
+        assert f"<td>{format_number(r.lte_ptp_arcsec, 3)}</td>" in html, r.lte_ptp_arcsec
     # every Table 4 average of the report's rows, and the paper's printed averages
     for row in res["numbers"]["table4"]:
-        assert f"<td>{_fmt(row['average_m_s2'], 4)}</td>" in html, row["name"]
+        assert f"<td>{format_number(row['average_m_s2'], 4)}</td>" in html, row["name"]
         for x in row["rms_m_s2"]:
-            assert f"<td>{_fmt(x, 4)}</td>" in html
+            assert f"<td>{format_number(x, 4)}</td>" in html
     for v in cfg.paper_reference["table4_rms_m_s2"]["average"].values():
         assert f"<td>{v:.4f}</td>" in html
     # geometry and the paper's coefficients (4 significant digits)
@@ -87,7 +87,7 @@ def test_tables_carry_the_computed_numbers(report):
     assert "<td>1.048e-02</td>" in html and "<td>1.840e-03</td>" in html
     # the measured-vs-simulated table shows the measured bag's ptp
     mv = res["numbers"]["measured_vs_simulated"]
-    assert f"<td>{_fmt(mv['measured']['ptp_arcsec'], 3)}</td>" in html
+    assert f"<td>{format_number(mv['measured']['ptp_arcsec'], 3)}</td>" in html
     assert 6.0 < mv["measured"]["ptp_arcsec"] < 8.0
     # report.json holds the same numbers
     js = json.loads(Path(res["json"]).read_text())

@@ -40,7 +40,9 @@ from gear_twin.core.optimize.ga import optimize
 from gear_twin.core.optimize.objective import EvaluationContext
 from gear_twin.errors import GearTwinError
 from gear_twin.io.csv_import import read_csv, write_bag
-from gear_twin.report.builder import _jsonable, build_report, plot_twin_sweep
+from gear_twin.report.builder import build_report
+from gear_twin.report.html import jsonable
+from gear_twin.report.sections.twin_recordings import plot_twin_sweep
 from gear_twin.units import to_um
 
 HELP = ("the main job: full-range optimisation, the twin's sweep and LTE experiment "
@@ -380,7 +382,7 @@ def _schemes_run(ctx, ev, full_ga: tuple[int, int], single_ga: tuple[int, int]) 
 
 
 def _jsonable_summary(s: dict) -> dict:
-    return _jsonable(s)
+    return jsonable(s)
 
 
 def _sweep_summary(sr, ana: dict, t4: dict, ours_ab, out_dir: Path, cfg) -> dict:
