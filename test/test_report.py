@@ -95,6 +95,46 @@ def test_tables_carry_the_computed_numbers(report):
         res["numbers"]["table4"][0]["average_m_s2"])
 
 
+def test_report_computes_on_the_evaluators_pair(tmp_path, monkeypatch):
+    """Given an evaluator of the same config, the report builds no GearPair of its own:
+    its LTCA / TVMS go through the evaluator's pair (one compliance, one cache). Fails if
+    the builder constructs a pair, or if the shared pair's LTCA cache was not filled.
+    Quick mode without the GA (a few seconds)."""
+    from gear_twin.config.loader import load_config
+    from gear_twin.core import pair as pair_module
+    from gear_twin.core.flank.modification import Modification
+    from gear_twin.core.optimize.evaluator import Evaluator
+    from gear_twin.core.optimize.objective import EvaluationContext
+    from gear_twin.report import builder
+
+    cfg = load_config()
+    ctx = EvaluationContext.from_config(cfg)
+    made = []
+
+    class CountingPair(builder.GearPair):
+        def __init__(self, *a, **kw):
+            made.append(1)
+            super().__init__(*a, **kw)
+
+    monkeypatch.setattr(builder, "GearPair", CountingPair)
+    ev = Evaluator(ctx, backend="serial")
+    try:
+        res = builder.build_report(cfg, tmp_path / "r", quick=True, run_ga=False,
+                                   evaluator=ev, progress=None)
+    finally:
+        ev.close()
+    assert made == []
+    # the report's unmodified 100 N·m LTCA is in the shared pair's cache: asking for it
+    # again solves nothing, and it is the number the LTE table shows
+    solved = []
+    monkeypatch.setattr(pair_module, "solve_many",
+                        lambda *a, **kw: solved.append(1) or [])
+    cached = ctx.pair.ltca(Modification(0.0, 0.0), [100.0])[0]
+    assert solved == []
+    assert res["numbers"]["lte_curves"]["100"]["unmodified"]["ptp_arcsec"] == \
+        cached.lte_ptp_arcsec
+
+
 def test_cli_report_errors_are_one_line(tmp_path):
     r = subprocess.run([sys.executable, "-m", "gear_twin.cli.main", "report", "--quick",
                         "--out", str(tmp_path / "r"), "--measured", str(tmp_path / "none")],

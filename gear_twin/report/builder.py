@@ -73,12 +73,15 @@ QUICK_NOTE = ("Quick mode: coarse grids (TCA 24 positions, 6×5 objective map, 4
 
 class ReportBuilder:
     """What the sections share: the pair and its evaluation context, the schemes shown,
-    and the collected sections, figures and numbers; see :func:`build_report`."""
+    and the collected sections, figures and numbers; see :func:`build_report`.
+
+    ``pair``: a :class:`GearPair` of ``cfg`` to compute on (default: a new one).
+    """
 
     def __init__(self, cfg: Config, out_dir: Path, quick: bool,
-                 progress: Callable[[str], None] | None) -> None:
+                 progress: Callable[[str], None] | None, pair: GearPair | None = None) -> None:
         pyplot()                                    # the Agg backend before any figure
-        self.pair = GearPair(cfg)
+        self.pair = pair if pair is not None else GearPair(cfg)
         self.ctx = EvaluationContext.from_config(cfg, pair=self.pair)
         self.out = out_dir
         self.quick = quick
@@ -160,7 +163,8 @@ def build_report(cfg=None, out_dir: str | Path = "reports/latest", *, quick: boo
     measured_note : a caveat printed above section 10 (e.g. "synthetic data").
     schemes_result : a :func:`gear_twin.core.optimize.schemes.run` result to reuse (the demo's GA).
     twin : per-recording summaries for section 11 (the demo's).
-    evaluator : an open :class:`gear_twin.core.optimize.evaluator.Evaluator` to reuse.
+    evaluator : an open :class:`gear_twin.core.optimize.evaluator.Evaluator` to reuse (its
+        context's :class:`~gear_twin.core.pair.GearPair` too, when it is of ``cfg``).
     run_ga : compute the Table 3 analogue if ``schemes_result`` is not given.
     progress : callable receiving progress lines (None: silent).
 
@@ -177,7 +181,10 @@ def build_report(cfg=None, out_dir: str | Path = "reports/latest", *, quick: boo
     for p in (measured, simulated):
         if p is not None and not Path(p).exists():
             raise DataError(f"bag {str(p)!r} does not exist")
-    b = ReportBuilder(cfg, out, quick, progress)
+    # the caller's evaluator already holds a pair of this config: share its caches
+    shared = evaluator.ctx.pair if evaluator is not None else None
+    b = ReportBuilder(cfg, out, quick, progress,
+                      pair=shared if shared is not None and shared.cfg == cfg else None)
     notes = [QUICK_NOTE] if quick else []
     steps = 11
     b.say(f"[1/{steps}] geometry")
