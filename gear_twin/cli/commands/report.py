@@ -10,7 +10,7 @@ from gear_twin.config.loader import load_config
 from gear_twin.core.optimize.evaluator import Evaluator
 from gear_twin.core.optimize.objective import EvaluationContext
 from gear_twin.errors import GearTwinError
-from gear_twin.report.builder import build_report
+from gear_twin.report.builder import POOL_WORKERS, build_report
 
 HELP = ("HTML report with PNG figures: geometry, TCA, LTE, TVMS, LOA acceleration, "
         "Table 3/4 analogues, objective map, measured vs simulated")
@@ -41,15 +41,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-
-
     if args.workers is not None and args.workers < 1:
         raise GearTwinError(f"--workers {args.workers}: must be >= 1")
     cfg = load_config(args.config)
     evaluator = None
     backend = args.backend or ("serial" if args.quick else "pool")
     if backend != "serial" or args.workers:
-        workers = args.workers or min(2, os.cpu_count() or 1)
+        workers = args.workers or min(POOL_WORKERS, os.cpu_count() or 1)
         evaluator = Evaluator(EvaluationContext.from_config(cfg), backend=backend,
                               workers=workers, scheduler=args.scheduler)
     try:
