@@ -191,8 +191,9 @@ def build_report(cfg=None, out_dir: str | Path = "reports/latest", *, quick: boo
     geometry.add_section(b)
 
     if schemes_result is None and run_ga:
+        pop, gens = paper_tables.QUICK_GA
         b.say(f"[2/{steps}] Table 3 / 4 analogues: GA "
-              f"({'population 6, 2 generations' if quick else 'cfg.optimizer settings'})")
+              f"({f'population {pop}, {gens} generations' if quick else 'cfg.optimizer settings'})")
     res, ga_note = paper_tables.schemes_result(b, schemes_result, run_ga, evaluator,
                                                progress=bool(progress))
     t3 = paper_tables.table3_rows(res)
