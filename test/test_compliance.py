@@ -1,4 +1,5 @@
-"""Tooth compliance (gear_twin.core.contact.compliance): reciprocity, definiteness, the tooth profile,
+"""Tooth compliance (gear_twin.core.contact.compliance and its parts tooth_profile,
+tooth_beam, face_coupling): reciprocity, definiteness, the tooth profile,
 the slice integrals against closed forms, Sainsot's formula, the face-width kernel, cache.
 """
 import math
@@ -7,6 +8,9 @@ import numpy as np
 import pytest
 
 from gear_twin.core.contact import compliance as cm
+from gear_twin.core.contact import face_coupling as fc
+from gear_twin.core.contact import tooth_beam as tb
+from gear_twin.core.contact import tooth_profile as tp
 from gear_twin.config.loader import load_config
 from gear_twin.core.geometry import GearGeometry, involute
 
@@ -44,7 +48,7 @@ def test_rack_generated_profile_is_the_involute_above_the_form_circle(geo):
     form formula is the standard closed form of the same envelope). The tip arc
     thickness 2 r_a ψ(r_a) equals ``geo.tip_thickness`` (1e-9 m)."""
     for k in (0, 1):
-        prof = cm.tooth_profile(geo, k)
+        prof = tp.tooth_profile(geo, k)
         rform = geo.form_diameter(k) / 2
         sel = prof.env_r > rform + 1e-6
         assert np.abs(prof.env_psi[sel] - prof.involute_half_angle(prof.env_r[sel])).max() \
@@ -70,7 +74,7 @@ def test_root_half_angle_against_closed_form(geo):
     xc = math.pi * mn / 4 - (hf - rho) * math.tan(an) - rho / math.cos(an)
     for k in (0, 1):
         expected = math.pi / geo.teeth[k] - xc / math.cos(b) / geo.pitch_radius[k]
-        assert cm.tooth_profile(geo, k).theta_root == pytest.approx(expected, abs=1e-9)
+        assert tp.tooth_profile(geo, k).theta_root == pytest.approx(expected, abs=1e-9)
 
 
 def test_slice_integrals_against_timoshenko_cantilever(geo):
@@ -83,22 +87,22 @@ def test_slice_integrals_against_timoshenko_cantilever(geo):
     Ep, G = E / (1 - nu ** 2), E / (2 * (1 + nu))
     y, h0, ell = 1.5e-3, 0.02, 4e-3
     hs = np.linspace(h0, h0 + ell, 1200)
-    prof = cm.ToothProfile(gear=0, teeth=20, base_radius=0.018, root_radius=h0,
+    prof = tp.ToothProfile(gear=0, teeth=20, base_radius=0.018, root_radius=h0,
                            tip_radius=h0 + ell, theta_root=0.1, h=hs,
                            y=np.full_like(hs, y), half_angle_ref=0.0)
-    beam = cm._BeamIntegrals.of(prof, Ep)
+    beam = tb.BeamIntegrals.of(prof, Ep)
     zero = np.zeros(4)
 
     def lp(l_):
-        return cm._LoadPoint(np.array([h0 + l_]), np.array([h0 + l_]), np.array([1.0]),
+        return tb.LoadPoint(np.array([h0 + l_]), np.array([h0 + l_]), np.array([1.0]),
                              np.array([0.0]), np.array([y]))
     A, I = 2 * y, (2 * y) ** 3 / 12
-    parts = cm._unit_width_parts(beam, zero, E, Ep, G, 1.0, h0, 1.0, lp(ell), lp(ell))
+    parts = tb.unit_width_parts(beam, zero, E, Ep, G, 1.0, h0, 1.0, lp(ell), lp(ell))
     B = parts["bending"] + parts["shear"]
     assert float(B[0]) == pytest.approx(ell ** 3 / (3 * Ep * I) + 1.2 * ell / (G * A),
                                         rel=1e-6)
     l1, l2 = 0.4 * ell, ell
-    parts = cm._unit_width_parts(beam, zero, E, Ep, G, 1.0, h0, 1.0, lp(l1), lp(l2))
+    parts = tb.unit_width_parts(beam, zero, E, Ep, G, 1.0, h0, 1.0, lp(l1), lp(l2))
     B = parts["bending"] + parts["shear"]
     assert float(B[0]) == pytest.approx(l1 ** 2 * (3 * l2 - l1) / (6 * Ep * I)
                                         + 1.2 * l1 / (G * A), rel=1e-6)
@@ -111,15 +115,15 @@ def test_foundation_diagonal_is_sainsot_formula(geo):
     and S_f = 2 r_f sin θ_f, evaluated here from the load angle directly.
     Tolerance 1e-12 relative."""
     E = geo.material.youngs_modulus
-    prof = cm.tooth_profile(geo, 0)
-    found = cm.sainsot_coefficients(prof.theta_root, 2.0)
+    prof = tp.tooth_profile(geo, 0)
+    found = tb.sainsot_coefficients(prof.theta_root, 2.0)
     L, M, P, Q = found
     rf = prof.root_radius
     Sf = 2 * rf * math.sin(prof.theta_root)
     r = np.array([geo.form_diameter(0) / 2 * 1.01, geo.pitch_radius[0], geo.tip_radius[0]])
-    lp = cm._load_points(prof, r, 1.0, 0.0, 1.0, "transverse")
-    beam = cm._BeamIntegrals.of(prof, 2.3e11)
-    parts = cm._unit_width_parts(beam, found, E, 2.3e11, 8e10, Sf, rf, 1.0, lp, lp)
+    lp = tb.load_points(prof, r, 1.0, 0.0, 1.0, "transverse")
+    beam = tb.BeamIntegrals.of(prof, 2.3e11)
+    parts = tb.unit_width_parts(beam, found, E, 2.3e11, 8e10, Sf, rf, 1.0, lp, lp)
     rb = prof.base_radius
     alpha = np.arccos(rb / r) - prof.involute_half_angle(r)
     h, yy = r * np.cos(prof.involute_half_angle(r)), r * np.sin(prof.involute_half_angle(r))
@@ -141,7 +145,7 @@ def test_face_kernel_partition_of_unity_and_edges():
     b, lam, n = 0.03, 0.003, 100
     dz = b / n
     z = -b / 2 + (np.arange(n) + 0.5) * dz
-    W = cm.face_kernel(z[:, None], z[None, :], dz, b, lam)
+    W = fc.face_kernel(z[:, None], z[None, :], dz, b, lam)
     np.testing.assert_allclose(W.sum(axis=1) * dz, 1.0, rtol=1e-12)
     assert np.allclose(W, W.T, rtol=1e-13, atol=0)
     assert np.linalg.eigvalsh(W).min() > 0
@@ -185,7 +189,7 @@ def test_involute_reference_constant(geo):
     """ψ at the reference circle is s_t/(2 r) (transverse tooth thickness of ISO 21771,
     s_t = m_t (π/2 + 2 x tan α_n)); tolerance 1e-14 rad."""
     for k in (0, 1):
-        prof = cm.tooth_profile(geo, k)
+        prof = tp.tooth_profile(geo, k)
         r = geo.pitch_radius[k]
         st = geo.transverse_module * (math.pi / 2 + 2 * geo.pair.profile_shift[k]
                                       * math.tan(geo.normal_pressure_angle))
