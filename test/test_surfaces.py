@@ -13,6 +13,8 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
+from gear_twin.core.flank import deviation as D
+from gear_twin.core.flank import rack as R
 from gear_twin.core.flank import surfaces as S
 from gear_twin.core.flank.modification import Modification
 
@@ -38,7 +40,7 @@ def test_unmodified_generated_flank_is_the_involute_helicoid(geo, member, flank)
     """a = b = 0: every generated point (Eqs. 24-26, full (u, d1) parametrisation) lies on
     the analytic involute helicoid (distance by Newton projection) within 0.01 um, over
     the active profile and the whole face width; pinion and gear, both flanks."""
-    frame = S.flank_frame(geo, member, flank)
+    frame = R.flank_frame(geo, member, flank)
     U, D1 = _flank_grid(geo, member, frame)
     pts = S.generate_flank(geo, U, D1, None, "cm", member, flank).reshape(-1, 3)
     r = np.hypot(pts[:, 0], pts[:, 1])
@@ -58,7 +60,7 @@ def test_unmodified_generated_flank_is_the_involute_helicoid(geo, member, flank)
 def test_helicoid_phase_error_would_be_detected(geo):
     """The distance check above can fail: the same generated points against a helicoid
     whose tooth is turned by 1e-5 rad (0.2 um of normal distance) are rejected."""
-    frame = S.flank_frame(geo, 0, "drive")
+    frame = R.flank_frame(geo, 0, "drive")
     U, D1 = _flank_grid(geo, 0, frame, 5, 5)
     pts = S.generate_flank(geo, U, D1).reshape(-1, 3)
     c, s = math.cos(1e-5), math.sin(1e-5)
@@ -72,15 +74,15 @@ def test_helicoid_phase_error_would_be_detected(geo):
 def test_meshing_equation_is_satisfied_and_matches_a_root_finder(geo):
     """Eq. 26: the closed-form phi_2 zeroes n . v (checked with a numerical root of the
     residual, brentq, independent of the closed form), for a modified rack."""
-    frame = S.flank_frame(geo, 0, "drive")
+    frame = R.flank_frame(geo, 0, "drive")
     u = np.linspace(-1.2e-3, 2.6e-3, 7)
     d1 = np.linspace(-0.01, 0.01, 7)
-    pc, nc = S.rack_surface(frame, u, d1, 0.0105)
-    phi = S.meshing_angle(frame, pc, nc)
-    res = S.meshing_residual(frame, pc, nc, phi)
+    pc, nc = R.rack_surface(frame, u, d1, 0.0105)
+    phi = R.meshing_angle(frame, pc, nc)
+    res = R.meshing_residual(frame, pc, nc, phi)
     assert np.max(np.abs(res)) < 1e-15
     for i in range(u.size):
-        root = brentq(lambda p: float(S.meshing_residual(frame, pc[i], nc[i], np.array(p))),
+        root = brentq(lambda p: float(R.meshing_residual(frame, pc[i], nc[i], np.array(p))),
                       -1.5, 1.5, xtol=1e-15)
         assert root == pytest.approx(phi[i], abs=1e-12)
 
@@ -92,13 +94,13 @@ def test_profile_section_equals_brute_force_envelope(geo):
     reaches (the pinion flank is the boundary of the swept space). Agreement in normal
     distance within 0.005 um (the brute force's discretisation, refined parabolically)."""
     a = 0.0105
-    frame = S.flank_frame(geo, 0, "drive")
-    r_sec, eps = S.transverse_section(geo, a)
+    frame = R.flank_frame(geo, 0, "drive")
+    r_sec, eps = D.transverse_section(geo, a)
     s_a, s_e = geo.path_of_contact
     radii = np.hypot(frame.r_base, np.linspace(s_a, s_e, 9))
     u = np.linspace(-1.6e-3, 3.2e-3, 1500)
-    d1 = S.frame_d1_for_zero(frame, u, a)
-    pc, _ = S.rack_surface(frame, u, d1, a)
+    d1 = R.frame_d1_for_zero(frame, u, a)
+    pc, _ = R.rack_surface(frame, u, d1, a)
     phis = np.linspace(-0.25, 0.45, 1500)
     theta = np.full((phis.size, radii.size), -np.inf)
     for i, phi in enumerate(phis):
@@ -137,7 +139,7 @@ def test_fast_deviation_model_equals_full_generation(geo, cfg, unit, flank):
     mod = Modification(7.45e-3, b)
     s_a, s_e = geo.path_of_contact
     R, F = np.meshgrid(np.linspace(s_a, s_e, 6), np.linspace(-16.5e-3, 16.5e-3, 5))
-    fast = S.deviation_map(geo, mod, mcfg, R, F, flank)
+    fast = D.deviation_map(geo, mod, mcfg, R, F, flank)
     full = S.deviation_full(geo, mod, mcfg, R, F, flank)
     assert np.max(np.abs(fast - full)) < 1e-11
     assert fast.max() > 4e-5 and fast.min() >= 0.0
@@ -163,14 +165,14 @@ def test_profile_deviation_is_the_rack_parabola(geo, cfg):
     Checked: within 1 % at a = 1e-3, and the departure at a = 1e-2 is ~10x that at 1e-3
     (8.5-12.3x observed over the profile: linear in a plus a smaller quadratic term;
     asserted 10x within 30 %)."""
-    frame = S.flank_frame(geo, 0, "drive")
+    frame = R.flank_frame(geo, 0, "drive")
     u = np.array([-1.0, -0.5, 0.5, 1.0, 1.5, 2.0, 2.4]) * 1e-3
     ratios = []
     for a in (1e-3, 1e-2):
-        d1 = S.frame_d1_for_zero(frame, u, a)
+        d1 = R.frame_d1_for_zero(frame, u, a)
         pts = S.generate_flank(geo, u, d1, Modification(a, 0.0))
         s = np.sqrt(np.hypot(pts[:, 0], pts[:, 1]) ** 2 - frame.r_base ** 2)
-        dev = S.deviation_map(geo, Modification(a, 0.0), cfg.modification, s, 0.0)
+        dev = D.deviation_map(geo, Modification(a, 0.0), cfg.modification, s, 0.0)
         ratios.append(dev / (a * 1e3 * u * u))
     assert np.max(np.abs(ratios[0] - 1)) < 0.01
     assert np.allclose((ratios[1] - 1) / (ratios[0] - 1), 10.0, rtol=0.3)
@@ -183,9 +185,9 @@ def test_crown_is_eq32_projected_on_the_normal(geo, cfg):
     crowned flank t sin(beta_b) ~ 40 um further along the face (+-0.5 % at the ends);
     zero at mid-face."""
     mod = Modification(0.0, 3e-3)
-    frame = S.flank_frame(geo, 0, "drive")
+    frame = R.flank_frame(geo, 0, "drive")
     z = np.linspace(-16.5e-3, 16.5e-3, 7)
-    dev = S.deviation_map(geo, mod, cfg.modification, frame.roll_ref, z)
+    dev = D.deviation_map(geo, mod, cfg.modification, frame.roll_ref, z)
     dy = S.crown_offset(S.face_to_zd(frame, z), frame.r_ref, frame, mod.b, "cm")
     expected = dy * math.cos(frame.beta_b) * frame.r_base / frame.r_ref
     assert dev[3] == 0.0
@@ -199,7 +201,7 @@ def test_crown_direction_literal_eq33_skews_the_crown(geo, cfg):
     two face ends differ by more than 10 % (the y_d axis turns by ~25 deg against the
     tooth across the face); the default circumferential reading keeps them within 2 %."""
     mod = Modification(0.0, 3e-3)
-    frame = S.flank_frame(geo, 0, "drive")
+    frame = R.flank_frame(geo, 0, "drive")
     ends = np.array([-16.5e-3, 16.5e-3])
     lit = S.deviation_full(geo, mod, cfg.modification, frame.roll_ref, ends,
                            crown_direction="y_d")
@@ -221,7 +223,7 @@ def test_coast_flank_equals_drive_flank_in_plane_of_action_coordinates(geo, cfg)
 def test_unmodified_deviation_map_is_zero(geo, cfg):
     """a = b = 0 through the fast model (computed from the generated section): < 0.01 um."""
     R, F = np.meshgrid(np.linspace(*geo.path_of_contact, 30), np.linspace(-0.0165, 0.0165, 9))
-    assert np.max(np.abs(S.deviation_map(geo, Modification(0, 0), cfg.modification, R, F))) \
+    assert np.max(np.abs(D.deviation_map(geo, Modification(0, 0), cfg.modification, R, F))) \
         < 1e-8
 
 
@@ -229,11 +231,11 @@ def test_too_large_a_is_an_undercut_error(geo):
     """Above a_limit the parabolic rack undercuts the active profile (the envelope folds
     back above the SAP): a one-line GearTwinError naming a; just below it builds."""
     from gear_twin.errors import GearTwinError
-    lim = S.a_limit(geo)
+    lim = D.a_limit(geo)
     assert 0.02 < lim < 0.05
-    S.DeviationModel.build(geo, Modification(0.99 * lim, 0.0))
+    D.DeviationModel.build(geo, Modification(0.99 * lim, 0.0))
     with pytest.raises(GearTwinError, match=r"^a = .*undercuts") as exc:
-        S.DeviationModel.build(geo, Modification(min(1.05 * lim, 0.1), 0.0))
+        D.DeviationModel.build(geo, Modification(min(1.05 * lim, 0.1), 0.0))
     assert "\n" not in str(exc.value)
 
 
@@ -248,7 +250,7 @@ def test_building_a_model_for_a_new_modification_is_fast(geo, cfg):
     times = []
     for i in range(12):
         t0 = time.perf_counter()
-        model = S.DeviationModel.build(geo, Modification(5e-3 + 1e-4 * i, 2e-3 + 1e-5 * i))
+        model = D.DeviationModel.build(geo, Modification(5e-3 + 1e-4 * i, 2e-3 + 1e-5 * i))
         GapField(model).padded(grid)
         times.append(time.perf_counter() - t0)
     assert float(np.median(times)) < 0.025

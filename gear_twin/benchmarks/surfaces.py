@@ -4,7 +4,7 @@
 (``ltca.positions_per_mesh_cycle`` x ``ltca.points_per_contact_line``), medians over
 ``repeats`` (every repeat a different modification, so nothing is cached) of
 
-* ``model_build_s``: :meth:`gear_twin.core.flank.surfaces.DeviationModel.build` for a new (a, b);
+* ``model_build_s``: :meth:`gear_twin.core.flank.deviation.DeviationModel.build` for a new (a, b);
 * ``grid_gaps_s``: the gaps of every cell of the contact grid from a built model;
 * ``build_plus_gaps_s``: the two together (the optimizer's per-candidate cost);
 * ``to_physical_s`` / ``from_physical_s``: the conversions (uncached model);
@@ -22,9 +22,10 @@ import numpy as np
 
 from gear_twin.config.loader import load_config
 from gear_twin.core.contact.contact_grid import ContactGrid
+from gear_twin.core.flank.deviation import DeviationModel
 from gear_twin.core.flank.modification import Modification
 from gear_twin.core.flank.physical import from_physical, to_physical
-from gear_twin.core.flank.surfaces import DeviationModel, deviation_full
+from gear_twin.core.flank.surfaces import deviation_full
 from gear_twin.core.flank.tca import GapField, run_tca
 from gear_twin.core.geometry import GearGeometry
 from gear_twin.units import from_um

@@ -20,7 +20,7 @@ import math
 from gear_twin.cli.commands._opt_args import parse_list
 from gear_twin.core.flank.modification import A_MAX, Modification
 from gear_twin.core.flank.physical import from_physical, max_b
-from gear_twin.core.flank.surfaces import a_limit
+from gear_twin.core.flank.deviation import a_limit
 from gear_twin.units import from_um
 from gear_twin.errors import GearTwinError
 

@@ -18,7 +18,7 @@ Interpretation of the coefficients (Section 2.3, DESIGN.md section 4)
 Physical amounts (:class:`PhysicalModification`, metres)
 --------------------------------------------------------
 Measured on the generated pinion flank (drive side) as normal deviation from the involute
-helicoid (:func:`gear_twin.core.flank.surfaces.deviation_map`):
+helicoid (:func:`gear_twin.core.flank.deviation.deviation_map`):
 
 * ``tip_relief``: at the end of the path of contact (pinion tip of the active profile),
   mid-face;
@@ -48,7 +48,7 @@ PROFILE_UNIT = 1e-3
 
 
 
-#: upper bound of a (1/mm); a geometry may allow less (:func:`gear_twin.core.flank.surfaces.a_limit`)
+#: upper bound of a (1/mm); a geometry may allow less (:func:`gear_twin.core.flank.deviation.a_limit`)
 A_MAX = 0.1
 
 

@@ -1,7 +1,7 @@
 """Physical amounts of a modification, measured on the generated pinion flank.
 
 :func:`to_physical` measures tip relief, root relief and crown (m, normal deviation from
-the involute helicoid, :func:`gear_twin.core.flank.surfaces.deviation_map`) of a
+the involute helicoid, :func:`gear_twin.core.flank.deviation.deviation_map`) of a
 :class:`~gear_twin.core.flank.modification.Modification` (a, b); :func:`from_physical` is
 its inverse for (tip relief, crown). Where each amount is measured is stated in
 :mod:`gear_twin.core.flank.modification`.
@@ -29,7 +29,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from gear_twin.core.flank import surfaces
+from gear_twin.core.flank.deviation import DeviationModel, a_limit, deviation_model
 from gear_twin.core.flank.modification import (
     LENGTH_UNITS,
     MAX_CROWN,
@@ -37,7 +37,7 @@ from gear_twin.core.flank.modification import (
     Modification,
     PhysicalModification,
 )
-from gear_twin.core.flank.surfaces import a_limit, flank_frame
+from gear_twin.core.flank.rack import flank_frame
 from gear_twin.errors import GearTwinError
 from gear_twin.units import to_um
 
@@ -59,8 +59,8 @@ def _unit(mcfg) -> str:
 
 def _model(geo, mod: Modification, unit: str, cached: bool = True):
     if cached:
-        return surfaces.deviation_model(geo, mod, unit, "drive")
-    return surfaces.DeviationModel.build(geo, mod, unit, "drive")
+        return deviation_model(geo, mod, unit, "drive")
+    return DeviationModel.build(geo, mod, unit, "drive")
 
 
 def crown_ends(mod: Modification, geo, mcfg) -> tuple[float, float]:
@@ -127,7 +127,7 @@ def from_physical(tip_relief: float, crown: float, geo, mcfg) -> Modification:
     depends on a (and ~1e-6 relatively on b), the crown on b (and ~1e-4 on a): the 2 x 2
     system is solved by per-coefficient secant steps to 1e-14 m, typically in 4-6
     evaluations (~2 ms). Raises GearTwinError naming the amount if it is negative, not
-    finite or out of reach (a <= :func:`gear_twin.core.flank.surfaces.a_limit`, b <= :func:`max_b`).
+    finite or out of reach (a <= :func:`gear_twin.core.flank.deviation.a_limit`, b <= :func:`max_b`).
     """
     unit = _unit(mcfg)
     for name, v in (("tip relief", tip_relief), ("crown", crown)):

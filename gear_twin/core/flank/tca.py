@@ -7,7 +7,7 @@ conjugate rack, :func:`gear_twin.core.flank.surfaces.generate_flank` with member
 action the gap between the flanks at a point of the theoretical contact line is the normal
 deviation of the pinion flank from its involute helicoid,
 
-    g(s, z) = D(s, z)  (m, >= 0; :func:`gear_twin.core.flank.surfaces.deviation_map`),
+    g(s, z) = D(s, z)  (m, >= 0; :func:`gear_twin.core.flank.deviation.deviation_map`),
 
 at roll s and face z (:mod:`gear_twin.core.contact.contact_grid` coordinates). For a rigid pair the
 pinion must advance by the normal approach needed to close the first gap,
@@ -44,8 +44,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from gear_twin.core.contact.contact_grid import ContactGrid
+from gear_twin.core.flank.deviation import DeviationModel, deviation_model
 from gear_twin.core.flank.modification import Modification
-from gear_twin.core.flank.surfaces import DeviationModel, deviation_model
 from gear_twin.core.geometry import GearGeometry
 
 ARCSEC_PER_RAD = 180.0 / math.pi * 3600.0
