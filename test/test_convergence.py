@@ -10,9 +10,9 @@ cells per line (its harmonics 1..12 agree with 96 x 96 to 0.002 % of the mean).
 import numpy as np
 import pytest
 
-from gear_twin.core.contact import tvms
 from gear_twin.core.flank.modification import Modification
 from gear_twin.core.optimize.objective import EvaluationContext, evaluate, make_conditions
+from gear_twin.core.pair import GearPair
 
 REFERENCE = (96, 48)
 TORQUE_NM = 250.0
@@ -23,7 +23,7 @@ def grids(cfg, geo):
     """Compliance at the config's default grid and at the reference grid."""
     default = (cfg.ltca.positions_per_mesh_cycle, cfg.ltca.points_per_contact_line)
     assert default != REFERENCE
-    return {name: tvms.compliance_for(cfg, geo, *g)
+    return {name: GearPair(cfg, geo).with_discretisation(*g).compliance
             for name, g in (("default", default), ("reference", REFERENCE))}
 
 
@@ -33,7 +33,7 @@ def test_tvms_harmonics_match_the_finer_grid(cfg, geo, grids):
     (measured: largest 0.034 %, the 9th; with whole cells: 1.9 %). Means within 0.2 %
     (measured 0.03 %; with whole cells: 0.34 %)."""
     unmod = Modification(0.0, 0.0)
-    c = {name: tvms.tvms_for_modification(cfg, geo, unmod, comp).fourier(TORQUE_NM, 12)
+    c = {name: GearPair(cfg, geo, comp).tvms(unmod).fourier(TORQUE_NM, 12)
          for name, comp in grids.items()}
     mean = c["reference"][0].real
     dev = np.abs(c["default"][1:] - c["reference"][1:]) / mean

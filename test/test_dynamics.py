@@ -330,12 +330,12 @@ def test_end_to_end_ltca_tvms(cfg, model):
     at 1 rpm the LOA displacement tends to the LTCA's static approach Z (the secant TVMS
     is F_n/Z with F_n = T/(r_b1 cos β_b) = our F̄ for the 'base' projection): 1e-3 of
     the mean (the TVMS is a fit, Eq. 23; the dynamics is exact on it)."""
-    tvms = pytest.importorskip("gear_twin.core.contact.tvms")
     from gear_twin.core.geometry import GearGeometry
     from gear_twin.core.flank.modification import Modification
+    from gear_twin.core.pair import GearPair
 
     geo = GearGeometry.from_config(cfg)
-    tm = tvms.tvms_for_modification(cfg, geo, Modification(0.0, 0.0))
+    tm = GearPair(cfg, geo).tvms(Modification(0.0, 0.0))
     k = np.asarray(tm.stiffness(250.0))
     ss = model.steady_state(k, 250.0, 5000.0)
     tr = model.transient(k, 250.0, 5000.0)

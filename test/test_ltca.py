@@ -15,7 +15,7 @@ from gear_twin.core.contact.compliance import build_compliance
 from gear_twin.config.loader import load_config
 from gear_twin.core.geometry import GearGeometry
 from gear_twin.core.flank.modification import Modification
-from gear_twin.core.contact.tvms import gaps_for
+from gear_twin.core.pair import GearPair
 
 
 @pytest.fixture(scope="module")
@@ -61,7 +61,7 @@ def test_kkt_conditions(cfg, geo, comp, name, torque):
     """The loads sum to F_n to 1e-9 relative, no load is negative, no cell penetrates
     (gap after loading >= -1e-12 m, i.e. 1e-6 µm, far below any modification), and
     load × gap <= 1e-12 m·N/N (complementarity); the batched solver converged."""
-    res = ltca.solve(comp, gaps_for(cfg, geo, _scheme(cfg, name), comp), torque)
+    res = ltca.solve(comp, GearPair(cfg, geo, comp).gaps(_scheme(cfg, name)), torque)
     m = res.mask
     assert abs(res.loads.sum(axis=1) / res.normal_force - 1).max() < 1e-9
     assert res.loads[m].min() >= 0.0
@@ -78,7 +78,7 @@ def test_against_independent_qp_solution(cfg, geo, comp):
     (scipy, an independent algorithm) must give the same loads within 1e-4 F_n (SLSQP's
     tolerance) and the same approach within 1e-4 relative."""
     from gear_twin.core.contact.hertz import approach
-    gaps = gaps_for(cfg, geo, _scheme(cfg, "scheme1"), comp)
+    gaps = GearPair(cfg, geo, comp).gaps(_scheme(cfg, "scheme1"))
     res = ltca.solve(comp, gaps, 100.0)
     k = 7
     m = comp.mask[k]
@@ -111,7 +111,7 @@ def test_against_independent_qp_solution(cfg, geo, comp):
 def test_fallback_solver_agrees_with_batched(cfg, geo, comp):
     """Forcing the serial fallback (max_iter=2) gives the same approach within 1e-9
     relative: both solve the same complementarity problem to convergence."""
-    gaps = gaps_for(cfg, geo, _scheme(cfg, "scheme4"), comp)
+    gaps = GearPair(cfg, geo, comp).gaps(_scheme(cfg, "scheme4"))
     a = ltca.solve(comp, gaps, 250.0)
     b = ltca.solve(comp, gaps, 250.0, max_iter=2)
     assert not b.kkt["converged_batched"]
@@ -128,7 +128,7 @@ def test_convergence_of_the_discretisation(cfg, geo):
     for npos, ppl in ((48, 24), (48, 48), (96, 24)):
         c = build_compliance(geo, npos, ppl)
         u = ltca.solve(c, np.zeros(c.mask.shape), 382.0)
-        s = ltca.solve(c, gaps_for(cfg, geo, mod, c), 100.0)
+        s = ltca.solve(c, GearPair(cfg, geo, c).gaps(mod), 100.0)
         out[(npos, ppl)] = (u.stiffness.mean(), s.lte_ptp_arcsec)
     base = out[(48, 24)]
     for key in ((48, 48), (96, 24)):
@@ -142,7 +142,7 @@ def test_lte_experiment_section_3_1(cfg, geo, comp):
     docs/ltca-tvms.md) must stay within a factor 1.5 of the paper's simulation — a
     regression guard on the number reported there, not a claim of agreement to the
     arcsecond (the b unit and the tip-relief interpretation are our choices)."""
-    res = ltca.solve(comp, gaps_for(cfg, geo, _scheme(cfg, "scheme1"), comp), 100.0)
+    res = ltca.solve(comp, GearPair(cfg, geo, comp).gaps(_scheme(cfg, "scheme1")), 100.0)
     ref = cfg.paper_reference["lte_experiment_ptp_arcsec"]["simulated"]
     assert ref / 1.5 < res.lte_ptp_arcsec < ref * 1.5
     assert not res.edge_contact and not res.tip_contact_pinion
@@ -158,7 +158,7 @@ def test_modified_vs_unmodified(cfg, geo, comp):
     zero = np.zeros(comp.mask.shape)
     for name, torque in (("scheme1", 100.0), ("scheme2", 300.0), ("scheme3", 400.0)):
         u = ltca.solve(comp, zero, torque)
-        m = ltca.solve(comp, gaps_for(cfg, geo, _scheme(cfg, name), comp), torque)
+        m = ltca.solve(comp, GearPair(cfg, geo, comp).gaps(_scheme(cfg, name)), torque)
         assert np.ptp(m.stiffness) < np.ptp(u.stiffness) / 3
         assert m.stiffness.mean() < u.stiffness.mean()
         if torque == 400.0:
@@ -173,7 +173,7 @@ def test_load_share_and_flags(cfg, geo, comp):
     u = ltca.solve(comp, np.zeros(comp.mask.shape), 382.0)
     np.testing.assert_allclose(u.load_share.sum(axis=1), 1.0, atol=1e-12)
     assert u.edge_contact and u.tip_contact_pinion and u.tip_contact_gear
-    s = ltca.solve(comp, gaps_for(cfg, geo, _scheme(cfg, "scheme1"), comp), 100.0)
+    s = ltca.solve(comp, GearPair(cfg, geo, comp).gaps(_scheme(cfg, "scheme1")), 100.0)
     assert not s.edge_contact and not s.tip_contact_pinion
     assert np.array_equal(s.pressure > 0, s.loads > 0)
     assert 500e6 < u.max_pressure < 3000e6

@@ -66,14 +66,14 @@ def test_tables_carry_the_computed_numbers(report):
     from gear_twin.core.contact.ltca import solve
     from gear_twin.core.flank.modification import Modification
     from gear_twin.report.builder import _fmt
-    from gear_twin.core.contact.tvms import compliance_for, gaps_for
+    from gear_twin.core.pair import GearPair
 
     cfg = load_config()
     geo = GearGeometry.from_config(cfg)
-    comp = compliance_for(cfg, geo)
+    pair = GearPair(cfg, geo)
     # LTE ptp at 100 N m, unmodified and paper scheme 1, computed here
     for mod in (Modification(0.0, 0.0), Modification(cfg.schemes[0].a, cfg.schemes[0].b)):
-        r = solve(comp, gaps_for(cfg, geo, mod, comp), 100.0)
+        r = solve(pair.compliance, pair.gaps(mod), 100.0)
         assert f"<td>{_fmt(r.lte_ptp_arcsec, 3)}</td>" in html, r.lte_ptp_arcsec
     # every Table 4 average of the report's rows, and the paper's printed averages
     for row in res["numbers"]["table4"]:

@@ -12,11 +12,17 @@ from gear_twin.core.contact import tvms
 from gear_twin.cli.main import main
 from gear_twin.core.contact.ltca import solve_many
 from gear_twin.core.flank.modification import Modification
+from gear_twin.core.pair import GearPair
 
 
 @pytest.fixture(scope="module")
-def comp(cfg, geo):
-    return tvms.compliance_for(cfg, geo)
+def pair(cfg, geo):
+    return GearPair(cfg, geo)
+
+
+@pytest.fixture(scope="module")
+def comp(pair):
+    return pair.compliance
 
 
 def _mod(cfg, name):
@@ -24,10 +30,10 @@ def _mod(cfg, name):
     return Modification(s.a, s.b)
 
 
-def test_fit_passes_through_the_three_loads(cfg, geo, comp):
+def test_fit_passes_through_the_three_loads(cfg, pair, comp):
     """Eq. 23 is solved exactly: Z(P) reproduces the LTCA approach at the three fit loads
     (1e-10 relative, the 3x3 solve in scaled units), and K = P/Z there."""
-    gaps = tvms.gaps_for(cfg, geo, _mod(cfg, "scheme4"), comp)
+    gaps = pair.gaps(_mod(cfg, "scheme4"))
     res = solve_many(comp, gaps, cfg.ltca.fit_loads)
     model = tvms.fit(res)
     for r in res:
@@ -36,11 +42,11 @@ def test_fit_passes_through_the_three_loads(cfg, geo, comp):
     assert model.force_per_torque == pytest.approx(res[0].normal_force / res[0].torque_Nm)
 
 
-def test_fit_error_unmodified_within_2_percent(cfg, geo, comp):
+def test_fit_error_unmodified_within_2_percent(cfg, pair, comp):
     """Fit at 100/250/400 N·m against a direct LTCA at 150, 250 and 350 N·m: the largest
     error of K over the mesh positions <= 2 % (the issue's requirement; measured 0.06 %),
     and 0 at the fit load 250 N·m (1e-9)."""
-    model = tvms.tvms_for_modification(cfg, geo, Modification(0.0, 0.0), comp)
+    model = pair.tvms(Modification(0.0, 0.0))
     errs = tvms.fit_error(model, comp, np.zeros(comp.mask.shape), [150.0, 250.0, 350.0])
     for e in errs:
         assert e["max_rel_error"] <= 0.02
@@ -49,26 +55,26 @@ def test_fit_error_unmodified_within_2_percent(cfg, geo, comp):
 
 @pytest.mark.parametrize("name,bound", [("scheme1", 0.02), ("scheme4", 0.02),
                                         ("scheme2", 0.035), ("scheme3", 0.035)])
-def test_fit_error_modified(cfg, geo, comp, name, bound):
+def test_fit_error_modified(cfg, pair, comp, name, bound):
     """For the modified pairs the contact area grows with the load, which Eq. 23 does not
     model; the fit error is larger and we report it rather than hide it
     (docs/ltca-tvms.md): max over positions at 150, 250, 350 N·m <= 2 % for schemes 1
     and 4 (measured 1.98 % and 1.93 % at 150 N·m) but up to 2.2 % / 3.1 % for schemes 2
     and 3 (bound 3.5 %: the issue's 2 % is NOT met there); error of the mean <= 1 %."""
     mod = _mod(cfg, name)
-    model = tvms.tvms_for_modification(cfg, geo, mod, comp)
-    errs = tvms.fit_error(model, comp, tvms.gaps_for(cfg, geo, mod, comp),
+    model = pair.tvms(mod)
+    errs = tvms.fit_error(model, comp, pair.gaps(mod),
                           [150.0, 250.0, 350.0])
     for e in errs:
         assert e["max_rel_error"] <= bound
         assert e["mean_rel_error"] <= 0.01
 
 
-def test_tangent_is_the_derivative_of_the_fit(cfg, geo, comp):
+def test_tangent_is_the_derivative_of_the_fit(cfg, pair, comp):
     """Tangent stiffness = 1/(dZ/dP) of the fitted Eq. 23: equals a central difference of
     ``deflection`` (rel. step 1e-5 in P, tolerance 1e-7), and exceeds the secant for the
     unmodified pair (Z(0) = c1 ≈ 0 and Z concave in P)."""
-    model = tvms.tvms_for_modification(cfg, geo, Modification(0.0, 0.0), comp)
+    model = pair.tvms(Modification(0.0, 0.0))
     T = 300.0
     h = 1e-5 * T
     dz = (model.deflection(T + h) - model.deflection(T - h)) / \
@@ -77,11 +83,11 @@ def test_tangent_is_the_derivative_of_the_fit(cfg, geo, comp):
     assert np.all(model.stiffness(T, "tangent") > model.stiffness(T, "secant"))
 
 
-def test_fourier_series_reconstructs_the_curve(cfg, geo, comp):
+def test_fourier_series_reconstructs_the_curve(cfg, pair, comp):
     """K(φ_k) = c_0 + Σ_h Re(c_h e^{i2πhφ_k}) with all n/2 harmonics reproduces the 48
     sampled values (1e-12 relative); c_0 is the mean; harmonics above n/2 are zero; the
     periodic interpolation returns the samples at the positions."""
-    model = tvms.tvms_for_modification(cfg, geo, _mod(cfg, "scheme1"), comp)
+    model = pair.tvms(_mod(cfg, "scheme1"))
     k = model.stiffness(382.0)
     n = k.size
     c = model.fourier(382.0, n)
@@ -94,12 +100,12 @@ def test_fourier_series_reconstructs_the_curve(cfg, geo, comp):
 
 
 def test_compliance_is_built_once_and_reused(cfg, geo):
-    """``tvms_for_modification`` without a compliance uses the LRU cache: many candidates
-    add cache hits, not builds."""
-    tvms.compliance_for(cfg, geo)
+    """New pairs of the same geometry share the builder's LRU cache: many candidates on
+    fresh pairs add cache hits, not builds."""
+    GearPair(cfg, geo).compliance
     before = cm._build_cached.cache_info()
     for a in (0.007, 0.008, 0.009):
-        tvms.tvms_for_modification(cfg, geo, Modification(a, 0.002))
+        GearPair(cfg, geo).tvms(Modification(a, 0.002))
     after = cm._build_cached.cache_info()
     assert after.misses == before.misses and after.hits >= before.hits + 3
 

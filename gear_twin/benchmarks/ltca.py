@@ -8,7 +8,7 @@
   contact grid, tooth profiles, compliance);
 * ``ltca_one_load_s``: one LTCA at one load for a new candidate (TCA gaps + solve);
 * ``tvms_three_load_s``: a three-load TVMS for a new candidate (the optimizer's call
-  :func:`gear_twin.core.contact.tvms.tvms_for_modification`, cached compliance);
+  :meth:`gear_twin.core.pair.GearPair.tvms` on the cached compliance);
 * ``tvms_three_load_uncached_s``: the same with the compliance rebuilt every time;
 * ``ratio_uncached_over_cached``: the two previous figures divided, measured in the same
   run.
@@ -27,9 +27,9 @@ from gear_twin.config.loader import load_config
 from gear_twin.core.contact import compliance, contact_grid
 from gear_twin.core.contact.compliance import build_compliance
 from gear_twin.core.contact.ltca import solve, solve_many
-from gear_twin.core.contact.tvms import gaps_for, tvms_for_modification
 from gear_twin.core.flank.modification import Modification
 from gear_twin.core.geometry import GearGeometry
+from gear_twin.core.pair import GearPair
 
 
 def _candidates(n: int, seed: int = 7):
@@ -56,7 +56,7 @@ def run(repeats: int = 7) -> dict:
     cands = iter(_candidates(4 * repeats + 4))
     # warm up imports and numpy
     comp = build_compliance(geo, npos, ppl)
-    tvms_for_modification(cfg, geo, next(cands), comp)
+    GearPair(cfg, geo, comp).tvms(next(cands))
 
     build, one, three, three_unc = [], [], [], []
     for _ in range(repeats):
@@ -67,18 +67,18 @@ def run(repeats: int = 7) -> dict:
 
         mod = next(cands)
         t = time.perf_counter()
-        solve(comp, gaps_for(cfg, geo, mod, comp), cfg.ltca.fit_loads[1])
+        solve(comp, GearPair(cfg, geo, comp).gaps(mod), cfg.ltca.fit_loads[1])
         one.append(time.perf_counter() - t)
 
         mod = next(cands)
         t = time.perf_counter()
-        tvms_for_modification(cfg, geo, mod, comp)
+        GearPair(cfg, geo, comp).tvms(mod)
         three.append(time.perf_counter() - t)
 
         mod = next(cands)
         _clear_all()
         t = time.perf_counter()
-        tvms_for_modification(cfg, geo, mod, build_compliance(geo, npos, ppl))
+        GearPair(cfg, geo, build_compliance(geo, npos, ppl)).tvms(mod)
         three_unc.append(time.perf_counter() - t)
     med = statistics.median
     return {
@@ -112,9 +112,10 @@ def convergence(positions=(24, 48, 96), points=(12, 16, 24, 32, 48, 64),
     cases = [(p, ppl0) for p in positions] + [(npos0, q) for q in points if q != ppl0]
     rows = []
     for npos, ppl in cases:
-        comp = build_compliance(geo, npos, ppl)
+        pair = GearPair(cfg, geo).with_discretisation(npos, ppl)
+        comp = pair.compliance
         for name, mod in mods.items():
-            gaps = gaps_for(cfg, geo, mod, comp)
+            gaps = pair.gaps(mod)
             t = time.perf_counter()
             res = solve_many(comp, gaps, list(torques))
             dt = time.perf_counter() - t

@@ -9,7 +9,9 @@ A :class:`GearPair` owns them and caches what is computed from them per modifica
 * the unloaded-TCA gaps of a modification (:func:`gear_twin.core.flank.tca.gap_field`),
 * LTCA results per (modification, torque) (:func:`gear_twin.core.contact.ltca.solve_many`),
 * the three-load TVMS fit per (modification, stiffness definition)
-  (:func:`gear_twin.core.contact.tvms.fit`, Eqs. 21-23).
+  (:func:`gear_twin.core.contact.tvms.fit`, Eqs. 21-23),
+
+    Z_k(P) = c1_k + c2_k P + c3_k P^(2/3),   K_k(P) = P / Z_k(P)   (secant, Eq. 21).
 
 It is the one such cache of the product: the optimizer's stiffness provider, the report,
 the ``gear_dynamics`` plant and the CLI commands all hold a ``GearPair``. It pickles with
@@ -82,6 +84,17 @@ class GearPair:
                                                 self.cfg.ltca.positions_per_mesh_cycle,
                                                 self.cfg.ltca.points_per_contact_line)
         return self._compliance
+
+    def with_discretisation(self, n_positions: int | None = None,
+                            points_per_line: int | None = None) -> "GearPair":
+        """The same pair with its compliance at ``n_positions`` mesh positions per mesh
+        cycle and ``points_per_line`` cells per contact line (None: the config's
+        ``ltca.positions_per_mesh_cycle`` / ``ltca.points_per_contact_line``); the new
+        pair has its own (empty) per-modification caches."""
+        comp = build_compliance(self.geo,
+                                n_positions or self.cfg.ltca.positions_per_mesh_cycle,
+                                points_per_line or self.cfg.ltca.points_per_contact_line)
+        return GearPair(self.cfg, self.geo, comp)
 
     # ------------------------------------------------------------------ modifications
     def modification(self, candidate: Any) -> Modification:

@@ -47,9 +47,9 @@ from rclpy.parameter import Parameter
 
 from gear_twin.config.loader import load_config
 from gear_twin.core.contact.ltca import solve
-from gear_twin.core.contact.tvms import compliance_for, gaps_for
 from gear_twin.core.flank.modification import Modification
 from gear_twin.core.geometry import GearGeometry
+from gear_twin.core.pair import GearPair
 from gear_twin.errors import GearTwinError
 from gear_twin.io import topics as T
 from gear_twin.nodes.gear_dynamics import GearDynamics
@@ -222,8 +222,8 @@ def _ltca_reference(cfg, scheme: str, torque: float) -> dict[str, float]:
 
     geo = GearGeometry.from_config(cfg)
     s = cfg.scheme(scheme)
-    comp = compliance_for(cfg, geo)
-    res = solve(comp, gaps_for(cfg, geo, Modification(s.a, s.b), comp), float(torque))
+    pair = GearPair(cfg, geo)
+    res = solve(pair.compliance, pair.gaps(Modification(s.a, s.b)), float(torque))
     return {'ltca_ptp_arcsec': res.lte_ptp_arcsec, 'ltca_mean_arcsec': res.lte_mean_arcsec}
 
 

@@ -48,7 +48,7 @@ import numpy as np
 from gear_twin.analysis import compare as cmp
 from gear_twin.config.loader import load_config
 from gear_twin.core.contact.ltca import solve_many
-from gear_twin.core.contact.tvms import compliance_for, fit, gaps_for
+from gear_twin.core.contact.tvms import fit
 from gear_twin.core.flank.modification import Modification, PhysicalModification
 from gear_twin.core.flank.physical import to_physical
 from gear_twin.core.flank.tca import run_tca
@@ -57,6 +57,7 @@ from gear_twin.core.optimize.evaluator import Evaluator
 from gear_twin.core.optimize.objective import EvaluationContext
 from gear_twin.core.optimize.schemes import run as run_schemes
 from gear_twin.core.optimize.schemes import table4
+from gear_twin.core.pair import GearPair
 from gear_twin.errors import DataError
 from gear_twin.units import to_um
 
@@ -179,7 +180,7 @@ class ReportBuilder:
     @property
     def comp(self):
         if self._comp is None:
-            self._comp = compliance_for(self.cfg, self.geo)
+            self._comp = GearPair(self.cfg, self.geo).compliance
         return self._comp
 
     @property
@@ -205,8 +206,8 @@ class ReportBuilder:
         if todo:
             gaps = cache.get("_gaps")
             if gaps is None:
-                gaps = cache["_gaps"] = gaps_for(self.cfg, self.geo, self.modification(s),
-                                                 self.comp)
+                gaps = cache["_gaps"] = GearPair(self.cfg, self.geo, self.comp).gaps(
+                    self.modification(s))
             for T, r in zip(todo, solve_many(self.comp, gaps, todo)):
                 cache[T] = r
         return [cache[float(T)] for T in torques]

@@ -26,9 +26,9 @@ from gear_twin.cli.commands._modification_args import (
 from gear_twin.cli.main import emit
 from gear_twin.config.loader import load_config
 from gear_twin.core.contact.ltca import solve
-from gear_twin.core.contact.tvms import compliance_for, gaps_for
 from gear_twin.core.flank.physical import to_physical
 from gear_twin.core.geometry import GearGeometry
+from gear_twin.core.pair import GearPair
 
 HELP = "loaded tooth contact analysis at one torque (LTE, mesh stiffness, load share)"
 
@@ -84,8 +84,8 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
                            cfg.ltca.positions_per_mesh_cycle, 8, 512)
     points = integer_in("--points", args.points, cfg.ltca.points_per_contact_line, 4, 200)
     mod, source = resolve_modification(args, cfg, geo)
-    comp = compliance_for(cfg, geo, positions, points)
-    res = solve(comp, gaps_for(cfg, geo, mod, comp), torque)
+    pair = GearPair(cfg, geo).with_discretisation(positions, points)
+    res = solve(pair.compliance, pair.gaps(mod), torque)
     elapsed = time.perf_counter() - t0
     cb2 = math.cos(geo.base_helix_angle) ** 2
     iso = geo.iso6336().mesh_stiffness_alpha * geo.common_face_width * 1e9   # N/m

@@ -27,9 +27,10 @@ from gear_twin.cli.commands._modification_args import (
 from gear_twin.cli.main import emit
 from gear_twin.config.loader import load_config
 from gear_twin.core.contact.ltca import solve_many
-from gear_twin.core.contact.tvms import compliance_for, fit, fit_error, gaps_for
+from gear_twin.core.contact.tvms import fit, fit_error
 from gear_twin.core.flank.physical import to_physical
 from gear_twin.core.geometry import GearGeometry
+from gear_twin.core.pair import GearPair
 from gear_twin.errors import GearTwinError
 from gear_twin.units import to_um
 
@@ -99,8 +100,8 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
     points = integer_in("--points", args.points, cfg.ltca.points_per_contact_line, 4, 200)
     definition = args.definition or cfg.ltca.stiffness_definition
     mod, source = resolve_modification(args, cfg, geo)
-    comp = compliance_for(cfg, geo, positions, points)
-    gaps = gaps_for(cfg, geo, mod, comp)
+    pair = GearPair(cfg, geo).with_discretisation(positions, points)
+    comp, gaps = pair.compliance, pair.gaps(mod)
     model = fit(solve_many(comp, gaps, sorted(fit_loads)), definition)
     checks = {}
     if not args.no_check:

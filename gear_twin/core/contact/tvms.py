@@ -18,7 +18,9 @@ stiffness k_m (N/m) of Eq. 13:
 Z includes the geometric TE c1 (DESIGN.md §4): for a modified pair the secant stiffness
 is P over the whole approach from the unmodified (conjugate) position. The fit is
 interpolation between the three loads; :func:`fit_error` measures it against a direct
-LTCA at other loads.
+LTCA at other loads. The fit of a modification at the config's loads and discretisation
+is :meth:`gear_twin.core.pair.GearPair.tvms` (the one cache of compliance, gaps, LTCA
+results and fits).
 
 Fourier series for the dynamics: with the n equally spaced positions φ_k = k/n of one
 mesh cycle, ``fourier(T, H)`` returns the one-sided coefficients c_0..c_H of
@@ -30,11 +32,10 @@ above n/2 are zero (the trigonometric interpolant of the sampled curve).
 
 Example
 -------
->>> from gear_twin.config.loader import load_config
->>> from gear_twin.core.geometry import GearGeometry
+>>> from gear_twin.core.pair import GearPair
 >>> from gear_twin.core.flank.modification import Modification
->>> cfg = load_config(); geo = GearGeometry.from_config(cfg)
->>> model = tvms_for_modification(cfg, geo, Modification(0.0, 0.0))
+>>> pair = GearPair()                   # the default config; it caches the fits
+>>> model = pair.tvms(Modification(0.0, 0.0))
 >>> k = model.stiffness(382.0)          # N/m at the 48 positions
 >>> k.shape, bool(4e8 < k.mean() < 1.5e9)
 ((48,), True)
@@ -45,12 +46,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gear_twin.core.contact.compliance import ToothCompliance, build_compliance
+from gear_twin.core.contact.compliance import ToothCompliance
 from gear_twin.core.contact.ltca import LtcaResult, normal_force, solve_many
-from gear_twin.core.flank.tca import gap_field
 
-__all__ = ["TvmsModel", "fit", "tvms_for_modification", "fit_error", "compliance_for",
-           "gaps_for"]
+__all__ = ["TvmsModel", "fit", "fit_error"]
 
 DEFINITIONS = ("secant", "tangent")
 
@@ -157,32 +156,6 @@ def fit(results, definition: str = "secant") -> TvmsModel:
                      fit_loads_Nm=tuple(r.torque_Nm for r in results),
                      force_per_torque=r0.normal_force / r0.torque_Nm,
                      definition=definition, fit_results=results)
-
-
-def compliance_for(cfg, geo, n_positions: int | None = None,
-                   points_per_line: int | None = None) -> ToothCompliance:
-    """The cached compliance at the config's discretisation (``cfg.ltca``) unless given."""
-    return build_compliance(geo, n_positions or cfg.ltca.positions_per_mesh_cycle,
-                            points_per_line or cfg.ltca.points_per_contact_line)
-
-
-def gaps_for(cfg, geo, mod, comp: ToothCompliance) -> np.ndarray:
-    """Initial normal gaps (m) of the cells of ``comp`` for the modification ``mod``,
-    from the unloaded TCA of the generated surfaces (:func:`gear_twin.core.flank.tca.gap_field`)."""
-    return gap_field(geo, mod, cfg.modification).padded(comp.grid)
-
-
-def tvms_for_modification(cfg, geo, mod, compliance: ToothCompliance | None = None,
-                          definition: str | None = None) -> TvmsModel:
-    """TVMS model of ``mod`` from LTCA at ``cfg.ltca.fit_loads`` (the optimizer's call).
-
-    Reuses the cached compliance (``compliance`` or the LRU-cached one of ``cfg.ltca``),
-    computes the TCA gaps of ``mod`` once and solves the three loads in one batch.
-    """
-    comp = compliance or compliance_for(cfg, geo)
-    gaps = gaps_for(cfg, geo, mod, comp)
-    results = solve_many(comp, gaps, cfg.ltca.fit_loads)
-    return fit(results, definition or cfg.ltca.stiffness_definition)
 
 
 def fit_error(model: TvmsModel, comp: ToothCompliance, gaps: np.ndarray, torques_Nm,
