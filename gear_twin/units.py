@@ -14,7 +14,7 @@ A multiplicative constant ``X`` turns a value *in X* into SI: ``5 * UM`` is 5 µ
 314.159265
 >>> rad_s_to_rpm(rpm_to_rad_s(1234.5))
 1234.5
->>> to_um(2.5e-6)
+>>> round(to_um(2.5e-6), 12)              # 2.5e-6 / 1e-6 is 2.5000000000000004
 2.5
 """
 from __future__ import annotations
@@ -62,3 +62,16 @@ def from_um(length_um):
 def to_arcsec(angle_rad):
     """Angle in radians -> arcseconds (works on floats and numpy arrays)."""
     return angle_rad * ARCSEC_PER_RAD
+
+
+#: one centimetre in metres (an axial length unit of the crown coefficient b)
+CM = 1e-2
+#: one megapascal in pascals (contact pressures are reported in MPa)
+MPA = 1e6
+#: one gigapascal in pascals (the config's Young's modulus is in GPa)
+GPA = 1e9
+
+
+def to_mm(length_m):
+    """Length in metres -> mm (works on floats and numpy arrays)."""
+    return length_m / MM

@@ -23,6 +23,7 @@ from gear_twin.core.contact.tvms import fit
 from gear_twin.core.flank.modification import Modification, PhysicalModification
 from gear_twin.core.flank.tca import gap_field
 from gear_twin.core.pair import CACHE_SIZE, GearPair
+from gear_twin.errors import GearTwinError
 from gear_twin.units import from_um
 
 
@@ -118,6 +119,9 @@ def test_modification_accepts_every_form(cfg, geo):
     assert pair.modification(s) == mod
     assert pair.modification((s.a, s.b)) == mod
     assert pair.modification([str(s.a), s.b]) == mod
+    for bad in ("scheme4", (1.0, 2.0, 3.0), ("x", 0.0), None):
+        with pytest.raises(GearTwinError, match="^modification = .*: must be a"):
+            pair.modification(bad)
 
     wanted = PhysicalModification(tip_relief=from_um(40.0), crown=from_um(12.0))
     got = pair.modification(wanted)

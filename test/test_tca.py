@@ -28,8 +28,9 @@ from gear_twin.config.loader import load_config
 from gear_twin.core.contact.contact_grid import ContactGrid
 from gear_twin.core.flank.deviation import deviation_map
 from gear_twin.core.flank.modification import Modification
-from gear_twin.core.flank.tca import ARCSEC_PER_RAD, gap_field, run_tca
+from gear_twin.core.flank.tca import gap_field, run_tca
 from gear_twin.core.geometry import GearGeometry
+from gear_twin.units import ARCSEC_PER_RAD
 
 
 @pytest.fixture(scope="module")

@@ -16,19 +16,18 @@ Example
 >>> cfg = load_config()
 >>> cfg.pair.teeth
 (22, 59)
->>> round(cfg.pair.normal_module * 1e3, 3)
+>>> round(cfg.pair.normal_module / MM, 3)
 2.0
 """
 from __future__ import annotations
 
 import copy
-import math
-import re
 from pathlib import Path
 from typing import Any, Mapping
 
 import yaml
 
+from gear_twin.config.checks import Checker
 from gear_twin.config.schema import (
     Config,
     DynamicsConfig,
@@ -45,141 +44,10 @@ from gear_twin.config.schema import (
     SupportConfig,
 )
 from gear_twin.core.geometry import GearGeometry
-from gear_twin.errors import ConfigError, did_you_mean, short_repr
+from gear_twin.errors import ConfigError, did_you_mean
+from gear_twin.units import DEG, GPA, MM, UM
 
 DEFAULT_CONFIG_NAME = "bev_input_stage.yaml"
-
-
-
-_FLOAT_RE = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
-
-
-
-# --------------------------------------------------------------------------- validation
-class _Checker:
-    """Typed access to one mapping of the raw config with dotted-key error messages."""
-
-    def __init__(self, data: Any, prefix: str) -> None:
-        if not isinstance(data, Mapping):
-            raise ConfigError(f"{prefix} = {short_repr(data)}: must be a mapping of keys")
-        self.data = data
-        self.prefix = prefix
-
-    def key(self, name: str) -> str:
-        return f"{self.prefix}.{name}" if self.prefix else name
-
-    def fail(self, name: str, value: Any, why: str) -> None:
-        raise ConfigError(f"{self.key(name)} = {short_repr(value)}: {why}")
-
-    def get(self, name: str) -> Any:
-        if name not in self.data:
-            raise ConfigError(f"{self.key(name)} is missing")
-        return self.data[name]
-
-    def sub(self, name: str) -> "_Checker":
-        return _Checker(self.get(name), self.key(name))
-
-    def no_unknown(self, known) -> None:
-        for k in self.data:
-            if k not in known:
-                raise ConfigError(f"{self.key(str(k))}: unknown key"
-                                  f"{did_you_mean(k, known)}")
-
-    def number(self, name: str, lo: float | None = None, hi: float | None = None,
-               unit: str = "", open_lo: bool = False, value: Any = None,
-               key_suffix: str = "") -> float:
-        v = self.get(name) if value is None else value
-        label = name + key_suffix
-        if isinstance(v, str) and _FLOAT_RE.match(v.strip()):
-            v = float(v)  # YAML 1.1 reads 8.08e8 (no dot, no sign) as a string
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            self.fail(label, v, "must be a number")
-        try:
-            v = float(v)
-        except OverflowError:  # an integer literal beyond the float range
-            self.fail(label, v, "must be finite")
-        if not math.isfinite(v):
-            self.fail(label, v, "must be finite")
-        u = f" {unit}" if unit else ""
-        if lo is not None and (v < lo or (open_lo and v <= lo)):
-            if hi is None:
-                self.fail(label, v, f"must be {'>' if open_lo else '>='} {lo:g}{u}")
-            self.fail(label, v, f"must be in {'(' if open_lo else '['}{lo:g}, {hi:g}]{u}")
-        if hi is not None and v > hi:
-            if lo is None:
-                self.fail(label, v, f"must be <= {hi:g}{u}")
-            self.fail(label, v, f"must be in {'(' if open_lo else '['}{lo:g}, {hi:g}]{u}")
-        return v
-
-    def integer(self, name: str, lo: int | None = None, hi: int | None = None,
-                value: Any = None, key_suffix: str = "") -> int:
-        v = self.get(name) if value is None else value
-        label = name + key_suffix
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or \
-                (isinstance(v, float) and (not math.isfinite(v) or v != int(v))):
-            self.fail(label, v, "must be an integer")
-        v = int(v)
-        if (lo is not None and v < lo) or (hi is not None and v > hi):
-            rng = f"[{lo}, {hi}]" if hi is not None else f">= {lo}"
-            self.fail(label, v, f"must be {'in ' if hi is not None else ''}{rng}")
-        return v
-
-    def choice(self, name: str, options) -> str:
-        v = self.get(name)
-        if not isinstance(v, str) or v not in options:
-            self.fail(name, v, f"must be one of {', '.join(options)}"
-                      f"{did_you_mean(v, options) if isinstance(v, str) else ''}")
-        return v
-
-    def string(self, name: str) -> str:
-        v = self.get(name)
-        if not isinstance(v, str) or not v.strip():
-            self.fail(name, v, "must be a non-empty string")
-        return v
-
-    def seq(self, name: str, length: int | None = None, min_len: int = 1,
-            allow_none: bool = False) -> list | None:
-        v = self.get(name)
-        if v is None and allow_none:
-            return None
-        if not isinstance(v, (list, tuple)):
-            self.fail(name, v, f"must be a list{f' of {length} values' if length else ''}")
-        if length is not None and len(v) != length:
-            self.fail(name, v, f"must be a list of {length} values "
-                      f"({'[pinion, gear]' if length == 2 else ''})".replace(" ()", ""))
-        if len(v) < min_len:
-            self.fail(name, v, "must not be empty" if min_len == 1
-                      else f"needs at least {min_len} values")
-        return list(v)
-
-    def pair_numbers(self, name: str, lo=None, hi=None, unit="", open_lo=False,
-                     scale: float = 1.0, allow_none: bool = False):
-        v = self.seq(name, 2, allow_none=allow_none)
-        if v is None:
-            return None
-        return tuple(self.number(name, lo, hi, unit, open_lo, value=x,
-                                 key_suffix=f"[{i}]") * scale for i, x in enumerate(v))
-
-    def numbers(self, name: str, lo=None, hi=None, unit="", open_lo=False,
-                scale: float = 1.0, allow_none: bool = False, min_len: int = 1):
-        v = self.seq(name, allow_none=allow_none, min_len=min_len)
-        if v is None:
-            return None
-        return tuple(self.number(name, lo, hi, unit, open_lo, value=x,
-                                 key_suffix=f"[{i}]") * scale for i, x in enumerate(v))
-
-
-
-_DEG = math.pi / 180.0
-
-
-
-_MM = 1e-3
-
-
-
-_UM = 1e-6
-
 
 
 _SECTIONS = ("gear_pair", "material", "basic_rack", "supports", "dynamics", "ltca",
@@ -187,8 +55,7 @@ _SECTIONS = ("gear_pair", "material", "basic_rack", "supports", "dynamics", "ltc
              "schemes", "paper_reference")
 
 
-
-def _parse_pair(c: _Checker) -> PairConfig:
+def _parse_pair(c: Checker) -> PairConfig:
     c.no_unknown(("teeth", "hand", "normal_module_mm", "normal_pressure_angle_deg",
                   "helix_angle_deg", "face_width_mm", "profile_shift", "center_distance_mm",
                   "tip_diameter_mm", "bore_diameter_mm"))
@@ -199,34 +66,33 @@ def _parse_pair(c: _Checker) -> PairConfig:
     for i, h in enumerate(hands):
         if h not in ("right", "left"):
             c.fail(f"hand[{i}]", h, "must be 'right' or 'left'")
-    beta = c.number("helix_angle_deg", 0.0, 45.0, "deg") * _DEG
+    beta = c.number("helix_angle_deg", 0.0, 45.0, "deg") * DEG
     if beta > 0 and hands[0] == hands[1]:
         c.fail("hand", hands, "an external helical pair needs opposite hands")
-    mn = c.number("normal_module_mm", 0.1, 50.0, "mm") * _MM
-    alpha = c.number("normal_pressure_angle_deg", 10.0, 30.0, "deg") * _DEG
-    b = c.pair_numbers("face_width_mm", 0.0, 1000.0, "mm", open_lo=True, scale=_MM)
+    mn = c.number("normal_module_mm", 0.1, 50.0, "mm") * MM
+    alpha = c.number("normal_pressure_angle_deg", 10.0, 30.0, "deg") * DEG
+    b = c.pair_numbers("face_width_mm", 0.0, 1000.0, "mm", open_lo=True, scale=MM)
     x = c.pair_numbers("profile_shift", -1.5, 2.0)
     a = c.get("center_distance_mm")
     center = None if a is None else c.number("center_distance_mm", 0.0, 1e5, "mm",
-                                             open_lo=True) * _MM
-    tip = c.pair_numbers("tip_diameter_mm", 0.0, 1e5, "mm", open_lo=True, scale=_MM,
+                                             open_lo=True) * MM
+    tip = c.pair_numbers("tip_diameter_mm", 0.0, 1e5, "mm", open_lo=True, scale=MM,
                          allow_none=True)
-    bore = c.pair_numbers("bore_diameter_mm", 0.0, 1e5, "mm", scale=_MM)
+    bore = c.pair_numbers("bore_diameter_mm", 0.0, 1e5, "mm", scale=MM)
     return PairConfig(teeth=teeth, hand=(hands[0], hands[1]), normal_module=mn,
                       normal_pressure_angle=alpha, helix_angle=beta, face_width=b,
                       profile_shift=x, center_distance=center, tip_diameter=tip,
                       bore_diameter=bore)
 
 
-
 def _parse(raw: Mapping[str, Any], source: str) -> Config:
-    top = _Checker(raw, "")
+    top = Checker(raw, "")
     top.no_unknown(_SECTIONS)
     pair = _parse_pair(top.sub("gear_pair"))
 
     c = top.sub("material")
     c.no_unknown(("youngs_modulus_GPa", "poisson_ratio", "density_kg_m3"))
-    material = MaterialConfig(c.number("youngs_modulus_GPa", 1.0, 1000.0, "GPa") * 1e9,
+    material = MaterialConfig(c.number("youngs_modulus_GPa", 1.0, 1000.0, "GPa") * GPA,
                               c.number("poisson_ratio", 0.0, 0.5, open_lo=True),
                               c.number("density_kg_m3", 100.0, 30000.0, "kg/m^3"))
 
@@ -276,11 +142,11 @@ def _parse(raw: Mapping[str, Any], source: str) -> Config:
     unit = c.choice("axial_length_unit", ("mm", "cm", "m"))
     bc = c.sub("bounds")
     bc.no_unknown(("tip_relief_um", "crown_um"))
-    tip_b = bc.pair_numbers("tip_relief_um", 0.0, 1000.0, "um", scale=_UM)
-    crown_b = bc.pair_numbers("crown_um", 0.0, 1000.0, "um", scale=_UM)
+    tip_b = bc.pair_numbers("tip_relief_um", 0.0, 1000.0, "um", scale=UM)
+    crown_b = bc.pair_numbers("crown_um", 0.0, 1000.0, "um", scale=UM)
     for name, (lo, hi) in (("tip_relief_um", tip_b), ("crown_um", crown_b)):
         if hi <= lo:
-            bc.fail(name, [lo / _UM, hi / _UM], "upper bound must exceed the lower bound")
+            bc.fail(name, [lo / UM, hi / UM], "upper bound must exceed the lower bound")
     modification = ModificationConfig(unit, tip_b, crown_b)
 
     c = top.sub("operating")
@@ -303,7 +169,7 @@ def _parse(raw: Mapping[str, Any], source: str) -> Config:
         top.fail("schemes", schemes_raw, "must be a list of {name, label, a, b}")
     schemes = []
     for i, s in enumerate(schemes_raw):
-        sc = _Checker(s, f"schemes[{i}]")
+        sc = Checker(s, f"schemes[{i}]")
         sc.no_unknown(("name", "label", "a", "b"))
         name = sc.string("name")
         if name == "unmodified" or name in [x.name for x in schemes]:
@@ -349,11 +215,9 @@ def _parse(raw: Mapping[str, Any], source: str) -> Config:
     return cfg
 
 
-
 def _check_physics(cfg: Config) -> None:
     """Physical consistency: interference, undercut, contact ratio >= 1 (via geometry)."""
     GearGeometry.from_config(cfg)  # raises ConfigError naming the key on inconsistency
-
 
 
 # --------------------------------------------------------------------------- loading
@@ -368,7 +232,6 @@ def deep_merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict:
     return out
 
 
-
 def default_config_path() -> Path:
     """Path of the embedded default ``bev_input_stage.yaml``."""
     try:
@@ -376,7 +239,6 @@ def default_config_path() -> Path:
         return Path(config_path(DEFAULT_CONFIG_NAME))
     except ImportError:  # pragma: no cover - resources.py ships with the package
         return Path(__file__).resolve().parents[2] / "config" / DEFAULT_CONFIG_NAME
-
 
 
 def _read_yaml(path: Path) -> Mapping[str, Any]:
@@ -413,7 +275,6 @@ def _read_yaml(path: Path) -> Mapping[str, Any]:
     return data
 
 
-
 def load_config(path: str | Path | None = None,
                 overrides: Mapping[str, Any] | None = None) -> Config:
     """Load and validate a config.
@@ -437,7 +298,6 @@ def load_config(path: str | Path | None = None,
     if overrides:
         raw = deep_merge(raw, overrides)
     return _parse(raw, source)
-
 
 
 def config_with(cfg: Config, overrides: Mapping[str, Any]) -> Config:

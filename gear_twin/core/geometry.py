@@ -13,7 +13,7 @@ Example
 -------
 >>> from gear_twin.config.loader import load_config
 >>> geo = GearGeometry.from_config(load_config())
->>> round(geo.center_distance * 1e3, 3)  # mm
+>>> round(to_mm(geo.center_distance), 3)  # mm
 95.806
 """
 from __future__ import annotations
@@ -22,7 +22,8 @@ import math
 from dataclasses import dataclass
 
 from gear_twin.config.schema import Config, MaterialConfig, PairConfig, RackConfig
-from gear_twin.errors import ConfigError
+from gear_twin.errors import ConfigError, GearTwinError
+from gear_twin.units import to_mm
 
 # ISO 6336-1:2019 Table 9 (coefficients of the single stiffness q', method B)
 ISO6336_C = (0.04723, 0.15551, 0.25791, -0.00635, -0.11654, -0.00193, -0.24188,
@@ -37,7 +38,7 @@ def involute(alpha: float) -> float:
 def inverse_involute(value: float) -> float:
     """alpha with inv(alpha) = value, by Newton's method (rad); 0 <= alpha < pi/2."""
     if value < 0:
-        raise ValueError("involute function value must be >= 0")
+        raise GearTwinError(f"involute function value = {value!r}: must be >= 0")
     alpha = (3.0 * value) ** (1.0 / 3.0) if value < 1.0 else 1.0
     for _ in range(60):
         f = involute(alpha) - value
@@ -158,7 +159,7 @@ class GearGeometry:
                 / self.pair.center_distance
             if not -1.0 < c < 1.0:
                 raise ConfigError(f"gear_pair.center_distance_mm = "
-                                  f"{self.pair.center_distance * 1e3:g}: smaller than the "
+                                  f"{to_mm(self.pair.center_distance):g}: smaller than the "
                                   f"sum of the base radii")
             return math.acos(c)
         x1, x2 = self.pair.profile_shift
@@ -353,46 +354,46 @@ class GearGeometry:
             self.working_pressure_angle  # noqa: B018 - raises on an impossible shift sum
         elif self.pair.center_distance < sum(self.base_radius) * 1.0001:
             raise ConfigError(f"gear_pair.center_distance_mm = "
-                              f"{self.pair.center_distance * 1e3:g}: smaller than the sum of "
-                              f"the base radii ({sum(self.base_radius) * 1e3:.3f} mm)")
+                              f"{to_mm(self.pair.center_distance):g}: smaller than the sum of "
+                              f"the base radii ({to_mm(sum(self.base_radius)):.3f} mm)")
         names = ("pinion", "gear")
         for g in (0, 1):
             if self.tip_diameter[g] <= self.base_diameter[g]:
                 raise ConfigError(f"gear_pair.tip_diameter_mm = "
-                                  f"{self.tip_diameter[g] * 1e3:.3f} ({names[g]}): not above "
-                                  f"the base circle {self.base_diameter[g] * 1e3:.3f} mm")
+                                  f"{to_mm(self.tip_diameter[g]):.3f} ({names[g]}): not above "
+                                  f"the base circle {to_mm(self.base_diameter[g]):.3f} mm")
             if self.root_diameter[g] <= self.pair.bore_diameter[g]:
                 raise ConfigError(f"gear_pair.bore_diameter_mm[{g}] = "
-                                  f"{self.pair.bore_diameter[g] * 1e3:g}: not below the root "
-                                  f"diameter {self.root_diameter[g] * 1e3:.3f} mm")
+                                  f"{to_mm(self.pair.bore_diameter[g]):g}: not below the root "
+                                  f"diameter {to_mm(self.root_diameter[g]):.3f} mm")
             if self.form_roll(g) < 0:
                 raise ConfigError(f"gear_pair.profile_shift[{g}] = {x[g]:g}: the {names[g]} "
                                   f"is undercut (root form circle below the base circle)")
             if self.tip_thickness(g) < 0.1 * self.pair.normal_module:
-                key = (f"gear_pair.tip_diameter_mm[{g}] = {self.tip_diameter[g] * 1e3:g}"
+                key = (f"gear_pair.tip_diameter_mm[{g}] = {to_mm(self.tip_diameter[g]):g}"
                        if self.pair.tip_diameter is not None
                        else f"gear_pair.profile_shift[{g}] = {x[g]:g}")
                 raise ConfigError(f"{key}: the {names[g]} "
                                   f"tooth is pointed (tip thickness "
-                                  f"{self.tip_thickness(g) * 1e3:.3f} mm < 0.1 m_n)")
+                                  f"{to_mm(self.tip_thickness(g)):.3f} mm < 0.1 m_n)")
         start, end = self.path_of_contact
         L = self.line_of_action_length
         if start < self.form_roll(0):
             raise ConfigError(f"gear_pair.profile_shift = {list(x)}: interference — the gear "
                               f"tip reaches below the pinion's root form circle (start of "
-                              f"contact {start * 1e3:.3f} mm from T1 < form "
-                              f"{self.form_roll(0) * 1e3:.3f} mm)")
+                              f"contact {to_mm(start):.3f} mm from T1 < form "
+                              f"{to_mm(self.form_roll(0)):.3f} mm)")
         if L - end < self.form_roll(1):
             raise ConfigError(f"gear_pair.profile_shift = {list(x)}: interference — the pinion "
                               f"tip reaches below the gear's root form circle")
         clearance = self.center_distance - self.tip_radius[0] - self.root_radius[1]
         if clearance < 0.05 * self.pair.normal_module:
-            raise ConfigError(f"gear_pair.tip_diameter_mm = {self.tip_diameter[0] * 1e3:.3f}: "
-                              f"no tip clearance to the gear root ({clearance * 1e3:.3f} mm)")
+            raise ConfigError(f"gear_pair.tip_diameter_mm = {to_mm(self.tip_diameter[0]):.3f}: "
+                              f"no tip clearance to the gear root ({to_mm(clearance):.3f} mm)")
         clearance = self.center_distance - self.tip_radius[1] - self.root_radius[0]
         if clearance < 0.05 * self.pair.normal_module:
-            raise ConfigError(f"gear_pair.tip_diameter_mm = {self.tip_diameter[1] * 1e3:.3f}: "
-                              f"no tip clearance to the pinion root ({clearance * 1e3:.3f} mm)")
+            raise ConfigError(f"gear_pair.tip_diameter_mm = {to_mm(self.tip_diameter[1]):.3f}: "
+                              f"no tip clearance to the pinion root ({to_mm(clearance):.3f} mm)")
         if self.transverse_contact_ratio <= 0:
             raise ConfigError(f"gear_pair.tip_diameter_mm: no transverse path of contact "
                               f"(eps_alpha = {self.transverse_contact_ratio:.3f})")
@@ -406,11 +407,11 @@ class GearGeometry:
     # ------------------------------------------------------------------ summary
     def summary(self) -> dict:
         """The derived quantities in the units of the ``gear-twin geometry`` output."""
-        mm = lambda t: [v * 1e3 for v in t]  # noqa: E731
+        mm = lambda t: [to_mm(v) for v in t]  # noqa: E731
         iso = self.iso6336()
         return {
-            "center_distance_mm": self.center_distance * 1e3,
-            "transverse_module_mm": self.transverse_module * 1e3,
+            "center_distance_mm": to_mm(self.center_distance),
+            "transverse_module_mm": to_mm(self.transverse_module),
             "transverse_pressure_angle_deg": math.degrees(self.transverse_pressure_angle),
             "working_pressure_angle_deg": math.degrees(self.working_pressure_angle),
             "base_helix_angle_deg": math.degrees(self.base_helix_angle),
@@ -418,16 +419,16 @@ class GearGeometry:
             "base_diameter_mm": mm(self.base_diameter),
             "tip_diameter_mm": mm(self.tip_diameter),
             "root_diameter_mm": mm(self.root_diameter),
-            "form_diameter_mm": [self.form_diameter(0) * 1e3, self.form_diameter(1) * 1e3],
+            "form_diameter_mm": [to_mm(self.form_diameter(0)), to_mm(self.form_diameter(1))],
             "working_pitch_diameter_mm": mm(self.working_pitch_diameter),
             "tip_shortening": self.tip_shortening,
-            "transverse_base_pitch_mm": self.transverse_base_pitch * 1e3,
-            "length_of_path_of_contact_mm": self.length_of_path_of_contact * 1e3,
+            "transverse_base_pitch_mm": to_mm(self.transverse_base_pitch),
+            "length_of_path_of_contact_mm": to_mm(self.length_of_path_of_contact),
             "transverse_contact_ratio": self.transverse_contact_ratio,
             "overlap_ratio": self.overlap_ratio,
             "total_contact_ratio": self.total_contact_ratio,
             "gear_ratio": self.gear_ratio,
-            "tip_thickness_mm": [self.tip_thickness(0) * 1e3, self.tip_thickness(1) * 1e3],
+            "tip_thickness_mm": [to_mm(self.tip_thickness(0)), to_mm(self.tip_thickness(1))],
             "mass_kg": [self.blank_mass(0), self.blank_mass(1)],
             "iso6336": {
                 "single_stiffness_theoretical": iso.single_stiffness_theoretical,

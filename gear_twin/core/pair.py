@@ -34,6 +34,7 @@ from gear_twin.core.flank.modification import Modification, PhysicalModification
 from gear_twin.core.flank.physical import from_physical, to_physical
 from gear_twin.core.flank.tca import gap_field
 from gear_twin.core.geometry import GearGeometry
+from gear_twin.errors import GearTwinError, short_repr
 
 #: modifications whose gaps / LTCA results / TVMS fits are kept (least recently used go)
 CACHE_SIZE = 32
@@ -107,8 +108,13 @@ class GearPair:
             return self.from_physical(candidate)
         if hasattr(candidate, "a") and hasattr(candidate, "b"):
             return Modification(float(candidate.a), float(candidate.b))
-        a, b = candidate
-        return Modification(float(a), float(b))
+        try:
+            a, b = candidate
+            return Modification(float(a), float(b))
+        except (TypeError, ValueError):
+            raise GearTwinError(f"modification = {short_repr(candidate)}: must be a "
+                                f"Modification, a PhysicalModification, a scheme or (a, b)"
+                                ) from None
 
     def to_physical(self, mod: Modification) -> PhysicalModification:
         """Tip relief, root relief and crown (m) of ``mod`` measured on the pinion flank."""

@@ -60,6 +60,7 @@ from gear_twin.core.contact.tooth_beam import (
 )
 from gear_twin.core.contact.tooth_profile import tooth_profile
 from gear_twin.core.geometry import GearGeometry
+from gear_twin.errors import GearTwinError
 
 __all__ = ["ToothCompliance", "ComplianceOptions", "build_compliance", "clear_cache"]
 
@@ -152,11 +153,13 @@ class ComplianceOptions:
 
     def __post_init__(self):
         if self.section not in ("normal", "transverse"):
-            raise ValueError(f"section {self.section!r}: must be 'normal' or 'transverse'")
+            raise GearTwinError(f"section = {self.section!r}: must be 'normal' or 'transverse'")
         if not self.coupling_length_factor > 0:
-            raise ValueError("coupling_length_factor must be > 0")
+            raise GearTwinError(f"coupling_length_factor = {self.coupling_length_factor!r}: "
+                               f"must be > 0")
         if not SAINSOT_HF_RANGE[0] <= self.solid_blank_hf <= SAINSOT_HF_RANGE[1]:
-            raise ValueError(f"solid_blank_hf must be in {SAINSOT_HF_RANGE}")
+            raise GearTwinError(f"solid_blank_hf = {self.solid_blank_hf!r}: must be in "
+                               f"[{SAINSOT_HF_RANGE[0]:g}, {SAINSOT_HF_RANGE[1]:g}]")
 
 
 
@@ -264,8 +267,9 @@ def _build(geo: GearGeometry, n_positions: int, ppl: int,
         found = sainsot_coefficients(prof.theta_root, hf)
         Lp, Mp, Pp, Qp = found
         if Lp * Pp < 0.25 * Mp ** 2 or Pp * Qp < 0 or Pp <= 0:
-            raise ValueError(f"Sainsot foundation form not positive semi-definite for gear "
-                             f"{k} (theta_f {prof.theta_root:.4f}, h_f {hf:.3f})")
+            raise GearTwinError(f"root half angle theta_f = {prof.theta_root:.4f} rad, h_f = "
+                               f"{hf:.3f} (gear {k}): Sainsot's foundation form is not "
+                               f"positive semi-definite there")
         rf = prof.root_radius
         cbf = math.cos(math.atan(tan_b * rf / rp)) if plate else 1.0
         Sf = 2 * rf * math.sin(prof.theta_root) * cbf

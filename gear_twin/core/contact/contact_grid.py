@@ -45,6 +45,7 @@ from functools import lru_cache
 import numpy as np
 
 from gear_twin.core.geometry import GearGeometry
+from gear_twin.errors import GearTwinError
 
 #: clipped cells narrower than this fraction of the nominal axial width are dropped
 MIN_CELL_FRACTION = 1e-3
@@ -127,7 +128,8 @@ class ContactGrid:
 @lru_cache(maxsize=32)
 def _build(geo: GearGeometry, n_positions: int, points_per_line: int) -> ContactGrid:
     if n_positions < 1 or points_per_line < 1:
-        raise ValueError("n_positions and points_per_line must be >= 1")
+        raise GearTwinError(f"n_positions = {n_positions}, points_per_line = "
+                            f"{points_per_line}: both must be >= 1")
     s_a, s_e = geo.path_of_contact
     p_bt = geo.transverse_base_pitch
     b = geo.common_face_width

@@ -43,13 +43,13 @@ ISO 6336-2 uses the same ρ_n for the contact stress).
 
 Example
 -------
->>> import numpy as np
+>>> from gear_twin.units import MPA, to_um
 >>> E, nu = 210e9, 0.3
 >>> Es = contact_modulus(E, nu, E, nu)
 >>> a = half_width(1e5, 5e-3, Es)          # 100 N/mm on R = 5 mm
->>> round(float(a) * 1e6, 2)               # µm
+>>> round(float(to_um(a)), 2)              # µm
 74.28
->>> round(float(max_pressure(1e5, 5e-3, Es)) / 1e6, 1)   # MPa
+>>> round(float(max_pressure(1e5, 5e-3, Es)) / MPA, 1)   # MPa
 857.1
 """
 from __future__ import annotations

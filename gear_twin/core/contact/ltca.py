@@ -49,14 +49,18 @@ import numpy as np
 
 from gear_twin.core.contact.compliance import ToothCompliance
 from gear_twin.core.contact.hertz import approach_and_slope, max_pressure
-from gear_twin.units import to_um
+from gear_twin.errors import GearTwinError, short_repr
+from gear_twin.units import MPA, to_arcsec, to_um
 
-__all__ = ["LtcaResult", "solve", "solve_many", "normal_force", "ARCSEC_PER_RAD",
-           "LOAD_THRESHOLD"]
+__all__ = ["LtcaResult", "solve", "solve_many", "normal_force", "LOAD_THRESHOLD"]
 
-ARCSEC_PER_RAD = 180.0 / math.pi * 3600.0
 #: a cell "carries load" (edge / tip contact flags) above this fraction of F_n
 LOAD_THRESHOLD = 1e-4
+#: the semismooth Newton evaluates the Hertz slope of a cell at no less than this
+#: fraction of the mean cell load F_n / cells (δ_H ~ p ln p has an infinite slope at 0)
+NEWTON_FLOOR = 1e-6
+#: the same floor in the fixed-point fallback solver (fraction of F_n / active cells)
+FALLBACK_FLOOR = 1e-9
 
 
 def normal_force(geo, torque_Nm: float) -> float:
@@ -138,7 +142,7 @@ class LtcaResult:
             "lte_ptp_um": float(np.ptp(self.lte_um)),
             "mesh_stiffness_mean_N_per_m": float(self.stiffness.mean()),
             "mesh_stiffness_ptp_N_per_m": float(np.ptp(self.stiffness)),
-            "max_contact_pressure_MPa": self.max_pressure / 1e6,
+            "max_contact_pressure_MPa": self.max_pressure / MPA,
             "edge_contact": self.edge_contact,
             "tip_contact": self.tip_contact,
             "tip_contact_pinion": self.tip_contact_pinion,
@@ -182,7 +186,7 @@ def _pdas(comp: ToothCompliance, gaps: np.ndarray, F: np.ndarray, tol: float,
     E, nu = comp.youngs_modulus, comp.poisson_ratio
     ncell = maskb.sum(axis=1)
     c_scale = 1.0 / np.median(np.einsum("kii->ki", C)[mask])    # N/m, PDAS parameter
-    p_floor = (1e-6 * Fb / ncell)[:, None]                    # N, Newton floor of δ_H
+    p_floor = (NEWTON_FLOOR * Fb / ncell)[:, None]            # N, Newton floor of δ_H
     eye = np.eye(m)
     # start: every cell active (one Newton step then gives a good active set)
     active = maskb.copy()
@@ -249,7 +253,7 @@ def _fallback(comp: ToothCompliance, g: np.ndarray, F: float, k: int, tol: float
     d1, d2 = comp.depth[0, k, idx], comp.depth[1, k, idx]
     Z = 0.0
     for _ in range(200):
-        q = np.maximum(p, 1e-9 * F / nc) / ell
+        q = np.maximum(p, FALLBACK_FLOOR * F / nc) / ell
         dH, _ = approach_and_slope(q, R, E, nu, E, nu, d1, d2)
         Hs = dH / (q * ell)                                 # secant m/N
         M = C + np.diag(Hs)
@@ -294,7 +298,7 @@ def solve_many(comp: ToothCompliance, gaps: np.ndarray, torques_Nm, *, tol: floa
     geo = comp.geometry
     torques = np.atleast_1d(np.asarray(torques_Nm, dtype=float))
     if (torques <= 0).any():
-        raise ValueError("torques must be > 0 N·m")
+        raise GearTwinError(f"torque = {short_repr(torques.tolist())} N·m: must be > 0")
     gaps = np.asarray(gaps, dtype=float)
     if gaps.shape != comp.mask.shape:
         raise ValueError(f"gaps shape {gaps.shape} != cells {comp.mask.shape}")
@@ -355,7 +359,7 @@ def _result(comp, T, F, p, Z, h, it, conv) -> LtcaResult:
     rb2 = geo.base_radius[1]
     return LtcaResult(
         torque_Nm=float(T), normal_force=float(F), phases=comp.phases, approach=Z.copy(),
-        lte_arcsec=Z / (rb2 * cb) * ARCSEC_PER_RAD, lte_um=to_um(Z / cb),
+        lte_arcsec=to_arcsec(Z / (rb2 * cb)), lte_um=to_um(Z / cb),
         stiffness=F / Z, loads=p, gaps_loaded=h, pressure=p0, mask=mask, pair=comp.pair,
         pair_ids=pair_ids, load_share=share, edge_load=edge_load, tip_load=tip_load,
         iterations=int(it), kkt=kkt)

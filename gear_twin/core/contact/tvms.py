@@ -48,6 +48,7 @@ import numpy as np
 
 from gear_twin.core.contact.compliance import ToothCompliance
 from gear_twin.core.contact.ltca import LtcaResult, normal_force, solve_many
+from gear_twin.errors import GearTwinError, short_repr
 
 __all__ = ["TvmsModel", "fit", "fit_error"]
 
@@ -85,9 +86,9 @@ class TvmsModel:
         (Eq. 21) or ``tangent`` dP/dZ. Default: the model's ``definition``."""
         d = definition or self.definition
         if d not in DEFINITIONS:
-            raise ValueError(f"definition {d!r}: must be 'secant' or 'tangent'")
+            raise GearTwinError(f"stiffness definition = {d!r}: must be 'secant' or 'tangent'")
         if torque_Nm <= 0:
-            raise ValueError(f"torque {torque_Nm!r} N·m: must be > 0")
+            raise GearTwinError(f"torque = {torque_Nm!r} N·m: must be > 0")
         P = self.normal_force(torque_Nm)
         if d == "secant":
             return P / self.deflection(torque_Nm)
@@ -105,7 +106,7 @@ class TvmsModel:
         """One-sided complex Fourier coefficients c_0..c_H (N/m) of the stiffness over
         the mesh cycle: K(φ) = c_0 + Σ Re(c_h e^{i2πhφ}) (module docstring)."""
         if n_harmonics < 0:
-            raise ValueError(f"n_harmonics {n_harmonics!r}: must be >= 0")
+            raise GearTwinError(f"harmonics = {n_harmonics!r}: must be >= 0")
         k = self.stiffness(torque_Nm, definition)
         return _one_sided(k, n_harmonics)
 
@@ -140,10 +141,12 @@ def fit(results, definition: str = "secant") -> TvmsModel:
     same positions): c = V⁻¹ Z with V = [1, P, P^(2/3)] in scaled units."""
     results = tuple(results)
     if len(results) != 3:
-        raise ValueError("the fit of Eq. 23 needs exactly three LTCA results")
+        raise GearTwinError(f"fit loads: {len(results)} LTCA results; the fit of Eq. 23 "
+                            f"needs exactly three")
     P = np.array([r.normal_force for r in results])
     if len(set(np.round(P, 9))) != 3:
-        raise ValueError("the three loads must differ")
+        raise GearTwinError(f"fit loads = {short_repr([r.torque_Nm for r in results])} N·m: "
+                            f"the three loads must differ")
     Pref = P.max()
     x = P / Pref
     V = np.stack([np.ones(3), x, x ** (2.0 / 3.0)], axis=1)

@@ -65,6 +65,7 @@ from gear_twin.core.flank.rack import (
 from gear_twin.core.flank.surfaces import crown_offset, face_to_zd
 from gear_twin.core.geometry import GearGeometry, involute
 from gear_twin.errors import GearTwinError
+from gear_twin.units import to_mm
 
 
 # --------------------------------------------------------------------------- fast model
@@ -190,7 +191,7 @@ def transverse_section(geo: GearGeometry, a: float, n: int = 241,
             if report_limit else ""
         raise GearTwinError(f"a = {a:g} (1/mm): the parabolic rack undercuts the active "
                             f"profile (generated flank singular at radius "
-                            f"{where * 1e3:.3f} mm){limit}")
+                            f"{to_mm(where):.3f} mm){limit}")
     # resample the regular branch between the wanted radii with n nodes
     want_lo = max(r[start], math.hypot(rb, s_lo))
     want_hi = min(r[stop - 1], math.hypot(rb, s_hi))

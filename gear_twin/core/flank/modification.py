@@ -36,21 +36,18 @@ import math
 from dataclasses import dataclass
 
 from gear_twin.errors import GearTwinError
-from gear_twin.units import to_um
+from gear_twin.units import CM, MM, to_um
 
 #: metres per unit of the axial coordinate of Eq. 27-32 (``axial_length_unit``)
-LENGTH_UNITS = {"mm": 1e-3, "cm": 1e-2, "m": 1.0}
-
+LENGTH_UNITS = {"mm": MM, "cm": CM, "m": 1.0}
 
 
 #: metres per unit of u and y_a in Eq. 24 (a in 1/mm)
-PROFILE_UNIT = 1e-3
-
+PROFILE_UNIT = MM
 
 
 #: upper bound of a (1/mm); a geometry may allow less (:func:`gear_twin.core.flank.deviation.a_limit`)
 A_MAX = 0.1
-
 
 
 #: largest crown Delta_y (m) at the face ends that :func:`max_b` admits (2 mm: so that
@@ -58,11 +55,9 @@ A_MAX = 0.1
 MAX_CROWN = 2e-3
 
 
-
 #: absolute tolerance of :func:`from_physical` on the amounts (m); the deviation model
 #: itself is converged to 1e-15 m
 SOLVE_TOL = 1e-14
-
 
 
 @dataclass(frozen=True)
@@ -83,7 +78,6 @@ class Modification:
         return cls(float(scheme.a), float(scheme.b))
 
 
-
 def check_modification(mod: Modification, names: tuple[str, str] = ("a", "b")) -> None:
     """Raise GearTwinError unless a is finite in [0, A_MAX] and b finite and >= 0 (the
     upper bound of b depends on the unit and the face width: :func:`max_b`)."""
@@ -96,7 +90,6 @@ def check_modification(mod: Modification, names: tuple[str, str] = ("a", "b")) -
         if value < 0 or (hi is not None and value > hi):
             rng = f"in [0, {hi:g}]" if hi is not None else ">= 0"
             raise GearTwinError(f"{name} = {value!r}: must be {rng} ({unit})")
-
 
 
 @dataclass(frozen=True)

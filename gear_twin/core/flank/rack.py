@@ -96,10 +96,10 @@ class FlankFrame:
 def member_index(member) -> int:
     if isinstance(member, str):
         if member not in MEMBERS:
-            raise ValueError(f"member must be 'pinion' or 'gear', not {member!r}")
+            raise GearTwinError(f"member = {member!r}: must be 'pinion' or 'gear'")
         return MEMBERS[member]
     if member not in (0, 1):
-        raise ValueError(f"member must be 0 (pinion) or 1 (gear), not {member!r}")
+        raise GearTwinError(f"member = {member!r}: must be 0 (pinion) or 1 (gear)")
     return int(member)
 
 

@@ -47,8 +47,8 @@ from gear_twin.core.contact.contact_grid import ContactGrid
 from gear_twin.core.flank.deviation import DeviationModel, deviation_model
 from gear_twin.core.flank.modification import Modification
 from gear_twin.core.geometry import GearGeometry
+from gear_twin.units import to_arcsec
 
-ARCSEC_PER_RAD = 180.0 / math.pi * 3600.0
 #: samples per grid cell along a contact line for the continuous minimum
 SAMPLES_PER_CELL = 8
 #: gaps within this of a line's minimum count as the same contact (m)
@@ -59,8 +59,8 @@ CONTACT_TIE = 1e-10
 
 def approach_to_arcsec(geo: GearGeometry, approach) -> np.ndarray:
     """Normal approach Z_n (m) -> gear rotation Z_n / (cos(beta_b) r_b2) in arcsec."""
-    return np.asarray(approach) / (math.cos(geo.base_helix_angle) * geo.base_radius[1]) \
-        * ARCSEC_PER_RAD
+    return to_arcsec(np.asarray(approach) / (math.cos(geo.base_helix_angle)
+                                             * geo.base_radius[1]))
 
 
 # --------------------------------------------------------------------------- gap field
