@@ -13,8 +13,14 @@ the file and line to change:
    ``io/``, ``analysis/``, ``report/`` never import ``nodes/`` or ``cli/``;
 4. unit conversions are written once (``gear_twin/units.py``): no other module multiplies
    or divides by 1e6 / 1e-6 or by π/30-style rpm factors, or defines an arcsecond;
-5. no module longer than ``MAX_LINES`` (the guide is ~400 lines; a few modules that are
-   one job with long equations stay below the hard limit).
+5. one definition each: a public class is defined in one module only (one ``GearPair``,
+   one ``PhysicalModification``, one ``Scheme`` ...), the retired duplicates
+   (``RETIRED``) stay gone, and the unit names (``UNIT_NAMES``) live in units.py;
+6. no module longer than ``MAX_LINES`` (the guide is ~400 lines; a few modules that are
+   one job with long equations stay below the hard limit), every module has a docstring.
+
+Each check is a function of a module map; ``test_the_checks_can_fail`` runs all of them
+on a small generated package, clean and with one planted violation of each kind.
 """
 from __future__ import annotations
 
@@ -35,10 +41,11 @@ CORE = ("core", "config", "units", "errors")
 MAX_LINES = 450
 
 
-def _modules() -> dict[str, Path]:
+def _modules(pkg: Path = PKG) -> dict[str, Path]:
+    """Dotted module name -> file of every module of the package at ``pkg``."""
     out = {}
-    for path in sorted(PKG.rglob("*.py")):
-        rel = path.relative_to(PKG.parent).with_suffix("")
+    for path in sorted(pkg.rglob("*.py")):
+        rel = path.relative_to(pkg.parent).with_suffix("")
         parts = list(rel.parts)
         if parts[-1] == "__init__":
             parts = parts[:-1]
@@ -49,7 +56,7 @@ def _modules() -> dict[str, Path]:
 MODULES = _modules()
 
 
-def _resolve(importer: str, node: ast.AST) -> list[str]:
+def _resolve(importer: str, node: ast.AST, modules: dict[str, Path] = MODULES) -> list[str]:
     """Package modules an import statement loads (submodules where named)."""
     names = []
     if isinstance(node, ast.Import):
@@ -58,14 +65,14 @@ def _resolve(importer: str, node: ast.AST) -> list[str]:
         base = node.module or ""
         if node.level:
             pkg = importer.split(".")
-            if MODULES[importer].name != "__init__.py":
+            if modules[importer].name != "__init__.py":
                 pkg = pkg[:-1]
             pkg = pkg[:len(pkg) - (node.level - 1)]
             base = ".".join(pkg + ([base] if base else []))
         for a in node.names:
             sub = f"{base}.{a.name}"
-            names.append(sub if sub in MODULES else base)
-    return [n for n in names if n in MODULES]
+            names.append(sub if sub in modules else base)
+    return [n for n in names if n in modules]
 
 
 def _imports(path: Path):
@@ -101,10 +108,10 @@ def _top(node) -> str:
     return "gear_twin" if node.level else (node.module or "").split(".")[0]
 
 
-def _graph() -> dict[str, set[str]]:
+def _graph(modules: dict[str, Path]) -> dict[str, set[str]]:
     graph = {}
-    for mod, path in MODULES.items():
-        graph[mod] = {t for node, _l, _p in _imports(path) for t in _resolve(mod, node)
+    for mod, path in modules.items():
+        graph[mod] = {t for node, _l, _p in _imports(path) for t in _resolve(mod, node, modules)
                       if t != mod and not mod.startswith(t + ".")}
         # importing gear_twin.a.b runs gear_twin/a/__init__.py: edges to parent packages are
         # implied and not cycles unless an __init__ imports back (checked: they are empty)
@@ -149,25 +156,26 @@ def _area(mod: str) -> str:
     return parts[1] if len(parts) > 1 else ""
 
 
-def test_no_import_cycles():
-    cycles = _cycles(_graph())
-    assert not cycles, "import cycles: " + "; ".join(" <-> ".join(c) for c in cycles)
+# --------------------------------------------------------------------------- the checks
+# Each returns its violations for a module map, so that test_the_checks_can_fail can run
+# the very same code on a small package with one violation of each kind.
+
+def import_cycles(modules: dict[str, Path]) -> list[list[str]]:
+    return _cycles(_graph(modules))
 
 
-def test_package_inits_import_nothing_of_the_package():
-    """Package __init__ files stay empty of package imports (the top-level one only
-    imports the discovery default), so importing a submodule never loads a sibling."""
+def non_empty_package_inits(modules: dict[str, Path]) -> list[str]:
     bad = []
-    for mod, path in MODULES.items():
-        if path.name == "__init__.py" and mod != "gear_twin":
+    for mod, path in modules.items():
+        if path.name == "__init__.py" and "." in mod:
             bad += [f"{mod}: line {n.lineno}" for n, _l, _p in _imports(path)
-                    if _resolve(mod, n)]
-    assert not bad, bad
+                    if _resolve(mod, n, modules)]
+    return bad
 
 
-def test_function_local_imports_only_for_optional_or_heavy_dependencies():
+def bad_function_local_imports(modules: dict[str, Path]) -> list[str]:
     bad = []
-    for mod, path in MODULES.items():
+    for mod, path in modules.items():
         in_nodes = _area(mod) == "nodes"
         for node, local, protected in _imports(path):
             if not local or protected:
@@ -175,38 +183,37 @@ def test_function_local_imports_only_for_optional_or_heavy_dependencies():
             top = _top(node)
             if top in LAZY_OK or (top in ROS_PACKAGES and not in_nodes):
                 continue
-            if not in_nodes and any(_area(m) == "nodes" for m in _resolve(mod, node)):
+            if not in_nodes and any(_area(m) == "nodes" for m in _resolve(mod, node, modules)):
                 continue   # the ROS graph (rclpy) loaded only by the command that runs it
-            bad.append(f"{path.relative_to(PKG.parent)}:{node.lineno} {ast.unparse(node)}")
-    assert not bad, f"{len(bad)} function-local imports:\n" + "\n".join(bad)
+            bad.append(f"{mod}:{node.lineno} {ast.unparse(node)}")
+    return bad
 
 
-def test_core_imports_no_ros_and_no_outer_layer():
+def core_layer_violations(modules: dict[str, Path]) -> list[str]:
     bad = []
-    for mod, path in MODULES.items():
+    for mod, path in modules.items():
         if _area(mod) not in CORE:
             continue
         for node, _l, _p in _imports(path):
             if _top(node) in ROS_PACKAGES:
                 bad.append(f"{mod}:{node.lineno} imports {ast.unparse(node)}")
-            for t in _resolve(mod, node):
-                if _area(t) not in CORE + ("runtime",) and t != "gear_twin":
+            for t in _resolve(mod, node, modules):
+                if _area(t) not in CORE + ("runtime",) and "." in t:
                     bad.append(f"{mod}:{node.lineno} imports {t}")
-    assert not bad, bad
+    return bad
 
 
-@pytest.mark.parametrize("area", ["io", "analysis", "report"])
-def test_data_layers_never_import_nodes_or_cli(area):
+def data_layer_violations(modules: dict[str, Path], area: str) -> list[str]:
     bad = []
-    for mod, path in MODULES.items():
+    for mod, path in modules.items():
         if _area(mod) != area:
             continue
         for node, _l, _p in _imports(path):
             if _top(node) in ROS_PACKAGES - LAZY_OK:
                 bad.append(f"{mod}:{node.lineno} imports {ast.unparse(node)}")
-            bad += [f"{mod}:{node.lineno} imports {t}" for t in _resolve(mod, node)
+            bad += [f"{mod}:{node.lineno} imports {t}" for t in _resolve(mod, node, modules)
                     if _area(t) in ("nodes", "cli", "pipeline")]
-    assert not bad, bad
+    return bad
 
 
 def _is_const(node, values) -> bool:
@@ -220,40 +227,190 @@ def _is_pi(node) -> bool:
         (isinstance(node, ast.Name) and node.id == "pi")
 
 
-def test_unit_conversions_only_in_units_module():
+def _is_product(node) -> bool:
+    return isinstance(node, ast.BinOp) and isinstance(node.op, (ast.Mult, ast.Div))
+
+
+def _factors(node) -> list:
+    """The operands of a chain of * and / (``w * math.pi / 30`` -> w, math.pi, 30)."""
+    if _is_product(node):
+        return _factors(node.left) + _factors(node.right)
+    return [node]
+
+
+#: names that only gear_twin/units.py may define (exact spelling: a local ``mm = ...``
+#: is fine), and names that may not be defined in any spelling
+UNIT_NAMES = {"MM", "CM", "UM", "DEG", "ARCMIN", "REV", "RPM", "MPA", "GPA", "_MM", "_DEG"}
+ARCSEC_NAMES = {"ARCSEC", "ARCSEC_PER_RAD", "RAD_PER_ARCSEC", "_ARCSEC", "_UM"}
+
+
+def unit_conversions_outside_units(modules: dict[str, Path]) -> list[str]:
     bad = []
-    for mod, path in MODULES.items():
-        if mod == "gear_twin.units":
+    for mod, path in modules.items():
+        if mod.endswith(".units") and mod.count(".") == 1:
             continue
-        for node in ast.walk(ast.parse(path.read_text())):
-            if isinstance(node, ast.BinOp) and isinstance(node.op, (ast.Mult, ast.Div)):
-                sides = (node.left, node.right)
-                if any(_is_const(s, (1e6, 1e-6)) for s in sides):
+        tree = ast.parse(path.read_text())
+        inner = {id(s) for n in ast.walk(tree) if _is_product(n)
+                 for s in (n.left, n.right) if _is_product(s)}
+        for node in ast.walk(tree):
+            if _is_product(node) and id(node) not in inner:   # a whole chain a * b / c
+                factors = _factors(node)
+                if any(_is_const(s, (1e6, 1e-6)) for s in factors):
                     bad.append(f"{mod}:{node.lineno} µm factor: {ast.unparse(node)}")
-                elif any(_is_pi(s) for s in sides) and \
-                        any(_is_const(s, (30.0, 60.0, 3600.0)) for s in sides):
+                elif any(_is_pi(s) for s in factors) and \
+                        any(_is_const(s, (30.0, 60.0, 3600.0)) for s in factors):
                     bad.append(f"{mod}:{node.lineno} rpm/arcsec factor: {ast.unparse(node)}")
             if isinstance(node, (ast.Assign, ast.AnnAssign)):
                 targets = node.targets if isinstance(node, ast.Assign) else [node.target]
                 for t in targets:
-                    if isinstance(t, ast.Name) and t.id.upper() in (
-                            "ARCSEC", "ARCSEC_PER_RAD", "RAD_PER_ARCSEC", "_ARCSEC", "_UM"):
+                    if isinstance(t, ast.Name) and (t.id in UNIT_NAMES
+                                                    or t.id.upper() in ARCSEC_NAMES):
                         bad.append(f"{mod}:{node.lineno} defines {t.id}")
+    return bad
+
+
+#: one definition each (property 3): names retired for the one kept (GearPair,
+#: PhysicalModification, the unit functions) must not come back
+RETIRED = {"PhysicalCandidate", "compliance_for", "gaps_for", "tvms_for_modification"}
+
+
+def duplicate_definitions(modules: dict[str, Path]) -> list[str]:
+    """Public classes defined in more than one module, and retired names defined at all."""
+    where: dict[str, list[str]] = {}
+    bad = []
+    for mod, path in modules.items():
+        for node in ast.parse(path.read_text()).body:
+            if isinstance(node, (ast.ClassDef, ast.FunctionDef)) and node.name in RETIRED:
+                bad.append(f"{mod}:{node.lineno} defines retired {node.name}")
+            if isinstance(node, ast.ClassDef) and not node.name.startswith("_"):
+                where.setdefault(node.name, []).append(mod)
+    bad += [f"class {name} defined in {', '.join(mods)}"
+            for name, mods in sorted(where.items()) if len(mods) > 1]
+    return bad
+
+
+def long_modules(modules: dict[str, Path]) -> dict[str, int]:
+    return {mod: n for mod, p in modules.items()
+            if (n := len(p.read_text().splitlines())) > MAX_LINES}
+
+
+def modules_without_docstring(modules: dict[str, Path]) -> list[str]:
+    return [mod for mod, p in modules.items() if p.name != "__init__.py"
+            and not (ast.get_docstring(ast.parse(p.read_text())) or "").strip()]
+
+
+# --------------------------------------------------------------------------- the tests
+def test_no_import_cycles():
+    cycles = import_cycles(MODULES)
+    assert not cycles, "import cycles: " + "; ".join(" <-> ".join(c) for c in cycles)
+
+
+def test_package_inits_import_nothing_of_the_package():
+    """Package __init__ files stay empty of package imports (the top-level one only
+    imports the discovery default), so importing a submodule never loads a sibling."""
+    bad = non_empty_package_inits(MODULES)
+    assert not bad, bad
+
+
+def test_function_local_imports_only_for_optional_or_heavy_dependencies():
+    bad = bad_function_local_imports(MODULES)
+    assert not bad, f"{len(bad)} function-local imports:\n" + "\n".join(bad)
+
+
+def test_core_imports_no_ros_and_no_outer_layer():
+    bad = core_layer_violations(MODULES)
+    assert not bad, bad
+
+
+@pytest.mark.parametrize("area", ["io", "analysis", "report"])
+def test_data_layers_never_import_nodes_or_cli(area):
+    bad = data_layer_violations(MODULES, area)
+    assert not bad, bad
+
+
+def test_unit_conversions_only_in_units_module():
+    bad = unit_conversions_outside_units(MODULES)
     assert not bad, f"{len(bad)} unit conversions outside gear_twin/units.py:\n" + \
         "\n".join(bad)
 
 
+def test_one_definition_each():
+    bad = duplicate_definitions(MODULES)
+    assert not bad, bad
+
+
 def test_modules_stay_short():
-    long = {str(p.relative_to(PKG.parent)): n for p in MODULES.values()
-            if (n := len(p.read_text().splitlines())) > MAX_LINES}
+    long = long_modules(MODULES)
     assert not long, f"modules over {MAX_LINES} lines: {long}"
 
 
+def test_every_module_has_a_docstring():
+    bad = modules_without_docstring(MODULES)
+    assert not bad, f"modules without a docstring: {bad}"
+
+
+# --------------------------------------------------------------------------- the checks fail
+_CLEAN = {
+    "__init__.py": "",
+    "units.py": '"""Units."""\nimport math\nMM = 1e-3\nUM = 1e-6\nRPM = math.pi / 30.0\n',
+    "core/__init__.py": "",
+    "core/a.py": '"""A."""\nfrom demo.units import UM\n\n\ndef f(x):\n'
+                 '    import matplotlib\n    try:\n        import numpy\n'
+                 '    except ImportError:\n        numpy = None\n    return x / UM\n',
+    "core/b.py": '"""B."""\nfrom demo.core import a\n\n\nclass Thing:\n    pass\n',
+    "io/__init__.py": "",
+    "io/c.py": '"""C."""\nfrom demo.core.b import Thing\n',
+    "nodes/__init__.py": "",
+    "nodes/n.py": '"""N."""\nimport rclpy\nfrom demo.io import c\n',
+}
+
+#: one violation per check: (file, text) replacing or adding to the clean package
+_BROKEN = {
+    "cycle (function-local import)": (import_cycles, "core/a.py",
+                                      _CLEAN["core/a.py"] + "\n\ndef g():\n"
+                                      "    from demo.core import b\n    return b\n"),
+    "package __init__ importing a sibling": (non_empty_package_inits, "core/__init__.py",
+                                             "from demo.core import b\n"),
+    "function-local import of a light dependency": (bad_function_local_imports, "core/b.py",
+                                                    '"""B."""\n\n\ndef g():\n'
+                                                    '    import json\n    return json\n'),
+    "core importing rclpy": (core_layer_violations, "core/b.py", '"""B."""\nimport rclpy\n'),
+    "core importing io": (core_layer_violations, "core/b.py",
+                          '"""B."""\nfrom demo.io import c\n'),
+    "io importing nodes": (lambda m: data_layer_violations(m, "io"), "io/c.py",
+                           '"""C."""\nfrom demo.nodes import n\n'),
+    "µm factor": (unit_conversions_outside_units, "core/b.py", '"""B."""\nx = 2.0 * 1e6\n'),
+    "rpm factor": (unit_conversions_outside_units, "core/b.py",
+                   '"""B."""\nimport math\nw = 3000 * math.pi / 30.0\n'),
+    "arcsecond defined": (unit_conversions_outside_units, "core/b.py",
+                          '"""B."""\nARCSEC_PER_RAD = 206264.8\n'),
+    "class defined twice": (duplicate_definitions, "io/c.py",
+                            '"""C."""\n\n\nclass Thing:\n    pass\n'),
+    "retired name back": (duplicate_definitions, "io/c.py",
+                          '"""C."""\n\n\ndef compliance_for(cfg, geo):\n    pass\n'),
+    "long module": (long_modules, "core/b.py", '"""B."""\n' + "x = 1\n" * MAX_LINES),
+    "no docstring": (modules_without_docstring, "core/b.py", "x = 1\n"),
+}
+
+
+def _package(root: Path, files: dict[str, str]) -> dict[str, Path]:
+    for rel, text in files.items():
+        path = root / "demo" / rel
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text)
+    return _modules(root / "demo")
+
+
 def test_the_checks_can_fail(tmp_path):
-    """The cycle finder and the unit check see what they are meant to see."""
+    """Every check passes on a small clean package (lazy matplotlib, numpy under
+    try/except ImportError, rclpy only in nodes/, conversions only in units.py) and reports
+    the one violation planted in a copy of it; the cycle finder sees a 2-cycle and no
+    cycle in a chain."""
     assert _cycles({"a": {"b"}, "b": {"a"}, "c": {"a"}}) == [["a", "b"]]
     assert _cycles({"a": {"b"}, "b": set()}) == []
-    tree = ast.parse("x = y * 1e6\nz = w * math.pi / 30.0\n")
-    ops = [n for n in ast.walk(tree) if isinstance(n, ast.BinOp)]
-    assert any(_is_const(n.right, (1e6,)) for n in ops)
-    assert any(_is_pi(n.left.right) for n in ops if isinstance(n.left, ast.BinOp))
+    clean = _package(tmp_path / "clean", _CLEAN)
+    for name, (check, _rel, _text) in _BROKEN.items():
+        assert not check(clean), f"{name}: the clean package fails the check"
+    for i, (name, (check, rel, text)) in enumerate(_BROKEN.items()):
+        broken = _package(tmp_path / f"broken{i}", {**_CLEAN, rel: text})
+        assert check(broken), f"{name}: not detected"
