@@ -49,7 +49,6 @@ from gear_twin.units import DEG, GPA, MM, UM
 
 DEFAULT_CONFIG_NAME = "bev_input_stage.yaml"
 
-
 _SECTIONS = ("gear_pair", "material", "basic_rack", "supports", "dynamics", "ltca",
              "modification", "operating", "lte_experiment", "grating", "optimizer",
              "schemes", "paper_reference")

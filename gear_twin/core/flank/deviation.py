@@ -151,11 +151,7 @@ def _section_raw(frame: FlankFrame, a: float, u: np.ndarray):
 #: margins of the generated section around the active profile (roll, m): wanted below
 #: the form circle (as far as the envelope is regular) and above the tip, required
 SECTION_MARGIN = 0.2e-3
-
-
 LOW_MARGIN = 0.5e-3
-
-
 REQUIRED_MARGIN = 0.05e-3
 
 

@@ -41,19 +41,15 @@ from gear_twin.units import CM, MM, to_um
 #: metres per unit of the axial coordinate of Eq. 27-32 (``axial_length_unit``)
 LENGTH_UNITS = {"mm": MM, "cm": CM, "m": 1.0}
 
-
 #: metres per unit of u and y_a in Eq. 24 (a in 1/mm)
 PROFILE_UNIT = MM
-
 
 #: upper bound of a (1/mm); a geometry may allow less (:func:`gear_twin.core.flank.deviation.a_limit`)
 A_MAX = 0.1
 
-
 #: largest crown Delta_y (m) at the face ends that :func:`max_b` admits (2 mm: so that
 #: every reading of Table 3, even b in 1/mm, stays admissible for comparison)
 MAX_CROWN = 2e-3
-
 
 #: absolute tolerance of :func:`from_physical` on the amounts (m); the deviation model
 #: itself is converged to 1e-15 m

@@ -46,15 +46,11 @@ from functools import lru_cache
 
 import numpy as np
 
-from gear_twin.core.flank.modification import (
-    PROFILE_UNIT,
-)
+from gear_twin.core.flank.modification import PROFILE_UNIT
 from gear_twin.core.geometry import GearGeometry
 from gear_twin.errors import GearTwinError
 
 FLANKS = ("drive", "coast")
-
-
 MEMBERS = {"pinion": 0, "gear": 1}
 
 

@@ -40,10 +40,7 @@ import math
 
 import numpy as np
 
-from gear_twin.core.flank.modification import (
-    LENGTH_UNITS,
-    Modification,
-)
+from gear_twin.core.flank.modification import LENGTH_UNITS, Modification
 from gear_twin.core.flank.rack import (
     FlankFrame,
     apply_homogeneous,
