@@ -196,3 +196,15 @@ def test_involute_reference_constant(geo):
         assert float(prof.involute_half_angle(r)) == pytest.approx(st / (2 * r), abs=1e-14)
         assert prof.half_angle_ref == pytest.approx(
             st / (2 * r) + involute(geo.transverse_pressure_angle), abs=1e-15)
+
+
+@pytest.mark.parametrize("kwargs,start", [
+    ({"section": "oblique"}, "section = 'oblique': must be"),
+    ({"coupling_length_factor": 0.0}, "coupling_length_factor = 0.0: must be > 0"),
+    ({"solid_blank_hf": 9.0}, "solid_blank_hf = 9.0: must be in [1.4, 7]"),
+])
+def test_bad_options_are_errors_naming_the_option(kwargs, start):
+    from gear_twin.errors import GearTwinError
+    with pytest.raises(GearTwinError) as err:
+        cm.ComplianceOptions(**kwargs)
+    assert str(err.value).startswith(start), str(err.value)

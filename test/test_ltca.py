@@ -196,3 +196,11 @@ def test_cli_ltca_json(capsys):
     assert len(err) == 1 and "--torque" in err[0] and "-5" in err[0]
     assert main(["ltca", "--torque", "100", "--positions", "3"]) == 2
     assert "--positions" in capsys.readouterr().err
+
+
+def test_bad_torque_is_an_error_naming_the_torque(comp):
+    """A torque <= 0 is a GearTwinError that names the torque (user-reachable: the CLI
+    and the nodes pass user torques)."""
+    from gear_twin.errors import GearTwinError
+    with pytest.raises(GearTwinError, match=r"^torque = \[100.0, -5.0\] N·m: must be > 0"):
+        ltca.solve_many(comp, np.zeros(comp.mask.shape), [100.0, -5.0])

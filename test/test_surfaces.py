@@ -254,3 +254,18 @@ def test_building_a_model_for_a_new_modification_is_fast(geo, cfg):
         GapField(model).padded(grid)
         times.append(time.perf_counter() - t0)
     assert float(np.median(times)) < 0.025
+
+
+def test_bad_arguments_are_errors_naming_the_quantity(geo):
+    """member, crown_direction and a modified gear are GearTwinErrors naming the value."""
+    from gear_twin.errors import GearTwinError
+    for call, start in (
+            (lambda: R.flank_frame(geo, "wheel"), "member = 'wheel': must be"),
+            (lambda: R.flank_frame(geo, 2), "member = 2: must be"),
+            (lambda: S.generate_flank(geo, 0.0, 0.0, Modification(0.01, 0.002),
+                                      crown_direction="x_d"), "crown_direction = 'x_d'"),
+            (lambda: S.generate_flank(geo, 0.0, 0.0, Modification(0.01, 0.0), member=1),
+             "modification (a, b) = (0.01, 0) of member 1")):
+        with pytest.raises(GearTwinError) as err:
+            call()
+        assert str(err.value).startswith(start), str(err.value)

@@ -127,3 +127,17 @@ def test_cli_tvms_json(capsys):
     assert "--loads" in capsys.readouterr().err
     assert main(["tvms", "--fit-loads", "100,200"]) == 2
     assert "--fit-loads" in capsys.readouterr().err
+
+
+def test_bad_arguments_are_errors_naming_the_quantity(cfg, pair):
+    """User-reachable bad values raise GearTwinError naming the quantity first."""
+    from gear_twin.errors import GearTwinError
+    model = pair.tvms(Modification(0.0, 0.0))
+    for call, start in ((lambda: model.stiffness(0.0), "torque = 0.0 N·m"),
+                        (lambda: model.stiffness(100.0, "chord"), "stiffness definition = "),
+                        (lambda: model.fourier(100.0, -1), "harmonics = -1"),
+                        (lambda: tvms.fit(model.fit_results[:2]), "fit loads: 2 LTCA results"),
+                        (lambda: tvms.fit([model.fit_results[0]] * 3), "fit loads = ")):
+        with pytest.raises(GearTwinError) as err:
+            call()
+        assert str(err.value).startswith(start), str(err.value)
