@@ -3,8 +3,9 @@
 Everything downstream of the config needs the same three things: the :class:`Config`,
 the derived :class:`~gear_twin.core.geometry.GearGeometry` and the tooth compliance
 (:func:`~gear_twin.core.contact.compliance.build_compliance`, the expensive part) at the
-config's discretisation (``ltca.positions_per_mesh_cycle`` × ``ltca.points_per_contact_line``).
-A :class:`GearPair` owns them and caches what is computed from them per modification:
+config's discretisation (``ltca.positions_per_mesh_cycle`` × ``ltca.points_per_contact_line``;
+:meth:`GearPair.with_discretisation` gives the same pair at another). A :class:`GearPair`
+owns them and caches what is computed from them per modification:
 
 * the unloaded-TCA gaps of a modification (:func:`gear_twin.core.flank.tca.gap_field`),
 * LTCA results per (modification, torque) (:func:`gear_twin.core.contact.ltca.solve_many`),
@@ -16,7 +17,9 @@ A :class:`GearPair` owns them and caches what is computed from them per modifica
 It is the one such cache of the product: the optimizer's stiffness provider, the report,
 the ``gear_dynamics`` plant and the CLI commands all hold a ``GearPair``. It pickles with
 its built compliance and without the per-modification caches (process-pool and Dask
-workers receive one copy each).
+workers receive one copy each). The compliance builder keeps its own memo keyed by the
+geometry (so two pairs of one geometry share one build); the modification-dependent
+caches exist only here.
 """
 from __future__ import annotations
 
