@@ -2,7 +2,6 @@
 the key (issue 2: at least ten kinds; the reliability suite extends the table)."""
 import subprocess
 import sys
-import textwrap
 
 import pytest
 
