@@ -314,12 +314,13 @@ def write_grating_bag(path: str | Path, *, n: int = 4000, rate_hz: float = 250.0
     order in which the samples are written (a permutation of range(n); default in
     order). Small chunks (``chunk_size``) so that a truncated copy keeps several complete
     chunks. ``extra(writer, i, ns)`` is called after each sample."""
-    from gear_twin.io.bag import bagio
+    from gear_twin.io.bag.messages import clock, joint_state, seconds_to_ns
+    from gear_twin.io.bag.writer import BagWriter
 
     z1, z2 = teeth
     w1 = speed_rpm * 2 * math.pi / 60
     arc = math.pi / 648000
-    with bagio.BagWriter(path, chunk_size=chunk_size) as w:
+    with BagWriter(path, chunk_size=chunk_size) as w:
         want = set(topics_only) if topics_only is not None else None
         for topic, msgtype in (("/clock", "rosgraph_msgs/msg/Clock"),
                                ("/rig/gratings", "sensor_msgs/msg/JointState"),
@@ -332,17 +333,17 @@ def write_grating_bag(path: str | Path, *, n: int = 4000, rate_hz: float = 250.0
             p2 = p1 * z1 / z2 + amplitude_arcsec * arc * math.cos(z1 * p1)
             if bad and i in bad:
                 t, p1, p2 = bad[i]
-            ns = bagio.seconds_to_ns(t) if math.isfinite(t) else i
+            ns = seconds_to_ns(t) if math.isfinite(t) else i
             if "/rig/gratings" in w.topics:
-                w.write_message("/rig/gratings", ns, bagio.joint_state(
+                w.write_message("/rig/gratings", ns, joint_state(
                     ns, ("pinion", "gear"), position=(p1, p2)))
             if i % 5 == 0:
                 if "/rig/drive" in w.topics:
-                    w.write_message("/rig/drive", ns, bagio.joint_state(
+                    w.write_message("/rig/drive", ns, joint_state(
                         ns, ("input", "output"), velocity=(w1, w1 * z1 / z2),
                         effort=(torque, torque * z2 / z1)))
                 if "/clock" in w.topics:
-                    w.write_message("/clock", ns, bagio.clock(ns))
+                    w.write_message("/clock", ns, clock(ns))
             if extra is not None:
                 extra(w, i, ns)
     return Path(path)

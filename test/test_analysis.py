@@ -17,7 +17,8 @@ import sys
 import numpy as np
 import pytest
 
-from gear_twin.io.bag import bagio
+from gear_twin.io.bag.messages import diagnostic_array, joint_state, seconds_to_ns, typestore
+from gear_twin.io.bag.writer import BagWriter
 from gear_twin.analysis.analyze import (ARCSEC_PER_RAD, Drive, StatusMessage, analyze_bag,
                                 analyze_lte, detect_segments, lte_from_angles,
                                 order_amplitudes, order_spectrum, rms_over_mesh_periods)
@@ -149,33 +150,33 @@ def _sweep_bag(path):
     rate = 48 * fm
     loads = [(100.0, 5.0, 2.0), (250.0, 3.0, 4.0), (400.0, 9.0, 6.0)]   # N m, RMS, LTE amp
     dwell = 0.05
-    with bagio.BagWriter(path) as wr:
+    with BagWriter(path) as wr:
         for topic, mt in (("/rig/gratings", "sensor_msgs/msg/JointState"),
                           ("/rig/drive", "sensor_msgs/msg/JointState"),
                           ("/rig/loa_accel", "geometry_msgs/msg/AccelStamped"),
                           ("/rig/dynamics/status", "diagnostic_msgs/msg/DiagnosticArray")):
             wr.add_topic(topic, mt)
-        Accel = bagio.typestore().types["geometry_msgs/msg/AccelStamped"]
-        T = bagio.typestore().types
+        Accel = typestore().types["geometry_msgs/msg/AccelStamped"]
+        T = typestore().types
         i = 0
         for k, (load, rms, amp) in enumerate(loads):
-            ns0 = bagio.seconds_to_ns(k * dwell)
-            wr.write_message("/rig/dynamics/status", ns0, bagio.diagnostic_array(
+            ns0 = seconds_to_ns(k * dwell)
+            wr.write_message("/rig/dynamics/status", ns0, diagnostic_array(
                 ns0, [{"name": "gear_dynamics", "values": {"scheme": "scheme4",
                                                            "torque_Nm": load}}]))
             for j in range(int(dwell * rate)):
                 tt = i / rate
-                ns = bagio.seconds_to_ns(tt)
+                ns = seconds_to_ns(tt)
                 th = w * tt
                 if j % 8 == 0:
-                    wr.write_message("/rig/drive", ns, bagio.joint_state(
+                    wr.write_message("/rig/drive", ns, joint_state(
                         ns, ("input", "output"), velocity=(w, w * Z1 / Z2),
                         effort=(load, load * Z2 / Z1)))
                 delta = amp * np.cos(Z1 * th) / ARCSEC_PER_RAD
-                wr.write_message("/rig/gratings", ns, bagio.joint_state(
+                wr.write_message("/rig/gratings", ns, joint_state(
                     ns, ("pinion", "gear"), position=(th, th * Z1 / Z2 + delta)))
                 acc = rms * math.sqrt(2) * math.sin(Z1 * th + 0.2)
-                msg = Accel(header=bagio.joint_state(ns, ()).header,
+                msg = Accel(header=joint_state(ns, ()).header,
                             accel=T["geometry_msgs/msg/Accel"](
                                 linear=T["geometry_msgs/msg/Vector3"](x=acc, y=0.0, z=0.0),
                                 angular=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0)))

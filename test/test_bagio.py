@@ -1,5 +1,5 @@
-"""rosbag2/MCAP writing and reading (gear_twin.io.bag.bagio): every twin type round-trips, the
-bag opens with rosbags AnyReader and with mcap-ros2-support, metadata.yaml counts,
+"""rosbag2/MCAP writing and reading (gear_twin.io.bag: messages, writer, reader, recover):
+every twin type round-trips, the bag opens with rosbags AnyReader and with mcap-ros2-support, metadata.yaml counts,
 flushing and recovery of an unfinished recording, errors. Core only (no rclpy)."""
 from __future__ import annotations
 
@@ -10,33 +10,36 @@ import numpy as np
 import pytest
 import yaml
 
-from gear_twin.io.bag import bagio
+from gear_twin.io.bag.messages import _header, _time, clock, diagnostic_array, joint_state, point_stamped, serialize, stamp_ns_from_cdr, typestore
+from gear_twin.io.bag.reader import bag_counts, bag_info, mcap_ros2_counts, read_bag
+from gear_twin.io.bag.recover import recover
+from gear_twin.io.bag.writer import BagWriter
 from gear_twin.io import topics as T
 from gear_twin.errors import DataError
 
 
 def _write_twin_bag(path: Path, n: int = 50) -> dict[str, int]:
-    w = bagio.BagWriter(path, chunk_size=4096)
+    w = BagWriter(path, chunk_size=4096)
     for topic in (T.CLOCK, T.GRATINGS, T.TRUTH, T.LOA_ACCEL, T.LTE, T.LTE_SUMMARY, T.FLOW):
         w.add_topic(topic, T.TOPIC_TYPES[topic])
-    ts = bagio.typestore().types
+    ts = typestore().types
     for i in range(n):
         ns = 1_000_000 * (i + 1)
-        w.write_message(T.CLOCK, ns, bagio.clock(ns))
-        w.write_message(T.GRATINGS, ns, bagio.joint_state(ns, T.GRATING_NAMES,
+        w.write_message(T.CLOCK, ns, clock(ns))
+        w.write_message(T.GRATINGS, ns, joint_state(ns, T.GRATING_NAMES,
                                                           position=(0.1 * i, 0.2 * i)))
-        w.write_message(T.TRUTH, ns, bagio.joint_state(
+        w.write_message(T.TRUTH, ns, joint_state(
             ns, T.TRUTH_NAMES, position=(i, i / 2, 1e-6 * i), velocity=(1.0, 0.5, 0.0),
             effort=(0.0, 0.0, 1000.0 + i)))
         acc = ts['geometry_msgs/msg/AccelStamped'](
-            header=bagio._header(ns), accel=ts['geometry_msgs/msg/Accel'](
+            header=_header(ns), accel=ts['geometry_msgs/msg/Accel'](
                 linear=ts['geometry_msgs/msg/Vector3'](x=float(i), y=0.0, z=0.0),
                 angular=ts['geometry_msgs/msg/Vector3'](x=0.0, y=0.0, z=0.0)))
         w.write_message(T.LOA_ACCEL, ns, acc)
-        w.write_message(T.LTE, ns, bagio.point_stamped(ns, -1e-6 * i, -0.2 * i, -0.08 * i))
-        w.write_message(T.FLOW, ns, ts['std_msgs/msg/Header'](stamp=bagio._time(ns),
+        w.write_message(T.LTE, ns, point_stamped(ns, -1e-6 * i, -0.2 * i, -0.08 * i))
+        w.write_message(T.FLOW, ns, ts['std_msgs/msg/Header'](stamp=_time(ns),
                                                                frame_id='recorder'))
-    w.write_message(T.LTE_SUMMARY, n * 1_000_000, bagio.diagnostic_array(
+    w.write_message(T.LTE_SUMMARY, n * 1_000_000, diagnostic_array(
         n * 1_000_000, [{'name': 'lte_estimator: LTE summary', 'level': 0,
                          'values': {'ptp_per_mesh_arcsec': '6.9', 'rejected_nonfinite': 2}}]))
     return w.close({'gear_twin.test': 'yes'})
@@ -45,7 +48,7 @@ def _write_twin_bag(path: Path, n: int = 50) -> dict[str, int]:
 def test_roundtrip_of_every_twin_type(tmp_path: Path) -> None:
     bag = tmp_path / 'twin'
     counts = _write_twin_bag(bag)
-    data = bagio.read_bag(bag)
+    data = read_bag(bag)
     assert {k: len(v) for k, v in data.items()} == counts
     g = data[T.GRATINGS]
     assert g.field('names') == T.GRATING_NAMES
@@ -78,27 +81,27 @@ def test_metadata_yaml_and_both_decoders_agree(tmp_path: Path) -> None:
     assert all(t['topic_metadata']['offered_qos_profiles'][0]['reliability'] == 'reliable'
                for t in meta['topics_with_message_count'])
     assert meta['custom_data'] == {'gear_twin.test': 'yes'}
-    assert bagio.bag_counts(bag) == counts
-    assert bagio.mcap_ros2_counts(bag) == counts
-    info = bagio.bag_info(bag)
+    assert bag_counts(bag) == counts
+    assert mcap_ros2_counts(bag) == counts
+    info = bag_info(bag)
     assert info['topics'][T.GRATINGS] == {'type': 'sensor_msgs/msg/JointState', 'count': 50}
 
 
 def test_stamp_read_from_serialized_bytes() -> None:
-    for msg in (bagio.clock(123_456_789_012), bagio.joint_state(123_456_789_012, ('a',)),
-                bagio.point_stamped(123_456_789_012, 1, 2, 3)):
-        assert bagio.stamp_ns_from_cdr(bagio.serialize(msg)) == 123_456_789_012
+    for msg in (clock(123_456_789_012), joint_state(123_456_789_012, ('a',)),
+                point_stamped(123_456_789_012, 1, 2, 3)):
+        assert stamp_ns_from_cdr(serialize(msg)) == 123_456_789_012
     with pytest.raises(DataError):
-        bagio.stamp_ns_from_cdr(b'\x00\x01\x00')
+        stamp_ns_from_cdr(b'\x00\x01\x00')
 
 
 def test_out_of_order_log_times_are_read_in_time_order(tmp_path: Path) -> None:
     bag = tmp_path / 'ooo'
-    with bagio.BagWriter(bag) as w:
+    with BagWriter(bag) as w:
         w.add_topic(T.LTE, T.TOPIC_TYPES[T.LTE])
         for ns in (5, 3, 9, 1):
-            w.write_message(T.LTE, ns, bagio.point_stamped(ns, ns, 0, 0))
-    d = bagio.read_bag(bag)[T.LTE]
+            w.write_message(T.LTE, ns, point_stamped(ns, ns, 0, 0))
+    d = read_bag(bag)[T.LTE]
     assert d.log_time_ns.tolist() == [1, 3, 5, 9]
     assert d.field('x').tolist() == [1, 3, 5, 9]
 
@@ -108,10 +111,10 @@ def test_flushed_data_survives_a_crash_and_is_recovered(tmp_path: Path) -> None:
     refuse it (DataError with a hint); recover() rebuilds a bag with every message
     written before the last flush() (the unflushed tail of the open chunk is lost)."""
     bag = tmp_path / 'crash'
-    w = bagio.BagWriter(bag, chunk_size=1 << 20)
+    w = BagWriter(bag, chunk_size=1 << 20)
     w.add_topic(T.GRATINGS, T.TOPIC_TYPES[T.GRATINGS])
     for i in range(300):
-        w.write_message(T.GRATINGS, i + 1, bagio.joint_state(i + 1, T.GRATING_NAMES,
+        w.write_message(T.GRATINGS, i + 1, joint_state(i + 1, T.GRATING_NAMES,
                                                              position=(i, i)))
         if i == 199:
             w.flush()
@@ -120,12 +123,12 @@ def test_flushed_data_survives_a_crash_and_is_recovered(tmp_path: Path) -> None:
     snapshot.mkdir()
     shutil.copy(w.file, snapshot / w.file.name)
     with pytest.raises(DataError, match='recover'):
-        bagio.read_bag(snapshot)
-    rec = bagio.recover(snapshot, tmp_path / 'recovered')
+        read_bag(snapshot)
+    rec = recover(snapshot, tmp_path / 'recovered')
     assert rec['messages'] == {T.GRATINGS: 200}
-    got = bagio.read_bag(tmp_path / 'recovered')[T.GRATINGS]
+    got = read_bag(tmp_path / 'recovered')[T.GRATINGS]
     assert got.field('position')[:, 0].tolist() == list(map(float, range(200)))
-    assert bagio.mcap_ros2_counts(tmp_path / 'recovered') == {T.GRATINGS: 200}
+    assert mcap_ros2_counts(tmp_path / 'recovered') == {T.GRATINGS: 200}
     w.close()
 
 
@@ -133,26 +136,26 @@ def test_writer_refuses_to_clobber(tmp_path: Path) -> None:
     bag = tmp_path / 'b'
     _write_twin_bag(bag, n=2)
     with pytest.raises(DataError, match='already exists'):
-        bagio.BagWriter(bag)
-    bagio.BagWriter(bag, overwrite=True).close()          # a bag may be replaced
+        BagWriter(bag)
+    BagWriter(bag, overwrite=True).close()          # a bag may be replaced
     other = tmp_path / 'notabag'
     other.mkdir()
     (other / 'precious.txt').write_text('x')
     with pytest.raises(DataError, match='not a bag'):
-        bagio.BagWriter(other, overwrite=True)
+        BagWriter(other, overwrite=True)
     assert (other / 'precious.txt').exists()
 
 
 def test_errors_name_the_problem(tmp_path: Path) -> None:
     with pytest.raises(DataError, match='does not exist'):
-        bagio.read_bag(tmp_path / 'missing')
-    w = bagio.BagWriter(tmp_path / 'e')
+        read_bag(tmp_path / 'missing')
+    w = BagWriter(tmp_path / 'e')
     with pytest.raises(DataError, match='not registered'):
         w.write('/nope', 0, b'')
     with pytest.raises(DataError, match='unknown'):
         w.add_topic('/x', 'no_pkg/msg/Nothing')
     with pytest.raises(DataError, match='compression'):
-        bagio.BagWriter(tmp_path / 'c', compression='gzip')
+        BagWriter(tmp_path / 'c', compression='gzip')
     w.close()
 
 
@@ -161,16 +164,17 @@ def test_reading_topics_the_bag_does_not_have_gives_nothing(tmp_path: Path) -> N
     empty connection list as 'all')."""
     bag = tmp_path / 'some'
     _write_twin_bag(bag, n=3)
-    assert bagio.read_bag(bag, ['/not/there']) == {}
-    assert set(bagio.read_bag(bag, [T.LTE, '/not/there'])) == {T.LTE}
+    assert read_bag(bag, ['/not/there']) == {}
+    assert set(read_bag(bag, [T.LTE, '/not/there'])) == {T.LTE}
 
 
 def test_core_modules_do_not_import_rclpy() -> None:
-    """grating, lte, bagio, topics (and gear_twin.nodes.rig's module level, which the
+    """grating, lte, the bag modules, topics (and gear_twin.nodes.rig's module level, which the
     command imports before checking the network setting) never pull in rclpy."""
     import subprocess
     import sys
-    code = ('import sys; import gear_twin.core.rig.grating, gear_twin.core.lte.estimator, gear_twin.io.bag.bagio, '
+    code = ('import sys; import gear_twin.core.rig.grating, gear_twin.core.lte.estimator, '
+            'gear_twin.io.bag.writer, gear_twin.io.bag.reader, gear_twin.io.bag.recover, '
             'gear_twin.io.topics, gear_twin.nodes.rig; '
             'print("rclpy" in sys.modules)')
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,

@@ -78,7 +78,8 @@ def test_example_round_trip_reproduces_ptp(tmp_path):
 def _simulated_bag(path: Path, seconds=6.0, rate=2000.0):
     """A twin-like recording: gratings at 2 kHz from the core grating model (±1″ class,
     noise, quantisation) on a known LTE, plus a drive topic with a load step."""
-    from gear_twin.io.bag import bagio
+    from gear_twin.io.bag.messages import joint_state, seconds_to_ns
+    from gear_twin.io.bag.writer import BagWriter
     from gear_twin.core.rig.grating import CircularGrating, GratingSpec
 
     z1, z2 = 22, 59
@@ -89,17 +90,17 @@ def _simulated_bag(path: Path, seconds=6.0, rate=2000.0):
     phi2 = phi1 * z1 / z2 + lte
     m1 = CircularGrating(GratingSpec(seed=5), stream=0).measure(phi1)
     m2 = CircularGrating(GratingSpec(seed=5), stream=1).measure(phi2)
-    with bagio.BagWriter(path) as w_:
+    with BagWriter(path) as w_:
         w_.add_topic("/rig/gratings", "sensor_msgs/msg/JointState")
         w_.add_topic("/rig/drive", "sensor_msgs/msg/JointState")
         for i, ti in enumerate(t):
-            ns = bagio.seconds_to_ns(ti)
+            ns = seconds_to_ns(ti)
             if i % 20 == 0:
                 tq = 100.0 if ti < seconds / 2 else 300.0
-                w_.write_message("/rig/drive", ns, bagio.joint_state(
+                w_.write_message("/rig/drive", ns, joint_state(
                     ns, ("input", "output"), velocity=(w, w * z1 / z2),
                     effort=(tq, tq * z2 / z1)))
-            w_.write_message("/rig/gratings", ns, bagio.joint_state(
+            w_.write_message("/rig/gratings", ns, joint_state(
                 ns, ("pinion", "gear"), position=(m1[i], m2[i])))
     return path
 

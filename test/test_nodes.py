@@ -210,7 +210,7 @@ def test_recorder_records_every_message(graph, tmp_path) -> None:
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
 
-    from gear_twin.io.bag import bagio
+    from gear_twin.io.bag.reader import bag_counts, mcap_ros2_counts, read_bag
     from gear_twin.io import topics as T
     from gear_twin.nodes.diagnostics import diagnostic
     from gear_twin.nodes.qos import clock_qos, sample_qos, status_qos, to_stamp
@@ -242,9 +242,9 @@ def test_recorder_records_every_message(graph, tmp_path) -> None:
     counts = rec.close()
     assert {t: counts[t] for t in want} == want
     assert all(counts[t] == 0 for t in counts if t not in want)
-    assert bagio.bag_counts(bag)[T.GRATINGS] == 3000
-    assert bagio.mcap_ros2_counts(bag) == want
-    g = bagio.read_bag(bag, [T.GRATINGS])[T.GRATINGS]
+    assert bag_counts(bag)[T.GRATINGS] == 3000
+    assert mcap_ros2_counts(bag) == want
+    g = read_bag(bag, [T.GRATINGS])[T.GRATINGS]
     assert np.array_equal(g.log_time_ns, 1_000_000 + 1000 * np.arange(3000))
     assert np.allclose(g.field('position')[:, 1], 2e-3 * np.arange(3000))
 
@@ -267,7 +267,7 @@ def test_recorder_process_finalises_the_bag_on_a_signal(graph, tmp_path, sig) ->
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Header
 
-    from gear_twin.io.bag import bagio
+    from gear_twin.io.bag.reader import bag_counts, mcap_ros2_counts
     from gear_twin.io import topics as T
     from gear_twin.nodes.qos import from_stamp, sample_qos, status_qos, to_stamp
 
@@ -297,25 +297,26 @@ def test_recorder_process_finalises_the_bag_on_a_signal(graph, tmp_path, sig) ->
             proc.wait(5)
     assert proc.returncode == 0, out
     assert (bag / 'metadata.yaml').is_file(), out
-    assert bagio.bag_counts(bag)[T.GRATINGS] == 500
-    assert bagio.mcap_ros2_counts(bag)[T.GRATINGS] == 500
+    assert bag_counts(bag)[T.GRATINGS] == 500
+    assert mcap_ros2_counts(bag)[T.GRATINGS] == 500
 
 
 # --------------------------------------------------------------------------- player
 def _grating_bag(path: Path, n: int = 2000) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A 'measured' bag: /clock + /rig/gratings of a pinion at 600 rpm, δ at mesh order."""
-    from gear_twin.io.bag import bagio
+    from gear_twin.io.bag.messages import clock, joint_state
+    from gear_twin.io.bag.writer import BagWriter
     from gear_twin.io import topics as T
     k = np.arange(n)
     t_ns = 1_000_000 + k * 500_000                    # 2 kHz for 1 s
     p1 = 20 * math.pi * (t_ns * 1e-9)
     p2 = p1 * 22 / 59 + 2e-6 * np.sin(22 * p1)
-    with bagio.BagWriter(path) as w:
+    with BagWriter(path) as w:
         w.add_topic(T.CLOCK, T.TOPIC_TYPES[T.CLOCK])
         w.add_topic(T.GRATINGS, T.TOPIC_TYPES[T.GRATINGS])
         for i in range(n):
-            w.write_message(T.CLOCK, int(t_ns[i]), bagio.clock(int(t_ns[i])))
-            w.write_message(T.GRATINGS, int(t_ns[i]), bagio.joint_state(
+            w.write_message(T.CLOCK, int(t_ns[i]), clock(int(t_ns[i])))
+            w.write_message(T.GRATINGS, int(t_ns[i]), joint_state(
                 int(t_ns[i]), T.GRATING_NAMES, position=(p1[i], p2[i])))
     return t_ns, p1, p2
 
@@ -324,7 +325,7 @@ def test_player_replays_a_bag_into_the_estimator_and_a_new_recording(graph, tmp_
     """bag_player (rate 0, flow-controlled) -> lte_estimator + recorder: every sample
     arrives, the estimator's δ equal the core estimator's on the same angles (exactly:
     the CDR doubles are passed unchanged), the player's /clock drives sim time."""
-    from gear_twin.io.bag import bagio
+    from gear_twin.io.bag.reader import read_bag
     from gear_twin.io import topics as T
     from gear_twin.core.lte.estimator import LteEstimator
     from gear_twin.nodes.bag_player import BagPlayer
@@ -347,7 +348,7 @@ def test_player_replays_a_bag_into_the_estimator_and_a_new_recording(graph, tmp_
     assert counts[T.CLOCK] == player.published[T.CLOCK] > 0
     ref = LteEstimator((22, 59))
     _, d = ref.push(t_ns * 1e-9, p1, p2)
-    lte = bagio.read_bag(out, [T.LTE])[T.LTE]
+    lte = read_bag(out, [T.LTE])[T.LTE]
     assert np.array_equal(lte.field('x'), d)
     assert est.get_clock().now().nanoseconds == int(t_ns[-1])
 
@@ -540,8 +541,8 @@ def test_stamp_is_read_from_rclpy_serialized_bytes() -> None:
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
 
-    from gear_twin.io.bag import bagio
+    from gear_twin.io.bag.messages import stamp_ns_from_cdr
     from gear_twin.nodes.qos import to_stamp
     m = JointState(name=['pinion', 'gear'], position=[1.5, -2.25])
     m.header.stamp = to_stamp(42_000_000_007)
-    assert bagio.stamp_ns_from_cdr(serialize_message(m)) == 42_000_000_007
+    assert stamp_ns_from_cdr(serialize_message(m)) == 42_000_000_007

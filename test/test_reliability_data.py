@@ -7,7 +7,7 @@ bag, or an analysis; the test says which is expected:
 
 * analysed as usual: unrelated extra topics (ignored), out-of-order stamps (the reader
   sorts by header stamp), NaN / inf samples (dropped with a warning), a truncated bag
-  with ``gear-twin analyze --recover`` or after ``gear_twin.io.bag.bagio.recover`` (the messages
+  with ``gear-twin analyze --recover`` or after ``gear_twin.io.bag.recover.recover`` (the messages
   of the chunks completed before the cut; the LTE of that part agrees with the full bag);
 * one error line: truncated / corrupt without recovery, empty or garbage files, missing
   MCAP file, bad metadata.yaml, no contract topic, wrong type or joint names.
@@ -121,10 +121,11 @@ def test_damaged_bag_one_line_error(good_bag, tmp_path, kind, expect):
 
 
 def _bag_with(tmp: Path, name: str, topics: dict[str, str], n: int = 10) -> Path:
-    from gear_twin.io.bag import bagio
-    ts = bagio.typestore().types
+    from gear_twin.io.bag.messages import clock, joint_state, typestore
+    from gear_twin.io.bag.writer import BagWriter
+    ts = typestore().types
     path = tmp / name
-    with bagio.BagWriter(path) as w:
+    with BagWriter(path) as w:
         for topic, msgtype in topics.items():
             w.add_topic(topic, msgtype)
         for i in range(n):
@@ -133,9 +134,9 @@ def _bag_with(tmp: Path, name: str, topics: dict[str, str], n: int = 10) -> Path
                 if msgtype == "std_msgs/msg/String":
                     msg = ts[msgtype](data=f"hello {i}")
                 elif msgtype == "rosgraph_msgs/msg/Clock":
-                    msg = bagio.clock(ns)
+                    msg = clock(ns)
                 elif topic == "/rig/gratings":
-                    msg = bagio.joint_state(ns, ("a", "b"), position=(i, i))
+                    msg = joint_state(ns, ("a", "b"), position=(i, i))
                 else:
                     raise AssertionError(msgtype)
                 w.write_message(topic, ns, msg)
@@ -193,8 +194,8 @@ def test_non_ros_mcap(tmp_path):
 # --------------------------------------------------------------------------- still analysed
 def test_unrelated_extra_topics_are_ignored(tmp_path, good_result):
     """A twin bag that also carries foreign topics: analysed as if they were absent."""
-    from gear_twin.io.bag import bagio
-    S = bagio.typestore().types["std_msgs/msg/String"]
+    from gear_twin.io.bag.messages import typestore
+    S = typestore().types["std_msgs/msg/String"]
     seen = {"done": False}
 
     def extra(w, i, ns):
@@ -241,18 +242,19 @@ def test_nonfinite_samples_in_a_bag_are_dropped(tmp_path, good_result, value):
 @pytest.mark.parametrize("fraction", [0.3, 0.6, 0.9])
 def test_truncated_bag_recovered_and_analysed(good_bag, good_result, tmp_path, fraction):
     """The MCAP cut at 30 / 60 / 90 % of its bytes (a crash of the writer, a copy that
-    stopped): ``bagio.recover`` keeps every message of the chunks completed before the
+    stopped): ``recover`` keeps every message of the chunks completed before the
     cut - a prefix of the recording, in order - and the recovered bag analyses to the
     same LTE (±3 %: fewer mesh cycles)."""
-    from gear_twin.io.bag import bagio
+    from gear_twin.io.bag.reader import read_bag
+    from gear_twin.io.bag.recover import recover
 
     cut = copy_bag(good_bag, tmp_path / "cut", keep_fraction=fraction)
-    res = bagio.recover(cut, tmp_path / "rec")
+    res = recover(cut, tmp_path / "rec")
     n = res["messages"].get("/rig/gratings", 0)
     assert 0 < n < N
     # at most one 64 kB chunk (~600 grating samples) beyond the cut is lost
     assert n >= fraction * N - 700, (fraction, n)
-    data = bagio.read_bag(res["bag"])
+    data = read_bag(res["bag"])
     g = data["/rig/gratings"]
     assert (g.log_time_ns[1:] > g.log_time_ns[:-1]).all()
     assert g.stamp[0] == 0.0 and g.stamp[-1] == pytest.approx((n - 1) / 250)
@@ -339,8 +341,8 @@ def test_analyze_with_corrupt_schema_in_summary(small_bag, tmp_path):
 def test_damaged_bags_recover_never_crash(small_bag, tmp_path_factory, flips, seed, cut,
                                           region, schema):
     """The same damage (and a corrupt schema record in the summary) given to
-    ``bagio.recover``: DataError / GearTwinError (one line) or a recovered bag."""
-    from gear_twin.io.bag import bagio
+    ``recover``: DataError / GearTwinError (one line) or a recovered bag."""
+    from gear_twin.io.bag.recover import recover
 
     d = tmp_path_factory.mktemp("rec")
     bag = copy_bag(small_bag, d / "b", keep_fraction=cut, flips=flips, seed=seed,
@@ -348,6 +350,6 @@ def test_damaged_bags_recover_never_crash(small_bag, tmp_path_factory, flips, se
     if schema:
         _flip_schema_in_summary(bag)
     try:
-        bagio.recover(bag, d / "out")
+        recover(bag, d / "out")
     except GearTwinError as exc:
         assert "\n" not in str(exc)

@@ -85,9 +85,10 @@ def test_recorder_sigkill_loses_at_most_the_last_flush_interval(ros, procs, tmp_
     """The recorder (flush_period_s = 0.5 s) records 5000 samples, which it confirms on
     /rig/flow; 3 flush periods later 3000 more are sent and the recorder is killed with
     SIGKILL at once. The unfinished bag (no metadata.yaml) is refused by analyze with a
-    hint; ``gear_twin.io.bag.bagio.recover`` rebuilds a bag holding every one of the first 5000
+    hint; ``gear_twin.io.bag.recover.recover`` rebuilds a bag holding every one of the first 5000
     samples, unchanged and in order (plus whatever of the last burst was flushed)."""
-    from gear_twin.io.bag import bagio
+    from gear_twin.io.bag.reader import read_bag
+    from gear_twin.io.bag.recover import recover
 
     bag = tmp_path / "killed"
     rec = start_node("recorder", {"output": str(bag), "flush_period_s": FLUSH_S},
@@ -107,8 +108,8 @@ def test_recorder_sigkill_loses_at_most_the_last_flush_interval(ros, procs, tmp_
     assert run.rc == 2 and "Traceback" not in run.stderr and "recover" in run.stderr, \
         run.describe()
 
-    res = bagio.recover(bag, tmp_path / "recovered")
-    data = bagio.read_bag(res["bag"], topics=["/rig/gratings"])["/rig/gratings"]
+    res = recover(bag, tmp_path / "recovered")
+    data = read_bag(res["bag"], topics=["/rig/gratings"])["/rig/gratings"]
     got = len(data)
     assert n1 <= got <= n1 + n2, (n1, got)
     pos = data.field("position")
@@ -135,7 +136,7 @@ def signal_run(request, tmp_path_factory):
     statuses, the outputs and the recorded counts."""
     from sensor_msgs.msg import JointState
 
-    from gear_twin.io.bag import bagio
+    from gear_twin.io.bag.reader import bag_counts
     from gear_twin.io import topics as T
     from gear_twin.nodes.qos import sample_qos
 
@@ -165,7 +166,7 @@ def signal_run(request, tmp_path_factory):
         ros.close()
         for p in started.values():
             stop_process(p, signal.SIGKILL, 5)
-    out["counts"] = bagio.bag_counts(bag) if (bag / "metadata.yaml").exists() else {}
+    out["counts"] = bag_counts(bag) if (bag / "metadata.yaml").exists() else {}
     return out
 
 
@@ -174,7 +175,7 @@ def test_signal_every_node_exits_cleanly(signal_run):
     traceback; the recorder (signalled last) leaves a complete bag: metadata.yaml whose
     counts equal what an independent MCAP decoder (mcap-ros2-support) reads, and that
     ``gear-twin analyze`` analyses."""
-    from gear_twin.io.bag import bagio
+    from gear_twin.io.bag.reader import mcap_ros2_counts
 
     problems = []
     for name in NODES:
@@ -186,7 +187,7 @@ def test_signal_every_node_exits_cleanly(signal_run):
     assert not problems, "\n".join(problems)
     meta = signal_run["counts"]
     assert meta.get("/rig/gratings", 0) > 1000, meta
-    assert bagio.mcap_ros2_counts(signal_run["bag"]) == {t: n for t, n in meta.items() if n}
+    assert mcap_ros2_counts(signal_run["bag"]) == {t: n for t, n in meta.items() if n}
     run = run_cli(["analyze", signal_run["bag"], "--json"])
     assert run.rc == 0, run.describe()
     report(f"signal_{signal.Signals(signal_run['sig']).name}", recorded=meta,
@@ -211,7 +212,7 @@ def test_sustained_stream_every_sample_recorded_and_estimated(ros, procs, tmp_pa
     the recorder's RSS is flat (the last third within 15 MB of the first third's max)."""
     from std_srvs.srv import Trigger
 
-    from gear_twin.io.bag import bagio
+    from gear_twin.io.bag.reader import bag_counts
 
     bag = tmp_path / "load"
     rec = start_node("recorder", {"output": str(bag)}, log=tmp_path / "recorder.log")
@@ -232,7 +233,7 @@ def test_sustained_stream_every_sample_recorded_and_estimated(ros, procs, tmp_pa
     rss.stop()
     assert stop_process(rec, signal.SIGINT, 30) == 0
     assert stop_process(est, signal.SIGINT, 30) == 0
-    counts = bagio.bag_counts(bag)
+    counts = bag_counts(bag)
     assert counts["/rig/gratings"] == LOAD_SAMPLES
     assert counts["/rig/lte"] == LOAD_SAMPLES
     assert int(summary["samples"]) == int(summary["received"]) == LOAD_SAMPLES

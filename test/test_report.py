@@ -128,7 +128,7 @@ def _fields(ts, msgtype: str, path: list[str]) -> bool:
 
 def test_foxglove_layout_names_contract_topics_and_fields():
     from gear_twin.io import topics
-    from gear_twin.io.bag.bagio import typestore
+    from gear_twin.io.bag.messages import typestore
 
     layout = json.loads((ROOT / "config" / "foxglove_layout.json").read_text())
     cfg = layout["configById"]

@@ -33,12 +33,12 @@ ros = pytest.mark.ros
 def _check_bag(res, decode_all: bool = True) -> None:
     """Nothing lost: the bag's index counts (AnyReader) equal the published counts of
     every recorded topic, and (decode_all) mcap-ros2-support decodes every message."""
-    from gear_twin.io.bag import bagio
+    from gear_twin.io.bag.reader import bag_counts, mcap_ros2_counts
     assert res.lost == {}, res.lost
-    counts = bagio.bag_counts(res.bag)
+    counts = bag_counts(res.bag)
     assert {t: n for t, n in counts.items() if n} == res.published
     if decode_all:
-        assert bagio.mcap_ros2_counts(res.bag) == res.published
+        assert mcap_ros2_counts(res.bag) == res.published
 
 
 @ros
@@ -75,7 +75,7 @@ def test_sweep_of_the_four_schemes_and_unmodified_matches_the_core(tmp_path) -> 
     """Table 4 on the twin (each operating point started at its periodic state, 5 mesh
     periods each): RMS within 1 % of the harmonic-balance steady state; the RMS
     recomputed from the recorded /rig/loa_accel over each row's window equals the row."""
-    from gear_twin.io.bag import bagio
+    from gear_twin.io.bag.reader import mcap_ros2_counts, read_bag
     from gear_twin.io import topics as T
     from gear_twin.config.loader import load_config
     from gear_twin.nodes.rig import run_scenario
@@ -94,10 +94,10 @@ def test_sweep_of_the_four_schemes_and_unmodified_matches_the_core(tmp_path) -> 
     assert all(r['settled'] and r['periods_collected'] == 5 for r in res.rows)
     assert set(res.table) == set(names)
     _check_bag(res, decode_all=False)      # ~300 000 messages: the index, not a decode
-    assert bagio.mcap_ros2_counts(res.bag, topics=[T.OPTIMIZER_STATUS, T.LTE_SUMMARY]) == \
+    assert mcap_ros2_counts(res.bag, topics=[T.OPTIMIZER_STATUS, T.LTE_SUMMARY]) == \
         {T.OPTIMIZER_STATUS: res.published[T.OPTIMIZER_STATUS],
          T.LTE_SUMMARY: res.published[T.LTE_SUMMARY]}
-    acc = bagio.read_bag(res.bag, [T.LOA_ACCEL])[T.LOA_ACCEL]
+    acc = read_bag(res.bag, [T.LOA_ACCEL])[T.LOA_ACCEL]
     t, a = acc.stamp, acc.field('linear')[:, 0]
     for r in res.rows:
         sel = (t > r['window_start_s'] + 2e-9) & (t <= r['window_end_s'] + 2e-9)
@@ -188,7 +188,7 @@ def test_rig_command_runs_the_lte_experiment(tmp_path, capfd) -> None:
 def test_sigint_during_a_sweep_finalises_the_bag(tmp_path) -> None:
     """``gear-twin rig`` interrupted (SIGINT) mid-sweep: it stops, says so (exit 1), and
     the bag is complete: metadata.yaml, both decoders, counts = what was published."""
-    from gear_twin.io.bag import bagio
+    from gear_twin.io.bag.reader import bag_counts, bag_info, mcap_ros2_counts
     out = tmp_path / 'sig'
     proc = subprocess.Popen([sys.executable, '-m', 'gear_twin.cli.main', 'rig', '--scenario',
                              'sweep', '--out', str(out)], env=_env(),
@@ -208,12 +208,12 @@ def test_sigint_during_a_sweep_finalises_the_bag(tmp_path) -> None:
             proc.wait(5)
     assert proc.returncode == 1, err
     assert 'PROBLEM: interrupted (SIGINT)' in out_text
-    meta = bagio.bag_info(out)
+    meta = bag_info(out)
     published = json.loads(meta['custom_data']['gear_twin.published_counts'])
-    counts = bagio.bag_counts(out)
+    counts = bag_counts(out)
     assert {t: n for t, n in counts.items() if n} == {t: n for t, n in published.items() if n}
     assert sum(counts.values()) > 1000
-    assert bagio.mcap_ros2_counts(out) == {t: n for t, n in counts.items() if n}
+    assert mcap_ros2_counts(out) == {t: n for t, n in counts.items() if n}
 
 
 @ros

@@ -3,7 +3,7 @@
 Starts the twin graph (:func:`gear_twin.nodes.rig.run_scenario`: motor, dynamics,
 estimator, optimizer and recorder in this process, real DDS on loopback), sweeps
 loads × speeds × modifications, then opens the recorded rosbag2/MCAP bag with
-:func:`gear_twin.io.bag.bagio.read_bag` and
+:func:`gear_twin.io.bag.reader.read_bag` and
 
 * takes the rows the optimizer published on ``/optimizer/status``, and
 * recomputes every row's RMS acceleration from the recorded ``/rig/loa_accel`` stream over
@@ -30,7 +30,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from gear_twin.io.bag.bagio import read_bag
+from gear_twin.io.bag.reader import read_bag
 
 
 def custom_sweep(out: str | Path, loads: Sequence[float], speeds_rpm: Sequence[float],

@@ -45,7 +45,8 @@ import numpy as np
 
 from gear_twin.analysis.analyze import read_bag
 from gear_twin.errors import DataError, GearTwinError
-from gear_twin.io.bag import bagio
+from gear_twin.io.bag.messages import clock, joint_state, seconds_to_ns
+from gear_twin.io.bag.writer import BagWriter
 from gear_twin.io.topics import CLOCK, DRIVE, DRIVE_NAMES, GRATING_NAMES, GRATINGS
 
 # --------------------------------------------------------------------------- units
@@ -370,7 +371,7 @@ def write_bag(log: MeasuredLog, out: str | Path, *,
     * ``/clock`` — ``rosgraph_msgs/Clock`` at every drive message.
 
     Every message is stamped (header and bag time) with the log's time. The bag is
-    written by :class:`gear_twin.io.bag.bagio.BagWriter` (the recorder's writer), with the
+    written by :class:`gear_twin.io.bag.writer.BagWriter` (the recorder's writer), with the
     source file, units and teeth in the metadata's ``custom_data``. Returns the bag path
     and the per-topic message counts.
 
@@ -405,14 +406,14 @@ def write_bag(log: MeasuredLog, out: str | Path, *,
     # bag and header times must be >= 0: a log that starts at a negative time (times
     # relative to a trigger) is shifted to start at 0; the shift is in the metadata
     offset = -float(t[0]) if t[0] < 0 else 0.0
-    stamps = [bagio.seconds_to_ns(v + offset) for v in t]
+    stamps = [seconds_to_ns(v + offset) for v in t]
     custom = {"gear_twin.source": log.source, "gear_twin.producer": "gear-twin import-csv",
               "gear_twin.units": " ".join(f"{k}={v}" for k, v in log.units.items())}
     if log.teeth is not None:
         custom["gear_twin.teeth"] = f"{log.teeth[0]} {log.teeth[1]}"
     if offset:
         custom["gear_twin.time_offset_s"] = repr(offset)
-    writer = bagio.BagWriter(out, overwrite=overwrite)
+    writer = BagWriter(out, overwrite=overwrite)
     try:
         for topic, msgtype in ((CLOCK, "rosgraph_msgs/msg/Clock"),
                                (GRATINGS, "sensor_msgs/msg/JointState"),
@@ -423,12 +424,12 @@ def write_bag(log: MeasuredLog, out: str | Path, *,
             ns = stamps[i]
             if di < starts.size and i == starts[di]:
                 s, e = starts[di], ends[di]
-                writer.write_message(CLOCK, ns, bagio.clock(ns))
-                writer.write_message(DRIVE, ns, bagio.joint_state(
+                writer.write_message(CLOCK, ns, clock(ns))
+                writer.write_message(DRIVE, ns, joint_state(
                     ns, DRIVE_NAMES, velocity=(avg(w1, s, e), avg(w2, s, e)),
                     effort=(avg(tq_in, s, e), avg(tq_out, s, e))))
                 di += 1
-            writer.write_message(GRATINGS, ns, bagio.joint_state(
+            writer.write_message(GRATINGS, ns, joint_state(
                 ns, GRATING_NAMES, position=(log.pinion_rad[i], log.gear_rad[i])))
     finally:
         counts = writer.close(custom)

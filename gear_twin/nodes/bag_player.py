@@ -27,7 +27,7 @@ from rosgraph_msgs.msg import Clock
 
 from gear_twin.errors import GearTwinError
 from gear_twin.io import topics as T
-from gear_twin.io.bag.bagio import _open_reader
+from gear_twin.io.bag.reader import open_reader
 from gear_twin.nodes.flow import declare_flow_params, make_gate
 from gear_twin.nodes.params import (
     array_param,
@@ -66,7 +66,7 @@ class BagPlayer(Node):
         if not bag:
             raise GearTwinError('bag_player: parameter bag is empty; give -p bag:=PATH')
         self.bag = Path(bag)
-        self._reader = _open_reader(self.bag)
+        self._reader = open_reader(self.bag)
         wanted = set(self.get_parameter('topics').value or [])
         publish_clock = self.get_parameter('publish_clock').value
 

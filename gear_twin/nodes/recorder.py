@@ -1,11 +1,11 @@
 """``recorder``: every twin topic into a rosbag2 directory with MCAP storage.
 
 Raw (``raw=True``) reliable subscriptions write the serialized CDR messages unchanged
-through :class:`gear_twin.io.bag.bagio.BagWriter`. Bag time = the message's header stamp
+through :class:`gear_twin.io.bag.writer.BagWriter`. Bag time = the message's header stamp
 (simulated time) for every stamped type, the node's clock (simulated time with
 ``use_sim_time``) otherwise. The open chunk is flushed to the operating system every
 ``flush_period_s`` (wall clock): a recorder killed with SIGKILL loses at most that much,
-and :func:`gear_twin.io.bag.bagio.recover` rebuilds a bag from the rest. A clean stop (SIGINT,
+and :func:`gear_twin.io.bag.recover.recover` rebuilds a bag from the rest. A clean stop (SIGINT,
 SIGTERM, shutdown) writes the MCAP summary and ``metadata.yaml`` with per-topic counts.
 
 ``topics`` entries are contract topic names (types from :mod:`gear_twin.io.topics`) or
@@ -26,7 +26,8 @@ from rclpy.node import Node
 
 from gear_twin.errors import GearTwinError
 from gear_twin.io import topics as T
-from gear_twin.io.bag.bagio import BagWriter, stamp_ns_from_cdr
+from gear_twin.io.bag.messages import stamp_ns_from_cdr
+from gear_twin.io.bag.writer import BagWriter
 from gear_twin.nodes.flow import FlowReporter
 from gear_twin.nodes.params import (
     array_param,

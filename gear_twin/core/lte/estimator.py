@@ -35,119 +35,15 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from gear_twin.core.rig.grating import ARCSEC
-from gear_twin.units import to_um
+from gear_twin.core.lte.angles import lte_from_angles
+from gear_twin.core.lte.cycles import per_cycle_ptp, sample_spacing
+from gear_twin.core.lte.orders import order_spectrum
+from gear_twin.units import ARCSEC, to_um
 
 #: reasons a sample is rejected
 REJECT_REASONS = ('nonfinite', 'out_of_order', 'duplicate')
-
-
-def lte_from_angles(phi1: Any, phi2: Any, gear_ratio: float,
-                    reference: tuple[float, float] | None = None) -> np.ndarray:
-    """δ = (φ2 − φ2₀) − (φ1 − φ1₀) / i12 (rad of the gear), Eq. 36.
-
-    ``reference`` = (φ1₀, φ2₀); default: the first sample.
-    """
-    p1 = np.asarray(phi1, dtype=float)
-    p2 = np.asarray(phi2, dtype=float)
-    if reference is None:
-        reference = (float(p1.flat[0]), float(p2.flat[0])) if p1.size else (0.0, 0.0)
-    return (p2 - reference[1]) - (p1 - reference[0]) / gear_ratio
-
-
-@dataclass(frozen=True)
-class OrderSpectrum:
-    """Single-sided amplitude spectrum over an angle: ``amplitude[i]`` of ``order[i]``
-    (cycles per revolution of the shaft whose angle was given); amplitude 0 is the mean."""
-
-    order: np.ndarray
-    amplitude: np.ndarray
-    periods: int          # whole periods analysed
-    period: float         # rad
-
-    def at(self, order: float) -> float:
-        """Amplitude of the bin nearest to ``order`` (NaN when outside the spectrum)."""
-        if not self.order.size:
-            return math.nan
-        i = int(round(order * self.periods * self.period / (2 * math.pi)))
-        return float(self.amplitude[i]) if 0 <= i < self.amplitude.size else math.nan
-
-
-def order_spectrum(angle: Any, signal: Any, *, period: float = 2 * math.pi,
-                   points_per_period: int | None = None) -> OrderSpectrum:
-    """Amplitude spectrum of ``signal`` sampled at the (monotonic) shaft ``angle`` (rad).
-
-    The largest whole number of ``period`` s from ``angle[0]`` is resampled uniformly
-    in angle (cubic spline; ``points_per_period`` default: the sample density rounded up
-    to a power of two, at least 16) and Fourier transformed. Orders are per revolution
-    (2π), so with ``period = 2π/z1`` the mesh order z1 and its harmonics fall on bins.
-    An empty spectrum is returned when less than one period is covered.
-    """
-    a = np.asarray(angle, dtype=float)
-    y = np.asarray(signal, dtype=float)
-    empty = OrderSpectrum(np.zeros(0), np.zeros(0), 0, period)
-    if a.size != y.size:
-        return empty
-    ok = np.isfinite(a) & np.isfinite(y)
-    if not ok.all():
-        a, y = a[ok], y[ok]
-    if a.size < 4:
-        return empty
-    if a[-1] < a[0]:
-        a = -a  # a shaft turning the negative way: use the magnitude of the angle
-    step = np.diff(a)
-    spacing = float(np.median(step))
-    # the record stands for span + one spacing of angle (each sample its interval)
-    span = a[-1] - a[0] + max(spacing, 0.0)
-    n_periods = int(math.floor(span / period + 1e-6))
-    if n_periods < 1 or spacing <= 0:
-        return empty
-    per = (n_periods * period) / spacing
-    uniform = np.all(np.abs(step - spacing) <= 1e-6 * spacing) and \
-        abs(per - round(per)) < 1e-6 and round(per) <= a.size
-    if uniform:
-        # equally spaced samples over whole periods: transform them as they are
-        n = int(round(per))
-        ys = y[:n]
-    else:
-        if points_per_period is None:
-            density = a.size / (span / period)
-            points_per_period = max(16, 1 << int(math.ceil(math.log2(max(density, 1.0)))))
-        n = n_periods * int(points_per_period)
-        grid = a[0] + np.arange(n) * (n_periods * period / n)
-        keep = np.concatenate(([True], step > 0))   # a spline needs increasing angles
-        try:
-            from scipy.interpolate import CubicSpline
-            ys = CubicSpline(a[keep], y[keep])(grid)
-        except (ImportError, ValueError):
-            ys = np.interp(grid, a[keep], y[keep])
-    spec = np.fft.rfft(ys) / n
-    amp = np.abs(spec)
-    amp[1:] *= 2.0
-    if n % 2 == 0:
-        amp[-1] /= 2.0
-    order = np.arange(amp.size) * (2 * math.pi) / (n_periods * period)
-    return OrderSpectrum(order, amp, n_periods, period)
-
-
-def _cycle_ptp(index: np.ndarray, values: np.ndarray, complete: int) -> np.ndarray:
-    """Peak-to-peak of ``values`` per integer ``index`` 0..complete-1 (sorted index)."""
-    if complete < 1 or not values.size:
-        return np.zeros(0)
-    mask = (index >= 0) & (index < complete)
-    idx, val = index[mask], values[mask]
-    if not idx.size:
-        return np.zeros(0)
-    if np.any(np.diff(idx) < 0):
-        order = np.argsort(idx, kind='stable')
-        idx, val = idx[order], val[order]
-    starts = np.flatnonzero(np.concatenate(([True], np.diff(idx) != 0)))
-    hi = np.maximum.reduceat(val, starts)
-    lo = np.minimum.reduceat(val, starts)
-    present = idx[starts]
-    out = np.full(complete, np.nan)
-    out[present] = hi - lo
-    return out[np.isfinite(out)]
+#: a record this close (relative) to a whole pinion revolution is analysed per revolution
+REVOLUTION_SLACK = 1e-6
 
 
 @dataclass(frozen=True)
@@ -308,7 +204,7 @@ class LteEstimator:
             return None
         if self.reference is None:
             self.reference = (float(phi1), float(phi2))
-        d = (phi2 - self.reference[1]) - (phi1 - self.reference[0]) / self.gear_ratio
+        d = lte_from_angles(float(phi1), float(phi2), self.gear_ratio, self.reference)
         self._pending.append((stamp, phi1, d))
         if len(self._pending) >= 4096:
             self._flush_pending()
@@ -361,8 +257,10 @@ def summarize(stamps: Any, pinion_angle: Any, delta: Any, teeth: Sequence[int], 
     """Summary of an LTE record: ``pinion_angle`` Δφ1 (rad, from the start of the mesh
     counting), ``delta`` δ (rad of the gear). Mesh cycle m holds the samples with
     ``floor(z1 Δφ1 / 2π) = m`` (Δφ1 taken from the first sample), gear revolution r those
-    with ``floor(Δφ1 / (2π i12)) = r``; only complete ones are used. Samples with a
-    NaN / inf stamp, angle or δ are dropped and added to ``rejected['nonfinite']``."""
+    with ``floor(Δφ1 / (2π i12)) = r``; only complete ones are used (the rule of
+    :func:`~gear_twin.core.lte.cycles.per_cycle_ptp`, which ``gear-twin analyze`` uses
+    too). Samples with a NaN / inf stamp, angle or δ are dropped and added to
+    ``rejected['nonfinite']``."""
     z1, z2 = int(teeth[0]), int(teeth[1])
     i12 = float(gear_ratio) if gear_ratio else z2 / z1
     t = np.asarray(stamps, dtype=float)
@@ -379,20 +277,11 @@ def summarize(stamps: Any, pinion_angle: Any, delta: Any, teeth: Sequence[int], 
         return LteSummary(0, nan, nan, 0.0, 0.0, 0, nan, nan, nan, nan, nan, nan, nan,
                           orders, tuple(nan for _ in orders), rejected, dropped)
     rel = np.abs(p1 - p1[0])
-    # each sample stands for its interval: a cycle is complete when the samples reach
-    # within 1.5 spacings of its end (the last sample of a uniformly sampled cycle lies
-    # one spacing before the next cycle's first)
-    spacing = float(np.median(np.diff(rel))) if rel.size > 1 else 0.0
-    mesh_pos = rel * z1 / (2 * math.pi)
-    complete_mesh = int(math.floor(mesh_pos[-1] + 1.5 * spacing * z1 / (2 * math.pi)
-                                   + 1e-9))
-    mesh_ptp = _cycle_ptp(np.floor(mesh_pos + 1e-9).astype(np.int64), d, complete_mesh)
-    rev_pos = rel / (2 * math.pi * i12)
-    complete_rev = int(math.floor(rev_pos[-1] + 1.5 * spacing / (2 * math.pi * i12)
-                                  + 1e-9))
-    rev_ptp = _cycle_ptp(np.floor(rev_pos + 1e-9).astype(np.int64), d, complete_rev)
+    spacing = sample_spacing(rel)
+    mesh_ptp = per_cycle_ptp(rel, d, 2 * math.pi / z1, spacing)
+    rev_ptp = per_cycle_ptp(rel, d, 2 * math.pi * i12, spacing)
     d_as = d / ARCSEC
-    period = 2 * math.pi if rel[-1] + spacing >= 2 * math.pi * (1 - 1e-6) else \
+    period = 2 * math.pi if rel[-1] + spacing >= 2 * math.pi * (1 - REVOLUTION_SLACK) else \
         2 * math.pi / z1
     spec = order_spectrum(rel, d_as, period=period)
     amps = tuple(spec.at(o) for o in orders)
@@ -404,7 +293,7 @@ def summarize(stamps: Any, pinion_angle: Any, delta: Any, teeth: Sequence[int], 
     return LteSummary(
         samples=int(d.size), t_start=float(t[0]), t_end=float(t[-1]),
         pinion_revolutions=float(rel[-1] / (2 * math.pi)),
-        gear_revolutions=float(rev_pos[-1]),
+        gear_revolutions=float(rel[-1] / (2 * math.pi * i12)),
         mesh_cycles=int(mesh_ptp.size),
         mean_arcsec=float(np.mean(d_as)),
         ptp_arcsec=float(np.ptp(d_as)),
