@@ -19,9 +19,14 @@ import pytest
 
 from gear_twin.io.bag.messages import diagnostic_array, joint_state, seconds_to_ns, typestore
 from gear_twin.io.bag.writer import BagWriter
-from gear_twin.analysis.analyze import (ARCSEC_PER_RAD, Drive, StatusMessage, analyze_bag,
-                                analyze_lte, detect_segments, lte_from_angles,
-                                order_amplitudes, order_spectrum, rms_over_mesh_periods)
+from gear_twin.analysis.analyze import analyze_bag
+from gear_twin.analysis.rms import rms_over_mesh_periods
+from gear_twin.analysis.segments import detect_segments
+from gear_twin.core.lte.angles import lte_from_gratings
+from gear_twin.core.lte.orders import order_amplitudes, pinion_order_spectrum
+from gear_twin.core.lte.window import analyze_lte
+from gear_twin.io.bag.contract import Drive, StatusMessage
+from gear_twin.units import ARCSEC_PER_RAD
 from gear_twin.errors import DataError
 
 Z1, Z2 = 22, 59
@@ -51,7 +56,7 @@ def test_order_amplitudes_least_squares_recover_known_orders():
 
 def test_fft_order_spectrum_recovers_integer_orders():
     theta, x = synthetic()
-    sp = order_spectrum(theta, x, (Z1, Z2))
+    sp = pinion_order_spectrum(theta, x, (Z1, Z2))
     assert sp.periods == 8 and sp.period == pytest.approx(2 * math.pi)
     for o, a, _p in KNOWN:
         if float(o).is_integer():
@@ -86,16 +91,16 @@ def test_lte_sign_convention_and_ratio_check():
     theta = np.linspace(0, 4 * math.pi, 5000)
     x = 2.0 * np.cos(Z1 * theta)
     gear = theta * Z1 / Z2 + x / ARCSEC_PER_RAD
-    th1, d1 = lte_from_angles(theta, gear, (Z1, Z2))
-    th2, d2 = lte_from_angles(-theta, -gear, (Z1, Z2))     # both counted negative
+    th1, d1 = lte_from_gratings(theta, gear, (Z1, Z2))
+    th2, d2 = lte_from_gratings(-theta, -gear, (Z1, Z2))     # both counted negative
     np.testing.assert_allclose(d1, d2, atol=1e-15)
     np.testing.assert_allclose(th1, th2)
     with pytest.raises(DataError, match="contradicts z1/z2"):
-        lte_from_angles(theta, gear, (20, 59))
+        lte_from_gratings(theta, gear, (20, 59))
     with pytest.raises(DataError, match="contradicts z1/z2"):
-        lte_from_angles(theta, np.radians(gear), (Z1, Z2))   # a unit slip
+        lte_from_gratings(theta, np.radians(gear), (Z1, Z2))   # a unit slip
     with pytest.raises(DataError, match="at least one mesh cycle"):
-        lte_from_angles(theta[:100], gear[:100], (Z1, Z2))
+        lte_from_gratings(theta[:100], gear[:100], (Z1, Z2))
 
 
 def test_rms_over_whole_mesh_periods():

@@ -243,8 +243,9 @@ def test_twin_lte_experiment_exported_to_csv_round_trip(tmp_path):
     assert abs(seg_a["lte"]["ptp_arcsec"] - res.lte["lte_ptp_per_mesh_arcsec"]) < 0.01
     b = analyze_bag(back, settle=0.0, segments=False)
     # the re-imported bag has no optimizer rows: analyse the same window explicitly
-    from gear_twin.analysis.analyze import analyze_lte, read_bag
-    g = read_bag(back).gratings
+    from gear_twin.core.lte.window import analyze_lte
+    from gear_twin.io.bag.contract import read_bag_data
+    g = read_bag_data(back).gratings
     t0, t1 = seg_a["lte_window_s"]
     sl = (g.t >= t0) & (g.t <= t1)
     lte_b = analyze_lte(g.t[sl], g.pinion[sl], g.gear[sl], (22, 59))

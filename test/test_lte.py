@@ -9,7 +9,9 @@ import numpy as np
 import pytest
 
 from gear_twin.core.rig.grating import ARCSEC, GratingPair, GratingSpec
-from gear_twin.core.lte.estimator import LteEstimator, lte_from_angles, order_spectrum, summarize
+from gear_twin.core.lte.angles import lte_from_angles
+from gear_twin.core.lte.estimator import LteEstimator, summarize
+from gear_twin.core.lte.orders import order_spectrum
 
 Z1, Z2 = 22, 59
 I12 = Z2 / Z1

@@ -32,16 +32,12 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from gear_twin.analysis.analyze import (
-    ARCSEC_PER_RAD,
-    BagData,
-    analyze_bag,
-    lte_from_angles,
-    order_spectrum,
-    read_bag,
-    segment_slice,
-    synchronous_average,
-)
+from gear_twin.analysis.analyze import analyze_bag
+from gear_twin.analysis.segments import segment_slice
+from gear_twin.core.lte.angles import lte_from_gratings
+from gear_twin.core.lte.orders import pinion_order_spectrum, synchronous_average
+from gear_twin.io.bag.contract import BagData, read_bag_data
+from gear_twin.units import ARCSEC_PER_RAD
 from gear_twin.errors import DataError, GearTwinError
 
 SYNC_POINTS = 128
@@ -86,7 +82,7 @@ def lte_curve(data: BagData, seg: dict, teeth: Sequence[int]) -> tuple[np.ndarra
     """(θ pinion rotation rad, δ arcsec, mean removed) of one analysed segment."""
     g = data.gratings
     sl = segment_slice(g.t, seg)
-    theta, delta = lte_from_angles(g.pinion[sl], g.gear[sl], teeth)
+    theta, delta = lte_from_gratings(g.pinion[sl], g.gear[sl], teeth)
     x = delta * ARCSEC_PER_RAD
     return theta, x - x.mean()
 
@@ -167,8 +163,8 @@ def compare_bags(measured: str | Path, simulated: str | Path, *,
     ``relative`` ((sim − meas)/meas), the mesh-phase ``shift_deg`` (of pinion rotation),
     and ``curves`` (arrays for plotting: not JSON-sized; drop before printing).
     """
-    dm = read_bag(measured)
-    ds = read_bag(simulated)
+    dm = read_bag_data(measured)
+    ds = read_bag_data(simulated)
     rm = analyze_bag(dm, teeth=teeth, settle=settle)
     rs = analyze_bag(ds, teeth=teeth, settle=settle)
     if rm["teeth"] != rs["teeth"]:
@@ -194,7 +190,7 @@ def compare_with_curve(measured: str | Path, phases: Sequence[float],
     repeated over as many mesh cycles as the measured window, and compared like a
     simulated bag (orders other than the mesh harmonics are not in such a curve: None).
     """
-    dm = read_bag(measured)
+    dm = read_bag_data(measured)
     rm = analyze_bag(dm, teeth=teeth, settle=settle)
     z = tuple(rm["teeth"])
     sm = _choose_segment(rm, segment_measured, "measured")
@@ -321,11 +317,11 @@ def plot_analysis(bag: str | Path | BagData, result: dict, out: str | Path, *,
     spectrum, for ``gear-twin analyze --plot``."""
 
     plt = _mpl()
-    data = bag if isinstance(bag, BagData) else read_bag(bag)
+    data = bag if isinstance(bag, BagData) else read_bag_data(bag)
     z = tuple(teeth) if teeth else tuple(result["teeth"])
     seg = _choose_segment(result, segment, "the")
     theta, x = lte_curve(data, seg, z)
-    sp = order_spectrum(theta, x, z)
+    sp = pinion_order_spectrum(theta, x, z)
     revs = sp.periods * sp.period / (2 * math.pi)
     fig, axes = plt.subplots(3, 1, figsize=(10, 9))
     ax = axes[0]

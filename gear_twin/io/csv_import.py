@@ -43,7 +43,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from gear_twin.analysis.analyze import read_bag
+from gear_twin.io.bag.contract import read_bag_data
 from gear_twin.errors import DataError, GearTwinError
 from gear_twin.io.bag.messages import clock, joint_state, seconds_to_ns
 from gear_twin.io.bag.writer import BagWriter
@@ -448,7 +448,7 @@ def export_csv(bag: str | Path, out: str | Path, *, overwrite: bool = False) -> 
     out = Path(out)
     if out.exists() and not overwrite:
         raise DataError(f"output CSV {str(out)!r} already exists (pass --force)")
-    data = read_bag(bag, topics=("/rig/gratings", "/rig/drive"))
+    data = read_bag_data(bag, topics=("/rig/gratings", "/rig/drive"))
     g = data.gratings
     if g is None or g.t.size < 2:
         raise DataError(f"bag {str(bag)!r} has no /rig/gratings messages to export")

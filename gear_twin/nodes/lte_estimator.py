@@ -34,16 +34,14 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from gear_twin.config.loader import load_config
-from gear_twin.core.geometry import GearGeometry
 from gear_twin.core.lte.estimator import LteEstimator
-from gear_twin.core.rig.grating import ARCSEC
 from gear_twin.io import topics as T
 from gear_twin.nodes.diagnostics import diagnostic, values_dict
 from gear_twin.nodes.flow import FlowReporter
 from gear_twin.nodes.params import bool_param, float_param, int_param, str_param
 from gear_twin.nodes.qos import from_stamp, sample_qos, status_qos
 from gear_twin.nodes.spin import spin_main
-from gear_twin.units import to_um
+from gear_twin.units import rad_s_to_rpm
 
 SUMMARY_NAME = 'lte_estimator: LTE summary'
 
@@ -68,13 +66,9 @@ class LteEstimatorNode(Node):
         int_param(self, 'flow_report_every', 256, 1, 100000,
                     'samples between progress reports on /rig/flow')
 
-        cfg = load_config(self.get_parameter('config_file').value or None)
-        geo = GearGeometry.from_config(cfg)
-        self.teeth = tuple(cfg.pair.teeth)
-        self.rb2 = float(geo.base_radius[1])
-        self.estimator = LteEstimator(
-            self.teeth, gear_ratio=self.get_parameter('gear_ratio').value or None,
-            gear_base_radius=self.rb2,
+        self.estimator = LteEstimator.from_config(
+            load_config(self.get_parameter('config_file').value or None),
+            gear_ratio=self.get_parameter('gear_ratio').value or None,
             max_samples=self.get_parameter('max_window_samples').value,
             mesh_harmonics=self.get_parameter('mesh_harmonics').value)
         self.published: Counter[str] = Counter()
@@ -127,23 +121,21 @@ class LteEstimatorNode(Node):
         pos = msg.position
         if len(pos) < 2:
             self.malformed += 1
-            self.estimator.rejected['nonfinite'] += 1
+            self.estimator.reject_malformed()
             self.flow.note(ns)
             return
         d = self.estimator.push_sample(ns * 1e-9, float(pos[0]), float(pos[1]))
         if d is not None and self.publish_lte:
             pt = self._pt
             pt.header.stamp = msg.header.stamp
-            pt.point.x = d
-            pt.point.y = d / ARCSEC
-            pt.point.z = to_um(d * self.rb2)
+            pt.point.x, pt.point.y, pt.point.z = self.estimator.point(d)
             self.pub_lte.publish(pt)
             self.published[T.LTE] += 1
         self.flow.note(ns)
 
     def _on_drive(self, msg: JointState) -> None:
         if len(msg.effort) and len(msg.velocity):
-            self.drive = (float(msg.effort[0]), float(msg.velocity[0]) * 30.0 / math.pi)
+            self.drive = (float(msg.effort[0]), rad_s_to_rpm(msg.velocity[0]))
 
     def _on_dyn_status(self, msg: DiagnosticArray) -> None:
         for st in msg.status:

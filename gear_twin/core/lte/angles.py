@@ -9,7 +9,7 @@ is the bare equation (scalars or arrays: the streaming estimator calls it per sa
 :func:`lte_from_gratings` is the equation applied to a logged record, with the sign and
 plausibility checks a measured log needs.
 
->>> round(lte_from_angles(1.0, 22 / 59 - 1e-6, 59 / 22, (0.0, 0.0)) * 1e6, 9)
+>>> round(lte_from_angles(1.0, 22 / 59 - 2e-6, 59 / 22, (0.0, 0.0)) / 2e-6, 9)
 -1.0
 """
 from __future__ import annotations

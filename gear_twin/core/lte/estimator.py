@@ -35,6 +35,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from gear_twin.config.schema import Config
+from gear_twin.core.geometry import GearGeometry
 from gear_twin.core.lte.angles import lte_from_angles
 from gear_twin.core.lte.cycles import per_cycle_ptp, sample_spacing
 from gear_twin.core.lte.orders import order_spectrum
@@ -116,6 +118,15 @@ class LteEstimator:
         self.mesh_harmonics = int(mesh_harmonics)
         self.rejected = {r: 0 for r in REJECT_REASONS}
         self.reset()
+
+    @classmethod
+    def from_config(cls, cfg: Config, *, gear_ratio: float | None = None,
+                    max_samples: int = 1 << 20, mesh_harmonics: int = 5) -> 'LteEstimator':
+        """The estimator of the configured pair: teeth (z1, z2) and r_b2 from ``cfg``."""
+        geo = GearGeometry.from_config(cfg)
+        return cls(tuple(cfg.pair.teeth), gear_ratio=gear_ratio,
+                   gear_base_radius=float(geo.base_radius[1]), max_samples=max_samples,
+                   mesh_harmonics=mesh_harmonics)
 
     # ------------------------------------------------------------------ state
     def reset(self) -> None:
@@ -211,6 +222,16 @@ class LteEstimator:
         self.last_stamp = stamp
         self.accepted += 1
         return d
+
+    def reject_malformed(self) -> None:
+        """Count a sample that could not even be read (e.g. fewer than two angles) as
+        ``nonfinite``: it never enters the state."""
+        self.rejected['nonfinite'] += 1
+
+    def point(self, delta: float) -> tuple[float, float, float]:
+        """δ (rad of the gear) as published: (rad, arcsec, µm along the line of action,
+        δ · r_b2)."""
+        return delta, delta / ARCSEC, to_um(delta * self.gear_base_radius)
 
     def _flush_pending(self) -> None:
         if self._pending:

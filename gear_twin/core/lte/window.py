@@ -18,9 +18,13 @@ import numpy as np
 from gear_twin.core.lte.angles import lte_from_gratings
 from gear_twin.core.lte.cycles import per_cycle_ptp
 from gear_twin.core.lte.estimator import summarize
-from gear_twin.core.lte.orders import (named_orders, order_amplitudes, pinion_order_spectrum,
-                                       synchronous_average)
-from gear_twin.units import ARCSEC_PER_RAD, to_um
+from gear_twin.core.lte.orders import (
+    named_orders,
+    order_amplitudes,
+    pinion_order_spectrum,
+    synchronous_average,
+)
+from gear_twin.units import ARCSEC, ARCSEC_PER_RAD, to_um
 
 #: below this many samples per mesh cycle the per-cycle peak-to-peak is flagged unreliable
 MIN_SAMPLES_PER_MESH = 6
@@ -69,7 +73,10 @@ def _analyze_lte(t, pinion, gear, teeth, base_radius_gear, spectrum, mesh_harmon
     def fin(v):
         return float(v) if v is not None and math.isfinite(v) else None
 
-    per_mesh = per_cycle_ptp(theta, x, mesh)
+    # per-cycle ptp in rad, then in arcsec: the same arrays (and divisions) as summarize's
+    per_mesh = per_cycle_ptp(theta, delta, mesh) / ARCSEC
+    per_pinion_rev = per_cycle_ptp(theta, delta, 2 * math.pi) / ARCSEC
+    per_gear_rev = per_cycle_ptp(theta, delta, 2 * math.pi * (z2 / z1)) / ARCSEC
     out: dict[str, Any] = {
         "samples": int(theta.size),
         "duration_s": float(t[-1] - t[0]),
@@ -80,8 +87,8 @@ def _analyze_lte(t, pinion, gear, teeth, base_radius_gear, spectrum, mesh_harmon
         "ptp_arcsec": fin(summ.ptp_per_mesh_arcsec),
         "ptp_mesh_cycle_arcsec": _stats(per_mesh),
         "ptp_sync_average_arcsec": float(np.ptp(sync)) if sync.size else None,
-        "ptp_pinion_rev_arcsec": _stats(per_cycle_ptp(theta, x, 2 * math.pi)),
-        "ptp_gear_rev_arcsec": _stats(per_cycle_ptp(theta, x, 2 * math.pi * z2 / z1)),
+        "ptp_pinion_rev_arcsec": _stats(per_pinion_rev),
+        "ptp_gear_rev_arcsec": _stats(per_gear_rev),
         "ptp_total_arcsec": fin(summ.ptp_arcsec),
         "mean_arcsec": fin(summ.mean_arcsec),
         "rms_ac_arcsec": float(np.std(x)),

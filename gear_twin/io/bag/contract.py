@@ -1,0 +1,275 @@
+"""The bag contract: what a twin recording or an imported measured log carries, read into
+arrays (SI) by :func:`read_bag_data`.
+
+A twin bag (recorded by the ``recorder`` node) and a measured grating log (``gear-twin
+import-csv``) carry the same topics (``docs/measured-data.md``, :mod:`gear_twin.io.topics`):
+
+===================  ===============================  ====================================
+topic                type                             read as
+===================  ===============================  ====================================
+``/rig/gratings``    sensor_msgs/msg/JointState       :class:`Gratings` (joints pinion, gear)
+``/rig/drive``       sensor_msgs/msg/JointState       :class:`Drive` (joints input, output)
+``/rig/lte``         geometry_msgs/msg/PointStamped   :class:`Series` (rad, arcsec, µm)
+``/rig/loa_accel``   geometry_msgs/msg/AccelStamped   :class:`Series` (linear.x, m/s²)
+``/rig/truth``       sensor_msgs/msg/JointState       :class:`Series` (pinion, gear, loa)
+status topics        diagnostic_msgs/DiagnosticArray  :class:`StatusMessage`
+``/clock``           rosgraph_msgs/msg/Clock          (counted)
+===================  ===============================  ====================================
+
+Only the gratings are required for an LTE; a measured log has no truth, LTE or status. The
+time of a sample is its header stamp (simulated time in a twin bag); every series is sorted
+by it. The ``gear_twin.teeth`` custom data of ``metadata.yaml`` gives (z1, z2). The
+high-rate topics are decoded in bulk (:mod:`gear_twin.io.bag.cdr_fast`), the rest by
+:func:`gear_twin.io.bag.reader.read_bag`.
+"""
+from __future__ import annotations
+
+import re
+import shutil
+import tempfile
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Iterable, Mapping, Sequence
+
+import numpy as np
+import yaml
+
+from gear_twin.errors import DataError
+from gear_twin.io.bag.cdr_fast import FastTopicData, read_fast
+from gear_twin.io.bag.mcap_stream import MCAP_MAGIC
+from gear_twin.io.bag.reader import bag_counts, read_bag
+from gear_twin.io.bag.recover import recover as recover_bag
+from gear_twin.io.topics import (
+    CLOCK,
+    DRIVE,
+    DRIVE_NAMES,
+    DYNAMICS_STATUS,
+    GRATING_NAMES,
+    GRATINGS,
+    LOA_ACCEL,
+    LTE,
+    LTE_SUMMARY,
+    OPTIMIZER_STATUS,
+    TOPIC_TYPES,
+    TRUTH,
+    TRUTH_NAMES,
+)
+
+#: the diagnostic topics whose key/values name schemes and the twin's windows
+STATUS_TOPICS = (LTE_SUMMARY, OPTIMIZER_STATUS, DYNAMICS_STATUS)
+#: the one-message-per-step streams, decoded in bulk
+HIGH_RATE_TOPICS = (GRATINGS, DRIVE, LTE, LOA_ACCEL, TRUTH)
+#: every topic of the contract (what :func:`read_bag_data` reads by default)
+CONTRACT_TOPICS = HIGH_RATE_TOPICS + (CLOCK,) + STATUS_TOPICS
+
+
+@dataclass(frozen=True)
+class Gratings:
+    t: np.ndarray        # s
+    pinion: np.ndarray   # rad, as measured (unwrapped)
+    gear: np.ndarray     # rad
+
+
+@dataclass(frozen=True)
+class Drive:
+    t: np.ndarray          # s
+    speed_in: np.ndarray   # rad/s pinion
+    speed_out: np.ndarray  # rad/s gear
+    torque_in: np.ndarray  # N m drive (NaN: not logged)
+    torque_out: np.ndarray  # N m brake
+
+
+@dataclass(frozen=True)
+class Series:
+    t: np.ndarray
+    values: np.ndarray   # (n,) or (n, k)
+
+
+@dataclass(frozen=True)
+class StatusMessage:
+    t: float
+    topic: str
+    statuses: tuple[tuple[str, dict], ...]   # (status name, {key: value})
+
+
+@dataclass(frozen=True)
+class BagData:
+    path: str
+    counts: Mapping[str, int]
+    gratings: Gratings | None = None
+    drive: Drive | None = None
+    lte: Series | None = None          # columns: rad, arcsec, um
+    loa_accel: Series | None = None    # m/s^2
+    truth: Series | None = None        # columns: pinion, gear, loa, v_p, v_g, v_loa, force
+    status: tuple[StatusMessage, ...] = ()
+    teeth: tuple[int, int] | None = None
+    custom: Mapping[str, str] = field(default_factory=dict)
+    warnings: tuple[str, ...] = ()
+
+
+def _custom_data(path: Path) -> dict:
+    meta = path / "metadata.yaml" if path.is_dir() else None
+    if meta is None or not meta.is_file():
+        return {}
+    try:
+        doc = yaml.safe_load(meta.read_text(encoding="utf-8")) or {}
+        info = doc.get("rosbag2_bagfile_information", {}) or {}
+        return {str(k): str(v) for k, v in (info.get("custom_data") or {}).items()}
+    except Exception:  # a metadata file we cannot parse: no custom data
+        return {}
+
+
+def _columns(td, topic: str, want: Sequence[str], key: str, path: Path) -> np.ndarray:
+    """Columns of a JointState field ordered by joint ``want`` names (NaN if absent)."""
+    names = list(td.fields.get("names", ()))
+    missing = [n for n in want if n not in names]
+    if missing:
+        raise DataError(f"bag {str(path)!r}: {topic} joint names {names} lack {missing}")
+    arr = td.fields[key]
+    out = np.full((len(td), len(want)), np.nan)
+    for j, n in enumerate(want):
+        i = names.index(n)
+        if arr.ndim == 2 and arr.shape[1] > i:
+            out[:, j] = arr[:, i]
+    return out
+
+
+def read_bag_data(path: str | Path, topics: Iterable[str] | None = None, *,
+                  recover: bool = False) -> BagData:
+    """:func:`read_bag_data_strict`. With ``recover``, a bag whose MCAP file is truncated or
+    unfinished (the writer was killed, a copy stopped: the file lacks the MCAP end
+    magic) is read through :func:`gear_twin.io.bag.recover.recover` — every complete
+    chunk before the damage — with a warning in ``BagData.warnings``; without it, such a bag is the
+    one-line error of the reader (``gear-twin analyze --recover`` opts in)."""
+
+
+    path = Path(path)
+    try:
+        return read_bag_data_strict(path, topics)
+    except DataError as first:
+        # only a file that lacks the MCAP end magic (cut short / writer killed) is
+        # recoverable; any other damage stays the error it is
+        files = sorted(path.glob("*.mcap")) if path.is_dir() else []
+
+        def truncated(f: Path) -> bool:
+            try:
+                with open(f, "rb") as fh:
+                    head = fh.read(8)
+                    fh.seek(max(0, f.stat().st_size - 8))
+                    return head == MCAP_MAGIC and fh.read(8) != MCAP_MAGIC
+            except OSError:
+                return False
+
+        if not files or not any(truncated(f) for f in files):
+            raise
+        if not recover:
+            raise DataError(f"bag {str(path)!r} is truncated or unfinished (its MCAP file "
+                            f"has no end); analyse its complete chunks with "
+                            f"'gear-twin analyze --recover'") from None
+        tmp = Path(tempfile.mkdtemp(prefix="gear_twin_recover_"))
+        try:
+            try:
+                rec = recover_bag(path, tmp / "bag")
+            except Exception:  # noqa: BLE001 - not recoverable: the original error
+                raise first from None
+            if not sum(rec["messages"].values()):
+                raise first from None
+            try:
+                data = read_bag_data_strict(tmp / "bag", topics)
+            except DataError:
+                raise first from None
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+        note = (f"bag {str(path)!r} is truncated or unfinished ({first}); analysed the "
+                f"{sum(rec['messages'].values())} messages of its complete chunks "
+                f"(gear_twin.io.bag.recover.recover)")
+        return replace(data, path=str(path), warnings=data.warnings + (note,),
+                       custom=_custom_data(path) or data.custom)
+
+
+def read_bag_data_strict(path: str | Path, topics: Iterable[str] | None = None) -> BagData:
+    """Read the contract topics of a rosbag2 bag (MCAP or sqlite3) into arrays (SI).
+
+    Decoding is :func:`gear_twin.io.bag.reader.read_bag`; this adds the contract's layout
+    (joint names, fields) and sorts every series by its stamp (simulated time). The time
+    of a sample is the message's header stamp. ``topics`` limits what is decoded
+    (default: all contract topics present).
+
+    Raises
+    ------
+    DataError : the bag is missing, unreadable, or a contract topic has the wrong type
+        or layout (named in the message).
+    """
+
+    path = Path(path)
+    if path.is_dir() and not (path / "metadata.yaml").is_file() and \
+            not any(path.glob("*.mcap")):
+        raise DataError(f"{str(path)!r} is not a rosbag2 directory (no metadata.yaml)")
+    wanted = list(topics if topics is not None else CONTRACT_TOPICS)
+    high = [t for t in wanted if t in HIGH_RATE_TOPICS]
+    fast, slow = read_fast(path, high) if high else ({}, set())
+    present = bag_counts(path)
+    rest = [t for t in wanted if t not in fast and t in present]
+    # (an empty list would mean "every topic" to the reader underneath)
+    raw: dict = read_bag(path, topics=rest) if rest else {}
+    for t, dec in fast.items():
+        mt = TOPIC_TYPES[t]
+        if mt == "sensor_msgs/msg/JointState":
+            f = {"names": dec["names"], "position": dec["position"],
+                 "velocity": dec["velocity"], "effort": dec["effort"]}
+        elif mt == "geometry_msgs/msg/AccelStamped":
+            f = {"linear": dec["values"][:, :3], "angular": dec["values"][:, 3:]}
+        else:
+            f = {k: dec["values"][:, i] for i, k in enumerate("xyz")}
+        raw[t] = FastTopicData(dec["stamp"], f, mt)
+    counts = {t: len(td) for t, td in raw.items()}
+    for t, td in raw.items():
+        if t in TOPIC_TYPES and td.msgtype != TOPIC_TYPES[t]:
+            raise DataError(f"bag {str(path)!r}: topic {t} has type {td.msgtype}, "
+                            f"expected {TOPIC_TYPES[t]}")
+    counts = {**present, **counts}
+
+    def order(td):
+        return np.argsort(td.stamp, kind="stable")
+
+    g = d = lte = la = tr = None
+    if GRATINGS in raw and len(raw[GRATINGS]):
+        td = raw[GRATINGS]
+        o = order(td)
+        pos = _columns(td, GRATINGS, GRATING_NAMES, "position", path)[o]
+        g = Gratings(td.stamp[o], pos[:, 0], pos[:, 1])
+    if DRIVE in raw and len(raw[DRIVE]):
+        td = raw[DRIVE]
+        o = order(td)
+        v = _columns(td, DRIVE, DRIVE_NAMES, "velocity", path)[o]
+        e = _columns(td, DRIVE, DRIVE_NAMES, "effort", path)[o]
+        d = Drive(td.stamp[o], v[:, 0], v[:, 1], e[:, 0], e[:, 1])
+    if LTE in raw and len(raw[LTE]):
+        td = raw[LTE]
+        o = order(td)
+        lte = Series(td.stamp[o], np.column_stack([td.fields[k] for k in "xyz"])[o])
+    if LOA_ACCEL in raw and len(raw[LOA_ACCEL]):
+        td = raw[LOA_ACCEL]
+        o = order(td)
+        la = Series(td.stamp[o], td.fields["linear"][o, 0])
+    if TRUTH in raw and len(raw[TRUTH]):
+        td = raw[TRUTH]
+        o = order(td)
+        want = TRUTH_NAMES
+        cols = [_columns(td, TRUTH, want, k, path)[o] for k in ("position", "velocity",
+                                                                 "effort")]
+        tr = Series(td.stamp[o], np.column_stack([cols[0], cols[1], cols[2][:, 2]]))
+    status = []
+    for t in STATUS_TOPICS:
+        if t in raw:
+            td = raw[t]
+            for st, sts in zip(td.stamp, td.fields.get("statuses", ())):
+                status.append(StatusMessage(float(st), t, tuple(
+                    (s["name"], dict(s["values"])) for s in sts)))
+    status.sort(key=lambda m: m.t)
+    custom = _custom_data(path)
+    nums = [int(x) for x in re.findall(r"\d+", custom.get("gear_twin.teeth", ""))]
+    teeth = (nums[0], nums[1]) if len(nums) == 2 else None
+    return BagData(path=str(path), counts=counts, gratings=g, drive=d, lte=lte,
+                   loa_accel=la, truth=tr, status=tuple(status), teeth=teeth,
+                   custom=custom)
