@@ -21,7 +21,8 @@ import numpy as np
 import pytest
 
 from gear_twin.analysis.compare import compare_bags, mesh_phase_shift, plot_compare, without_curves
-from gear_twin.io.csv_import import MeasuredLog, write_bag
+from gear_twin.io.csv_import import MeasuredLog
+from gear_twin.io.measured_bag import write_bag
 from gear_twin.errors import DataError
 
 Z1, Z2 = 22, 59

@@ -18,7 +18,8 @@ import numpy as np
 import pytest
 
 from gear_twin.analysis.analyze import analyze_bag
-from gear_twin.io.csv_import import export_csv, read_csv, write_bag
+from gear_twin.io.csv_import import read_csv
+from gear_twin.io.measured_bag import export_csv, write_bag
 from gear_twin.errors import DataError
 
 DATA = Path(__file__).parent / "data"

@@ -195,7 +195,8 @@ def test_csv_importer_random_text(text, unit):
 def test_csv_import_then_bag_random_text(text, unit):
     """What read_csv accepts, write_bag (gear-twin import-csv) writes - or refuses with a
     DataError / GearTwinError (one line): never another exception."""
-    from gear_twin.io.csv_import import with_teeth, write_bag
+    from gear_twin.io.csv_import import with_teeth
+    from gear_twin.io.measured_bag import write_bag
 
     with _tmpdir() as d:
         try:

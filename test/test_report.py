@@ -28,7 +28,8 @@ FIGS = ("tca_te", "lte_curves", "tvms", "accel_ours", "accel_paper", "objective_
 def report(tmp_path_factory):
     import os
     os.environ.pop("DISPLAY", None)          # headless
-    from gear_twin.io.csv_import import read_csv, write_bag
+    from gear_twin.io.csv_import import read_csv
+    from gear_twin.io.measured_bag import write_bag
     from gear_twin.report.builder import build_report
     d = tmp_path_factory.mktemp("report")
     bag = d / "measured"

@@ -2,12 +2,12 @@
 
 A rig's data logger writes the two circular-grating angles (and, if it has them, the
 torque-meter and tachometer readings) as a CSV file. :func:`read_csv` parses such a file
-into a :class:`MeasuredLog` (SI units), :func:`write_bag` writes it as a rosbag2
-directory with MCAP storage carrying the same topics as the twin (``/clock``,
+into a :class:`MeasuredLog` (SI units); :mod:`gear_twin.io.measured_bag` writes it as a
+rosbag2 directory with MCAP storage carrying the same topics as the twin (``/clock``,
 ``/rig/gratings``, ``/rig/drive``), so that ``gear-twin analyze`` and ``gear-twin
-compare`` treat measured and simulated runs alike. :func:`export_csv` goes the other way
-(a recorded twin bag to the same CSV format), which is how a simulated run is handed to
-a tool that reads the rig's CSV files, and how the round trip is tested.
+compare`` treat measured and simulated runs alike, and goes the other way (a recorded
+twin bag to the same CSV format), which is how a simulated run is handed to a tool that
+reads the rig's CSV files, and how the round trip is tested.
 
 The format is documented in ``docs/measured-data.md``; in short::
 
@@ -43,23 +43,29 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from gear_twin.io.bag.contract import read_bag_data
-from gear_twin.errors import DataError, GearTwinError
-from gear_twin.io.bag.messages import clock, joint_state, seconds_to_ns
-from gear_twin.io.bag.writer import BagWriter
-from gear_twin.io.topics import CLOCK, DRIVE, DRIVE_NAMES, GRATING_NAMES, GRATINGS
+from gear_twin.errors import DataError
+from gear_twin.units import ARCMIN, ARCSEC, DEG, REV, RPM
 
 # --------------------------------------------------------------------------- units
 #: unit name -> factor to SI, per quantity
 TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6, "ns": 1e-9}
+
+
+
 ANGLE_UNITS = {"rad": 1.0, "mrad": 1e-3, "urad": 1e-6, "µrad": 1e-6,
-               "deg": math.pi / 180.0, "arcmin": math.pi / 180.0 / 60.0,
-               "arcsec": math.pi / 180.0 / 3600.0, "rev": 2.0 * math.pi}
+               "deg": DEG, "arcmin": ARCMIN, "arcsec": ARCSEC, "rev": REV}
+
+
+
 TORQUE_UNITS = {"N*m": 1.0, "N.m": 1.0, "N·m": 1.0, "Nm": 1.0, "N m": 1.0,
                 "kN*m": 1e3, "kNm": 1e3, "kN.m": 1e3}
-SPEED_UNITS = {"rpm": 2.0 * math.pi / 60.0, "r/min": 2.0 * math.pi / 60.0,
-               "rad/s": 1.0, "deg/s": math.pi / 180.0, "Hz": 2.0 * math.pi,
-               "rev/s": 2.0 * math.pi}
+
+
+
+SPEED_UNITS = {"rpm": RPM, "r/min": RPM, "rad/s": 1.0, "deg/s": DEG, "Hz": REV,
+               "rev/s": REV}
+
+
 
 #: canonical column -> (quantity, accepted aliases)
 COLUMNS: dict[str, tuple[str, tuple[str, ...]]] = {
@@ -71,15 +77,28 @@ COLUMNS: dict[str, tuple[str, tuple[str, ...]]] = {
     "speed": ("speed", ("speed", "pinion_speed", "input_speed")),
     "gear_speed": ("speed", ("gear_speed", "output_speed")),
 }
+
+
+
 REQUIRED = ("time", "pinion", "gear")
+
+
+
 _UNIT_TABLES = {"time": TIME_UNITS, "angle": ANGLE_UNITS, "torque": TORQUE_UNITS,
                 "speed": SPEED_UNITS}
+
+
+
 _ALIAS = {alias: canon for canon, (_q, aliases) in COLUMNS.items() for alias in aliases}
 
-#: default rate of the /rig/drive and /clock messages written from a log (Hz)
-DEFAULT_DRIVE_RATE_HZ = 200.0
+
+
+
+
+
 #: latest time a bag can stamp (s): builtin_interfaces/Time has an int32 sec field
 MAX_TIME_S = float(2**31 - 1)
+
 
 
 def _unit_factor(quantity: str, unit: str, where: str) -> float:
@@ -91,6 +110,7 @@ def _unit_factor(quantity: str, unit: str, where: str) -> float:
         return folded[unit.lower()]
     raise DataError(f"{where}: unknown {quantity} unit {unit!r}; "
                     f"known: {', '.join(k for k in table if k.isascii())}")
+
 
 
 # --------------------------------------------------------------------------- the log
@@ -129,6 +149,7 @@ class MeasuredLog:
         return float(self.time_s[-1] - self.time_s[0]) if self.n else 0.0
 
 
+
 def _parse_units_line(text: str, where: str) -> dict[str, str]:
     """``time=s pinion=deg torque=N*m`` (separated by spaces, commas or semicolons)."""
     out: dict[str, str] = {}
@@ -148,10 +169,12 @@ def _parse_units_line(text: str, where: str) -> dict[str, str]:
     return out
 
 
+
 def _split(line: str, delimiter: str | None) -> list[str]:
     if delimiter is None:
         return line.split()
     return [f.strip() for f in line.split(delimiter)]
+
 
 
 def _detect_delimiter(header: str) -> str | None:
@@ -159,6 +182,7 @@ def _detect_delimiter(header: str) -> str | None:
         if d in header:
             return d
     return None  # runs of white space
+
 
 
 def read_csv(path: str | Path, *, time_unit: str | None = None,
@@ -332,151 +356,6 @@ def read_csv(path: str | Path, *, time_unit: str | None = None,
         speed_rad_s=series.get("speed"), gear_speed_rad_s=series.get("gear_speed"),
         teeth=teeth, units=units, meta=meta, source=name)
 
-
-# --------------------------------------------------------------------------- bag output
-def smoothed_speed(t: np.ndarray, angle: np.ndarray, window_s: float = 0.05) -> np.ndarray:
-    """Angular speed (rad/s) from sampled angles: slope of a least-squares line over a
-    centred window of ``window_s`` (at least 3 samples), so grating noise is averaged."""
-    n = t.size
-    if n < 3:
-        return np.full(n, (angle[-1] - angle[0]) / (t[-1] - t[0]))
-    half = int(min(n, max(1, round(0.5 * window_s / float(np.median(np.diff(t)))))))
-    out = np.empty(n)
-    c1 = np.concatenate(([0.0], np.cumsum(t)))
-    c2 = np.concatenate(([0.0], np.cumsum(t * t)))
-    ca = np.concatenate(([0.0], np.cumsum(angle)))
-    cta = np.concatenate(([0.0], np.cumsum(t * angle)))
-    idx = np.arange(n)
-    lo = np.clip(idx - half, 0, n - 1)
-    hi = np.clip(idx + half, 0, n - 1) + 1
-    m = hi - lo
-    st, stt = c1[hi] - c1[lo], c2[hi] - c2[lo]
-    sa, sta = ca[hi] - ca[lo], cta[hi] - cta[lo]
-    den = m * stt - st * st
-    with np.errstate(invalid="ignore", divide="ignore"):
-        out = (m * sta - st * sa) / den
-    return out
-
-
-def write_bag(log: MeasuredLog, out: str | Path, *,
-              drive_rate_hz: float = DEFAULT_DRIVE_RATE_HZ, overwrite: bool = False) -> dict:
-    """Write ``log`` as a rosbag2 directory (MCAP storage) with the twin's topics.
-
-    * ``/rig/gratings`` — one ``sensor_msgs/JointState`` per row, name
-      ``['pinion', 'gear']``, position = the measured angles (rad, unwrapped);
-    * ``/rig/drive`` — ``JointState`` name ``['input', 'output']`` at ``drive_rate_hz``:
-      velocity = [pinion, gear] (rad/s) from the speed columns, else from the angles
-      (least-squares slope over 50 ms); effort = [drive torque, brake torque] (N·m),
-      NaN where the log has no such column (rows averaged over each drive interval);
-    * ``/clock`` — ``rosgraph_msgs/Clock`` at every drive message.
-
-    Every message is stamped (header and bag time) with the log's time. The bag is
-    written by :class:`gear_twin.io.bag.writer.BagWriter` (the recorder's writer), with the
-    source file, units and teeth in the metadata's ``custom_data``. Returns the bag path
-    and the per-topic message counts.
-
-    Raises
-    ------
-    DataError : ``out`` exists (and ``overwrite`` is false) or cannot be written.
-    """
-
-    out = Path(out)
-    if not (drive_rate_hz > 0 and math.isfinite(drive_rate_hz)):
-        raise GearTwinError(f"drive rate {drive_rate_hz!r} Hz: must be a number > 0")
-    if out.exists() and not overwrite:
-        raise DataError(f"output bag {str(out)!r} already exists (choose another --out "
-                        f"or pass --force)")
-    t = log.time_s
-    w1 = log.speed_rad_s if log.speed_rad_s is not None else smoothed_speed(t, log.pinion_rad)
-    w2 = (log.gear_speed_rad_s if log.gear_speed_rad_s is not None
-          else smoothed_speed(t, log.gear_rad))
-    nan = np.full(t.size, np.nan)
-    tq_in = log.torque_Nm if log.torque_Nm is not None else nan
-    tq_out = log.brake_torque_Nm if log.brake_torque_Nm is not None else nan
-
-    # drive intervals: consecutive rows grouped by floor((t - t0) * rate)
-    bins = np.floor((t - t[0]) * drive_rate_hz + 1e-9).astype(np.int64)
-    starts = np.flatnonzero(np.concatenate(([True], np.diff(bins) > 0)))
-    ends = np.concatenate((starts[1:], [t.size]))
-
-    def avg(x, s, e):
-        seg = x[s:e]
-        return float(np.mean(seg)) if np.all(np.isfinite(seg)) else float("nan")
-
-    # bag and header times must be >= 0: a log that starts at a negative time (times
-    # relative to a trigger) is shifted to start at 0; the shift is in the metadata
-    offset = -float(t[0]) if t[0] < 0 else 0.0
-    stamps = [seconds_to_ns(v + offset) for v in t]
-    custom = {"gear_twin.source": log.source, "gear_twin.producer": "gear-twin import-csv",
-              "gear_twin.units": " ".join(f"{k}={v}" for k, v in log.units.items())}
-    if log.teeth is not None:
-        custom["gear_twin.teeth"] = f"{log.teeth[0]} {log.teeth[1]}"
-    if offset:
-        custom["gear_twin.time_offset_s"] = repr(offset)
-    writer = BagWriter(out, overwrite=overwrite)
-    try:
-        for topic, msgtype in ((CLOCK, "rosgraph_msgs/msg/Clock"),
-                               (GRATINGS, "sensor_msgs/msg/JointState"),
-                               (DRIVE, "sensor_msgs/msg/JointState")):
-            writer.add_topic(topic, msgtype)
-        di = 0
-        for i in range(t.size):
-            ns = stamps[i]
-            if di < starts.size and i == starts[di]:
-                s, e = starts[di], ends[di]
-                writer.write_message(CLOCK, ns, clock(ns))
-                writer.write_message(DRIVE, ns, joint_state(
-                    ns, DRIVE_NAMES, velocity=(avg(w1, s, e), avg(w2, s, e)),
-                    effort=(avg(tq_in, s, e), avg(tq_out, s, e))))
-                di += 1
-            writer.write_message(GRATINGS, ns, joint_state(
-                ns, GRATING_NAMES, position=(log.pinion_rad[i], log.gear_rad[i])))
-    finally:
-        counts = writer.close(custom)
-    return {"bag": str(out), "messages": dict(counts)}
-
-
-# --------------------------------------------------------------------------- export
-def export_csv(bag: str | Path, out: str | Path, *, overwrite: bool = False) -> dict:
-    """Write the ``/rig/gratings`` (and ``/rig/drive``) of a bag as a grating-log CSV.
-
-    Angles in rad with 17 significant digits (lossless for float64), time in s (9
-    decimals = the bag's ns resolution), torque and speed (zero-order hold of the drive
-    topic) in N·m and rpm. The result reads back with :func:`read_csv`.
-    """
-
-    out = Path(out)
-    if out.exists() and not overwrite:
-        raise DataError(f"output CSV {str(out)!r} already exists (pass --force)")
-    data = read_bag_data(bag, topics=("/rig/gratings", "/rig/drive"))
-    g = data.gratings
-    if g is None or g.t.size < 2:
-        raise DataError(f"bag {str(bag)!r} has no /rig/gratings messages to export")
-    cols = ["time", "pinion", "gear"]
-    series = [g.t, g.pinion, g.gear]
-    units = ["time=s", "pinion=rad", "gear=rad"]
-    d = data.drive
-    if d is not None and d.t.size:
-        idx = np.clip(np.searchsorted(d.t, g.t, side="right") - 1, 0, d.t.size - 1)
-        if np.all(np.isfinite(d.torque_in)):      # (a partly logged torque: left out)
-            cols.append("torque")
-            series.append(d.torque_in[idx])
-            units.append("torque=N*m")
-        cols.append("speed")
-        series.append(d.speed_in[idx] * 60.0 / (2 * math.pi))
-        units.append("speed=rpm")
-    fmt = ["%.9f", "%.17g", "%.17g"] + ["%.6f"] * (len(cols) - 3)
-    header = [f"# gear_twin grating log exported from {bag}",
-              "# units: " + " ".join(units)]
-    if data.teeth is not None:
-        header.append(f"# teeth: {data.teeth[0]} {data.teeth[1]}")
-    try:
-        with open(out, "w", encoding="utf-8") as fh:
-            fh.write("\n".join(header) + "\n" + ",".join(cols) + "\n")
-            np.savetxt(fh, np.column_stack(series), fmt=fmt, delimiter=",")
-    except OSError as exc:
-        raise DataError(f"cannot write {str(out)!r}: {exc.strerror}") from None
-    return {"csv": str(out), "rows": int(g.t.size), "columns": cols}
 
 
 def with_teeth(log: MeasuredLog, teeth: Sequence[int]) -> MeasuredLog:

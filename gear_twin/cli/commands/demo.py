@@ -39,7 +39,8 @@ from gear_twin.core.optimize.evaluator import Evaluator
 from gear_twin.core.optimize.ga import optimize
 from gear_twin.core.optimize.objective import EvaluationContext
 from gear_twin.errors import GearTwinError
-from gear_twin.io.csv_import import read_csv, write_bag
+from gear_twin.io.csv_import import read_csv
+from gear_twin.io.measured_bag import write_bag
 from gear_twin.report.builder import _jsonable, build_report, plot_twin_sweep
 from gear_twin.units import to_um
 

@@ -10,14 +10,13 @@ from gear_twin.config.loader import load_config
 from gear_twin.errors import GearTwinError
 from gear_twin.io.csv_import import (
     ANGLE_UNITS,
-    DEFAULT_DRIVE_RATE_HZ,
     SPEED_UNITS,
     TIME_UNITS,
     TORQUE_UNITS,
     read_csv,
     with_teeth,
-    write_bag,
 )
+from gear_twin.io.measured_bag import DEFAULT_DRIVE_RATE_HZ, write_bag
 
 HELP = "import a measured grating log (CSV) into a rosbag2 MCAP bag (docs/measured-data.md)"
 
