@@ -1,6 +1,7 @@
 """rosbag2/MCAP writing and reading (gear_twin.io.bag: messages, writer, reader, recover):
-every twin type round-trips, the bag opens with rosbags AnyReader and with mcap-ros2-support, metadata.yaml counts,
-flushing and recovery of an unfinished recording, errors. Core only (no rclpy)."""
+every twin type round-trips, the bag opens with rosbags AnyReader and with
+mcap-ros2-support, metadata.yaml counts, flushing and recovery of an unfinished
+recording, errors. Core only (no rclpy)."""
 from __future__ import annotations
 
 import shutil
@@ -10,7 +11,9 @@ import numpy as np
 import pytest
 import yaml
 
-from gear_twin.io.bag.messages import _header, _time, clock, diagnostic_array, joint_state, point_stamped, serialize, stamp_ns_from_cdr, typestore
+from gear_twin.io.bag.messages import (_header, _time, clock, diagnostic_array, joint_state,
+                                       point_stamped, serialize, stamp_ns_from_cdr,
+                                       typestore)
 from gear_twin.io.bag.reader import bag_counts, bag_info, mcap_ros2_counts, read_bag
 from gear_twin.io.bag.recover import recover
 from gear_twin.io.bag.writer import BagWriter

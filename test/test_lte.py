@@ -1,5 +1,5 @@
-"""The Eq. 36 estimator core (gear_twin.core.lte.estimator): δ from the two angles, streaming, rejection
-of bad samples, the summary (ptp per mesh / per revolution, mesh-order amplitudes) and
+"""The Eq. 36 estimator core (gear_twin.core.lte): δ from the two angles, streaming,
+rejection of bad samples, the summary (ptp per mesh / per revolution, mesh-order amplitudes) and
 the order spectrum. Core only (no rclpy)."""
 from __future__ import annotations
 

@@ -3,8 +3,8 @@
 :func:`write_bag` writes a :class:`~gear_twin.io.csv_import.MeasuredLog` as a rosbag2
 directory with MCAP storage carrying the twin's ``/clock``, ``/rig/gratings`` and
 ``/rig/drive`` (the speeds, where the log has none, from the angles:
-:func:`smoothed_speed`, the slope of a least-squares line over a centred window), so that ``gear-twin
-analyze`` and ``gear-twin compare`` treat measured and simulated runs alike.
+:func:`smoothed_speed`, the slope of a least-squares line over a centred window), so that
+``gear-twin analyze`` and ``gear-twin compare`` treat measured and simulated runs alike.
 :func:`export_csv` goes the other way: a recorded bag's gratings and drive as the CSV
 format of ``docs/measured-data.md`` (angles in rad, torque in N·m, speed in rad/s).
 """

@@ -177,9 +177,9 @@ def pinion_order_spectrum(theta: np.ndarray, x: np.ndarray,
     """FFT order spectrum of ``x(theta)`` over orders of the pinion rotation.
 
     :func:`order_spectrum` (cubic-spline resampling on a uniform angle grid, whole
-    periods, no window) over whole pinion revolutions, or whole mesh cycles when the record is shorter than one revolution. Integer pinion
-    orders (the mesh order z1 and its harmonics) fall on bins; for the gear's orders use
-    :func:`order_amplitudes`.
+    periods, no window) over whole pinion revolutions, or whole mesh cycles when the
+    record is shorter than one revolution. Integer pinion orders (the mesh order z1 and
+    its harmonics) fall on bins; for the gear's orders use :func:`order_amplitudes`.
     """
 
     z1 = int(teeth[0])

@@ -139,8 +139,8 @@ def read_bag_data(path: str | Path, topics: Iterable[str] | None = None, *,
     """:func:`read_bag_data_strict`. With ``recover``, a bag whose MCAP file is truncated or
     unfinished (the writer was killed, a copy stopped: the file lacks the MCAP end
     magic) is read through :func:`gear_twin.io.bag.recover.recover` — every complete
-    chunk before the damage — with a warning in ``BagData.warnings``; without it, such a bag is the
-    one-line error of the reader (``gear-twin analyze --recover`` opts in)."""
+    chunk before the damage — with a warning in ``BagData.warnings``; without it, such a
+    bag is the one-line error of the reader (``gear-twin analyze --recover`` opts in)."""
 
 
     path = Path(path)

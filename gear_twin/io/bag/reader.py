@@ -127,7 +127,12 @@ def _collect(topic: str, msgtype: str, log: list[int], msgs: list[Any]) -> Topic
     return TopicData(topic, msgtype, np.asarray(log, dtype=np.int64), stamp, f)
 
 
-def open_reader(path: Path):
+def open_reader(path: str | Path):
+    """The opened ``rosbags`` ``AnyReader`` of the bag at ``path`` (Jazzy type store):
+    ``.connections``, ``.messages(connections=...)``, ``.deserialize(raw, type)``; the
+    caller closes it. Raises :class:`~gear_twin.errors.DataError` (one line, with a hint
+    for a bag without metadata.yaml) when the bag is missing or cannot be opened."""
+    path = Path(path)
     if not path.exists():
         raise DataError(f'bag {str(path)!r} does not exist')
     try:
