@@ -39,7 +39,8 @@ from gear_twin.core.optimize.evaluator import Evaluator
 from gear_twin.core.optimize.ga import optimize
 from gear_twin.core.optimize.objective import EvaluationContext
 from gear_twin.errors import GearTwinError
-from gear_twin.io.csv_import import read_csv, write_bag
+from gear_twin.io.csv_import import read_csv
+from gear_twin.io.measured_bag import write_bag
 from gear_twin.report.builder import build_report
 from gear_twin.report.html import jsonable
 from gear_twin.report.sections.twin_recordings import plot_twin_sweep
