@@ -367,7 +367,8 @@ def copy_bag(src: str | Path, dst: str | Path, *, keep_fraction: float | None = 
     if keep_fraction is not None:
         data = data[:int(len(data) * keep_fraction)]
     rnd = random.Random(seed)
-    lo, hi = int(len(data) * flip_range[0]), max(int(len(data) * flip_range[1]) - 1, 1)
+    lo = int(len(data) * flip_range[0])
+    hi = max(int(len(data) * flip_range[1]) - 1, lo + 1)   # a few-byte cut: still one byte
     for _ in range(flips if data else 0):
         i = min(rnd.randrange(lo, hi), len(data) - 1)
         data[i] ^= 0xFF
