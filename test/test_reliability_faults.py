@@ -272,7 +272,7 @@ def test_gear_dynamics_restarted_mid_sweep(ros, procs, tmp_path):
     from gear_twin.nodes.motor_torque import MotorTorque
     from gear_twin.nodes.optimizer import Optimizer
     from gear_twin.nodes.recorder import Recorder
-    from gear_twin.nodes.rig import scenario_parameters
+    from gear_twin.core.rig.scenario import scenario_parameters
 
     loads = [100.0, 300.0, 200.0]
     ov = scenario_parameters("sweep", load_config(), loads=loads, speeds_rpm=[5000.0],

@@ -277,7 +277,7 @@ class _Sweep:
         from gear_twin.nodes.motor_torque import MotorTorque
         from gear_twin.nodes.optimizer import Optimizer
         from gear_twin.nodes.recorder import Recorder
-        from gear_twin.nodes.rig import scenario_parameters
+        from gear_twin.core.rig.scenario import scenario_parameters
 
         cfg = load_config()
         ov = scenario_parameters("sweep", cfg, loads=self.LOADS, speeds_rpm=[5000.0],

@@ -30,6 +30,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from gear_twin.core.rig.scenario import check_network_env
 from gear_twin.io import topics as T
 
 
@@ -84,7 +85,6 @@ def main(argv=None) -> int:
                                 description=__doc__.splitlines()[0])
     p.add_argument('--repeats', type=int, default=3, help='LTE runs (median)')
     args = p.parse_args(argv)
-    from gear_twin.nodes.rig import check_network_env
     check_network_env()
     res = run(args.repeats)
     json.dump(res, sys.stdout, indent=2)

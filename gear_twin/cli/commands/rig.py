@@ -13,14 +13,27 @@ row was measured and nothing was lost, 1 otherwise.
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 
 from gear_twin.cli.commands._opt_args import parse_list
 from gear_twin.cli.main import emit
+from gear_twin.core.rig.scenario import SCENARIOS, check_network_env, rows_table
 from gear_twin.errors import GearTwinError
 
 HELP = "run the ROS 2 twin graph for a scenario and record it (rosbag2 / MCAP)"
-SCENARIOS = ('lte-experiment', 'sweep', 'optimize')
+#: the scenario's quantity names -> this command's options
+OPTION = {'load': '--loads', 'speed': '--speeds-rpm', 'population': '--population',
+          'generations': '--generations'}
+
+
+def _option_message(exc: GearTwinError) -> str:
+    """The error's message with its leading quantity named as this command's option."""
+    msg = str(exc)
+    m = re.match(r'[A-Za-z_]\w*', msg)
+    if m is None or m.group(0) not in OPTION:
+        return msg
+    return OPTION[m.group(0)] + msg[m.end():]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
@@ -76,10 +89,9 @@ def _mods(values):
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-    from gear_twin.nodes.rig import check_network_env
     check_network_env()          # before rclpy is even imported
 
-    from gear_twin.nodes.rig import rows_table, run_scenario
+    from gear_twin.nodes.rig import run_scenario
 
     for name in ('steps_per_mesh', 'collect_periods', 'population', 'generations'):
         v = getattr(args, name)
@@ -105,11 +117,14 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
         sys.stderr.flush()
 
     say(f'{args.scenario}: starting the graph')
-    res = run_scenario(args.scenario, out=args.out, config=args.config,
-                       overwrite=args.overwrite, params=params,
-                       params_file=args.params_file, timeout_s=args.timeout,
-                       progress=say, **kw)
-    data = res.as_dict()
+    try:
+        res = run_scenario(args.scenario, out=args.out, config=args.config,
+                           overwrite=args.overwrite, params=params,
+                           params_file=args.params_file, timeout_s=args.timeout,
+                           progress=say, **kw)
+    except GearTwinError as exc:
+        raise GearTwinError(_option_message(exc)) from None
+    data = res.to_dict()
     lines = [f'scenario {res.scenario}: {"ok" if res.ok else "PROBLEM: " + (res.error or "row errors")}',
              f'bag {res.bag}',
              f'simulated {res.sim_s:.4g} s in {res.timings.get("run_s", res.wall_s):.3g} s '
