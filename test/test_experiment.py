@@ -11,6 +11,7 @@ from __future__ import annotations
 import itertools
 import json
 import math
+import re
 
 import pytest
 
@@ -170,7 +171,7 @@ def test_plan_checks_its_scalar_settings(cfg) -> None:
     for kw, msg in (({'collect_periods': 0}, 'collect_periods = 0: must be >= 1'),
                     ({'lte_torque_Nm': 5000.0}, 'lte_torque = 5000.0: must be in'),
                     ({'lte_revolutions': 0.0}, 'lte_revolutions = 0.0: must be > 0')):
-        with pytest.raises(GearTwinError, match=msg.replace('(', r'\(').replace('[', r'\[')):
+        with pytest.raises(GearTwinError, match=re.escape(msg)):
             ExperimentPlan.from_config(cfg, **kw)
 
 

@@ -170,6 +170,11 @@ def test_rig_command_rejects_bad_options(tmp_path, capsys) -> None:
     assert main(['rig', '--scenario', 'sweep', '--schemes', 'schemeX',
                  '--out', str(tmp_path / 'y')]) == 2
     assert "scheme 'schemeX' is not defined" in capsys.readouterr().err
+    # the scenario's errors name the quantity; the command says it as its option
+    assert main(['rig', '--scenario', 'sweep', '--loads', '5000',
+                 '--out', str(tmp_path / 'z')]) == 2
+    assert 'error: --loads 5000 N m: must be in (0, 2000]' in capsys.readouterr().err
+    assert not (tmp_path / 'z').exists()
 
 
 @ros
