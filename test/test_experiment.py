@@ -80,7 +80,7 @@ def test_default_plan_is_schemes_by_loads_by_speeds(cfg) -> None:
 
 def test_sweep_with_modifications_and_speeds(cfg) -> None:
     """Named schemes first, then each (a, b) as a Scheme labelled by its coefficients,
-    set by coefficients; speeds vary fastest."""
+    set by coefficients; speeds vary fastest. Exact: the values are copied."""
     plan = ExperimentPlan.from_config(cfg, schemes=['scheme4'], loads_Nm=[150, 300],
                                       speeds_rpm=[3000, 5000],
                                       modifications=[0.00745, 0.00254], collect_periods=5)
@@ -103,7 +103,7 @@ def test_sweep_with_modifications_and_speeds(cfg) -> None:
 @pytest.mark.parametrize('revolutions, periods', [(1.0, 59), (0.25, 15), (2.0, 118)])
 def test_lte_plan_collects_whole_gear_revolutions(cfg, revolutions, periods) -> None:
     """LTE mode: one step at the config's LTE experiment, ⌈revolutions · z₂⌉ mesh periods
-    (z₂ = 59: 1 rev -> 59, 0.25 rev -> ⌈14.75⌉ = 15)."""
+    (z₂ = 59: 1 rev -> 59, 0.25 rev -> ⌈14.75⌉ = 15). Exact (integers)."""
     [step] = ExperimentPlan.from_config(cfg, mode='lte',
                                         lte_revolutions=revolutions).steps()
     assert (step.scheme.name, step.by_name, step.torque_Nm, step.speed_rpm) == \
@@ -112,13 +112,15 @@ def test_lte_plan_collects_whole_gear_revolutions(cfg, revolutions, periods) -> 
 
 
 def test_idle_and_optimize_have_no_planned_steps(cfg) -> None:
+    """Idle runs nothing; optimize's steps come from the GA result (ga_steps)."""
     assert ExperimentPlan.from_config(cfg, mode='idle').steps() == []
     assert ExperimentPlan.from_config(cfg, mode='optimize').steps() == []
 
 
 def test_ga_steps_verify_the_optimum_then_unmodified(cfg) -> None:
     """The GA's optimum (by coefficients, its predicted RMS per condition) then the
-    unmodified pair (by name, no prediction), each over loads × speeds."""
+    unmodified pair (by name, no prediction), each over loads × speeds; the announcement
+    of the result. Exact: the values are copied from the result."""
     plan = ExperimentPlan.from_config(cfg, mode='optimize', loads_Nm=[150, 350])
     res = {'best': {'a': 0.012, 'b': 0.003, 'tip_relief_um': 20.0, 'crown_um': 5.0},
            'conditions': [{'torque_Nm': 150.0, 'speed_rpm': 5000.0, 'weight': 0.5},
@@ -139,6 +141,7 @@ def test_ga_steps_verify_the_optimum_then_unmodified(cfg) -> None:
 
 
 def test_plan_takes_the_ga_settings(cfg) -> None:
+    """The config's GA settings by default, the given ones otherwise (exact)."""
     plan = ExperimentPlan.from_config(cfg)
     assert plan.ga == GaSettings(cfg.optimizer.population, cfg.optimizer.generations,
                                  cfg.optimizer.seed)
@@ -168,6 +171,8 @@ def test_errors_name_the_quantity(cfg, settings, message) -> None:
 
 
 def test_plan_checks_its_scalar_settings(cfg) -> None:
+    """collect_periods, the LTE torque and the revolutions are checked too (the message
+    names the quantity)."""
     for kw, msg in (({'collect_periods': 0}, 'collect_periods = 0: must be >= 1'),
                     ({'lte_torque_Nm': 5000.0}, 'lte_torque = 5000.0: must be in'),
                     ({'lte_revolutions': 0.0}, 'lte_revolutions = 0.0: must be > 0')):
@@ -231,7 +236,7 @@ def test_periodic_state_test() -> None:
 
 def test_window_takes_periods_from_its_start() -> None:
     """Statuses ending before the window start are left out (1 ns tolerance); complete
-    after ``periods`` mesh periods."""
+    after ``periods`` mesh periods (a status may cover several). Exact."""
     w = Window(1.0, 3)
     w.add(_status(0.9, 1.0, 9.0))
     w.add(_status(1.0 - 5e-10, 1.1, 1.0))
@@ -261,7 +266,9 @@ def test_measurement_from_a_synthetic_window() -> None:
 def test_row_dict_has_the_keys_the_node_publishes() -> None:
     """A measured row: ROW_KEYS in order, the GA's prediction when there is one, the
     estimator's summary as lte_<key> (numbers as floats, its own operating point left
-    out), then retries. A failed row: the step and the error only."""
+    out), then retries. A failed row: the step and the error only. Exact: the keys are
+    the node's published content (test_rig.py, custom_sweep and the bag analysis read
+    them by name)."""
     step = Step(Scheme('ga_optimum', 'GA optimum', 0.01, 0.002), False, 300.0, 5000.0, 2,
                 predicted_rms_m_s2=1.7)
     m = Measurement.from_window([_status(2.0, 2.3, 2.0, periods=2)], settled=True,
@@ -287,7 +294,8 @@ def test_row_dict_has_the_keys_the_node_publishes() -> None:
 def test_table4_analogue_rows(cfg) -> None:
     """Per scheme (first-appearance order) the loads, speeds and RMS of its measured rows
     and their plain average; failed rows counted, not tabulated; the status values as the
-    node publishes them (``<scheme>_average_m_s2``, ``<scheme>_rms_m_s2`` JSON, ``ga``)."""
+    node publishes them (``<scheme>_average_m_s2``, ``<scheme>_rms_m_s2`` JSON, ``ga``).
+    Exact: the averages of (2, 4) and (5) are exact in binary floating point."""
     def row(i, name, torque, rms):
         st = Step(Scheme(name, name, 0.0, 0.0), True, torque, 5000.0, 1)
         m = Measurement.from_window([_status(0, 1, rms)], settled=True, settle_periods=1)
@@ -314,7 +322,7 @@ def test_table4_analogue_rows(cfg) -> None:
 # --------------------------------------------------------------------------- scenario
 def test_scenario_parameters_and_errors(cfg) -> None:
     """The sweep's per-node overrides (the optimizer gets the plan, gear_dynamics and the
-    motor start at its first step); bad values name the quantity."""
+    motor start at its first step); bad values name the quantity. Exact (copies)."""
     ov = scenario_parameters('sweep', cfg, loads=[150, 300], schemes=['scheme4'],
                              collect_periods=5)
     assert ov['optimizer']['mode'] == 'sweep' and ov['optimizer']['loads_Nm'] == [150.0, 300.0]
@@ -342,7 +350,8 @@ def test_scenario_parameters_and_errors(cfg) -> None:
 
 def test_scenario_result_dict_and_row_lines(tmp_path) -> None:
     """``gear-twin rig --json`` keys; lost = published − recorded where they differ;
-    the real-time factor over the run time; a row's one-line summary."""
+    the real-time factor over the run time; a row's one-line summary. Exact: 4/2 and
+    14/2 are exact."""
     row = {'scheme': 'scheme4', 'torque_Nm': 300.0, 'speed_rpm': 5000.0,
            'rms_accel_m_s2': 2.0, 'rms_accel_hb_m_s2': 2.02, 'rms_rel_diff': -0.01,
            'lte_ptp_per_mesh_arcsec': 3.5}
