@@ -23,17 +23,16 @@ For every step (scheme or (a, b) modification × load × speed) it
 At the end it publishes ``optimizer: table`` (the Table 4 analogue,
 :class:`~gear_twin.core.rig.results.ExperimentTable`) and completes ``done``. The plan of
 each ``mode`` (sweep, lte, optimize — the GA in a worker thread, then its optimum verified —
-or idle) is :class:`~gear_twin.core.rig.experiment.ExperimentPlan`; the procedure runs
-from a timer (:mod:`gear_twin.nodes.procedure`). ``~/start_sweep`` (std_srvs/Trigger)
+or idle) is :class:`~gear_twin.core.rig.experiment.ExperimentPlan`, the procedure of a
+step :func:`~gear_twin.core.rig.conductor.run_step`; this node answers its requests over
+ROS, from a timer (:mod:`gear_twin.nodes.procedure`). ``~/start_sweep`` (std_srvs/Trigger)
 starts the configured mode; ``autostart`` at once.
 """
 from __future__ import annotations
 
-import json
 import re
 import sys
 import threading
-import time
 from collections import Counter
 from typing import Any
 
@@ -46,16 +45,19 @@ from std_srvs.srv import Trigger
 
 from gear_twin.config.loader import load_config
 from gear_twin.core.rig.experiment import (LOAD_RANGE_NM, MODES, REL_TOL, SPEED_RANGE_RPM,
-                                           ExperimentPlan, GaSettings, PeriodicStateTest, Step,
-                                           Window, check_settings, describe_status, ga_summary)
-from gear_twin.core.rig.results import ExperimentTable, Measurement, StepRow, estimator_fields
+                                           ExperimentPlan, GaSettings, Step,
+                                           check_settings, ga_summary)
+from gear_twin.core.rig.conductor import (DYNAMICS, Announce, ConductSettings, EstimatorAt,
+                                          HeldAt, NextPeriod, ResetEstimator, SetParameters,
+                                          StepFailed, SummarizeEstimator, run_step)
+from gear_twin.core.rig.results import ExperimentTable, StepRow
 from gear_twin.errors import GearTwinError
 from gear_twin.io import topics as T
 from gear_twin.nodes.diagnostics import diagnostic, values_dict
 from gear_twin.nodes.params import (array_param, bool_param, float_param, int_param, result,
                                     str_param, validate_startup)
 from gear_twin.nodes.qos import from_stamp, status_qos, steady_clock
-from gear_twin.nodes.procedure import Call, Procedure, StepFailed, Until
+from gear_twin.nodes.procedure import Call, Procedure, Until
 from gear_twin.nodes.spin import spin_main
 
 ROW_NAME = 'optimizer: row'
@@ -64,6 +66,9 @@ STATE_NAME = 'optimizer: state'
 #: parameters named as the ExperimentPlan fields they set
 PLAN_PARAMETERS = ('loads_Nm', 'speeds_rpm', 'schemes', 'modifications', 'collect_periods',
                    'lte_scheme', 'lte_torque_Nm', 'lte_speed_rpm', 'lte_revolutions')
+#: parameters named as the ConductSettings fields they set
+CONDUCT_PARAMETERS = ('settle_periods', 'settle_window', 'settle_tol', 'max_settle_periods',
+                      'max_retries', 'step_timeout_s', 'use_estimator')
 #: the core's quantity names -> this node's parameter names (where they differ)
 PARAMETER = {'loads': 'loads_Nm', 'speeds': 'speeds_rpm', 'population': 'ga_population',
              'generations': 'ga_generations', 'seed': 'ga_seed', 'lte_torque': 'lte_torque_Nm',
@@ -78,10 +83,6 @@ def parameter_message(exc: Exception) -> str:
     if m is None:
         return msg
     return PARAMETER.get(m.group(0), m.group(0)) + msg[m.end():]
-
-
-class _Disturbed(Exception):
-    """The operating point of the running step was changed by someone else."""
 
 
 class Optimizer(Node):
@@ -243,28 +244,6 @@ class Optimizer(Node):
     def _pop_period(self):
         return self._periods.pop(0) if self._periods else None
 
-    # ------------------------------------------------------------------ helpers
-    def _hold(self, at_s: float):
-        """Hold gear_dynamics at the first period boundary >= at_s; returns the boundary."""
-        self._states.clear()
-        yield Call.set_parameters(self.cli_dyn, 'hold gear_dynamics', 'hold',
-                                  hold_at_s=float(at_s))
-
-        def held():
-            while self._states:
-                v = self._states.pop(0)
-                if v.get('state') == 'held' and \
-                        abs(float(v['hold_at_s']) - at_s) <= REL_TOL * max(1.0, at_s):
-                    return float(v['sim_time_s'])
-            return None
-        boundary = yield Until(held, 'gear_dynamics held')
-        return boundary
-
-    def _estimator_reached(self, t_s: float) -> Until:
-        ns = int(round(t_s * 1e9))
-        return Until(lambda: True if self.estimator_progress_ns >= ns else None,
-                      f'LTE estimator at {t_s:.6f} s')
-
     # ------------------------------------------------------------------ procedures
     def _experiment(self, mode: str):
         plan = self.plan(mode)
@@ -281,101 +260,67 @@ class Optimizer(Node):
             steps = plan.steps()
         for i, step in enumerate(steps):
             try:
-                row = yield from self._run_step(i, step, plan.pinion_teeth)
+                row = yield from self._serve(run_step(i, step, plan.pinion_teeth,
+                                                      self._settings))
             except StepFailed as exc:
                 row = StepRow(i, step, error=str(exc))
             self._publish_row(row)
         self._finish()
 
-    def _run_step(self, i: int, step: Step, teeth: int):
-        """One step, retried when someone else changes its operating point."""
-        t0 = time.monotonic()
-        retries = int(self._p('max_retries'))
-        for attempt in range(retries + 1):
+    def _settings(self) -> ConductSettings:
+        return ConductSettings(**{name: self._p(name) for name in CONDUCT_PARAMETERS})
+
+    def _serve(self, procedure):
+        """Run a core procedure: answer each of its requests (over ROS), hand failures
+        (StepFailed of a timeout or a refusal) back to it; returns its result."""
+        answer, error = None, None
+        while True:
             try:
-                measured, lte = yield from self._attempt(step, teeth, t0)
-                return StepRow(i, step, measured, lte, retries=attempt)
-            except _Disturbed as exc:
-                self._state(f'step {i} ({step.describe()}): {exc}; '
-                            + ('retrying' if attempt < retries else 'giving up'),
-                            [('index', i), ('attempt', attempt + 1)])
-        raise StepFailed(f'the operating point was changed by someone else '
-                         f'{retries + 1} times')
+                request = procedure.throw(error) if error is not None else \
+                    procedure.send(answer)
+            except StopIteration as stop:
+                return stop.value
+            answer, error = None, None
+            try:
+                answer = yield from self._answer(request)
+            except StepFailed as exc:
+                error = exc
 
-    def _status(self, t0: float):
-        """The next period status (bounded by step_timeout_s for the whole step)."""
-        limit = float(self._p('step_timeout_s'))
-        if time.monotonic() - t0 > limit:
-            raise StepFailed(f'step not finished within step_timeout_s = {limit:g} s')
-        v = yield Until(self._pop_period, 'gear_dynamics status')
-        return v
-
-    def _settle_test(self) -> PeriodicStateTest:
-        return PeriodicStateTest(self._p('settle_periods'), self._p('settle_window'),
-                                 self._p('settle_tol'), self._p('max_settle_periods'))
-
-    def _attempt(self, step: Step, teeth: int, t0: float):
-        # 1. modification, load, speed; release
-        if step.by_name:
-            yield Call.set_parameters(self.cli_dyn, 'set the scheme', 'modification',
-                                      scheme=step.scheme.name)
-        else:
-            yield Call.set_parameters(self.cli_dyn, 'set the modification', 'modification',
-                                      scheme='', modification_a=float(step.scheme.a),
-                                      modification_b=float(step.scheme.b))
-        yield Call.set_parameters(self.cli_motor, 'set the drive', 'drive',
-                                  torque_Nm=float(step.torque_Nm), speed_rpm=float(step.speed_rpm))
-        self._periods.clear()
-        yield Call.set_parameters(self.cli_dyn, 'release gear_dynamics', 'release',
-                                  paused=False, hold_at_s=0.0)
-        # 2. the operating point, then the periodic state; a new op_id of the same
-        # operating point (a rebuild) restarts the wait, another one is a disturbance
-        while True:
-            v = yield from self._status(t0)
-            if step.matches(v):
-                break
-        while True:
-            op_id = v['op_id']
-            test = self._settle_test()
-            again = False
-            while (settled := test.add(v)) is None:
-                v = yield from self._status(t0)
-                if v['op_id'] != op_id:
-                    if not step.matches(v):
-                        raise _Disturbed(describe_status(v))
-                    again = True
-                    break
-            if not again:
-                break
-        # 3. hold at a period boundary, reset the estimator there, collect the window
-        start = yield from self._hold(float(v['period_end_s']))
-        use_est = bool(self._p('use_estimator'))
-        if use_est:
-            yield self._estimator_reached(start)
+    def _answer(self, r):
+        """The answer to one request of :mod:`gear_twin.core.rig.conductor`."""
+        if isinstance(r, SetParameters):
+            if r.fresh:                     # what came before the request is stale
+                self._periods.clear()
+                self._states.clear()
+            client = self.cli_dyn if r.target == DYNAMICS else self.cli_motor
+            yield Call.set_parameters(client, r.what, r.refusal, **r.values)
+            return None
+        if isinstance(r, NextPeriod):
+            return (yield Until(self._pop_period, 'gear_dynamics status'))
+        if isinstance(r, HeldAt):
+            def held():
+                while self._states:
+                    v = self._states.pop(0)
+                    if v.get('state') == 'held' and \
+                            abs(float(v['hold_at_s']) - r.at_s) <= REL_TOL * max(1.0, r.at_s):
+                        return float(v['sim_time_s'])
+                return None
+            return (yield Until(held, 'gear_dynamics held'))
+        if isinstance(r, EstimatorAt):
+            ns = int(round(r.t_s * 1e9))
+            yield Until(lambda: True if self.estimator_progress_ns >= ns else None,
+                        f'LTE estimator at {r.t_s:.6f} s')
+            return None
+        if isinstance(r, ResetEstimator):
             res = yield Call(self.cli_reset, Trigger.Request(), 'reset the LTE estimator')
-            if not res.success:
-                raise StepFailed(f'LTE estimator reset refused: {res.message}')
-        self._periods.clear()
-        self._states.clear()
-        yield Call.set_parameters(self.cli_dyn, 'collect', 'collect',
-                                  hold_at_s=step.hold_at_s(start, teeth))
-        window = Window(start, step.collect_periods)
-        while not window.complete:
-            v = yield from self._status(t0)
-            if v['op_id'] != op_id:
-                raise _Disturbed(describe_status(v) + ' while collecting')
-            window.add(v)
-        lte: dict[str, Any] = {}
-        if use_est:
-            yield self._estimator_reached(window.end_s)
+            return res.success, res.message
+        if isinstance(r, SummarizeEstimator):
             res = yield Call(self.cli_summary, Trigger.Request(), 'LTE summary')
-            try:
-                lte = json.loads(res.message) if res.success else {}
-            except ValueError:
-                lte = {}
-        measured = Measurement.from_window(window.statuses, settled=bool(settled),
-                                           settle_periods=test.periods)
-        return measured, estimator_fields(lte)
+            return res.message if res.success else None
+        if isinstance(r, Announce):
+            self._state(r.message, list(r.values))
+            return None
+        raise TypeError(f'unknown request {r!r}')
 
     # ------------------------------------------------------------------ GA
     def _run_ga(self, plan: ExperimentPlan) -> None:

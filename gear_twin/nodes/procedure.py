@@ -25,12 +25,10 @@ from rclpy.task import Future
 
 from rcl_interfaces.srv import SetParametersAtomically
 
+from gear_twin.core.rig.conductor import StepFailed
+
 #: most resumptions of the procedure in one tick
 MAX_RESUMES_PER_TICK = 100000
-
-
-class StepFailed(Exception):
-    """A step cannot complete (the row records the reason)."""
 
 
 class Call:
