@@ -1,13 +1,15 @@
 """The experiment plan and result rows of the twin without rclpy (gear_twin.core.rig).
 
 The plan for the default config (steps, order, collect counts), the stream tests the
-conductor applies to the mesh-period statuses (periodic state, window), the rows computed
+conductor applies to the mesh-period statuses (periodic state, window), the procedure of
+a step against a scripted twin (settle, hold, collect, retries, failures), the rows computed
 from synthetic windows against hand-computed values, and the JSON keys of the rows and the
 Table 4 analogue against what the ``optimizer`` node publishes (the keys test_rig.py and
 the bag analysis read). No ROS: these run everywhere.
 """
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import json
 import math
@@ -16,6 +18,20 @@ import re
 import pytest
 
 from gear_twin.config.schema import Scheme
+from gear_twin.core.rig.conductor import (
+    DYNAMICS,
+    MOTOR,
+    Announce,
+    ConductSettings,
+    EstimatorAt,
+    HeldAt,
+    NextPeriod,
+    ResetEstimator,
+    SetParameters,
+    StepFailed,
+    SummarizeEstimator,
+    run_step,
+)
 from gear_twin.core.rig.experiment import (
     ExperimentPlan,
     GaSettings,
@@ -368,3 +384,192 @@ def test_scenario_result_dict_and_row_lines(tmp_path) -> None:
         '-1.000 %)  LTE ptp/mesh 3.5"'
     assert row_line({'scheme': 'x', 'torque_Nm': 1.0, 'speed_rpm': 2.0, 'error': 'boom'}) \
         .endswith('ERROR boom')
+
+
+# --------------------------------------------------------------------------- conductor
+T_MESH = mesh_period_s(5000.0, 22)
+
+
+def _transient(k: int) -> float:
+    """Period RMS k periods after a change: 5 + 2 · 0.5^k (m/s²)."""
+    return 5.0 + 2.0 * 0.5 ** k
+
+
+class ScriptedTwin:
+    """Answers run_step's requests like gear_dynamics + motor_torque + lte_estimator:
+    periods of T_MESH with RMS ``_transient(k)`` (k periods since the last change of the
+    operating point); ``disturb`` times someone sets 250 N m ``disturb_after`` periods
+    after the conductor's change; ``rebuild_after``: one new op_id of the same point."""
+
+    def __init__(self, disturb: int = 0, disturb_after: int = 3, rebuild_after: int = -1,
+                 reset=(True, ''), summary='{"ptp_per_mesh_arcsec": 3.5}', refuse=''):
+        self.disturb, self.disturb_after, self.rebuild_after = disturb, disturb_after, \
+            rebuild_after
+        self.reset, self.summary, self.refuse = reset, summary, refuse
+        self.requests: list = []
+        self.announced: list[str] = []
+        self.op = {'scheme': '', 'torque_Nm': math.nan, 'speed_rpm': math.nan,
+                   'modification_a': 0.0, 'modification_b': 0.0}
+        self.op_id, self.k, self.t = 0, 0, 0.0
+
+    def _change(self, **values) -> None:
+        if any(self.op[k] != v for k, v in values.items()):
+            self.op.update(values)
+            self.op_id += 1
+            self.k = 0
+
+    def answer(self, r):
+        self.requests.append(r)
+        if isinstance(r, SetParameters):
+            if r.refusal == self.refuse:
+                raise StepFailed(f'{r.refusal} refused: no')
+            v = dict(r.values)
+            if r.target == MOTOR:
+                self._change(torque_Nm=v['torque_Nm'], speed_rpm=v['speed_rpm'])
+            elif 'scheme' in v:
+                self._change(scheme=v['scheme'] or 'custom',
+                             modification_a=v.get('modification_a', 0.0),
+                             modification_b=v.get('modification_b', 0.0))
+            return None
+        if isinstance(r, NextPeriod):
+            if self.disturb and self.k == self.disturb_after:
+                self.disturb -= 1
+                self._change(torque_Nm=250.0)
+            if self.k == self.rebuild_after:
+                self.rebuild_after = -1
+                self.op_id += 1
+                self.k = 0
+            status = dict(self.op, op_id=self.op_id, periods=1,
+                          rms_accel_m_s2=_transient(self.k), period_start_s=self.t,
+                          period_end_s=self.t + T_MESH, rms_accel_hb_m_s2=5.0,
+                          rms_accel_hb_sampled_m_s2=5.0, lte_ptp_quasistatic_arcsec=3.0)
+            self.t += T_MESH
+            self.k += 1
+            return {k: str(x) for k, x in status.items()}
+        if isinstance(r, HeldAt):
+            self.t = r.at_s
+            return r.at_s
+        if isinstance(r, EstimatorAt):
+            return True
+        if isinstance(r, ResetEstimator):
+            return self.reset
+        if isinstance(r, SummarizeEstimator):
+            return self.summary
+        if isinstance(r, Announce):
+            self.announced.append(r.message)
+            return None
+        raise AssertionError(f'unexpected request {r!r}')
+
+
+def conduct(procedure, twin: ScriptedTwin):
+    """Run a step procedure against the twin (as the node does: a refusal is thrown
+    back into the procedure); returns its row."""
+    answer, error = None, None
+    while True:
+        try:
+            request = procedure.throw(error) if error is not None else procedure.send(answer)
+        except StopIteration as stop:
+            return stop.value
+        answer, error = None, None
+        try:
+            answer = twin.answer(request)
+        except StepFailed as exc:
+            error = exc
+
+
+SETTLE = ConductSettings(settle_periods=3, settle_window=1, settle_tol=1e-3,
+                         max_settle_periods=1000, max_retries=2)
+STEP = Step(Scheme('scheme4', 'Scheme 4', 0.00745, 0.00254), True, 300.0, 5000.0, 4)
+
+
+def test_step_procedure_settles_collects_and_measures() -> None:
+    """Undisturbed: the requests in order; the periodic state at the 10th period (the
+    successive RMS change 0.5^(k-1) first falls below 1e-3 · (5 + 2 · 0.5^(k-1)) at
+    k = 9); the window = the next 4 periods from the hold boundary 10 T_m; its RMS the
+    RMS of _transient(10..13) (rel 1e-12: a different summation order)."""
+    twin = ScriptedTwin()
+    row = conduct(run_step(2, STEP, 22, lambda: SETTLE), twin)
+    kinds = [type(r).__name__ for r in twin.requests]
+    assert kinds == ['SetParameters'] * 3 + ['NextPeriod'] * 10 + [
+        'SetParameters', 'HeldAt', 'EstimatorAt', 'ResetEstimator', 'SetParameters'] + \
+        ['NextPeriod'] * 4 + ['EstimatorAt', 'SummarizeEstimator']
+    set_scheme, set_drive, release = twin.requests[:3]
+    assert (set_scheme.target, dict(set_scheme.values)) == (DYNAMICS, {'scheme': 'scheme4'})
+    assert dict(set_drive.values) == {'torque_Nm': 300.0, 'speed_rpm': 5000.0}
+    assert dict(release.values) == {'paused': False, 'hold_at_s': 0.0} and release.fresh
+    hold, held, _, _, collect = twin.requests[13:18]
+    start = 10 * T_MESH
+    assert hold.values['hold_at_s'] == pytest.approx(start, rel=1e-12) and hold.fresh
+    assert collect.values['hold_at_s'] == pytest.approx(start + 3.75 * T_MESH, rel=1e-12)
+    m = row.measurement
+    assert row.ok and row.retries == 0 and m.settled and m.settle_periods == 10
+    assert m.periods_collected == 4
+    assert m.window_start_s == pytest.approx(start, rel=1e-12)
+    expected = math.sqrt(sum(_transient(k) ** 2 for k in range(10, 14)) / 4)
+    assert m.rms_accel_m_s2 == pytest.approx(expected, rel=1e-12)
+    assert row.lte == {'lte_ptp_per_mesh_arcsec': 3.5}
+    assert twin.announced == []
+
+
+def test_step_procedure_by_coefficients() -> None:
+    """An (a, b) step sets scheme '' with the coefficients; the twin reports 'custom'."""
+    twin = ScriptedTwin()
+    step = Step(coefficient_scheme(0.01, 0.002), False, 300.0, 5000.0, 2)
+    row = conduct(run_step(0, step, 22, lambda: SETTLE), twin)
+    assert dict(twin.requests[0].values) == {'scheme': '', 'modification_a': 0.01,
+                                             'modification_b': 0.002}
+    assert row.ok and row.to_dict()['scheme'] == 'a=0.01,b=0.002'
+
+
+def test_a_disturbed_step_is_retried() -> None:
+    """Someone sets 250 N m 3 periods into the step: announced, the set-points applied
+    again, the step measured on the second attempt (retries = 1)."""
+    twin = ScriptedTwin(disturb=1)
+    row = conduct(run_step(1, STEP, 22, lambda: SETTLE), twin)
+    assert row.ok and row.retries == 1 and row.measurement.settle_periods == 10
+    assert len(twin.announced) == 1
+    assert twin.announced[0].startswith('step 1 (scheme4, 300 N m, 5000 rpm): gear_dynamics '
+                                        'changed to scheme4 250.0 N m 5000.0 rpm')
+    assert twin.announced[0].endswith('; retrying')
+    drives = [r for r in twin.requests if isinstance(r, SetParameters) and r.target == MOTOR]
+    assert len(drives) == 2
+
+
+def test_a_step_disturbed_every_time_fails() -> None:
+    """Disturbed on every attempt: max_retries + 1 = 3 attempts, the last 'giving up',
+    then StepFailed naming the count."""
+    twin = ScriptedTwin(disturb=10)
+    with pytest.raises(StepFailed, match='changed by someone else 3 times'):
+        conduct(run_step(0, STEP, 22, lambda: SETTLE), twin)
+    assert len(twin.announced) == 3 and twin.announced[-1].endswith('giving up')
+
+
+def test_a_rebuild_restarts_the_periodic_test_without_a_retry() -> None:
+    """A new op_id of the same operating point (gear_dynamics rebuilt its model) 5
+    periods in: the periodic test starts again from that period, no retry: settled 10
+    periods after the rebuild."""
+    twin = ScriptedTwin(rebuild_after=5)
+    row = conduct(run_step(0, STEP, 22, lambda: SETTLE), twin)
+    assert row.ok and row.retries == 0 and twin.announced == []
+    assert row.measurement.settle_periods == 10
+    assert sum(isinstance(r, NextPeriod) for r in twin.requests) == 5 + 10 + 4
+
+
+def test_step_failures() -> None:
+    """A step over its wall-time budget, a refused reset, a refused set-point: StepFailed
+    with the reason; without the estimator no estimator request is made."""
+    ticks = iter(range(10_000))
+    slow = dataclasses.replace(SETTLE, step_timeout_s=5.0)
+    with pytest.raises(StepFailed, match='step not finished within step_timeout_s = 5 s'):
+        conduct(run_step(0, STEP, 22, lambda: slow, clock=lambda: float(next(ticks))),
+                ScriptedTwin())
+    with pytest.raises(StepFailed, match='LTE estimator reset refused: busy'):
+        conduct(run_step(0, STEP, 22, lambda: SETTLE), ScriptedTwin(reset=(False, 'busy')))
+    with pytest.raises(StepFailed, match='drive refused: no'):
+        conduct(run_step(0, STEP, 22, lambda: SETTLE), ScriptedTwin(refuse='drive'))
+    twin = ScriptedTwin()
+    quiet = dataclasses.replace(SETTLE, use_estimator=False)
+    row = conduct(run_step(0, STEP, 22, lambda: quiet), twin)
+    assert row.ok and row.lte == {}
+    assert not [r for r in twin.requests if isinstance(r, (EstimatorAt, ResetEstimator,
+                                                           SummarizeEstimator))]
