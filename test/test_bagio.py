@@ -172,13 +172,14 @@ def test_reading_topics_the_bag_does_not_have_gives_nothing(tmp_path: Path) -> N
 
 
 def test_core_modules_do_not_import_rclpy() -> None:
-    """grating, lte, the bag modules, topics (and gear_twin.nodes.rig's module level, which the
-    command imports before checking the network setting) never pull in rclpy."""
+    """The core, the bag I/O, the analysis and the ``rig`` command's module (which checks
+    the network setting before it imports the ROS graph) never pull in rclpy."""
     import subprocess
     import sys
     code = ('import sys; import gear_twin.core.rig.grating, gear_twin.core.lte.estimator, '
-            'gear_twin.io.bag.writer, gear_twin.io.bag.reader, gear_twin.io.bag.recover, '
-            'gear_twin.io.topics, gear_twin.nodes.rig; '
+            'gear_twin.core.rig.plant, gear_twin.core.rig.experiment, gear_twin.io.bag.reader, '
+            'gear_twin.io.bag.writer, gear_twin.io.topics, gear_twin.analysis.analyze, '
+            'gear_twin.cli.commands.rig, gear_twin.cli.main; '
             'print("rclpy" in sys.modules)')
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          cwd=Path(__file__).resolve().parents[1], timeout=60)
