@@ -1,5 +1,5 @@
 """Tests of the 12-DOF model, the harmonic-balance solver, the transient reference and the
-time stepper (gear_twin.core.dynamics.model). Mostly on synthetic stiffness curves (fast, independent
+time stepper (gear_twin.core.dynamics: model, harmonic_balance, transient, stepper). Mostly on synthetic stiffness curves (fast, independent
 of the LTCA); one end-to-end test on the LTCA TVMS when gear_twin.core.contact.tvms is present."""
 from __future__ import annotations
 
@@ -10,8 +10,11 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from gear_twin.config.loader import load_config
-from gear_twin.core.dynamics.model import (DynamicModel, MeshStiffness, TimeStepper,
-                                synthetic_stiffness)
+from gear_twin.core.dynamics.harmonic_balance import state_harmonics
+from gear_twin.core.dynamics.model import DynamicModel
+from gear_twin.core.dynamics.stepper import TimeStepper
+from gear_twin.core.dynamics.stiffness import MeshStiffness, synthetic_stiffness
+from gear_twin.core.dynamics.transient import integrate_to_periodic
 from gear_twin.errors import GearTwinError
 
 
@@ -181,7 +184,7 @@ def test_hb_matches_transient_reference(model, speed):
     for T in (100.0, 250.0, 400.0):
         k = _load_curve(T)
         ss = model.steady_state(k, T, speed)
-        tr = model.transient(k, T, speed, rtol=1e-8, tol=1e-6)
+        tr = integrate_to_periodic(model, k, T, speed, rtol=1e-8, tol=1e-6)
         assert tr["converged"]
         assert tr["rms_accel_m_s2"] == pytest.approx(ss.rms_discrete(), rel=5e-3)
         assert ss.rms_discrete() == pytest.approx(ss.rms_accel_m_s2, rel=1e-9)  # Parseval
@@ -259,8 +262,8 @@ def test_timestepper_transient_matches_solve_ivp(model):
     k = _load_curve(T)
     st = TimeStepper(model, k, T, 5000.0, steps_per_mesh=S, initial="static")
     out = st.advance(5 * S)
-    tr = model.transient(k, T, 5000.0, points=S, max_periods=5, chunk=5, tol=0.0,
-                         rtol=1e-10)
+    tr = integrate_to_periodic(model, k, T, 5000.0, points=S, max_periods=5, chunk=5,
+                               tol=0.0, rtol=1e-10)
     y_ref, a_ref = tr["loa_disp_m"], tr["loa_accel_m_s2"]
     # stepper sample i is at step end (i+1) dt; the reference period starts at 4 Tm
     y, a = out["loa_disp_m"][4 * S - 1:5 * S - 1], out["loa_accel_m_s2"][4 * S - 1:5 * S - 1]
@@ -304,7 +307,7 @@ def test_timestepper_angles_give_lte_by_eq36(model):
     assert np.all(out["rotation_error_rad"] < 0)
     q_mean = np.mean(-out["rotation_error_rad"] * model.Rb[1])
     ss = model.steady_state(k, T, 14.0, points=S)
-    xh = model.state_harmonics(ss)
+    xh = state_harmonics(model, ss)
     assert q_mean == pytest.approx(xh[0, 10].real, rel=1e-6)
     q_static = model.static_state(T, float(np.mean(k)))[10]
     assert q_mean == pytest.approx(q_static, rel=2 * 0.05 ** 2)
@@ -338,7 +341,7 @@ def test_end_to_end_ltca_tvms(cfg, model):
     tm = tvms.tvms_for_modification(cfg, geo, Modification(0.0, 0.0))
     k = np.asarray(tm.stiffness(250.0))
     ss = model.steady_state(k, 250.0, 5000.0)
-    tr = model.transient(k, 250.0, 5000.0)
+    tr = integrate_to_periodic(model, k, 250.0, 5000.0)
     assert tr["rms_accel_m_s2"] == pytest.approx(ss.rms_discrete(), rel=5e-3)
     slow = model.steady_state(k, 250.0, 1.0, points=k.size)
     Z = np.asarray(tm.deflection(250.0))

@@ -27,7 +27,10 @@ import time
 import numpy as np
 
 from gear_twin.config.loader import load_config
-from gear_twin.core.dynamics.model import DynamicModel, TimeStepper, synthetic_stiffness
+from gear_twin.core.dynamics.model import DynamicModel
+from gear_twin.core.dynamics.stepper import TimeStepper
+from gear_twin.core.dynamics.stiffness import synthetic_stiffness
+from gear_twin.core.dynamics.transient import integrate_to_periodic
 from gear_twin.core.flank.modification import Modification, PhysicalModification
 from gear_twin.core.geometry import GearGeometry
 from gear_twin.core.optimize.evaluator import Evaluator
@@ -82,7 +85,7 @@ def run(repeats: int = 7) -> dict:  # noqa: D103
     best = None
     for rtol, tol in ((1e-5, 1e-3), (1e-6, 1e-4), (1e-7, 1e-5), (1e-8, 1e-6)):
         t = time.perf_counter()
-        tr = model.transient(k, T, speed, rtol=rtol, tol=tol)
+        tr = integrate_to_periodic(model, k, T, speed, rtol=rtol, tol=tol)
         dt = time.perf_counter() - t
         err = abs(tr["rms_accel_m_s2"] / ref - 1)
         best = (rtol, tol, dt, err, tr["periods"])
@@ -92,7 +95,7 @@ def run(repeats: int = 7) -> dict:  # noqa: D103
     ts = [dt]
     for _ in range(max(0, min(repeats, 3) - 1)):
         t = time.perf_counter()
-        model.transient(k, T, speed, rtol=rtol, tol=tol)
+        integrate_to_periodic(model, k, T, speed, rtol=rtol, tol=tol)
         ts.append(time.perf_counter() - t)
     out["transient_s"] = statistics.median(ts)
     out["transient_error"] = err

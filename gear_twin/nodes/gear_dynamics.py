@@ -1,6 +1,6 @@
 """``gear_dynamics``: the simulated gear pair — owner of ``/clock``.
 
-Integrates the 12-DOF model (:class:`gear_twin.core.dynamics.model.TimeStepper`: fixed steps of
+Integrates the 12-DOF model (:class:`gear_twin.core.dynamics.stepper.TimeStepper`: fixed steps of
 1/``steps_per_mesh`` of a mesh cycle, exact transition matrices) with the TVMS of the
 current modification and load (:mod:`gear_twin.core.contact.tvms` through
 :class:`gear_twin.core.optimize.objective.TvmsProvider`: LTCA at the three fit loads, Eq. 23). The
@@ -43,7 +43,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from gear_twin.config.loader import config_with, load_config
-from gear_twin.core.dynamics.model import DynamicModel, TimeStepper
+from gear_twin.core.dynamics.model import DynamicModel
+from gear_twin.core.dynamics.stepper import TimeStepper
 from gear_twin.core.flank.modification import A_MAX, Modification
 from gear_twin.core.flank.physical import max_b
 from gear_twin.core.geometry import GearGeometry

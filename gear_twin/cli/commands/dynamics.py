@@ -14,6 +14,7 @@ import time
 from gear_twin.cli.commands import _opt_args as oa
 from gear_twin.cli.main import emit
 from gear_twin.config.loader import load_config
+from gear_twin.core.dynamics.transient import integrate_to_periodic
 from gear_twin.core.optimize.objective import Condition
 from gear_twin.errors import GearTwinError
 from gear_twin.units import to_um
@@ -92,7 +93,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
     out["elapsed_s"] = elapsed
     if args.verify:
         t1 = time.perf_counter()
-        tr = ctx.model.transient(curve, float(args.torque), speed, points=args.points)
+        tr = integrate_to_periodic(ctx.model, curve, float(args.torque), speed, points=args.points)
         out["transient"] = {"rms_accel_m_s2": tr["rms_accel_m_s2"],
                             "relative_difference": tr["rms_accel_m_s2"] / ss.rms_discrete() - 1
                             if ss.rms_discrete() > 0 else 0.0,

@@ -35,7 +35,8 @@ from typing import Sequence
 
 import numpy as np
 
-from gear_twin.core.dynamics.model import DynamicModel, synthetic_stiffness
+from gear_twin.core.dynamics.model import DynamicModel
+from gear_twin.core.dynamics.stiffness import synthetic_stiffness
 from gear_twin.core.flank.modification import Modification, PhysicalModification
 from gear_twin.core.pair import GearPair
 from gear_twin.errors import GearTwinError
