@@ -334,7 +334,7 @@ def run_scenario(scenario: str = 'sweep', *, out: str | Path | None = None,
                 executor.spin_once(timeout_sec=0.05)
             timings['drain_s'] = time.monotonic() - t_drain
         published = _published(nodes)
-        sim_s = dyn._last_t
+        sim_s = dyn.plant.time_s
         timings['model_building_s'] = dyn.wall_building
         extra: dict[str, Any] = {}
         if scenario == 'lte-experiment' and opt.rows and 'error' not in opt.rows[0]:
