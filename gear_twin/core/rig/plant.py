@@ -160,6 +160,7 @@ class DynamicsPlant:
         self._modification = ('', 0.0, 0.0)
         self._grating_fields: dict = {}
         self._op = (MIN_TORQUE_NM, MIN_SPEED_RPM)
+        self._in_effect = (self._settings, self._modification)
         self._pending_model = self._pending_grating = True
         self._pending_op = False
         self.reset_period()
@@ -211,12 +212,16 @@ class DynamicsPlant:
         """Apply the requested changes (model, modification, gratings, operating point).
 
         On a GearTwinError the requested model / modification / operating-point changes
-        are dropped (a later request applies afresh) and the error propagates."""
+        are dropped (the settings and modification in effect stay; a later request
+        applies afresh) and the error propagates."""
         try:
-            return self._apply()
+            applied = self._apply()
         except GearTwinError:
             self._pending_model = self._pending_op = False
+            self._settings, self._modification = self._in_effect
             raise
+        self._in_effect = (self._settings, self._modification)
+        return applied
 
     def _apply(self) -> Applied:
         rebuild = self._pending_model
