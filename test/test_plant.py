@@ -261,3 +261,33 @@ def test_errors_name_the_quantity_and_leave_the_plant_running(cfg):
     p.apply()
     assert (p.stepper.torque_Nm, p.stepper.speed_rpm) == (250.0, MIN_SPEED_RPM)
     assert p.stepper.steps_per_mesh == S and p.scheme_name == 'scheme1'
+
+
+def test_drive_programme_ramps_dwells_and_ripples():
+    """The drive without ROS, as test_nodes' motor programme on the node: 100 N m /
+    1000 rpm then 200 N m / 2000 rpm, ramps 500 N m/s and 5000 rpm/s, dwell 0.3 s, 5 ms
+    ticks: the torque rises at 500 N m/s (exact: no tick is cut by the target within the
+    ramp), the programme ends, brake = i12 · drive, ω2 = ω1/i12, and the pinion angle is
+    the trapezoidal integral of the speed (1e-12 relative); the ripple (order 2, 5 N m) is
+    5 sin(2 φ1) on the drive torque only."""
+    from gear_twin.core.rig.drive import Drive
+    i12 = 59 / 22
+    d = Drive(i12, 100.0, 1000.0)
+    d.load_programme([100.0, 200.0], [1000.0, 2000.0], [0.3, 0.3])
+    torques, angle, w_prev = [], 0.0, 1000.0 * math.pi / 30
+    for k in range(1, 241):
+        d.advance(k * 0.005, 0.005, (0.0, 0.0), torque_ramp=500.0, speed_ramp=5000.0)
+        w = d.velocities()[0]
+        angle += 0.5 * (w_prev + w) * 0.005
+        w_prev = w
+        torques.append(d.torque_Nm)
+    assert d.programme_done and d.torque_Nm == 200.0
+    assert d.pinion_angle_rad == pytest.approx(angle, rel=1e-12)
+    rising = np.diff([t for t in torques if 100.0 < t < 200.0])
+    assert rising.size > 5 and np.allclose(rising, 500.0 * 0.005)
+    w1, w2 = d.velocities()
+    assert w1 == pytest.approx(2000 * math.pi / 30) and w2 == pytest.approx(w1 / i12)
+    e1, e2 = d.efforts(5.0, 2.0)
+    assert e2 == pytest.approx(200.0 * i12)
+    assert e1 - 200.0 == pytest.approx(5.0 * math.sin(2.0 * d.pinion_angle_rad))
+    assert d.efforts()[0] == 200.0

@@ -12,11 +12,12 @@ dwell there; ``~/start_program`` restarts it). Ramps: ``torque_ramp_Nm_per_s``,
 ``ripple_amplitude_Nm`` at ``ripple_order`` per pinion revolution (on the published drive
 torque; gear_dynamics follows the ripple-free set-point — see docs/ros-graph.md).
 
+The ramps, the programme and the ripple are :class:`gear_twin.core.rig.drive.Drive`.
+
 Run: ``ros2 run gear_twin motor_torque --ros-args --params-file config/twin_params.yaml``.
 """
 from __future__ import annotations
 
-import math
 import sys
 from collections import Counter
 
@@ -25,6 +26,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from gear_twin.config.loader import load_config
+from gear_twin.core.rig.drive import Drive
 from gear_twin.io import topics as T
 from gear_twin.nodes.params import (
     array_param,
@@ -86,14 +88,9 @@ class MotorTorque(Node):
             ratio = cfg.pair.teeth[1] / cfg.pair.teeth[0]
         self.gear_ratio = float(ratio)
         self.published: Counter[str] = Counter()
-        self.torque = float(self.get_parameter('torque_Nm').value)
-        self.speed_rpm = float(self.get_parameter('speed_rpm').value)
-        self.pinion_angle = 0.0
+        self.drive = Drive(self.gear_ratio, float(self.get_parameter('torque_Nm').value),
+                           float(self.get_parameter('speed_rpm').value))
         self._last_ns: int | None = None
-        self._program: list[tuple[float, float, float]] = []
-        self._step = -1
-        self._dwell_until: float | None = None
-        self.program_done = False
 
         self.pub = self.create_publisher(JointState, T.DRIVE, status_qos(1000))
         self._msg = JointState()
@@ -131,37 +128,38 @@ class MotorTorque(Node):
             self.destroy_timer(self.timer)
             self.timer = self.create_timer(
                 1.0 / self.get_parameter('publish_rate_hz').value, self._tick)
-        if names & {'torque_Nm', 'speed_rpm'} and not self._program:
+        if names & {'torque_Nm', 'speed_rpm'} and not self.drive.programme:
             if not self.get_parameter('torque_ramp_Nm_per_s').value:
-                self.torque = float(self.get_parameter('torque_Nm').value)
+                self.drive.torque_Nm = float(self.get_parameter('torque_Nm').value)
             if not self.get_parameter('speed_ramp_rpm_per_s').value:
-                self.speed_rpm = float(self.get_parameter('speed_rpm').value)
+                self.drive.speed_rpm = float(self.get_parameter('speed_rpm').value)
             self.publish_state()
 
     def _load_program(self) -> None:
-        t = self.get_parameter('program_torques_Nm').value or []
-        n = self.get_parameter('program_speeds_rpm').value or []
-        d = self.get_parameter('program_dwell_s').value or []
-        self._program = [(float(a), float(b), float(c)) for a, b, c in zip(t, n, d)]
-        self._step = 0 if self._program else -1
-        self._dwell_until = None
-        self.program_done = not self._program
+        self.drive.load_programme(self.get_parameter('program_torques_Nm').value or [],
+                                  self.get_parameter('program_speeds_rpm').value or [],
+                                  self.get_parameter('program_dwell_s').value or [])
 
     def _on_start_program(self, request, response):
         del request
         self._load_program()
-        response.success = bool(self._program)
-        response.message = (f'programme of {len(self._program)} steps started'
-                            if self._program else 'no programme set (program_* parameters)')
+        n = len(self.drive.programme)
+        response.success = bool(n)
+        response.message = (f'programme of {n} steps started'
+                            if n else 'no programme set (program_* parameters)')
         return response
 
     # ------------------------------------------------------------------ behaviour
+    @property
+    def program_done(self) -> bool:
+        """True when the load programme has run its last step (or there is none)."""
+        return self.drive.programme_done
+
     def targets(self) -> tuple[float, float]:
         """Current (torque N·m, speed rpm) target: programme step or parameters."""
-        if self._program and 0 <= self._step < len(self._program):
-            return self._program[self._step][:2]
-        if self._program:
-            return self._program[-1][:2]
+        return self.drive.targets(self._set_point())
+
+    def _set_point(self) -> tuple[float, float]:
         return (float(self.get_parameter('torque_Nm').value),
                 float(self.get_parameter('speed_rpm').value))
 
@@ -169,49 +167,22 @@ class MotorTorque(Node):
         now = self.get_clock().now().nanoseconds
         dt = 0.0 if self._last_ns is None else max(0.0, (now - self._last_ns) * 1e-9)
         self._last_ns = now
-        tq, sp = self.targets()
-        self.torque = _ramp(self.torque, tq, self.get_parameter('torque_ramp_Nm_per_s').value,
-                            dt)
-        old_speed = self.speed_rpm
-        self.speed_rpm = _ramp(self.speed_rpm, sp,
-                               self.get_parameter('speed_ramp_rpm_per_s').value, dt)
-        self.pinion_angle += 0.5 * (old_speed + self.speed_rpm) * math.pi / 30.0 * dt
-        if self._program and 0 <= self._step < len(self._program):
-            if self.torque == tq and self.speed_rpm == sp:
-                t_s = now * 1e-9
-                if self._dwell_until is None:
-                    self._dwell_until = t_s + self._program[self._step][2]
-                if t_s >= self._dwell_until:
-                    self._step += 1
-                    self._dwell_until = None
-                    if self._step >= len(self._program):
-                        if self.get_parameter('program_loop').value:
-                            self._step = 0
-                        else:
-                            self.program_done = True
+        p = self.get_parameter
+        self.drive.advance(now * 1e-9, dt, self._set_point(),
+                           torque_ramp=p('torque_ramp_Nm_per_s').value,
+                           speed_ramp=p('speed_ramp_rpm_per_s').value,
+                           loop=bool(p('program_loop').value))
         self.publish_state()
 
     def publish_state(self) -> None:
         """Publish the drive state now."""
-        w1 = self.speed_rpm * math.pi / 30.0
-        amp = self.get_parameter('ripple_amplitude_Nm').value
-        order = self.get_parameter('ripple_order').value
-        ripple = amp * math.sin(order * self.pinion_angle) if amp and order else 0.0
         m = self._msg
         m.header.stamp = self.get_clock().now().to_msg()
-        m.velocity = [w1, w1 / self.gear_ratio]
-        m.effort = [self.torque + ripple, self.torque * self.gear_ratio]
+        m.velocity = self.drive.velocities()
+        m.effort = self.drive.efforts(self.get_parameter('ripple_amplitude_Nm').value,
+                                      self.get_parameter('ripple_order').value)
         self.pub.publish(m)
         self.published[T.DRIVE] += 1
-
-
-def _ramp(value: float, target: float, rate: float, dt: float) -> float:
-    if not rate or value == target:
-        return target
-    step = rate * dt
-    if abs(target - value) <= step:
-        return target
-    return value + math.copysign(step, target - value)
 
 
 def main(args=None) -> None:
