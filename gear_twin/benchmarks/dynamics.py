@@ -71,7 +71,7 @@ def run(repeats: int = 7) -> dict:  # noqa: D103
         lambda: model.steady_state(k, T, speed, receptance=rec), repeats, 20)
 
     def uncached():
-        model._rec_cache.clear()
+        model.clear_receptances()
         return model.steady_state(k, T, speed)
     out["steady_state_uncached_ms"] = _median_ms(uncached, repeats, 20)
 
@@ -126,7 +126,7 @@ def run(repeats: int = 7) -> dict:  # noqa: D103
 
     def change():
         flip.reverse()
-        st._cache.clear()
+        st.clear_transitions()
         st.set_operating_point(T, speed, flip[0])
     out["stepper_set_operating_point_ms"] = _median_ms(change, max(3, repeats // 2))
 

@@ -328,6 +328,10 @@ class DynamicModel:
         w = np.asarray(omega, dtype=float)
         return H / (1.0 + (k_m + 1j * w * self.mesh_damping(k_m)) * H)
 
+    def clear_receptances(self) -> None:
+        """Forget the cached receptances (benchmarks of the uncached solve)."""
+        self._rec_cache.clear()
+
     def receptance(self, speed_rpm: float, harmonics: int | None = None) -> Receptance:
         """H(n ω_m), n = 1..N, at a pinion speed (cached per (speed, N))."""
         speed = check_positive("speed_rpm", speed_rpm)

@@ -125,6 +125,10 @@ class TimeStepper:
         if s_now is not None:
             self._e = s_now - self._sp[self.count % self.steps_per_mesh]
 
+    def clear_transitions(self) -> None:
+        """Forget the cached transition matrices (benchmarks of an uncached change)."""
+        self._cache.clear()
+
     def _auto_substeps(self, speed: float) -> int:
         if self.substeps is not None:
             return self.substeps
