@@ -39,14 +39,14 @@ REV = 2.0 * math.pi
 RPM = 2.0 * math.pi / 60.0
 
 
-def rpm_to_rad_s(rpm: float) -> float:
-    """Angular speed: rev/min -> rad/s (ω = 2π·n/60)."""
-    return float(rpm) * RPM
+def rpm_to_rad_s(rpm):
+    """Angular speed: rev/min -> rad/s (ω = 2π·n/60; floats and numpy arrays)."""
+    return rpm * RPM
 
 
-def rad_s_to_rpm(omega: float) -> float:
-    """Angular speed: rad/s -> rev/min (n = 60·ω/2π)."""
-    return float(omega) / RPM
+def rad_s_to_rpm(omega):
+    """Angular speed: rad/s -> rev/min (n = 60·ω/2π; floats and numpy arrays)."""
+    return omega / RPM
 
 
 def to_um(length_m):

@@ -9,7 +9,8 @@ import pytest
 
 from gear_twin.config.loader import load_config
 from gear_twin.errors import ConfigError
-from gear_twin.core.rig.grating import ARCSEC, CircularGrating, GratingPair, GratingSpec
+from gear_twin.core.rig.grating import CircularGrating, GratingPair, GratingSpec
+from gear_twin.units import ARCSEC
 
 
 def test_resolution_of_rpn886() -> None:

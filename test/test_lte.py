@@ -8,7 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from gear_twin.core.rig.grating import ARCSEC, GratingPair, GratingSpec
+from gear_twin.core.rig.grating import GratingPair, GratingSpec
+from gear_twin.units import ARCSEC
 from gear_twin.core.lte.angles import lte_from_angles
 from gear_twin.core.lte.estimator import LteEstimator, summarize
 from gear_twin.core.lte.orders import order_spectrum

@@ -270,9 +270,9 @@ def test_drive_programme_ramps_dwells_and_ripples():
     ramp), the programme ends, brake = i12 · drive, ω2 = ω1/i12, and the pinion angle is
     the trapezoidal integral of the speed (1e-12 relative); the ripple (order 2, 5 N m) is
     5 sin(2 φ1) on the drive torque only."""
-    from gear_twin.core.rig.drive import Drive
+    from gear_twin.core.rig.drive import DriveProgram
     i12 = 59 / 22
-    d = Drive(i12, 100.0, 1000.0)
+    d = DriveProgram(i12, 100.0, 1000.0)
     d.load_programme([100.0, 200.0], [1000.0, 2000.0], [0.3, 0.3])
     torques, angle, w_prev = [], 0.0, 1000.0 * math.pi / 30
     for k in range(1, 241):

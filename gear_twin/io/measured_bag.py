@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gear_twin.units import rad_s_to_rpm
 from gear_twin.errors import DataError, GearTwinError
 from gear_twin.io.bag.contract import read_bag_data
 from gear_twin.io.bag.messages import clock, joint_state, seconds_to_ns
@@ -155,7 +156,7 @@ def export_csv(bag: str | Path, out: str | Path, *, overwrite: bool = False) -> 
             series.append(d.torque_in[idx])
             units.append("torque=N*m")
         cols.append("speed")
-        series.append(d.speed_in[idx] * 60.0 / (2 * math.pi))
+        series.append(rad_s_to_rpm(d.speed_in[idx]))
         units.append("speed=rpm")
     fmt = ["%.9f", "%.17g", "%.17g"] + ["%.6f"] * (len(cols) - 3)
     header = [f"# gear_twin grating log exported from {bag}",

@@ -12,7 +12,7 @@ dwell there; ``~/start_program`` restarts it). Ramps: ``torque_ramp_Nm_per_s``,
 ``ripple_amplitude_Nm`` at ``ripple_order`` per pinion revolution (on the published drive
 torque; gear_dynamics follows the ripple-free set-point — see docs/ros-graph.md).
 
-The ramps, the programme and the ripple are :class:`gear_twin.core.rig.drive.Drive`.
+The ramps, the programme and the ripple are :class:`gear_twin.core.rig.drive.DriveProgram`.
 
 Run: ``ros2 run gear_twin motor_torque --ros-args --params-file config/twin_params.yaml``.
 """
@@ -26,7 +26,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from gear_twin.config.loader import load_config
-from gear_twin.core.rig.drive import Drive
+from gear_twin.core.rig.drive import DriveProgram
 from gear_twin.io import topics as T
 from gear_twin.nodes.params import (
     array_param,
@@ -46,7 +46,7 @@ MAX_TORQUE_NM = 2000.0
 
 
 class MotorTorque(Node):
-    """Drive motor + brake of the test rig."""
+    """DriveProgram motor + brake of the test rig."""
 
     def __init__(self, **kwargs) -> None:
         super().__init__('motor_torque', **kwargs)
@@ -88,7 +88,7 @@ class MotorTorque(Node):
             ratio = cfg.pair.teeth[1] / cfg.pair.teeth[0]
         self.gear_ratio = float(ratio)
         self.published: Counter[str] = Counter()
-        self.drive = Drive(self.gear_ratio, float(self.get_parameter('torque_Nm').value),
+        self.drive = DriveProgram(self.gear_ratio, float(self.get_parameter('torque_Nm').value),
                            float(self.get_parameter('speed_rpm').value))
         self._last_ns: int | None = None
 

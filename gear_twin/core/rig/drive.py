@@ -1,6 +1,6 @@
 """The rig's drive motor and brake without ROS: set-point ramps, the load programme, ripple.
 
-:class:`Drive` is what the ``motor_torque`` node publishes on ``/rig/drive``. The pinion
+:class:`DriveProgram` is what the ``motor_torque`` node publishes on ``/rig/drive``. The pinion
 torque T1 (N·m) and speed n1 (rpm) follow their targets — the set-points, or the current
 step of a load programme (ramp to each (torque, speed), then dwell there) — at the ramp
 rates (0: a step change). The brake holds the balanced torque of a lossless pair and the
@@ -13,7 +13,7 @@ and the pinion angle integrates the speed by the trapezoidal rule,
 pinion revolution is added to the published drive torque only: T1 + A sin(k φ1) (the
 brake carries the ripple-free torque).
 
->>> d = Drive(gear_ratio=2.0, torque_Nm=100.0, speed_rpm=600.0)
+>>> d = DriveProgram(gear_ratio=2.0, torque_Nm=100.0, speed_rpm=600.0)
 >>> d.advance(0.0, 0.5, (200.0, 600.0), torque_ramp=100.0)
 >>> d.torque_Nm, round(d.pinion_angle_rad, 6)      # 50 N m in 0.5 s; 10π rad in 0.5 s
 (150.0, 31.415927)
@@ -36,8 +36,8 @@ def ramp(value: float, target: float, rate: float, dt: float) -> float:
     return value + math.copysign(step, target - value)
 
 
-class Drive:
-    """Drive motor + brake: torque / speed state, the load programme, the published values.
+class DriveProgram:
+    """DriveProgram motor + brake: torque / speed state, the load programme, the published values.
 
     ``gear_ratio`` i12 = z2/z1; ``torque_Nm`` / ``speed_rpm`` the initial state."""
 

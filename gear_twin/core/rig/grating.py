@@ -38,9 +38,8 @@ from typing import Any
 import numpy as np
 
 from gear_twin.errors import ConfigError
+from gear_twin.units import ARCSEC
 
-#: one arcsecond in rad
-ARCSEC = math.pi / (180.0 * 3600.0)
 
 
 @dataclass(frozen=True)
