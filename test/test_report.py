@@ -28,7 +28,8 @@ FIGS = ("tca_te", "lte_curves", "tvms", "accel_ours", "accel_paper", "objective_
 def report(tmp_path_factory):
     import os
     os.environ.pop("DISPLAY", None)          # headless
-    from gear_twin.io.csv_import import read_csv, write_bag
+    from gear_twin.io.csv_import import read_csv
+    from gear_twin.io.measured_bag import write_bag
     from gear_twin.report.builder import build_report
     d = tmp_path_factory.mktemp("report")
     bag = d / "measured"
@@ -62,24 +63,24 @@ def test_figures_exist_non_empty_and_linked(report):
 def test_tables_carry_the_computed_numbers(report):
     res, html, _out = report
     from gear_twin.config.loader import load_config
-    from gear_twin.core.geometry import GearGeometry
     from gear_twin.core.contact.ltca import solve
     from gear_twin.core.flank.modification import Modification
-    from gear_twin.report.builder import _fmt
-    from gear_twin.core.contact.tvms import compliance_for, gaps_for
+    from gear_twin.core.pair import GearPair
+    from gear_twin.report.html import format_number
 
     cfg = load_config()
-    geo = GearGeometry.from_config(cfg)
-    comp = compliance_for(cfg, geo)
-    # LTE ptp at 100 N m, unmodified and paper scheme 1, computed here
+    pair = GearPair(cfg)
+    geo = pair.geo
+    # LTE ptp at 100 N m, unmodified and paper scheme 1, computed here (one LTCA solve on
+    # the pair's compliance and gaps, not through its LTCA cache)
     for mod in (Modification(0.0, 0.0), Modification(cfg.schemes[0].a, cfg.schemes[0].b)):
-        r = solve(comp, gaps_for(cfg, geo, mod, comp), 100.0)
-        assert f"<td>{_fmt(r.lte_ptp_arcsec, 3)}</td>" in html, r.lte_ptp_arcsec
+        r = solve(pair.compliance, pair.gaps(mod), 100.0)
+        assert f"<td>{format_number(r.lte_ptp_arcsec, 3)}</td>" in html, r.lte_ptp_arcsec
     # every Table 4 average of the report's rows, and the paper's printed averages
     for row in res["numbers"]["table4"]:
-        assert f"<td>{_fmt(row['average_m_s2'], 4)}</td>" in html, row["name"]
+        assert f"<td>{format_number(row['average_m_s2'], 4)}</td>" in html, row["name"]
         for x in row["rms_m_s2"]:
-            assert f"<td>{_fmt(x, 4)}</td>" in html
+            assert f"<td>{format_number(x, 4)}</td>" in html
     for v in cfg.paper_reference["table4_rms_m_s2"]["average"].values():
         assert f"<td>{v:.4f}</td>" in html
     # geometry and the paper's coefficients (4 significant digits)
@@ -87,12 +88,52 @@ def test_tables_carry_the_computed_numbers(report):
     assert "<td>1.048e-02</td>" in html and "<td>1.840e-03</td>" in html
     # the measured-vs-simulated table shows the measured bag's ptp
     mv = res["numbers"]["measured_vs_simulated"]
-    assert f"<td>{_fmt(mv['measured']['ptp_arcsec'], 3)}</td>" in html
+    assert f"<td>{format_number(mv['measured']['ptp_arcsec'], 3)}</td>" in html
     assert 6.0 < mv["measured"]["ptp_arcsec"] < 8.0
     # report.json holds the same numbers
     js = json.loads(Path(res["json"]).read_text())
     assert js["numbers"]["table4"][0]["average_m_s2"] == pytest.approx(
         res["numbers"]["table4"][0]["average_m_s2"])
+
+
+def test_report_computes_on_the_evaluators_pair(tmp_path, monkeypatch):
+    """Given an evaluator of the same config, the report builds no GearPair of its own:
+    its LTCA / TVMS go through the evaluator's pair (one compliance, one cache). Fails if
+    the builder constructs a pair, or if the shared pair's LTCA cache was not filled.
+    Quick mode without the GA (a few seconds)."""
+    from gear_twin.config.loader import load_config
+    from gear_twin.core import pair as pair_module
+    from gear_twin.core.flank.modification import Modification
+    from gear_twin.core.optimize.evaluator import Evaluator
+    from gear_twin.core.optimize.objective import EvaluationContext
+    from gear_twin.report import builder
+
+    cfg = load_config()
+    ctx = EvaluationContext.from_config(cfg)
+    made = []
+
+    class CountingPair(builder.GearPair):
+        def __init__(self, *a, **kw):
+            made.append(1)
+            super().__init__(*a, **kw)
+
+    monkeypatch.setattr(builder, "GearPair", CountingPair)
+    ev = Evaluator(ctx, backend="serial")
+    try:
+        res = builder.build_report(cfg, tmp_path / "r", quick=True, run_ga=False,
+                                   evaluator=ev, progress=None)
+    finally:
+        ev.close()
+    assert made == []
+    # the report's unmodified 100 N·m LTCA is in the shared pair's cache: asking for it
+    # again solves nothing, and it is the number the LTE table shows
+    solved = []
+    monkeypatch.setattr(pair_module, "solve_many",
+                        lambda *a, **kw: solved.append(1) or [])
+    cached = ctx.pair.ltca(Modification(0.0, 0.0), [100.0])[0]
+    assert solved == []
+    assert res["numbers"]["lte_curves"]["100"]["unmodified"]["ptp_arcsec"] == \
+        cached.lte_ptp_arcsec
 
 
 def test_cli_report_errors_are_one_line(tmp_path):
@@ -128,7 +169,7 @@ def _fields(ts, msgtype: str, path: list[str]) -> bool:
 
 def test_foxglove_layout_names_contract_topics_and_fields():
     from gear_twin.io import topics
-    from gear_twin.io.bag.bagio import typestore
+    from gear_twin.io.bag.messages import typestore
 
     layout = json.loads((ROOT / "config" / "foxglove_layout.json").read_text())
     cfg = layout["configById"]

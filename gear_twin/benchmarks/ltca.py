@@ -110,7 +110,7 @@ def convergence(positions=(24, 48, 96), points=(12, 16, 24, 32, 48, 64),
     cases = [(p, ppl0) for p in positions] + [(npos0, q) for q in points if q != ppl0]
     rows = []
     for npos, ppl in cases:
-        pair = GearPair(cfg, geo, build_compliance(geo, npos, ppl))
+        pair = GearPair(cfg, geo).with_discretisation(npos, ppl)
         comp = pair.compliance
         for name, mod in mods.items():
             pair.gaps(mod)              # the TCA gaps first: the timing is the solve only

@@ -30,10 +30,9 @@ import math
 import os
 from typing import Mapping
 
-from gear_twin.core.contact.compliance import build_compliance
 from gear_twin.core.flank.modification import A_MAX, Modification, PhysicalModification
 from gear_twin.core.flank.physical import max_b
-from gear_twin.core.flank.surfaces import a_limit
+from gear_twin.core.flank.deviation import a_limit
 from gear_twin.core.optimize.evaluator import Evaluator
 from gear_twin.core.optimize.objective import (
     Condition,
@@ -214,16 +213,6 @@ def resolve_modification(args: argparse.Namespace, pair: GearPair
                             f"(1/{unit}; beyond, Eq. 31 has no real root on this face or the "
                             f"crown exceeds 2 mm)")
     return Modification(a, b), "coefficients"
-
-
-def pair_at(pair: GearPair, positions: int, points: int) -> GearPair:
-    """``pair``, or the same gear pair with its compliance at ``positions`` mesh positions
-    × ``points`` cells per contact line (``--positions`` / ``--points``) where these differ
-    from the config's."""
-    ltca = pair.cfg.ltca
-    if (positions, points) == (ltca.positions_per_mesh_cycle, ltca.points_per_contact_line):
-        return pair
-    return GearPair(pair.cfg, pair.geo, build_compliance(pair.geo, positions, points))
 
 
 # =========================================================================== optimizer

@@ -3,18 +3,23 @@
 Everything downstream of the config needs the same three things: the :class:`Config`,
 the derived :class:`~gear_twin.core.geometry.GearGeometry` and the tooth compliance
 (:func:`~gear_twin.core.contact.compliance.build_compliance`, the expensive part) at the
-config's discretisation (``ltca.positions_per_mesh_cycle`` × ``ltca.points_per_contact_line``).
-A :class:`GearPair` owns them and caches what is computed from them per modification:
+config's discretisation (``ltca.positions_per_mesh_cycle`` × ``ltca.points_per_contact_line``;
+:meth:`GearPair.with_discretisation` gives the same pair at another). A :class:`GearPair`
+owns them and caches what is computed from them per modification:
 
 * the unloaded-TCA gaps of a modification (:func:`gear_twin.core.flank.tca.gap_field`),
 * LTCA results per (modification, torque) (:func:`gear_twin.core.contact.ltca.solve_many`),
 * the three-load TVMS fit per (modification, stiffness definition)
-  (:func:`gear_twin.core.contact.tvms.fit`, Eqs. 21-23).
+  (:func:`gear_twin.core.contact.tvms.fit`, Eqs. 21-23),
+
+    Z_k(P) = c1_k + c2_k P + c3_k P^(2/3),   K_k(P) = P / Z_k(P)   (secant, Eq. 21).
 
 It is the one such cache of the product: the optimizer's stiffness provider, the report,
 the ``gear_dynamics`` plant and the CLI commands all hold a ``GearPair``. It pickles with
 its built compliance and without the per-modification caches (process-pool and Dask
-workers receive one copy each).
+workers receive one copy each). The compliance builder keeps its own memo keyed by the
+geometry (so two pairs of one geometry share one build); the modification-dependent
+caches exist only here.
 """
 from __future__ import annotations
 
@@ -32,6 +37,7 @@ from gear_twin.core.flank.modification import Modification, PhysicalModification
 from gear_twin.core.flank.physical import from_physical, to_physical
 from gear_twin.core.flank.tca import gap_field
 from gear_twin.core.geometry import GearGeometry
+from gear_twin.errors import GearTwinError, short_repr
 
 #: modifications whose gaps / LTCA results / TVMS fits are kept (least recently used go)
 CACHE_SIZE = 32
@@ -83,6 +89,17 @@ class GearPair:
                                                 self.cfg.ltca.points_per_contact_line)
         return self._compliance
 
+    def with_discretisation(self, n_positions: int | None = None,
+                            points_per_line: int | None = None) -> "GearPair":
+        """The same pair with its compliance at ``n_positions`` mesh positions per mesh
+        cycle and ``points_per_line`` cells per contact line (None: the config's
+        ``ltca.positions_per_mesh_cycle`` / ``ltca.points_per_contact_line``); the new
+        pair has its own (empty) per-modification caches."""
+        comp = build_compliance(self.geo,
+                                n_positions or self.cfg.ltca.positions_per_mesh_cycle,
+                                points_per_line or self.cfg.ltca.points_per_contact_line)
+        return GearPair(self.cfg, self.geo, comp)
+
     # ------------------------------------------------------------------ modifications
     def modification(self, candidate: Any) -> Modification:
         """A :class:`Modification` from a Modification, a :class:`PhysicalModification`
@@ -94,8 +111,13 @@ class GearPair:
             return self.from_physical(candidate)
         if hasattr(candidate, "a") and hasattr(candidate, "b"):
             return Modification(float(candidate.a), float(candidate.b))
-        a, b = candidate
-        return Modification(float(a), float(b))
+        try:
+            a, b = candidate
+            return Modification(float(a), float(b))
+        except (TypeError, ValueError):
+            raise GearTwinError(f"modification = {short_repr(candidate)}: must be a "
+                                f"Modification, a PhysicalModification, a scheme or (a, b)"
+                                ) from None
 
     def to_physical(self, mod: Modification) -> PhysicalModification:
         """Tip relief, root relief and crown (m) of ``mod`` measured on the pinion flank."""

@@ -36,7 +36,8 @@ from gear_twin.core.optimize import schemes
 from gear_twin.core.optimize.evaluator import Evaluator
 from gear_twin.core.optimize.objective import EvaluationContext
 from gear_twin.errors import GearTwinError
-from gear_twin.io.csv_import import read_csv, write_bag
+from gear_twin.io.csv_import import read_csv
+from gear_twin.io.measured_bag import write_bag
 from gear_twin.pipeline.twin import lte_summary, missing_ros_pieces, run_twin, sweep_summary
 from gear_twin.report.builder import build_report
 from gear_twin.runtime.progress import progress

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from gear_twin.config.schema import Config
 from gear_twin.errors import GearTwinError
-from gear_twin.report.builder import plot_twin_sweep
+from gear_twin.report.sections.twin_recordings import plot_twin_sweep
 from gear_twin.runtime.progress import progress
 
 #: a bag segment belongs to a sweep row when their RMS accelerations agree this closely

@@ -21,7 +21,6 @@ from gear_twin.cli.main import emit
 from gear_twin.cli.options import (
     add_modification_arguments,
     integer_in,
-    pair_at,
     positive_number,
     resolve_modification,
 )
@@ -83,7 +82,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
                            cfg.ltca.positions_per_mesh_cycle, 8, 512)
     points = integer_in("--points", args.points, cfg.ltca.points_per_contact_line, 4, 200)
     mod, source = resolve_modification(args, pair)
-    pair = pair_at(pair, positions, points)
+    pair = pair.with_discretisation(positions, points)
     res = pair.ltca(mod, [torque])[0]
     elapsed = time.perf_counter() - t0
     cb2 = math.cos(geo.base_helix_angle) ** 2

@@ -23,7 +23,6 @@ from gear_twin.cli.options import (
     add_modification_arguments,
     integer_in,
     number_list,
-    pair_at,
     resolve_modification,
 )
 from gear_twin.config.loader import load_config
@@ -96,7 +95,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
     points = integer_in("--points", args.points, cfg.ltca.points_per_contact_line, 4, 200)
     definition = args.definition or cfg.ltca.stiffness_definition
     mod, source = resolve_modification(args, pair)
-    pair = pair_at(pair, positions, points)
+    pair = pair.with_discretisation(positions, points)
     model = fit(pair.ltca(mod, sorted(fit_loads)), definition)
     checks = {}
     if not args.no_check:

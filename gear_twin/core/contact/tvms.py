@@ -18,7 +18,9 @@ stiffness k_m (N/m) of Eq. 13:
 Z includes the geometric TE c1 (DESIGN.md §4): for a modified pair the secant stiffness
 is P over the whole approach from the unmodified (conjugate) position. The fit is
 interpolation between the three loads; :func:`fit_error` measures it against a direct
-LTCA at other loads.
+LTCA at other loads. The fit of a modification at the config's loads and discretisation
+is :meth:`gear_twin.core.pair.GearPair.tvms` (the one cache of compliance, gaps, LTCA
+results and fits).
 
 Fourier series for the dynamics: with the n equally spaced positions φ_k = k/n of one
 mesh cycle, ``fourier(T, H)`` returns the one-sided coefficients c_0..c_H of
@@ -30,11 +32,10 @@ above n/2 are zero (the trigonometric interpolant of the sampled curve).
 
 Example
 -------
->>> from gear_twin.config.loader import load_config
->>> from gear_twin.core.geometry import GearGeometry
+>>> from gear_twin.core.pair import GearPair
 >>> from gear_twin.core.flank.modification import Modification
->>> cfg = load_config(); geo = GearGeometry.from_config(cfg)
->>> model = tvms_for_modification(cfg, geo, Modification(0.0, 0.0))
+>>> pair = GearPair()                   # the default config; it caches the fits
+>>> model = pair.tvms(Modification(0.0, 0.0))
 >>> k = model.stiffness(382.0)          # N/m at the 48 positions
 >>> k.shape, bool(4e8 < k.mean() < 1.5e9)
 ((48,), True)
@@ -45,12 +46,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gear_twin.core.contact.compliance import ToothCompliance, build_compliance
+from gear_twin.core.contact.compliance import ToothCompliance
 from gear_twin.core.contact.ltca import LtcaResult, solve_many
-from gear_twin.core.flank.tca import gap_field
+from gear_twin.errors import GearTwinError, short_repr
 
-__all__ = ["TvmsModel", "fit", "tvms_for_modification", "fit_error", "compliance_for",
-           "gaps_for"]
+__all__ = ["TvmsModel", "fit", "fit_error"]
 
 DEFINITIONS = ("secant", "tangent")
 
@@ -86,9 +86,9 @@ class TvmsModel:
         (Eq. 21) or ``tangent`` dP/dZ. Default: the model's ``definition``."""
         d = definition or self.definition
         if d not in DEFINITIONS:
-            raise ValueError(f"definition {d!r}: must be 'secant' or 'tangent'")
+            raise GearTwinError(f"stiffness definition = {d!r}: must be 'secant' or 'tangent'")
         if torque_Nm <= 0:
-            raise ValueError(f"torque {torque_Nm!r} N·m: must be > 0")
+            raise GearTwinError(f"torque = {torque_Nm!r} N·m: must be > 0")
         P = self.normal_force(torque_Nm)
         if d == "secant":
             return P / self.deflection(torque_Nm)
@@ -106,7 +106,7 @@ class TvmsModel:
         """One-sided complex Fourier coefficients c_0..c_H (N/m) of the stiffness over
         the mesh cycle: K(φ) = c_0 + Σ Re(c_h e^{i2πhφ}) (module docstring)."""
         if n_harmonics < 0:
-            raise ValueError(f"n_harmonics {n_harmonics!r}: must be >= 0")
+            raise GearTwinError(f"harmonics = {n_harmonics!r}: must be >= 0")
         k = self.stiffness(torque_Nm, definition)
         return _one_sided(k, n_harmonics)
 
@@ -141,10 +141,12 @@ def fit(results, definition: str = "secant") -> TvmsModel:
     same positions): c = V⁻¹ Z with V = [1, P, P^(2/3)] in scaled units."""
     results = tuple(results)
     if len(results) != 3:
-        raise ValueError("the fit of Eq. 23 needs exactly three LTCA results")
+        raise GearTwinError(f"fit loads: {len(results)} LTCA results; the fit of Eq. 23 "
+                            f"needs exactly three")
     P = np.array([r.normal_force for r in results])
     if len(set(np.round(P, 9))) != 3:
-        raise ValueError("the three loads must differ")
+        raise GearTwinError(f"fit loads = {short_repr([r.torque_Nm for r in results])} N·m: "
+                            f"the three loads must differ")
     Pref = P.max()
     x = P / Pref
     V = np.stack([np.ones(3), x, x ** (2.0 / 3.0)], axis=1)
@@ -157,32 +159,6 @@ def fit(results, definition: str = "secant") -> TvmsModel:
                      fit_loads_Nm=tuple(r.torque_Nm for r in results),
                      force_per_torque=r0.normal_force / r0.torque_Nm,
                      definition=definition, fit_results=results)
-
-
-def compliance_for(cfg, geo, n_positions: int | None = None,
-                   points_per_line: int | None = None) -> ToothCompliance:
-    """The cached compliance at the config's discretisation (``cfg.ltca``) unless given."""
-    return build_compliance(geo, n_positions or cfg.ltca.positions_per_mesh_cycle,
-                            points_per_line or cfg.ltca.points_per_contact_line)
-
-
-def gaps_for(cfg, geo, mod, comp: ToothCompliance) -> np.ndarray:
-    """Initial normal gaps (m) of the cells of ``comp`` for the modification ``mod``,
-    from the unloaded TCA of the generated surfaces (:func:`gear_twin.core.flank.tca.gap_field`)."""
-    return gap_field(geo, mod, cfg.modification).padded(comp.grid)
-
-
-def tvms_for_modification(cfg, geo, mod, compliance: ToothCompliance | None = None,
-                          definition: str | None = None) -> TvmsModel:
-    """TVMS model of ``mod`` from LTCA at ``cfg.ltca.fit_loads`` (the optimizer's call).
-
-    Reuses the cached compliance (``compliance`` or the LRU-cached one of ``cfg.ltca``),
-    computes the TCA gaps of ``mod`` once and solves the three loads in one batch.
-    """
-    comp = compliance or compliance_for(cfg, geo)
-    gaps = gaps_for(cfg, geo, mod, comp)
-    results = solve_many(comp, gaps, cfg.ltca.fit_loads)
-    return fit(results, definition or cfg.ltca.stiffness_definition)
 
 
 def fit_error(model: TvmsModel, comp: ToothCompliance, gaps: np.ndarray, torques_Nm,

@@ -7,7 +7,7 @@ conjugate rack, :func:`gear_twin.core.flank.surfaces.generate_flank` with member
 action the gap between the flanks at a point of the theoretical contact line is the normal
 deviation of the pinion flank from its involute helicoid,
 
-    g(s, z) = D(s, z)  (m, >= 0; :func:`gear_twin.core.flank.surfaces.deviation_map`),
+    g(s, z) = D(s, z)  (m, >= 0; :func:`gear_twin.core.flank.deviation.deviation_map`),
 
 at roll s and face z (:mod:`gear_twin.core.contact.contact_grid` coordinates). For a rigid pair the
 pinion must advance by the normal approach needed to close the first gap,
@@ -44,11 +44,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from gear_twin.core.contact.contact_grid import ContactGrid
+from gear_twin.core.flank.deviation import DeviationModel, deviation_model
 from gear_twin.core.flank.modification import Modification
-from gear_twin.core.flank.surfaces import DeviationModel, deviation_model
 from gear_twin.core.geometry import GearGeometry
+from gear_twin.units import to_arcsec
 
-ARCSEC_PER_RAD = 180.0 / math.pi * 3600.0
 #: samples per grid cell along a contact line for the continuous minimum
 SAMPLES_PER_CELL = 8
 #: gaps within this of a line's minimum count as the same contact (m)
@@ -59,8 +59,8 @@ CONTACT_TIE = 1e-10
 
 def approach_to_arcsec(geo: GearGeometry, approach) -> np.ndarray:
     """Normal approach Z_n (m) -> gear rotation Z_n / (cos(beta_b) r_b2) in arcsec."""
-    return np.asarray(approach) / (math.cos(geo.base_helix_angle) * geo.base_radius[1]) \
-        * ARCSEC_PER_RAD
+    return to_arcsec(np.asarray(approach) / (math.cos(geo.base_helix_angle)
+                                             * geo.base_radius[1]))
 
 
 # --------------------------------------------------------------------------- gap field
