@@ -22,11 +22,13 @@ makes it fail loudly until the mark is removed.
 """
 from __future__ import annotations
 
+import importlib
 import os
 from pathlib import Path
 
 import pytest
 
+from gear_twin.cli.main import COMMANDS, main
 from reliability_helpers import assert_one_line_error, run_cli, run_cli_process
 
 CSV = Path(__file__).parent / "data" / "measured_lte_example.csv"
@@ -245,3 +247,19 @@ def test_subprocess_and_in_process_agree(tmp_path):
     argv = ["tca", "--a", "-1"]
     a, b = run_cli(argv), run_cli_process(argv)
     assert (a.rc, a.error_lines) == (b.rc, b.error_lines)
+
+
+def test_help_lists_every_command_with_its_help(capsys):
+    """``gear-twin --help`` offers every module of gear_twin/cli/commands (none forgotten
+    in ``COMMANDS``), each with the start of the module's own ``HELP``."""
+    folder = Path(__file__).resolve().parents[1] / "gear_twin" / "cli" / "commands"
+    modules = {p.stem.replace("_", "-") for p in folder.glob("*.py")
+               if not p.stem.startswith("_")}
+    assert set(COMMANDS) == modules
+    with pytest.raises(SystemExit) as exc:
+        main(["--help"])
+    assert exc.value.code == 0
+    text = " ".join(capsys.readouterr().out.split())
+    for name in COMMANDS:
+        help_ = importlib.import_module("gear_twin.cli.commands." + name.replace("-", "_")).HELP
+        assert f"{name} {' '.join(help_.split()[:3])}" in text, name
