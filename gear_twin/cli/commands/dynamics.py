@@ -11,7 +11,7 @@ import argparse
 import math
 import time
 
-from gear_twin.cli import options as oa
+from gear_twin.cli import options
 from gear_twin.cli.main import emit
 from gear_twin.config.loader import load_config
 from gear_twin.core.optimize.objective import Condition
@@ -26,8 +26,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
                         help="pinion torque N m (default 250)")
     parser.add_argument("--speed-rpm", type=float, default=None, metavar="RPM",
                         help="pinion speed rpm (default: the first operating.speeds_rpm, 5000)")
-    oa.add_modification_arguments(parser)
-    oa.add_stiffness_arg(parser)
+    options.add_modification_arguments(parser)
+    options.add_stiffness_arg(parser)
     parser.add_argument("--points", type=int, default=None, metavar="M",
                         help="samples of the curves per mesh period (default 4 x harmonics)")
     parser.add_argument("--verify", action="store_true",
@@ -64,8 +64,8 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
             raise GearTwinError(f"{opt} {v:g}: must be a positive finite number")
     if args.points is not None and args.points < 2:
         raise GearTwinError(f"--points {args.points}: must be >= 2")
-    ctx = oa.context_from_args(args, cfg, (Condition(float(args.torque), speed, 1.0),))
-    mod, label = oa.resolve_modification(args, ctx.pair)
+    ctx = options.context_from_args(args, cfg, (Condition(float(args.torque), speed, 1.0),))
+    mod, label = options.resolve_modification(args, ctx.pair)
     t0 = time.perf_counter()
     curve = ctx.provider.curves(mod, [float(args.torque)])[0]
     ss = ctx.model.steady_state(curve, float(args.torque), speed,

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import argparse
 
-from gear_twin.cli import options as oa
+from gear_twin.cli import options
 from gear_twin.cli.main import emit
 from gear_twin.config.loader import load_config
 from gear_twin.core.optimize.ga import optimize
@@ -21,10 +21,10 @@ HELP = "genetic algorithm over the modification (full working range, Eq. 34)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
-    oa.add_conditions_args(parser)
-    oa.add_ga_args(parser)
-    oa.add_backend_args(parser)
-    oa.add_stiffness_arg(parser)
+    options.add_conditions_args(parser)
+    options.add_ga_args(parser)
+    options.add_backend_args(parser)
+    options.add_stiffness_arg(parser)
     parser.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
 
 
@@ -46,9 +46,9 @@ def _table(d: dict) -> str:
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
     cfg = load_config(args.config)
-    conds = oa.conditions_from_args(args, cfg)
-    ctx = oa.context_from_args(args, cfg, conds)
-    with oa.evaluator_from_args(args, ctx) as ev:
+    conds = options.conditions_from_args(args, cfg)
+    ctx = options.context_from_args(args, cfg, conds)
+    with options.evaluator_from_args(args, ctx) as ev:
         res = optimize(ctx, evaluator=ev, population=args.pop, generations=args.generations,
                        seed=args.seed, progress=not args.quiet)
     out = res.to_dict()

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import argparse
 
-from gear_twin.cli import options as oa
+from gear_twin.cli import options
 from gear_twin.cli.main import emit
 from gear_twin.config.loader import load_config
 from gear_twin.core.optimize import schemes
@@ -19,10 +19,10 @@ HELP = "Table 3 / Table 4 analogues computed by our model (GA optima + paper sch
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
-    oa.add_conditions_args(parser)
-    oa.add_ga_args(parser)
-    oa.add_backend_args(parser)
-    oa.add_stiffness_arg(parser)
+    options.add_conditions_args(parser)
+    options.add_ga_args(parser)
+    options.add_backend_args(parser)
+    options.add_stiffness_arg(parser)
     parser.add_argument("--skip-ga", action="store_true",
                         help="no GA runs: Table 4 for the paper's schemes and unmodified only")
     parser.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
@@ -65,12 +65,12 @@ def _table(d: dict) -> str:
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
     cfg = load_config(args.config)
-    conds = oa.conditions_from_args(args, cfg)
-    ctx = oa.context_from_args(args, cfg, conds)
+    conds = options.conditions_from_args(args, cfg)
+    ctx = options.context_from_args(args, cfg, conds)
     if args.skip_ga:
         res = schemes.run(ctx, None, skip_ga=True)
     else:
-        with oa.evaluator_from_args(args, ctx) as ev:
+        with options.evaluator_from_args(args, ctx) as ev:
             res = schemes.run(ctx, ev, population=args.pop, generations=args.generations,
                               seed=args.seed, progress=not args.quiet)
     out = res.to_dict()
