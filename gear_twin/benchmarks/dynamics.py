@@ -29,7 +29,6 @@ import numpy as np
 from gear_twin.config.loader import load_config
 from gear_twin.core.dynamics.model import DynamicModel
 from gear_twin.core.dynamics.stepper import TimeStepper
-from gear_twin.core.dynamics.stiffness import synthetic_stiffness
 from gear_twin.core.dynamics.transient import integrate_to_periodic
 from gear_twin.core.flank.modification import Modification, PhysicalModification
 from gear_twin.core.geometry import GearGeometry
@@ -50,19 +49,13 @@ def _median_ms(fn, repeats: int, inner: int = 1) -> float:
 
 
 def run(repeats: int = 7) -> dict:  # noqa: D103
-
-
     cfg = load_config()
     geo = GearGeometry.from_config(cfg)
     model = DynamicModel(cfg, geo)
     out: dict = {"harmonics": cfg.dynamics.harmonics}
     ctx = EvaluationContext.from_config(cfg, geo=geo)
-    try:
-        k = ctx.provider.curves(Modification(0.0, 0.0), [250.0])[0]
-        out["stiffness"] = "ltca"
-    except ImportError:  # pragma: no cover - the LTCA TVMS ships with the package
-        k = synthetic_stiffness(48, 4.5e8, 0.1, "smooth")
-        out["stiffness"] = "synthetic (gear_twin.core.contact.tvms missing)"
+    k = ctx.provider.curves(Modification(0.0, 0.0), [250.0])[0]
+    out["stiffness"] = "ltca"
     T, speed = 250.0, 5000.0
     rec = model.receptance(speed)
     out["steady_state_per_load_ms"] = _median_ms(
