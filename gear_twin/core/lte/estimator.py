@@ -40,6 +40,7 @@ from gear_twin.core.geometry import GearGeometry
 from gear_twin.core.lte.angles import lte_from_angles
 from gear_twin.core.lte.cycles import per_cycle_ptp, sample_spacing
 from gear_twin.core.lte.orders import order_spectrum
+from gear_twin.errors import GearTwinError
 from gear_twin.units import ARCSEC, to_um
 
 #: reasons a sample is rejected
@@ -109,10 +110,10 @@ class LteEstimator:
                  mesh_harmonics: int = 5) -> None:
         self.teeth = (int(teeth[0]), int(teeth[1]))
         if min(self.teeth) < 1:
-            raise ValueError(f'teeth {teeth!r}: must be >= 1')
+            raise GearTwinError(f'teeth = {teeth!r}: must be >= 1')
         self.gear_ratio = float(gear_ratio) if gear_ratio else self.teeth[1] / self.teeth[0]
         if not (math.isfinite(self.gear_ratio) and self.gear_ratio > 0):
-            raise ValueError(f'gear_ratio {gear_ratio!r}: must be a finite number > 0')
+            raise GearTwinError(f'gear_ratio = {gear_ratio!r}: must be a finite number > 0')
         self.gear_base_radius = float(gear_base_radius)
         self.max_samples = max(16, int(max_samples))
         self.mesh_harmonics = int(mesh_harmonics)
