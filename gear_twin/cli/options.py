@@ -30,9 +30,9 @@ import math
 import os
 from typing import Mapping
 
+from gear_twin.core.flank.deviation import a_limit
 from gear_twin.core.flank.modification import A_MAX, Modification, PhysicalModification
 from gear_twin.core.flank.physical import max_b
-from gear_twin.core.flank.deviation import a_limit
 from gear_twin.core.optimize.evaluator import Evaluator
 from gear_twin.core.optimize.objective import (
     Condition,
@@ -174,6 +174,15 @@ def add_modification_arguments(parser: argparse.ArgumentParser) -> None:
                    help="crown at the pinion face ends relative to mid-face (um)")
     g.add_argument("--scheme", default=None, metavar="NAME",
                    help="a scheme of the config (Table 3: scheme1..scheme4, or unmodified)")
+
+
+def add_grid_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--positions`` and ``--points``: the contact grid (default: the config's ``ltca``)."""
+    parser.add_argument("--positions", type=int, default=None, metavar="N",
+                        help="mesh positions per mesh cycle (default: "
+                             "ltca.positions_per_mesh_cycle)")
+    parser.add_argument("--points", type=int, default=None, metavar="N",
+                        help="cells per contact line (default: ltca.points_per_contact_line)")
 
 
 def resolve_modification(args: argparse.Namespace, pair: GearPair

@@ -4,10 +4,10 @@ from __future__ import annotations
 import argparse
 
 from gear_twin.analysis.analyze import analyze_bag
-from gear_twin.runtime.progress import progress
 from gear_twin.analysis.compare import plot_analysis
 from gear_twin.cli.main import emit
 from gear_twin.errors import GearTwinError
+from gear_twin.runtime.progress import progress
 
 HELP = ("analyse a recorded or imported bag: LTE peak-to-peak per mesh cycle / revolution, "
         "order spectrum, RMS acceleration, per drive segment")

@@ -3,10 +3,10 @@ from __future__ import annotations
 
 import argparse
 
-from gear_twin.runtime.progress import progress
 from gear_twin.analysis.compare import compare_bags, plot_compare, without_curves
 from gear_twin.cli.main import emit
 from gear_twin.errors import GearTwinError
+from gear_twin.runtime.progress import progress
 
 HELP = ("compare a measured and a simulated LTE: peak-to-peak and mesh-order amplitude "
         "differences after angle-domain alignment, overlay plot")

@@ -3,9 +3,9 @@ from __future__ import annotations
 
 import argparse
 
-from gear_twin.runtime.progress import progress
 from gear_twin.cli.main import emit
 from gear_twin.io.measured_bag import export_csv
+from gear_twin.runtime.progress import progress
 
 HELP = ("write a bag's /rig/gratings and /rig/drive as a grating-log CSV (the format of "
         "import-csv, docs/measured-data.md)")

@@ -4,7 +4,6 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from gear_twin.runtime.progress import progress
 from gear_twin.cli.main import emit
 from gear_twin.config.loader import load_config
 from gear_twin.errors import GearTwinError
@@ -17,6 +16,7 @@ from gear_twin.io.csv_import import (
     with_teeth,
 )
 from gear_twin.io.measured_bag import DEFAULT_DRIVE_RATE_HZ, write_bag
+from gear_twin.runtime.progress import progress
 
 HELP = "import a measured grating log (CSV) into a rosbag2 MCAP bag (docs/measured-data.md)"
 

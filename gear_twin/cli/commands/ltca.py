@@ -19,6 +19,7 @@ import time
 
 from gear_twin.cli.main import emit
 from gear_twin.cli.options import (
+    add_grid_arguments,
     add_modification_arguments,
     integer_in,
     positive_number,
@@ -36,11 +37,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
     parser.add_argument("--torque", type=float, required=True, metavar="NM",
                         help="pinion torque (N m), > 0")
     add_modification_arguments(parser)
-    parser.add_argument("--positions", type=int, default=None, metavar="N",
-                        help="mesh positions per mesh cycle (default: "
-                             "ltca.positions_per_mesh_cycle)")
-    parser.add_argument("--points", type=int, default=None, metavar="N",
-                        help="cells per contact line (default: ltca.points_per_contact_line)")
+    add_grid_arguments(parser)
 
 
 def _table(d: dict) -> str:

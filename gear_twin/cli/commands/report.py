@@ -4,13 +4,13 @@ from __future__ import annotations
 import argparse
 import os
 
-from gear_twin.runtime.progress import progress
 from gear_twin.cli.main import emit
 from gear_twin.config.loader import load_config
 from gear_twin.core.optimize.evaluator import Evaluator
 from gear_twin.core.optimize.objective import EvaluationContext
 from gear_twin.errors import GearTwinError
 from gear_twin.report.builder import POOL_WORKERS, build_report
+from gear_twin.runtime.progress import progress
 
 HELP = ("HTML report with PNG figures: geometry, TCA, LTE, TVMS, LOA acceleration, "
         "Table 3/4 analogues, objective map, measured vs simulated")

@@ -19,7 +19,12 @@ import argparse
 import numpy as np
 
 from gear_twin.cli.main import emit
-from gear_twin.cli.options import add_modification_arguments, integer_in, resolve_modification
+from gear_twin.cli.options import (
+    add_grid_arguments,
+    add_modification_arguments,
+    integer_in,
+    resolve_modification,
+)
 from gear_twin.config.loader import load_config
 from gear_twin.core.flank.tca import run_tca
 from gear_twin.core.pair import GearPair
@@ -30,11 +35,7 @@ HELP = "unloaded tooth contact analysis: geometric transmission error and contac
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
     add_modification_arguments(parser)
-    parser.add_argument("--positions", type=int, default=None, metavar="N",
-                        help="mesh positions per mesh cycle (default: "
-                             "ltca.positions_per_mesh_cycle)")
-    parser.add_argument("--points", type=int, default=None, metavar="N",
-                        help="cells per contact line (default: ltca.points_per_contact_line)")
+    add_grid_arguments(parser)
     parser.add_argument("--flank", choices=("drive", "coast"), default="drive",
                         help="pinion flank in contact (default drive)")
 

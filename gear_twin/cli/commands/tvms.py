@@ -20,6 +20,7 @@ import numpy as np
 
 from gear_twin.cli.main import emit
 from gear_twin.cli.options import (
+    add_grid_arguments,
     add_modification_arguments,
     integer_in,
     number_list,
@@ -48,10 +49,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
     parser.add_argument("--harmonics", type=int, default=8, metavar="H",
                         help="Fourier harmonics to print per load (default 8)")
     add_modification_arguments(parser)
-    parser.add_argument("--positions", type=int, default=None, metavar="N",
-                        help="mesh positions per mesh cycle (default: config)")
-    parser.add_argument("--points", type=int, default=None, metavar="N",
-                        help="cells per contact line (default: config)")
+    add_grid_arguments(parser)
     parser.add_argument("--no-check", action="store_true",
                         help="skip the direct LTCA at the requested loads (no fit error)")
 
