@@ -68,7 +68,7 @@ class Iso6336Stiffness:
     mesh_stiffness_beta: float
     virtual_teeth: tuple[float, float]
 
-    def as_dict(self) -> dict:
+    def to_dict(self) -> dict:
         return {k: getattr(self, k) for k in self.__dataclass_fields__}
 
 

@@ -78,7 +78,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
            "modification": {"source": label, "a": mod.a, "b": mod.b},
            "mean_stiffness_N_per_m": float(curve.mean()),
            "tvms_N_per_m": curve}
-    out.update(ss.as_dict(curves=True))
+    out.update(ss.to_dict(curves=True))
     out["elapsed_s"] = elapsed
     if args.verify:
         t1 = time.perf_counter()

@@ -81,7 +81,7 @@ class SteadyState:
         """Eq. 35 literally: sqrt(Σ_j Ÿ_j² / M) over the M curve points (m/s²)."""
         return float(np.sqrt(np.mean(self.loa_accel_m_s2 ** 2)))
 
-    def as_dict(self, curves: bool = True) -> dict:
+    def to_dict(self, curves: bool = True) -> dict:
         out = {
             "torque_Nm": self.torque_Nm, "speed_rpm": self.speed_rpm,
             "mesh_frequency_Hz": self.mesh_frequency_Hz,

@@ -72,13 +72,13 @@ class LteSummary:
     rejected: dict[str, int] = field(default_factory=dict)
     dropped: int = 0                    # oldest samples dropped by the window bound
 
-    def as_dict(self) -> dict[str, Any]:
+    def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
     def key_values(self) -> list[tuple[str, str]]:
         """Flat (key, value) strings for a diagnostic_msgs/KeyValue list."""
         out: list[tuple[str, str]] = []
-        for k, v in self.as_dict().items():
+        for k, v in self.to_dict().items():
             if k == 'mesh_orders':
                 continue
             if k == 'mesh_order_amplitudes_arcsec':

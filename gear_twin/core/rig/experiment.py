@@ -258,7 +258,7 @@ class ExperimentPlan:
 
     def run_ga(self) -> dict[str, Any]:
         """Run the GA over loads × speeds on the config's pair; its result as a dict
-        (:meth:`gear_twin.core.optimize.ga.OptimizationResult.as_dict`)."""
+        (:meth:`gear_twin.core.optimize.ga.OptimizationResult.to_dict`)."""
         conds = make_conditions(self.loads_Nm, self.speeds_rpm)
         ctx = EvaluationContext.from_config(self.cfg, conditions=conds)
         g = self.ga
