@@ -45,6 +45,7 @@ from gear_twin.config.schema import (
 )
 from gear_twin.core.geometry import GearGeometry
 from gear_twin.errors import ConfigError, did_you_mean
+from gear_twin.runtime.resources import config_path
 from gear_twin.units import DEG, GPA, MM, UM
 
 DEFAULT_CONFIG_NAME = "bev_input_stage.yaml"
@@ -233,11 +234,7 @@ def deep_merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict:
 
 def default_config_path() -> Path:
     """Path of the embedded default ``bev_input_stage.yaml``."""
-    try:
-        from gear_twin.runtime.resources import config_path
-        return Path(config_path(DEFAULT_CONFIG_NAME))
-    except ImportError:  # pragma: no cover - resources.py ships with the package
-        return Path(__file__).resolve().parents[2] / "config" / DEFAULT_CONFIG_NAME
+    return Path(config_path(DEFAULT_CONFIG_NAME))
 
 
 def _read_yaml(path: Path) -> Mapping[str, Any]:

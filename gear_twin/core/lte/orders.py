@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from typing import Any, Sequence
 
 import numpy as np
+from scipy.interpolate import CubicSpline
 
 from gear_twin.errors import DataError
 
@@ -98,9 +99,8 @@ def order_spectrum(angle: Any, signal: Any, *, period: float = 2 * math.pi,
         grid = a[0] + np.arange(n) * (n_periods * period / n)
         keep = np.concatenate(([True], step > 0))   # a spline needs increasing angles
         try:
-            from scipy.interpolate import CubicSpline
             ys = CubicSpline(a[keep], y[keep])(grid)
-        except (ImportError, ValueError):
+        except ValueError:      # too few distinct angles for a spline
             ys = np.interp(grid, a[keep], y[keep])
     spec = np.fft.rfft(ys) / n
     amp = np.abs(spec)
@@ -130,9 +130,8 @@ def synchronous_average(theta: np.ndarray, x: np.ndarray, period: float,
     grid = (np.arange(n_full)[:, None] + np.arange(points)[None, :] / points) * period
     inc = np.concatenate(([True], np.diff(theta) > 0))
     try:
-        from scipy.interpolate import CubicSpline
         y = CubicSpline(theta[inc], x[inc])(grid.ravel())
-    except (ImportError, ValueError):
+    except ValueError:          # too few distinct angles for a spline
         y = np.interp(grid.ravel(), theta[inc], x[inc])
     return y.reshape(n_full, points).mean(axis=0)
 
