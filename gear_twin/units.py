@@ -25,6 +25,14 @@ import math
 MM = 1e-3
 #: one micrometre in metres
 UM = 1e-6
+#: one centimetre in metres (an axial length unit of the crown coefficient b)
+CM = 1e-2
+#: one megapascal in pascals (contact pressures are reported in MPa)
+MPA = 1e6
+#: one gigapascal in pascals (the config's Young's modulus is in GPa)
+GPA = 1e9
+#: one millisecond in seconds
+MS = 1e-3
 #: one degree in radians
 DEG = math.pi / 180.0
 #: one arcminute in radians
@@ -49,6 +57,11 @@ def rad_s_to_rpm(omega):
     return omega / RPM
 
 
+def to_mm(length_m):
+    """Length in metres -> mm (works on floats and numpy arrays)."""
+    return length_m / MM
+
+
 def to_um(length_m):
     """Length in metres -> µm (works on floats and numpy arrays)."""
     return length_m / UM
@@ -62,18 +75,3 @@ def from_um(length_um):
 def to_arcsec(angle_rad):
     """Angle in radians -> arcseconds (works on floats and numpy arrays)."""
     return angle_rad * ARCSEC_PER_RAD
-
-
-#: one millisecond in seconds
-MS = 1e-3
-#: one centimetre in metres (an axial length unit of the crown coefficient b)
-CM = 1e-2
-#: one megapascal in pascals (contact pressures are reported in MPa)
-MPA = 1e6
-#: one gigapascal in pascals (the config's Young's modulus is in GPa)
-GPA = 1e9
-
-
-def to_mm(length_m):
-    """Length in metres -> mm (works on floats and numpy arrays)."""
-    return length_m / MM
