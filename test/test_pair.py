@@ -69,8 +69,10 @@ def test_caches_hit(cfg, geo):
     k = pair.tvms(mod)
     assert pair.tvms(mod) is k
     assert pair.tvms((s.a, s.b), cfg.ltca.stiffness_definition) is k
+    assert pair.tvms_fits == 1                      # hits are not counted as fits
     other = "tangent" if cfg.ltca.stiffness_definition == "secant" else "secant"
     assert pair.tvms(mod, other) is not k
+    assert pair.tvms_fits == 2
     # the fit reused the cached LTCA results of the fit loads
     fit_results = pair.ltca(mod, cfg.ltca.fit_loads)
     assert all(a is b for a, b in zip(k.fit_results, fit_results))

@@ -75,6 +75,8 @@ class GearPair:
         self._clear()
 
     def _clear(self) -> None:
+        #: three-load fits this pair has computed (cache misses of :meth:`tvms`)
+        self.tvms_fits = 0
         self._gaps: _Lru = _Lru()
         self._ltca: _Lru = _Lru()
         self._tvms: _Lru = _Lru()
@@ -149,8 +151,12 @@ class GearPair:
         """TVMS model of ``mod``: the three-load fit (Eqs. 21-23) at ``ltca.fit_loads``."""
         mod = self.modification(mod)
         definition = definition or self.cfg.ltca.stiffness_definition
-        return self._tvms.get_or(_key(mod) + (definition,), lambda: fit(
-            self.ltca(mod, self.cfg.ltca.fit_loads), definition))
+
+        def fit_now() -> TvmsModel:
+            self.tvms_fits += 1
+            return fit(self.ltca(mod, self.cfg.ltca.fit_loads), definition)
+
+        return self._tvms.get_or(_key(mod) + (definition,), fit_now)
 
     # ------------------------------------------------------------------ pickling
     def __getstate__(self) -> dict:

@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import math
 import time
-from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -42,7 +41,7 @@ from gear_twin.core.dynamics.model import DynamicModel
 from gear_twin.core.dynamics.stepper import TimeStepper
 from gear_twin.core.flank.modification import Modification
 from gear_twin.core.geometry import GearGeometry
-from gear_twin.core.pair import CACHE_SIZE, GearPair
+from gear_twin.core.pair import GearPair
 from gear_twin.core.rig.grating import GratingPair, GratingSpec
 from gear_twin.errors import GearTwinError
 from gear_twin.units import rpm_to_rad_s, to_arcsec
@@ -149,7 +148,6 @@ class DynamicsPlant:
         self.tvms = None
         self.curve: np.ndarray | None = None
         self._curve_torque: float | None = None
-        self._tvms_seen: OrderedDict = OrderedDict()
         self.rms_hb = math.nan
         self.rms_hb_sampled = math.nan
         self.lte_ptp_quasistatic_arcsec = math.nan
@@ -233,19 +231,11 @@ class DynamicsPlant:
         build_s = None
         if mod_changed:
             self.scheme_name, self.mod = name, mod
-            key = (mod.a, mod.b)
-            t0 = time.monotonic()
+            fits, t0 = self.pair.tvms_fits, time.monotonic()
             self.tvms = self.pair.tvms(mod)
-            if key in self._tvms_seen:
-                self._tvms_seen.move_to_end(key)
-            else:
-                # the pair's cache is an LRU of the same size used only by this plant:
-                # a key not seen (or evicted) here is a build there
+            if self.pair.tvms_fits > fits:          # not in the pair's cache: a build
                 self.tvms_builds += 1
                 build_s = time.monotonic() - t0
-                self._tvms_seen[key] = True
-                while len(self._tvms_seen) > CACHE_SIZE:
-                    self._tvms_seen.popitem(last=False)
             self._curve_torque = None
         if self._pending_grating:
             self.gratings = GratingPair(GratingSpec.from_config(self.cfg,
@@ -276,7 +266,6 @@ class DynamicsPlant:
         self.model = DynamicModel(cfg, geo)
         if not same_geo:
             self.pair = GearPair(cfg, geo)
-            self._tvms_seen.clear()
         self.model_builds += 1
 
     def _apply_operating_point(self, rebuild: bool) -> bool:
