@@ -74,7 +74,8 @@ def build_parser() -> argparse.ArgumentParser:
                             "config/bev_input_stage.yaml")
         p.add_argument("--json", action="store_true", help="machine-readable JSON output")
         module.add_arguments(p)
-        p.set_defaults(_run=module.run)
+        p.set_defaults(_run=module.run,
+                       _own_options=getattr(module, "QUANTITY_OPTIONS", {}))
     return parser
 
 
@@ -95,7 +96,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             pass
         return 0
     except GearTwinError as exc:   # the core names quantities: say the option
-        sys.stderr.write(f"gear-twin: error: {as_option_error(exc, quantity_options(args))}\n")
+        names = {**quantity_options(args), **args._own_options}
+        sys.stderr.write(f"gear-twin: error: {as_option_error(exc, names)}\n")
         return 2
     except KeyboardInterrupt:
         sys.stderr.write("gear-twin: interrupted\n")

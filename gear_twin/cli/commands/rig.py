@@ -13,7 +13,6 @@ row was measured and nothing was lost, 1 otherwise.
 from __future__ import annotations
 
 import argparse
-import re
 import sys
 
 from gear_twin.cli.main import emit
@@ -22,18 +21,10 @@ from gear_twin.core.rig.scenario import SCENARIOS, check_network_env, rows_table
 from gear_twin.errors import GearTwinError
 
 HELP = "run the ROS 2 twin graph for a scenario and record it (rosbag2 / MCAP)"
-#: the scenario's quantity names -> this command's options
-OPTION = {'load': '--loads', 'speed': '--speeds-rpm', 'population': '--population',
-          'generations': '--generations'}
-
-
-def _option_message(exc: GearTwinError) -> str:
-    """The error's message with its leading quantity named as this command's option."""
-    msg = str(exc)
-    m = re.match(r'[A-Za-z_]\w*', msg)
-    if m is None or m.group(0) not in OPTION:
-        return msg
-    return OPTION[m.group(0)] + msg[m.end():]
+#: the scenario's quantity names -> this command's options (used by the dispatcher,
+#: :func:`gear_twin.cli.options.as_option_error`, over the shared ones)
+QUANTITY_OPTIONS = {'load': '--loads', 'speed': '--speeds-rpm', 'population': '--population',
+                    'generations': '--generations'}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
@@ -117,13 +108,10 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
         sys.stderr.flush()
 
     say(f'{args.scenario}: starting the graph')
-    try:
-        res = run_scenario(args.scenario, out=args.out, config=args.config,
-                           overwrite=args.overwrite, params=params,
-                           params_file=args.params_file, timeout_s=args.timeout,
-                           progress=say, **kw)
-    except GearTwinError as exc:
-        raise GearTwinError(_option_message(exc)) from None
+    res = run_scenario(args.scenario, out=args.out, config=args.config,
+                       overwrite=args.overwrite, params=params,
+                       params_file=args.params_file, timeout_s=args.timeout,
+                       progress=say, **kw)
     data = res.to_dict()
     lines = [f'scenario {res.scenario}: {"ok" if res.ok else "PROBLEM: " + (res.error or "row errors")}',
              f'bag {res.bag}',
