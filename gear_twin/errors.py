@@ -8,6 +8,7 @@ nodes log it and refuse the parameter. Programming errors stay ordinary exceptio
 from __future__ import annotations
 
 import difflib
+import re
 
 
 class GearTwinError(Exception):
@@ -35,3 +36,21 @@ def short_repr(value: object, limit: int = 60) -> str:
     """``repr(value)`` cut to ``limit`` characters (for one-line messages)."""
     text = repr(value)
     return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+_QUANTITY = re.compile(r"[A-Za-z_][\w.]*")
+
+
+def split_quantity(message: str) -> tuple[str, str]:
+    """(the quantity a core error message starts with, the rest): the one parser the CLI
+    and the nodes use to name their own option or parameter instead.
+
+    >>> split_quantity("population = 1: must be >= 2")
+    ('population', ' = 1: must be >= 2')
+    >>> split_quantity("dynamics.mesh_damping_ratio -1: must be >= 0")
+    ('dynamics.mesh_damping_ratio', ' -1: must be >= 0')
+    >>> split_quantity("'x' is not a quantity")
+    ('', "'x' is not a quantity")
+    """
+    m = _QUANTITY.match(message)
+    return (m.group(0), message[m.end():]) if m else ("", message)

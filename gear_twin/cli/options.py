@@ -41,7 +41,7 @@ from gear_twin.core.optimize.objective import (
     make_conditions,
 )
 from gear_twin.core.pair import GearPair
-from gear_twin.errors import GearTwinError
+from gear_twin.errors import GearTwinError, split_quantity
 from gear_twin.units import from_um
 
 #: quantity named by a core error -> the command-line option that sets it
@@ -64,13 +64,15 @@ def as_option_error(exc: GearTwinError,
     """``exc`` with the quantity it starts with replaced by its option:
     ``population = 1: …`` -> ``--pop 1: …`` (``--weights = …``: :data:`EQUALS_STYLE`),
     ``weights: …`` -> ``--weights: …``; other errors unchanged."""
-    text = str(exc)
-    for quantity, option in names.items():
-        if text.startswith(quantity + " = "):
-            sep = " = " if option in EQUALS_STYLE else " "
-            return type(exc)(option + sep + text[len(quantity) + 3:])
-        if text.startswith((quantity + " ", quantity + ":")):
-            return type(exc)(option + text[len(quantity):])
+    quantity, rest = split_quantity(str(exc))
+    option = names.get(quantity)
+    if option is None:
+        return exc
+    if rest.startswith(" = "):
+        sep = " = " if option in EQUALS_STYLE else " "
+        return type(exc)(option + sep + rest[3:])
+    if rest.startswith((" ", ":")):
+        return type(exc)(option + rest)
     return exc
 
 

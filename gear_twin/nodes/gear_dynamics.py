@@ -41,7 +41,7 @@ from gear_twin.core.flank.modification import A_MAX, Modification
 from gear_twin.core.flank.physical import max_b
 from gear_twin.core.rig.plant import (MIN_SPEED_RPM, MIN_TORQUE_NM, DynamicsPlant,
                                       ModelSettings, PeriodStatus)
-from gear_twin.errors import GearTwinError
+from gear_twin.errors import GearTwinError, split_quantity
 from gear_twin.io import topics as T
 from gear_twin.nodes.delivery import deliver_tail
 from gear_twin.nodes.diagnostics import diagnostic
@@ -435,10 +435,9 @@ class GearDynamics(Node):
 
 def _parameter_message(message: str) -> str:
     """A core error message with the quantity it names replaced by the node's parameter."""
-    for quantity, param in PARAMETER_OF_QUANTITY.items():
-        if message.startswith(quantity + ' '):
-            return f'parameter {param}{message[len(quantity):]}'
-    return message
+    quantity, rest = split_quantity(message)
+    param = PARAMETER_OF_QUANTITY.get(quantity)
+    return f'parameter {param}{rest}' if param and rest.startswith(' ') else message
 
 
 def main(args=None) -> None:

@@ -30,7 +30,6 @@ starts the configured mode; ``autostart`` at once.
 """
 from __future__ import annotations
 
-import re
 import sys
 import threading
 from collections import Counter
@@ -51,7 +50,7 @@ from gear_twin.core.rig.conductor import (DYNAMICS, Announce, ConductSettings, E
                                           HeldAt, NextPeriod, ResetEstimator, SetParameters,
                                           StepFailed, SummarizeEstimator, run_step)
 from gear_twin.core.rig.results import ExperimentTable, StepRow
-from gear_twin.errors import GearTwinError
+from gear_twin.errors import GearTwinError, split_quantity
 from gear_twin.io import topics as T
 from gear_twin.nodes.diagnostics import diagnostic, values_dict
 from gear_twin.nodes.params import (array_param, bool_param, float_param, int_param, result,
@@ -78,11 +77,8 @@ PARAMETER = {'loads': 'loads_Nm', 'speeds': 'speeds_rpm', 'population': 'ga_popu
 def parameter_message(exc: Exception) -> str:
     """A core error's message with its leading quantity named as this node's parameter
     (``loads contains 0.0: ...`` -> ``loads_Nm contains 0.0: ...``)."""
-    msg = str(exc)
-    m = re.match(r'[A-Za-z_][\w.]*', msg)
-    if m is None:
-        return msg
-    return PARAMETER.get(m.group(0), m.group(0)) + msg[m.end():]
+    quantity, rest = split_quantity(str(exc))
+    return PARAMETER.get(quantity, quantity) + rest
 
 
 class Optimizer(Node):
