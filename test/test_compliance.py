@@ -28,8 +28,11 @@ def comp(geo):
 def test_symmetric_positive_definite_block_diagonal(comp):
     """Reciprocity (Maxwell–Betti): C = Cᵀ exactly (the model is a Gram form, symmetrised
     to the last bit); positive definite on the real cells of every position (smallest
-    eigenvalue > 0, condition number < 1e8); entries between different tooth pairs are
-    exactly zero (different teeth are uncoupled)."""
+    eigenvalue > 0, condition number < 1e8); entries between tooth pairs two or more
+    apart are exactly zero, between adjacent pairs non-zero (the default rim coupling κ of
+    Eq. 5)."""
+    assert comp.options.rim_coupling != 0
+    adjacent_seen = False
     for k in range(comp.n_positions):
         m = comp.mask[k]
         C = comp.C[k][np.ix_(m, m)]
@@ -37,8 +40,59 @@ def test_symmetric_positive_definite_block_diagonal(comp):
         w = np.linalg.eigvalsh(C)
         assert w.min() > 0 and w.max() / w.min() < 1e8
         pair = comp.pair[k][m]
-        assert np.all(C[pair[:, None] != pair[None, :]] == 0.0)
+        gap = np.abs(pair[:, None] - pair[None, :])
+        assert np.all(C[gap >= 2] == 0.0)
+        if np.any(gap == 1):
+            assert np.all(C[gap == 1] != 0.0)
+            adjacent_seen = True
         assert np.all(comp.C[k][~m] == 0.0)
+    assert adjacent_seen
+
+
+def test_uncoupled_options_give_block_diagonal_pairs(geo):
+    """κ = 0: different teeth are uncoupled, C is exactly block diagonal over tooth pairs."""
+    c0 = cm.build_compliance(geo, 24, 16, cm.ComplianceOptions(rim_coupling=0.0))
+    for k in range(c0.n_positions):
+        m = c0.mask[k]
+        pair = c0.pair[k][m]
+        assert np.all(c0.C[k][np.ix_(m, m)][pair[:, None] != pair[None, :]] == 0.0)
+
+
+def test_rim_coupling_is_kappa_times_the_foundation_form(geo):
+    """Eq. (5): the adjacent-pair entries are linear in κ, equal κ times the same-pair
+    formula's foundation part (the beam factor does not enter them), and C stays PSD at
+    the limit |κ| = 1/2 (the tridiagonal pair-matrix argument of the module docstring)."""
+    build = lambda **kw: cm.build_compliance(geo, 24, 16, cm.ComplianceOptions(**kw))
+    a = build(rim_coupling=0.1)
+    b = build(rim_coupling=0.3)
+    c = build(rim_coupling=0.3, beam_compliance_factor=1.0)
+    pair = a.pair
+    adj = (np.abs(pair[:, :, None] - pair[:, None, :]) == 1) & \
+        a.mask[:, :, None] & a.mask[:, None, :]
+    assert adj.any()
+    assert np.allclose(b.C[adj], 3 * a.C[adj], rtol=1e-12, atol=0)
+    assert np.array_equal(b.C[adj], c.C[adj])
+    for kappa in (-0.5, 0.5):
+        e = build(rim_coupling=kappa)
+        for k in range(e.n_positions):
+            m = e.mask[k]
+            w = np.linalg.eigvalsh(e.C[k][np.ix_(m, m)])
+            assert w.min() > -1e-12 * w.max()
+
+
+def test_beam_compliance_factor_scales_the_beam_part_only(geo):
+    """C is affine in the beam factor f (C = f·C_beam + C_foundation on a tooth pair): equal
+    steps of f give equal steps of C, and f = 1, κ = 0 is the slice model of Eqs. (2)-(3)
+    whose diagonal parts the components report."""
+    build = lambda f: cm.build_compliance(
+        geo, 24, 16, cm.ComplianceOptions(beam_compliance_factor=f, rim_coupling=0.0))
+    c3, c6, c9 = build(0.3), build(0.6), build(0.9)
+    assert np.allclose(c6.C - c3.C, c9.C - c6.C, rtol=0, atol=1e-12 * np.abs(c9.C).max())
+    one = build(1.0)
+    parts = sum(one.components[f"gear0_{p}_unit_width_diag"]
+                for p in ("bending", "shear", "axial"))
+    fnd = one.components["gear0_foundation_unit_width_diag"]
+    assert np.all(parts[one.mask] > 0) and np.all(fnd[one.mask] > 0)
 
 
 def test_rack_generated_profile_is_the_involute_above_the_form_circle(geo):
@@ -202,6 +256,8 @@ def test_involute_reference_constant(geo):
     ({"section": "oblique"}, "section = 'oblique': must be"),
     ({"coupling_length_factor": 0.0}, "coupling_length_factor = 0.0: must be > 0"),
     ({"solid_blank_hf": 9.0}, "solid_blank_hf = 9.0: must be in [1.4, 7]"),
+    ({"rim_coupling": 0.6}, "rim_coupling = 0.6: must be in [-0.5, 0.5]"),
+    ({"beam_compliance_factor": 0.0}, "beam_compliance_factor = 0.0: must be in (0, 2]"),
 ])
 def test_bad_options_are_errors_naming_the_option(kwargs, start):
     from gear_twin.errors import GearTwinError

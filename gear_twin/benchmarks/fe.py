@@ -15,6 +15,7 @@ against ISO 6336-1 c'_th (single stiffness per unit face width, N/(mm·µm)).
 from __future__ import annotations
 
 import dataclasses
+import math
 import resource
 import statistics
 import time
@@ -137,37 +138,70 @@ def spur_check(torque_Nm: float = 250.0, fe_changes: dict | None = None) -> dict
     return out
 
 
-def _mismatch(ref: dict, other: dict, n_harm: int = 6) -> float:
-    """Σ over loads of the squared relative differences of the mean and |h1..h_n|
-    (each relative to the reference mean)."""
-    err = 0.0
+#: the slice model's free parameters, their bounds in the fit, and their values before
+#: the calibration (h_f at the lower edge of Sainsot's range; |κ| <= 1/2, Eq. 5)
+CALIBRATED = ("solid_blank_hf", "coupling_length_factor", "rim_coupling",
+              "beam_compliance_factor")
+CALIBRATION_BOUNDS = ((1.4, 0.2, -0.5, 0.3), (7.0, 5.0, 0.5, 1.5))
+UNCALIBRATED = ComplianceOptions(solid_blank_hf=2.0, coupling_length_factor=1.0,
+                                 rim_coupling=0.0, beam_compliance_factor=1.0)
+#: weight of the log mean against each log |h_k| in the calibration residual
+MEAN_WEIGHT = 3.0
+
+
+def calibration_residuals(ref: dict, other: dict, n_harm: int = HARMONICS,
+                          mean_weight: float = MEAN_WEIGHT) -> np.ndarray:
+    """Per load: mean_weight · ln(mean / mean_FE), then ln(|h_k| / |h_k,FE|), k = 1..n_harm
+    (the log makes every harmonic count by its relative error, not by its size)."""
+    out = []
     for T, r in ref.items():
         o = other[T]
-        m = r["mean_N_per_m"]
-        err += ((o["mean_N_per_m"] - m) / m) ** 2
-        err += sum(((a - b) / m) ** 2 for a, b in zip(o["h_N_per_m"][:n_harm],
-                                                   r["h_N_per_m"][:n_harm]))
-    return err
+        out.append(mean_weight * math.log(o["mean_N_per_m"] / r["mean_N_per_m"]))
+        out += [math.log(a / b) for a, b in zip(o["h_N_per_m"][:n_harm],
+                                                r["h_N_per_m"][:n_harm])]
+    return np.asarray(out)
 
 
-def calibrate(fe_pair: GearPair, hf_values=(1.5, 2.0, 2.5, 3.0, 4.0, 5.0),
-              coupling_values=(0.5, 0.7, 1.0, 1.4, 2.0), scheme: str = "unmodified") -> dict:
-    """Grid search of the slice model's free parameters (solid-blank Sainsot h_f and the
-    face-coupling length factor) minimising :func:`_mismatch` against the FE TVMS (mean
-    and h1..h6 at 100 / 250 / 400 N·m)."""
+def slice_pair(cfg, geo, options: ComplianceOptions) -> GearPair:
+    """The pair of ``cfg`` with the slice compliance of ``options``."""
+    n, m = cfg.ltca.positions_per_mesh_cycle, cfg.ltca.points_per_contact_line
+    return GearPair(cfg, geo, build_compliance(geo, n, m, options))
+
+
+def calibrate(fe_pair: GearPair, scheme: str = "unmodified",
+              start: ComplianceOptions = UNCALIBRATED) -> dict:
+    """Least squares (scipy ``least_squares``, trust-region reflective within
+    ``CALIBRATION_BOUNDS``) of the slice model's four free parameters — solid-blank
+    Sainsot h_f, face-coupling length λ/h, rim coupling κ (Eq. 5) and the beam compliance
+    factor — on :func:`calibration_residuals` against the FE TVMS (mean and |h1..h8| at
+    100 / 250 / 400 N·m). Returns the fitted options, the residuals before and after, and
+    the fitted parameters' standard errors from the Jacobian (rms residual · sqrt(diag
+    (JᵀJ)⁻¹): how well the TVMS identifies each parameter)."""
+    from scipy.optimize import least_squares
+
     cfg, geo = fe_pair.cfg, fe_pair.geo
     ref = tvms_table(fe_pair, (scheme,))[scheme]
-    n, m = cfg.ltca.positions_per_mesh_cycle, cfg.ltca.points_per_contact_line
-    rows = []
-    for hf in hf_values:
-        for c in coupling_values:
-            comp = build_compliance(geo, n, m, ComplianceOptions(coupling_length_factor=c,
-                                                                 solid_blank_hf=hf))
-            tab = tvms_table(GearPair(cfg, geo, comp), (scheme,))[scheme]
-            rows.append({"solid_blank_hf": hf, "coupling_length_factor": c,
-                         "mismatch": _mismatch(ref, tab)})
-    best = min(rows, key=lambda r: r["mismatch"])
-    return {"best": best, "rows": rows}
+
+    def opts(x):
+        return dataclasses.replace(start, **dict(zip(CALIBRATED, map(float, x))))
+
+    def resid(x):
+        tab = tvms_table(slice_pair(cfg, geo, opts(x)), (scheme,))[scheme]
+        return calibration_residuals(ref, tab)
+
+    x0 = [getattr(start, k) for k in CALIBRATED]
+    sol = least_squares(resid, x0, bounds=CALIBRATION_BOUNDS, diff_step=1e-3)
+    J = sol.jac
+    dof = max(1, J.shape[0] - J.shape[1])
+    s2 = float(sol.fun @ sol.fun) / dof
+    cov = np.linalg.pinv(J.T @ J) * s2
+    return {"fitted": dict(zip(CALIBRATED, map(float, sol.x))),
+            "std_error": dict(zip(CALIBRATED, map(float, np.sqrt(np.diag(cov))))),
+            "at_bound": [k for k, v, lo, hi in zip(CALIBRATED, sol.x, *CALIBRATION_BOUNDS)
+                         if min(v - lo, hi - v) < 1e-6],
+            "rms_log_before": float(np.sqrt(np.mean(resid(x0) ** 2))),
+            "rms_log_after": float(np.sqrt(np.mean(sol.fun ** 2))),
+            "residuals": sol.fun.tolist(), "evaluations": int(sol.nfev)}
 
 
 def tooth_ratios(cfg=None) -> dict:

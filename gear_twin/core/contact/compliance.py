@@ -14,9 +14,20 @@ two cells' radii (Eqs. 2-3, :mod:`gear_twin.core.contact.tooth_beam`, on the rac
 tooth of :mod:`gear_twin.core.contact.tooth_profile`) and W_k (1/m) the Pasternak coupling
 along the face width (Eq. 4, :mod:`gear_twin.core.contact.face_coupling`). B is a Gram
 matrix of the unit-load functions plus a PSD quadratic form, W is PD, so by the Schur
-product theorem B ∘ W is PSD (PD when diag B > 0). Different tooth pairs are uncoupled: C
-is block diagonal over the tooth pairs of a mesh position. The model and its ISO 6336-1
-comparison are derived in docs/ltca-tvms.md.
+product theorem B ∘ W is PSD (PD when diag B > 0). The beam part of B (bending, shear,
+axial) carries the factor ``beam_compliance_factor``. Adjacent tooth pairs a and a ± 1 are
+coupled through the body: a share κ (``rim_coupling``) of the foundation form F_k of Eq. (3)
+is common to neighbouring teeth,
+
+    C_ij = κ Σ_k  F_k(r_ki, r_kj) · W_k(cell_i, cell_j)     (|pair_i − pair_j| = 1)      (5)
+
+and pairs further apart are uncoupled. Over all cells of a position this is T ∘ F ∘ W plus
+the PSD diagonal blocks, T the tridiagonal pair matrix (1 on, κ beside the diagonal),
+which is PSD for |κ| <= 1/2 whatever the number of pairs: C stays PSD. The coupling is what
+the FE shows (docs/fe-compliance.md: with the FE's rim coupling off, its relative TVMS
+ripple is the uncoupled slice model's). The model and its ISO 6336-1 comparison are
+derived in docs/ltca-tvms.md; the four free parameters are calibrated to the FE tooth
+compliance (docs/fe-compliance.md).
 
 Contact (Hertz) data stored per cell for :mod:`gear_twin.core.contact.ltca`: the effective
 normal radius R = ρ_n1 ρ_n2 / (ρ_n1 + ρ_n2) with ρ_n = ρ_t / cos β_b
@@ -65,12 +76,26 @@ from gear_twin.runtime.memory import require_memory
 
 __all__ = ["ToothCompliance", "ComplianceOptions", "build_compliance", "clear_cache"]
 
-#: h_f used for a solid blank (bore 0): the body is taken clamped at half the root radius
-SOLID_BLANK_HF = 2.0
+# The four free parameters below are calibrated to the FE tooth compliance of
+# gear_twin.core.contact.fe (docs/fe-compliance.md, "Calibration of the slice model":
+# least squares on the log of the TVMS mean and |h1..h8| of the unmodified default pair
+# at 100 / 250 / 400 N·m; ``gear_twin.benchmarks.fe.calibrate``). Before the
+# calibration they were h_f 2.0, λ/h 1.0, κ 0, beam factor 1.
+#: h_f used for a solid blank (bore 0); the fit ends on the lower edge of Sainsot's range
+SOLID_BLANK_HF = 1.4
+#: face-coupling length λ / whole depth of Eq. (4)
+COUPLING_LENGTH_FACTOR = 0.79
+#: κ of Eq. (5): foundation compliance shared by adjacent teeth (0 = uncoupled pairs)
+RIM_COUPLING = 0.26
+#: multiplier of the slice beam compliance (bending + shear + axial of Eq. 2)
+BEAM_COMPLIANCE_FACTOR = 0.62
 #: peak memory of a build / (positions x cells^2 x 8 bytes), measured 21.6 (96 and 192
 #: positions x 139 cells); :func:`gear_twin.runtime.memory.require_memory` checks it first
 COMPLIANCE_PEAK_FACTOR = 22
-MODEL_VERSION = 1                # bump when the model changes (on-disk cache key)
+#: |κ| <= 1/2 keeps the tridiagonal pair matrix of Eq. (5) PSD for any number of pairs
+RIM_COUPLING_LIMIT = 0.5
+BEAM_COMPLIANCE_FACTOR_MAX = 2.0
+MODEL_VERSION = 2                # bump when the model changes (on-disk cache key)
 
 
 # --------------------------------------------------------------------------- compliance
@@ -149,11 +174,19 @@ class ComplianceOptions:
     component cos β_b of the normal force (the common "slice method"; identical for
     β = 0). ``coupling_length_factor``: λ / tooth whole depth of Eq. (4).
     ``solid_blank_hf``: Sainsot's h_f = r_f / r_int used when the bore is 0.
+    ``rim_coupling``: κ of Eq. (5), the share of the foundation (body) compliance that
+    adjacent teeth have in common; in [−RIM_COUPLING_LIMIT, RIM_COUPLING_LIMIT], where
+    C stays PSD for any number of tooth pairs (0: tooth pairs uncoupled).
+    ``beam_compliance_factor``: multiplier of the slice beam part of Eq. (2) (bending,
+    shear, axial; the foundation and Hertz terms are not scaled).
+    The defaults are the FE calibration (module constants above).
     """
 
     section: str = "normal"
-    coupling_length_factor: float = 1.0
+    coupling_length_factor: float = COUPLING_LENGTH_FACTOR
     solid_blank_hf: float = SOLID_BLANK_HF
+    rim_coupling: float = RIM_COUPLING
+    beam_compliance_factor: float = BEAM_COMPLIANCE_FACTOR
 
     def __post_init__(self):
         if self.section not in ("normal", "transverse"):
@@ -161,6 +194,12 @@ class ComplianceOptions:
         if not self.coupling_length_factor > 0:
             raise GearTwinError(f"coupling_length_factor = {self.coupling_length_factor!r}: "
                                f"must be > 0")
+        if not 0 < self.beam_compliance_factor <= BEAM_COMPLIANCE_FACTOR_MAX:
+            raise GearTwinError(f"beam_compliance_factor = {self.beam_compliance_factor!r}: "
+                               f"must be in (0, {BEAM_COMPLIANCE_FACTOR_MAX:g}]")
+        if not -RIM_COUPLING_LIMIT <= self.rim_coupling <= RIM_COUPLING_LIMIT:
+            raise GearTwinError(f"rim_coupling = {self.rim_coupling!r}: must be in "
+                               f"[{-RIM_COUPLING_LIMIT:g}, {RIM_COUPLING_LIMIT:g}]")
         if not SAINSOT_HF_RANGE[0] <= self.solid_blank_hf <= SAINSOT_HF_RANGE[1]:
             raise GearTwinError(f"solid_blank_hf = {self.solid_blank_hf!r}: must be in "
                                f"[{SAINSOT_HF_RANGE[0]:g}, {SAINSOT_HF_RANGE[1]:g}]")
@@ -286,8 +325,9 @@ def _build(geo: GearGeometry, n_positions: int, ppl: int,
     Lroll = geo.line_of_action_length
     wid = np.where(mask, pad["width"], grid.cell_width)   # clipped axial cell widths
     n, m = mask.shape
-    same_pair = (pad["pair"][:, :, None] == pad["pair"][:, None, :]) & \
-        mask[:, :, None] & mask[:, None, :]
+    real = mask[:, :, None] & mask[:, None, :]
+    same_pair = (pad["pair"][:, :, None] == pad["pair"][:, None, :]) & real
+    next_pair = (np.abs(pad["pair"][:, :, None] - pad["pair"][:, None, :]) == 1) & real
     safe_roll = np.where(mask, roll, 0.5 * sum(geo.path_of_contact))
     C = np.zeros((n, m, m))
     comps = {}
@@ -308,11 +348,14 @@ def _build(geo: GearGeometry, n_positions: int, ppl: int,
         pi = LoadPoint(*(a[:, :, None] for a in (lp.h, lp.H, lp.c, lp.s, lp.y)))
         pj = LoadPoint(*(a[:, None, :] for a in (lp.h, lp.H, lp.c, lp.s, lp.y)))
         parts = unit_width_parts(beam, found, E, E_plane, G, Sf, rf, cbf, pi, pj)
-        B = parts["bending"] + parts["shear"] + parts["axial"] + parts["foundation"]
+        B = opts.beam_compliance_factor * (parts["bending"] + parts["shear"] + parts["axial"]) + \
+            parts["foundation"]
         lam = opts.coupling_length_factor * (geo.tip_radius[k] - geo.root_radius[k])
         W = face_kernel(face[:, :, None], face[:, None, :], wid[:, :, None],
                         geo.face_width[k], lam, wid[:, None, :])
         Ck = np.where(same_pair, B * W, 0.0)
+        if opts.rim_coupling:
+            Ck += np.where(next_pair, opts.rim_coupling * parts["foundation"] * W, 0.0)
         C += Ck
         comps[f"gear{k}_diag"] = np.where(mask, np.einsum("kii->ki", Ck), 0.0)
         for name, part in parts.items():

@@ -1,0 +1,68 @@
+"""The slice model's calibration to the FE (gear_twin.benchmarks.fe.calibrate,
+docs/fe-compliance.md "Calibration of the slice model").
+
+The fitter is checked on a target with known parameters (a slice pair built with other
+options: it must find them again); the embedded defaults are checked against a new fit to
+the default FE in the slow test (it builds the FE of the default pair, ~1 min).
+"""
+import dataclasses
+
+import pytest
+
+from gear_twin.benchmarks import fe
+from gear_twin.config.loader import load_config
+from gear_twin.core.contact.compliance import ComplianceOptions
+from gear_twin.core.geometry import GearGeometry
+from gear_twin.core.pair import GearPair
+
+
+def _small(cfg):
+    return dataclasses.replace(cfg, ltca=dataclasses.replace(
+        cfg.ltca, positions_per_mesh_cycle=24, points_per_contact_line=16))
+
+
+def test_calibration_recovers_known_parameters():
+    """Target: the slice TVMS with λ/h 0.9, κ 0.2, beam factor 0.7 at h_f 2.5 (inside
+    the bounds). Started from the uncalibrated options, the fit drives the residual to
+    < 1e-4 rms (the log errors of the mean and h1..h8) and recovers λ and κ to 2 %, the
+    beam factor to 5 %; h_f is the least identified (it trades against the beam factor,
+    std error in docs/fe-compliance.md) and is only required to be inside its bounds."""
+    cfg = _small(load_config())
+    geo = GearGeometry.from_config(cfg)
+    truth = ComplianceOptions(solid_blank_hf=2.5, coupling_length_factor=0.9,
+                              rim_coupling=0.2, beam_compliance_factor=0.7)
+    target = fe.slice_pair(cfg, geo, truth)
+    res = fe.calibrate(target)
+    got = res["fitted"]
+    assert res["rms_log_before"] > 0.05
+    assert res["rms_log_after"] < 1e-4
+    assert got["coupling_length_factor"] == pytest.approx(0.9, rel=0.02)
+    assert got["rim_coupling"] == pytest.approx(0.2, rel=0.02)
+    assert got["beam_compliance_factor"] == pytest.approx(0.7, rel=0.05)
+    lo, hi = fe.CALIBRATION_BOUNDS
+    assert lo[0] <= got["solid_blank_hf"] <= hi[0]
+
+
+def test_residuals_weigh_harmonics_by_relative_error():
+    """ln ratios: a 10 % error of h5 counts as much as a 10 % error of h1."""
+    ref = {"100": {"mean_N_per_m": 1e8, "h_N_per_m": [1e6, 1e5, 1e4]}}
+    a = {"100": {"mean_N_per_m": 1e8, "h_N_per_m": [1.1e6, 1e5, 1e4]}}
+    b = {"100": {"mean_N_per_m": 1e8, "h_N_per_m": [1e6, 1e5, 1.1e4]}}
+    ra = fe.calibration_residuals(ref, a, 3)
+    rb = fe.calibration_residuals(ref, b, 3)
+    assert abs(ra).sum() == pytest.approx(abs(rb).sum(), rel=1e-12)
+
+
+@pytest.mark.slow
+def test_embedded_defaults_are_the_fit_to_the_default_fe():
+    """A new fit to the default FE (built into the user's cache if missing) gives the
+    embedded defaults within half their standard error, and the rms log error of the TVMS
+    mean and h1..h8 falls from > 0.2 (uncalibrated) to < 0.06."""
+    cfg = load_config()
+    geo = GearGeometry.from_config(cfg)
+    res = fe.calibrate(GearPair(fe.fe_config(cfg), geo))
+    default = ComplianceOptions()
+    for key, value in res["fitted"].items():
+        assert abs(value - getattr(default, key)) <= 0.5 * res["std_error"][key] + 0.01, key
+    assert res["rms_log_before"] > 0.2
+    assert res["rms_log_after"] < 0.06
