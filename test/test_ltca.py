@@ -35,8 +35,9 @@ def _iso_ratio(overrides):
                             cfg.ltca.points_per_contact_line)
     res = ltca.solve(comp, np.zeros(comp.mask.shape), 382.0)
     k_transverse = res.stiffness.mean() * math.cos(geo.base_helix_angle) ** 2
-    iso = geo.iso6336().mesh_stiffness_alpha * geo.common_face_width * 1e9
-    return k_transverse / iso
+    iso = geo.iso6336()
+    theoretical = iso.mesh_stiffness_alpha / iso.C_M * geo.common_face_width * 1e9
+    return k_transverse / theoretical
 
 
 @pytest.mark.parametrize("overrides", [
@@ -44,15 +45,17 @@ def _iso_ratio(overrides):
     {"helix_angle_deg": 0.0},                              # spur
     {"helix_angle_deg": 20.0, "face_width_mm": [20.0, 20.0]},   # another helical pair
 ])
-def test_mean_mesh_stiffness_within_30_percent_of_iso6336(overrides):
-    """Unmodified pair at 382 N·m (the load of Fig. 4): mean of K = F_n/Z within ±30 %
-    of ISO 6336-1 c_γα·b. ISO's c_γα is per unit face width in the TRANSVERSE plane of
-    action (force along the transverse line of action per transverse deflection), our K
-    is normal force per normal approach; F_t = F_n cos β_b and δ_t = Z / cos β_b, so
-    K_t = K cos²β_b is compared. ±30 %: ISO method B is an empirical fit with the
-    theory-to-measurement factor C_M = 0.8 built in (measured: spur 1.01, paper pair
-    1.29, β = 20°/b = 20 mm 1.16; docs/ltca-tvms.md)."""
-    assert 0.7 <= _iso_ratio(overrides) <= 1.3
+def test_mean_mesh_stiffness_within_20_percent_of_iso6336_theoretical(overrides):
+    """Unmodified pair at 382 N·m (the load of Fig. 4): mean of K = F_n/Z within ±20 %
+    of ISO 6336-1's mesh stiffness c_γα·b without its theory-to-measurement factor C_M =
+    0.8 (our model is a theoretical stiffness, like ISO's c'_th, which the FE reproduces
+    within 2 % for the spur pair: docs/fe-compliance.md). ISO's c_γα is per unit face
+    width in the TRANSVERSE plane of action, our K is normal force per normal approach;
+    F_t = F_n cos β_b and δ_t = Z / cos β_b, so K_t = K cos²β_b is compared. ±20 %: ISO
+    method B is an empirical fit (measured with the FE-calibrated default: spur 0.92,
+    paper pair 1.09, β = 20°/b = 20 mm 1.01; before the calibration 0.81 / 1.03 / 0.93;
+    the FE gives 1.10 for the paper pair; docs/ltca-tvms.md)."""
+    assert 0.8 <= _iso_ratio(overrides) <= 1.2
 
 
 @pytest.mark.parametrize("name,torque", [("unmodified", 382.0), ("scheme1", 100.0),
@@ -138,7 +141,7 @@ def test_convergence_of_the_discretisation(cfg, geo):
 
 def test_lte_experiment_section_3_1(cfg, geo, comp):
     """Scheme 1 (a = 1.048e-2, b = 1.840e-3) at 100 N·m: the paper simulates 6.9″ and
-    measures 6.8″ LTE peak-to-peak. Ours (8.44″ at the default discretisation, see
+    measures 6.8″ LTE peak-to-peak. Ours (8.92″ at the default discretisation; 8.44″ before the FE calibration; see
     docs/ltca-tvms.md) must stay within a factor 1.5 of the paper's simulation — a
     regression guard on the number reported there, not a claim of agreement to the
     arcsecond (the b unit and the tip-relief interpretation are our choices)."""
@@ -150,19 +153,21 @@ def test_lte_experiment_section_3_1(cfg, geo, comp):
 
 def test_modified_vs_unmodified(cfg, geo, comp):
     """The paper's schemes 1/2/3 against the unmodified pair at 100/300/400 N·m (the load
-    each scheme was optimised for). What we find and report (docs/ltca-tvms.md):
-    the TVMS amplitude (ptp of K = F_n/Z) falls with the modification at every load
-    (by > 3x), and the LTE ptp falls at 400 N·m; the mean of the paper's secant K FALLS
-    (the large printed reliefs leave a small loaded patch, so the approach Z is 3-4x the
-    unmodified one), unlike the paper's figures."""
+    each scheme was optimised for). What we find and report (docs/ltca-tvms.md), with the
+    FE-calibrated default compliance: the TVMS amplitude (ptp of K = F_n/Z) falls with
+    the modification at every load (by 2.7 / 4.9 / 6.6x; uncalibrated 3.5 / 7.3 / 11x),
+    so > 2x is asserted; the mean of the paper's secant K FALLS (the large printed reliefs
+    leave a small loaded patch, so the approach Z is 3-4x the unmodified one), unlike the
+    paper's figures; at 400 N·m scheme 3's LTE ptp is within 5 % of the unmodified pair's
+    (6.87 vs 6.79″; uncalibrated it was below: 5.08 vs 8.83″)."""
     zero = np.zeros(comp.mask.shape)
     for name, torque in (("scheme1", 100.0), ("scheme2", 300.0), ("scheme3", 400.0)):
         u = ltca.solve(comp, zero, torque)
         m = ltca.solve(comp, GearPair(cfg, geo, comp).gaps(_scheme(cfg, name)), torque)
-        assert np.ptp(m.stiffness) < np.ptp(u.stiffness) / 3
+        assert np.ptp(m.stiffness) < np.ptp(u.stiffness) / 2
         assert m.stiffness.mean() < u.stiffness.mean()
         if torque == 400.0:
-            assert m.lte_ptp_arcsec < u.lte_ptp_arcsec
+            assert m.lte_ptp_arcsec == pytest.approx(u.lte_ptp_arcsec, rel=0.05)
 
 
 def test_load_share_and_flags(cfg, geo, comp):

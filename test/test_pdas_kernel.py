@@ -56,14 +56,33 @@ def test_kernel_warm_start_equals_numpy(pair, monkeypatch):
                  _solve(comp, g, True, monkeypatch, start=start))
 
 
-def test_blocks_cover_the_coupling(pair):
-    """C is zero between cells of different blocks, and one dense block (all 0) gives
-    the same loads as the block factorisation."""
+def test_default_coupling_merges_adjacent_pair_blocks(pair):
+    """The default compliance couples adjacent tooth pairs (rim coupling κ, Eq. 5 of the
+    compliance module): block_starts given C merges them, so C is zero between cells of
+    different blocks — here one block per position."""
     comp = pair.compliance
+    blk = pdas_kernel.block_starts(comp.pair, comp.mask, comp.C)
+    same = blk[:, :, None] == blk[:, None, :]
+    assert np.all(comp.C[~same] == 0.0)
+    assert (blk == 0).all()
+
+
+def test_blocks_cover_the_coupling():
+    """Uncoupled pairs (κ = 0): C is zero between cells of different blocks, the pair has
+    several blocks, and one dense block (all 0) gives the same loads as the block
+    factorisation."""
+    import dataclasses
+    from gear_twin.core.contact.compliance import ComplianceOptions, build_compliance
+    base = GearPair(load_config())
+    cfg = base.cfg
+    comp = build_compliance(base.geo, cfg.ltca.positions_per_mesh_cycle,
+                            cfg.ltca.points_per_contact_line,
+                            dataclasses.replace(ComplianceOptions(), rim_coupling=0.0))
+    pair = GearPair(cfg, base.geo, comp)
     blk = pdas_kernel.block_starts(comp.pair, comp.mask)
     same = blk[:, :, None] == blk[:, None, :]
     assert np.all(comp.C[~same] == 0.0)
-    assert (blk.max(axis=1) > 0).all()           # the default pair has several blocks
+    assert (blk.max(axis=1) > 0).all()           # several blocks at every position
     g = pair.gaps((7e-3, 3e-3))
     n, m = comp.mask.shape
     args = dict(C=comp.C, mask=comp.mask, pos=np.arange(n), F=np.full(n, 5e3),

@@ -100,7 +100,7 @@ CONFIG_CASES = [
                          "lte_experiment: {scheme: s1}\n",
      ["geometry"], ["schemes[0].b is missing"]),
     ("teeth-60-350-sainsot", "gear_pair:\n  teeth: [60, 350]\n  profile_shift: [0, 0]\n",
-     ["geometry"], ["gear_pair.teeth = [60, 350]", "Sainsot", "343 teeth"]),
+     ["geometry"], ["gear_pair.teeth = [60, 350]", "Sainsot", "324 teeth"]),
     ("teeth-500-500-sainsot", "gear_pair:\n  teeth: [500, 500]\n  profile_shift: [0, 0]\n",
      ["ltca", "--torque", "100"], ["gear_pair.teeth = [500, 500]", "pinion", "Sainsot"]),
     ("flank-not-generable", "gear_pair:\n  teeth: [33, 37]\n  normal_module_mm: 4.915\n"
@@ -412,23 +412,24 @@ def test_optimize_scheduler_silent_peer_one_line(monkeypatch):
 # --------------------------------------------------------------------------- model limits
 def test_sainsot_limit_config_agrees_with_the_model():
     """At the threshold the config and the model agree (second method: the compliance
-    build's own PSD check): teeth [60, 343] load and the LTCA runs; [60, 344] are refused
+    build's own PSD check): teeth [60, 324] load and the LTCA runs; [60, 325] are refused (the limit at the
+    calibrated solid-blank h_f = 1.4; 343 at the former 2.0)
     by the config, and the model refuses that geometry too."""
     from gear_twin.config.loader import load_config
     from gear_twin.core.contact.compliance import ToothCompliance
     from gear_twin.core.flank.modification import Modification
     from gear_twin.core.geometry import GearGeometry
     from gear_twin.core.pair import GearPair
-    ok = load_config(None, {"gear_pair": {"teeth": [60, 343], "profile_shift": [0, 0]},
+    ok = load_config(None, {"gear_pair": {"teeth": [60, 324], "profile_shift": [0, 0]},
                             "ltca": {"positions_per_mesh_cycle": 8,
                                      "points_per_contact_line": 4}})
     res = GearPair(ok).ltca(Modification(0.0, 0.0), [250.0])[0]
     assert np.all(np.isfinite(res.stiffness)) and np.all(res.stiffness > 0)
-    over = {"gear_pair": {"teeth": [60, 344], "profile_shift": [0, 0]}}
-    with pytest.raises(ConfigError, match=r"^gear_pair\.teeth = \[60, 344\].*Sainsot"):
+    over = {"gear_pair": {"teeth": [60, 325], "profile_shift": [0, 0]}}
+    with pytest.raises(ConfigError, match=r"^gear_pair\.teeth = \[60, 325\].*Sainsot"):
         load_config(None, over)
     import dataclasses
-    pair = dataclasses.replace(ok.pair, teeth=(60, 344))
+    pair = dataclasses.replace(ok.pair, teeth=(60, 325))
     geo = GearGeometry.from_config(dataclasses.replace(ok, pair=pair))
     with pytest.raises(GearTwinError, match="not positive semi-definite"):
         ToothCompliance.build(geo, 8, 4)
@@ -560,7 +561,7 @@ def test_config_ranges_through_ltca_tvms_dynamics_large(slow_selected, case):
 @pytest.mark.parametrize("teeth,module,helix,shift", [
     ((22, 59), 2.0, 32.0, (0.4578, -0.31)), ((17, 43), 3.0, 0.0, (0.3, 0.1)),
     ((30, 31), 1.0, 20.0, (0.0, 0.0)), ((12, 100), 5.0, 15.0, (0.5, -0.2)),
-    ((60, 343), 2.0, 32.0, (0.0, 0.0))])
+    ((60, 324), 2.0, 32.0, (0.0, 0.0))])
 def test_accepted_pairs_compute(teeth, module, helix, shift):
     """The accepted branch of the property is exercised whatever hypothesis draws: these
     pairs (the paper's, a spur pair, a 1:1 pair, a 12-tooth pinion, the largest gear

@@ -21,6 +21,7 @@ import statistics
 import time
 
 import numpy as np
+from scipy.optimize import least_squares
 
 from gear_twin.config.loader import config_with, load_config
 from gear_twin.core.contact.compliance import ComplianceOptions, build_compliance
@@ -177,8 +178,6 @@ def calibrate(fe_pair: GearPair, scheme: str = "unmodified",
     100 / 250 / 400 N·m). Returns the fitted options, the residuals before and after, and
     the fitted parameters' standard errors from the Jacobian (rms residual · sqrt(diag
     (JᵀJ)⁻¹): how well the TVMS identifies each parameter)."""
-    from scipy.optimize import least_squares
-
     cfg, geo = fe_pair.cfg, fe_pair.geo
     ref = tvms_table(fe_pair, (scheme,))[scheme]
 
