@@ -141,8 +141,8 @@ def test_convergence_of_the_discretisation(cfg, geo):
 
 def test_lte_experiment_section_3_1(cfg, geo, comp):
     """Scheme 1 (a = 1.048e-2, b = 1.840e-3) at 100 N·m: the paper simulates 6.9″ and
-    measures 6.8″ LTE peak-to-peak. Ours (8.92″ at the default discretisation; 8.44″ before the FE calibration; see
-    docs/ltca-tvms.md) must stay within a factor 1.5 of the paper's simulation — a
+    measures 6.8″ LTE peak-to-peak. Ours (8.92″ at the default discretisation; 8.44″
+    before the FE calibration; see docs/ltca-tvms.md) must stay within a factor 1.5 of the paper's simulation — a
     regression guard on the number reported there, not a claim of agreement to the
     arcsecond (the b unit and the tip-relief interpretation are our choices)."""
     res = ltca.solve(comp, GearPair(cfg, geo, comp).gaps(_scheme(cfg, "scheme1")), 100.0)
