@@ -56,15 +56,24 @@ def test_kernel_warm_start_equals_numpy(pair, monkeypatch):
                  _solve(comp, g, True, monkeypatch, start=start))
 
 
-def test_default_coupling_merges_adjacent_pair_blocks(pair):
+def test_default_coupling_gives_envelopes_to_the_previous_pair(pair):
     """The default compliance couples adjacent tooth pairs (rim coupling κ, Eq. 5 of the
-    compliance module): block_starts given C merges them, so C is zero between cells of
-    different blocks — here one block per position."""
+    compliance module): every row of C is zero before its envelope start, the starts are
+    non-decreasing, and where a position has three or more pairs the last pair's rows
+    start at the previous pair (not at 0: the envelope Cholesky skips the first pair)."""
     comp = pair.compliance
     blk = pdas_kernel.block_starts(comp.pair, comp.mask, comp.C)
-    same = blk[:, :, None] == blk[:, None, :]
-    assert np.all(comp.C[~same] == 0.0)
-    assert (blk == 0).all()
+    assert np.all(np.diff(blk, axis=1) >= 0)
+    cols = np.arange(comp.max_cells)
+    assert np.all(comp.C[cols[None, None, :] < blk[:, :, None]] == 0.0)
+    three = [k for k in range(comp.n_positions)
+             if np.unique(comp.pair[k][comp.mask[k]]).size >= 3]
+    assert three
+    for k in three:
+        pairs = comp.pair[k][comp.mask[k]]
+        last = np.flatnonzero(comp.mask[k] & (comp.pair[k] == pairs.max()))
+        prev = np.flatnonzero(comp.mask[k] & (comp.pair[k] == pairs.max() - 1))
+        assert (blk[k, last] == prev[0]).all()
 
 
 def test_blocks_cover_the_coupling():
@@ -125,15 +134,25 @@ def test_environment_variable_switches_the_kernel_off():
     assert out == {"1": "False", None: "True"}
 
 
-def _coupled(comp, asym=0.0):
-    """``comp`` with a rank-1 PSD coupling of the first two tooth pairs of each position
-    (as the FE compliance's rim couples adjacent pairs); ``asym`` adds an antisymmetric
-    part of that relative size."""
+def _uncoupled(pair):
+    import dataclasses
+    from gear_twin.core.contact.compliance import ComplianceOptions, build_compliance
+    cfg = pair.cfg
+    return build_compliance(pair.geo, cfg.ltca.positions_per_mesh_cycle,
+                            cfg.ltca.points_per_contact_line,
+                            dataclasses.replace(ComplianceOptions(), rim_coupling=0.0))
+
+
+def _coupled(comp, asym=0.0, which=(0, 1)):
+    """``comp`` with a rank-1 PSD coupling of two tooth pairs of each position (index
+    ``which`` among its pairs: adjacent as the rims couple them, or further apart);
+    ``asym`` adds an antisymmetric part of that relative size."""
     import dataclasses
     C = comp.C.copy()
     scale = float(np.median(np.einsum("kii->ki", C)[comp.mask]))
     for k in range(C.shape[0]):
-        ids = np.unique(comp.pair[k][comp.mask[k]])[:2]
+        ids = np.unique(comp.pair[k][comp.mask[k]])
+        ids = ids[[w for w in which if w < ids.size]]
         v = np.where(comp.mask[k] & np.isin(comp.pair[k], ids), np.sqrt(0.05 * scale), 0.0)
         C[k] += np.outer(v, v)
         if asym:
@@ -141,12 +160,16 @@ def _coupled(comp, asym=0.0):
     return dataclasses.replace(comp, C=C)
 
 
-def test_kernel_with_coupled_pairs_equals_numpy(pair, monkeypatch):
-    """Blocks merge where C couples tooth pairs; the kernel then still equals numpy."""
-    comp = _coupled(pair.compliance)
+@pytest.mark.parametrize("which", [(0, 1), (0, 2)])
+def test_kernel_with_coupled_pairs_equals_numpy(pair, monkeypatch, which):
+    """Envelopes widen where C couples tooth pairs (adjacent, or two apart: then the
+    middle pair's rows reach back too, the suffix minimum), C is zero before every row's
+    envelope, and the kernel's envelope Cholesky still equals numpy."""
+    comp = _coupled(_uncoupled(pair), which=which)
     blk = pdas_kernel.block_starts(comp.pair, comp.mask, comp.C)
-    same = blk[:, :, None] == blk[:, None, :]
-    assert np.all(comp.C[~same] == 0.0)
+    cols = np.arange(comp.max_cells)
+    assert np.all(comp.C[cols[None, None, :] < blk[:, :, None]] == 0.0)
+    assert np.all(np.diff(blk, axis=1) >= 0)
     assert (blk != pdas_kernel.block_starts(comp.pair, comp.mask)).any()
     assert ltca._blocks(comp) is not None
     g = pair.gaps((7.45e-3, 2.54e-3))

@@ -7,6 +7,10 @@
 * ``compliance_build_s``: the tooth compliance built from scratch (all caches cleared:
   contact grid, tooth profiles, compliance);
 * ``ltca_one_load_s``: one LTCA at one load for a new candidate (TCA gaps + solve);
+  ``ltca_solve_s`` / ``ltca_solve_uncoupled_s`` its contact solve alone (TCA gaps
+  cached) with the default compliance and with the rim coupling κ = 0, and ``ratio_coupled_over_uncoupled`` (the default couples adjacent tooth
+  pairs, so the contact solver factors one dense block per position instead of one per
+  pair);
 * ``tvms_three_load_s``: a three-load TVMS for a new candidate (the optimizer's call
   :meth:`gear_twin.core.pair.GearPair.tvms`, cached compliance);
 * ``tvms_three_load_uncached_s``: the same with the compliance rebuilt every time;
@@ -39,6 +43,7 @@ tables of docs/misalignment.md (``python -m gear_twin.benchmarks.ltca --khb`` /
 from __future__ import annotations
 
 import cProfile
+import dataclasses
 import io
 import pstats
 import statistics
@@ -49,7 +54,7 @@ import numpy as np
 from gear_twin.config.loader import load_config
 from gear_twin.core.contact import compliance, contact_grid
 from gear_twin.core.contact import ltca as ltca_mod
-from gear_twin.core.contact.compliance import build_compliance
+from gear_twin.core.contact.compliance import ComplianceOptions, build_compliance
 from gear_twin.core.contact.iso_khb import iso_khb_method_c
 from gear_twin.core.contact.ltca import solve_many
 from gear_twin.core.contact.misalignment import Misalignment
@@ -86,7 +91,9 @@ def run(repeats: int = 7) -> dict:
     comp = build_compliance(geo, npos, ppl)
     GearPair(cfg, geo, comp).tvms(next(cands))
 
-    build, one, three, three_unc = [], [], [], []
+    uncoupled = GearPair(cfg, geo, build_compliance(
+        geo, npos, ppl, dataclasses.replace(ComplianceOptions(), rim_coupling=0.0)))
+    build, one, solve, solve_unc, three, three_unc = [], [], [], [], [], []
     for _ in range(repeats):
         _clear_all()
         t = time.perf_counter()
@@ -98,6 +105,11 @@ def run(repeats: int = 7) -> dict:
         t = time.perf_counter()
         pair.ltca(mod, [cfg.ltca.fit_loads[1]])
         one.append(time.perf_counter() - t)
+        for which, out in ((pair, solve), (uncoupled, solve_unc)):   # the solves alone
+            g = which.gaps(mod)
+            t = time.perf_counter()
+            solve_many(which.compliance, g, [cfg.ltca.fit_loads[1]])
+            out.append(time.perf_counter() - t)
 
         mod = next(cands)
         t = time.perf_counter()
@@ -118,6 +130,9 @@ def run(repeats: int = 7) -> dict:
         "repeats": repeats,
         "compliance_build_s": med(build),
         "ltca_one_load_s": med(one),
+        "ltca_solve_s": med(solve),
+        "ltca_solve_uncoupled_s": med(solve_unc),
+        "ratio_coupled_over_uncoupled": med(solve) / med(solve_unc),
         "tvms_three_load_s": med(three),
         "tvms_three_load_uncached_s": med(three_unc),
         "ratio_uncached_over_cached": med(three_unc) / med(three),

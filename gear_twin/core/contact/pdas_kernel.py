@@ -13,11 +13,11 @@ for the cell loads p (N) and the approach Z (m) of one mesh position at one load
 and the same stop (active set repeated, max |Δp| <= tol F_n, p >= 0). The Newton matrix
 is symmetric positive definite (C is a symmetric compliance, T > 0), so it is factored by
 Cholesky instead of LU, and only on the active cells (used only for an exactly
-symmetric C; a pivot <= 0 leaves the system to the serial fallback); C is block diagonal
-by tooth pair for the slice compliance (cells of different teeth do not interact; the FE
-compliance's rim couples adjacent pairs, whose blocks then merge), and the factorisation
-skips the zero blocks (``block`` = the first cell of each cell's block in the cell order,
-:func:`block_starts`). The arithmetic differs from the numpy path only by round-off (LU vs
+symmetric C; a pivot <= 0 leaves the system to the serial fallback). C couples the cells
+of one tooth pair and (the rim coupling of the slice and the FE compliance) those of
+adjacent pairs only: its rows have an envelope that starts at the previous pair, and the
+factorisation is an envelope (skyline) Cholesky that skips everything before it
+(``block`` = the first cell of each row's envelope, :func:`block_starts`). The arithmetic differs from the numpy path only by round-off (LU vs
 Cholesky, libm vs numpy transcendental functions): loads agree to ~1e-12 F_n
 (test/test_pdas_kernel.py).
 
@@ -52,27 +52,46 @@ T_CAP = 1e100
 
 def block_starts(pair: np.ndarray, mask: np.ndarray, C: np.ndarray | None = None
                  ) -> np.ndarray:
-    """(n, m) int64: for every cell the index of the first real cell of its block, the
-    blocks being runs of one tooth pair (padded cells continue the run before them) merged
-    where ``C`` couples them (a boundary at cell i only if C[k, i:, :i] and C[k, :i, i:]
-    are exactly 0: e.g. the FE compliance's rim couples adjacent pairs), so that C[k] is
-    block diagonal in them; all 0 (one dense block) at a position where the cells of a
-    pair are not contiguous."""
+    """(n, m) int64: for every cell i the first cell of the envelope of row i of C — the
+    first real cell of the earliest tooth-pair run that C couples with i's run (runs:
+    contiguous cells of one tooth pair; padded cells continue the run before them; run r
+    is coupled with an earlier run s when C[k] has a non-zero entry between them), made
+    non-decreasing along the cells (a suffix minimum, which only widens envelopes). Then
+    C[k, i, j] = 0 for j < start(i), and the Cholesky factor of C_AA + diag T keeps that
+    profile (no fill-in outside it: the envelope / skyline Cholesky). Uncoupled pairs give
+    one block per pair; the default slice and the FE compliance couple adjacent pairs, so
+    row i reaches back to the previous pair's first cell. All 0 (one dense block) at a
+    position where the cells of a pair are not contiguous. ``C`` None: pairs uncoupled."""
     n, m = mask.shape
     out = np.zeros((n, m), dtype=np.int64)
     for k in range(n):
-        start, prev, seen, ok = 0, None, set(), True
+        runs, prev, seen, ok = [], None, set(), True     # (first cell, end) of each run
         for i in range(m):
             if mask[k, i] and pair[k, i] != prev:
                 if pair[k, i] in seen:
                     ok = False
                 seen.add(pair[k, i])
                 prev = pair[k, i]
-                if C is None or not (C[k, i:, :i].any() or C[k, :i, i:].any()):
-                    start = i
-            out[k, i] = start
-        if not ok:
-            out[k, :] = 0
+                if runs:
+                    runs[-1][1] = i
+                runs.append([i, m])
+        if not ok or not runs:
+            continue
+        runs[0][0] = 0                                   # leading padding joins run 0
+        first = []
+        for r, (a, b) in enumerate(runs):
+            start = a
+            if C is not None:
+                for s_ in range(r):
+                    sa, sb = runs[s_]
+                    if C[k, a:b, sa:sb].any():
+                        start = sa
+                        break
+            first.append(start)
+        for r in range(len(runs) - 2, -1, -1):           # non-decreasing envelope starts
+            first[r] = min(first[r], first[r + 1])
+        for (a, b), start in zip(runs, first):
+            out[k, a:b] = start
     return out
 
 
@@ -124,12 +143,14 @@ def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E
                 if active[b, i]:
                     idx[na] = i
                     na += 1
-            # first active cell of each active cell's tooth pair (block of C)
+            # first active cell of each active cell's envelope (non-decreasing starts)
+            ptr = 0
             for ii in range(na):
-                bs[ii] = ii
-                if ii > 0 and idx[ii - 1] >= block[k, idx[ii]]:
-                    bs[ii] = bs[ii - 1]
-            # Cholesky of (C + diag T) on the active cells, block by block
+                while idx[ptr] < block[k, idx[ii]]:
+                    ptr += 1
+                bs[ii] = ptr
+            # envelope Cholesky of (C + diag T) on the active cells: row ii of the factor
+            # is non-zero from bs[ii] on (no fill-in before the first non-zero of a row)
             fail = False
             for ii in range(na):
                 if fail:
@@ -195,9 +216,7 @@ def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E
                 dH[i] = pl / length[k, i] * f
                 T[i] = s / length[k, i]
                 hi = g[b, i] + dH[i] * min(max(pn[i] / pl, 0.0), 1.0) - z
-                for j in range(block[k, i], m):
-                    if block[k, j] != block[k, i]:
-                        break
+                for j in range(block[k, i], m):     # C[i, j] = 0 before the envelope
                     hi += C[k, i, j] * pn[j]
                 h[b, i] = hi
             for i in range(m):
