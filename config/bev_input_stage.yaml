@@ -179,3 +179,11 @@ fe_mesh:                        # FE tooth model of ltca.compliance: fe (docs/fe
   grid_face: 12                 # flank load points across the face
   rim_coupling: true            # couple adjacent tooth pairs through the rim (FE response)
   segment_teeth: 7              # teeth of the FE segment (odd; docs: the width study)
+slice_compliance:               # free parameters of ltca.compliance: slice (docs/fe-compliance.md)
+  section: normal               # normal: helical plate slices; transverse: spur slices
+  solid_blank_hf: 1.4           # Sainsot h_f of a solid blank (fit range 1.4-7)
+  coupling_length_factor: 0.79  # face coupling length / whole depth (Pasternak kernel)
+  rim_coupling: 0.26            # foundation share of adjacent teeth (|k| <= 0.5)
+  beam_compliance_factor: 0.62  # multiplier of the slice beam compliance (bending, shear, axial)
+  # these four are the least-squares fit to the FE of this pair; for another pair run
+  # `gear-twin fe-compliance --calibrate --config yours.yaml` and paste its values here

@@ -6,12 +6,15 @@ options: it must find them again); the embedded defaults are checked against a n
 the default FE in the slow test (it builds the FE of the default pair, ~1 min).
 """
 import dataclasses
+import json
 
 import pytest
 
 from gear_twin.benchmarks import fe
-from gear_twin.config.loader import load_config
+from gear_twin.cli.main import main
+from gear_twin.config.loader import config_with, load_config
 from gear_twin.core.contact.compliance import ComplianceOptions
+from gear_twin.errors import ConfigError
 from gear_twin.core.geometry import GearGeometry
 from gear_twin.core.pair import GearPair
 
@@ -66,3 +69,54 @@ def test_embedded_defaults_are_the_fit_to_the_default_fe():
         assert abs(value - getattr(default, key)) <= 0.5 * res["std_error"][key] + 0.01, key
     assert res["rms_log_before"] > 0.2
     assert res["rms_log_after"] < 0.06
+
+
+def test_config_section_is_the_model_default_and_reaches_the_pair():
+    """The embedded ``slice_compliance`` section equals the compliance model's defaults
+    (one fit, two places: this keeps them together), a changed value reaches the pair's
+    compliance and the Sainsot limit check, and a bad value is one error naming the key."""
+    cfg = load_config()
+    sc = cfg.slice_compliance
+    d = ComplianceOptions()
+    for key in ("section", "solid_blank_hf", "coupling_length_factor", "rim_coupling",
+                "beam_compliance_factor"):
+        assert getattr(sc, key) == getattr(d, key), key
+    small = {"ltca": {"positions_per_mesh_cycle": 12, "points_per_contact_line": 8}}
+    other = config_with(cfg, {**small, "slice_compliance": {"rim_coupling": 0.1,
+                                                            "solid_blank_hf": 3.0}})
+    comp = GearPair(other).compliance
+    assert comp.options.rim_coupling == 0.1 and comp.options.solid_blank_hf == 3.0
+    base = GearPair(config_with(cfg, small)).compliance
+    assert comp.C.max() != base.C.max()
+    for bad, key in (({"rim_coupling": 0.7}, "slice_compliance.rim_coupling"),
+                     ({"solid_blank_hf": 1.0}, "slice_compliance.solid_blank_hf"),
+                     ({"beam_factor": 1.0}, "slice_compliance")):
+        with pytest.raises(ConfigError) as err:
+            config_with(cfg, {"slice_compliance": bad})
+        assert str(err.value).startswith(key), str(err.value)
+
+
+def test_cli_calibrate_prints_a_config_block(tmp_path, capsys):
+    """`gear-twin fe-compliance --calibrate` on a coarse FE (small grids: plumbing, not
+    numbers): builds the FE into the given cache, fits, and prints the four parameters as a
+    `slice_compliance:` block whose values load as a config; the fit does not end worse
+    than where it started."""
+    cfg_file = tmp_path / "c.yaml"
+    cfg_file.write_text("fe_mesh: {flank_size_modules: 1.2, body_size_modules: 4.0, "
+                        "layer_size_modules: 4.0, grid_roll: 4, grid_face: 6, "
+                        "segment_teeth: 3}\n"
+                        "ltca: {positions_per_mesh_cycle: 16, points_per_contact_line: 8}\n")
+    base = ["fe-compliance", "--config", str(cfg_file), "--cache", str(tmp_path / "c"),
+            "--calibrate"]
+    assert main(base + ["--json"]) == 0
+    out = capsys.readouterr()
+    assert "slice calibration" in out.err
+    cal = json.loads(out.out)["calibration"]
+    assert set(cal["fitted"]) == set(fe.CALIBRATED)
+    assert cal["rms_log_after"] <= cal["rms_log_before"]
+    assert main(base) == 0
+    text = capsys.readouterr().out
+    block = text[text.index("slice_compliance:"):]
+    import yaml
+    values = yaml.safe_load(block)["slice_compliance"]
+    assert config_with(load_config(), {"slice_compliance": values}).slice_compliance

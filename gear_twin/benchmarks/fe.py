@@ -15,16 +15,25 @@ against ISO 6336-1 c'_th (single stiffness per unit face width, N/(mm·µm)).
 from __future__ import annotations
 
 import dataclasses
-import math
 import resource
 import statistics
 import time
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from gear_twin.config.loader import config_with, load_config
 from gear_twin.core.contact.compliance import ComplianceOptions, build_compliance
+from gear_twin.core.slice_calibration import (  # noqa: F401  (re-exported for docs' commands)
+    CALIBRATED,
+    CALIBRATION_BOUNDS,
+    HARMONICS,
+    LOADS,
+    UNCALIBRATED,
+    calibrate,
+    calibration_residuals,
+    slice_pair,
+    tvms_table,
+)
 from gear_twin.core.contact.fe.build import clear_memory, fe_compliance, gear_influence
 from gear_twin.core.flank.modification import Modification
 from gear_twin.core.geometry import GearGeometry
@@ -32,9 +41,6 @@ from gear_twin.core.pair import GearPair
 from gear_twin.runtime.progress import progress
 from gear_twin.units import MM, UM
 
-#: the loads of the TVMS comparison (N·m)
-LOADS = (100.0, 250.0, 400.0)
-HARMONICS = 8
 
 
 def fe_config(cfg, **changes):
@@ -75,21 +81,6 @@ def run(repeats: int = 5) -> dict:
             "fe_dofs": [i.info["n_dofs"] for i in infl],
             "peak_rss_MB": _peak_rss_mb(),
             "ltca_slice_s": ms, "ltca_fe_s": mf, "ratio_fe_over_slice": mf / ms}
-
-
-def _harmonics(tv, T: float) -> dict:
-    c = tv.fourier(T, HARMONICS)
-    return {"mean_N_per_m": float(c[0].real),
-            "h_N_per_m": [float(abs(x)) for x in c[1:]]}
-
-
-def tvms_table(pair: GearPair, schemes=("unmodified", "scheme4"), loads=LOADS) -> dict:
-    """{scheme: {load: {mean, |h1..h8|}}} of ``pair`` (N/m)."""
-    out = {}
-    for name in schemes:
-        tv = pair.tvms(pair.cfg.scheme(name))
-        out[name] = {f"{T:g}": _harmonics(tv, T) for T in loads}
-    return out
 
 
 def convergence(refines=(0.7, 1.0, 1.4), torque_Nm: float = 250.0, folder=None) -> list:
@@ -137,70 +128,6 @@ def spur_check(torque_Nm: float = 250.0, fe_changes: dict | None = None) -> dict
                      "mesh_mean_N_per_mm_um": float(np.mean(k)) / b * MM * UM,
                      "ltca_ok": bool(res is not None)}
     return out
-
-
-#: the slice model's free parameters, their bounds in the fit, and their values before
-#: the calibration (h_f at the lower edge of Sainsot's range; |κ| <= 1/2, Eq. 5)
-CALIBRATED = ("solid_blank_hf", "coupling_length_factor", "rim_coupling",
-              "beam_compliance_factor")
-CALIBRATION_BOUNDS = ((1.4, 0.2, -0.5, 0.3), (7.0, 5.0, 0.5, 1.5))
-UNCALIBRATED = ComplianceOptions(solid_blank_hf=2.0, coupling_length_factor=1.0,
-                                 rim_coupling=0.0, beam_compliance_factor=1.0)
-#: weight of the log mean against each log |h_k| in the calibration residual
-MEAN_WEIGHT = 3.0
-
-
-def calibration_residuals(ref: dict, other: dict, n_harm: int = HARMONICS,
-                          mean_weight: float = MEAN_WEIGHT) -> np.ndarray:
-    """Per load: mean_weight · ln(mean / mean_FE), then ln(|h_k| / |h_k,FE|), k = 1..n_harm
-    (the log makes every harmonic count by its relative error, not by its size)."""
-    out = []
-    for T, r in ref.items():
-        o = other[T]
-        out.append(mean_weight * math.log(o["mean_N_per_m"] / r["mean_N_per_m"]))
-        out += [math.log(a / b) for a, b in zip(o["h_N_per_m"][:n_harm],
-                                                r["h_N_per_m"][:n_harm])]
-    return np.asarray(out)
-
-
-def slice_pair(cfg, geo, options: ComplianceOptions) -> GearPair:
-    """The pair of ``cfg`` with the slice compliance of ``options``."""
-    n, m = cfg.ltca.positions_per_mesh_cycle, cfg.ltca.points_per_contact_line
-    return GearPair(cfg, geo, build_compliance(geo, n, m, options))
-
-
-def calibrate(fe_pair: GearPair, scheme: str = "unmodified",
-              start: ComplianceOptions = UNCALIBRATED) -> dict:
-    """Least squares (scipy ``least_squares``, trust-region reflective within
-    ``CALIBRATION_BOUNDS``) of the slice model's four free parameters — solid-blank
-    Sainsot h_f, face-coupling length λ/h, rim coupling κ (Eq. 5) and the beam compliance
-    factor — on :func:`calibration_residuals` against the FE TVMS (mean and |h1..h8| at
-    100 / 250 / 400 N·m). Returns the fitted options, the residuals before and after, and
-    the fitted parameters' standard errors from the Jacobian (rms residual · sqrt(diag
-    (JᵀJ)⁻¹): how well the TVMS identifies each parameter)."""
-    cfg, geo = fe_pair.cfg, fe_pair.geo
-    ref = tvms_table(fe_pair, (scheme,))[scheme]
-
-    def opts(x):
-        return dataclasses.replace(start, **dict(zip(CALIBRATED, map(float, x))))
-
-    def resid(x):
-        tab = tvms_table(slice_pair(cfg, geo, opts(x)), (scheme,))[scheme]
-        return calibration_residuals(ref, tab)
-
-    x0 = [getattr(start, k) for k in CALIBRATED]
-    sol = least_squares(resid, x0, bounds=CALIBRATION_BOUNDS, diff_step=1e-3)
-    J = sol.jac
-    dof = max(1, J.shape[0] - J.shape[1])
-    s2 = float(sol.fun @ sol.fun) / dof
-    cov = np.linalg.pinv(J.T @ J) * s2
-    return {"fitted": dict(zip(CALIBRATED, map(float, sol.x))),
-            "std_error": dict(zip(CALIBRATED, map(float, np.sqrt(np.diag(cov))))),
-            "at_bound": [k for k, v, lo, hi in zip(CALIBRATED, sol.x, *CALIBRATION_BOUNDS)
-                         if min(v - lo, hi - v) < 1e-6],
-            "rms_log_before": float(np.sqrt(np.mean(resid(x0) ** 2))),
-            "rms_log_after": float(np.sqrt(np.mean(sol.fun ** 2))),
-            "residuals": sol.fun.tolist(), "evaluations": int(sol.nfev)}
 
 
 def tooth_ratios(cfg=None) -> dict:

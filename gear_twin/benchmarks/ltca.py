@@ -54,7 +54,7 @@ import numpy as np
 from gear_twin.config.loader import load_config
 from gear_twin.core.contact import compliance, contact_grid
 from gear_twin.core.contact import ltca as ltca_mod
-from gear_twin.core.contact.compliance import ComplianceOptions, build_compliance
+from gear_twin.core.contact.compliance import build_compliance, options_of
 from gear_twin.core.contact.iso_khb import iso_khb_method_c
 from gear_twin.core.contact.ltca import solve_many
 from gear_twin.core.contact.misalignment import Misalignment
@@ -88,16 +88,17 @@ def run(repeats: int = 7) -> dict:
     npos, ppl = cfg.ltca.positions_per_mesh_cycle, cfg.ltca.points_per_contact_line
     cands = iter(_candidates(4 * repeats + 4))
     # warm up imports and numpy
-    comp = build_compliance(geo, npos, ppl)
+    opts = options_of(cfg.slice_compliance)
+    comp = build_compliance(geo, npos, ppl, opts)
     GearPair(cfg, geo, comp).tvms(next(cands))
 
     uncoupled = GearPair(cfg, geo, build_compliance(
-        geo, npos, ppl, dataclasses.replace(ComplianceOptions(), rim_coupling=0.0)))
+        geo, npos, ppl, dataclasses.replace(opts, rim_coupling=0.0)))
     build, one, solve, solve_unc, three, three_unc = [], [], [], [], [], []
     for _ in range(repeats):
         _clear_all()
         t = time.perf_counter()
-        comp = build_compliance(geo, npos, ppl)
+        comp = build_compliance(geo, npos, ppl, opts)
         build.append(time.perf_counter() - t)
         pair = GearPair(cfg, geo, comp)
 
@@ -119,7 +120,7 @@ def run(repeats: int = 7) -> dict:
         mod = next(cands)
         _clear_all()
         t = time.perf_counter()
-        GearPair(cfg, geo, build_compliance(geo, npos, ppl)).tvms(mod)
+        GearPair(cfg, geo, build_compliance(geo, npos, ppl, opts)).tvms(mod)
         three_unc.append(time.perf_counter() - t)
     med = statistics.median
     return {

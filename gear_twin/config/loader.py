@@ -44,6 +44,7 @@ from gear_twin.config.schema import (
     SupportConfig,
 )
 from gear_twin.config.sections import (parse_drive_line, parse_duty_cycle, parse_fe,
+                                       parse_slice_compliance,
                                        parse_misalignment,
                                        parse_objective, parse_tolerance, parse_uncertainty,
                                        parse_vehicle)
@@ -122,7 +123,8 @@ INERTIA_RANGE_KG_M2 = (1e-18, 1e4)
 _SECTIONS = ("gear_pair", "material", "basic_rack", "supports", "dynamics", "ltca",
              "modification", "operating", "lte_experiment", "grating", "optimizer",
              "schemes", "paper_reference", "objective", "uncertainty", "vehicle",
-             "duty_cycle", "drive_line", "misalignment", "tolerance", "fe_mesh")
+             "duty_cycle", "drive_line", "misalignment", "tolerance", "fe_mesh",
+             "slice_compliance")
 
 
 
@@ -314,7 +316,8 @@ def _parse(raw: Mapping[str, Any], source: str) -> Config:
              "duty_cycle": parse_duty_cycle(top.sub("duty_cycle")),
              "drive_line": parse_drive_line(top.sub("drive_line")),
              "misalignment": parse_misalignment(top),
-             "tolerance": parse_tolerance(top)}
+             "tolerance": parse_tolerance(top),
+             "slice_compliance": parse_slice_compliance(top.sub("slice_compliance"))}
     cfg = Config(pair, material, rack, supports, dynamics, ltca, modification, operating,
                  lte, grating, optimizer, tuple(schemes), **extra, fe=parse_fe(top),
                  paper_reference=ref, source=source, raw=raw)

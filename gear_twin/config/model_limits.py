@@ -28,6 +28,7 @@ from __future__ import annotations
 
 from gear_twin.core.contact.compliance import (
     ComplianceOptions,
+    options_of,
     foundation_hf,
     foundation_is_psd,
 )
@@ -110,5 +111,5 @@ def check_scheme(cfg, geo: GearGeometry, name: str) -> None:
 
 def check_model_limits(cfg, geo: GearGeometry) -> None:
     """Every check of this module (called by the loader after the geometry check)."""
-    check_foundation(geo)
+    check_foundation(geo, options_of(cfg.slice_compliance))
     check_generated_flank(geo)

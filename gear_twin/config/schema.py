@@ -156,6 +156,7 @@ class Config:
     misalignment: "MisalignmentConfig" = field(default_factory=lambda: MisalignmentConfig())
     tolerance: "ToleranceConfig" = field(default_factory=lambda: ToleranceConfig())
     fe: "FeConfig" = field(default_factory=lambda: FeConfig())
+    slice_compliance: "SliceComplianceConfig | None" = field(default=None)
     paper_reference: Mapping[str, Any] = field(default_factory=dict)
     source: str = "<embedded default>"
     raw: Mapping[str, Any] = field(default_factory=dict, repr=False, compare=False)
@@ -307,3 +308,22 @@ class FeConfig:
     grid_face: int = 12
     rim_coupling: bool = True
     segment_teeth: int = 7
+
+
+@dataclass(frozen=True)
+class SliceComplianceConfig:
+    """Section ``slice_compliance``: the free parameters of the analytic slice compliance
+    (:class:`gear_twin.core.contact.compliance.ComplianceOptions`, same names and
+    meaning): ``section`` ('normal' plate slices, 'transverse' spur slices),
+    ``solid_blank_hf`` (Sainsot h_f of a solid blank), ``coupling_length_factor`` (face
+    coupling λ / whole depth), ``rim_coupling`` (κ, foundation share of adjacent teeth),
+    ``beam_compliance_factor`` (multiplier of the slice beam part). The embedded values
+    are the least-squares fit to the FE compliance of the embedded pair; ``gear-twin
+    fe-compliance --calibrate`` fits them for the config's own pair. None in a Config
+    built in code: the model's defaults."""
+
+    section: str
+    solid_blank_hf: float
+    coupling_length_factor: float
+    rim_coupling: float
+    beam_compliance_factor: float

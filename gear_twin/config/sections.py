@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from gear_twin.config.checks import Checker
 from gear_twin.config.schema import (
+    SliceComplianceConfig,
     FeConfig,
     DriveLineConfig,
     DutyCycleConfig,
@@ -171,3 +172,16 @@ def parse_fe(top: Checker) -> FeConfig:
                     c.integer("grid_face", 2, 128),
                     coupling,
                     c.integer("segment_teeth", 3, 15))
+
+
+def parse_slice_compliance(c: Checker) -> SliceComplianceConfig:
+    """``slice_compliance:`` the slice model's free parameters (ranges: Sainsot's h_f
+    fit 1.4–7; |κ| <= 1/2 keeps C positive semi-definite; docs/fe-compliance.md)."""
+    c.no_unknown(("section", "solid_blank_hf", "coupling_length_factor", "rim_coupling",
+                  "beam_compliance_factor"))
+    return SliceComplianceConfig(
+        c.choice("section", ("normal", "transverse")),
+        c.number("solid_blank_hf", 1.4, 7.0),
+        c.number("coupling_length_factor", 0.0, 100.0, "", True),
+        c.number("rim_coupling", -0.5, 0.5),
+        c.number("beam_compliance_factor", 0.0, 2.0, "", True))

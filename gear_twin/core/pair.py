@@ -38,7 +38,7 @@ import numpy as np
 
 from gear_twin.config.loader import load_config
 from gear_twin.config.schema import Config
-from gear_twin.core.contact.compliance import ToothCompliance, build_compliance
+from gear_twin.core.contact.compliance import ToothCompliance, build_compliance, options_of
 from gear_twin.core.contact.fe.build import fe_compliance
 from gear_twin.core.contact.ltca import LtcaResult, solve_many
 from gear_twin.core.contact.misalignment import (
@@ -114,11 +114,13 @@ class GearPair:
 
     def _build_compliance(self, n_positions: int, points_per_line: int) -> ToothCompliance:
         """The compliance ``ltca.compliance`` chooses: ``slice`` (analytic) or ``fe``
-        (FE influence coefficients, built once per geometry and cached on disk)."""
+        (FE influence coefficients, built once per geometry and cached on disk); the
+        slice model with the config's ``slice_compliance`` parameters."""
         if self.cfg.fe.compliance == "fe":
             return fe_compliance(self.geo, n_positions, points_per_line, self.cfg.fe,
                                  progress=progress)
-        return build_compliance(self.geo, n_positions, points_per_line)
+        return build_compliance(self.geo, n_positions, points_per_line,
+                                options_of(self.cfg.slice_compliance))
 
     def with_discretisation(self, n_positions: int | None = None,
                             points_per_line: int | None = None) -> "GearPair":

@@ -74,7 +74,8 @@ from gear_twin.core.geometry import GearGeometry
 from gear_twin.errors import GearTwinError
 from gear_twin.runtime.memory import require_memory
 
-__all__ = ["ToothCompliance", "ComplianceOptions", "build_compliance", "clear_cache"]
+__all__ = ["ToothCompliance", "ComplianceOptions", "build_compliance", "clear_cache",
+           "options_of"]
 
 # The four free parameters below are calibrated to the FE tooth compliance of
 # gear_twin.core.contact.fe (docs/fe-compliance.md, "Calibration of the slice model":
@@ -203,6 +204,19 @@ class ComplianceOptions:
         if not SAINSOT_HF_RANGE[0] <= self.solid_blank_hf <= SAINSOT_HF_RANGE[1]:
             raise GearTwinError(f"solid_blank_hf = {self.solid_blank_hf!r}: must be in "
                                f"[{SAINSOT_HF_RANGE[0]:g}, {SAINSOT_HF_RANGE[1]:g}]")
+
+
+
+def options_of(section) -> ComplianceOptions:
+    """The :class:`ComplianceOptions` of a config's ``slice_compliance`` section (anything
+    with its five fields; None: the defaults)."""
+    if section is None:
+        return ComplianceOptions()
+    return ComplianceOptions(section=section.section,
+                             coupling_length_factor=float(section.coupling_length_factor),
+                             solid_blank_hf=float(section.solid_blank_hf),
+                             rim_coupling=float(section.rim_coupling),
+                             beam_compliance_factor=float(section.beam_compliance_factor))
 
 
 

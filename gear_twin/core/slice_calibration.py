@@ -1,0 +1,118 @@
+"""Calibration of the slice tooth compliance's free parameters to a reference compliance
+(the FE model of :mod:`gear_twin.core.contact.fe`; docs/fe-compliance.md, "Calibration of
+the slice model").
+
+The four parameters of :class:`~gear_twin.core.contact.compliance.ComplianceOptions` that
+no publication gives for a pair — Sainsot's solid-blank h_f, the face-coupling length λ/h,
+the rim coupling κ (Eq. 5 of the compliance module) and the beam compliance factor — are
+fitted by least squares (scipy ``least_squares``, trust-region reflective within
+``CALIBRATION_BOUNDS``) to the reference TVMS of the unmodified pair: per load of
+``LOADS`` (N·m) the residuals
+
+    r = [ w ln(k̄ / k̄_ref),  ln(|h_1| / |h_1,ref|), …, ln(|h_8| / |h_8,ref|) ]
+
+(k̄ the mean and h_k the mesh harmonics of the secant stiffness, N/m; w = ``MEAN_WEIGHT``;
+the log weighs every harmonic by its relative error). The standard errors of the fitted
+parameters are rms(r) · sqrt(diag (JᵀJ)⁻¹), J the Jacobian at the optimum: how well the
+TVMS identifies each. ``gear-twin fe-compliance --calibrate`` runs it for the config's pair.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from gear_twin.core.contact.compliance import ComplianceOptions, build_compliance, options_of
+from gear_twin.core.pair import GearPair
+
+#: the loads of the TVMS comparison (N·m) and the harmonics compared
+LOADS = (100.0, 250.0, 400.0)
+HARMONICS = 8
+
+
+def _harmonics(tv, T: float) -> dict:
+    c = tv.fourier(T, HARMONICS)
+    return {"mean_N_per_m": float(c[0].real),
+            "h_N_per_m": [float(abs(x)) for x in c[1:]]}
+
+
+def tvms_table(pair: GearPair, schemes=("unmodified", "scheme4"), loads=LOADS) -> dict:
+    """{scheme: {load: {mean, |h1..h8|}}} of ``pair`` (N/m)."""
+    out = {}
+    for name in schemes:
+        tv = pair.tvms(pair.cfg.scheme(name))
+        out[name] = {f"{T:g}": _harmonics(tv, T) for T in loads}
+    return out
+
+
+#: the slice model's free parameters, their bounds in the fit, and their values before
+#: the calibration (h_f at the lower edge of Sainsot's range; |κ| <= 1/2, Eq. 5)
+CALIBRATED = ("solid_blank_hf", "coupling_length_factor", "rim_coupling",
+              "beam_compliance_factor")
+CALIBRATION_BOUNDS = ((1.4, 0.2, -0.5, 0.3), (7.0, 5.0, 0.5, 1.5))
+UNCALIBRATED = ComplianceOptions(solid_blank_hf=2.0, coupling_length_factor=1.0,
+                                 rim_coupling=0.0, beam_compliance_factor=1.0)
+#: weight of the log mean against each log |h_k| in the calibration residual
+MEAN_WEIGHT = 3.0
+
+
+def calibration_residuals(ref: dict, other: dict, n_harm: int = HARMONICS,
+                          mean_weight: float = MEAN_WEIGHT) -> np.ndarray:
+    """Per load: mean_weight · ln(mean / mean_FE), then ln(|h_k| / |h_k,FE|), k = 1..n_harm
+    (the log makes every harmonic count by its relative error, not by its size)."""
+    out = []
+    for T, r in ref.items():
+        o = other[T]
+        out.append(mean_weight * math.log(o["mean_N_per_m"] / r["mean_N_per_m"]))
+        out += [math.log(a / b) for a, b in zip(o["h_N_per_m"][:n_harm],
+                                                r["h_N_per_m"][:n_harm])]
+    return np.asarray(out)
+
+
+def slice_pair(cfg, geo, options: ComplianceOptions) -> GearPair:
+    """The pair of ``cfg`` with the slice compliance of ``options``."""
+    n, m = cfg.ltca.positions_per_mesh_cycle, cfg.ltca.points_per_contact_line
+    return GearPair(cfg, geo, build_compliance(geo, n, m, options))
+
+
+def calibrate(fe_pair: GearPair, scheme: str = "unmodified",
+              start: ComplianceOptions | None = None) -> dict:
+    """Least squares (scipy ``least_squares``, trust-region reflective within
+    ``CALIBRATION_BOUNDS``; start: ``start``, default ``UNCALIBRATED`` in the config's
+    slice section) of the slice model's four free parameters — solid-blank
+    Sainsot h_f, face-coupling length λ/h, rim coupling κ (Eq. 5) and the beam compliance
+    factor — on :func:`calibration_residuals` against the FE TVMS (mean and |h1..h8| at
+    100 / 250 / 400 N·m). Returns the fitted options, the residuals before and after, and
+    the fitted parameters' standard errors from the Jacobian (rms residual · sqrt(diag
+    (JᵀJ)⁻¹): how well the TVMS identifies each parameter)."""
+    cfg, geo = fe_pair.cfg, fe_pair.geo
+    if start is None:              # the uncalibrated values, in the config's slice section
+        start = dataclasses.replace(UNCALIBRATED,
+                                    section=options_of(cfg.slice_compliance).section)
+    ref = tvms_table(fe_pair, (scheme,))[scheme]
+
+    def opts(x):
+        return dataclasses.replace(start, **dict(zip(CALIBRATED, map(float, x))))
+
+    def resid(x):
+        tab = tvms_table(slice_pair(cfg, geo, opts(x)), (scheme,))[scheme]
+        return calibration_residuals(ref, tab)
+
+    x0 = [getattr(start, k) for k in CALIBRATED]
+    sol = least_squares(resid, x0, bounds=CALIBRATION_BOUNDS, diff_step=1e-3)
+    J = sol.jac
+    dof = max(1, J.shape[0] - J.shape[1])
+    s2 = float(sol.fun @ sol.fun) / dof
+    cov = np.linalg.pinv(J.T @ J) * s2
+    return {"fitted": dict(zip(CALIBRATED, map(float, sol.x))),
+            "std_error": dict(zip(CALIBRATED, map(float, np.sqrt(np.diag(cov))))),
+            "at_bound": [k for k, v, lo, hi in zip(CALIBRATED, sol.x, *CALIBRATION_BOUNDS)
+                         if min(v - lo, hi - v) < 1e-6],
+            "rms_log_before": float(np.sqrt(np.mean(resid(x0) ** 2))),
+            "rms_log_after": float(np.sqrt(np.mean(sol.fun ** 2))),
+            "rms_log_config": float(np.sqrt(np.mean(
+                resid([getattr(options_of(cfg.slice_compliance), k) for k in CALIBRATED])
+                ** 2))),
+            "residuals": sol.fun.tolist(), "evaluations": int(sol.nfev)}
