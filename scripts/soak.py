@@ -60,6 +60,12 @@ def run(sim_s: float = 1800.0, *, loads=(100, 150, 200, 250, 300, 350, 400),
             stop.wait(every_s)
 
     def on_row(line: str) -> None:
+        # run_scenario's progress also carries status lines (the claimed ROS domain)
+        # before the first row: only row lines (``row_line``: "... N m ... rpm") count
+        if " N m " not in line:
+            if progress:
+                progress(f"soak: {line.strip()}")
+            return
         rows_done[0] += 1
         if progress:
             progress(f"soak: row {rows_done[0]}/{len(loads)} at "
