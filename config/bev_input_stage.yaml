@@ -111,8 +111,12 @@ objective:                      # options of Eq. 35
 
 uncertainty:                    # `gear-twin uncertainty`: plausible values of what the paper
                                 # does not publish; each value is one variant (docs/uncertainty.md)
-  solid_blank_hf: [1.5, 4.0]    # Sainsot h_f = r_f / r_int of a solid blank (ours 2.0)
-  coupling_length_factor: [0.5, 2.0]  # face coupling lambda / tooth whole depth (ours 1.0)
+                                # the four compliance parameters: FE calibration (ours)
+                                # +- ~1-2 standard errors of the fit, widened to the FE's ~4 %
+  solid_blank_hf: [2.0, 3.0]    # Sainsot h_f = r_f / r_int of a solid blank (ours 1.4 +- 0.48)
+  coupling_length_factor: [0.6, 1.0]  # face coupling lambda / whole depth (ours 0.79 +- 0.06)
+  rim_coupling: [0.13, 0.39]    # kappa of Eq. 5, adjacent teeth (ours 0.26 +- 0.026)
+  beam_compliance_factor: [0.45, 0.8] # x slice beam compliance, Eq. 2 (ours 0.62 +- 0.17)
   section: [transverse]         # slice direction (ours: normal to the helix)
   support_damping_ratio: [0.01, 0.05] # supports' zeta (ours 0.02)
   tilt_factor: [0.25, 4.0]      # x the tilt stiffnesses of the supports (ours 1)

@@ -10,6 +10,8 @@ import pytest
 
 from gear_twin.cli.main import main
 from gear_twin.config.loader import config_with, load_config
+from gear_twin.config.schema import UncertaintyConfig
+from gear_twin.core.contact.compliance import ComplianceOptions
 from gear_twin.core.dynamics.model import DynamicModel
 from gear_twin.core.flank.modification import PhysicalModification as P
 from gear_twin.core.optimize.objective import EvaluationContext, evaluate
@@ -44,15 +46,38 @@ def test_variants_change_what_they_name(coarse_ctx):
     """A compliance variant rebuilds the compliance with that option; a dynamics variant
     keeps the pair (its TVMS cache) and changes the model's parameter."""
     vs = {(v.parameter, v.value): v for v in variants(coarse_ctx)}
-    assert len(vs) == 12
-    c = variant_context(coarse_ctx, vs[("solid_blank_hf", 4.0)])
-    assert c.pair.compliance.options.solid_blank_hf == 4.0 and c.model is coarse_ctx.model
+    assert len(vs) == 16
+    c = variant_context(coarse_ctx, vs[("solid_blank_hf", 3.0)])
+    assert c.pair.compliance.options.solid_blank_hf == 3.0 and c.model is coarse_ctx.model
+    for p, v in (("rim_coupling", 0.39), ("beam_compliance_factor", 0.45)):
+        assert PARAMETERS[p][1] == "compliance"
+        opts = variant_context(coarse_ctx, vs[(p, v)]).pair.compliance.options
+        assert getattr(opts, p) == v and opts.solid_blank_hf == \
+            coarse_ctx.pair.compliance.options.solid_blank_hf
     c = variant_context(coarse_ctx, vs[("tilt_factor", 4.0)])
     assert c.pair is coarse_ctx.pair
     assert np.allclose(c.model.reduced_support_stiffness[[3, 4, 8, 9]],
                        4.0 * coarse_ctx.model.reduced_support_stiffness[[3, 4, 8, 9]])
     c = variant_context(coarse_ctx, vs[("mesh_damping_ratio", 0.05)])
     assert c.model.xi == 0.05
+
+
+def test_default_compliance_variants_bracket_the_calibration():
+    """The embedded config's variants equal UncertaintyConfig's defaults; each compliance
+    variant is a valid ComplianceOptions value, and λ/h, κ and the beam factor have one
+    variant below and one above the calibrated default (h_f only above: its default 1.4
+    is the lower edge of Sainsot's range)."""
+    cfg = load_config()
+    assert cfg.uncertainty == UncertaintyConfig()
+    calibrated = ComplianceOptions()
+    for p in ("solid_blank_hf", "coupling_length_factor", "rim_coupling",
+              "beam_compliance_factor"):
+        vals = getattr(cfg.uncertainty, p)
+        for v in vals:
+            ComplianceOptions(**{p: v})
+        nominal = getattr(calibrated, p)
+        assert max(vals) > nominal, p
+        assert (min(vals) < nominal) == (p != "solid_blank_hf"), p
 
 
 def test_printed_torsion_projection_closed_form():
@@ -74,13 +99,13 @@ def test_printed_torsion_projection_closed_form():
 
 
 def test_study_on_a_coarse_grid(coarse_ctx):
-    """Study of three fixed designs under all 12 variants (coarse grid): the band holds the
+    """Study of three fixed designs under all 16 variants (coarse grid): the band holds the
     nominal; each variant's claim is 'the recommended design has the lowest objective';
     k <= n; the tornado's low <= high; more mesh damping (ξ 0.15 vs 0.05) lowers the
     resonance-dominated X of every design (a physical direction, not a value)."""
     res = study(coarse_ctx, DESIGNS, progress=False)
     lo, hi = res.band_m_s2
-    assert lo <= res.nominal.recommended_m_s2 <= hi and res.n_variants == 12
+    assert lo <= res.nominal.recommended_m_s2 <= hi and res.n_variants == 16
     for v in res.variants:
         assert v.claim_holds == (min(v.objectives_m_s2.values()) == v.recommended_m_s2)
         assert (v.margin > 0) == v.claim_holds
@@ -101,6 +126,10 @@ def test_config_ranges_are_checked():
     for over, key in (({"tilt_factor": [-1.0]}, "uncertainty.tilt_factor[0]"),
                       ({"mesh_damping_ratio": [float("nan")]}, "uncertainty.mesh_damping_ratio"),
                       ({"solid_blank_hf": [0.5]}, "uncertainty.solid_blank_hf[0]"),
+                      ({"rim_coupling": [0.2, 0.6]}, "uncertainty.rim_coupling[1]"),
+                      ({"beam_compliance_factor": [0.0]},
+                       "uncertainty.beam_compliance_factor[0]"),
+                      ({"beam_compliance_factor": "x"}, "uncertainty.beam_compliance_factor"),
                       ({"section": ["radial"]}, "uncertainty.section[0]"),
                       ({"torsion": ["printed"]}, "torsion")):
         with pytest.raises(ConfigError, match=key.replace("[", r"\[").replace("]", r"\]")):

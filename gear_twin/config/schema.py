@@ -186,14 +186,20 @@ class UncertaintyConfig:
     uncertainty``): each value is one variant, the others at their config value.
 
     ``solid_blank_hf``: Sainsot h_f of a solid blank; ``coupling_length_factor``: face
-    coupling λ / whole depth; ``section``: slice directions ('normal', 'transverse');
+    coupling λ / whole depth; ``rim_coupling``: κ of Eq. 5 (adjacent teeth's shared
+    foundation); ``beam_compliance_factor``: × the slice beam compliance of Eq. 2 — these
+    four default to the FE calibration (1.4, 0.79, 0.26, 0.62) ± about 1–2 standard errors
+    of the fit, widened to the FE's ≈4 % uncertainty; ``section``: slice directions
+    ('normal', 'transverse');
     ``support_damping_ratio``: ζ of the supports; ``tilt_factor``: multiplier of the tilt
     stiffnesses; ``mesh_damping_ratio``: ξ of Eq. 17; ``torsion_projection``: Eq. 13's
     torsion term ('consistent' R θ cos β, 'printed' R θ cos φ cos β).
     """
 
-    solid_blank_hf: tuple[float, ...] = (1.5, 4.0)
-    coupling_length_factor: tuple[float, ...] = (0.5, 2.0)
+    solid_blank_hf: tuple[float, ...] = (2.0, 3.0)
+    coupling_length_factor: tuple[float, ...] = (0.6, 1.0)
+    rim_coupling: tuple[float, ...] = (0.13, 0.39)
+    beam_compliance_factor: tuple[float, ...] = (0.45, 0.8)
     section: tuple[str, ...] = ("transverse",)
     support_damping_ratio: tuple[float, ...] = (0.01, 0.05)
     tilt_factor: tuple[float, ...] = (0.25, 4.0)

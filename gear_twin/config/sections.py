@@ -38,10 +38,13 @@ def parse_objective(top: Checker, dynamics: DynamicsConfig) -> ObjectiveConfig:
 
 def parse_uncertainty(c: Checker) -> UncertaintyConfig:
     """``uncertainty:`` the variants of ``gear-twin uncertainty`` (each list may be empty)."""
-    keys = ("solid_blank_hf", "coupling_length_factor", "section", "support_damping_ratio",
-            "tilt_factor", "mesh_damping_ratio", "torsion_projection")
+    keys = ("solid_blank_hf", "coupling_length_factor", "rim_coupling",
+            "beam_compliance_factor", "section", "support_damping_ratio", "tilt_factor",
+            "mesh_damping_ratio", "torsion_projection")
     c.no_unknown(keys)
+    # the ranges of ComplianceOptions (rim coupling: C stays PSD for |κ| <= 0.5)
     ranges = {"solid_blank_hf": (1.4, 7.0, False), "coupling_length_factor": (0.0, 100.0, True),
+              "rim_coupling": (-0.5, 0.5, False), "beam_compliance_factor": (0.0, 2.0, True),
               "support_damping_ratio": (0.0, 1.0, False), "tilt_factor": (0.0, 1e3, True),
               "mesh_damping_ratio": (0.0, 1.0, False)}
     out = {}

@@ -13,6 +13,9 @@ parameter                   where                                          rebui
 ==========================  =============================================  ===========
 ``solid_blank_hf``          Sainsot foundation h_f of a solid blank        compliance
 ``coupling_length_factor``  face coupling λ / whole depth (Pasternak)      compliance
+``rim_coupling``            κ of Eq. 5, foundation shared by adjacent      compliance
+                            teeth
+``beam_compliance_factor``  × the slice beam compliance of Eq. 2           compliance
 ``section``                 slice direction (normal plate / transverse)    compliance
 ``support_damping_ratio``   ζ of the supports, c = 2ζ sqrt(k m)            receptance
 ``tilt_factor``             × the tilt stiffnesses of the supports         receptance
@@ -20,6 +23,13 @@ parameter                   where                                          rebui
 ``torsion_projection``      Eq. 13 torsion term: printed R θ cos φ cos β   receptance
                             (:class:`PrintedTorsionModel`) vs consistent R θ cos β
 ==========================  =============================================  ===========
+
+The four compliance parameters h_f, λ/h, κ and the beam factor are calibrated to the FE
+TVMS (least squares, :mod:`gear_twin.benchmarks.fe`: 1.4, 0.79, 0.26, 0.62 with standard
+errors ±0.48, ±0.06, ±0.026, ±0.17; h_f and the beam factor trade against each other).
+Their default variants (:class:`~gear_twin.config.schema.UncertaintyConfig`) are the
+calibrated values ± about 1–2 standard errors of that fit, widened to the FE's own ≈4 %
+uncertainty (h_f only upwards: 1.4 is the lower edge of Sainsot's range).
 
 A compliance variant builds a new :class:`~gear_twin.core.pair.GearPair` on
 :func:`~gear_twin.core.contact.compliance.build_compliance` with changed
@@ -61,6 +71,8 @@ from gear_twin.units import from_um, to_um
 PARAMETERS: dict[str, tuple[str, str]] = {
     "solid_blank_hf": ("Sainsot foundation h_f", "compliance"),
     "coupling_length_factor": ("face coupling λ / whole depth", "compliance"),
+    "rim_coupling": ("rim coupling κ", "compliance"),
+    "beam_compliance_factor": ("beam compliance ×", "compliance"),
     "section": ("slice direction", "compliance"),
     "support_damping_ratio": ("support damping ζ", "dynamics"),
     "tilt_factor": ("tilt stiffness ×", "dynamics"),
