@@ -286,8 +286,11 @@ def robust_table() -> list[dict]:
     docs/misalignment.md §4."""
     ctx = EvaluationContext.from_config(load_config())
     rob = RobustObjective(ctx)
-    designs = {"full-range optimum": (5.770e-4, 1.428e-3), "400 N m optimum": (6.45e-4, 1.44e-3),
-               "300 N m optimum": (1.36e-3, 1.29e-3), "paper scheme 4": (7.45e-3, 2.54e-3),
+    # the optima of `gear-twin schemes --json` (default budget, seed 1) with the
+    # FE-calibrated slice compliance
+    designs = {"full-range optimum": (4.666e-4, 1.3044e-3),
+               "400 N m optimum": (7.432e-4, 1.2410e-3),
+               "300 N m optimum": (1.5403e-3, 1.0369e-3), "paper scheme 4": (7.45e-3, 2.54e-3),
                "unmodified": (0.0, 0.0)}
     out = []
     for name, ab in designs.items():
