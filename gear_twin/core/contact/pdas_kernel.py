@@ -123,6 +123,8 @@ def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E
     dH = np.empty(m)
     T = np.empty(m)
     pn = np.empty(m)
+    dHf = np.empty(m)
+    Tf = np.empty(m)
     for b in range(B):
         k = pos[b]
         ncell = 0
@@ -130,9 +132,20 @@ def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E
             if mask[k, i]:
                 ncell += 1
         pf = floor_frac * F[b] / ncell
+        # Hertz at the load floor p_floor, once per system: a cell at or below the floor
+        # (every inactive one) takes these values (the same call: bit-identical)
+        for i in range(m):
+            if mask[k, i]:
+                f, s = _hertz(pf / length[k, i], reff[k, i], E, nu, d1[k, i], d2[k, i])
+                dHf[i] = pf / length[k, i] * f
+                Tf[i] = s / length[k, i]
         for i in range(m):
             if mask[k, i]:
                 pl = max(p[b, i], pf)
+                if pl == pf:
+                    dH[i] = dHf[i]
+                    T[i] = Tf[i]
+                    continue
                 f, s = _hertz(pl / length[k, i], reff[k, i], E, nu, d1[k, i], d2[k, i])
                 dH[i] = pl / length[k, i] * f
                 T[i] = s / length[k, i]
@@ -212,12 +225,17 @@ def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E
                     continue
                 pmin = min(pmin, pn[i])
                 pl = max(pn[i], pf)
-                f, s = _hertz(pl / length[k, i], reff[k, i], E, nu, d1[k, i], d2[k, i])
-                dH[i] = pl / length[k, i] * f
-                T[i] = s / length[k, i]
+                if pl == pf:
+                    dH[i] = dHf[i]
+                    T[i] = Tf[i]
+                else:
+                    f, s = _hertz(pl / length[k, i], reff[k, i], E, nu, d1[k, i],
+                                  d2[k, i])
+                    dH[i] = pl / length[k, i] * f
+                    T[i] = s / length[k, i]
                 hi = g[b, i] + dH[i] * min(max(pn[i] / pl, 0.0), 1.0) - z
-                for j in range(block[k, i], m):     # C[i, j] = 0 before the envelope
-                    hi += C[k, i, j] * pn[j]
+                for jj in range(na):                # pn is 0 off the active cells
+                    hi += C[k, i, idx[jj]] * pn[idx[jj]]
                 h[b, i] = hi
             for i in range(m):
                 na_i = mask[k, i] and (pn[i] - c_scale * h[b, i] > 0.0)
