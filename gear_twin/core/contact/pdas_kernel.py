@@ -17,7 +17,10 @@ symmetric C; a pivot <= 0 leaves the system to the serial fallback). C couples t
 of one tooth pair and (the rim coupling of the slice and the FE compliance) those of
 adjacent pairs only: its rows have an envelope that starts at the previous pair, and the
 factorisation is an envelope (skyline) Cholesky that skips everything before it
-(``block`` = the first cell of each row's envelope, :func:`block_starts`). The arithmetic differs from the numpy path only by round-off (LU vs
+(``block`` = the first cell of each row's envelope, :func:`block_starts`). Two savings
+that keep the arithmetic of the iteration: C p is summed over the active cells only (p
+is 0 elsewhere), and the Hertz terms of a cell at the load floor (every inactive cell) are
+evaluated once per system. The arithmetic differs from the numpy path only by round-off (LU vs
 Cholesky, libm vs numpy transcendental functions): loads agree to ~1e-12 F_n
 (test/test_pdas_kernel.py).
 
