@@ -54,6 +54,10 @@ def test_residuals_weigh_harmonics_by_relative_error():
     ra = fe.calibration_residuals(ref, a, 3)
     rb = fe.calibration_residuals(ref, b, 3)
     assert abs(ra).sum() == pytest.approx(abs(rb).sum(), rel=1e-12)
+    zero = {"100": {"mean_N_per_m": 1e8, "h_N_per_m": [1e6, 0.0, 1e4]}}
+    from gear_twin.errors import GearTwinError
+    with pytest.raises(GearTwinError, match=r"^TVMS \|h2\| at 100 N m = 0.0"):
+        fe.calibration_residuals(ref, zero, 3)
 
 
 @pytest.mark.slow

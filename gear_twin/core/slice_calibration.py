@@ -26,6 +26,7 @@ from scipy.optimize import least_squares
 
 from gear_twin.core.contact.compliance import ComplianceOptions, build_compliance, options_of
 from gear_twin.core.pair import GearPair
+from gear_twin.errors import GearTwinError
 
 #: the loads of the TVMS comparison (N·m) and the harmonics compared
 LOADS = (100.0, 250.0, 400.0)
@@ -65,9 +66,16 @@ def calibration_residuals(ref: dict, other: dict, n_harm: int = HARMONICS,
     out = []
     for T, r in ref.items():
         o = other[T]
-        out.append(mean_weight * math.log(o["mean_N_per_m"] / r["mean_N_per_m"]))
-        out += [math.log(a / b) for a, b in zip(o["h_N_per_m"][:n_harm],
-                                                r["h_N_per_m"][:n_harm])]
+        pairs = [(o["mean_N_per_m"], r["mean_N_per_m"], "mean")] + \
+            [(a, b, f"|h{k + 1}|") for k, (a, b) in
+             enumerate(zip(o["h_N_per_m"][:n_harm], r["h_N_per_m"][:n_harm]))]
+        for a, b, what in pairs:
+            if not (math.isfinite(a) and math.isfinite(b) and a > 0 and b > 0):
+                raise GearTwinError(f"TVMS {what} at {T} N m = {a!r} (slice) / {b!r} "
+                                    f"(reference) N/m: the calibration needs finite, "
+                                    f"positive values")
+        out.append(mean_weight * math.log(pairs[0][0] / pairs[0][1]))
+        out += [math.log(a / b) for a, b, _ in pairs[1:]]
     return np.asarray(out)
 
 
