@@ -1,4 +1,4 @@
-"""The slice model's calibration to the FE (gear_twin.benchmarks.fe.calibrate,
+"""The slice model's calibration to the FE (gear_twin.core.slice_calibration.calibrate,
 docs/fe-compliance.md "Calibration of the slice model").
 
 The fitter is checked on a target with known parameters (a slice pair built with other
@@ -11,6 +11,7 @@ import json
 import pytest
 
 from gear_twin.benchmarks import fe
+from gear_twin.core import slice_calibration as sc
 from gear_twin.cli.main import main
 from gear_twin.config.loader import config_with, load_config
 from gear_twin.core.contact.compliance import ComplianceOptions
@@ -34,15 +35,15 @@ def test_calibration_recovers_known_parameters():
     geo = GearGeometry.from_config(cfg)
     truth = ComplianceOptions(solid_blank_hf=2.5, coupling_length_factor=0.9,
                               rim_coupling=0.2, beam_compliance_factor=0.7)
-    target = fe.slice_pair(cfg, geo, truth)
-    res = fe.calibrate(target)
+    target = sc.slice_pair(cfg, geo, truth)
+    res = sc.calibrate(target)
     got = res["fitted"]
     assert res["rms_log_before"] > 0.05
     assert res["rms_log_after"] < 1e-4
     assert got["coupling_length_factor"] == pytest.approx(0.9, rel=0.02)
     assert got["rim_coupling"] == pytest.approx(0.2, rel=0.02)
     assert got["beam_compliance_factor"] == pytest.approx(0.7, rel=0.05)
-    lo, hi = fe.CALIBRATION_BOUNDS
+    lo, hi = sc.CALIBRATION_BOUNDS
     assert lo[0] <= got["solid_blank_hf"] <= hi[0]
 
 
@@ -51,13 +52,13 @@ def test_residuals_weigh_harmonics_by_relative_error():
     ref = {"100": {"mean_N_per_m": 1e8, "h_N_per_m": [1e6, 1e5, 1e4]}}
     a = {"100": {"mean_N_per_m": 1e8, "h_N_per_m": [1.1e6, 1e5, 1e4]}}
     b = {"100": {"mean_N_per_m": 1e8, "h_N_per_m": [1e6, 1e5, 1.1e4]}}
-    ra = fe.calibration_residuals(ref, a, 3)
-    rb = fe.calibration_residuals(ref, b, 3)
+    ra = sc.calibration_residuals(ref, a, 3)
+    rb = sc.calibration_residuals(ref, b, 3)
     assert abs(ra).sum() == pytest.approx(abs(rb).sum(), rel=1e-12)
     zero = {"100": {"mean_N_per_m": 1e8, "h_N_per_m": [1e6, 0.0, 1e4]}}
     from gear_twin.errors import GearTwinError
     with pytest.raises(GearTwinError, match=r"^TVMS \|h2\| at 100 N m = 0.0"):
-        fe.calibration_residuals(ref, zero, 3)
+        sc.calibration_residuals(ref, zero, 3)
 
 
 @pytest.mark.slow
@@ -67,7 +68,7 @@ def test_embedded_defaults_are_the_fit_to_the_default_fe():
     mean and h1..h8 falls from > 0.2 (uncalibrated) to < 0.06."""
     cfg = load_config()
     geo = GearGeometry.from_config(cfg)
-    res = fe.calibrate(GearPair(fe.fe_config(cfg), geo))
+    res = sc.calibrate(GearPair(fe.fe_config(cfg), geo))
     default = ComplianceOptions()
     for key, value in res["fitted"].items():
         assert abs(value - getattr(default, key)) <= 0.5 * res["std_error"][key] + 0.01, key
@@ -116,7 +117,7 @@ def test_cli_calibrate_prints_a_config_block(tmp_path, capsys):
     out = capsys.readouterr()
     assert "slice calibration" in out.err
     cal = json.loads(out.out)["calibration"]
-    assert set(cal["fitted"]) == set(fe.CALIBRATED)
+    assert set(cal["fitted"]) == set(sc.CALIBRATED)
     assert cal["rms_log_after"] <= cal["rms_log_before"]
     assert main(base) == 0
     text = capsys.readouterr().out

@@ -8,8 +8,8 @@ slice and with the cached FE compliance, and their ratio measured in the same ru
 
 ``convergence(refines)``: the FE build at element sizes divided by each refine factor —
 degrees of freedom, build time, flank-diagonal mean and the TVMS mean at 250 N·m.
-``tvms_table(pair)``: TVMS mean and |h1|..|h8| (N/m) at 100 / 250 / 400 N·m for the
-unmodified pair and scheme 4. ``spur_check(...)``: a spur version of the pair (β = 0)
+The TVMS tables (mean and |h1|..|h8| at 100 / 250 / 400 N·m) are
+:func:`gear_twin.core.slice_calibration.tvms_table`. ``spur_check(...)``: a spur version of the pair (β = 0)
 against ISO 6336-1 c'_th (single stiffness per unit face width, N/(mm·µm)).
 """
 from __future__ import annotations
@@ -22,22 +22,11 @@ import time
 import numpy as np
 
 from gear_twin.config.loader import config_with, load_config
-from gear_twin.core.contact.compliance import ComplianceOptions, build_compliance
-from gear_twin.core.slice_calibration import (  # noqa: F401  (re-exported for docs' commands)
-    CALIBRATED,
-    CALIBRATION_BOUNDS,
-    HARMONICS,
-    LOADS,
-    UNCALIBRATED,
-    calibrate,
-    calibration_residuals,
-    slice_pair,
-    tvms_table,
-)
 from gear_twin.core.contact.fe.build import clear_memory, fe_compliance, gear_influence
 from gear_twin.core.flank.modification import Modification
 from gear_twin.core.geometry import GearGeometry
 from gear_twin.core.pair import GearPair
+from gear_twin.core.slice_calibration import tvms_harmonics
 from gear_twin.runtime.progress import progress
 from gear_twin.units import MM, UM
 
@@ -102,7 +91,7 @@ def convergence(refines=(0.7, 1.0, 1.4), torque_Nm: float = 250.0, folder=None) 
                      "build_s": build, "peak_rss_MB": _peak_rss_mb(),
                      "diag_mean_m_per_N": [comp.components[f"gear{k}_fe"]
                                            ["diag_mean_m_per_N"] for k in (0, 1)],
-                     **_harmonics(tv, torque_Nm)})
+                     **tvms_harmonics(tv, torque_Nm)})
     return rows
 
 

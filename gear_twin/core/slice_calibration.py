@@ -24,7 +24,13 @@ import math
 import numpy as np
 from scipy.optimize import least_squares
 
-from gear_twin.core.contact.compliance import ComplianceOptions, build_compliance, options_of
+from gear_twin.core.contact.compliance import (
+    RIM_COUPLING_LIMIT,
+    ComplianceOptions,
+    build_compliance,
+    options_of,
+)
+from gear_twin.core.contact.tooth_beam import SAINSOT_HF_RANGE
 from gear_twin.core.pair import GearPair
 from gear_twin.errors import GearTwinError
 
@@ -33,7 +39,8 @@ LOADS = (100.0, 250.0, 400.0)
 HARMONICS = 8
 
 
-def _harmonics(tv, T: float) -> dict:
+def tvms_harmonics(tv, T: float) -> dict:
+    """Mean and |h1..h8| (N/m) of the TVMS curve ``tv`` at pinion torque ``T`` (N·m)."""
     c = tv.fourier(T, HARMONICS)
     return {"mean_N_per_m": float(c[0].real),
             "h_N_per_m": [float(abs(x)) for x in c[1:]]}
@@ -44,7 +51,7 @@ def tvms_table(pair: GearPair, schemes=("unmodified", "scheme4"), loads=LOADS) -
     out = {}
     for name in schemes:
         tv = pair.tvms(pair.cfg.scheme(name))
-        out[name] = {f"{T:g}": _harmonics(tv, T) for T in loads}
+        out[name] = {f"{T:g}": tvms_harmonics(tv, T) for T in loads}
     return out
 
 
@@ -52,7 +59,8 @@ def tvms_table(pair: GearPair, schemes=("unmodified", "scheme4"), loads=LOADS) -
 #: the calibration (h_f at the lower edge of Sainsot's range; |κ| <= 1/2, Eq. 5)
 CALIBRATED = ("solid_blank_hf", "coupling_length_factor", "rim_coupling",
               "beam_compliance_factor")
-CALIBRATION_BOUNDS = ((1.4, 0.2, -0.5, 0.3), (7.0, 5.0, 0.5, 1.5))
+CALIBRATION_BOUNDS = ((SAINSOT_HF_RANGE[0], 0.2, -RIM_COUPLING_LIMIT, 0.3),
+                      (SAINSOT_HF_RANGE[1], 5.0, RIM_COUPLING_LIMIT, 1.5))
 UNCALIBRATED = ComplianceOptions(solid_blank_hf=2.0, coupling_length_factor=1.0,
                                  rim_coupling=0.0, beam_compliance_factor=1.0)
 #: weight of the log mean against each log |h_k| in the calibration residual
