@@ -24,6 +24,8 @@ from gear_twin.config.schema import (
     VehicleConfig,
     ToleranceConfig,
 )
+from gear_twin.core.contact.compliance import BEAM_COMPLIANCE_FACTOR_MAX, RIM_COUPLING_LIMIT
+from gear_twin.core.contact.tooth_beam import SAINSOT_HF_RANGE
 from gear_twin.units import KW, MM, UM
 
 
@@ -37,16 +39,22 @@ def parse_objective(top: Checker, dynamics: DynamicsConfig) -> ObjectiveConfig:
     return ObjectiveConfig(n)
 
 
+#: (lo, hi, open at lo) of the slice compliance's free parameters, in the order of
+#: SliceComplianceConfig: the limits ComplianceOptions enforces (Sainsot's h_f range;
+#: |κ| <= 1/2 keeps C positive semi-definite)
+SLICE_RANGES = {"solid_blank_hf": (*SAINSOT_HF_RANGE, False),
+                "coupling_length_factor": (0.0, 100.0, True),
+                "rim_coupling": (-RIM_COUPLING_LIMIT, RIM_COUPLING_LIMIT, False),
+                "beam_compliance_factor": (0.0, BEAM_COMPLIANCE_FACTOR_MAX, True)}
+
+
 def parse_uncertainty(c: Checker) -> UncertaintyConfig:
     """``uncertainty:`` the variants of ``gear-twin uncertainty`` (each list may be empty)."""
     keys = ("solid_blank_hf", "coupling_length_factor", "rim_coupling",
             "beam_compliance_factor", "section", "support_damping_ratio", "tilt_factor",
             "mesh_damping_ratio", "torsion_projection")
     c.no_unknown(keys)
-    # the ranges of ComplianceOptions (rim coupling: C stays PSD for |κ| <= 0.5)
-    ranges = {"solid_blank_hf": (1.4, 7.0, False), "coupling_length_factor": (0.0, 100.0, True),
-              "rim_coupling": (-0.5, 0.5, False), "beam_compliance_factor": (0.0, 2.0, True),
-              "support_damping_ratio": (0.0, 1.0, False), "tilt_factor": (0.0, 1e3, True),
+    ranges = {**SLICE_RANGES, "support_damping_ratio": (0.0, 1.0, False), "tilt_factor": (0.0, 1e3, True),
               "mesh_damping_ratio": (0.0, 1.0, False)}
     out = {}
     for key, (lo, hi, open_lo) in ranges.items():
@@ -180,11 +188,7 @@ def parse_fe(top: Checker) -> FeConfig:
 def parse_slice_compliance(c: Checker) -> SliceComplianceConfig:
     """``slice_compliance:`` the slice model's free parameters (ranges: Sainsot's h_f
     fit 1.4–7; |κ| <= 1/2 keeps C positive semi-definite; docs/fe-compliance.md)."""
-    c.no_unknown(("section", "solid_blank_hf", "coupling_length_factor", "rim_coupling",
-                  "beam_compliance_factor"))
+    c.no_unknown(("section", *SLICE_RANGES))
     return SliceComplianceConfig(
         c.choice("section", ("normal", "transverse")),
-        c.number("solid_blank_hf", 1.4, 7.0),
-        c.number("coupling_length_factor", 0.0, 100.0, "", True),
-        c.number("rim_coupling", -0.5, 0.5),
-        c.number("beam_compliance_factor", 0.0, 2.0, "", True))
+        *(c.number(key, lo, hi, "", open_lo) for key, (lo, hi, open_lo) in SLICE_RANGES.items()))

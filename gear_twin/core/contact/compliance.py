@@ -45,6 +45,7 @@ Example
 """
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
 import os
@@ -80,7 +81,7 @@ __all__ = ["ToothCompliance", "ComplianceOptions", "build_compliance", "clear_ca
 # The four free parameters below are calibrated to the FE tooth compliance of
 # gear_twin.core.contact.fe (docs/fe-compliance.md, "Calibration of the slice model":
 # least squares on the log of the TVMS mean and |h1..h8| of the unmodified default pair
-# at 100 / 250 / 400 N·m; ``gear_twin.benchmarks.fe.calibrate``). Before the
+# at 100 / 250 / 400 N·m; ``gear_twin.core.slice_calibration.calibrate``). Before the
 # calibration they were h_f 2.0, λ/h 1.0, κ 0, beam factor 1.
 #: h_f used for a solid blank (bore 0); the fit ends on the lower edge of Sainsot's range
 SOLID_BLANK_HF = 1.4
@@ -208,15 +209,11 @@ class ComplianceOptions:
 
 
 def options_of(section) -> ComplianceOptions:
-    """The :class:`ComplianceOptions` of a config's ``slice_compliance`` section (anything
+    """The :class:`ComplianceOptions` of a config's ``slice_compliance`` section (a dataclass
     with its five fields; None: the defaults)."""
     if section is None:
         return ComplianceOptions()
-    return ComplianceOptions(section=section.section,
-                             coupling_length_factor=float(section.coupling_length_factor),
-                             solid_blank_hf=float(section.solid_blank_hf),
-                             rim_coupling=float(section.rim_coupling),
-                             beam_compliance_factor=float(section.beam_compliance_factor))
+    return ComplianceOptions(**dataclasses.asdict(section))
 
 
 
