@@ -114,6 +114,15 @@ def _hertz_py(q, R, E, nu, d1, d2):
     return f, f + df
 
 
+def _cell_hertz_py(pl, pf, dH_floor, T_floor, L, R, E, nu, d1, d2):
+    """(δ_H, T) of a cell of length L (m) at the linearisation load pl >= pf (N): the
+    values at the load floor pf, computed once per system, when pl is the floor."""
+    if pl == pf:
+        return dH_floor, T_floor
+    f, s = _hertz(pl / L, R, E, nu, d1, d2)
+    return pl / L * f, s / L
+
+
 def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E, nu,
                    c_scale, floor_frac, tol, max_iter, Z, h, conv, iters):
     B = F.shape[0]
@@ -144,14 +153,8 @@ def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E
                 Tf[i] = s / length[k, i]
         for i in range(m):
             if mask[k, i]:
-                pl = max(p[b, i], pf)
-                if pl == pf:
-                    dH[i] = dHf[i]
-                    T[i] = Tf[i]
-                    continue
-                f, s = _hertz(pl / length[k, i], reff[k, i], E, nu, d1[k, i], d2[k, i])
-                dH[i] = pl / length[k, i] * f
-                T[i] = s / length[k, i]
+                dH[i], T[i] = _cell_hertz(max(p[b, i], pf), pf, dHf[i], Tf[i], length[k, i],
+                                          reff[k, i], E, nu, d1[k, i], d2[k, i])
         for it in range(1, max_iter + 1):
             iters[b] = it
             na = 0
@@ -228,14 +231,8 @@ def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E
                     continue
                 pmin = min(pmin, pn[i])
                 pl = max(pn[i], pf)
-                if pl == pf:
-                    dH[i] = dHf[i]
-                    T[i] = Tf[i]
-                else:
-                    f, s = _hertz(pl / length[k, i], reff[k, i], E, nu, d1[k, i],
-                                  d2[k, i])
-                    dH[i] = pl / length[k, i] * f
-                    T[i] = s / length[k, i]
+                dH[i], T[i] = _cell_hertz(pl, pf, dHf[i], Tf[i], length[k, i], reff[k, i],
+                                          E, nu, d1[k, i], d2[k, i])
                 hi = g[b, i] + dH[i] * min(max(pn[i] / pl, 0.0), 1.0) - z
                 for jj in range(na):                # pn is 0 off the active cells
                     hi += C[k, i, idx[jj]] * pn[idx[jj]]
@@ -253,18 +250,21 @@ def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E
 
 
 _hertz = _hertz_py          # the compiled one after _compiled() (numba resolves globals then)
+_cell_hertz = _cell_hertz_py
 _KERNEL = []
 
 
 def _compiled():
     """The compiled batch function (numba.njit, cache=True), built once per process."""
     if not _KERNEL:
-        global _hertz
+        global _hertz, _cell_hertz
         try:
             import numba
         except ImportError as exc:  # pragma: no cover - AVAILABLE was True
             raise RuntimeError("pdas_kernel: numba is not importable") from exc
         _hertz = numba.njit(cache=True, inline="always", error_model="numpy")(_hertz_py)
+        _cell_hertz = numba.njit(cache=True, inline="always",
+                                 error_model="numpy")(_cell_hertz_py)
         _KERNEL.append(numba.njit(cache=True, error_model="numpy")(_pdas_batch_py))
     return _KERNEL[0]
 
