@@ -222,7 +222,7 @@ def _pdas(comp: ToothCompliance, gaps: np.ndarray, F: np.ndarray, tol: float,
     ncell = maskb.sum(axis=1)
     c_scale = 1.0 / np.median(np.einsum("kii->ki", C)[mask])    # N/m, PDAS parameter
     p, active = _start(maskb, Fb, ncell, start)
-    blocks = _blocks(comp) if USE_KERNEL else None
+    blocks = _blocks(comp) if USE_KERNEL and pdas_kernel.ready() else None
     if blocks is not None:
         Z, h, conv, its = pdas_kernel.pdas_batch(
             C, mask, blocks, np.tile(np.arange(n), L), Fb, g, comp.length,

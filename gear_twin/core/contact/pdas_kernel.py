@@ -28,8 +28,8 @@ Why: numpy's batched ``linalg.solve`` on 36×36 systems and the elementwise pass
 (systems × cells × cells) arrays cost ~2.5 ms per Newton iteration of the 144 systems of a
 three-load TVMS; the compiled loop does the same work in a fraction of that (numbers in
 docs/misalignment.md, "Speed"). Without numba (``AVAILABLE`` False) the numpy path runs.
-``cache=True``: the compiled code is stored beside the module (numba's __pycache__, or
-its user-wide cache when that is read-only), so the GA's worker processes load it instead
+``cache=True``: the compiled code is stored in this user's private folder, verified before
+it is loaded (:mod:`gear_twin.runtime.jitcache`), so the GA's worker processes load it instead
 of compiling: the first three-load LTCA of a process costs 1.7 s when it compiles, 0.29 s
 when it loads the cache (numba's import included), then ~3.5 ms. ``error_model="numpy"``:
 a division by zero (e.g. a subnormal torque) gives inf / nan as in the numpy path, which
@@ -41,6 +41,8 @@ import importlib.util
 import math
 
 import numpy as np
+
+from gear_twin.runtime import jitcache
 
 __all__ = ["AVAILABLE", "pdas_batch", "block_starts"]
 
@@ -254,18 +256,27 @@ _cell_hertz = _cell_hertz_py
 _KERNEL = []
 
 
+def ready() -> bool:
+    """True when the compiled kernel can run: numba importable and its cache in a private,
+    verified folder (:func:`gear_twin.runtime.jitcache.numba_module`; else one note and the
+    numpy path)."""
+    return AVAILABLE and _compiled() is not None
+
+
 def _compiled():
-    """The compiled batch function (numba.njit, cache=True), built once per process."""
+    """The compiled batch function (numba.njit, cache=True, its cache in this user's
+    private folder), built once per process; None without such a folder."""
     if not _KERNEL:
         global _hertz, _cell_hertz
-        try:
-            import numba
-        except ImportError as exc:  # pragma: no cover - AVAILABLE was True
-            raise RuntimeError("pdas_kernel: numba is not importable") from exc
+        numba = jitcache.numba_module()
+        if numba is None:
+            _KERNEL.append(None)
+            return None
         _hertz = numba.njit(cache=True, inline="always", error_model="numpy")(_hertz_py)
         _cell_hertz = numba.njit(cache=True, inline="always",
                                  error_model="numpy")(_cell_hertz_py)
-        _KERNEL.append(numba.njit(cache=True, error_model="numpy")(_pdas_batch_py))
+        _KERNEL.append(jitcache.seal_after(
+            numba.njit(cache=True, error_model="numpy")(_pdas_batch_py)))
     return _KERNEL[0]
 
 

@@ -18,7 +18,7 @@ of CHUNK steps from the state at the chunk's start, ψ(t) = ψ0 + ψ̇0 τ + α 
 rotation) and α = (T_m − T_b/i12)/J its acceleration at the chunk's start (exact for the
 rigid mode: the couplings, mesh and supports cancel in rᵀ of the forces); the torsional
 vibration (≈ 1e-5 of a mesh pitch 2π/z1) is left out of the mesh phase. The per-step loop is
-:func:`.stepkernel.step_loop` (compiled C when a compiler is at hand, else numpy).
+:func:`.stepkernel.step_loop` (compiled by numba when it is available, else numpy).
 
 Motor torque ripple (motor orders o_j, amplitudes A_j of ``cfg.drive_line``) enters as
 ``T_ff += Σ A_j sin(o_j θm)`` at the step's midpoint angle of the motor.

@@ -1,110 +1,74 @@
-"""The inner loop of the drive-line stepper, compiled when a C compiler is at hand.
+"""The inner loop of the drive-line stepper, compiled with numba (the project's one
+compiled-kernel technology) when it is available.
 
 :class:`~gear_twin.core.dynamics.driveline_stepper.DriveLineStepper` advances
 ``s ← P_A (P_B s + Γ_B u) + Γ_A u`` once per step with tabulated matrices P, Γ picked by
-the step's stiffness levels (A, B). In Python that is two 29 × 29 matrix-vector products
-and their call overhead per step (≈ 7 µs on the project machine); the same loop in C is
-≈ 1 µs. :func:`step_loop` runs it through ``ctypes`` from a shared object built once per
-source version (and host: ``-march=native``) into the user's cache directory (``$XDG_CACHE_HOME/gear_twin`` or
-``~/.cache/gear_twin``) with the system C compiler (``$CC``, else ``cc``), and falls back
-to the numpy loop — the same arithmetic, identical results to round-off (tests) — when
-there is no compiler or ``GEAR_TWIN_NO_C_KERNEL`` is set.
+the step's stiffness levels (A, B). In numpy that is two 29 × 29 matrix-vector products and
+their call overhead per step; :func:`step_loop` runs the same loop compiled by numba
+(``cache=True``, its cache only in this user's private folder, verified before loading:
+:mod:`gear_twin.runtime.jitcache`) and falls back to the numpy loop — the same arithmetic,
+identical results to round-off (tests) — when numba has no private cache folder or
+``GEAR_TWIN_NO_NUMBA_KERNEL`` is set.
+
+An earlier version compiled this loop in C at run time (``cc -march=native`` into the user
+cache, loaded with ctypes). It was dropped (docs/reliability.md, third pass): a second
+compiled-kernel technology doubles what has to be secured (a ``.so`` in a cache folder runs
+its constructor when loaded), and numba is pinned anyway.
 """
 from __future__ import annotations
 
-import ctypes
-import hashlib
 import os
-import shutil
-import subprocess
-import tempfile
-from pathlib import Path
 
 import numpy as np
 
-_SOURCE = r"""
-/* P, G transposed per level: PT[l][k][i] = P[l][i][k], GT[l][k][i] = G[l][i][k], so the
-   inner loops are contiguous axpys (vectorised without reassociating sums). */
-void step_loop(int n, int ns, int nu, const double *PT, const double *GT,
-               const long *ia, const long *ib, const double *U, double *s, double *S) {
-    double t[64], r[64];
-    for (int j = 0; j < n; ++j) {
-        const double *u = U + (long)j * nu;
-        const double *PB = PT + ib[j] * ns * ns, *GB = GT + ib[j] * ns * nu;
-        const double *PA = PT + ia[j] * ns * ns, *GA = GT + ia[j] * ns * nu;
-        for (int i = 0; i < ns; ++i) t[i] = 0.0;
-        for (int k = 0; k < ns; ++k) {
-            const double sk = s[k], *col = PB + k * ns;
-            for (int i = 0; i < ns; ++i) t[i] += col[i] * sk;
-        }
-        for (int k = 0; k < nu; ++k) {
-            const double uk = u[k], *col = GB + k * ns;
-            for (int i = 0; i < ns; ++i) t[i] += col[i] * uk;
-        }
-        for (int i = 0; i < ns; ++i) r[i] = 0.0;
-        for (int k = 0; k < ns; ++k) {
-            const double tk = t[k], *col = PA + k * ns;
-            for (int i = 0; i < ns; ++i) r[i] += col[i] * tk;
-        }
-        for (int k = 0; k < nu; ++k) {
-            const double uk = u[k], *col = GA + k * ns;
-            for (int i = 0; i < ns; ++i) r[i] += col[i] * uk;
-        }
-        for (int i = 0; i < ns; ++i) { s[i] = r[i]; S[(long)j * ns + i] = r[i]; }
-    }
-}
-"""#: largest state the C loop takes (its stack buffers)
-MAX_STATE = 64
-_LIB: list = []          # [ctypes function or None] once tried
+from gear_twin.runtime import jitcache
+
+_LIB: list = []          # [compiled function or None] once tried
 
 
-def _cache_dir() -> Path:
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "gear_twin"
+def _step_loop_py(P, G, ia, ib, U, s, S):   # pragma: no cover - runs compiled
+    n, ns, nu = ia.shape[0], P.shape[1], G.shape[2]
+    t = np.empty(ns)
+    for j in range(n):
+        a, b = ia[j], ib[j]
+        for i in range(ns):
+            acc = 0.0
+            for k in range(ns):
+                acc += P[b, i, k] * s[k]
+            for k in range(nu):
+                acc += G[b, i, k] * U[j, k]
+            t[i] = acc
+        for i in range(ns):
+            acc = 0.0
+            for k in range(ns):
+                acc += P[a, i, k] * t[k]
+            for k in range(nu):
+                acc += G[a, i, k] * U[j, k]
+            S[j, i] = acc
+        for i in range(ns):
+            s[i] = S[j, i]
 
 
 def _load():
-    """The compiled ``step_loop`` (ctypes) or None (no compiler, disabled, build failed)."""
-    if _LIB:
-        return _LIB[0]
-    fn = None
-    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
-    if cc and not os.environ.get("GEAR_TWIN_NO_C_KERNEL"):
-        tag = hashlib.sha256((_SOURCE + os.uname().nodename + os.uname().machine)
-                             .encode()).hexdigest()[:16]
-        lib = _cache_dir() / f"stepkernel-{tag}.so"
-        try:
-            if not lib.exists():
-                lib.parent.mkdir(parents=True, exist_ok=True)
-                with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:   # same filesystem
-                    src = Path(tmp) / "stepkernel.c"
-                    src.write_text(_SOURCE)
-                    out = Path(tmp) / lib.name
-                    subprocess.run([cc, "-O3", "-march=native", "-shared", "-fPIC", "-o",
-                                    str(out), str(src)], check=True, capture_output=True,
-                                   timeout=60)
-                    os.replace(out, lib)           # atomic: concurrent builders agree
-            f = ctypes.CDLL(str(lib)).step_loop
-            dp = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
-            lp = np.ctypeslib.ndpointer(dtype=np.int64, flags="C_CONTIGUOUS")
-            f.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int, dp, dp, lp, lp, dp, dp, dp]
-            f.restype = None
-            fn = f
-        except (OSError, subprocess.SubprocessError, AttributeError):
-            fn = None
-    _LIB.append(fn)
-    return fn
+    """The compiled loop or None (numba missing, no private cache, disabled)."""
+    if not _LIB:
+        fn = None
+        if not os.environ.get("GEAR_TWIN_NO_NUMBA_KERNEL"):
+            numba = jitcache.numba_module()
+            if numba is not None:
+                fn = jitcache.seal_after(numba.njit(cache=True)(_step_loop_py))
+        _LIB.append(fn)
+    return _LIB[0]
 
 
 def compiled() -> bool:
-    """True when the C loop is in use."""
+    """True when the compiled loop is in use."""
     return _load() is not None
 
 
 def transposed(P: np.ndarray, G: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The tables as the C loop reads them: each level's matrix transposed, C-contiguous."""
-    return (np.ascontiguousarray(np.swapaxes(P, 1, 2)),
-            np.ascontiguousarray(np.swapaxes(G, 1, 2)))
+    """The tables as the compiled loop reads them (C-contiguous float64)."""
+    return np.ascontiguousarray(P, dtype=np.float64), np.ascontiguousarray(G, dtype=np.float64)
 
 
 def step_loop(P: np.ndarray, G: np.ndarray, ia, ib, U: np.ndarray, s: np.ndarray,
@@ -112,15 +76,16 @@ def step_loop(P: np.ndarray, G: np.ndarray, ia, ib, U: np.ndarray, s: np.ndarray
     """Steps j = 0..n−1: ``s ← P[ia_j] (P[ib_j] s + G[ib_j] u_j) + G[ia_j] u_j``; returns
     (the states after each step (n, ns), the last state). ``P`` (L, ns, ns), ``G``
     (L, ns, nu) float64; ``PL`` = list(P) speeds up the numpy fallback, ``T`` =
-    :func:`transposed` (P, G) the C loop (computed here when not given)."""
-    n, ns, nu = len(ia), P.shape[1], G.shape[2]
+    :func:`transposed` (P, G) the compiled loop (computed here when not given)."""
+    n, ns = len(ia), P.shape[1]
     S = np.empty((n, ns))
-    fn = _load() if ns <= MAX_STATE else None
+    fn = _load()
     if fn is not None:
-        PT, GT = T if T is not None else transposed(P, G)
+        PC, GC = T if T is not None else transposed(P, G)
         s = np.array(s, dtype=np.float64)
-        fn(n, ns, nu, PT, GT, np.ascontiguousarray(ia, dtype=np.int64),
-           np.ascontiguousarray(ib, dtype=np.int64), np.ascontiguousarray(U), s, S)
+        fn(PC, GC, np.ascontiguousarray(ia, dtype=np.int64),
+           np.ascontiguousarray(ib, dtype=np.int64),
+           np.ascontiguousarray(U, dtype=np.float64), s, S)
         return S, s
     PL = PL if PL is not None else list(P)
     qa = np.einsum("nij,nj->ni", G[ia], U)

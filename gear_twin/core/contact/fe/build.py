@@ -48,6 +48,7 @@ from gear_twin.core.contact.tooth_beam import load_points
 from gear_twin.core.contact.tooth_profile import tooth_profile
 from gear_twin.core.geometry import GearGeometry
 from gear_twin.errors import GearTwinError
+from gear_twin.runtime.securefile import disk_full_message
 
 #: bump when the FE model changes: every cache file becomes stale and is rebuilt
 FE_MODEL_VERSION = 4
@@ -136,10 +137,11 @@ def gear_influence(geo: GearGeometry, gear: int, fe: FeConfig, refine: float = 1
         hit = _memo.get((_key(geo, gear, fe, refine), str(root)))
         if hit is not None:
             return dataclasses.replace(hit, source="memory")
-    path = cache.cache_path(root, gear, _identity(geo, gear))
+    path = cache.cache_path(root, gear, _identity(geo, gear), refine)
     key = _key(geo, gear, fe, refine)
     grid = flank_grid(geo, gear, fe.grid_roll, fe.grid_face)
-    status, data, cause = ("missing", None, "") if force else cache.read(path, key)
+    status, data, cause = ("missing", None, "") if force else \
+        cache.read(path, key, grid.roll.size, grid.face.size, len(INFO_FIELDS))
     if status == "ok":
         info = dict(zip(INFO_FIELDS, (float(v) for v in data["info"])))
         result = FlankInfluence(gear, grid, data["G"], data["G_next"], info, "disk",
@@ -152,8 +154,7 @@ def gear_influence(geo: GearGeometry, gear: int, fe: FeConfig, refine: float = 1
             cache.write(path, key, G, G_next, grid.roll, grid.face,
                         np.array([info[f] for f in INFO_FIELDS], dtype=float))
         except OSError as exc:
-            raise GearTwinError(f"FE cache folder {root}: cannot write ({exc.strerror})"
-                                ) from None
+            raise GearTwinError(f"FE cache {disk_full_message(path, exc)}") from None
         result = FlankInfluence(gear, grid, G, G_next, info, "built", str(path))
     _memo[(key, str(root))] = result
     return result
@@ -165,8 +166,10 @@ _memo: dict = {}
 def cache_status(geo: GearGeometry, gear: int, fe: FeConfig, refine: float = 1.0,
                  folder=None) -> tuple[str, str, str]:
     """(status, path, cause) of gear ``gear``'s cache file (see :mod:`.cache`)."""
-    path = cache.cache_path(cache.cache_dir(folder), gear, _identity(geo, gear))
-    status, _, cause = cache.read(path, _key(geo, gear, fe, refine))
+    path = cache.cache_path(cache.cache_dir(folder), gear, _identity(geo, gear), refine)
+    grid = flank_grid(geo, gear, fe.grid_roll, fe.grid_face)
+    status, _, cause = cache.read(path, _key(geo, gear, fe, refine), grid.roll.size,
+                                  grid.face.size, len(INFO_FIELDS))
     return status, str(path), cause
 
 
