@@ -287,7 +287,8 @@ def test_cli_status_build_and_error(tmp_path, capsys):
     assert len(err) == 1 and err[0].startswith("gear-twin: error: fe rim radius")
     assert main(base + ["--build", "--refine", "0"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == ["gear-twin: error: --refine 0.0: must be > 0"]
+    assert err == ["gear-twin: error: --refine 0.0: must be in [0.5, 2] (the tetrahedra grow "
+                   "as F^3)"]
 
 
 @pytest.mark.slow

@@ -213,5 +213,5 @@ def analyze_bag(path: str | Path | BagData, *, teeth: Sequence[int] | None = Non
            "gear_ratio": z2 / z1, "t_start_s": t_range[0], "t_end_s": t_range[1],
            "settle_fraction": settle, "segments": results, "warnings": warnings}
     if RUNUP in data.counts:                       # a run-up: order tracking
-        out["run_up"] = analyze_runup(data.path).to_dict()
+        out["run_up"] = analyze_runup(data.path, recover=recover).to_dict()
     return out

@@ -33,7 +33,10 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
+import tempfile
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Sequence
 
 import numpy as np
@@ -46,6 +49,8 @@ from gear_twin.core.lte.angles import lte_from_angles
 from gear_twin.core.pair import GearPair
 from gear_twin.errors import DataError
 from gear_twin.io.bag.reader import bag_info, read_bag
+from gear_twin.io.bag.recover import recover as recover_bag
+from gear_twin.io.bag.recover import unfinished_state
 from gear_twin.io.topics import RUNUP
 from gear_twin.units import RPM, to_arcsec
 
@@ -264,9 +269,21 @@ class RunUpAnalysis:
         return out
 
 
-def read_runup(path) -> tuple[dict, dict]:
+def read_runup(path, recover: bool = False) -> tuple[dict, dict]:
     """The ``/rig/runup`` blocks of a bag as {channel: array} and the run's row (the bag's
-    ``gear_twin.rows`` custom data; {} if absent). DataError if the bag has no blocks."""
+    ``gear_twin.rows`` custom data; {} if absent). DataError if the bag has no blocks.
+    ``recover``: an unfinished bag's complete chunks are read (as ``analyze --recover``)."""
+    state = unfinished_state(path) if recover else ""
+    if state and "--recover" not in state:
+        raise DataError(state)
+    if state:
+        tmp = Path(tempfile.mkdtemp(prefix="gear_twin_recover_"))
+        try:
+            recover_bag(path, tmp / "bag")
+            ch, run = read_runup(tmp / "bag")
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+        return ch, run
     data = read_bag(path, [RUNUP]).get(RUNUP)
     if data is None or len(data) == 0:
         raise DataError(f"bag {str(path)!r} has no {RUNUP} blocks: not a run-up recording")
@@ -283,13 +300,15 @@ def read_runup(path) -> tuple[dict, dict]:
 
 
 def analyze_runup(path, *, cfg=None, revolutions: int = 8, mesh_orders=MESH_ORDERS,
-                  min_speed_rpm: float = 1000.0, compare: bool = True) -> RunUpAnalysis:
+                  min_speed_rpm: float = 1000.0, compare: bool = True,
+                  recover: bool = False) -> RunUpAnalysis:
     """Order tracking of a run-up bag (module docstring): the mesh orders of ÿ and of the
     LTE (Eq. 36 on the gratings, arcsec of the gear) per window of ``revolutions`` pinion
     revolutions, speed from the pinion grating; with ``compare`` the core's amplitudes of
     the same drive-line model at each window's speed profile and mean mesh torque
-    (:func:`reference_orders`; the TVMS of the recorded scheme at the recorded torque)."""
-    ch, run = read_runup(path)
+    (:func:`reference_orders`; the TVMS of the recorded scheme at the recorded torque);
+    ``recover``: an unfinished bag's complete chunks (:func:`read_runup`)."""
+    ch, run = read_runup(path, recover)
     cfg = cfg if cfg is not None else load_config()
     z1, z2 = cfg.pair.teeth
     shaft = [m * z1 for m in mesh_orders]

@@ -3,7 +3,9 @@
 * **Sizes** — every option that sizes work is bounded before anything is built, by the
   config's bound where there is one: :func:`teeth_pair` (``gear_pair.teeth``: [6, 500]),
   :func:`ga_settings` (``optimizer.population / generations / seed``),
-  :func:`workers_option` ([1, :data:`WORKERS_PER_CPU` x CPUs]).
+  :func:`workers_option` ([1, :data:`WORKERS_PER_CPU` x CPUs]); :func:`bounded` every other
+  number (``--k-mesh``, run-up speeds, ``--refine``) with the bound in the message, and
+  :func:`work_points` the product of counts (run-up loads x speeds).
 * **Results** — :func:`require_finite`: a result holding NaN or inf is refused naming the
   entry and the inputs (``--torque 5e-324``: a normal force of 0 N) instead of printed.
 * **Plots** — :func:`plot_path`: the file every ``--plot`` option writes, checked before
@@ -22,7 +24,8 @@ from typing import Mapping
 import numpy as np
 
 from gear_twin.config.checks import TEETH_RANGE
-from gear_twin.config.loader import GENERATIONS_RANGE, POPULATION_RANGE, SEED_RANGE
+from gear_twin.config.loader import (GENERATIONS_RANGE, MAX_SPEED_RPM, POPULATION_RANGE,
+                                     SEED_RANGE)
 from gear_twin.errors import GearTwinError
 
 #: local worker processes per CPU at most (``--workers``)
@@ -76,6 +79,43 @@ def ga_settings(args: argparse.Namespace, cfg) -> tuple[int, int, int]:
                                 f"optimizer.{'population' if attr == 'pop' else attr})")
         out.append(int(default if v is None else v))
     return out[0], out[1], out[2]
+
+
+#: --k-mesh (N/m): a mesh stiffness of real gears is 1e7-1e10 N/m; beyond these bounds the
+#: 12-DOF eigenproblem loses modes in floating point (1e300: 1 of 12 printed)
+K_MESH_RANGE = (1e5, 1e12)
+#: run-up speeds (rpm): the config's bound of operating speeds above; below 1 rpm the mesh
+#: frequency underflows the harmonic balance (1e-300 rpm: NaN peaks)
+RUNUP_SPEED_RANGE = (1.0, MAX_SPEED_RPM)
+#: run-up work: loads x speeds x modifications evaluated at most (default 7 x 300 x 1)
+MAX_RUNUP_POINTS = 1_000_000
+#: --refine of the FE mesh: element sizes divided by F; the tetrahedra grow as F^3 (F = 1:
+#: 15 609 tetrahedra, 1.5 GB; F = 5: out of memory); the FE build's memory estimate
+#: (gear_twin.core.contact.fe.build) refuses what does not fit within the bound
+REFINE_RANGE = (0.5, 2.0)
+
+
+def bounded(option: str, value: float | None, lo: float, hi: float, unit: str = "",
+            why: str = "") -> float | None:
+    """``value`` (None: not given) within [lo, hi]; GearTwinError naming ``option``, the
+    value and the bound (NaN and inf refused)."""
+    if value is None:
+        return None
+    v = float(value)
+    if not (np.isfinite(v) and lo <= v <= hi):
+        unit = f" {unit}" if unit else ""
+        why = f" ({why})" if why else ""
+        raise GearTwinError(f"{option} {value!r}: must be in [{lo:g}, {hi:g}]{unit}{why}")
+    return v
+
+
+def work_points(what: str, sizes: Mapping[str, int], limit: int) -> None:
+    """GearTwinError when the product of ``sizes`` (option -> count) exceeds ``limit``."""
+    total = int(np.prod([max(int(n), 1) for n in sizes.values()], dtype=object))
+    if total > limit:
+        parts = " x ".join(f"{n:,} ({o})" for o, n in sizes.items())
+        raise GearTwinError(f"{' x '.join(sizes)}: {parts} = {total:,} {what}, at most "
+                            f"{limit:,}; use fewer values")
 
 
 # =========================================================================== results

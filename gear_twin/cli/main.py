@@ -21,6 +21,7 @@ import importlib
 import json
 import math
 import os
+import re
 import sys
 import warnings
 from typing import Any, Sequence
@@ -107,8 +108,18 @@ def _error(message: str) -> None:
         pass
 
 
+#: what argparse takes as a (negative) value: "-" then a number, lists and ranges of them
+_NEGATIVE_VALUE = re.compile(r"^-\.?\d[\d.eE+\-,:]*$")
+
+
 class _Parser(argparse.ArgumentParser):
-    """argparse that reports bad options as our one-line error with exit status 2."""
+    """argparse that reports bad options as our one-line error with exit status 2, and
+    takes a value that starts like a negative number (``--loads -5,5``, ``-1e3``,
+    ``-5:5:1``) as a value, not as an unknown option."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = _NEGATIVE_VALUE
 
     def error(self, message: str) -> None:  # noqa: D401 - argparse API
         self.exit(2, f"gear-twin: error: {message}\n")

@@ -12,6 +12,8 @@ The one implementation every cache writer and file reader of gear_twin uses:
   kernels, JIT caches and the sealing key live only in such folders.
 * :func:`read_capped` — a file input: refused unless it is a regular file (a FIFO, socket,
   device or folder is named as such, never opened for reading), and at most ``cap`` bytes.
+* :func:`load_json` — a JSON file input: :func:`read_capped`, nesting bounded before the
+  parser sees it, NaN / Infinity refused.
 * :func:`seal` / :func:`unseal` — an HMAC-SHA256 of a payload under a per-user secret kept
   in the private folder: a cache file rewritten by anyone without the secret is refused.
 
@@ -27,11 +29,16 @@ from __future__ import annotations
 import errno
 import hashlib
 import hmac
+import json
+import math
 import os
+import re
 import secrets
 import stat
 import tempfile
 from pathlib import Path
+
+import numpy as np
 
 from gear_twin.errors import GearTwinError
 
@@ -183,3 +190,39 @@ def seal(*parts: bytes) -> str:
 def unseal(tag: str, *parts: bytes) -> bool:
     """True when ``tag`` is :func:`seal` of ``parts`` (constant-time comparison)."""
     return hmac.compare_digest(str(tag), seal(*parts))
+
+
+#: deepest JSON nesting read (a gear_twin result is < 10 deep)
+MAX_JSON_DEPTH = 64
+_JSON_STRING = re.compile(rb'"(?:[^"\\]|\\.)*"', re.DOTALL)
+
+
+def _refuse_constant(what: str, path):
+    def refuse(name):
+        raise GearTwinError(f"{what} = {str(path)!r}: holds {name}, not a finite number")
+    return refuse
+
+
+def load_json(path, cap: int, what: str, max_depth: int = MAX_JSON_DEPTH):
+    """The JSON document of the regular file ``path`` (:func:`read_capped`), its nesting at
+    most ``max_depth`` (checked before parsing), NaN / Infinity / overflowing numbers
+    refused; GearTwinError naming ``what`` otherwise."""
+    raw = read_capped(path, cap, what)
+    bare = np.frombuffer(_JSON_STRING.sub(b'""', raw), dtype=np.uint8)
+    step = (np.isin(bare, (91, 123)).astype(np.int64) - np.isin(bare, (93, 125)))
+    depth = int(np.cumsum(step).max()) if step.size else 0
+    if depth > max_depth:
+        raise GearTwinError(f"{what} = {str(path)!r}: JSON nested {depth} deep, at most "
+                            f"{max_depth}")
+
+    def finite(s):
+        v = float(s)
+        if not math.isfinite(v):
+            raise GearTwinError(f"{what} = {str(path)!r}: number {s[:20]} is not finite")
+        return v
+    try:
+        return json.loads(raw.decode("utf-8"), parse_constant=_refuse_constant(what, path),
+                          parse_float=finite)
+    except (ValueError, RecursionError) as exc:
+        first = str(exc).splitlines()[0][:80] if str(exc) else type(exc).__name__
+        raise GearTwinError(f"{what} = {str(path)!r}: not JSON ({first})") from None

@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 
+from gear_twin.cli import checks
 from gear_twin.cli.main import emit
 from gear_twin.config.loader import load_config
 from gear_twin.core.contact.fe.build import cache_status, fe_compliance, gear_influence
@@ -83,6 +84,8 @@ def _table(d: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
+    lo, hi = checks.REFINE_RANGE
+    checks.bounded("--refine", args.refine, lo, hi, why="the tetrahedra grow as F^3")
     cfg = load_config(args.config)
     cfg = dataclasses.replace(cfg, fe=dataclasses.replace(cfg.fe, compliance="fe"))
     geo = GearGeometry.from_config(cfg)

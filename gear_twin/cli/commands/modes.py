@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import argparse
 
-from gear_twin.cli import options
+from gear_twin.cli import checks, options
 from gear_twin.cli.checks import plot_path
 from gear_twin.cli.main import emit
 from gear_twin.config.loader import load_config
@@ -56,7 +56,8 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
     plot = plot_path("--plot", args.plot)       # checked before any work
     cfg = load_config(args.config)
     if args.k_mesh is not None:
-        m = modes(DynamicModel(cfg), args.k_mesh)
+        lo, hi = checks.K_MESH_RANGE
+        m = modes(DynamicModel(cfg), checks.bounded("--k-mesh", args.k_mesh, lo, hi, "N/m"))
         label = "given"
     else:
         torque = options.positive_number("--torque", args.torque, unit="N m")

@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from gear_twin.cli import options
+from gear_twin.cli import checks, options
 from gear_twin.cli.checks import plot_prefix
 from gear_twin.cli.main import emit
 from gear_twin.config.loader import load_config
@@ -97,12 +97,17 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
     loads = options.parse_list(args.loads, "--loads") if args.loads is not None \
         else list(cfg.operating.loads)
     make_conditions(loads, [1.0])                 # positive finite loads, or one line
+    lo, hi = checks.RUNUP_SPEED_RANGE
+    checks.bounded("--speed-min-rpm", args.speed_min_rpm, lo, hi, "rpm")
+    checks.bounded("--speed-max-rpm", args.speed_max_rpm, lo, hi, "rpm")
     speeds = speed_grid(args.speed_min_rpm, args.speed_max_rpm, args.speeds)
     orders = [int(o) for o in options.parse_list(args.orders, "--orders", max_values=512)]
     if any(o != float(v) for o, v in zip(orders, options.parse_list(args.orders, "--orders"))):
         raise GearTwinError(f"--orders = {args.orders!r}: mesh orders are whole numbers")
     ctx = options.context_from_args(args, cfg, make_conditions(loads, [speeds[0]]))
     mods = _mods(args, ctx)
+    checks.work_points("run-up points", {"--loads": len(loads), "--speeds": len(speeds),
+                                         "--schemes": len(mods)}, checks.MAX_RUNUP_POINTS)
     t0 = time.perf_counter()
     say = None if args.quiet else \
         (lambda i, n: progress(f"run-up: {i}/{n} ({time.perf_counter() - t0:.1f} s)"))
@@ -115,6 +120,9 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
     out = {"config": cfg.source, "stiffness": ctx.provider.name, "speeds": len(speeds),
            "speed_min_rpm": float(speeds[0]), "speed_max_rpm": float(speeds[-1]),
            "orders": orders, "elapsed_s": elapsed, "run_ups": rows}
+    checks.require_finite(rows, f"--loads {args.loads or 'operating.loads_Nm'} "
+                                f"--speed-min-rpm {args.speed_min_rpm:g} "
+                                f"--speed-max-rpm {args.speed_max_rpm:g}")
     if args.plot:
         curves = {f"{name} {ru.torque_Nm:g} N m": ru for (name, _), row in zip(mods, grid)
                   for ru in row}

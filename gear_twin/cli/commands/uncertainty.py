@@ -12,8 +12,6 @@ objective per variant, its band, the tornado and "the claim holds under k of n v
 from __future__ import annotations
 
 import argparse
-import json
-from pathlib import Path
 
 from gear_twin.cli import options
 from gear_twin.cli.checks import plot_path
@@ -22,6 +20,7 @@ from gear_twin.config.loader import load_config
 from gear_twin.core.optimize import schemes
 from gear_twin.core.optimize.uncertainty import PARAMETERS, RECOMMENDED, designs_from_rows, study
 from gear_twin.errors import DataError, GearTwinError
+from gear_twin.runtime.securefile import load_json
 from gear_twin.report.sections.uncertainty import write_tornado
 
 HELP = "the recommended design and the paper's claim under the unpublished parameters"
@@ -44,13 +43,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
     options.add_mesh_harmonics_arg(parser)
     parser.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
 
+#: largest --schemes-json read (a schemes --json result is ~10 kB)
+MAX_SCHEMES_JSON_BYTES = 16 << 20
+
 
 def _rows_from_file(path: str) -> list:
-    try:
-        data = json.loads(Path(path).read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise DataError(f"--schemes-json {path}: cannot read it as JSON "
-                        f"({type(exc).__name__})") from None
+    data = load_json(path, MAX_SCHEMES_JSON_BYTES, "--schemes-json")
     rows = data.get("table3") if isinstance(data, dict) else None
     if not rows:
         raise DataError(f"--schemes-json {path}: has no table3 rows (run `gear-twin schemes "

@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from gear_twin.errors import DataError, GearTwinError
+from gear_twin.runtime.securefile import read_capped
 from gear_twin.units import KM, KMH
 
 #: the traces shipped in ``gear_twin/core/duty/data`` (name -> file)
@@ -41,6 +42,8 @@ TIME_COLUMNS = ("time_s", "t_s")
 SPEED_COLUMNS = {"speed_km_h": KMH, "speed_kmh": KMH, "speed_m_s": 1.0}
 #: rows read at most from a CSV (a 10 h trace at 10 Hz)
 MAX_ROWS = 360_000
+#: largest CSV file read (MAX_ROWS rows of ~90 characters)
+MAX_BYTES = 32 << 20
 
 
 @dataclass(frozen=True)
@@ -140,6 +143,10 @@ def parse_trace_csv(text: str, name: str = "trace", source: str = "<text>") -> S
     header = [h.strip().lower() for h in rows[0]]
     tcol = next((header.index(c) for c in TIME_COLUMNS if c in header), None)
     scol = next((c for c in SPEED_COLUMNS if c in header), None)
+    both = [c for c in SPEED_COLUMNS if c in header]
+    if len({SPEED_COLUMNS[c] for c in both}) > 1:
+        raise DataError(f"speed trace {source}: columns {' and '.join(both)} give the speed "
+                        f"in two units: ambiguous, keep one")
     if tcol is None or scol is None:
         raise DataError(f"speed trace {source}: header {','.join(header)!r} needs a time "
                         f"column ({' or '.join(TIME_COLUMNS)}) and a speed column "
@@ -172,11 +179,12 @@ def parse_trace_csv(text: str, name: str = "trace", source: str = "<text>") -> S
 def read_trace_csv(path) -> SpeedTrace:
     """A :class:`SpeedTrace` from a CSV file (errors name the file and the row)."""
     p = Path(path)
+    raw = read_capped(p, MAX_BYTES, "trace")
     try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DataError(f"speed trace {str(p)!r}: cannot be read "
-                        f"({getattr(exc, 'strerror', None) or type(exc).__name__})") from None
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise DataError(f"speed trace {str(p)!r}: is not UTF-8 text (byte "
+                        f"0x{raw[exc.start]:02x} at offset {exc.start})") from None
     return parse_trace_csv(text, p.stem, str(p))
 
 

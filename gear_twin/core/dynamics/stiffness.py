@@ -52,7 +52,7 @@ class MeshStiffness:
             raise GearTwinError(f"tvms curve has {k.size} samples: needs at least 2")
         if not np.all(np.isfinite(k)) or np.any(k <= 0):
             bad = k[~(np.isfinite(k) & (k > 0))][0]
-            raise GearTwinError(f"tvms curve value {bad!r} N/m: mesh stiffness must be "
+            raise GearTwinError(f"tvms curve value {float(bad):.6g} N/m: mesh stiffness must be "
                                 f"positive and finite")
         two = trig_coefficients(k)
         k.setflags(write=False)

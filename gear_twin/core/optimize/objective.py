@@ -190,6 +190,11 @@ class SyntheticProvider:
             mean = self.k0 * s ** 0.08 * (1.0 - 0.003 * crown)
             ripple = self.r0 * abs(1.0 - tip / (20.0 * s ** 0.8)) + 0.0004 * crown + 0.01 \
                 + 0.003 * slope
+            if not (mean > 0 and ripple < 1.0):
+                raise GearTwinError(f"torque_Nm = {float(T):g}: the synthetic stiffness "
+                                    f"(--stiffness synthetic) is not positive at this load "
+                                    f"(ripple {ripple:.3g}, tip relief {tip:.0f} um); use a "
+                                    f"larger load or --stiffness ltca")
             out.append(synthetic_stiffness(self.n, mean, ripple, "smooth"))
         return out
 

@@ -28,6 +28,11 @@ def unfinished_state(path: str | Path) -> str:
     complete messages. The one wording of every 'unfinished' hint."""
     path = Path(path)
     files = [f for f in mcap_files(path) if f.is_file()]   # (is_file: no FIFO)
+    if files and all(f.stat().st_size == 0 for f in files) and not lock_holder(
+            path if path.is_dir() else path.parent):
+        return (f'bag {str(path)!r} is unfinished and holds no complete chunk (its MCAP file '
+                f'is empty: the writer stopped before writing anything): nothing to analyse '
+                f'or recover')
     if not files or not any(is_truncated(f) for f in files):
         return ''
     holder = lock_holder(path if path.is_dir() else path.parent)

@@ -48,8 +48,14 @@ from gear_twin.core.contact.tooth_beam import load_points
 from gear_twin.core.contact.tooth_profile import tooth_profile
 from gear_twin.core.geometry import GearGeometry
 from gear_twin.errors import GearTwinError
+from gear_twin.runtime.memory import require_memory
 from gear_twin.runtime.securefile import disk_full_message
 
+#: memory of an FE build: measured 1.51 GB peak RSS for the default mesh (15 609 tetrahedra,
+#: `/usr/bin/time -v gear-twin fe-compliance --build`), a sparse factorisation's fill
+#: growing as cells^(4/3) in 3-D
+FE_REFERENCE_CELLS = 15_609
+FE_BYTES_PER_CELL = 1.51e9 / FE_REFERENCE_CELLS
 #: bump when the FE model changes: every cache file becomes stale and is rebuilt
 FE_MODEL_VERSION = 4
 #: order of the diagnostics in a cache file's ``info`` array
@@ -115,8 +121,11 @@ def _build(geo: GearGeometry, gear: int, fe: FeConfig, refine: float,
            progress: Callable[[str], None] | None) -> tuple[np.ndarray, dict]:
     t0 = time.perf_counter()
     mesh = segment_mesh(geo, gear, mesh_sizes(geo, fe, refine))
+    cells = mesh.cells.shape[1]
+    require_memory(FE_BYTES_PER_CELL * cells * (cells / FE_REFERENCE_CELLS) ** (1 / 3),
+                   f"FE model of gear {gear} (refine {refine:g}: {cells} tetrahedra)")
     if progress is not None:
-        progress(f"fe gear {gear}: {mesh.cells.shape[1]} tetrahedra, factorising")
+        progress(f"fe gear {gear}: {cells} tetrahedra, factorising")
     model = elastic_model(mesh, geo.material.youngs_modulus, geo.material.poisson_ratio)
     grid = flank_grid(geo, gear, fe.grid_roll, fe.grid_face)
     G, G_next, diag = influence_matrix(model, geo, grid, datum_depth(geo, gear), progress)
