@@ -15,8 +15,9 @@ Classes (each a test or a table here):
   speed units; every numeric option of the issue bounded with the bound in the message;
   ``GEAR_TWIN_CACHE`` set to a file; negative list values (``--loads -5,5``).
 
-CLI cases run the real dispatcher (``run_cli``) or a subprocess where the process matters
-(a FIFO must not block it: a 60 s timeout is the hang detector, not a speed bound).
+CLI cases run the real dispatcher (``run_cli``, whose 60 s alarm is the hang detector of
+the FIFO cases, not a speed bound) or a subprocess where the process matters (numba's
+cache, a read-only home, the rig graph).
 """
 from __future__ import annotations
 
@@ -111,7 +112,7 @@ def _cc() -> str | None:
 
 
 @pytest.mark.skipif(_cc() is None, reason="no C compiler to build the planted .so")
-def test_planted_shared_object_is_never_loaded(tmp_path):
+def test_planted_shared_object_is_never_loaded(tmp_path, monkeypatch):
     """S4: a stepkernel-*.so planted in the user cache with a constructor that writes a
     marker: the drive-line stepper no longer loads any .so (the C kernel was dropped), so
     the marker must not appear, and the stepper still steps (numba or numpy)."""
@@ -125,19 +126,17 @@ def test_planted_shared_object_is_never_loaded(tmp_path):
     for tag in ("0000000000000000", "c04cbcf10679e7dd"):
         subprocess.run([_cc(), "-shared", "-fPIC", "-o",
                         str(xdg / "gear_twin" / f"stepkernel-{tag}.so"), str(src)], check=True)
-    code = ("import numpy as np\nfrom gear_twin.config.loader import load_config\n"
-            "from gear_twin.core.dynamics.driveline import DriveLineModel\n"
-            "from gear_twin.core.dynamics.driveline_stepper import DriveLineStepper\n"
-            "from gear_twin.core.dynamics.stiffness import synthetic_stiffness\n"
-            "st = DriveLineStepper(DriveLineModel.from_config(load_config()), "
-            "synthetic_stiffness(48), 1 / 65536, torque_Nm=250.0)\n"
-            "out = st.advance(np.full(64, 10.0), 250.0)\n"
-            "print(bool(np.isfinite(out['motor_speed_rad_s']).all()))\n")
-    env = {**ENV, "XDG_CACHE_HOME": str(xdg)}
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                         text=True, timeout=300)
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == "True"
+    from gear_twin.config.loader import load_config
+    from gear_twin.core.dynamics.driveline import DriveLineModel
+    from gear_twin.core.dynamics.driveline_stepper import DriveLineStepper
+    from gear_twin.core.dynamics.stiffness import synthetic_stiffness
+    from gear_twin.core.dynamics import stepkernel
+    monkeypatch.setenv("XDG_CACHE_HOME", str(xdg))
+    monkeypatch.setattr(stepkernel, "_LIB", [])      # load the kernel afresh, here
+    st = DriveLineStepper(DriveLineModel.from_config(load_config()),
+                          synthetic_stiffness(48), 1 / 65536, torque_Nm=250.0)
+    out = st.advance(np.full(64, 10.0), 250.0)
+    assert np.isfinite(out["motor_speed_rad_s"]).all()
     assert not marker.exists()
 
 
@@ -161,11 +160,11 @@ def _step(env) -> subprocess.CompletedProcess:
 
 
 def test_planted_numba_index_never_runs(tmp_path):
-    """S5: numba unpickles its .nbi index when it loads a function. (1) .nbi pickles planted
-    at the exact names numba uses, in a NUMBA_CACHE_DIR anyone can write (0777): that folder
-    is not used, the marker must not appear; (2) the same planted in the user's own private
-    folder (after it was sealed) and (3) a zero-byte .nbi there: the MANIFEST check deletes
-    them before numba looks, the loop is recompiled, no marker, no traceback. The loop's
+    """S5: numba unpickles its .nbi index when it loads a function. In one run: .nbi pickles
+    planted at the exact names numba uses in a NUMBA_CACHE_DIR anyone can write (0777: that
+    folder is not used), the same planted in the user's own private folder after it was
+    sealed, and zero-byte .nbi there (the MANIFEST check deletes them before numba looks):
+    the loop is recompiled, the marker must not appear, no traceback. The loop's
     result is the recurrence by hand: S = [[1,1,1],[1,1,1]] (P = 0, G = 1, u = 1)."""
     xdg = tmp_path / "xdg"
     env = {**ENV, "XDG_CACHE_HOME": str(xdg)}
@@ -185,17 +184,13 @@ def test_planted_numba_index_never_runs(tmp_path):
         dst.parent.mkdir(parents=True, exist_ok=True)
         dst.write_bytes(pickle.dumps(_Evil(marker)))
     os.chmod(shared, 0o777)
-    run = _step({**env, "NUMBA_CACHE_DIR": str(shared)})
-    assert run.returncode == 0, run.stderr
-    assert str(private) in run.stdout and expected in run.stdout
-    assert not marker.exists()
-
     indexes[0].write_bytes(pickle.dumps(_Evil(marker)))     # tampered in the private folder
     for nbi in indexes[1:]:
         nbi.write_bytes(b"")                               # broken (zero bytes)
-    run = _step(env)
+    run = _step({**env, "NUMBA_CACHE_DIR": str(shared)})
     assert run.returncode == 0 and "Traceback" not in run.stderr, run.stderr
-    assert expected in run.stdout and not marker.exists()
+    assert str(private) in run.stdout and expected in run.stdout
+    assert not marker.exists()
     assert all(p.stat().st_size > 0 for p in private.rglob("*.nbi"))   # rebuilt
 
 
@@ -271,6 +266,35 @@ def test_full_disk_cache_write_says_disk_full(small_tmpfs):
     assert _listing(small_tmpfs) == []
 
 
+@pytest.mark.ros
+def test_run_up_rig_onto_a_full_disk_stops_and_counts_only_what_it_kept(tmp_path):
+    """L3, L5: `rig --scenario run-up` onto a 1 MiB tmpfs (was: 0.61 of 10 s simulated in
+    296 s, no disk-full line): the run stops (exit 1, a 600 s timeout is only the hang
+    detector), the PROBLEM line says disk full and how many messages the complete chunks
+    hold, the 'messages recorded' claim is at most that, and --recover reads them."""
+    mnt = tmp_path / "tiny"
+    mnt.mkdir()
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=1m", "tmpfs", str(mnt)],
+                       capture_output=True, text=True)
+    if r.returncode:
+        pytest.skip(f"cannot mount a tmpfs here: {r.stderr.strip()}")
+    try:
+        bag = mnt / "ru"
+        out = subprocess.run([sys.executable, "-m", "gear_twin.cli", "rig", "--scenario",
+                              "run-up", "--out", str(bag), "--json"], env=ENV,
+                             capture_output=True, text=True, timeout=600)
+        assert out.returncode == 1, out.stderr[-2000:]
+        res = json.loads(out.stdout)
+        assert "disk full" in res["error"] and "--recover" in res["error"], res["error"]
+        kept = int(res["error"].split("the ")[-1].split(" messages")[0])
+        assert 0 < sum(res["recorded"].values()) <= kept
+        from gear_twin.analysis.order_tracking import read_runup
+        ch, _ = read_runup(bag, recover=True)
+        assert ch["time_s"].size > 0
+    finally:
+        subprocess.run(["umount", str(mnt)], check=False)
+
+
 def _runup_bag(path: Path, blocks: int = 12) -> Path:
     from gear_twin.core.rig.driveline_plant import RUNUP_CHANNELS
     from gear_twin.io.bag.messages import joint_state
@@ -314,19 +338,6 @@ def test_empty_mcap_says_nothing_was_written(tmp_path):
 
 
 # =========================================================================== file inputs
-def _no_block(argv, timeout_s=120) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "gear_twin.cli", *argv], env=ENV,
-                          capture_output=True, text=True, timeout=timeout_s)
-
-
-def _one_line(out: subprocess.CompletedProcess, *expected: str) -> None:
-    assert out.returncode == 2, out.stderr
-    errs = [ln for ln in out.stderr.splitlines() if ln.startswith("gear-twin: error:")]
-    assert len(errs) == 1 and "Traceback" not in out.stderr, out.stderr
-    for e in expected:
-        assert e in errs[0], errs[0]
-
-
 @pytest.fixture
 def fifo(tmp_path):
     p = tmp_path / "pipe"
@@ -336,11 +347,11 @@ def fifo(tmp_path):
 
 def test_fifo_inputs_do_not_block(fifo, tmp_path):
     """H1: a FIFO nobody writes, as --trace, --schemes-json and as the FE cache file: one
-    line naming it a FIFO (subprocess: a blocked open would hit the timeout)."""
-    _one_line(_no_block(["duty-cycle", "--trace", str(fifo), "--stiffness", "synthetic"]),
-              "--trace", "FIFO")
-    _one_line(_no_block(["uncertainty", "--schemes-json", str(fifo)]), "--schemes-json",
-              "FIFO")
+    line naming it a FIFO (a blocked open would be ended by run_cli's 60 s alarm)."""
+    assert_one_line_error(run_cli(["duty-cycle", "--trace", str(fifo), "--stiffness",
+                                   "synthetic"], timeout_s=60), "--trace", "FIFO")
+    assert_one_line_error(run_cli(["uncertainty", "--schemes-json", str(fifo)],
+                                  timeout_s=60), "--schemes-json", "FIFO")
     path = tmp_path / "fe.npz"
     os.mkfifo(path)
     status, _, cause = cache.read(path, "k", 4, 3, 7)

@@ -188,6 +188,10 @@ def _run_scenario(scenario: str = 'sweep', *, out: str | Path | None = None,
         def watch() -> None:
             if stopper.done():
                 return
+            if rec.fatal_error:          # the disk refused a write (full): stop now
+                reason.append(rec.fatal_error)
+                stopper.set_result(True)
+                return
             if not done.done() and not stop.signal and time.monotonic() < deadline:
                 return
             if not done.done() and not stop.signal:
@@ -212,7 +216,7 @@ def _run_scenario(scenario: str = 'sweep', *, out: str | Path | None = None,
         if opt.error:
             error = error or opt.error
         # stop the producers, then let the recorder catch up with every published message
-        if ctx.ok():
+        if ctx.ok() and not rec.fatal_error:
             dyn.set_parameters([Parameter('paused', value=True)])
             t_drain = time.monotonic()
             limit = DRAIN_S if done.done() else STOP_DRAIN_S

@@ -23,6 +23,7 @@ only a bag gear_twin wrote. A failed write (disk full, I/O error) raises
 """
 from __future__ import annotations
 
+import errno
 import os
 import sys
 from dataclasses import dataclass
@@ -36,13 +37,14 @@ from mcap.writer import CompressionType, Writer
 from gear_twin.errors import DataError
 from gear_twin.io.bag.mcap_stream import McapStream
 from gear_twin.io.bag.messages import qos_profile, rosbag2_metadata, serialize, typestore
-from gear_twin.io.bag.scan import indexed_messages
 from gear_twin.io.bag.ownership import (
     LIBRARY,
     OutputLock,
     refuse_dangerous,
     replaceable_files,
 )
+from gear_twin.io.bag.scan import indexed_messages
+from gear_twin.runtime.securefile import atomic_write
 
 #: chunk size (bytes, uncompressed) of the MCAP writer
 DEFAULT_CHUNK_SIZE = 1 << 20
@@ -64,6 +66,8 @@ class BagWriteError(DataError):
         self.path = Path(path)
         self.recoverable = int(recoverable)
         reason = exc.strerror or str(exc)
+        if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+            reason = f'disk full ({reason})'
         if recoverable:
             tail = (f'the bag is recoverable: the {recoverable} messages of its complete '
                     f'chunks are read by gear-twin analyze --recover {str(path)!r}')
@@ -168,6 +172,7 @@ class BagWriter:
         self._schemas: dict[str, int] = {}
         self.closed = False
         self.flushes = 0
+        self._flushed: dict[str, int] = {}      # counts at the last successful flush
         self.failed: BagWriteError | None = None
         self._total = 0
         self._t0: int | None = None
@@ -335,6 +340,7 @@ class BagWriter:
         if fsync:
             self._guard(os.fsync, self._stream.fileno())
         self.flushes += 1
+        self._flushed = self.counts
 
     # ------------------------------------------------------------------ close
     @property
@@ -360,15 +366,18 @@ class BagWriter:
         early, recorded as ``gear_twin.partial`` (``gear-twin analyze`` reports it). Safe
         to call twice. After a failed write (already raised as :class:`BagWriteError`) it
         finishes nothing — the bag stays unfinished, its flushed chunks recoverable —
-        releases the lock and returns the counts, so a ``finally: close()`` adds no
-        second error."""
+        releases the lock and returns the counts at the last successful flush (what the
+        complete chunks hold at least: never more than was written), so a ``finally:
+        close()`` adds no second error. ``metadata.yaml`` is written to an exclusive
+        temporary and renamed (:func:`gear_twin.runtime.securefile.atomic_write`)."""
         if self.closed:
-            return self.counts
+            return self.counts if self.failed is None else \
+                {t: self._flushed.get(t, 0) for t in self._topics}
         if self.failed is not None:
             self._drop_stream()
             self.closed = True
             self.lock.release()
-            return self.counts
+            return {t: self._flushed.get(t, 0) for t in self._topics}
         custom = dict(custom_data or {})
         if partial:
             custom[PARTIAL_KEY] = str(partial)
@@ -380,9 +389,7 @@ class BagWriter:
             self._guard(self._stream.flush)
             self._guard(os.fsync, self._stream.fileno())
             self._stream.close()
-            tmp = self.path / 'metadata.yaml.tmp'
-            self._guard(tmp.write_text, text)
-            self._guard(os.replace, tmp, self.path / 'metadata.yaml')
+            self._guard(atomic_write, self.path / 'metadata.yaml', text.encode())
         except BagWriteError:
             self._drop_stream()
             self.closed = True
