@@ -472,3 +472,41 @@ def test_fe_build_memory_estimate_covers_the_refinement(tmp_path, monkeypatch):
     assert_one_line_error(out, "FE model of gear 0 (refine 1.5:", "tetrahedra)",
                           "GEAR_TWIN_MAX_MEMORY_MB")
     assert not list((tmp_path / "c").glob("*.npz")) if (tmp_path / "c").exists() else True
+
+
+def test_compliance_disk_cache_is_sealed_and_never_follows_links(tmp_path):
+    """S1/S2 for the tooth-compliance disk cache: a file rewritten with scaled C (the same
+    array names) is not used — the build equals a fresh one exactly — and a link planted at
+    the old pid-named temporary leaves its victim intact."""
+    from gear_twin.config.loader import load_config
+    from gear_twin.core.contact import compliance as cm
+    from gear_twin.core.geometry import GearGeometry
+    geo = GearGeometry.from_config(load_config())
+    fresh = cm.build_compliance(geo, 16, 12)
+    victim = tmp_path / "victim"
+    victim.write_bytes(b"precious")
+    path = cm._disk_path(cm._cache_key(geo, 16, 12, cm.ComplianceOptions()), str(tmp_path))
+    (tmp_path / f"{path.stem}.{os.getpid()}.tmp.npz").symlink_to(victim)
+    cm.build_compliance(geo, 16, 12, disk_cache=str(tmp_path))
+    assert victim.read_bytes() == b"precious" and path.is_file()
+    with np.load(path) as d:
+        forged = {k: d[k] for k in d.files}
+    forged["C"] = forged["C"] * 1.01
+    np.savez(path.with_suffix(".x.npz"), **forged)
+    os.replace(path.with_suffix(".x.npz"), path)
+    cm.clear_cache()
+    again = cm.build_compliance(geo, 16, 12, disk_cache=str(tmp_path))
+    assert np.array_equal(again.C, fresh.C)
+
+
+def test_csv_export_never_writes_through_a_planted_link(tmp_path):
+    """S1 for the CSV / file outputs (``io.bag.ownership.write_atomically``): links at the
+    old pid-named temporary are not followed; the output is a regular 0644 file."""
+    from gear_twin.io.bag.ownership import write_atomically
+    victim = tmp_path / "victim"
+    victim.write_bytes(b"precious")
+    out = tmp_path / "out.csv"
+    (tmp_path / f".{out.name}.{os.getpid()}.tmp").symlink_to(victim)
+    write_atomically(out, lambda fh: fh.write("a,b\n1,2\n"))
+    assert victim.read_bytes() == b"precious"
+    assert out.read_text() == "a,b\n1,2\n" and stat.S_IMODE(out.stat().st_mode) == 0o644

@@ -94,7 +94,7 @@ def seal_folder(folder: Path) -> None:
         tag = _tag(p, folder)
         if tag is not None:
             lines.append(f"{p.relative_to(folder)} {tag}")
-    atomic_write(folder / MANIFEST, ("\n".join(lines) + "\n").encode())
+    atomic_write(folder / MANIFEST, ("\n".join(lines) + "\n").encode(), perm=0o600)
 
 
 def numba_module():

@@ -107,14 +107,17 @@ def disk_full_message(path, exc: OSError) -> str:
     return f"{path}: cannot write ({exc.strerror or type(exc).__name__})"
 
 
-def atomic_write(path: Path, data: bytes | None = None, writer=None) -> None:
-    """Write ``data`` (or call ``writer(file)``) to a fresh exclusive temporary in
-    ``path``'s folder and rename it over ``path``; on any failure the temporary is removed
-    and OSError raised."""
+def atomic_write(path: Path, data: bytes | None = None, writer=None,
+                 mode: str = "wb", perm: int = 0o644) -> None:
+    """Write ``data`` (or call ``writer(file)``; ``mode`` "w" for a text file, UTF-8) to a
+    fresh exclusive temporary in ``path``'s folder and rename it over ``path`` with the
+    permissions ``perm`` (an output others may read: 0644; a cache: 0600); on any failure
+    the temporary is removed and the exception raised."""
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
-        with os.fdopen(fd, "wb") as fh:
+        os.fchmod(fd, perm)
+        with os.fdopen(fd, mode, **({} if "b" in mode else {"encoding": "utf-8"})) as fh:
             if writer is not None:
                 writer(fh)
             else:

@@ -47,6 +47,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import io
 import math
 import os
 from dataclasses import dataclass, field
@@ -74,6 +75,7 @@ from gear_twin.core.contact.tooth_profile import tooth_profile
 from gear_twin.core.geometry import GearGeometry
 from gear_twin.errors import GearTwinError
 from gear_twin.runtime.memory import require_memory
+from gear_twin.runtime.securefile import atomic_write, read_capped, seal, unseal
 
 __all__ = ["ToothCompliance", "ComplianceOptions", "build_compliance", "clear_cache",
            "options_of"]
@@ -257,13 +259,17 @@ def _build_cached(geo, n_positions, ppl, opts) -> ToothCompliance:
 
 
 def _build_disk_cached(geo, n_positions, ppl, opts, disk_cache) -> ToothCompliance:
-    path = _disk_path(_cache_key(geo, n_positions, ppl, opts), disk_cache)
+    key = _cache_key(geo, n_positions, ppl, opts)
+    path = _disk_path(key, disk_cache)
     grid = ContactGrid.build(geo, n_positions, ppl)
     if path.exists():
-        try:
-            with np.load(path) as d:
+        try:   # a regular file of bounded size whose seal (this user's HMAC) verifies
+            with np.load(io.BytesIO(read_capped(path, 1 << 30, "compliance cache")),
+                         allow_pickle=False) as d:
                 pad = grid.padded()
-                if d["C"].shape[:2] == pad["mask"].shape:
+                arrays = [np.asarray(d[k], dtype=float) for k in ("C", "radius_eff", "depth")]
+                if d["C"].shape[:2] == pad["mask"].shape and unseal(
+                        str(d["seal"]), key.encode(), *(a.tobytes() for a in arrays)):
                     return ToothCompliance(
                         grid=grid, C=d["C"], mask=pad["mask"], roll=pad["roll"],
                         face=pad["face"], length=np.where(pad["mask"], pad["length"], 1.0),
@@ -271,15 +277,17 @@ def _build_disk_cached(geo, n_positions, ppl, opts, disk_cache) -> ToothComplian
                         radius_eff=d["radius_eff"], depth=d["depth"],
                         youngs_modulus=geo.material.youngs_modulus,
                         poisson_ratio=geo.material.poisson_ratio, options=opts)
-        except (OSError, KeyError, ValueError):
+        except (OSError, KeyError, ValueError, GearTwinError):
             pass
     comp = _build_cached(geo, n_positions, ppl, opts)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(path.stem + f".{os.getpid()}.tmp.npz")
-        np.savez(tmp, C=comp.C, radius_eff=comp.radius_eff, depth=comp.depth)
-        os.replace(tmp, path)
-    except OSError:
+        arrays = {k: np.asarray(getattr(comp, k), dtype=float)
+                  for k in ("C", "radius_eff", "depth")}
+        tag = seal(key.encode(), *(a.tobytes() for a in arrays.values()))
+        atomic_write(path, writer=lambda fh: np.savez(fh, seal=np.array(tag), **arrays),
+                     perm=0o600)
+    except (OSError, GearTwinError):
         pass
     return comp
 

@@ -31,6 +31,7 @@ from typing import Any, Callable
 import yaml
 
 from gear_twin.errors import DataError
+from gear_twin.runtime.securefile import atomic_write
 
 #: the lock file held in a bag folder while it is written
 LOCK_NAME = '.gear_twin.lock'
@@ -313,23 +314,8 @@ def write_atomically(out: Path, write: Callable[[Any], None], *, mode: str = 'w'
     """Call ``write(fh)`` on a temporary file next to ``out`` and rename it to ``out`` when
     it succeeded: a reader never sees a partial file and a failed write (disk full)
     leaves ``out`` as it was, the temporary file removed; one-line :class:`DataError`."""
-    tmp = out.with_name(f'.{out.name}.{os.getpid()}.tmp')
-    try:
-        with open(tmp, mode, **({'encoding': 'utf-8'} if 'b' not in mode else {})) as fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, out)
+    try:      # an exclusive temporary (a link planted at its name is never followed)
+        atomic_write(Path(out), writer=write, mode=mode)
     except OSError as exc:
-        try:
-            tmp.unlink()
-        except OSError:
-            pass
         raise DataError(f"cannot write {str(out)!r}: {exc.strerror or exc}; nothing was "
                         f"written (the previous file, if any, is unchanged)") from None
-    except BaseException:
-        try:
-            tmp.unlink()
-        except OSError:
-            pass
-        raise

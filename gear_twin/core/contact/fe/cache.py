@@ -133,4 +133,4 @@ def write(path: Path, key: str, G: np.ndarray, G_next: np.ndarray, roll: np.ndar
     arrays = {"key": np.array(key), "G": G, "G_next": G_next, "roll": roll, "face": face,
               "info": info}
     arrays["seal"] = np.array(seal(*_parts(arrays)))
-    atomic_write(path, writer=lambda fh: np.savez(fh, **arrays))
+    atomic_write(path, writer=lambda fh: np.savez(fh, **arrays), perm=0o600)
