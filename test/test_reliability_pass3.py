@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from reliability_helpers import assert_one_line_error, copy_bag, run_cli
+from reliability_helpers import assert_one_line_error, copy_bag, run_cli, write_grating_bag
 
 from gear_twin.core.contact.fe import cache
 from gear_twin.errors import GearTwinError
@@ -325,6 +325,21 @@ def test_recover_reaches_the_run_up_order_tracking(tmp_path):
     n = t.size // 50
     assert 1 <= n < 12 and t.size == 50 * n
     assert np.array_equal(t, np.repeat(np.arange(float(n)), 50))
+
+
+def test_compare_takes_recover_like_analyze(tmp_path):
+    """L4 for the other bag reader: `compare` of a cut bag names --recover, and with
+    --recover compares its complete chunks (same bag both sides: difference 0 exactly; the
+    mesh order is the 3" written into the bag, to 1e-9" of round-off)."""
+    full = write_grating_bag(tmp_path / "full", n=20000, chunk_size=1 << 14)
+    cut = copy_bag(full, tmp_path / "cut", keep_fraction=0.7)
+    assert_one_line_error(run_cli(["compare", str(cut), str(cut)]), "--recover")
+    out = run_cli(["compare", "--recover", str(cut), str(cut), "--json"])
+    assert out.rc == 0, out.stderr
+    res = json.loads(out.stdout)
+    assert res["difference"]["ptp_arcsec"] == 0.0
+    mesh1 = next(o for o in res["orders"] if o["name"] == "mesh x1")
+    assert mesh1["measured_arcsec"] == pytest.approx(3.0, abs=1e-9)   # the bag's 3" LTE
 
 
 def test_empty_mcap_says_nothing_was_written(tmp_path):

@@ -155,18 +155,20 @@ def _compare_curves(tm, xm, fm: dict, ts_, xs, fs: dict, z: tuple[int, int]) -> 
 
 def compare_bags(measured: str | Path, simulated: str | Path, *,
                  segment_measured: int | None = None, segment_simulated: int | None = None,
-                 settle: float = 0.1, teeth: Sequence[int] | None = None) -> dict:
-    """Compare the LTE of two bags (see the module docstring).
+                 settle: float = 0.1, teeth: Sequence[int] | None = None,
+                 recover: bool = False) -> dict:
+    """Compare the LTE of two bags (see the module docstring); ``recover``: an
+    unfinished bag's complete chunks are read (as ``analyze --recover``).
 
     Segments default to the longest segment with an LTE in each bag. Returns a dict with
     ``measured`` / ``simulated`` figures, ``difference`` (absolute, arcsec) and
     ``relative`` ((sim − meas)/meas), the mesh-phase ``shift_deg`` (of pinion rotation),
     and ``curves`` (arrays for plotting: not JSON-sized; drop before printing).
     """
-    dm = read_bag_data(measured)
-    ds = read_bag_data(simulated)
-    rm = analyze_bag(dm, teeth=teeth, settle=settle)
-    rs = analyze_bag(ds, teeth=teeth, settle=settle)
+    dm = read_bag_data(measured, recover=recover)
+    ds = read_bag_data(simulated, recover=recover)
+    rm = analyze_bag(dm, teeth=teeth, settle=settle, recover=recover)
+    rs = analyze_bag(ds, teeth=teeth, settle=settle, recover=recover)
     if rm["teeth"] != rs["teeth"]:
         raise DataError(f"the bags are of different pairs: teeth {rm['teeth']} "
                         f"(measured) vs {rs['teeth']} (simulated)")

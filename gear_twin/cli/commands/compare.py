@@ -26,6 +26,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
                         help="segment of the simulated bag (default: the longest)")
     parser.add_argument("--settle", type=float, default=0.1, metavar="FRACTION",
                         help="leading fraction of each segment skipped (default 0.1)")
+    parser.add_argument("--recover", action="store_true",
+                        help="read an unfinished bag's complete chunks (as analyze --recover)")
     parser.add_argument("--teeth", nargs=2, type=int, metavar=("Z1", "Z2"), default=None,
                         help="tooth numbers (default: bag metadata, else the config)")
 
@@ -78,7 +80,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
     progress(f"compare: {args.measured} vs {args.simulated}")
     res = compare_bags(args.measured, args.simulated, segment_measured=args.segment_measured,
                        segment_simulated=args.segment_simulated, settle=args.settle,
-                       teeth=args.teeth)
+                       teeth=args.teeth, recover=args.recover)
     if plot:
         res["plot"] = plot_compare(res, plot)
     data = without_curves(res)
