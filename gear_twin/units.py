@@ -72,6 +72,11 @@ def from_um(length_um):
     return length_um * UM
 
 
+def to_deg(angle_rad):
+    """Angle in radians -> degrees (works on floats and numpy arrays)."""
+    return angle_rad / DEG
+
+
 def to_arcsec(angle_rad):
     """Angle in radians -> arcseconds (works on floats and numpy arrays)."""
     return angle_rad * ARCSEC_PER_RAD

@@ -34,7 +34,7 @@ from gear_twin.errors import GearTwinError, short_repr
 #: its one-line help
 COMMANDS = ("geometry", "tca", "ltca", "tvms", "dynamics", "optimize", "schemes",
             "uncertainty", "bench", "rig", "import-csv", "export-csv", "analyze", "compare",
-            "report", "demo", "modes", "run-up", "duty-cycle", "fe-compliance")
+            "report", "demo", "modes", "run-up", "duty-cycle", "fe-compliance", "sheet")
 
 
 def _module_name(command: str) -> str:

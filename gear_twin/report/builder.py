@@ -28,8 +28,10 @@ the paper's counterpart named:
 16. run-ups (X against speed per load) and Campbell charts;
 17. the duty cycle (WLTC class 3b): torque × speed histogram, Eq. 34 over it, a GA over
     it, and X over the torque × speed plane as heat maps.
-18. misalignment (issue 12): load distribution along the face, K_Hβ of the LTCA against
-    ISO 6336-1 method C, the contact pattern and the robust objective of the schemes.
+18. misalignment: load distribution along the face, K_Hβ of the LTCA against
+    ISO 6336-1 method C, the contact pattern and the robust objective of the schemes;
+19. the flank-modification sheet of the recommended design (ISO 21771 terms, K-chart,
+    topography CSV).
 
 A :class:`ReportBuilder` carries what the sections share: ONE
 :class:`~gear_twin.core.pair.GearPair` (geometry, compliance, gaps, LTCA per torque, TVMS
@@ -73,7 +75,7 @@ from gear_twin.report.sections import (accel, decomposition, geometry, lte,
                                        ptp_vs_load, schemes, table4, tca, tvms,
                                        twin_recordings, uncertainty)
 from gear_twin.report.sections import duty_cycle, modes, run_up
-from gear_twin.report.sections import misalignment
+from gear_twin.report.sections import flank_sheet, misalignment
 
 #: process-pool size of the report's own evaluator (full mode), at most the cores
 POOL_WORKERS = 2
@@ -198,7 +200,7 @@ def build_report(cfg=None, out_dir: str | Path = "reports/latest", *, quick: boo
     b = ReportBuilder(cfg, out, quick, progress,
                       pair=shared if shared is not None and shared.cfg == cfg else None)
     notes = [QUICK_NOTE] if quick else []
-    steps = 18
+    steps = 19
     b.say(f"[1/{steps}] geometry")
     geometry.add_section(b)
 
@@ -244,6 +246,8 @@ def build_report(cfg=None, out_dir: str | Path = "reports/latest", *, quick: boo
     duty_cycle.add_section(b, POOL_WORKERS)
     b.say(f"[18/{steps}] misalignment, K_Hbeta, robust objective")
     misalignment.add_section(b)
+    b.say(f"[19/{steps}] flank modification sheet")
+    flank_sheet.add_section(b)
 
     page = out / "index.html"
     page.write_text(render_page(b.sections, notes, b.elapsed_s), encoding="utf-8")

@@ -50,6 +50,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from gear_twin.core.flank.iso1328 import pinion_tolerances
 from gear_twin.core.flank.modification import Modification, PhysicalModification
 from gear_twin.core.optimize.objective import (
     Evaluation,
@@ -58,7 +59,7 @@ from gear_twin.core.optimize.objective import (
     evaluate_with_state,
 )
 from gear_twin.errors import GearTwinError
-from gear_twin.units import MM, UM, to_um
+from gear_twin.units import to_um
 
 __all__ = ["RobustPoint", "RobustResult", "RobustObjective", "iso1328_tolerances",
            "lattice_points"]
@@ -68,17 +69,10 @@ PERCENTILE = 90.0
 
 
 def iso1328_tolerances(geo, grade: int) -> dict[str, float]:
-    """ISO 1328-1:2013 f_Hα, f_fβ, f_Hβ (m) of the pinion for the accuracy grade A."""
-    if isinstance(grade, bool) or not isinstance(grade, int) or not 1 <= grade <= 11:
-        raise GearTwinError(f"tolerance.iso1328_grade = {grade!r}: must be an integer "
-                            f"in [1, 11]")
-    step = math.sqrt(2.0) ** (grade - 5)
-    d = geo.pitch_diameter[0] / MM
-    b = geo.face_width[0] / MM
-    m = geo.normal_module / MM
-    return {"f_Halpha": (0.4 * m + 0.001 * d + 4.0) * step * UM,
-            "f_fbeta": (0.07 * math.sqrt(d) + 0.45 * math.sqrt(b) + 4.0) * step * UM,
-            "f_Hbeta": (0.05 * math.sqrt(d) + 0.35 * math.sqrt(b) + 4.0) * step * UM}
+    """ISO 1328-1:2013 f_Hα, f_fβ, f_Hβ (m) of the pinion for the accuracy grade A
+    (:mod:`gear_twin.core.flank.iso1328`, which also gives the form and total values)."""
+    tol = pinion_tolerances(geo, grade)
+    return {k: tol[k] for k in ("f_Halpha", "f_fbeta", "f_Hbeta")}
 
 
 def lattice_points(n: int, dim: int = 4) -> np.ndarray:
