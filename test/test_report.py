@@ -234,3 +234,14 @@ def test_readme_figures_script_copies_from_a_report(report, tmp_path):
     for name in ("lte_curves.png", "objective_map.png", "accel.png"):
         committed = ROOT / "docs" / "figures" / name
         assert committed.is_file(), f"{committed} is not committed (run make figures)"
+
+
+def test_flank_sheet_section(report):
+    """Section 19: the recommended design's sheet, its figures and CSV next to the page."""
+    res, page, out = report
+    sheet = res["numbers"]["flank_sheet"]
+    assert sheet["mating_gear"] == "unmodified"
+    assert [f["flank"] for f in sheet["flanks"]] == ["drive", "coast"]
+    for name in ("kchart.png", "topography.png", "topography.csv", "sheet.md"):
+        assert (out / "flank_sheet" / name).stat().st_size > 0
+    assert 'src="flank_sheet/kchart.png"' in page
