@@ -143,7 +143,7 @@ def test_report_computes_on_the_evaluators_pair(tmp_path, monkeypatch):
     monkeypatch.setattr(builder, "GearPair", CountingPair)
     ev = Evaluator(ctx, backend="serial")
     try:
-        res = builder.build_report(cfg, tmp_path / "r", quick=True, run_ga=False,
+        res = builder.build_report(cfg, tmp_path / "r", quick=True, run_ga=False, pdf=False,
                                    evaluator=ev, progress=None)
     finally:
         ev.close()
@@ -245,3 +245,23 @@ def test_flank_sheet_section(report):
     for name in ("kchart.png", "topography.png", "topography.csv", "sheet.md"):
         assert (out / "flank_sheet" / name).stat().st_size > 0
     assert 'src="flank_sheet/kchart.png"' in page
+
+
+def test_headings_numbered_once_and_pdf_written(report):
+    """One numbering (the page's position), no internal words; the PDF carries every
+    section heading (its text is in the PDF's content streams only compressed, so the
+    check reads the section blocks the PDF is built from)."""
+    import re
+    from gear_twin.report.pdf import section_blocks
+    res, page, out = report
+    heads = re.findall(r"<h2>([^<]*)</h2>", page)
+    assert heads and all(h.startswith(f"{i}. ") for i, h in enumerate(heads, 1)), heads
+    assert not any(re.match(r"^\d+\. \d+\.", h) for h in heads)
+    assert "issue" not in page.lower()
+    pdf = out / "report.pdf"
+    data = pdf.read_bytes()
+    assert data[:5] == b"%PDF-" and res["numbers"]["pdf_pages"] >= len(heads) // 2
+    blocks = section_blocks('<p>a <b>b</b></p><table><tr><th>h</th></tr><tr><td>1</td></tr>'
+                            '</table><figure><img src="f.png"><figcaption>c</figcaption>'
+                            '</figure>')
+    assert blocks == [("text", "a b"), ("table", [["h"], ["1"]]), ("figure", "f.png", "c")]

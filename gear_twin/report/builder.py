@@ -69,7 +69,8 @@ from gear_twin.core.pair import GearPair
 from gear_twin.errors import DataError
 from gear_twin.report import paper_tables
 from gear_twin.report.figures import pyplot, save_figure
-from gear_twin.report.html import jsonable, render_page, skip_html
+from gear_twin.report.html import jsonable, numbered, render_page, skip_html
+from gear_twin.report.pdf import write_pdf
 from gear_twin.report.sections import (accel, decomposition, geometry, lte,
                                        measured_vs_simulated, objective_map, pareto,
                                        ptp_vs_load, schemes, table4, tca, tvms,
@@ -165,6 +166,7 @@ def build_report(cfg=None, out_dir: str | Path = "reports/latest", *, quick: boo
                  measured: str | Path | None = None, simulated: str | Path | None = None,
                  schemes_result: Mapping | None = None, twin: Mapping | None = None,
                  evaluator=None, run_ga: bool = True, measured_note: str | None = None,
+                 pdf: bool = True,
                  progress: Callable[[str], None] | None = print) -> dict:
     """Compute and write the report (see the module docstring).
 
@@ -180,6 +182,7 @@ def build_report(cfg=None, out_dir: str | Path = "reports/latest", *, quick: boo
     evaluator : an open :class:`gear_twin.core.optimize.evaluator.Evaluator` to reuse (its
         context's :class:`~gear_twin.core.pair.GearPair` too, when it is of ``cfg``).
     run_ga : compute the Table 3 analogue if ``schemes_result`` is not given.
+    pdf : also write ``report.pdf`` (:mod:`gear_twin.report.pdf`).
     progress : callable receiving progress lines (None: silent).
 
     Returns ``{"html", "json", "figures", "numbers", "skipped", "schemes"}``.
@@ -251,6 +254,11 @@ def build_report(cfg=None, out_dir: str | Path = "reports/latest", *, quick: boo
 
     page = out / "index.html"
     page.write_text(render_page(b.sections, notes, b.elapsed_s), encoding="utf-8")
+    if pdf:
+        b.say("PDF")
+        pages = write_pdf(out / "report.pdf", "gear_twin — helical-gear modification report",
+                          notes, numbered(b.sections), out)
+        b.numbers["pdf_pages"] = pages
     js = out / "report.json"
     shown = {n: schemes.scheme_json(b, s) for n, s in b.schemes.items()}
     data = {"config": cfg.source, "quick": quick, "figures": b.figures,

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import html
 import math
+import re
 import time
 from typing import Any, Sequence
 
@@ -100,6 +101,9 @@ def jsonable(obj: Any) -> Any:
     return obj
 
 
+#: a hand-written section number at the start of a title ("7. Table 4 …")
+_LEADING_NUMBER = re.compile(r"^\d+\.\s+")
+
 _CSS = """
 body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;max-width:1400px;
 margin:1.5em auto;padding:0 1em;color:#222;line-height:1.45}
@@ -111,13 +115,23 @@ figure{margin:1em 0}img{max-width:100%;border:1px solid #ddd}
 figcaption{font-size:.88em;color:#555}.skip{color:#a40;font-style:italic}
 .note{background:#fff8e0;border:1px solid #eed27a;padding:.5em 1em}
 code{background:#f4f4f4;padding:0 .2em}
+ul.toc{list-style:none;padding-left:0}
+.answer{background:#eef6ee;border:1px solid #8c8;padding:.6em 1.2em}
 """
 
 
+def numbered(sections: Sequence[tuple[str, str, str]]) -> list[tuple[str, str, str]]:
+    """The sections with one consistent numbering: a hand-written leading ``N.`` of a
+    title is dropped and the position in the page (1, 2, …) put in front."""
+    return [(sid, f"{i}. {_LEADING_NUMBER.sub('', t)}", body)
+            for i, (sid, t, body) in enumerate(sections, 1)]
+
+
 def render_page(sections: Sequence[tuple[str, str, str]], notes: Sequence[str],
-                elapsed_s: float) -> str:
-    """The whole page: title, notes, table of contents and the ``(id, title, html)``
-    sections in order."""
+                elapsed_s: float, summary_html: str = "") -> str:
+    """The whole page: title, the answer (``summary_html``), notes, table of contents and
+    the ``(id, title, html)`` sections in order, numbered by :func:`numbered`."""
+    sections = numbered(sections)
     toc = "".join(f'<li><a href="#{sid}">{html.escape(t)}</a></li>'
                   for sid, t, _ in sections)
     secs = "".join(f'<section id="{sid}"><h2>{html.escape(t)}</h2>{body}</section>'
@@ -129,4 +143,5 @@ def render_page(sections: Sequence[tuple[str, str, str]], notes: Sequence[str],
             f"<p>Reproduction of Du, Hu, Mao, Zhang, <i>Machines</i> 2021, 9(10), 226, "
             f"Section 3, by our model. Generated {time.strftime('%Y-%m-%d %H:%M:%S')} "
             f"in {elapsed_s:.0f} s; every number of this page is also in "
-            f"<code>report.json</code>.</p>{note}<ol>{toc}</ol>{secs}</body></html>")
+            f"<code>report.json</code>; the same content as <code>report.pdf</code>.</p>"
+            f"{summary_html}{note}<nav><ul class=\"toc\">{toc}</ul></nav>{secs}</body></html>")

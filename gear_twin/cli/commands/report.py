@@ -28,6 +28,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
                              "LTCA of the LTE-experiment scheme)")
     parser.add_argument("--quick", action="store_true",
                         help="coarse grids and a token GA (seconds instead of minutes)")
+    parser.add_argument("--no-pdf", action="store_true",
+                        help="skip report.pdf (the page as a PDF, for filing)")
     parser.add_argument("--no-ga", action="store_true",
                         help="skip the GA (no Table 3 analogue; the paper's schemes only)")
     parser.add_argument("--backend", choices=("serial", "pool", "dask"), default=None,
@@ -52,7 +54,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
     try:
         res = build_report(cfg, args.out, quick=args.quick, measured=args.measured,
                            simulated=args.simulated, evaluator=evaluator,
-                           run_ga=not args.no_ga, progress=progress)
+                           run_ga=not args.no_ga, progress=progress, pdf=not args.no_pdf)
     finally:
         if evaluator is not None:
             evaluator.close()

@@ -1,4 +1,4 @@
-"""Section 18, misalignment (issue 12; the paper has none): the load distribution along the
+"""Section 18, misalignment (the paper has none): the load distribution along the
 face and the face load factor K_Hβ = max / mean line load of the LTCA
 (:mod:`gear_twin.core.contact.misalignment`) against ISO 6336-1 method C
 (:mod:`gear_twin.core.contact.iso_khb`) for mesh misalignments f_ma, with and without a
@@ -74,7 +74,7 @@ def add_section(b) -> None:
     robust_rows = _robust(b, out)
     b.numbers["misalignment"] = out
     tol = b.cfg.tolerance
-    b.add("misalignment", "18. Misalignment, K_Hβ and the robust objective (issue 12)",
+    b.add("misalignment", "18. Misalignment, K_Hβ and the robust objective",
           figure_html(f, "Left: cycle-mean line load along the face (f_ma > 0 opens the gap "
                          "at z = +b/2; dashed: with the lead slope correction C_β = −f_ma). "
                          "Right: the contact pattern on the pinion flank.") +
