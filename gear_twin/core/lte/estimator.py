@@ -13,14 +13,25 @@ infinite value, a negative stamp, a stamp not later than the last accepted one, 
 closer to it than ``1 / max_rate_hz`` (an absurd rate) is rejected, counted by reason
 (:data:`REJECT_REASONS`; the caller adds the messages it could not read, e.g. by joint
 name, frame or layout, with :meth:`LteEstimator.reject`) and never enters the state.
-Samples missing from a steady stream (a best-effort driver that drops) are counted as
-``gaps``: an accepted interval Δt longer than 1.5 × the reference period (the median of
-the previous :data:`GAP_WINDOW` intervals) counts round(Δt / period) − 1 missing sample
-periods; the figures are still computed (per-cycle ptp over the samples there are), the
-count tells how many samples the record lacks. :meth:`LteEstimator.summary` gives the peak-to-peak per
-mesh cycle (mesh cycles counted in the pinion angle: z1 per pinion revolution), per gear
-revolution, and the mesh-order amplitudes from the order spectrum in the pinion angle
-domain (:func:`order_spectrum`).
+
+Gaps end a segment. Samples missing from a steady stream (a DAQ or a best-effort
+transport that drops) are a *gap*: an accepted interval Δt of at least 1.5 × the
+reference period (the median of the previous :data:`GAP_WINDOW` intervals; counted as
+round(Δt / period) − 1 missing sample periods in ``gaps``), a DAQ sequence number that
+does not follow the previous one by 1 (``seq_gaps``: the numbers missing; a number that
+goes back is a restart), or a segment start the caller marks (:meth:`LteEstimator.mark_segment`).
+The sample after a gap starts a new *segment* with its own reference: Eq. 36 restarts
+there, so an angle that jumped across the gap (a counter unwrapped over a long loss skips
+whole revolutions) never enters δ. :meth:`LteEstimator.summary` computes every figure per
+segment (:mod:`gear_twin.core.lte.summary`: peak-to-peak per mesh cycle — mesh cycles
+counted in the pinion angle, z1 per pinion revolution — and per gear revolution, the
+mesh-order amplitudes from the order spectrum in the pinion angle domain) and says how
+much was used: segments, samples used / unused, the longest segment.
+
+:meth:`LteEstimator.push_block` takes a block of consecutive samples (the block topic,
+:mod:`gear_twin.io.sample_block`) vectorised, with the same rules; a block that is not
+finite, not increasing or not later than the last sample goes through the per-sample
+rules instead, so every sample is judged the same way on both paths.
 
 Example
 -------
@@ -37,7 +48,6 @@ Example
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
 from typing import Any, Sequence
 
 import numpy as np
@@ -45,68 +55,17 @@ import numpy as np
 from gear_twin.config.schema import Config
 from gear_twin.core.geometry import GearGeometry
 from gear_twin.core.lte.angles import lte_from_angles
-from gear_twin.core.lte.cycles import per_cycle_ptp, sample_spacing
-from gear_twin.core.lte.joints import NAME_REASONS
-from gear_twin.core.lte.orders import order_spectrum
+from gear_twin.core.lte.summary import REJECT_REASONS, LteSummary, summarize
 from gear_twin.errors import GearTwinError
 from gear_twin.units import ARCSEC, to_um
 
-#: reasons a sample is rejected (the first three from the values and stamps, then the
-#: stamp checks, then what a node could not read: joint names, frame, message layout)
-REJECT_REASONS = ('nonfinite', 'out_of_order', 'duplicate', 'negative_stamp',
-                  'absurd_rate') + NAME_REASONS + ('frame_id',)
+__all__ = ['GAP_FACTOR', 'GAP_WINDOW', 'REJECT_REASONS', 'LteEstimator', 'LteSummary',
+           'summarize']
+
 #: intervals whose median is the reference period of the gap count
 GAP_WINDOW = 16
 #: an interval this many reference periods long (or longer) holds missing samples
 GAP_FACTOR = 1.5
-#: a record this close (relative) to a whole pinion revolution is analysed per revolution
-REVOLUTION_SLACK = 1e-6
-
-
-@dataclass(frozen=True)
-class LteSummary:
-    """Summary of the LTE over the samples since the last reset. Angles in arcsec of the
-    gear (δ), the µm values along the transverse line of action (δ · r_b2)."""
-
-    samples: int
-    t_start: float                      # s (stamp of the first sample)
-    t_end: float                        # s
-    pinion_revolutions: float
-    gear_revolutions: float
-    mesh_cycles: int                    # complete mesh cycles analysed
-    mean_arcsec: float
-    ptp_arcsec: float                   # over the whole window
-    ptp_per_mesh_arcsec: float          # mean over complete mesh cycles
-    ptp_per_mesh_max_arcsec: float
-    ptp_per_mesh_min_arcsec: float
-    ptp_per_rev_arcsec: float           # mean over complete gear revolutions (NaN: none)
-    ptp_per_mesh_um: float
-    mesh_orders: tuple[float, ...]      # orders per pinion revolution (h · z1)
-    mesh_order_amplitudes_arcsec: tuple[float, ...]
-    rejected: dict[str, int] = field(default_factory=dict)
-    dropped: int = 0                    # oldest samples dropped by the window bound
-    gaps: int = 0                       # missing sample periods (see the module docstring)
-
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
-    def key_values(self) -> list[tuple[str, str]]:
-        """Flat (key, value) strings for a diagnostic_msgs/KeyValue list."""
-        out: list[tuple[str, str]] = []
-        for k, v in self.to_dict().items():
-            if k == 'mesh_orders':
-                continue
-            if k == 'mesh_order_amplitudes_arcsec':
-                for o, amp in zip(self.mesh_orders, v):
-                    out.append((f'mesh_order_{o:g}_amplitude_arcsec', f'{amp:.9g}'))
-            elif k == 'rejected':
-                for reason in REJECT_REASONS:
-                    out.append((f'rejected_{reason}', str(int(v.get(reason, 0)))))
-            elif isinstance(v, float):
-                out.append((k, f'{v:.9g}'))
-            else:
-                out.append((k, str(v)))
-        return out
 
 
 class LteEstimator:
@@ -156,24 +115,33 @@ class LteEstimator:
         counts are kept (they count over the estimator's life)."""
         self.reference: tuple[float, float] | None = None
         self.last_stamp = -math.inf
+        self.last_seq: int | None = None
         self._cap = 1024
         self._t = np.empty(self._cap)
         self._p1 = np.empty(self._cap)
         self._d = np.empty(self._cap)
+        self._g = np.empty(self._cap)
         self._n = 0
-        self._pending: list[tuple[float, float, float]] = []
+        self._pending: list[tuple[float, float, float, float]] = []
         self.dropped = 0
         self.accepted = 0
         self.gaps = 0
+        self.seq_gaps = 0
+        self.segment = -1               # index of the current segment (-1: none yet)
+        self._new_segment = True
         self._intervals: list[float] = []
         self._period = math.nan
 
-    def _note_interval(self, dt: float) -> None:
-        """Gap count of one accepted interval (see the module docstring)."""
+    def mark_segment(self) -> None:
+        """The next accepted sample starts a new segment (a restart the sender marks)."""
+        self._new_segment = True
+
+    def _note_interval(self, dt: float) -> bool:
+        """Gap count of one accepted interval (see the module docstring); True: a gap."""
         per = self._period
         if per > 0 and dt >= GAP_FACTOR * per:
             self.gaps += max(1, int(round(dt / per)) - 1)
-            return                      # a gap does not enter the reference period
+            return True                 # a gap does not enter the reference period
         iv = self._intervals
         iv.append(dt)
         if len(iv) >= GAP_WINDOW:
@@ -182,41 +150,53 @@ class LteEstimator:
             iv.clear()
         elif not per > 0 and len(iv) >= 3:
             self._period = sorted(iv)[len(iv) // 2]
+        return False
 
-    def _append(self, t: np.ndarray, p1: np.ndarray, d: np.ndarray) -> None:
+    def _note_seq(self, seq: int) -> bool:
+        """True when ``seq`` does not follow the previous sequence number."""
+        last = self.last_seq
+        self.last_seq = seq
+        if last is None or seq == last + 1:
+            return False
+        if seq > last:
+            self.seq_gaps += seq - last - 1
+        return True
+
+    def _append(self, t: np.ndarray, p1: np.ndarray, d: np.ndarray, g: np.ndarray) -> None:
         k = t.size
+        half = self.max_samples // 2
         if self._n + k > self.max_samples:
-            keep = max(0, min(self._n, self.max_samples // 2 - k))
+            keep = max(0, min(self._n, half - k))
             drop = self._n - keep
             if drop:
-                for arr in (self._t, self._p1, self._d):
+                for arr in (self._t, self._p1, self._d, self._g):
                     arr[:keep] = arr[drop:self._n]
                 self._n = keep
                 self.dropped += drop
-            if k > self.max_samples // 2:   # a huge chunk: keep its newest part only
-                self.dropped += k - self.max_samples // 2
-                t, p1, d = (x[-(self.max_samples // 2):] for x in (t, p1, d))
+            if k > half:                # a huge chunk: keep its newest part only
+                self.dropped += k - half
+                t, p1, d, g = (x[-half:] for x in (t, p1, d, g))
                 k = t.size
         if self._n + k > self._cap:
             cap = self._cap
             while self._n + k > cap:
                 cap *= 2
-            for name in ('_t', '_p1', '_d'):
+            for name in ('_t', '_p1', '_d', '_g'):
                 new = np.empty(cap)
                 new[:self._n] = getattr(self, name)[:self._n]
                 setattr(self, name, new)
             self._cap = cap
-        self._t[self._n:self._n + k] = t
-        self._p1[self._n:self._n + k] = p1
-        self._d[self._n:self._n + k] = d
+        sl = slice(self._n, self._n + k)
+        self._t[sl], self._p1[sl], self._d[sl], self._g[sl] = t, p1, d, g
         self._n += k
 
-    def push(self, stamp: Any, phi1: Any, phi2: Any) -> tuple[np.ndarray, np.ndarray]:
-        """Add samples (scalars or equal-length arrays; stamps in s, angles in rad).
+    def push(self, stamp: Any, phi1: Any, phi2: Any, seq: Any = None
+             ) -> tuple[np.ndarray, np.ndarray]:
+        """Add samples (scalars or equal-length arrays; stamps in s, angles in rad,
+        ``seq`` DAQ sequence numbers or None), one at a time through :meth:`push_sample`.
 
-        Returns ``(stamps, delta)`` of the accepted samples (δ in rad of the gear).
-        Each sample goes through :meth:`push_sample` (one set of rules, counts and gap
-        detection); rejected samples are counted in :attr:`rejected`.
+        Returns ``(stamps, delta)`` of the accepted samples (δ in rad of the gear);
+        rejected samples are counted in :attr:`rejected`.
         """
         t = np.atleast_1d(np.asarray(stamp, dtype=float))
         p1 = np.atleast_1d(np.asarray(phi1, dtype=float))
@@ -225,19 +205,22 @@ class LteEstimator:
         if not (t.shape == p1.shape == p2.shape) or t.ndim != 1:
             raise ValueError(f'stamp, phi1, phi2 must have one equal length, got '
                              f'{t.shape}, {p1.shape}, {p2.shape}')
+        sq = None if seq is None else np.atleast_1d(np.asarray(seq, dtype=np.int64))
         keep = np.zeros(t.size, dtype=bool)
         out = np.empty(t.size)
         for k in range(t.size):
-            d = self.push_sample(float(t[k]), float(p1[k]), float(p2[k]))
+            d = self.push_sample(float(t[k]), float(p1[k]), float(p2[k]),
+                                 None if sq is None else int(sq[k]))
             if d is not None:
                 keep[k] = True
                 out[k] = d
         self._flush_pending()
         return t[keep], out[keep]
 
-    def push_sample(self, stamp: float, phi1: float, phi2: float) -> float | None:
-        """One sample (s, rad, rad) without numpy overhead; returns δ (rad) or None if
-        the sample is rejected. Same rules and counts as :meth:`push`."""
+    def push_sample(self, stamp: float, phi1: float, phi2: float,
+                    seq: int | None = None) -> float | None:
+        """One sample (s, rad, rad; ``seq`` its DAQ sequence number or None) without numpy
+        overhead; returns δ (rad, from its segment's reference) or None if rejected."""
         if not (math.isfinite(stamp) and math.isfinite(phi1) and math.isfinite(phi2)):
             self.rejected['nonfinite'] += 1
             return None
@@ -251,24 +234,91 @@ class LteEstimator:
         if stamp - last < self.min_interval:
             self.rejected['absurd_rate'] += 1
             return None
-        if last > -math.inf:
-            self._note_interval(stamp - last)
-        if self.reference is None:
+        gap = self._note_interval(stamp - last) if last > -math.inf else False
+        if seq is not None and self._note_seq(seq):
+            gap = True
+        if gap or self._new_segment or self.reference is None:
             self.reference = (float(phi1), float(phi2))
+            self.segment += 1
+            self._new_segment = False
         d = lte_from_angles(float(phi1), float(phi2), self.gear_ratio, self.reference)
-        self._pending.append((stamp, phi1, d))
+        self._pending.append((stamp, phi1, d, self.segment))
         if len(self._pending) >= 4096:
             self._flush_pending()
         self.last_stamp = stamp
         self.accepted += 1
         return d
 
-    def reject(self, reason: str) -> None:
-        """Count a message the caller could not read (one of :data:`REJECT_REASONS`,
-        e.g. ``unknown_names``, ``frame_id``): it never enters the state."""
+    def push_block(self, stamp: Any, phi1: Any, phi2: Any, seq: Any = None
+                   ) -> tuple[np.ndarray, np.ndarray]:
+        """A block of consecutive samples, vectorised (see the module docstring); returns
+        ``(stamps, delta)`` of the accepted samples like :meth:`push`."""
+        t = np.asarray(stamp, dtype=float).reshape(-1)
+        p1 = np.asarray(phi1, dtype=float).reshape(-1)
+        p2 = np.asarray(phi2, dtype=float).reshape(-1)
+        sq = None if seq is None else np.asarray(seq, dtype=np.int64).reshape(-1)
+        n = t.size
+        if not (p1.size == p2.size == n) or (sq is not None and sq.size != n):
+            raise ValueError(f'stamp, phi1, phi2, seq must have one length, got {n}, '
+                             f'{p1.size}, {p2.size}, {None if sq is None else sq.size}')
+        if n == 0:
+            return t, t.copy()
+        dt = np.diff(t) if self.last_stamp == -math.inf else \
+            np.diff(t, prepend=self.last_stamp)
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(p1)) and
+                np.all(np.isfinite(p2)) and t[0] >= 0 and
+                (not dt.size or dt.min() >= self.min_interval)):
+            return self.push(t, p1, p2, sq)         # the per-sample rules decide
+        self._flush_pending()
+        first = self.last_stamp > -math.inf     # does dt[0] lead into this block?
+        brk = np.zeros(n, dtype=bool)
+        per = self._period
+        if not per > 0:
+            body = dt[1:] if first else dt
+            if body.size >= 3:
+                per = float(np.median(body))
+        if per > 0 and dt.size:
+            gap = dt >= GAP_FACTOR * per
+            self.gaps += int(np.maximum(1, np.rint(dt[gap] / per) - 1).sum())
+            brk[(1 if not first else 0):][gap] = True
+            steady = dt[~gap]
+            if steady.size >= GAP_WINDOW or not self._period > 0 and steady.size >= 3:
+                self._period = float(np.median(steady))
+        if sq is not None:
+            prev = self.last_seq
+            ds = np.diff(sq) if prev is None else np.diff(sq, prepend=prev)
+            jump = ds != 1
+            self.seq_gaps += int(ds[jump & (ds > 1)].sum() - (jump & (ds > 1)).sum())
+            brk[(1 if prev is None else 0):][jump] = True
+            self.last_seq = int(sq[-1])
+        if self._new_segment or self.reference is None:
+            brk[0] = True
+            self._new_segment = False
+        starts = np.flatnonzero(brk)
+        seg = self.segment + np.cumsum(brk)
+        if starts.size:
+            owner = np.maximum.accumulate(np.where(brk, np.arange(n), -1))
+            r1 = np.where(owner >= 0, p1[np.maximum(owner, 0)], 0.0)
+            r2 = np.where(owner >= 0, p2[np.maximum(owner, 0)], 0.0)
+            if owner[0] < 0:
+                r1[owner < 0], r2[owner < 0] = self.reference
+            self.reference = (float(p1[starts[-1]]), float(p2[starts[-1]]))
+            self.segment = int(seg[-1])
+            d = lte_from_angles(p1, p2, self.gear_ratio, (r1, r2))
+        else:
+            d = lte_from_angles(p1, p2, self.gear_ratio, self.reference)
+        self._append(t, p1, d, seg.astype(float))
+        self.last_stamp = float(t[-1])
+        self.accepted += n
+        return t, d
+
+    def reject(self, reason: str, count: int = 1) -> None:
+        """Count ``count`` samples the caller could not read (one of
+        :data:`REJECT_REASONS`, e.g. ``unknown_names``, ``frame_id``): they never enter
+        the state."""
         if reason not in self.rejected:
             raise ValueError(f'reject reason {reason!r}: not one of {REJECT_REASONS}')
-        self.rejected[reason] += 1
+        self.rejected[reason] += int(count)
 
     def point(self, delta: float) -> tuple[float, float, float]:
         """δ (rad of the gear) as published: (rad, arcsec, µm along the line of action,
@@ -279,7 +329,7 @@ class LteEstimator:
         if self._pending:
             arr = np.asarray(self._pending, dtype=float)
             self._pending = []
-            self._append(arr[:, 0], arr[:, 1], arr[:, 2])
+            self._append(arr[:, 0], arr[:, 1], arr[:, 2], arr[:, 3])
 
     # ------------------------------------------------------------------ data
     @property
@@ -294,80 +344,28 @@ class LteEstimator:
 
     @property
     def delta(self) -> np.ndarray:
-        """δ (rad of the gear) of the samples in the window."""
+        """δ (rad of the gear, from its segment's reference) of the samples in the window."""
         self._flush_pending()
         return self._d[:self._n].copy()
 
     @property
-    def pinion_angle(self) -> np.ndarray:
-        """Δφ1 (rad) since the reference, of the samples in the window."""
+    def segments(self) -> np.ndarray:
+        """The segment index of each sample in the window."""
         self._flush_pending()
-        ref = self.reference[0] if self.reference else 0.0
-        return self._p1[:self._n] - ref
+        return self._g[:self._n].astype(np.int64)
+
+    @property
+    def pinion_angle(self) -> np.ndarray:
+        """φ1 (rad) of the samples in the window (the summary takes each segment's
+        rotation from its first sample)."""
+        self._flush_pending()
+        return self._p1[:self._n].copy()
 
     def summary(self) -> LteSummary:
         """The :class:`LteSummary` of the samples since the last :meth:`reset`."""
-        return summarize(self.stamps, self.pinion_angle, self.delta, self.teeth,
+        self._flush_pending()
+        n = self._n
+        return summarize(self._t[:n], self._p1[:n], self._d[:n], self.teeth,
                          gear_ratio=self.gear_ratio, gear_base_radius=self.gear_base_radius,
                          mesh_harmonics=self.mesh_harmonics, rejected=dict(self.rejected),
-                         dropped=self.dropped, gaps=self.gaps)
-
-
-def summarize(stamps: Any, pinion_angle: Any, delta: Any, teeth: Sequence[int], *,
-              gear_ratio: float | None = None, gear_base_radius: float = 0.0,
-              mesh_harmonics: int = 5, rejected: dict[str, int] | None = None,
-              dropped: int = 0, gaps: int = 0) -> LteSummary:
-    """Summary of an LTE record: ``pinion_angle`` Δφ1 (rad, from the start of the mesh
-    counting), ``delta`` δ (rad of the gear). Mesh cycle m holds the samples with
-    ``floor(z1 Δφ1 / 2π) = m`` (Δφ1 taken from the first sample), gear revolution r those
-    with ``floor(Δφ1 / (2π i12)) = r``; only complete ones are used (the rule of
-    :func:`~gear_twin.core.lte.cycles.per_cycle_ptp`, which ``gear-twin analyze`` uses
-    too). Samples with a NaN / inf stamp, angle or δ are dropped and added to
-    ``rejected['nonfinite']``."""
-    z1, z2 = int(teeth[0]), int(teeth[1])
-    i12 = float(gear_ratio) if gear_ratio else z2 / z1
-    t = np.asarray(stamps, dtype=float)
-    p1 = np.asarray(pinion_angle, dtype=float)
-    d = np.asarray(delta, dtype=float)
-    rejected = dict(rejected or {})
-    finite = np.isfinite(t) & np.isfinite(p1) & np.isfinite(d)
-    if not finite.all():        # a record with NaN / inf samples: drop them, count them
-        rejected['nonfinite'] = rejected.get('nonfinite', 0) + int((~finite).sum())
-        t, p1, d = t[finite], p1[finite], d[finite]
-    nan = math.nan
-    orders = tuple(float(h * z1) for h in range(1, mesh_harmonics + 1))
-    if not d.size:
-        return LteSummary(0, nan, nan, 0.0, 0.0, 0, nan, nan, nan, nan, nan, nan, nan,
-                          orders, tuple(nan for _ in orders), rejected, dropped, int(gaps))
-    rel = np.abs(p1 - p1[0])
-    spacing = sample_spacing(rel)
-    mesh_ptp = per_cycle_ptp(rel, d, 2 * math.pi / z1, spacing)
-    rev_ptp = per_cycle_ptp(rel, d, 2 * math.pi * i12, spacing)
-    d_as = d / ARCSEC
-    period = 2 * math.pi if rel[-1] + spacing >= 2 * math.pi * (1 - REVOLUTION_SLACK) else \
-        2 * math.pi / z1
-    spec = order_spectrum(rel, d_as, period=period)
-    amps = tuple(spec.at(o) for o in orders)
-
-    def mean_or_nan(x: np.ndarray) -> float:
-        return float(np.mean(x)) if x.size else nan
-
-    ptp_mesh = mean_or_nan(mesh_ptp)
-    return LteSummary(
-        samples=int(d.size), t_start=float(t[0]), t_end=float(t[-1]),
-        pinion_revolutions=float(rel[-1] / (2 * math.pi)),
-        gear_revolutions=float(rel[-1] / (2 * math.pi * i12)),
-        mesh_cycles=int(mesh_ptp.size),
-        mean_arcsec=float(np.mean(d_as)),
-        ptp_arcsec=float(np.ptp(d_as)),
-        ptp_per_mesh_arcsec=ptp_mesh / ARCSEC,
-        ptp_per_mesh_max_arcsec=float(np.max(mesh_ptp)) / ARCSEC if mesh_ptp.size else nan,
-        ptp_per_mesh_min_arcsec=float(np.min(mesh_ptp)) / ARCSEC if mesh_ptp.size else nan,
-        ptp_per_rev_arcsec=mean_or_nan(rev_ptp) / ARCSEC,
-        ptp_per_mesh_um=to_um(ptp_mesh * gear_base_radius) if gear_base_radius else nan,
-        mesh_orders=orders,
-        mesh_order_amplitudes_arcsec=amps,
-        rejected=rejected,
-        dropped=int(dropped),
-        gaps=int(gaps),
-    )
+                         dropped=self.dropped, gaps=self.gaps, segment=self._g[:n])
