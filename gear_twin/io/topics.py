@@ -9,9 +9,11 @@ topic                      type                                    publisher
 ``/clock``                 rosgraph_msgs/msg/Clock                 gear_dynamics, bag_player
 ``/rig/drive``             sensor_msgs/msg/JointState              motor_torque
 ``/rig/gratings``          sensor_msgs/msg/JointState              gear_dynamics (rig driver)
+``/rig/gratings/block``    sensor_msgs/msg/JointState (blocks)     grating_bridge (rig DAQ)
 ``/rig/truth``             sensor_msgs/msg/JointState              gear_dynamics
 ``/rig/loa_accel``         geometry_msgs/msg/AccelStamped          gear_dynamics
 ``/rig/lte``               geometry_msgs/msg/PointStamped          lte_estimator
+``/rig/lte/block``         sensor_msgs/msg/JointState (blocks)     lte_estimator
 ``/rig/lte/summary``       diagnostic_msgs/msg/DiagnosticArray     lte_estimator
 ``/rig/dynamics/status``   diagnostic_msgs/msg/DiagnosticArray     gear_dynamics
 ``/optimizer/status``      diagnostic_msgs/msg/DiagnosticArray     optimizer
@@ -38,6 +40,8 @@ samples ahead of the slowest consumer it was told to wait for.
 """
 from __future__ import annotations
 
+from gear_twin.io.sample_block import GRATINGS_BLOCK, GRATINGS_BLOCK_TYPE
+
 CLOCK = '/clock'
 DRIVE = '/rig/drive'
 GRATINGS = '/rig/gratings'
@@ -45,6 +49,9 @@ TRUTH = '/rig/truth'
 LOA_ACCEL = '/rig/loa_accel'
 LTE = '/rig/lte'
 LTE_SUMMARY = '/rig/lte/summary'
+#: the estimator's δ for the samples of a grating block, in the block layout
+#: (:mod:`gear_twin.io.sample_block`, one joint ``lte``: δ in rad of the gear)
+LTE_BLOCK = '/rig/lte/block'
 DYNAMICS_STATUS = '/rig/dynamics/status'
 OPTIMIZER_STATUS = '/optimizer/status'
 FLOW = '/rig/flow'
@@ -59,6 +66,8 @@ TOPIC_TYPES: dict[str, str] = {
     TRUTH: 'sensor_msgs/msg/JointState',
     LOA_ACCEL: 'geometry_msgs/msg/AccelStamped',
     LTE: 'geometry_msgs/msg/PointStamped',
+    GRATINGS_BLOCK: GRATINGS_BLOCK_TYPE,
+    LTE_BLOCK: 'sensor_msgs/msg/JointState',
     LTE_SUMMARY: 'diagnostic_msgs/msg/DiagnosticArray',
     DYNAMICS_STATUS: 'diagnostic_msgs/msg/DiagnosticArray',
     OPTIMIZER_STATUS: 'diagnostic_msgs/msg/DiagnosticArray',
@@ -68,11 +77,13 @@ TOPIC_TYPES: dict[str, str] = {
 }
 
 #: the topics the recorder writes by default (every twin topic except the flow reports)
-RECORDED_TOPICS: tuple[str, ...] = (CLOCK, DRIVE, GRATINGS, TRUTH, LOA_ACCEL, LTE,
-                                    LTE_SUMMARY, DYNAMICS_STATUS, OPTIMIZER_STATUS)
+RECORDED_TOPICS: tuple[str, ...] = (CLOCK, DRIVE, GRATINGS, GRATINGS_BLOCK, TRUTH,
+                                    LOA_ACCEL, LTE, LTE_BLOCK, LTE_SUMMARY,
+                                    DYNAMICS_STATUS, OPTIMIZER_STATUS)
 
 #: the high-rate (one message per simulation step) streams
-SAMPLE_TOPICS: tuple[str, ...] = (GRATINGS, TRUTH, LOA_ACCEL, LTE)
+SAMPLE_TOPICS: tuple[str, ...] = (GRATINGS, GRATINGS_BLOCK, TRUTH, LOA_ACCEL, LTE,
+                                  LTE_BLOCK)
 
 #: joint names of the JointState topics, in order
 DRIVE_NAMES = ('input', 'output')

@@ -4,20 +4,29 @@
 :func:`gear_twin.io.qos_policy.adapt` over the offers of the publishers currently in the
 graph (``node.get_publishers_info_by_topic``), polls the graph every ``poll_s`` wall
 seconds and, when a publisher appears (or goes) and the adapted reliability or durability
-changes, destroys the subscription and creates the new one. Without publishers the
-``default`` profile is used (and when the publishers go, the subscription stays as it
-was): the twin's own (reliable, transient-local, deep history), so
-the twin's producer — whose flow control (:mod:`gear_twin.nodes.flow`) makes its stream
-lossless — is matched reliably as before, while a rig driver with the default QoS
-(reliable, volatile) or SensorDataQoS (best effort) gets a volatile / best-effort
-subscriber. An override profile (rosbag2's ``--qos-profile-overrides-path`` entry)
-disables the adaptation for its topic.
+changes, creates the new subscription and retires the old one. The twin's producer
+(reliable, transient-local: its flow control, :mod:`gear_twin.nodes.flow`, makes its
+stream lossless) is matched reliably, a rig driver with the default QoS (reliable,
+volatile) or SensorDataQoS (best effort) gets a volatile / best-effort subscriber. An
+override profile (rosbag2's ``--qos-profile-overrides-path`` entry) disables the
+adaptation for its topic.
 
-A replaced subscription is retired, not destroyed at once: its callback ignores what
-still arrives (the new one has it) and it is destroyed :data:`RETIRE_S` later — the
-events executor crashes (SIGSEGV, reproduced) on a subscription destroyed with an event
-still queued, e.g. rclpy's incompatible-QoS warning for the publisher that caused the
-adaptation.
+Nothing lost at start: before any publisher is known the subscription is **best effort,
+volatile** (:func:`probe_profile`, the ``default``'s depth and history), which matches
+every offer, so the first samples of a publisher discovered by the messages themselves
+arrive (and no "incompatible QoS" event is raised); when the offers are known the adapted
+subscription is created *before* the old one is retired, so the two overlap. During the
+overlap both deliver, and a transient-local subscription replays the publisher's
+history: every message is delivered once — per subscription the contents of the last
+:data:`SEEN_CAP` messages are counted (hash of the serialized bytes), and a copy the
+other subscription already delivered is skipped (counted in
+:attr:`AdaptiveSubscription.duplicates`; a publisher sending the same bytes twice still
+has both delivered). When the publishers go, the subscription stays as it was.
+The subscriptions are raw internally; a non-raw caller gets the deserialized message.
+
+A replaced subscription is retired, not destroyed at once: it is destroyed
+:data:`RETIRE_S` later — the events executor crashes (SIGSEGV, reproduced) on a
+subscription destroyed with an event still queued.
 
 The offers seen (in the rosbag2 metadata layout) are kept in :attr:`offered`, the
 publishing nodes in :attr:`sources` (``/ns/node`` names), every publisher seen in
@@ -25,9 +34,9 @@ publishing nodes in :attr:`sources` (``/ns/node`` names), every publisher seen i
 """
 from __future__ import annotations
 
-from typing import Any, Callable, Mapping
-
 import time
+from collections import OrderedDict
+from typing import Any, Callable, Mapping
 
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -38,6 +47,8 @@ from rclpy.qos import (
     QoSProfile,
     ReliabilityPolicy,
 )
+
+from rclpy.serialization import deserialize_message
 
 from gear_twin.io.qos_policy import adapt
 from gear_twin.nodes.qos import qos_metadata, steady_clock
@@ -54,8 +65,19 @@ LIVELINESS = {'automatic': LivelinessPolicy.AUTOMATIC,
          'system_default': LivelinessPolicy.SYSTEM_DEFAULT}
 
 
-#: wall seconds a replaced subscription lives on (ignored) before it is destroyed
+#: wall seconds a replaced subscription lives on (delivering, deduplicated) before it is
+#: destroyed
 RETIRE_S = 2.0
+#: messages remembered (by hash of their bytes) to deliver each once across subscriptions
+SEEN_CAP = 1 << 16
+
+
+def probe_profile(default: QoSProfile) -> QoSProfile:
+    """Best effort + volatile with ``default``'s depth and history: compatible with any
+    offer (the subscription before the publishers are known)."""
+    return QoSProfile(depth=default.depth, history=default.history,
+                      reliability=ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.VOLATILE)
 
 
 def profile_from_override(entry: Mapping[str, Any], default: QoSProfile) -> QoSProfile:
@@ -103,24 +125,49 @@ class AdaptiveSubscription:
         self.sources: list[str] = []
         self.publisher_gids: set[bytes] = set()
         self.adaptations = 0
+        self.duplicates = 0
         self._gids: frozenset = frozenset()
-        self.qos = override or default
+        self.qos = override or probe_profile(default)
         self.sub = None
-        self._generation = 0
+        self._seen: OrderedDict[int, int] = OrderedDict()     # content -> delivered
         self._retired: list[tuple[float, Any]] = []
         self._poll(first=True)
         self.timer = node.create_timer(poll_s, self._poll, clock=steady_clock())
 
-    def _forward(self, generation: int) -> Callable:
-        """The callback of subscription ``generation``: silent once it is retired."""
-        callback = self.callback
-        return lambda msg: callback(msg) if self._generation == generation else None
+    def _forward(self) -> Callable[[bytes], None]:
+        """The callback of one subscription of the topic. Each subscription counts the
+        messages it got per content (hash of the bytes); a message is delivered when this
+        subscription has now seen that content more often than it was delivered — so
+        what two overlapping subscriptions both get is delivered once, and a publisher
+        that sends the same bytes k times still has them delivered k times."""
+        callback, delivered, msg_cls, raw = self.callback, self._seen, self.msg_cls, self.raw
+        mine: OrderedDict[int, int] = OrderedDict()
+
+        def forward(data: bytes) -> None:
+            key = hash(data)
+            c = mine.get(key, 0) + 1
+            mine[key] = c
+            if len(mine) > SEEN_CAP:
+                mine.popitem(last=False)
+            if c <= delivered.get(key, 0):
+                self.duplicates += 1
+                return
+            delivered[key] = c
+            if len(delivered) > SEEN_CAP:
+                delivered.popitem(last=False)
+            callback(data if raw else deserialize_message(data, msg_cls))
+        return forward
 
     @property
     def policy(self) -> tuple[str, str]:
         """(reliability, durability) subscribed now."""
         m = qos_metadata(self.qos)
         return m['reliability'], m['durability']
+
+    def poll_now(self) -> None:
+        """Look at the graph now (e.g. when a first message arrives before the poll has
+        seen its publisher's offer)."""
+        self._poll()
 
     def _poll(self, first: bool = False) -> None:
         now = time.monotonic()
@@ -143,7 +190,9 @@ class AdaptiveSubscription:
         for o in offers:
             if o not in self.offered:
                 self.offered.append(o)
-        if not infos and self.sub is not None:
+        if not infos:
+            if self.sub is None:        # nobody yet: subscribe what matches any offer
+                self._subscribe(self.qos)
             return                      # publishers gone: keep what matched them
         if self.override is not None:
             qos = self.override
@@ -154,15 +203,18 @@ class AdaptiveSubscription:
                              reliability=RELIABILITY[rel], durability=DURABILITY[dur])
         if self.sub is not None and qos_metadata(qos) == qos_metadata(self.qos):
             return
-        if self.sub is not None:
-            self._retired.append((now, self.sub))
+        old = self.sub
+        self._subscribe(qos)            # the new one first: the two overlap, no gap
+        if old is not None:
+            self._retired.append((now, old))
             self.adaptations += 1
             self.node.get_logger().info(
                 f'{self.resolved}: subscription adapted to {qos_metadata(qos)["reliability"]}'
                 f', {qos_metadata(qos)["durability"]} for {len(infos)} publisher(s)')
-        self.qos = qos
-        self._generation += 1
-        self.sub = self.node.create_subscription(
-            self.msg_cls, self.topic, self._forward(self._generation), qos, raw=self.raw)
         if self.on_change is not None:
             self.on_change(self)
+
+    def _subscribe(self, qos: QoSProfile) -> None:
+        self.qos = qos
+        self.sub = self.node.create_subscription(self.msg_cls, self.topic, self._forward(),
+                                                 qos, raw=True)

@@ -50,7 +50,9 @@ class DiagnosticsPublisher:
     :func:`default_status`) on
     ``diagnostics`` (``/diagnostics`` in the root namespace: the convention that
     rqt_robot_monitor and Foxglove read) every ``period_s`` wall seconds, as one status
-    named ``<node name>: <what>``."""
+    named ``<node name>: <what>``. A node with ``session_stamp_ns()`` (the estimator: the
+    stamp of its newest sample, None before the first) stamps it in that clock, so a rig
+    session's diagnostics share the samples' time base."""
 
     def __init__(self, node, period_s: float = 1.0) -> None:
         self.node = node
@@ -62,7 +64,10 @@ class DiagnosticsPublisher:
     def publish(self) -> None:
         own = getattr(self.node, 'diagnostic_status', None)
         what, level, message, values = own() if own is not None else default_status(self.node)
-        stamp = self.node.get_clock().now().nanoseconds
+        session = getattr(self.node, 'session_stamp_ns', None)   # the samples' clock
+        stamp = session() if session is not None else None
+        if stamp is None:
+            stamp = self.node.get_clock().now().nanoseconds
         self.pub.publish(diagnostic(stamp, f'{self.node.get_name()}: {what}', values,
                                     level=level, message=message))
         self.count += 1

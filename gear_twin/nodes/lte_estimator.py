@@ -17,6 +17,20 @@ match the positions, a ``frame_id`` other than the ``frame_id`` parameter — an
 number of messages that could not be read at all) and ``gaps``, the sample periods
 missing from the stream (a best-effort driver that drops).
 
+``rig/gratings/block`` (:mod:`gear_twin.io.sample_block`: n samples per message) is
+subscribed too and estimated vectorised (:meth:`LteEstimator.push_block`); its δ goes
+out as ``/rig/lte/block`` (the block layout, one joint ``lte``: δ in rad). A per-sample
+message may carry its DAQ sequence number in ``effort`` (an integer; the blocks carry
+them in theirs): a number that does not follow the previous one ends the segment, like a
+gap in the stamps. The LTE is computed per gap-free segment
+(:mod:`gear_twin.core.lte.summary`); the summary says how much was used (``segments``,
+``segments_used``, ``samples_used``, ``samples_unused``, ``longest_segment_samples``).
+An estimator that refuses every sample (e.g. wrong ``joint_names``) logs it once with the
+reason, and its summary and ``/diagnostics`` status go to ERROR with that reason.
+The summary and ``/diagnostics`` are stamped with the newest sample's stamp (the
+session's clock: rig time for a rig, simulated time for the twin; the node's clock only
+before the first sample), so a bag of a rig session has one time base.
+
 QoS: the grating subscription adapts to its publishers
 (:class:`gear_twin.nodes.adaptive.AdaptiveSubscription`): reliable + transient-local for
 the twin's producer (whose flow control then makes the stream lossless), volatile for a
@@ -46,19 +60,26 @@ from std_srvs.srv import Trigger
 from gear_twin.config.loader import load_config
 from gear_twin.core.lte.estimator import LteEstimator
 from gear_twin.core.lte.joints import JointResolver
+from gear_twin.errors import DataError
+from gear_twin.io import sample_block
 from gear_twin.io import topics as T
 from gear_twin.nodes.adaptive import AdaptiveSubscription
-from gear_twin.nodes.diagnostics import (OK, WARN, DiagnosticsPublisher, diagnostic,
-                                         values_dict)
+from gear_twin.nodes.diagnostics import (ERROR, OK, WARN, DiagnosticsPublisher,
+                                         diagnostic, values_dict)
 from gear_twin.nodes.flow import FlowReporter
 from gear_twin.nodes.names import node_kwargs
 from gear_twin.nodes.params import (array_param, bool_param, float_param, int_param,
                                     str_param)
-from gear_twin.nodes.qos import from_stamp, sample_qos, status_qos
+from gear_twin.nodes.qos import from_stamp, sample_qos, status_qos, to_stamp
 from gear_twin.nodes.spin import spin_main
 from gear_twin.units import rad_s_to_rpm
 
 SUMMARY_NAME = 'lte_estimator: LTE summary'
+#: refused samples without one accepted before the estimator reports (ERROR, one log
+#: line) that it refuses everything; fewer are a WARN like any refused sample
+ALL_REFUSED_AFTER = 10
+#: name of the one joint of /rig/lte/block
+LTE_BLOCK_NAMES = ('lte',)
 
 
 class LteEstimatorNode(Node):
@@ -112,8 +133,20 @@ class LteEstimatorNode(Node):
                                                  T.relative(T.LTE_SUMMARY), status_qos())
         self._pt = PointStamped()
         self._pt.header.frame_id = T.FRAME_ID
+        self.pub_lte_block = self.create_publisher(JointState, T.relative(T.LTE_BLOCK),
+                                                   sample_qos())
+        self._lte_block = JointState(name=list(LTE_BLOCK_NAMES))
+        self._lte_block.header.frame_id = T.FRAME_ID
+        self.blocks = 0
+        self.malformed_blocks = 0
+        self._all_refused_logged = False
+        self._before_reset = (False, math.nan)    # (accepted any, newest stamp) before
+        self._newest_ns = -1                      # newest stamp received (even refused)
         self.sub_gratings = AdaptiveSubscription(self, JointState, T.relative(T.GRATINGS),
                                                  self._on_gratings, default=sample_qos())
+        self.sub_blocks = AdaptiveSubscription(self, JointState,
+                                               T.relative(T.GRATINGS_BLOCK),
+                                               self._on_block, default=sample_qos())
         self.sub_drive = AdaptiveSubscription(self, JointState, T.relative(T.DRIVE),
                                               self._on_drive, default=status_qos())
         self.create_subscription(DiagnosticArray, T.relative(T.DYNAMICS_STATUS),
@@ -133,7 +166,7 @@ class LteEstimatorNode(Node):
             self._timer = None
         period = self.get_parameter('summary_period_s').value
         if period > 0:
-            self._timer = self.create_timer(period, self.publish_summary)
+            self._timer = self.create_timer(period, self._on_timer)
 
     def _applied(self, params) -> None:
         names = {p.name for p in params}
@@ -148,17 +181,26 @@ class LteEstimatorNode(Node):
     def _on_gratings(self, msg: JointState) -> None:
         self.received += 1
         ns = from_stamp(msg.header.stamp)
+        if ns > self._newest_ns:
+            self._newest_ns = ns
         pos = msg.position
         where = self.joints.resolve(msg.name, len(pos))
         frame = msg.header.frame_id
         if isinstance(where, str) or (frame and self.frame_id not in ('*', frame)):
-            self.malformed += 1
-            self.estimator.reject(where if isinstance(where, str) else 'frame_id')
+            self._refuse(where if isinstance(where, str) else 'frame_id')
             self.flow.note(ns)
             return
+        eff = msg.effort        # the DAQ sequence number, when the sender gives one
+        seq = None
+        if len(eff) > where[0]:
+            e = eff[where[0]]
+            if math.isfinite(e) and e == int(e):
+                seq = int(e)
         d = self.estimator.push_sample(ns * 1e-9, float(pos[where[0]]),
-                                       float(pos[where[1]]))
-        if d is not None and self.publish_lte:
+                                       float(pos[where[1]]), seq)
+        if d is None:
+            self._check_all_refused()
+        elif self.publish_lte:
             pt = self._pt
             pt.header.stamp = msg.header.stamp
             pt.point.x, pt.point.y, pt.point.z = self.estimator.point(d)
@@ -166,15 +208,89 @@ class LteEstimatorNode(Node):
             self.published[T.LTE] += 1
         self.flow.note(ns)
 
+    def _on_block(self, msg: JointState) -> None:
+        """A block of samples (:mod:`gear_twin.io.sample_block`), vectorised."""
+        self.blocks += 1
+        ns = from_stamp(msg.header.stamp)
+        if ns > self._newest_ns:
+            self._newest_ns = ns
+        try:
+            b = sample_block.unpack(ns * 1e-9, msg.name, msg.position, msg.velocity,
+                                    msg.effort)
+        except DataError as exc:
+            self.malformed_blocks += 1
+            if self.malformed_blocks == 1:
+                self.get_logger().error(f'{self.sub_blocks.resolved}: block refused '
+                                        f'({exc}); further ones counted as malformed_blocks')
+            return
+        self.received += b.n
+        where = self.joints.resolve(b.names, len(b.names))
+        frame = msg.header.frame_id
+        if isinstance(where, str) or (frame and self.frame_id not in ('*', frame)):
+            self._refuse(where if isinstance(where, str) else 'frame_id', b.n)
+            self.flow.note(int(round(b.times_s[-1] * 1e9)))
+            return
+        t, d = self.estimator.push_block(b.times_s, b.angles[:, where[0]],
+                                         b.angles[:, where[1]], b.sequence)
+        if not t.size:
+            self._check_all_refused()
+        elif self.publish_lte:
+            out = self._lte_block
+            stamp, out.position, out.velocity, _ = sample_block.pack(t, d[:, None])
+            out.header.stamp = to_stamp(int(round(stamp * 1e9)))
+            self.pub_lte_block.publish(out)
+            self.published[T.LTE_BLOCK] += 1
+        self.flow.note(int(round(b.times_s[-1] * 1e9)))
+
+    def _refuse(self, reason: str, count: int = 1) -> None:
+        self.malformed += count
+        self.estimator.reject(reason, count)
+        self._check_all_refused()
+
+    def refusal(self) -> str:
+        """Why nothing was accepted ('' once a sample was), from the refused counts."""
+        est = self.estimator
+        refused = {k: v for k, v in est.rejected.items() if v}
+        if est.accepted or self._before_reset[0] or \
+                sum(refused.values()) < ALL_REFUSED_AFTER:
+            return ''
+        top = max(refused, key=refused.get)
+        hint = (f' (joint_names = {list(self.joints.names)})' if 'names' in top else
+                f' (frame_id = {self.frame_id!r})' if top == 'frame_id' else '')
+        return (f'every sample refused: {sum(refused.values())} of {self.received}, '
+                f'most as {top}{hint}')
+
+    def _check_all_refused(self) -> None:
+        if self._all_refused_logged or self.estimator.accepted:
+            return
+        if self.refusal():
+            self._all_refused_logged = True
+            self.get_logger().error(f'{self.sub_gratings.resolved}: {self.refusal()}')
+
+    def session_stamp_ns(self) -> int | None:
+        """The session's clock: the stamp of the newest accepted sample (rig time for a
+        rig, simulated time for the twin; the newest received one while none was
+        accepted), None before the first message."""
+        last = self.estimator.last_stamp
+        if not math.isfinite(last):
+            last = self._before_reset[1]
+        if math.isfinite(last):
+            return int(round(last * 1e9))
+        return self._newest_ns if self._newest_ns >= 0 else None
+
     def diagnostic_status(self):
         """/diagnostics: accepted / received, what was refused, the gaps."""
         est = self.estimator
         refused = {k: v for k, v in est.rejected.items() if v}
-        level = WARN if refused or est.gaps else OK
+        level = WARN if refused or est.gaps or est.seq_gaps or self.malformed_blocks else OK
         msg = 'ok' if level == OK else (
             f'{sum(refused.values())} samples refused, {est.gaps} missing sample periods')
+        if self.refusal():
+            level, msg = ERROR, self.refusal()
         vals = [('received', self.received), ('accepted', est.accepted),
                 ('malformed', self.malformed), ('gaps', est.gaps),
+                ('seq_gaps', est.seq_gaps), ('segments', est.segment + 1),
+                ('blocks', self.blocks), ('malformed_blocks', self.malformed_blocks),
                 ('qos', ','.join(self.sub_gratings.policy)),
                 ('publishers', ','.join(self.sub_gratings.sources))]
         vals += [(f'rejected_{k}', v) for k, v in refused.items()]
@@ -207,22 +323,33 @@ class LteEstimatorNode(Node):
         vals += [('torque_Nm', f'{self.drive[0]:.10g}'), ('speed_rpm', f'{self.drive[1]:.10g}'),
                  ('scheme', self.scheme), ('gear_ratio', f'{self.estimator.gear_ratio:.10g}'),
                  ('received', str(self.received)), ('malformed', str(self.malformed)),
-                 ('resets', str(self.resets)), ('published_lte', str(self.published[T.LTE]))]
+                 ('resets', str(self.resets)), ('published_lte', str(self.published[T.LTE])),
+                 ('seq_gaps', str(self.estimator.seq_gaps)), ('blocks', str(self.blocks)),
+                 ('malformed_blocks', str(self.malformed_blocks)),
+                 ('status', self.refusal() or 'ok')]
         return vals
+
+    def _on_timer(self) -> None:
+        if self.received or self.blocks:    # nothing to summarize (nor a stamp) before
+            self.publish_summary()
 
     def publish_summary(self) -> dict[str, str]:
         vals = self.summary_values()
-        stamp = self.get_clock().now().nanoseconds
-        last = self.estimator.last_stamp
-        if math.isfinite(last):
-            stamp = max(stamp, int(round(last * 1e9)))
-        self.pub_summary.publish(diagnostic(stamp, SUMMARY_NAME, vals))
+        stamp = self.session_stamp_ns()       # the samples' clock (one time base per bag)
+        if stamp is None:
+            stamp = self.get_clock().now().nanoseconds
+        refusal = self.refusal()
+        self.pub_summary.publish(diagnostic(stamp, SUMMARY_NAME, vals,
+                                            level=ERROR if refusal else OK,
+                                            message=refusal or 'ok'))
         self.published[T.LTE_SUMMARY] += 1
         return dict(vals)
 
     def _on_reset(self, request, response):
         del request
         last = self.estimator.last_stamp
+        self._before_reset = (self._before_reset[0] or self.estimator.accepted > 0,
+                              last if math.isfinite(last) else self._before_reset[1])
         self.estimator.reset()
         self.resets += 1
         response.success = True

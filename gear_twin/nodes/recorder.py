@@ -15,9 +15,16 @@ never mixes sources silently.
 
 Topics are subscribed by their relative names (``rig/gratings``: in the node's
 namespace) and written under the contract names (``/rig/gratings``) with the namespace in
-``gear_twin.namespace``; ``/clock`` follows the namespace (``gear_twin.nodes.names``). Bag time = the message's header stamp
-(simulated time) for every stamped type, the node's clock (simulated time with
-``use_sim_time``) otherwise. The open chunk is flushed to the operating system every
+``gear_twin.namespace``; ``/clock`` follows the namespace (``gear_twin.nodes.names``).
+
+One time base per bag: bag time = the message's header stamp for every stamped type —
+the session's clock, simulated time in the twin (``use_sim_time``), the rig's own sample
+time for a rig — and, for a type without a stamp, the newest stamp written so far (the
+node's clock only before the first stamped message). The choice is written to the
+metadata as ``gear_twin.time_base`` (``sim`` or ``rig``), so the bag's duration is the
+session's and a player at any rate ends. The block topics (``/rig/gratings/block``,
+``/rig/lte/block``: :mod:`gear_twin.io.sample_block`) are recorded like any other: one
+record per block, the bytes unchanged, no per-sample work. The open chunk is flushed to the operating system every
 ``flush_period_s`` (wall clock): a recorder killed with SIGKILL loses at most that much,
 and :func:`gear_twin.io.bag.recover.recover` rebuilds a bag from the rest. A clean stop (SIGINT,
 SIGTERM, shutdown) writes the MCAP summary and ``metadata.yaml`` with per-topic counts.
@@ -155,6 +162,9 @@ class Recorder(Node):
         self.custom_data: dict[str, str] = {'gear_twin.recorder': 'gear_twin recorder node',
                                             'gear_twin.namespace': ns,
                                             'gear_twin.joint_names': json.dumps(list(gnames))}
+        self.custom_data['gear_twin.time_base'] = \
+            'sim' if self.get_parameter('use_sim_time').value else 'rig'
+        self.session_ns: int | None = None      # newest header stamp written
         if self.get_parameter('run_id').value:
             self.custom_data['gear_twin.run_id'] = self.get_parameter('run_id').value
         self._subs: dict[str, AdaptiveSubscription] = {}
@@ -246,9 +256,16 @@ class Recorder(Node):
             if self.closed or self.fatal_error:
                 return
             if topic not in registered:
+                sub = self._subs.get(topic)
+                if sub is not None and not sub.offered:
+                    sub.poll_now()      # the first message came before the offer was seen
                 self._register(topic)
             if stamped:
                 ns = stamp_ns_from_cdr(data)
+                if self.session_ns is None or ns > self.session_ns:
+                    self.session_ns = ns
+            elif self.session_ns is not None:
+                ns = self.session_ns
             else:
                 ns = self.get_clock().now().nanoseconds
             try:
@@ -277,6 +294,10 @@ class Recorder(Node):
             if now != last:
                 last, since = now, time.monotonic()
         return last
+
+    def session_stamp_ns(self) -> int | None:
+        """/diagnostics in the bag's time base: the newest stamp written (None before)."""
+        return self.session_ns
 
     @property
     def counts(self) -> dict[str, int]:

@@ -16,6 +16,7 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
+import gear_twin
 from gear_twin.errors import GearTwinError
 from gear_twin.runtime.blas import BlasThreads
 from gear_twin.runtime.domain import DOMAIN_VAR, parse_domain_id
@@ -91,6 +92,14 @@ def init_quietly(init: Callable[[], None]) -> str:
     return ' '.join(f'{error}'.split())
 
 
+def own_arguments(args=None) -> list[str]:
+    """The command-line words before ``--ros-args`` (``args`` default: ``sys.argv[1:]``;
+    a full argv, as rclpy takes it, starts with the program)."""
+    words = list(sys.argv[1:] if args is None else args[1:] if args and
+                 not str(args[0]).startswith('-') else args)
+    return words[:words.index('--ros-args')] if '--ros-args' in words else words
+
+
 def spin_main(node_class, args=None, *, prog: str) -> int:
     """The body of every node's ``main``: network default, init, spin, clean shutdown.
 
@@ -98,10 +107,12 @@ def spin_main(node_class, args=None, *, prog: str) -> int:
     middle of a callback), an external shutdown or KeyboardInterrupt; the node's
     ``close()`` (if any) runs before ``destroy_node``. A :class:`~gear_twin.errors.GearTwinError` while starting (a
     bad parameter value, a missing file) is printed as one line; exit status 2.
+    ``--version`` (before ``--ros-args``) prints ``<prog> (gear_twin <version>)`` and
+    exits 0 without starting ROS.
     """
-
-
-
+    if '--version' in own_arguments(args):
+        sys.stdout.write(f'{prog} (gear_twin {gear_twin.__version__})\n')
+        return 0
     ensure_localhost_discovery()
     try:
         parse_domain_id(os.environ.get(DOMAIN_VAR))
