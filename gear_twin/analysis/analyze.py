@@ -96,14 +96,17 @@ def _drop_nonfinite(data: BagData) -> tuple[BagData, list[str]]:
 def analyze_bag(path: str | Path | BagData, *, teeth: Sequence[int] | None = None,
                 base_radius_gear: float | None = None, settle: float = 0.1,
                 spectrum: bool = False, segments: bool = True,
-                min_mesh_cycles: float = 5.0, recover: bool = False) -> dict:
+                min_mesh_cycles: float = 5.0, recover: bool = False,
+                joints: Sequence[str] | None = None) -> dict:
     """Analyse a bag per drive segment (see the module docstring).
 
     ``teeth`` (z1, z2) default to the bag's ``gear_twin.teeth`` metadata, else the
     embedded default config; ``settle`` is the leading fraction of each segment skipped
     (transient after a load or speed step; the twin's own windows from
     ``/optimizer/status`` are used instead where the bag has them); ``recover`` reads a
-    truncated bag's complete chunks (see :func:`read_bag`). Samples with a non-finite
+    truncated bag's complete chunks (see :func:`read_bag`); ``joints`` the (pinion, gear)
+    joint names of the gratings (default: the recorder's ``gear_twin.joint_names``
+    metadata, else the twin's; a plain ``ros2 bag record`` of a rig needs them). Samples with a non-finite
     stamp or value are dropped with a warning.
 
     Raises
@@ -112,7 +115,8 @@ def analyze_bag(path: str | Path | BagData, *, teeth: Sequence[int] | None = Non
     """
     if not (0.0 <= settle < 1.0):
         raise GearTwinError(f"settle fraction {settle!r}: must be in [0, 1)")
-    data = path if isinstance(path, BagData) else read_bag_data(path, recover=recover)
+    data = path if isinstance(path, BagData) else read_bag_data(path, recover=recover,
+                                                                joints=joints)
     data, dropped = _drop_nonfinite(data)
     if teeth is None:
         teeth = data.teeth

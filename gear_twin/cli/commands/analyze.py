@@ -23,6 +23,9 @@ HELP = ("analyse a recorded or imported bag: LTE peak-to-peak per mesh cycle / r
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
     parser.add_argument("bags", metavar="BAG", nargs="+", help="rosbag2 directory (MCAP)")
+    parser.add_argument("--joints", metavar="PINION,GEAR", default=None,
+                        help="the gratings' (pinion, gear) joint names in the bag "
+                             "(default: the recorder's metadata, else pinion,gear)")
     parser.add_argument("--settle", type=float, default=0.1, metavar="FRACTION",
                         help="leading fraction of each segment skipped as transient "
                              "(default 0.1)")
@@ -107,16 +110,32 @@ def runup_lines(ru: dict, every: int = 8) -> list[str]:
     return out
 
 
+def joint_names(value: str | None) -> tuple[str, str] | None:
+    """``--joints NAME1,NAME2`` -> (pinion, gear); one-line error otherwise.
+
+    >>> joint_names('input_encoder, output_encoder')
+    ('input_encoder', 'output_encoder')
+    """
+    if value is None:
+        return None
+    names = tuple(n.strip() for n in value.split(","))
+    if len(names) != 2 or not all(names) or names[0] == names[1]:
+        raise GearTwinError(f"--joints = {value!r}: must be two different names "
+                            f"PINION,GEAR (the bag's joint names of the gratings)")
+    return names  # type: ignore[return-value]
+
+
 def run(args: argparse.Namespace) -> int:  # noqa: D103
 
     if not (0.0 <= args.settle < 1.0):
         raise GearTwinError(f"--settle {args.settle}: must be in [0, 1)")
     plot = plot_path("--plot", args.plot)
     teeth_pair("--teeth", args.teeth)
+    joints = joint_names(args.joints)
     results = []
     for bag in args.bags:
         progress(f"analyze: reading {bag}")
-        data = read_bag_data(bag, recover=args.recover)
+        data = read_bag_data(bag, recover=args.recover, joints=joints)
         if args.teeth is None and TEETH_KEY in data.custom and data.teeth is None:
             raise GearTwinError(f"bag {bag!r}: its metadata {TEETH_KEY} = "
                                 f"{data.custom[TEETH_KEY]!r} is not two positive tooth "

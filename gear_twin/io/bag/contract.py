@@ -127,9 +127,12 @@ def custom_data(path: str | Path) -> dict:
         return {}
 
 
-def _grating_names(path: Path) -> Sequence[str]:
-    """The (pinion, gear) joint names of the gratings: the recorder's
-    ``gear_twin.joint_names`` metadata (a real rig's names, JSON), else the twin's."""
+def _grating_names(path: Path, joints: Sequence[str] | None = None) -> Sequence[str]:
+    """The (pinion, gear) joint names of the gratings: ``joints`` if given (``gear-twin
+    analyze --joints``), else the recorder's ``gear_twin.joint_names`` metadata (a real
+    rig's names, JSON), else the twin's."""
+    if joints is not None:
+        return tuple(joints)
     try:
         names = json.loads(custom_data(path).get("gear_twin.joint_names", "null"))
     except (TypeError, ValueError):
@@ -144,7 +147,10 @@ def _columns(td, topic: str, want: Sequence[str], key: str, path: Path) -> np.nd
     names = list(td.fields.get("names", ()))
     missing = [n for n in want if n not in names]
     if missing:
-        raise DataError(f"bag {str(path)!r}: {topic} joint names {names} lack {missing}")
+        hint = (" (a rig's own names: gear-twin analyze --joints PINION,GEAR)"
+                if topic == GRATINGS else "")
+        raise DataError(f"bag {str(path)!r}: {topic} joint names {names} lack {missing}"
+                        f"{hint}")
     arr = td.fields[key]
     out = np.full((len(td), len(want)), np.nan)
     for j, n in enumerate(want):
@@ -155,7 +161,7 @@ def _columns(td, topic: str, want: Sequence[str], key: str, path: Path) -> np.nd
 
 
 def read_bag_data(path: str | Path, topics: Iterable[str] | None = None, *,
-                  recover: bool = False) -> BagData:
+                  recover: bool = False, joints: Sequence[str] | None = None) -> BagData:
     """:func:`read_bag_data_strict`, with the cases of an incomplete bag made consistent:
 
     * a folder without ``metadata.yaml`` whose one MCAP file is *finished* is read from
@@ -167,7 +173,9 @@ def read_bag_data(path: str | Path, topics: Iterable[str] | None = None, *,
       those complete chunks are read (:func:`gear_twin.io.bag.recover.recover`) with a
       warning in ``BagData.warnings`` (``gear-twin analyze --recover`` opts in).
 
-    Only regular files are opened (a FIFO in a bag folder is refused)."""
+    Only regular files are opened (a FIFO in a bag folder is refused). ``joints``: the
+    (pinion, gear) joint names of the gratings (default: the bag's metadata, else the
+    twin's)."""
 
     path = Path(path)
     check_regular_files(path)
@@ -179,7 +187,7 @@ def read_bag_data(path: str | Path, topics: Iterable[str] | None = None, *,
                 raise DataError(f"bag {str(path)!r} has no metadata.yaml and "
                                 f"{len(files)} MCAP files; analyse one file at a time")
             try:
-                data = read_bag_data_strict(files[0], topics)
+                data = read_bag_data_strict(files[0], topics, joints=joints)
             except DataError as exc:      # name the folder the user gave
                 raise DataError(str(exc).replace(repr(str(files[0])), repr(str(path)))
                                 ) from None
@@ -188,16 +196,16 @@ def read_bag_data(path: str | Path, topics: Iterable[str] | None = None, *,
                     f"--teeth or the config)")
             return replace(data, path=str(path), warnings=data.warnings + (note,))
     if not recover:
-        return read_bag_data_strict(path, topics)
+        return read_bag_data_strict(path, topics, joints=joints)
     state = unfinished_state(path)
     if not state or "--recover" not in state:
         if state:                    # still being written, or nothing complete
             raise DataError(state)
-        return read_bag_data_strict(path, topics)
+        return read_bag_data_strict(path, topics, joints=joints)
     tmp = Path(tempfile.mkdtemp(prefix="gear_twin_recover_"))
     try:
         rec = recover_bag(path, tmp / "bag")
-        data = read_bag_data_strict(tmp / "bag", topics)
+        data = read_bag_data_strict(tmp / "bag", topics, joints=joints)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     note = (f"bag {str(path)!r} is unfinished; analysed the "
@@ -207,7 +215,8 @@ def read_bag_data(path: str | Path, topics: Iterable[str] | None = None, *,
                    custom=custom_data(path) or data.custom)
 
 
-def read_bag_data_strict(path: str | Path, topics: Iterable[str] | None = None) -> BagData:
+def read_bag_data_strict(path: str | Path, topics: Iterable[str] | None = None, *,
+                         joints: Sequence[str] | None = None) -> BagData:
     """Read the contract topics of a rosbag2 bag (MCAP or sqlite3) into arrays (SI).
 
     Decoding is :func:`gear_twin.io.bag.reader.read_bag`; this adds the contract's layout
@@ -257,7 +266,7 @@ def read_bag_data_strict(path: str | Path, topics: Iterable[str] | None = None) 
     if GRATINGS in raw and len(raw[GRATINGS]):
         td = raw[GRATINGS]
         o = order(td)
-        pos = _columns(td, GRATINGS, _grating_names(path), "position", path)[o]
+        pos = _columns(td, GRATINGS, _grating_names(path, joints), "position", path)[o]
         g = Gratings(td.stamp[o], pos[:, 0], pos[:, 1])
     if DRIVE in raw and len(raw[DRIVE]):
         td = raw[DRIVE]
