@@ -24,6 +24,9 @@ SUITES = ("surfaces", "ltca", "dynamics", "bag_io")
 #: suites run only when asked for with --only (rig needs the loopback netns, ~30 s;
 #: fe builds the FE influence of the default pair when it is not cached, ~1-3 min)
 OPTIONAL_SUITES = ("rig", "fe")
+#: modules run right after a suite, reported as their own section (the rig's consumers:
+#: estimator + recorder per-sample vs block path, gear_twin.benchmarks.rig_consumers)
+WITH_SUITE = {"rig": ("rig_consumers",)}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
@@ -50,6 +53,12 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
         t0 = time.perf_counter()
         out[name] = module.run(args.repeats)
         out[name]["suite_wall_s"] = time.perf_counter() - t0
+        for extra in WITH_SUITE.get(name, ()):
+            progress(f"bench: {extra} ...")
+            t0 = time.perf_counter()
+            out[extra] = importlib.import_module(f"gear_twin.benchmarks.{extra}").run(
+                args.repeats)
+            out[extra]["suite_wall_s"] = time.perf_counter() - t0
     lines = []
     for suite, figures in out.items():
         if suite == "machine":
