@@ -26,12 +26,20 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
+
+from gear_twin.core.rig.scenario import check_network_env
+from gear_twin.io import sample_block
+from gear_twin.io import topics as T
+from gear_twin.units import US
 
 RATES_HZ = (10_000, 20_000, 50_000)
 PATHS = ('sample', 'block')
@@ -43,15 +51,10 @@ QUIET_S = 1.0
 
 def _publish(mode: str, rate: float, duration_s: float) -> int:
     """The child: publish the stream, print {"sent": n} (JSON) on stdout."""
-    import math
-
-    import numpy as np
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
 
-    from gear_twin.io import sample_block
-    from gear_twin.io import topics as T
     from gear_twin.nodes.qos import to_stamp
 
     rclpy.init()
@@ -110,7 +113,6 @@ def _one(mode: str, rate: float, duration_s: float, tmp: Path) -> dict:
     from rclpy.context import Context
     from rclpy.parameter import Parameter
 
-    from gear_twin.io import topics as T
     from gear_twin.nodes.lte_estimator import LteEstimatorNode
     from gear_twin.nodes.recorder import Recorder
     from gear_twin.nodes.spin import make_executor
@@ -155,7 +157,7 @@ def _one(mode: str, rate: float, duration_s: float, tmp: Path) -> dict:
         rclpy.try_shutdown(context=ctx)
     return {'sent': sent, 'estimated': estimated, 'recorded_approx': recorded,
             'lost': sent - min(estimated, recorded),
-            'consumer_cpu_us_per_sample': 1e6 * cpu / max(1, estimated),
+            'consumer_cpu_us_per_sample': cpu / max(1, estimated) / US,
             'consumer_cores': cpu / max(wall, 1e-9)}
 
 
@@ -187,7 +189,6 @@ def main(argv=None) -> int:
     if args.publish:
         mode, rate, dur = args.publish
         return _publish(mode, float(rate), float(dur))
-    from gear_twin.core.rig.scenario import check_network_env
     check_network_env()
     json.dump(run(duration_s=args.duration), sys.stdout, indent=2)
     sys.stdout.write('\n')
