@@ -22,9 +22,13 @@ ARC = math.pi / 648000
 NAMES = ['output_encoder', 'input_encoder']       # the rig's order: gear first
 
 
-def _plain_bag(path: Path, n: int = 4000, fs: float = 10_000.0) -> None:
+def _plain_bag(path: Path, n: int = 4000, fs: float = 10_000.0, *, blocks: int = 0,
+               gap: tuple[int, int] | None = None) -> None:
     """/rig/gratings (JointState, the rig's names, gear first), 10 rev/s of the pinion,
-    3" mesh-order LTE amplitude, written by rosbags as ros2 bag record would (MCAP)."""
+    3" mesh-order LTE amplitude, written by rosbags as ros2 bag record would (MCAP).
+    ``blocks`` > 0: /rig/gratings/block instead, that many samples per block (sequence
+    numbers in effort); ``gap`` = (start, length): those samples lost, and the gear angle
+    after them one revolution off (a counter unwrapped across the loss)."""
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
@@ -35,9 +39,29 @@ def _plain_bag(path: Path, n: int = 4000, fs: float = 10_000.0) -> None:
     t = 2.0 + np.arange(n) / fs
     p1 = 2 * math.pi * 10.0 * (t - t[0])
     p2 = p1 * Z1 / Z2 + 3.0 * ARC * np.sin(Z1 * p1)
+    keep = np.arange(n)
+    if gap is not None:
+        keep = keep[(keep < gap[0]) | (keep >= gap[0] + gap[1])]
+        p2 = p2 + np.where(np.arange(n) >= gap[0], 2 * math.pi, 0.0)
     with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        if blocks:
+            from gear_twin.io.sample_block import pack
+            conn = w.add_connection('/rig/gratings/block', 'sensor_msgs/msg/JointState',
+                                    typestore=ts)
+            runs = np.split(keep, np.flatnonzero(np.diff(keep) > 1) + 1)
+            for run in runs:            # a block never spans the gap
+                for a in range(0, run.size, blocks):
+                    k = run[a:a + blocks]
+                    stamp, pos, vel, eff = pack(t[k], np.column_stack([p2[k], p1[k]]), k)
+                    ns = int(round(stamp * 1e9))
+                    msg = JointState(header=Header(stamp=Time(sec=ns // 10**9,
+                                                              nanosec=ns % 10**9),
+                                                   frame_id='rig'),
+                                     name=NAMES, position=pos, velocity=vel, effort=eff)
+                    w.write(conn, ns, ts.serialize_cdr(msg, 'sensor_msgs/msg/JointState'))
+            return
         conn = w.add_connection('/rig/gratings', 'sensor_msgs/msg/JointState', typestore=ts)
-        for k in range(n):
+        for k in keep:
             ns = int(round(t[k] * 1e9))
             msg = JointState(header=Header(stamp=Time(sec=ns // 10**9, nanosec=ns % 10**9),
                                            frame_id='rig'),
@@ -68,6 +92,24 @@ def test_a_plain_ros2_bag_record_of_a_rig_analyses_with_joints(tmp_path) -> None
     line = bad.stderr.strip().splitlines()[-1]
     assert line.startswith('gear-twin: error:') and '--joints' in line and \
         'output_encoder' in line
+
+
+@pytest.mark.parametrize('blocks', [0, 250])
+def test_a_rig_bag_with_a_loss_gives_the_true_lte(tmp_path, blocks) -> None:
+    """Per-sample messages or blocks of 250 (sequence numbers), 1500 samples lost and
+    the gear angle one revolution off after the loss: analyze cuts at the gap (stamps /
+    sequence numbers), warns, and gives the injected 6" (±0.02") from the longest
+    gap-free stretch (without the cut the revolution enters δ: ~1.3e6")."""
+    bag = tmp_path / 'gap'
+    _plain_bag(bag, n=6000, blocks=blocks, gap=(1000, 1500))
+    res = _analyze(str(bag), '--joints', 'input_encoder,output_encoder', '--settle', '0',
+                   '--json')
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    seg = out['segments'][0]
+    assert seg['lte_gaps'] == 1 and seg['lte']['samples'] == 3500
+    assert seg['lte']['ptp_arcsec'] == pytest.approx(6.0, abs=0.02)
+    assert any('gap-free' in w for w in out['warnings'])
 
 
 @pytest.mark.parametrize('value', ['a', 'a,a', 'a,', ',b', 'a,b,c'])

@@ -55,7 +55,8 @@ def test_a_250hz_driver_is_complete_from_its_first_sample(graph, tmp_path, kind,
     subscriptions start best effort / volatile (compatible with either offer) and adapt
     during the stream without a gap, so 1000 of 1000 are estimated and recorded, each
     once and in order, with no "incompatible QoS" warning (the issue measured 765-771 of
-    1000 recorded)."""
+    1000 recorded). The bag (rig time) replays with bag_player at rate 10 and the player
+    ends by itself."""
     import time
 
     from rclpy.node import Node
@@ -95,6 +96,15 @@ def test_a_250hz_driver_is_complete_from_its_first_sample(graph, tmp_path, kind,
     want = 'reliable' if kind == 'default' else 'best_effort'
     assert est.sub_gratings.policy == rec._subs[T.GRATINGS].policy == (want, 'volatile')
     assert 'incompatible' not in capfd.readouterr().err.lower()
+    if kind == 'default':       # one time base: a player at 10x ends (4 s of rig time)
+        import subprocess
+        import sys
+        from pathlib import Path
+        exe = Path(sys.executable).parent / 'bag_player'
+        res = subprocess.run([str(exe), '--ros-args', '-r', '__ns:=/replay_check', '-p',
+                              f'bag:={bag}', '-p', 'rate:=10.0'], capture_output=True,
+                             text=True, timeout=120)
+        assert res.returncode == 0, res.stderr[-2000:]
 
 
 def test_10khz_per_sample_and_block_streams_are_complete_in_order(graph, tmp_path) -> None:

@@ -46,6 +46,7 @@ from gear_twin.analysis.segments import (
 )
 from gear_twin.config.loader import load_config
 from gear_twin.core.geometry import GearGeometry
+from gear_twin.core.lte.summary import gap_free_runs
 from gear_twin.core.lte.window import analyze_lte
 from gear_twin.errors import DataError, GearTwinError
 from gear_twin.io.bag.contract import BagData, Drive, Gratings, Series, read_bag_data
@@ -178,6 +179,15 @@ def analyze_bag(path: str | Path | BagData, *, teeth: Sequence[int] | None = Non
             else:
                 sl = window_slice(data.gratings.t, a0, seg.t_end, last)
             g = data.gratings
+            runs = gap_free_runs(g.t[sl], None if g.seq is None else g.seq[sl])
+            if len(runs) > 1:     # never an LTE across a gap: the longest stretch only
+                a, b = max(runs, key=lambda r: r[1] - r[0])
+                warnings.append(f"segment {seg.index}: {len(runs) - 1} gaps in the "
+                                f"gratings; the LTE is of the longest gap-free stretch "
+                                f"({b - a} of {sl.stop - sl.start} samples, "
+                                f"{g.t[sl.start + a]:.6g}-{g.t[sl.start + b - 1]:.6g} s)")
+                row["lte_gaps"] = len(runs) - 1
+                sl = slice(sl.start + a, sl.start + b)
             if sl.stop - sl.start >= 4:
                 try:
                     row["lte"] = analyze_lte(g.t[sl], g.pinion[sl], g.gear[sl], (z1, z2),

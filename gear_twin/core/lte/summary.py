@@ -181,3 +181,24 @@ def summarize(stamps: Any, pinion_angle: Any, delta: Any, teeth: Sequence[int], 
         mesh_orders=orders,
         mesh_order_amplitudes_arcsec=amps,
         rejected=rejected, dropped=int(dropped), gaps=int(gaps), **counts)
+
+
+def gap_free_runs(stamps: Any, sequence: Any = None, gap_factor: float = 1.5
+                  ) -> list[tuple[int, int]]:
+    """[start, end) index ranges of a record's gap-free stretches: a gap is an interval of
+    at least ``gap_factor`` × the median interval, or a sequence number that does not
+    follow the previous one by 1 (the estimator's rules, on a whole record).
+
+    >>> gap_free_runs([0.0, 0.1, 0.2, 0.5, 0.6, 0.7])
+    [(0, 3), (3, 6)]
+    >>> gap_free_runs([0.0, 0.1, 0.2, 0.3], sequence=[0, 1, 5, 6])
+    [(0, 2), (2, 4)]
+    """
+    t = np.asarray(stamps, dtype=float)
+    if t.size < 2:
+        return [(0, int(t.size))] if t.size else []
+    dt = np.diff(t)
+    brk = dt >= gap_factor * float(np.median(dt))
+    if sequence is not None:
+        brk |= np.diff(np.asarray(sequence, dtype=np.int64)) != 1
+    return _bounds(np.concatenate(([0], np.cumsum(brk))), int(t.size))

@@ -36,6 +36,7 @@ import numpy as np
 import yaml
 
 from gear_twin.errors import DataError
+from gear_twin.io.bag.blocks import read_grating_blocks
 from gear_twin.io.bag.cdr_fast import FastTopicData, read_fast
 from gear_twin.io.bag.ownership import check_regular_files
 from gear_twin.io.bag.reader import bag_counts, read_bag
@@ -50,6 +51,7 @@ from gear_twin.io.topics import (
     DYNAMICS_STATUS,
     GRATING_NAMES,
     GRATINGS,
+    GRATINGS_BLOCK,
     LOA_ACCEL,
     LTE,
     LTE_SUMMARY,
@@ -74,6 +76,7 @@ class Gratings:
     t: np.ndarray        # s
     pinion: np.ndarray   # rad, as measured (unwrapped)
     gear: np.ndarray     # rad
+    seq: np.ndarray | None = None   # DAQ sequence numbers (from blocks), if any
 
 
 @dataclass(frozen=True)
@@ -268,6 +271,10 @@ def read_bag_data_strict(path: str | Path, topics: Iterable[str] | None = None, 
         o = order(td)
         pos = _columns(td, GRATINGS, _grating_names(path, joints), "position", path)[o]
         g = Gratings(td.stamp[o], pos[:, 0], pos[:, 1])
+    elif GRATINGS in wanted and present.get(GRATINGS_BLOCK):   # the rig's blocks
+        bt, bp, bg, bs = read_grating_blocks(path, _grating_names(path, joints))
+        if bt.size:
+            g = Gratings(bt, bp, bg, bs)
     if DRIVE in raw and len(raw[DRIVE]):
         td = raw[DRIVE]
         o = order(td)
