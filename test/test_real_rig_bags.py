@@ -117,3 +117,24 @@ def test_bad_joints_are_refused_in_one_line(value) -> None:
     """--joints needs exactly two different non-empty names."""
     with pytest.raises(GearTwinError, match='--joints'):
         joint_names(value)
+
+
+def test_every_node_prints_its_version() -> None:
+    """``<node> --version`` prints '<node> (gear_twin <version>)' and exits 0 without
+    starting ROS (every console script of setup.py but gear-twin)."""
+    import gear_twin
+    from gear_twin.nodes.spin import own_arguments
+    text = (Path(__file__).resolve().parents[1] / 'setup.py').read_text()
+    nodes = [line.split('=')[0].strip(" '") for line in text.splitlines()
+             if 'gear_twin.nodes.' in line and ':main' in line]
+    assert len(nodes) >= 7
+    for name in nodes:
+        module = next(line for line in text.splitlines() if line.strip(" '").startswith(
+            name + ' ')).split('=')[1].split(':')[0].strip()
+        res = subprocess.run([sys.executable, '-c', f'import sys; from {module} import '
+                              f'main; main(["{name}", "--version"])'],
+                             capture_output=True, text=True, timeout=120)
+        assert res.returncode == 0, res.stderr
+        assert res.stdout == f'{name} (gear_twin {gear_twin.__version__})\n'
+    assert own_arguments(['x', '--version', '--ros-args', '-p', 'a:=1']) == ['--version']
+    assert own_arguments(['--ros-args', '--version']) == []
