@@ -141,3 +141,19 @@ def test_a_block_with_bad_samples_follows_the_per_sample_rules() -> None:
     r = est.rejected
     assert (r['out_of_order'], r['duplicate'], r['nonfinite']) == (1, 1, 1)
     assert est.accepted == 4
+
+
+def test_a_sequence_that_stays_constant_is_no_sequence() -> None:
+    """A driver that fills effort with zeros: the 'sequence numbers' never advance; they
+    are ignored (one segment, no seq gaps) on both paths, while a restart (a number that
+    goes back) ends the segment."""
+    t, p1, p2 = stream(1500.0, duration_s=0.1)
+    for push in ('push', 'push_block'):
+        est = LteEstimator((Z1, Z2))
+        getattr(est, push)(t, p1, p2, np.zeros(t.size, dtype=np.int64))
+        assert (est.segment, est.seq_gaps) == (0, 0)
+        est2 = LteEstimator((Z1, Z2))
+        seq = np.arange(t.size)
+        seq[2000:] -= 1500                        # the DAQ restarted its numbering
+        getattr(est2, push)(t, p1, p2, seq)
+        assert (est2.segment, est2.seq_gaps) == (1, 0)

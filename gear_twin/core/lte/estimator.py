@@ -19,7 +19,8 @@ transport that drops) are a *gap*: an accepted interval Δt of at least 1.5 × t
 reference period (the median of the previous :data:`GAP_WINDOW` intervals; counted as
 round(Δt / period) − 1 missing sample periods in ``gaps``), a DAQ sequence number that
 does not follow the previous one by 1 (``seq_gaps``: the numbers missing; a number that
-goes back is a restart), or a segment start the caller marks (:meth:`LteEstimator.mark_segment`).
+goes back is a restart; one that stays the same is no sequence number and ignored — a
+driver that fills ``effort`` with zeros), or a segment start the caller marks (:meth:`LteEstimator.mark_segment`).
 The sample after a gap starts a new *segment* with its own reference: Eq. 36 restarts
 there, so an angle that jumped across the gap (a counter unwrapped over a long loss skips
 whole revolutions) never enters δ. :meth:`LteEstimator.summary` computes every figure per
@@ -156,8 +157,8 @@ class LteEstimator:
         """True when ``seq`` does not follow the previous sequence number."""
         last = self.last_seq
         self.last_seq = seq
-        if last is None or seq == last + 1:
-            return False
+        if last is None or seq == last + 1 or seq == last:
+            return False                # (a number that stays is no sequence: ignored)
         if seq > last:
             self.seq_gaps += seq - last - 1
         return True
@@ -287,7 +288,7 @@ class LteEstimator:
         if sq is not None:
             prev = self.last_seq
             ds = np.diff(sq) if prev is None else np.diff(sq, prepend=prev)
-            jump = ds != 1
+            jump = (ds != 1) & (ds != 0)
             self.seq_gaps += int(ds[jump & (ds > 1)].sum() - (jump & (ds > 1)).sum())
             brk[(1 if prev is None else 0):][jump] = True
             self.last_seq = int(sq[-1])

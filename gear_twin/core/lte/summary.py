@@ -200,5 +200,6 @@ def gap_free_runs(stamps: Any, sequence: Any = None, gap_factor: float = 1.5
     dt = np.diff(t)
     brk = dt >= gap_factor * float(np.median(dt))
     if sequence is not None:
-        brk |= np.diff(np.asarray(sequence, dtype=np.int64)) != 1
+        ds = np.diff(np.asarray(sequence, dtype=np.int64))
+        brk |= (ds != 1) & (ds != 0)    # a number that stays is no sequence number
     return _bounds(np.concatenate(([0], np.cumsum(brk))), int(t.size))
