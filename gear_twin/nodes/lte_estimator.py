@@ -25,8 +25,8 @@ them in theirs): a number that does not follow the previous one ends the segment
 gap in the stamps. The LTE is computed per gap-free segment
 (:mod:`gear_twin.core.lte.summary`); the summary says how much was used (``segments``,
 ``segments_used``, ``samples_used``, ``samples_unused``, ``longest_segment_samples``).
-An estimator that refuses every sample (e.g. wrong ``joint_names``) logs it once with the
-reason, and its summary and ``/diagnostics`` status go to ERROR with that reason.
+An estimator that refuses every sample (10 or more, none accepted: e.g. wrong
+``joint_names``) logs it once with the reason, and its summary and ``/diagnostics`` status go to ERROR with that reason.
 The summary and ``/diagnostics`` are stamped with the newest sample's stamp (the
 session's clock: rig time for a rig, simulated time for the twin; the node's clock only
 before the first sample), so a bag of a rig session has one time base.
