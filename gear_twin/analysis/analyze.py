@@ -179,11 +179,14 @@ def analyze_bag(path: str | Path | BagData, *, teeth: Sequence[int] | None = Non
             else:
                 sl = window_slice(data.gratings.t, a0, seg.t_end, last)
             g = data.gratings
-            runs = gap_free_runs(g.t[sl], None if g.seq is None else g.seq[sl])
+            runs = gap_free_runs(g.t[sl], None if g.seq is None else g.seq[sl],
+                                 angles=(g.pinion[sl], g.gear[sl]))
             if len(runs) > 1:     # never an LTE across a gap: the longest stretch only
                 a, b = max(runs, key=lambda r: r[1] - r[0])
                 warnings.append(f"segment {seg.index}: {len(runs) - 1} gaps in the "
-                                f"gratings; the LTE is of the longest gap-free stretch "
+                                f"gratings across which the angles do not continue (or "
+                                f"the sequence breaks); the LTE is of the longest "
+                                f"gap-free stretch "
                                 f"({b - a} of {sl.stop - sl.start} samples, "
                                 f"{g.t[sl.start + a]:.6g}-{g.t[sl.start + b - 1]:.6g} s)")
                 row["lte_gaps"] = len(runs) - 1

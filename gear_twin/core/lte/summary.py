@@ -183,22 +183,41 @@ def summarize(stamps: Any, pinion_angle: Any, delta: Any, teeth: Sequence[int], 
         rejected=rejected, dropped=int(dropped), gaps=int(gaps), **counts)
 
 
-def gap_free_runs(stamps: Any, sequence: Any = None, gap_factor: float = 1.5
+def gap_free_runs(stamps: Any, sequence: Any = None, gap_factor: float = 1.5,
+                  angles: Sequence[Any] = (), slack_rev: float = 0.25
                   ) -> list[tuple[int, int]]:
-    """[start, end) index ranges of a record's gap-free stretches: a gap is an interval of
-    at least ``gap_factor`` × the median interval, or a sequence number that does not
-    follow the previous one by 1 (the estimator's rules, on a whole record).
+    """[start, end) index ranges of a record's stretches that may be analysed as one: a
+    gap is an interval of at least ``gap_factor`` × the median interval, or a sequence
+    number that does not follow the previous one by 1 (one that stays the same is no
+    sequence number). With ``angles`` (the shafts' angles, rad) a gap in the stamps cuts
+    the record only when an angle does not continue across it: its step differs from the
+    rate before the gap times the gap by more than ``slack_rev`` revolutions (a counter
+    unwrapped across the loss skipped whole revolutions, or the speed changed too much to
+    tell); a few missing lines of a steady shaft do not cut.
 
     >>> gap_free_runs([0.0, 0.1, 0.2, 0.5, 0.6, 0.7])
     [(0, 3), (3, 6)]
     >>> gap_free_runs([0.0, 0.1, 0.2, 0.3], sequence=[0, 1, 5, 6])
     [(0, 2), (2, 4)]
+    >>> a = [0.0, 1.0, 2.0, 5.0, 6.0, 7.0]               # 1 rad per 0.1 s, continues
+    >>> gap_free_runs([0.0, 0.1, 0.2, 0.5, 0.6, 0.7], angles=[a])
+    [(0, 6)]
+    >>> b = a[:3] + [x + 6.2832 for x in a[3:]]          # one revolution skipped
+    >>> gap_free_runs([0.0, 0.1, 0.2, 0.5, 0.6, 0.7], angles=[b])
+    [(0, 3), (3, 6)]
     """
     t = np.asarray(stamps, dtype=float)
     if t.size < 2:
         return [(0, int(t.size))] if t.size else []
     dt = np.diff(t)
     brk = dt >= gap_factor * float(np.median(dt))
+    if len(angles):                     # cut only where an angle does not continue
+        qs = [np.asarray(q, dtype=float) for q in angles]
+        for k in np.flatnonzero(brk):
+            lo = max(0, k - 8)
+            brk[k] = k == lo or any(
+                not abs(q[k + 1] - q[k] - (q[k] - q[lo]) / (t[k] - t[lo]) * dt[k])
+                <= slack_rev * 2 * math.pi for q in qs)
     if sequence is not None:
         ds = np.diff(np.asarray(sequence, dtype=np.int64))
         brk |= (ds != 1) & (ds != 0)    # a number that stays is no sequence number
