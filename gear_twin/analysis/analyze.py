@@ -46,6 +46,7 @@ from gear_twin.analysis.segments import (
 )
 from gear_twin.config.loader import load_config
 from gear_twin.core.geometry import GearGeometry
+from gear_twin.core.lte.summary import gap_free_runs
 from gear_twin.core.lte.window import analyze_lte
 from gear_twin.errors import DataError, GearTwinError
 from gear_twin.io.bag.contract import BagData, Drive, Gratings, Series, read_bag_data
@@ -96,14 +97,17 @@ def _drop_nonfinite(data: BagData) -> tuple[BagData, list[str]]:
 def analyze_bag(path: str | Path | BagData, *, teeth: Sequence[int] | None = None,
                 base_radius_gear: float | None = None, settle: float = 0.1,
                 spectrum: bool = False, segments: bool = True,
-                min_mesh_cycles: float = 5.0, recover: bool = False) -> dict:
+                min_mesh_cycles: float = 5.0, recover: bool = False,
+                joints: Sequence[str] | None = None) -> dict:
     """Analyse a bag per drive segment (see the module docstring).
 
     ``teeth`` (z1, z2) default to the bag's ``gear_twin.teeth`` metadata, else the
     embedded default config; ``settle`` is the leading fraction of each segment skipped
     (transient after a load or speed step; the twin's own windows from
     ``/optimizer/status`` are used instead where the bag has them); ``recover`` reads a
-    truncated bag's complete chunks (see :func:`read_bag`). Samples with a non-finite
+    truncated bag's complete chunks (see :func:`read_bag`); ``joints`` the (pinion, gear)
+    joint names of the gratings (default: the recorder's ``gear_twin.joint_names``
+    metadata, else the twin's; a plain ``ros2 bag record`` of a rig needs them). Samples with a non-finite
     stamp or value are dropped with a warning.
 
     Raises
@@ -112,7 +116,8 @@ def analyze_bag(path: str | Path | BagData, *, teeth: Sequence[int] | None = Non
     """
     if not (0.0 <= settle < 1.0):
         raise GearTwinError(f"settle fraction {settle!r}: must be in [0, 1)")
-    data = path if isinstance(path, BagData) else read_bag_data(path, recover=recover)
+    data = path if isinstance(path, BagData) else read_bag_data(path, recover=recover,
+                                                                joints=joints)
     data, dropped = _drop_nonfinite(data)
     if teeth is None:
         teeth = data.teeth
@@ -174,6 +179,18 @@ def analyze_bag(path: str | Path | BagData, *, teeth: Sequence[int] | None = Non
             else:
                 sl = window_slice(data.gratings.t, a0, seg.t_end, last)
             g = data.gratings
+            runs = gap_free_runs(g.t[sl], None if g.seq is None else g.seq[sl],
+                                 angles=(g.pinion[sl], g.gear[sl]))
+            if len(runs) > 1:     # never an LTE across a gap: the longest stretch only
+                a, b = max(runs, key=lambda r: r[1] - r[0])
+                warnings.append(f"segment {seg.index}: {len(runs) - 1} gaps in the "
+                                f"gratings across which the angles do not continue (or "
+                                f"the sequence breaks); the LTE is of the longest "
+                                f"gap-free stretch "
+                                f"({b - a} of {sl.stop - sl.start} samples, "
+                                f"{g.t[sl.start + a]:.6g}-{g.t[sl.start + b - 1]:.6g} s)")
+                row["lte_gaps"] = len(runs) - 1
+                sl = slice(sl.start + a, sl.start + b)
             if sl.stop - sl.start >= 4:
                 try:
                     row["lte"] = analyze_lte(g.t[sl], g.pinion[sl], g.gear[sl], (z1, z2),
