@@ -10,8 +10,9 @@ reported and taken over.
 **Replacing a bag** (``--force`` / ``--overwrite``). Only what is recognisably a bag
 gear_twin wrote is deleted (:func:`replaceable_files`): its ``metadata.yaml``, the files
 it lists, the ``.mcap`` files whose MCAP header names the gear_twin writer, a
-``metadata.yaml.tmp`` and the lock. A folder holding anything else (a user's notes, a
-sub-folder, another tool's bag) is refused as a whole; so are ``/``, the home folder,
+``metadata.yaml.tmp`` (or its exclusive temporary ``.metadata.yaml.*.tmp``) and the lock.
+A folder holding anything else (a user's notes, a sub-folder, another tool's bag) is
+refused as a whole; so are ``/``, the home folder,
 the working directory and any folder that contains it (:func:`refuse_dangerous`).
 Nothing is ever removed recursively.
 """
@@ -220,7 +221,8 @@ def replaceable_files(folder: Path) -> list[Path]:
         name = e.name
         if e.is_symlink() or not e.is_file():
             foreign.append(name + ('/' if e.is_dir() and not e.is_symlink() else ''))
-        elif name == LOCK_NAME or name == 'metadata.yaml.tmp':
+        elif name == LOCK_NAME or name == 'metadata.yaml.tmp' or (
+                name.startswith('.metadata.yaml.') and name.endswith('.tmp')):
             own.append(e)
         elif name in ours_mcap:
             own.append(e)

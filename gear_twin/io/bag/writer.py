@@ -410,7 +410,8 @@ class BagWriter:
         if it created it and it is empty) and release the lock: nothing is left."""
         self._drop_stream()
         self.closed = True
-        for f in (self.file, self.path / 'metadata.yaml.tmp'):
+        for f in (self.file, self.path / 'metadata.yaml.tmp',
+                  *self.path.glob('.metadata.yaml.*.tmp')):
             try:
                 f.unlink()
             except OSError:
