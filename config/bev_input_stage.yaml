@@ -174,6 +174,12 @@ tolerance:                      # distribution of the robust objective (optimize
   iso1328_grade: 6              # tip relief +- f_Halpha, crown +- f_fbeta, lead slope +- f_Hbeta
   scale: 1.0                    # factor on the ISO 1328 tolerances (0: misalignment only)
   points: 5                     # quadrature nodes (rank-1 lattice, centred)
+verification:                   # the answer re-ranked beyond the GA's grid (docs/dynamics-optimizer.md)
+  candidates: 20                # the GA's best distinct designs re-evaluated
+  fine_positions_per_mesh_cycle: null   # null: ltca.positions_per_mesh_cycle
+  fine_points_per_contact_line: null    # null: twice ltca.points_per_contact_line
+  fe: auto                      # auto: also with ltca.compliance fe when its cache exists; off
+  tie_tolerance_um: null        # amounts closer than this are equivalent; null: ISO 1328 grade
 fe_mesh:                        # FE tooth model of ltca.compliance: fe (docs/fe-compliance.md)
   flank_size_modules: 0.5       # triangle size on the loaded tooth, in normal modules
   body_size_modules: 2.0        # triangle size at the rim

@@ -47,6 +47,7 @@ from gear_twin.config.sections import (parse_drive_line, parse_duty_cycle, parse
                                        parse_slice_compliance,
                                        parse_misalignment,
                                        parse_objective, parse_tolerance, parse_uncertainty,
+                                       parse_verification,
                                        parse_vehicle)
 from gear_twin.config.yaml_safe import read_config_yaml
 from gear_twin.core.flank.modification import A_MAX
@@ -124,7 +125,7 @@ _SECTIONS = ("gear_pair", "material", "basic_rack", "supports", "dynamics", "ltc
              "modification", "operating", "lte_experiment", "grating", "optimizer",
              "schemes", "paper_reference", "objective", "uncertainty", "vehicle",
              "duty_cycle", "drive_line", "misalignment", "tolerance", "fe_mesh",
-             "slice_compliance")
+             "slice_compliance", "verification")
 
 
 
@@ -317,7 +318,8 @@ def _parse(raw: Mapping[str, Any], source: str) -> Config:
              "drive_line": parse_drive_line(top.sub("drive_line")),
              "misalignment": parse_misalignment(top),
              "tolerance": parse_tolerance(top),
-             "slice_compliance": parse_slice_compliance(top.sub("slice_compliance"))}
+             "slice_compliance": parse_slice_compliance(top.sub("slice_compliance")),
+             "verification": parse_verification(top)}
     cfg = Config(pair, material, rack, supports, dynamics, ltca, modification, operating,
                  lte, grating, optimizer, tuple(schemes), **extra, fe=parse_fe(top),
                  paper_reference=ref, source=source, raw=raw)

@@ -157,6 +157,7 @@ class Config:
     tolerance: "ToleranceConfig" = field(default_factory=lambda: ToleranceConfig())
     fe: "FeConfig" = field(default_factory=lambda: FeConfig())
     slice_compliance: "SliceComplianceConfig | None" = field(default=None)
+    verification: "VerificationConfig" = field(default_factory=lambda: VerificationConfig())
     paper_reference: Mapping[str, Any] = field(default_factory=dict)
     source: str = "<embedded default>"
     raw: Mapping[str, Any] = field(default_factory=dict, repr=False, compare=False)
@@ -292,6 +293,22 @@ class ToleranceConfig:
     iso1328_grade: int = 6
     scale: float = 1.0
     points: int = 5
+
+
+@dataclass(frozen=True)
+class VerificationConfig:
+    """Section ``verification``: the GA's best ``candidates`` distinct designs re-ranked on
+    a finer grid (``fine_positions_per_mesh_cycle`` x ``fine_points_per_contact_line``;
+    None: the ltca grid's positions and twice its points), with the FE compliance when
+    ``fe`` is ``auto`` and its cache exists; ``tie_tolerance_um`` (> 0; None: the ISO
+    1328-1 profile / helix tolerances of ``tolerance.iso1328_grade``) below which two
+    designs' amounts are equivalent (:mod:`gear_twin.core.optimize.verification`)."""
+
+    candidates: int = 20
+    fine_positions_per_mesh_cycle: int | None = None
+    fine_points_per_contact_line: int | None = None
+    fe: str = "auto"
+    tie_tolerance_um: float | None = None
 
 
 @dataclass(frozen=True)

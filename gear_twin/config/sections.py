@@ -23,6 +23,7 @@ from gear_twin.config.schema import (
     MisalignmentConfig,
     VehicleConfig,
     ToleranceConfig,
+    VerificationConfig,
 )
 from gear_twin.core.contact.compliance import BEAM_COMPLIANCE_FACTOR_MAX, RIM_COUPLING_LIMIT
 from gear_twin.core.contact.tooth_beam import SAINSOT_HF_RANGE
@@ -162,6 +163,23 @@ def parse_tolerance(top: Checker) -> ToleranceConfig:
         c.fail("f_ma_range_um", [lo / UM, hi / UM], "needs lower <= upper")
     return ToleranceConfig((lo, hi), c.integer("iso1328_grade", 1, 11),
                            c.number("scale", 0.0, 100.0), c.integer("points", 1, 1000))
+
+
+def parse_verification(top: Checker) -> VerificationConfig:
+    """``verification``: candidates (1..200), fine_positions_per_mesh_cycle /
+    fine_points_per_contact_line (null: the ltca grid's positions, twice its points),
+    fe (auto | off), tie_tolerance_um (> 0; null: the ISO 1328 tolerances)."""
+    if "verification" not in top.data:
+        return VerificationConfig()
+    c = top.sub("verification")
+    c.no_unknown(("candidates", "fine_positions_per_mesh_cycle",
+                  "fine_points_per_contact_line", "fe", "tie_tolerance_um"))
+    grid = [None if c.get(k) is None else c.integer(k, 4, 4096)
+            for k in ("fine_positions_per_mesh_cycle", "fine_points_per_contact_line")]
+    tie = None if c.get("tie_tolerance_um") is None else \
+        c.number("tie_tolerance_um", 0.0, 1000.0, "um", open_lo=True)
+    return VerificationConfig(c.integer("candidates", 1, 200), grid[0], grid[1],
+                              c.choice("fe", ("auto", "off")), tie)
 
 
 def parse_fe(top: Checker) -> FeConfig:

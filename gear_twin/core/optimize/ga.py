@@ -29,13 +29,14 @@ from __future__ import annotations
 import math
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Callable
 
 import numpy as np
 
 from gear_twin.core.flank.modification import MAX_LEAD_SLOPE, PhysicalModification
 from gear_twin.core.optimize.evaluator import Evaluator
+from gear_twin.core.optimize.verification import distinct_best, verify
 from gear_twin.errors import GearTwinError
 from gear_twin.units import from_um, to_um
 
@@ -53,24 +54,42 @@ class OptimizationResult:
     backend: str
     workers: int
     history: tuple = field(default=(), repr=False)   # (generation, best objective, evals)
+    #: the best distinct evaluations (``verification.candidates`` of them), best first
+    candidates: tuple = field(default=(), repr=False)
+    #: the :class:`~gear_twin.core.optimize.verification.Verification` of the candidates
+    verification: Any = field(default=None, repr=False)
+
+    def verified(self, verifier) -> "OptimizationResult":
+        """This result with its candidates re-ranked beyond the GA's grid
+        (:func:`gear_twin.core.optimize.verification.verify`)."""
+        return replace(self, verification=verify(self.candidates or (self.best,), verifier))
 
     @property
     def objective(self) -> float:
         return self.best.objective
 
     def to_dict(self) -> dict:
-        """The JSON form (``gear-twin optimize --json``, the optimizer node's result)."""
+        """The JSON form (``gear-twin optimize --json``, the optimizer node's result):
+        with a verification, ``best`` / ``objective_m_s2`` / ``per_load_rms_m_s2`` are the
+        verified optimum's (its error in ``objective_error_m_s2``), the GA's own best in
+        ``ga_best`` / ``ga_objective_m_s2``."""
         b = self.best
-        phys = b.physical
-        best = {"a": b.a, "b": b.b,
-                "tip_relief_um": to_um(phys.tip_relief) if phys else None,
-                "crown_um": to_um(phys.crown) if phys else None,
-                "lead_slope_um": to_um(getattr(b, "lead_slope", 0.0))}
-        robust = getattr(b, "robust", None)
+        ver = self.verification
+        v = ver.best if ver is not None else None
+        top = v.evaluation if v is not None else b
+        robust = v.value.robust if v is not None and v.value.robust is not None else \
+            getattr(top, "robust", None)
         return {
-            "best": best,
-            "objective_m_s2": b.objective,
-            "per_load_rms_m_s2": list(b.per_condition_rms),
+            "best": _design_dict(top),
+            "objective_m_s2": v.value.value if v is not None else b.objective,
+            "objective_error_m_s2": v.value.error if v is not None else None,
+            "objective_uncertainty_m_s2": v.value.uncertainty if v is not None else None,
+            "ga_best": _design_dict(b),
+            "ga_objective_m_s2": b.objective,
+            "per_load_rms_m_s2": list(v.value.per_condition if v is not None
+                                      else b.per_condition_rms),
+            "per_load_rms_error_m_s2": None if v is None
+            else list(v.value.per_condition_error),
             "conditions": [{"torque_Nm": c.torque_Nm, "speed_rpm": c.speed_rpm,
                             "weight": c.weight} for c in b.conditions],
             "evaluations": self.evaluations, "generations": self.generations,
@@ -79,7 +98,16 @@ class OptimizationResult:
             "history": [{"generation": g, "best_objective_m_s2": f, "evaluations": e}
                         for g, f, e in self.history],
             "robust": None if robust is None else robust.to_dict(),
+            "verification": None if ver is None else ver.to_dict(),
         }
+
+
+def _design_dict(ev) -> dict:
+    phys = ev.physical
+    return {"a": ev.a, "b": ev.b,
+            "tip_relief_um": to_um(phys.tip_relief) if phys else None,
+            "crown_um": to_um(phys.crown) if phys else None,
+            "lead_slope_um": to_um(getattr(ev, "lead_slope", 0.0))}
 
 
 def _bounds_um(cfg, bounds) -> tuple[np.ndarray, np.ndarray]:
@@ -209,4 +237,6 @@ def optimize(ctx, evaluator=None, population: int | None = None,
     return OptimizationResult(best=best, evaluations=ev.evaluations - n0, generations=gens,
                               population=pop, seed=seed,
                               elapsed_s=time.perf_counter() - t0, backend=ev.backend,
-                              workers=ev.workers, history=tuple(history))
+                              workers=ev.workers, history=tuple(history),
+                              candidates=distinct_best(
+                                  record.values(), ctx.cfg.verification.candidates))
