@@ -28,6 +28,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+from dataclasses import replace
 from typing import Mapping
 
 from gear_twin.config.loader import config_with
@@ -44,6 +45,7 @@ from gear_twin.core.optimize.objective import (
     SyntheticProvider,
     make_conditions,
 )
+from gear_twin.core.optimize.verification import Verifier
 from gear_twin.core.pair import GearPair
 from gear_twin.errors import GearTwinError, split_quantity
 from gear_twin.units import from_um
@@ -238,6 +240,25 @@ def add_stiffness_arg(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--stiffness", choices=("ltca", "synthetic"), default="ltca",
                         help="mesh stiffness source: ltca (TVMS from the three-load LTCA "
                              "fit, default) or synthetic (closed-form stand-in, trials only)")
+
+
+def add_verification_args(parser: argparse.ArgumentParser) -> None:
+    """``--tie-tolerance-um`` (``verification.tie_tolerance_um``)."""
+    parser.add_argument("--tie-tolerance-um", type=float, default=None, metavar="UM",
+                        help="designs whose amounts differ by no more than this are "
+                             "equivalent (default: verification.tie_tolerance_um; null: "
+                             "the ISO 1328 tolerances of tolerance.iso1328_grade)")
+
+
+def verifier_from_args(args: argparse.Namespace, ctx: EvaluationContext) -> Verifier:
+    """The verifier of ``ctx`` (the fine grid, the FE when cached) with
+    ``--tie-tolerance-um``; built before the GA so that a bad value stops it first."""
+    s = ctx.cfg.verification
+    t = getattr(args, "tie_tolerance_um", None)
+    if t is not None:
+        s = replace(s, tie_tolerance_um=positive_number("--tie-tolerance-um", t, 1000.0,
+                                                        "um"))
+    return Verifier.of(ctx, s)
 
 
 def add_conditions_args(parser: argparse.ArgumentParser) -> None:

@@ -5,8 +5,9 @@ Steps (progress on stderr through :func:`gear_twin.runtime.progress.progress`):
 1. check that the ROS 2 twin can be loaded here (rclpy, :mod:`gear_twin.nodes.rig`);
 2. the optimisation: the GA (core, process-pool evaluator) for the full working range
    and, with half the population and generations, for the single loads 100 / 300 /
-   400 N·m — the Table 3 analogue — and the Table 4 analogue of all schemes
-   (:mod:`gear_twin.core.optimize.schemes`);
+   400 N·m — the Table 3 analogue — each verified on the fine grid (and the FE when
+   cached, :mod:`gear_twin.core.optimize.verification`), the Table 4 analogue of all
+   schemes with their errors and the claim's verdict (:mod:`gear_twin.core.optimize.schemes`);
 3. the sweep on the twin, recorded: the paper's four schemes, the unmodified pair and
    our full-range optimum × the working loads (``run_scenario('sweep')``);
 4. the LTE experiment on the twin, recorded (``cfg.lte_experiment``);
@@ -35,6 +36,7 @@ from gear_twin.config.schema import Config
 from gear_twin.core.optimize import schemes
 from gear_twin.core.optimize.evaluator import Evaluator
 from gear_twin.core.optimize.objective import EvaluationContext
+from gear_twin.core.optimize.verification import Verifier
 from gear_twin.errors import GearTwinError
 from gear_twin.io.csv_import import read_csv
 from gear_twin.io.measured_bag import write_bag
@@ -76,7 +78,9 @@ class DemoResult:
                                "skipped": self.skipped}
         if self.schemes is not None:
             out["ga"] = {"table3": [r.to_dict() for r in self.schemes.table3],
-                         "claim": self.schemes.claim}
+                         "table4": [r.to_dict() for r in self.schemes.table4],
+                         "claim": self.schemes.claim,
+                         "verification": self.schemes.verification}
         if self.twin_sweep is not None:
             out["twin_sweep"] = self.twin_sweep
         if self.twin_lte is not None:
@@ -128,10 +132,14 @@ def _optimise(cfg: Config, ctx, ev, quick: bool, say) -> schemes.SchemesResult:
     say(f"demo: GA full range: population {pop} x {gens} generations; single loads "
         f"100/300/400 N m: {spop} x {sgens}; seed {cfg.optimizer.seed}, {ev.backend} "
         f"evaluator with {ev.workers} worker(s)")
+    ver = Verifier.of(ctx)
     t3 = schemes.table3(ctx, ev, population=pop, generations=gens,
-                        single_load_budget=(spop, sgens))
-    t4 = schemes.table4(ctx, schemes.table4_schemes(cfg, t3), evaluator=ev)
-    return schemes.SchemesResult.of(ctx, t3, t4)
+                        single_load_budget=(spop, sgens), verifier=ver)
+    t4 = schemes.table4(ctx, schemes.table4_schemes(cfg, t3), evaluator=ev, verifier=ver)
+    res = schemes.SchemesResult.of(ctx, t3, t4, verifier=ver)
+    if res.claim and res.claim.get("summary"):
+        say(f"demo: {res.claim['summary']}")
+    return res
 
 
 def _sweep(st: _Steps, result: DemoResult, cfg: Config, config: str | None, loads,
@@ -210,7 +218,10 @@ def run_demo(cfg: Config, *, config: str | None = None, out_dir: str | Path = "r
             say(f"demo: full-range optimum: tip relief {full.tip_relief_um:.1f} um, "
                 f"crown {full.crown_um:.1f} um (a = {full.a:.4g} 1/mm, b = "
                 f"{full.b:.4g} 1/{cfg.modification.axial_length_unit}), objective "
-                f"{full.objective_m_s2:.4g} m/s^2")
+                f"{full.objective_m_s2:.4g} m/s^2 verified"
+                + ("" if full.value is None else
+                   f" +- {full.value.error:.2g} (GA grid {full.value.ga_grid:.4g}; the GA's "
+                   f"best {full.ga_best[2]:.4g} on its grid)"))
 
         twin: dict = {}
         ros_ok = ros and not ros_missing

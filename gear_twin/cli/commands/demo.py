@@ -76,7 +76,8 @@ def _summary_table(s: dict, t4: dict, cfg, total: float) -> str:
     lines += ["", f"Table 4 analogue: average RMS acceleration along the LOA over "
                   f"{min(cfg.operating.loads):g}-{max(cfg.operating.loads):g} N m at "
                   f"{cfg.operating.speeds_rpm[0]:g} rpm (m/s^2)",
-              f"{'scheme':<34} {'tip/crown um':>13} {'our model':>10} {'paper':>9}"]
+              f"{'scheme':<34} {'tip/crown um':>13} {'our model':>10} {'+-':>6} "
+              f"{'GA grid':>8} {'paper':>9}"]
     order = ["ours_full", "ours_100", "ours_300", "ours_400"] + \
         [f"paper_{x.name}" for x in cfg.schemes] + ["unmodified"]
     for n in order:
@@ -89,9 +90,13 @@ def _summary_table(s: dict, t4: dict, cfg, total: float) -> str:
                  "unmodified": "Unmodified"}.get(n, f"Paper scheme {n[-1]} (printed a, b)")
         tc = f"{_f(r.get('tip_relief_um'), '{:.1f}')}/{_f(r.get('crown_um'), '{:.1f}')}"
         lines.append(f"{label:<34} {tc:>13} {_f(r['average_m_s2']):>10} "
+                     f"{_f(r.get('average_error_m_s2'), '{:.2g}'):>6} "
+                     f"{_f(r.get('average_ga_grid_m_s2')):>8} "
                      f"{_f(avg.get(pkey)) if pkey else '':>9}")
     claim = (s.get("ga") or {}).get("claim") or {}
-    if claim.get("holds") is not None:
+    if claim.get("summary"):
+        lines.append(f"verdict: {claim['verdict']}. {claim['summary']}")
+    elif claim.get("holds") is not None:
         lines.append(f"paper's claim on our schemes (full-range optimum lowest average, "
                      f"single-load optima win only near their load): "
                      f"{'holds' if claim['holds'] else 'does NOT hold'}")

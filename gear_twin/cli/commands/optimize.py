@@ -14,6 +14,14 @@ the same ``--seed`` gives the same answer on every back end. Progress goes to st
 variable; ``--robust`` minimises the mean of Eq. 34 over the misalignment / ISO 1328
 tolerance distribution (``tolerance`` section; :mod:`gear_twin.core.optimize.robust`) and
 reports the best design's mean, 90th percentile and nominal value.
+
+The GA's best distinct candidates (``verification.candidates``, default 20) are then
+re-evaluated on a finer grid (and with the FE compliance when its cache exists,
+:mod:`gear_twin.core.optimize.verification`); the reported optimum is the best after
+verification, printed with its discretisation error next to its value on the GA's grid
+and the GA's own best. Candidates equivalent to it (closer than their uncertainty, or in
+every amount than ``--tie-tolerance-um`` / the ISO 1328 tolerances) are named and the tie
+is broken by the robust mean, then the p90, then the smaller modification.
 """
 from __future__ import annotations
 
@@ -36,6 +44,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
     options.add_backend_args(parser)
     options.add_stiffness_arg(parser)
     options.add_mesh_harmonics_arg(parser)
+    options.add_verification_args(parser)
     parser.add_argument("--objectives", metavar="LIST", default=None,
                         help="multi-objective NSGA-II over two or more of "
                              f"{', '.join(OBJECTIVES)} (default: rms alone, the GA)")
@@ -49,7 +58,8 @@ def _table(d: dict) -> str:
              f"{d['axial_length_unit']}  (tip relief {b['tip_relief_um']:.2f} um, "
              f"crown {b['crown_um']:.2f} um, lead slope {b['lead_slope_um']:.2f} um)",
              f"objective (Eq. 34{', robust mean' if d.get('robust') else ''}): "
-             f"{d['objective_m_s2']:.5g} m/s^2"]
+             f"{d['objective_m_s2']:.5g} m/s^2" + _error(d)]
+    lines += _verification_lines(d)
     rob = d.get("robust")
     if rob:
         lines.append(f"robust over {len(rob['points'])} points: mean "
@@ -65,6 +75,41 @@ def _table(d: dict) -> str:
                  f"{d['population']}, seed {d['seed']}, {d['backend']} ({d['workers']} "
                  f"workers), {d['elapsed_s']:.1f} s")
     return "\n".join(lines)
+
+
+def _error(d: dict) -> str:
+    if d.get("objective_error_m_s2") is None:
+        return ""
+    return f" +- {d['objective_error_m_s2']:.2g} (discretisation)"
+
+
+def _verification_lines(d: dict) -> list[str]:
+    v = d.get("verification")
+    if not v:
+        return []
+    s, b, g = v["settings"], v["best"], v["ga_best"]
+    fg, gg = s["fine_grid"], s["ga_grid"]
+    grid = (f"{fg['positions_per_mesh_cycle']} x {fg['points_per_contact_line']}"
+            + (" + FE" if s["fe"] else ""))
+    lines = [f"verified: {len(v['candidates'])} distinct GA candidates re-evaluated on "
+             f"{grid} (GA grid {gg['positions_per_mesh_cycle']} x "
+             f"{gg['points_per_contact_line']}; FE: {s['fe_status']}) in "
+             f"{v['elapsed_s']:.1f} s",
+             f"  reported optimum: {b['objective']['value_m_s2']:.5g} m/s^2 verified, "
+             f"{b['objective']['ga_grid_m_s2']:.5g} on the GA grid (GA rank {b['ga_rank']})",
+             f"  the GA's best (tip relief {g['tip_relief_um']:.2f} um, crown "
+             f"{g['crown_um']:.2f} um): {g['objective']['value_m_s2']:.5g} m/s^2 verified "
+             f"(rank {g['rank']}), {g['objective']['ga_grid_m_s2']:.5g} on the GA grid"]
+    if v["equivalent_ranks"]:
+        tol = s["tie_tolerance_um"]
+        lines.append(f"  equivalent to the best verified: ranks {v['equivalent_ranks']} "
+                     f"(tie tolerance {tol['source']}: tip relief {tol['tip_relief']:.3g}, "
+                     f"crown {tol['crown']:.3g} um, or within the uncertainty)")
+        for c in v["comparisons"]:
+            if c["outcome"] == "tied":
+                lines.append(f"  tie {c['first']} / {c['second']}: {c['preferred']} "
+                             f"preferred by {c['tie_break']}")
+    return lines
 
 
 def _front_table(d: dict) -> str:
@@ -90,6 +135,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
     ctx = options.context_from_args(args, cfg, conds)
     robust = RobustObjective(ctx) if args.robust else None
     run_ctx = robust.context() if robust else ctx
+    verifier = options.verifier_from_args(args, run_ctx) if names == ("rms",) else None
     if names != ("rms",):
         with options.evaluator_from_args(args, run_ctx) as ev:
             res = optimize_pareto(run_ctx, names, evaluator=ev, population=args.pop,
@@ -104,9 +150,11 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
     with options.evaluator_from_args(args, run_ctx) as ev:
         res = optimize(run_ctx, evaluator=ev, population=args.pop,
                        generations=args.generations, seed=args.seed, progress=not args.quiet)
+    res = res.verified(verifier)
     out = res.to_dict()
-    if robust:      # the best design once more, with its nominal Eq. 34
-        out["robust"] = robust.evaluate(res.best.physical).to_dict()
+    if robust:      # the reported design once more on the fine grid, with its nominal
+        out["robust"] = verifier.fine.robust.evaluate(
+            res.verification.best.evaluation.physical).to_dict()
     out.update({"config": cfg.source, "stiffness": ctx.provider.name,
                 "axial_length_unit": cfg.modification.axial_length_unit,
                 "bounds_um": {"tip_relief": [to_um(v) for v in cfg.modification.tip_relief_bounds],

@@ -36,6 +36,7 @@ Example
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 from typing import Any, Sequence
 
@@ -292,6 +293,7 @@ class Verification:
     comparisons: tuple = ()
     equivalent: tuple[int, ...] = ()
     settings: dict = field(default_factory=dict)
+    elapsed_s: float = 0.0
 
     def to_dict(self) -> dict:
         """The JSON form (``verification`` of ``optimize --json``)."""
@@ -300,7 +302,7 @@ class Verification:
                 "equivalent_ranks": list(self.equivalent),
                 "comparisons": [c.to_dict() for c in self.comparisons],
                 "candidates": [c.to_dict() for c in self.candidates],
-                "settings": self.settings}
+                "settings": self.settings, "elapsed_s": self.elapsed_s}
 
 
 def verify(candidates: Sequence, verifier: Verifier, robust_fn=robust_on_fine
@@ -312,6 +314,7 @@ def verify(candidates: Sequence, verifier: Verifier, robust_fn=robust_on_fine
     computed only for those)."""
     if not candidates:
         raise GearTwinError("verification: no candidates (the GA evaluated nothing)")
+    t0 = time.perf_counter()
     vals = [objective_with_error(ev, verifier, ga_evaluation=ev) for ev in candidates]
     order = sorted(range(len(vals)), key=lambda i: vals[i].value)
     ranked = tuple(VerifiedCandidate(candidates[i], vals[i], i, r)
@@ -331,4 +334,5 @@ def verify(candidates: Sequence, verifier: Verifier, robust_fn=robust_on_fine
         best = pool[[d.name for d in designs].index(chosen.name)]
     ga_best = next(c for c in ranked if c.ga_rank == 0)
     return Verification(ranked, best, ga_best, tuple(comps),
-                        tuple(c.rank for c in tied), verifier.to_dict())
+                        tuple(c.rank for c in tied), verifier.to_dict(),
+                        time.perf_counter() - t0)

@@ -43,6 +43,7 @@ from typing import Any, Mapping, Sequence
 from gear_twin.config.schema import Config, Scheme
 from gear_twin.core.optimize.ga import optimize
 from gear_twin.core.optimize.objective import EvaluationContext, make_conditions
+from gear_twin.core.optimize.verification import Verifier
 from gear_twin.errors import GearTwinError
 from gear_twin.units import from_um, to_um
 
@@ -143,7 +144,8 @@ class Step:
 
     ``by_name``: the dynamics are set to the config scheme ``scheme.name`` (and report that
     name); otherwise to the coefficients ``scheme.a``, ``scheme.b`` (reported as
-    ``custom``). ``predicted_rms_m_s2``: the GA's RMS at this condition (optimize mode).
+    ``custom``). ``predicted_rms_m_s2``: the GA's verified RMS at this condition (optimize
+    mode), ``predicted_rms_error_m_s2`` its discretisation error.
     """
 
     scheme: Scheme
@@ -152,6 +154,7 @@ class Step:
     speed_rpm: float
     collect_periods: int
     predicted_rms_m_s2: float = math.nan
+    predicted_rms_error_m_s2: float = math.nan
 
     def describe(self) -> str:
         return f'{self.scheme.name}, {self.torque_Nm:g} N m, {self.speed_rpm:g} rpm'
@@ -262,15 +265,17 @@ class ExperimentPlan:
         return cls(cfg, **values)
 
     def run_ga(self) -> dict[str, Any]:
-        """Run the GA over loads × speeds on the config's pair; its result as a dict
-        (:meth:`gear_twin.core.optimize.ga.OptimizationResult.to_dict`)."""
+        """Run the GA over loads × speeds on the config's pair and verify its best
+        candidates beyond its grid; the result as a dict
+        (:meth:`gear_twin.core.optimize.ga.OptimizationResult.to_dict`: the verified
+        optimum, its error, the GA's own best)."""
         conds = make_conditions(self.loads_Nm, self.speeds_rpm)
         ctx = EvaluationContext.from_config(self.cfg, conditions=conds)
         g = self.ga
         res = optimize(ctx, population=g.population, generations=g.generations,
                        seed=g.seed, progress=False, backend=g.backend, workers=g.workers,
                        scheduler=g.scheduler)
-        return res.to_dict()
+        return res.verified(Verifier.of(ctx)).to_dict()
 
     @property
     def pinion_teeth(self) -> int:
@@ -294,8 +299,9 @@ class ExperimentPlan:
         optimum with the predicted RMS per condition, then the unmodified pair, each over
         loads × speeds."""
         best = ga_result['best']
-        predicted = {(float(c['torque_Nm']), float(c['speed_rpm'])): x for c, x in
-                     zip(ga_result['conditions'], ga_result['per_load_rms_m_s2'])}
+        keys = [(float(c['torque_Nm']), float(c['speed_rpm'])) for c in ga_result['conditions']]
+        predicted = dict(zip(keys, ga_result['per_load_rms_m_s2']))
+        errors = dict(zip(keys, ga_result.get('per_load_rms_error_m_s2') or ()))
         optimum = Scheme(GA_OPTIMUM.name, GA_OPTIMUM.label, float(best['a']),
                          float(best['b']), from_um(float(best.get('lead_slope_um', 0.0))))
         steps = []
@@ -304,7 +310,9 @@ class ExperimentPlan:
                 for sp in self.speeds_rpm:
                     steps.append(Step(scheme, by_name, tq, sp, int(self.collect_periods),
                                       math.nan if by_name else
-                                      predicted.get((tq, sp), math.nan)))
+                                      predicted.get((tq, sp), math.nan),
+                                      math.nan if by_name else
+                                      errors.get((tq, sp), math.nan)))
         return steps
 
 
@@ -359,12 +367,16 @@ def ga_summary(ga_result: Mapping[str, Any]) -> tuple[str, list[tuple[str, Any]]
     """The message and key/values that announce a GA result (``OptimizationResult`` as a
     dict) before its verification."""
     best = ga_result['best']
+    err = ga_result.get('objective_error_m_s2')
     message = (f'GA done: a={best["a"]:.6g} b={best["b"]:.6g} objective '
-               f'{ga_result["objective_m_s2"]:.6g} m/s2 ({ga_result["evaluations"]} '
-               f'evaluations)')
+               f'{ga_result["objective_m_s2"]:.6g}'
+               + ('' if err is None else f' +- {err:.2g}') +
+               f' m/s2 verified ({ga_result["evaluations"]} evaluations)')
     return message, [('ga_a', best['a']), ('ga_b', best['b']),
                      ('ga_tip_relief_um', best.get('tip_relief_um')),
                      ('ga_crown_um', best.get('crown_um')),
                      ('ga_objective_m_s2', ga_result['objective_m_s2']),
+                     ('ga_objective_error_m_s2', ga_result.get('objective_error_m_s2')),
+                     ('ga_grid_objective_m_s2', ga_result.get('ga_objective_m_s2')),
                      ('ga_evaluations', ga_result['evaluations']),
                      ('ga_elapsed_s', ga_result['elapsed_s'])]

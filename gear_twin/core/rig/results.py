@@ -116,6 +116,8 @@ class StepRow:
         })
         if not math.isnan(s.predicted_rms_m_s2):
             out['rms_accel_ga_m_s2'] = s.predicted_rms_m_s2
+        if not math.isnan(s.predicted_rms_error_m_s2):
+            out['rms_accel_ga_error_m_s2'] = s.predicted_rms_error_m_s2
         out.update(self.lte)
         out['retries'] = self.retries
         return out

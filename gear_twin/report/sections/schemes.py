@@ -100,12 +100,19 @@ def add_section(b, table3: Sequence[Mapping], ga_note: str) -> None:
                          RawHtml(format_coefficient(r["a"])),
                          RawHtml(format_coefficient(r["b"])), r["tip_relief_um"],
                          r["crown_um"], r["objective_m_s2"],
+                         r.get("objective_error_m_s2"),
+                         (r.get("ga_best") or {}).get("objective_m_s2"),
                          RawHtml(format_coefficient(p.get("a"))),
                          RawHtml(format_coefficient(p.get("b"))), p_tip, p_crown])
         body += ("<h3>Table 3 analogue: our GA optima next to the paper's printed rows</h3>"
-                 f"<p>{html.escape(ga_note)}</p>" +
+                 f"<p>{html.escape(ga_note)} Each optimum is the best of its GA's distinct "
+                 f"candidates re-evaluated on the verification grid (and the FE compliance "
+                 f"when its cache exists); the error is |GA grid − fine grid|.</p>" +
                  html_table(["our scheme", "loads (N·m)", "a (1/mm)", f"b (1/{unit})",
-                             "tip relief (µm)", "crown (µm)", "objective Eq. 34 (m/s²)",
+                             "tip relief (µm)", "crown (µm)",
+                             "objective Eq. 34, verified (m/s²)",
+                             "± discretisation error (m/s²)",
+                             "the GA's best on its grid (m/s²)",
                              "paper a", "paper b", "paper tip relief (µm)",
                              "paper crown (µm)"], rows))
         b.numbers["table3"] = table3

@@ -28,8 +28,14 @@ def add_section(b, rows4: Sequence[Mapping[str, Any]],
     for i, T in enumerate(loads):
         rows.append([f"{T:g}"] + [by[n]["rms_m_s2"][i] for n in order])
     rows.append([RawHtml("<b>average (Eq. 34)</b>")] + [by[n]["average_m_s2"] for n in order])
+    if all(by[n].get("average_error_m_s2") is not None for n in order):
+        rows.append(["± discretisation error"] + [by[n]["average_error_m_s2"] for n in order])
+        rows.append(["average on the GA grid"] + [by[n]["average_ga_grid_m_s2"]
+                                                  for n in order])
     body = ("<p>RMS of the acceleration along the line of action (Eq. 35, m/s²) at "
-            f"{b.cfg.operating.speeds_rpm[0]:g} rpm, computed by our model.</p>"
+            f"{b.cfg.operating.speeds_rpm[0]:g} rpm, computed by our model (verified "
+            f"values: the verification grid, with the discretisation error "
+            f"|GA grid − fine grid| where given).</p>"
             + html_table(headers, rows, 4, "wide"))
     if ref:
         cols = [c for c in PAPER_TABLE4_COLUMNS if c in ref]
@@ -51,7 +57,11 @@ def add_section(b, rows4: Sequence[Mapping[str, Any]],
         body += ("<p>Averages of our model on the printed coefficients against the "
                  "printed averages:</p>" +
                  html_table(["scheme", "ours (m/s²)", "paper (m/s²)", "ratio"], rel, 4))
-    if claim and claim.get("holds") is not None:
+    if claim and claim.get("summary"):
+        body += (f"<p><b>Verdict: {html.escape(claim['verdict'])}.</b> "
+                 f"{html.escape(claim['summary'])} Secondary criterion for equivalent "
+                 f"designs: {html.escape(claim['secondary_criterion'])}.</p>")
+    elif claim and claim.get("holds") is not None:
         body += (f"<p>The paper's claim on our four GA schemes — the full-range optimum has "
                  f"the lowest average: <b>{format_number(claim['full_range_lowest_average'])}"
                  f"</b>; the single-load optima win only near their own load: "
