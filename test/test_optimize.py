@@ -15,16 +15,22 @@ from gear_twin.core.optimize.ga import optimize
 from gear_twin.core.optimize.objective import Condition, EvaluationContext, SyntheticProvider
 from gear_twin.errors import GearTwinError
 
-#: the JSON keys of the rows, in order, as `gear-twin schemes --json` has always printed them
+#: the JSON keys of the rows, in order, as `gear-twin schemes --json` has always printed them,
+#: then the verification's (each objective's error, the GA grid's value, the GA's own best)
 TABLE3_KEYS = ["name", "label", "conditions", "a", "b", "tip_relief_um", "crown_um",
-               "objective_m_s2", "evaluations", "elapsed_s", "paper"]
+               "objective_m_s2", "evaluations", "elapsed_s", "paper",
+               "objective_error_m_s2", "objective_uncertainty_m_s2", "objective", "ga_best",
+               "verification"]
 TABLE4_KEYS = ["name", "label", "a", "b", "tip_relief_um", "crown_um", "loads_Nm",
-               "speeds_rpm", "rms_m_s2", "average_m_s2", "dynamic_factor"]
+               "speeds_rpm", "rms_m_s2", "average_m_s2", "dynamic_factor",
+               "rms_error_m_s2", "average_error_m_s2", "average_uncertainty_m_s2",
+               "average_ga_grid_m_s2", "average_fe_m_s2"]
 SCHEMES_KEYS = ["table3", "table4", "claim", "paper_table3", "paper_table4",
-                "axial_length_unit", "stiffness_provider"]
+                "axial_length_unit", "stiffness_provider", "verification"]
 GA_KEYS = ["best", "objective_m_s2", "per_load_rms_m_s2", "conditions", "evaluations",
            "generations", "population", "seed", "elapsed_s", "backend", "workers", "history",
-           "robust"]
+           "robust", "objective_error_m_s2", "objective_uncertainty_m_s2",
+           "per_load_rms_error_m_s2", "ga_best", "ga_objective_m_s2", "verification"]
 
 
 @pytest.fixture(scope="module")
@@ -112,12 +118,16 @@ def test_scheme_tables_to_dict_keep_their_keys(ctx):
     for r in res.table3:
         assert (t4[r.name].tip_relief_um, t4[r.name].crown_um) == (r.tip_relief_um,
                                                                    r.crown_um)
-    assert d["claim"] is not None and d["claim"]["holds"] in (True, False)
+    claim = d["claim"]
+    assert claim is not None and claim["verdict"] in ("holds", "fails", "not resolved")
+    assert claim["holds"] == {"holds": True, "fails": False}.get(claim["verdict"])
     with Evaluator(ctx, "serial") as ev:
         rows = schemes.table3(ctx, ev, loads=(100.0,), population=6, generations=2,
                               seed=3, progress=False, single_load_budget=(4, 1))
     assert [r.budget for r in rows] == [(4, 1), (6, 2)]
-    assert list(rows[0].to_dict())[-3:] == ["population", "generations", "paper"]
+    keys = list(rows[0].to_dict())
+    i = keys.index("population")
+    assert keys[i:i + 3] == ["population", "generations", "paper"]
     assert rows[0].evaluations <= 4 and rows[1].evaluations <= 12
 
 

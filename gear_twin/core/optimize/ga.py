@@ -82,14 +82,8 @@ class OptimizationResult:
         return {
             "best": _design_dict(top),
             "objective_m_s2": v.value.value if v is not None else b.objective,
-            "objective_error_m_s2": v.value.error if v is not None else None,
-            "objective_uncertainty_m_s2": v.value.uncertainty if v is not None else None,
-            "ga_best": _design_dict(b),
-            "ga_objective_m_s2": b.objective,
             "per_load_rms_m_s2": list(v.value.per_condition if v is not None
                                       else b.per_condition_rms),
-            "per_load_rms_error_m_s2": None if v is None
-            else list(v.value.per_condition_error),
             "conditions": [{"torque_Nm": c.torque_Nm, "speed_rpm": c.speed_rpm,
                             "weight": c.weight} for c in b.conditions],
             "evaluations": self.evaluations, "generations": self.generations,
@@ -98,6 +92,12 @@ class OptimizationResult:
             "history": [{"generation": g, "best_objective_m_s2": f, "evaluations": e}
                         for g, f, e in self.history],
             "robust": None if robust is None else robust.to_dict(),
+            "objective_error_m_s2": v.value.error if v is not None else None,
+            "objective_uncertainty_m_s2": v.value.uncertainty if v is not None else None,
+            "per_load_rms_error_m_s2": None if v is None
+            else list(v.value.per_condition_error),
+            "ga_best": _design_dict(b),
+            "ga_objective_m_s2": b.objective,
             "verification": None if ver is None else ver.to_dict(),
         }
 

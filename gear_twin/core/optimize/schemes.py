@@ -90,18 +90,18 @@ class Table3Row:
                "conditions": _conditions_dicts(self.conditions),
                "a": self.a, "b": self.b, "tip_relief_um": self.tip_relief_um,
                "crown_um": self.crown_um, "objective_m_s2": self.objective_m_s2,
-               "objective_error_m_s2": None if v is None else v.error,
-               "objective_uncertainty_m_s2": None if v is None else v.uncertainty,
-               "objective": None if v is None else v.to_dict(),
-               "ga_best": None if self.ga_best is None else dict(zip(
-                   ("tip_relief_um", "crown_um", "objective_m_s2"), self.ga_best)),
-               "verification": None if self.verification is None
-               else self.verification.to_dict(),
                "evaluations": self.evaluations, "elapsed_s": self.elapsed_s}
         if self.budget is not None:
             out["population"], out["generations"] = self.budget
         p = self.paper
         out["paper"] = None if p is None else {"name": p.name, "a": p.a, "b": p.b}
+        out.update({"objective_error_m_s2": None if v is None else v.error,
+                    "objective_uncertainty_m_s2": None if v is None else v.uncertainty,
+                    "objective": None if v is None else v.to_dict(),
+                    "ga_best": None if self.ga_best is None else dict(zip(
+                        ("tip_relief_um", "crown_um", "objective_m_s2"), self.ga_best)),
+                    "verification": None if self.verification is None
+                    else self.verification.to_dict()})
         return out
 
 
@@ -134,13 +134,13 @@ class Table4Row:
                 "tip_relief_um": self.tip_relief_um, "crown_um": self.crown_um,
                 "loads_Nm": list(self.loads_Nm), "speeds_rpm": list(self.speeds_rpm),
                 "rms_m_s2": list(self.rms_m_s2), "average_m_s2": self.average_m_s2,
+                "dynamic_factor": None if self.dynamic_factor is None
+                else list(self.dynamic_factor),
                 "rms_error_m_s2": None if v is None else list(v.per_condition_error),
                 "average_error_m_s2": None if v is None else v.error,
                 "average_uncertainty_m_s2": None if v is None else v.uncertainty,
                 "average_ga_grid_m_s2": None if v is None else v.ga_grid,
-                "average_fe_m_s2": None if v is None else v.fe,
-                "dynamic_factor": None if self.dynamic_factor is None
-                else list(self.dynamic_factor)}
+                "average_fe_m_s2": None if v is None else v.fe}
 
 
 def _speeds(ctx) -> list[float]:
@@ -364,14 +364,14 @@ class SchemesResult:
 
     def to_dict(self) -> dict:
         """The JSON form (``gear-twin schemes --json`` without ``config``)."""
-        return {"verification": self.verification,
-                "table3": [r.to_dict() for r in self.table3],
+        return {"table3": [r.to_dict() for r in self.table3],
                 "table4": [r.to_dict() for r in self.table4], "claim": self.claim,
                 "paper_table3": [{"name": s.name, "label": s.label, "a": s.a, "b": s.b}
                                  for s in self.paper_table3],
                 "paper_table4": self.paper_table4,
                 "axial_length_unit": self.axial_length_unit,
-                "stiffness_provider": self.stiffness_provider}
+                "stiffness_provider": self.stiffness_provider,
+                "verification": self.verification}
 
 
 def run(ctx, evaluator, population=None, generations=None, seed=None, progress=True,
