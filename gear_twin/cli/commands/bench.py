@@ -20,7 +20,7 @@ from gear_twin.runtime.progress import progress
 HELP = "benchmarks of the science core (medians over repeats, ratios in the same run)"
 #: most repeats per figure
 MAX_REPEATS = 1000
-SUITES = ("surfaces", "ltca", "dynamics", "bag_io")
+SUITES = ("surfaces", "ltca", "dynamics", "bag_io", "verification")
 #: suites run only when asked for with --only (rig needs the loopback netns, ~30 s;
 #: fe builds the FE influence of the default pair when it is not cached, ~1-3 min)
 OPTIONAL_SUITES = ("rig", "fe")
