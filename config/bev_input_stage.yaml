@@ -174,7 +174,7 @@ tolerance:                      # distribution of the robust objective (optimize
   iso1328_grade: 6              # tip relief +- f_Halpha, crown +- f_fbeta, lead slope +- f_Hbeta
   scale: 1.0                    # factor on the ISO 1328 tolerances (0: misalignment only)
   points: 5                     # quadrature nodes (rank-1 lattice, centred)
-verification:                   # the answer re-ranked beyond the GA's grid (docs/dynamics-optimizer.md)
+verification:                   # the answer re-ranked beyond the GA grid (docs/verification.md)
   candidates: 20                # the GA's best distinct designs re-evaluated
   fine_positions_per_mesh_cycle: null   # null: ltca.positions_per_mesh_cycle
   fine_points_per_contact_line: null    # null: twice ltca.points_per_contact_line
