@@ -37,6 +37,7 @@ from gear_twin.core.optimize.verification import (
     verify,
 )
 from gear_twin.core.pair import GearPair
+from gear_twin.core.rig.experiment import ExperimentPlan, ga_summary
 from gear_twin.errors import ConfigError, GearTwinError
 from gear_twin.units import MM, to_um
 
@@ -287,3 +288,21 @@ def test_a_planted_stiffness_is_a_real_change():
     planted = EvaluationContext(ctx.pair, ctx.model, ctx.conditions,
                                 _PlantedProvider([tc], (0.3,)))
     assert evaluate(m, planted).objective < 0.9 * evaluate(m, ctx).objective
+
+
+def test_the_twin_announces_and_predicts_with_the_errors():
+    """The optimizer node's GA result (a verified OptimizationResult dict): the announcement
+    carries the error and the GA grid's value, each GA-optimum step its predicted RMS and
+    that RMS's error (copied exactly from the result)."""
+    cfg = load_config()
+    ctx = EvaluationContext.from_config(cfg, provider=SyntheticProvider())
+    d = optimize(ctx, population=6, generations=2, seed=1, progress=False).verified(
+        Verifier.of(ctx)).to_dict()
+    message, values = ga_summary(d)
+    vals = dict(values)
+    assert "+-" in message and vals["ga_objective_error_m_s2"] == d["objective_error_m_s2"]
+    assert vals["ga_grid_objective_m_s2"] == d["ga_objective_m_s2"]
+    plan = ExperimentPlan.from_config(cfg, mode="optimize")
+    steps = [s for s in plan.ga_steps(d) if not s.by_name]
+    assert [s.predicted_rms_m_s2 for s in steps] == d["per_load_rms_m_s2"]
+    assert [s.predicted_rms_error_m_s2 for s in steps] == d["per_load_rms_error_m_s2"]

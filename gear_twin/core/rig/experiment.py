@@ -369,14 +369,16 @@ def ga_summary(ga_result: Mapping[str, Any]) -> tuple[str, list[tuple[str, Any]]
     best = ga_result['best']
     err = ga_result.get('objective_error_m_s2')
     message = (f'GA done: a={best["a"]:.6g} b={best["b"]:.6g} objective '
-               f'{ga_result["objective_m_s2"]:.6g}'
-               + ('' if err is None else f' +- {err:.2g}') +
-               f' m/s2 verified ({ga_result["evaluations"]} evaluations)')
-    return message, [('ga_a', best['a']), ('ga_b', best['b']),
-                     ('ga_tip_relief_um', best.get('tip_relief_um')),
-                     ('ga_crown_um', best.get('crown_um')),
-                     ('ga_objective_m_s2', ga_result['objective_m_s2']),
-                     ('ga_objective_error_m_s2', ga_result.get('objective_error_m_s2')),
-                     ('ga_grid_objective_m_s2', ga_result.get('ga_objective_m_s2')),
-                     ('ga_evaluations', ga_result['evaluations']),
-                     ('ga_elapsed_s', ga_result['elapsed_s'])]
+               f'{ga_result["objective_m_s2"]:.6g} m/s2'
+               + ('' if err is None else f' +- {err:.2g} (verified beyond the GA grid)') +
+               f' ({ga_result["evaluations"]} evaluations)')
+    values = [('ga_a', best['a']), ('ga_b', best['b']),
+              ('ga_tip_relief_um', best.get('tip_relief_um')),
+              ('ga_crown_um', best.get('crown_um')),
+              ('ga_objective_m_s2', ga_result['objective_m_s2']),
+              ('ga_evaluations', ga_result['evaluations']),
+              ('ga_elapsed_s', ga_result['elapsed_s'])]
+    if err is not None:
+        values += [('ga_objective_error_m_s2', err),
+                   ('ga_grid_objective_m_s2', ga_result.get('ga_objective_m_s2'))]
+    return message, values
