@@ -84,6 +84,11 @@ def test_tables_carry_the_computed_numbers(report):
             assert f"<td>{format_number(x, 4)}</td>" in html
     for v in cfg.paper_reference["table4_rms_m_s2"]["average"].values():
         assert f"<td>{v:.4f}</td>" in html
+    # the claim's verdict: the one sentence of the result (the demo and schemes print it)
+    import html as html_module
+    claim = res["numbers"]["claim"]
+    assert claim["verdict"] in ("holds", "fails", "not resolved")
+    assert html_module.escape(claim["summary"]) in html
     # geometry and the paper's coefficients (4 significant digits)
     assert f"<td>{geo.center_distance * 1e3:.4f}</td>" in html
     assert "<td>1.048e-02</td>" in html and "<td>1.840e-03</td>" in html
