@@ -39,6 +39,7 @@ from gear_twin.core.optimize.verification import (
 from gear_twin.core.pair import GearPair
 from gear_twin.core.rig.experiment import ExperimentPlan, ga_summary
 from gear_twin.errors import ConfigError, GearTwinError
+from gear_twin.runtime.memory import MEMORY_LIMIT_VAR
 from gear_twin.units import MM, to_um
 
 #: a tie tolerance far below any distance between designs of these tests (µm)
@@ -306,3 +307,17 @@ def test_the_twin_announces_and_predicts_with_the_errors():
     steps = [s for s in plan.ga_steps(d) if not s.by_name]
     assert [s.predicted_rms_m_s2 for s in steps] == d["per_load_rms_m_s2"]
     assert [s.predicted_rms_error_m_s2 for s in steps] == d["per_load_rms_error_m_s2"]
+
+
+def test_a_fine_grid_the_memory_estimate_refuses_is_one_line_naming_the_key(
+        tmp_path, monkeypatch, capsys):
+    """A verification grid beyond the memory limit stops ``optimize`` before the GA, in
+    one line naming the config key (nothing falls back to a coarser grid)."""
+    monkeypatch.setenv(MEMORY_LIMIT_VAR, "64")
+    cfg = tmp_path / "fine.yaml"
+    cfg.write_text("verification:\n  fine_points_per_contact_line: 2048\n")
+    assert main(["optimize", "--config", str(cfg), "--pop", "4", "--generations", "1",
+                 "--workers", "1", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(
+        "gear-twin: error: verification.fine_points_per_contact_line = 2048"), err
