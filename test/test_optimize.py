@@ -30,7 +30,8 @@ SCHEMES_KEYS = ["table3", "table4", "claim", "paper_table3", "paper_table4",
 GA_KEYS = ["best", "objective_m_s2", "per_load_rms_m_s2", "conditions", "evaluations",
            "generations", "population", "seed", "elapsed_s", "backend", "workers", "history",
            "robust", "objective_error_m_s2", "objective_uncertainty_m_s2",
-           "per_load_rms_error_m_s2", "ga_best", "ga_objective_m_s2", "verification"]
+           "per_load_rms_error_m_s2", "per_load_rms_ga_grid_m_s2", "ga_best",
+           "ga_objective_m_s2", "verification"]
 
 
 @pytest.fixture(scope="module")

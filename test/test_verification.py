@@ -293,8 +293,8 @@ def test_a_planted_stiffness_is_a_real_change():
 
 def test_the_twin_announces_and_predicts_with_the_errors():
     """The optimizer node's GA result (a verified OptimizationResult dict): the announcement
-    carries the error and the GA grid's value, each GA-optimum step its predicted RMS and
-    that RMS's error (copied exactly from the result)."""
+    carries the error and the GA grid's value, each GA-optimum step its predicted RMS on
+    the GA's grid (the twin's) and that RMS's error (copied exactly from the result)."""
     cfg = load_config()
     ctx = EvaluationContext.from_config(cfg, provider=SyntheticProvider())
     d = optimize(ctx, population=6, generations=2, seed=1, progress=False).verified(
@@ -305,7 +305,7 @@ def test_the_twin_announces_and_predicts_with_the_errors():
     assert vals["ga_grid_objective_m_s2"] == d["ga_objective_m_s2"]
     plan = ExperimentPlan.from_config(cfg, mode="optimize")
     steps = [s for s in plan.ga_steps(d) if not s.by_name]
-    assert [s.predicted_rms_m_s2 for s in steps] == d["per_load_rms_m_s2"]
+    assert [s.predicted_rms_m_s2 for s in steps] == d["per_load_rms_ga_grid_m_s2"]
     assert [s.predicted_rms_error_m_s2 for s in steps] == d["per_load_rms_error_m_s2"]
 
 

@@ -96,6 +96,8 @@ class OptimizationResult:
             "objective_uncertainty_m_s2": v.value.uncertainty if v is not None else None,
             "per_load_rms_error_m_s2": None if v is None
             else list(v.value.per_condition_error),
+            "per_load_rms_ga_grid_m_s2": None if v is None
+            else list(v.value.per_condition_ga_grid),
             "ga_best": _design_dict(b),
             "ga_objective_m_s2": b.objective,
             "verification": None if ver is None else ver.to_dict(),

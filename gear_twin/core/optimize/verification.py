@@ -62,7 +62,8 @@ class ObjectiveValue:
     (FE on the fine grid when available, else the fine grid), ``error`` its
     discretisation error estimate, ``ga_grid`` / ``fine`` / ``fe`` the values on each
     grid and model (``fe`` None without the FE cache), per working condition the same
-    (``per_condition`` of the verified value, ``per_condition_error``), and the fine
+    (``per_condition`` of the verified value, ``per_condition_error``,
+    ``per_condition_ga_grid``), and the fine
     grid's :class:`~gear_twin.core.optimize.robust.RobustResult` when the objective is
     the robust mean."""
 
@@ -74,6 +75,7 @@ class ObjectiveValue:
     per_condition: tuple[float, ...] = ()
     per_condition_error: tuple[float, ...] = ()
     robust: Any = field(default=None, repr=False)
+    per_condition_ga_grid: tuple[float, ...] = ()
 
     @property
     def model_error(self) -> float | None:
@@ -92,7 +94,8 @@ class ObjectiveValue:
                 "fe_m_s2": self.fe, "model_error_m_s2": self.model_error,
                 "uncertainty_m_s2": self.uncertainty,
                 "per_condition_m_s2": list(self.per_condition),
-                "per_condition_error_m_s2": list(self.per_condition_error)}
+                "per_condition_error_m_s2": list(self.per_condition_error),
+                "per_condition_ga_grid_m_s2": list(self.per_condition_ga_grid)}
 
 
 class Verifier:
@@ -225,7 +228,8 @@ def objective_with_error(candidate, verifier: Verifier, ga_evaluation=None) -> O
     return ObjectiveValue(float(best.objective), float(err), float(coarse.objective),
                           float(fine.objective), None if fe is None else float(fe.objective),
                           tuple(float(x) for x in best.per_condition_rms), per_err,
-                          getattr(best, "robust", None))
+                          getattr(best, "robust", None),
+                          tuple(float(x) for x in coarse.per_condition_rms))
 
 
 @dataclass(frozen=True)

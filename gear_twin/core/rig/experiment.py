@@ -144,8 +144,9 @@ class Step:
 
     ``by_name``: the dynamics are set to the config scheme ``scheme.name`` (and report that
     name); otherwise to the coefficients ``scheme.a``, ``scheme.b`` (reported as
-    ``custom``). ``predicted_rms_m_s2``: the GA's verified RMS at this condition (optimize
-    mode), ``predicted_rms_error_m_s2`` its discretisation error.
+    ``custom``). ``predicted_rms_m_s2``: the reported optimum's RMS at this condition on
+    the GA's grid, the twin's own (optimize mode), ``predicted_rms_error_m_s2`` its
+    discretisation error.
     """
 
     scheme: Scheme
@@ -300,7 +301,9 @@ class ExperimentPlan:
         loads × speeds."""
         best = ga_result['best']
         keys = [(float(c['torque_Nm']), float(c['speed_rpm'])) for c in ga_result['conditions']]
-        predicted = dict(zip(keys, ga_result['per_load_rms_m_s2']))
+        # the twin runs on the GA's grid: its prediction is the design's value there
+        predicted = dict(zip(keys, ga_result.get('per_load_rms_ga_grid_m_s2')
+                             or ga_result['per_load_rms_m_s2']))
         errors = dict(zip(keys, ga_result.get('per_load_rms_error_m_s2') or ()))
         optimum = Scheme(GA_OPTIMUM.name, GA_OPTIMUM.label, float(best['a']),
                          float(best['b']), from_um(float(best.get('lead_slope_um', 0.0))))
