@@ -260,6 +260,8 @@ def test_headings_numbered_once_and_pdf_written(report):
     from gear_twin.report.pdf import section_blocks
     res, page, out = report
     heads = re.findall(r"<h2>([^<]*)</h2>", page)
+    assert heads[0] == "The answer" and page.index("The answer") < page.index('class="toc"')
+    heads = heads[1:]
     assert heads and all(h.startswith(f"{i}. ") for i, h in enumerate(heads, 1)), heads
     assert not any(re.match(r"^\d+\. \d+\.", h) for h in heads)
     assert "issue" not in page.lower()
@@ -270,3 +272,43 @@ def test_headings_numbered_once_and_pdf_written(report):
                             '</table><figure><img src="f.png"><figcaption>c</figcaption>'
                             '</figure>')
     assert blocks == [("text", "a b"), ("table", [["h"], ["1"]]), ("figure", "f.png", "c")]
+
+
+def test_the_answer_comes_first(report):
+    """The summary block: the modification in um with tolerances, the objective with its
+    uncertainty, the claim's verdict, the robust mean / p90, the LTE prediction, the
+    three largest limits; the same lines in report.json (the demo prints them)."""
+    res, page, _out = report
+    lines = res["answer"]
+    assert lines[0] == "The answer"
+    text = "\n".join(lines)
+    for needle in ("Grind:", "tip relief", "root relief", "crown", "lead slope",
+                   "ISO 1328-1 grade 6", "m/s^2", "The paper's claim", "robust",
+                   "Rig LTE experiment", "What limits confidence most"):
+        assert needle in text, needle
+    claim = res["numbers"]["claim"]
+    assert claim["summary"] in lines
+    ans = res["numbers"]["answer"]
+    assert ans["lines"] == lines and len(ans["limits"]) == 3
+    widths = [x["width_m_s2"] for x in ans["limits"]]
+    assert widths == sorted(widths, reverse=True) and all(w > 0 for w in widths)
+    assert ans["uncertainty_m_s2"] is not None and ans["uncertainty_m_s2"] >= 0
+    # the sheet shows the recommended design
+    assert res["numbers"]["flank_sheet"]["design_name"] == ans["recommended"]
+
+
+def test_saved_schemes_json_round_trip_and_refusals(tmp_path):
+    from gear_twin.config.loader import config_with, load_config
+    from gear_twin.errors import DataError
+    from gear_twin.report.saved import read_schemes_json, write_schemes_json
+    cfg = load_config()
+    doc = {"table3": [{"name": "ours_full", "a": 1e-3, "b": 2e-4}], "claim": None}
+    write_schemes_json(tmp_path / "s.json", cfg, doc)
+    back = read_schemes_json(tmp_path / "s.json", cfg)
+    assert back["table3"] == doc["table3"] and back["config"] == cfg.source
+    other = config_with(cfg, {"operating": {"loads_Nm": [100.0, 200.0]}})
+    with pytest.raises(DataError, match="computed for loads"):
+        read_schemes_json(tmp_path / "s.json", other)
+    (tmp_path / "bad.json").write_text('{"table4": []}')
+    with pytest.raises(DataError, match="has no table3 rows"):
+        read_schemes_json(tmp_path / "bad.json", cfg)

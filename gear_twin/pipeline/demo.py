@@ -42,6 +42,7 @@ from gear_twin.io.csv_import import read_csv
 from gear_twin.io.measured_bag import write_bag
 from gear_twin.pipeline.twin import lte_summary, missing_ros_pieces, run_twin, sweep_summary
 from gear_twin.report.builder import build_report
+from gear_twin.report.saved import SCHEMES_JSON, write_schemes_json
 from gear_twin.runtime.progress import progress
 
 STEPS = 7
@@ -69,13 +70,14 @@ class DemoResult:
     twin_sweep: dict | None = None
     twin_lte: dict | None = None
     measured_vs_simulated: dict | None = None
+    answer: list[str] = field(default_factory=list)
     elapsed_s: float = 0.0
     timings_s: dict[str, float] = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         """The JSON form (``gear-twin demo --json``)."""
-        out: dict[str, Any] = {"report": self.report, "bags": self.bags,
-                               "skipped": self.skipped}
+        out: dict[str, Any] = {"answer": self.answer, "report": self.report,
+                               "bags": self.bags, "skipped": self.skipped}
         if self.schemes is not None:
             out["ga"] = {"table3": [r.to_dict() for r in self.schemes.table3],
                          "table4": [r.to_dict() for r in self.schemes.table4],
@@ -263,12 +265,14 @@ def run_demo(cfg: Config, *, config: str | None = None, out_dir: str | Path = "r
             result.twin_lte = twin["lte"]["stats"]
 
         st.start(7, f"the report in {out_dir}")
+        write_schemes_json(Path(out_dir) / SCHEMES_JSON, cfg, res.to_dict())
         rep = build_report(cfg, out_dir, quick=quick, measured=example_bag,
                            simulated=lte_res.bag if lte_res is not None else None,
                            schemes_result=res.to_dict(), twin=twin, evaluator=ev,
                            progress=say,
                            measured_note=None if example_bag is None else MEASURED_NOTE)
         result.report = rep["html"]
+        result.answer = list(rep.get("answer") or [])
         result.measured_vs_simulated = rep["numbers"].get("measured_vs_simulated")
     finally:
         ev.close()

@@ -68,6 +68,7 @@ from gear_twin.core.optimize.objective import EvaluationContext
 from gear_twin.core.pair import GearPair
 from gear_twin.errors import DataError
 from gear_twin.report import paper_tables
+from gear_twin.report.answer import build_answer
 from gear_twin.report.figures import pyplot, save_figure
 from gear_twin.report.html import jsonable, numbered, render_page, skip_html
 from gear_twin.report.pdf import write_pdf
@@ -185,7 +186,8 @@ def build_report(cfg=None, out_dir: str | Path = "reports/latest", *, quick: boo
     pdf : also write ``report.pdf`` (:mod:`gear_twin.report.pdf`).
     progress : callable receiving progress lines (None: silent).
 
-    Returns ``{"html", "json", "figures", "numbers", "skipped", "schemes"}``.
+    Returns ``{"html", "json", "figures", "answer", "numbers", "skipped", "schemes"}``
+    (``answer``: the summary lines at the top of the page, :mod:`gear_twin.report.answer`).
     """
 
     cfg = cfg or load_config()
@@ -252,12 +254,14 @@ def build_report(cfg=None, out_dir: str | Path = "reports/latest", *, quick: boo
     b.say(f"[19/{steps}] flank modification sheet")
     flank_sheet.add_section(b)
 
+    ans = build_answer(b.numbers, b.pair, cfg.lte_experiment)
+    b.numbers["answer"] = {"lines": list(ans.lines), **ans.data}
     page = out / "index.html"
-    page.write_text(render_page(b.sections, notes, b.elapsed_s), encoding="utf-8")
+    page.write_text(render_page(b.sections, notes, b.elapsed_s, ans.html()), encoding="utf-8")
     if pdf:
         b.say("PDF")
         pages = write_pdf(out / "report.pdf", "gear_twin — helical-gear modification report",
-                          notes, numbered(b.sections), out)
+                          list(ans.lines) + list(notes), numbered(b.sections), out)
         b.numbers["pdf_pages"] = pages
     js = out / "report.json"
     shown = {n: schemes.scheme_json(b, s) for n, s in b.schemes.items()}
@@ -266,4 +270,5 @@ def build_report(cfg=None, out_dir: str | Path = "reports/latest", *, quick: boo
     js.write_text(json.dumps(jsonable(data), indent=1), encoding="utf-8")
     b.say(f"written {page}")
     return {"html": str(page), "json": str(js), "figures": dict(b.figures),
+            "answer": list(ans.lines),
             "numbers": b.numbers, "skipped": dict(b.skipped), "schemes": shown}

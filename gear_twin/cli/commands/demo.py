@@ -65,7 +65,9 @@ def _f(v, fmt="{:.4g}"):
 
 
 def _summary_table(s: dict, t4: dict, cfg, total: float) -> str:
-    lines = [f"gear-twin demo: done in {total:.0f} s", ""]
+    lines = [f"gear-twin demo: done in {total:.0f} s", ""] + list(s.get("answer") or [])
+    if s.get("answer"):
+        lines.append("")
     lines.append(f"report   {s.get('report') or '-'}")
     for k, v in s.get("bags", {}).items():
         lines.append(f"bag      {v}   ({k.replace('_', ' ')})")
@@ -94,9 +96,9 @@ def _summary_table(s: dict, t4: dict, cfg, total: float) -> str:
                      f"{_f(r.get('average_ga_grid_m_s2')):>8} "
                      f"{_f(avg.get(pkey)) if pkey else '':>9}")
     claim = (s.get("ga") or {}).get("claim") or {}
-    if claim.get("summary"):
+    if claim.get("summary") and not s.get("answer"):
         lines.append(f"verdict: {claim['verdict']}. {claim['summary']}")
-    elif claim.get("holds") is not None:
+    elif claim.get("holds") is not None and not claim.get("summary"):
         lines.append(f"paper's claim on our schemes (full-range optimum lowest average, "
                      f"single-load optima win only near their load): "
                      f"{'holds' if claim['holds'] else 'does NOT hold'}")

@@ -10,6 +10,7 @@ from gear_twin.config.loader import load_config
 from gear_twin.core.optimize.evaluator import Evaluator
 from gear_twin.core.optimize.objective import EvaluationContext
 from gear_twin.report.builder import POOL_WORKERS, build_report
+from gear_twin.report.saved import read_schemes_json
 from gear_twin.runtime.progress import progress
 
 HELP = ("HTML report with PNG figures: geometry, TCA, LTE, TVMS, LOA acceleration, "
@@ -28,6 +29,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
                              "LTCA of the LTE-experiment scheme)")
     parser.add_argument("--quick", action="store_true",
                         help="coarse grids and a token GA (seconds instead of minutes)")
+    parser.add_argument("--schemes-json", metavar="FILE", default=None,
+                        help="reuse saved GA results instead of running the GAs: the demo's "
+                             "<report folder>/schemes.json or `gear-twin schemes --json`")
     parser.add_argument("--no-pdf", action="store_true",
                         help="skip report.pdf (the page as a PDF, for filing)")
     parser.add_argument("--no-ga", action="store_true",
@@ -45,6 +49,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
 def run(args: argparse.Namespace) -> int:  # noqa: D103
     checks.workers_option("--workers", args.workers)
     cfg = load_config(args.config)
+    saved = None if args.schemes_json is None else read_schemes_json(args.schemes_json, cfg)
     evaluator = None
     backend = args.backend or ("serial" if args.quick else "pool")
     if backend != "serial" or args.workers:
@@ -54,13 +59,14 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
     try:
         res = build_report(cfg, args.out, quick=args.quick, measured=args.measured,
                            simulated=args.simulated, evaluator=evaluator,
-                           run_ga=not args.no_ga, progress=progress, pdf=not args.no_pdf)
+                           run_ga=not args.no_ga, progress=progress, pdf=not args.no_pdf,
+                           schemes_result=saved)
     finally:
         if evaluator is not None:
             evaluator.close()
-    data = {"html": res["html"], "json": res["json"], "figures": res["figures"],
-            "skipped": res["skipped"]}
-    lines = [f"report     {res['html']}", f"numbers    {res['json']}",
+    data = {"answer": res["answer"], "html": res["html"], "json": res["json"],
+            "figures": res["figures"], "skipped": res["skipped"]}
+    lines = list(res["answer"]) + ["", f"report     {res['html']}", f"numbers    {res['json']}",
              f"figures    {len(res['figures'])} PNG files in {args.out}"]
     lines += [f"skipped    {k}: {v}" for k, v in res["skipped"].items()]
     emit(args, data, "\n".join(lines))

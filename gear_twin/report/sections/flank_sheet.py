@@ -1,7 +1,7 @@
 """Report section: the flank-modification sheet of the recommended design.
 
-The full-range GA optimum (``ours_full``; the paper's scheme 4 reading when the report has
-no GA) in the terms of ISO 21771 / VDI 2607 (:mod:`gear_twin.core.flank.sheet`): the
+The recommended design (:func:`gear_twin.report.answer.recommended_name`: the full-range
+GA optimum unless the claim's verdict prefers another; the paper's scheme 4 without a GA) in the terms of ISO 21771 / VDI 2607 (:mod:`gear_twin.core.flank.sheet`): the
 amounts per pinion flank, the ISO 1328-1 tolerances of the configured grade, the K-chart
 and the topography (:mod:`gear_twin.report.flank_sheet`), whose CSV lands in the report
 folder (``flank_sheet/topography.csv``) for a CAM or measuring program.
@@ -12,8 +12,10 @@ import html
 
 from gear_twin.core.flank.modification import Modification
 from gear_twin.core.flank.sheet import flank_sheet
+from gear_twin.report.answer import recommended_name
 from gear_twin.report.flank_sheet import FIELDS, write_sheet
 from gear_twin.report.html import figure_html, html_table
+from gear_twin.units import from_um
 
 TITLE = "Flank modification sheet of the recommended design"
 
@@ -21,17 +23,20 @@ TITLE = "Flank modification sheet of the recommended design"
 def add_section(b, sid: str = "flank_sheet", number: str = "") -> None:
     """Add the section (``number``: the heading's number, e.g. ``"19. "``)."""
     title = f"{number}{TITLE}"
-    s = b.schemes.get("ours_full") or b.schemes.get("paper_scheme4")
+    claim = b.numbers.get("claim") or {}
+    name = recommended_name(claim) if claim.get("verdict") else "ours_full"
+    s = b.schemes.get(name) or b.schemes.get("ours_full") or b.schemes.get("paper_scheme4")
     if s is None:
-        b.skip(sid, title, "no full-range optimum and no scheme 4 to show")
+        b.skip(sid, title, "no recommended design and no scheme 4 to show")
         return
-    mod = Modification(float(s.a), float(s.b), float(getattr(s, "lead_slope", 0.0) or 0.0))
+    best = ((b.ga_rows.get(s.name) or {}).get("verification") or {}).get("best") or {}
+    mod = Modification(float(s.a), float(s.b), from_um(float(best.get("lead_slope_um") or 0.0)))
     cfg, geo = b.cfg, b.geo
     sheet = flank_sheet(geo, mod, cfg.modification, cfg.tolerance.iso1328_grade)
     files = write_sheet(geo, mod, cfg.modification, sheet, b.out / "flank_sheet", s.label)
     b.figures["flank_kchart"] = files["kchart"]
     b.figures["flank_topography"] = files["topography_png"]
-    b.numbers["flank_sheet"] = {"design": s.name, **sheet.to_dict()}
+    b.numbers["flank_sheet"] = {**sheet.to_dict(), "design_name": s.name}
     rows = [[label, unit, *(getattr(f, key) for f in sheet.flanks)]
             for key, label, unit in FIELDS]
     t = sheet.tolerances_um
