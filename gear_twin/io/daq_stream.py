@@ -1,95 +1,117 @@
-"""Grating samples from a data-acquisition (DAQ) line stream: parsing, unwrapping, counting.
+"""Grating samples from a data-acquisition (DAQ) line stream: parsing, validation, counting.
 
 A rig's DAQ (an encoder counter card, a PLC, a LabVIEW loop) sends one text line per
 sample over TCP or UDP::
 
     # units: time=s pinion=counts gear=counts      (optional, any time)
-    time,pinion,gear                               (optional header, any column order)
-    0.000100,1234,5678
-    0.000200,1240,5680
+    seq,time,pinion,gear                           (optional header, any column order)
+    17,0.000100,1234,5678
+    18,0.000200,1240,5680
 
 The conventions are the CSV import's (:mod:`gear_twin.io.csv_import`, docs/measured-data.md):
 the same column names and aliases (``t``/``timestamp``, ``phi1``, ``input_angle`` …), the
 same unit names (``s``/``ms``/``us``/``ns``; ``rad``/``deg``/``arcsec``/``rev``/…), fields
 separated by commas, semicolons, tabs or spaces, ``#`` lines are comments. One more angle
 unit exists here: ``counts`` (encoder counts; ``counts_per_rev`` = grating lines ×
-interpolation, e.g. 90 000 × 4096 for the RPN 886 of the paper's rig).
+interpolation, e.g. 90 000 × 4096 for the RPN 886 of the paper's rig). One more column
+is optional: the DAQ's **sequence number** (``seq`` / ``sequence`` / ``seqno``: a
+non-negative integer, +1 per sample), named in the header or in ``columns``; a sender
+without it keeps the default ``time,pinion,gear``.
 
-Each data line gives the rig's own time stamp t (s) and the two angles φ1, φ2 (rad after
-conversion). Angles reported modulo one revolution (a counter that wraps) are unwrapped
-sample by sample: a step larger than half a revolution is taken as a wrap,
+Each data line gives the rig's own time stamp t (s), the two angles φ1, φ2 (rad after
+conversion) and maybe a sequence number. Gaps, stamp jumps and unwrapping are the
+:class:`~gear_twin.io.daq_segments.SegmentTracker`'s: the unwrapping never crosses a gap
+(each gap starts a new segment). A line that cannot be used is counted by kind and never
+published: ``malformed`` (not a number, too few fields, bad header or units line),
+``nonfinite`` (NaN / inf), ``negative_stamp``, ``stamp_range`` (t ≥ 2³¹ s: no ROS stamp
+holds it), ``out_of_range`` (an angle beyond ±:data:`MAX_ANGLE_RAD` after conversion),
+``bad_sequence`` (not an integer in 0 … 2⁵³), and the tracker's ``backward_stamp``,
+``stamp_jump``, ``unconfirmed``. A line with more fields than the header names is used
+and counted in ``extra_fields``. Every conversion is bounded: no input raises.
 
-    φ_k ← φ_k − 2π · round((φ_k − φ_{k−1}) / 2π)
-
-which is exact as long as a shaft turns less than half a revolution between two samples
-(at 10 kHz: below 300 000 rpm). A line that cannot be used is counted by kind in
-:class:`DaqStats` and never published: ``malformed`` (wrong field count, not a number,
-bad header or units line), ``nonfinite`` (NaN / inf), ``negative_stamp``,
-``backward_stamp`` (not later than the previous accepted stamp).
+Blocks of plain numeric lines (the steady state of a DAQ) are parsed with numpy in one go;
+anything else (a header, a comment, a bad line) goes line by line, with the same result.
 
 Example
 -------
->>> p = DaqLineParser(angle_unit='counts', counts_per_rev=4000)
->>> p.feed('time,gear,pinion')                  # a header: the column order
->>> p.feed('0.001,100,2000')
-DaqSample(stamp_ns=1000000, pinion_rad=3.141592653589793, gear_rad=0.15707963267948966)
->>> p.feed('0.001,101,2001') is None            # not later than the last stamp
-True
->>> p.feed('0.002;3999;2001').gear_rad < 0     # the gear counter wrapped backwards
-True
->>> dict(p.stats.rejected)
-{'backward_stamp': 1}
+>>> p = DaqLineParser(angle_unit='counts', counts_per_rev=4000, sample_period_s=0.001)
+>>> p.feed('time,gear,pinion').n                # a header: the column order
+0
+>>> s = p.feed_lines(['0.001,100,2000', '0.002,101,2001', '0.003;3999;2001'])
+>>> s.stamp_ns.tolist(), bool(s.angles[2, 1] < 0)   # the gear counter wrapped backwards
+([1000000, 2000000, 3000000], True)
+>>> p.feed('0.002,5,5').n, p.feed('0.004,5,5').n    # a stray stamp: rejected, stream goes on
+(0, 1)
+>>> p.stats.to_dict()['rejected_backward_stamp'], p.stats.to_dict()['segments']
+(1, 1)
 """
 from __future__ import annotations
 
 import math
 import re
-from collections import Counter
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, Iterable
+
+import numpy as np
 
 from gear_twin.errors import ConfigError
-from gear_twin.io.bag.messages import seconds_to_ns
-from gear_twin.io.csv_import import ANGLE_UNITS, COLUMN_ALIASES, TIME_UNITS
+from gear_twin.io.csv_import import ANGLE_UNITS, COLUMN_ALIASES, MAX_TIME_S, TIME_UNITS
+from gear_twin.io.daq_segments import NS_PER_S, Samples, SegmentTracker
 from gear_twin.units import REV
 
 #: the kinds of rejected lines, in report order
-REJECT_KINDS = ('malformed', 'nonfinite', 'negative_stamp', 'backward_stamp')
+REJECT_KINDS = ('malformed', 'nonfinite', 'negative_stamp', 'stamp_range', 'out_of_range',
+                'bad_sequence', 'backward_stamp', 'stamp_jump', 'unconfirmed')
 #: the columns a DAQ line must carry, in the default order
 DAQ_COLUMNS = ('time', 'pinion', 'gear')
+#: names of the optional sequence-number column
+SEQ_ALIASES = ('seq', 'sequence', 'seqno')
 #: longest line accepted (a runaway sender without newlines is cut and counted malformed)
 MAX_LINE_CHARS = 4096
+#: largest angle accepted after conversion (rad): a 64-bit counter of the RPN 886 spans
+#: 3e11 rad; beyond 1e12 rad a float64 no longer resolves the grating anyway
+MAX_ANGLE_RAD = 1e12
+#: sequence numbers are carried as float64 on the block topic: exact below 2**53
+MAX_SEQUENCE = 2.0 ** 53
 
 _SPLIT = re.compile(r'[,;\t ]+')
-
-
-@dataclass(frozen=True)
-class DaqSample:
-    """One accepted sample: the rig's stamp (int ns) and the unwrapped angles (rad)."""
-
-    stamp_ns: int
-    pinion_rad: float
-    gear_rad: float
+_TO_COMMA = bytes.maketrans(b';\t', b',,')
 
 
 @dataclass
 class DaqStats:
-    """What the parser saw: accepted samples, rejected lines by kind, header lines."""
+    """What the parser saw: samples, rejected lines by kind, gaps and segments."""
 
     accepted: int = 0
     headers: int = 0
-    wraps: int = 0
-    rejected: Counter = field(default_factory=Counter)
+    extra_fields: int = 0
     last_error: str = ''
+    tracker: SegmentTracker | None = None
+    rejected_lines: dict | None = None
+
+    @property
+    def rejected(self) -> dict[str, int]:
+        out = dict(self.rejected_lines or {})
+        for k, v in (self.tracker.rejected if self.tracker else {}).items():
+            out[k] = out.get(k, 0) + v
+        return {k: v for k, v in out.items() if v}
 
     @property
     def rejected_total(self) -> int:
         return int(sum(self.rejected.values()))
 
     def to_dict(self) -> dict[str, Any]:
-        out: dict[str, Any] = {'accepted': self.accepted, 'headers': self.headers,
-                               'wraps': self.wraps, 'rejected_total': self.rejected_total}
-        out.update({f'rejected_{k}': int(self.rejected.get(k, 0)) for k in REJECT_KINDS})
+        tr = self.tracker
+        rej = self.rejected
+        out: dict[str, Any] = {
+            'accepted': self.accepted, 'headers': self.headers,
+            'wraps': tr.wraps, 'segments': tr.segments, 'segment_samples': tr.segment_samples,
+            'gaps': tr.stats_gaps, 'lost_samples': tr.lost_samples,
+            'sample_period_s': tr.period_ns / NS_PER_S, 'extra_fields': self.extra_fields,
+            'rejected_total': self.rejected_total}
+        out.update({f'gaps_{k}': int(tr.gap_kinds.get(k, 0)) for k in
+                    ('stamp_gap', 'sequence_gap', 'clock_restart', 'sequence_restart')})
+        out.update({f'rejected_{k}': int(rej.get(k, 0)) for k in REJECT_KINDS})
         out['last_error'] = self.last_error
         return out
 
@@ -115,92 +137,182 @@ def time_factor(unit: str) -> float:
     return TIME_UNITS[unit]
 
 
-class DaqLineParser:
-    """Turns DAQ text lines into :class:`DaqSample` (see the module docstring).
+def _canon(name: str) -> str | None:
+    low = name.strip().lower()
+    return 'seq' if low in SEQ_ALIASES else COLUMN_ALIASES.get(low)
 
-    ``angle_unit`` / ``time_unit`` apply until a ``# units:`` line says otherwise (per
-    column); ``counts_per_rev`` converts ``counts``. Never raises on a line: a bad line is
-    counted in :attr:`stats` and :meth:`feed` returns ``None``.
+
+class DaqLineParser:
+    """Turns DAQ text into accepted :class:`~gear_twin.io.daq_segments.Samples` (module
+    docstring). ``angle_unit`` / ``time_unit`` apply until a ``# units:`` line says
+    otherwise (per column); ``counts_per_rev`` converts ``counts``; ``columns`` the column
+    order until a header line; ``sample_period_s`` / ``gap_factor`` the gap rule. Never
+    raises on input: a bad line is counted in :attr:`stats`.
     """
 
     def __init__(self, *, angle_unit: str = 'rad', counts_per_rev: float | None = None,
-                 time_unit: str = 's') -> None:
+                 time_unit: str = 's', columns: Iterable[str] = DAQ_COLUMNS,
+                 sample_period_s: float = 0.0, gap_factor: float = 1.5) -> None:
         self._counts_per_rev = counts_per_rev
         factor = angle_factor(angle_unit, counts_per_rev)
         self._factor = {'time': time_factor(time_unit), 'pinion': factor, 'gear': factor}
-        self._index = {name: i for i, name in enumerate(DAQ_COLUMNS)}
-        self._width = len(DAQ_COLUMNS)
-        self._last_ns: int | None = None
-        self._last_angle: dict[str, tuple[float, int]] = {}
-        self.stats = DaqStats()
+        if not (math.isfinite(sample_period_s) and sample_period_s >= 0.0):
+            raise ConfigError(f'sample_period_s = {sample_period_s!r}: must be >= 0 '
+                              f'(0: learned from the stream)')
+        if not (math.isfinite(gap_factor) and gap_factor > 1.0):
+            raise ConfigError(f'gap_factor = {gap_factor!r}: must be > 1')
+        columns = [str(c) for c in columns]
+        if self._set_columns(columns) is False:
+            raise ConfigError(f'columns = {",".join(columns)!r}: must name each of '
+                              f'{", ".join(DAQ_COLUMNS)} once (and maybe seq)')
+        self.tracker = SegmentTracker(sample_period_s=sample_period_s, gap_factor=gap_factor)
+        self._rejected: dict[str, int] = {}
+        self.stats = DaqStats(tracker=self.tracker, rejected_lines=self._rejected)
 
     def restart(self) -> None:
-        """Forget the last stamp and angles (a DAQ that reconnects may restart its clock
-        and counters); the column order and units stay."""
-        self._last_ns = None
-        self._last_angle = {}
+        """A reconnected DAQ may restart its clock and counters: the next sample starts a
+        new segment (a held candidate is counted ``unconfirmed``); columns and units stay."""
+        self.tracker.drop_candidate()
+        self.tracker.restart()
 
-    # ------------------------------------------------------------------ lines
-    def feed(self, line: str) -> DaqSample | None:
-        """Parse one line; the sample, or ``None`` for a comment, header or bad line."""
+    # ------------------------------------------------------------------ input
+    def feed(self, line: str) -> Samples:
+        """One line; the samples it releases (0, 1, or 2 when it confirms a held one)."""
+        return self.feed_lines([line])
+
+    def feed_lines(self, lines: Iterable[str]) -> Samples:
+        """Lines without their newline; the samples they release, in order."""
+        out: list[Samples] = []
+        rows: list[list[float]] = []
+        for line in lines:
+            self._line(line, rows, out)
+        out.append(self._rows(rows))
+        return Samples.concat(out)
+
+    def feed_bytes(self, data: bytes) -> Samples:
+        """Complete lines as bytes (a receive buffer); the samples they release."""
+        fast = self._fast(data)
+        if fast is not None:
+            return fast
+        return self.feed_lines(ln.decode('utf-8', 'replace') for ln in data.split(b'\n'))
+
+    # ------------------------------------------------------------------ fast path
+    def _fast(self, data: bytes) -> Samples | None:
+        """Plain numeric lines of exactly the declared width, parsed by numpy; ``None``
+        when the buffer needs the line-by-line path."""
+        if not data.endswith(b'\n') or b'\r' in data:
+            return None
+        text = data.translate(_TO_COMMA)
+        n_lines = text.count(b'\n')
+        fields = text.replace(b'\n', b',').split(b',')
+        if len(fields) != n_lines * self._ncols + 1:
+            return None
+        buf = np.frombuffer(text, dtype=np.uint8)
+        newline = buf == 10
+        if np.max(np.diff(np.flatnonzero(newline), prepend=-1)) > MAX_LINE_CHARS:
+            return None
+        line_of_comma = np.cumsum(newline)[buf == 44]
+        per_line = np.bincount(line_of_comma, minlength=n_lines + 1)[:n_lines]
+        if np.any(per_line != self._ncols - 1):
+            return None
+        try:
+            values = np.array(fields[:-1], dtype=float)
+        except (ValueError, OverflowError):
+            return None
+        return self._matrix(values.reshape(n_lines, self._ncols))
+
+    # ------------------------------------------------------------------ line by line
+    def _line(self, line: str, rows: list, out: list) -> None:
         text = line.strip()
         if not text:
-            return None
+            return
         if len(text) > MAX_LINE_CHARS:
-            return self._reject('malformed', f'line longer than {MAX_LINE_CHARS} characters')
+            self._reject('malformed', f'line longer than {MAX_LINE_CHARS} characters')
+            return
         if text.startswith('#'):
             body = text[1:].strip()
             if body.lower().startswith('units:'):
-                return self._units_line(body[len('units:'):])
-            return None
+                out.append(self._rows(rows))
+                self._units_line(body[len('units:'):])
+            return
         fields = [f.strip().strip('"\'') for f in _SPLIT.split(text) if f.strip()]
         try:
             values = [float(f) for f in fields]
         except ValueError:
-            if all(f.lower() in COLUMN_ALIASES for f in fields):
-                return self._header(fields)
-            return self._reject('malformed', f'not a number in {_clip(text)!r}')
+            if fields and all(_canon(f) is not None for f in fields):
+                out.append(self._rows(rows))
+                if self._set_columns(fields) is False:
+                    self._reject('malformed', f'header {fields} must name each of '
+                                              f'{", ".join(DAQ_COLUMNS)} once')
+                else:
+                    self.stats.headers += 1
+                return
+            self._reject('malformed', f'not a number in {_clip(text)!r}')
+            return
         if len(values) < self._width:
-            return self._reject('malformed', f'{len(values)} fields, expected '
-                                             f'{self._width} in {_clip(text)!r}')
-        return self._sample(values)
+            self._reject('malformed', f'{len(values)} fields, expected {self._width} in '
+                                      f'{_clip(text)!r}')
+            return
+        if len(values) > self._ncols:
+            self.stats.extra_fields += 1
+        rows.append(values[:self._width])
 
-    def _sample(self, values: list[float]) -> DaqSample | None:
-        raw = {name: values[i] for name, i in self._index.items()}
-        if not all(math.isfinite(v) for v in raw.values()):
-            return self._reject('nonfinite', f'non-finite value in {raw}')
-        t_s = raw['time'] * self._factor['time']
-        if t_s < 0.0:
-            return self._reject('negative_stamp', f'stamp {t_s!r} s < 0')
-        stamp = seconds_to_ns(t_s)
-        if self._last_ns is not None and stamp <= self._last_ns:
-            return self._reject('backward_stamp', f'stamp {t_s!r} s not later than the '
-                                                  f'previous sample')
-        angles = {}
-        for name in ('pinion', 'gear'):
-            phi = raw[name] * self._factor[name]
-            prev = self._last_angle.get(name)          # (raw angle, whole turns added)
-            turns = 0
-            if prev is not None:
-                jump = round((phi - prev[0]) / REV)
-                turns = prev[1] - jump
-                self.stats.wraps += jump != 0
-            self._last_angle[name] = (phi, turns)
-            angles[name] = phi + turns * REV
-        self._last_ns = stamp
-        self.stats.accepted += 1
-        return DaqSample(stamp, angles['pinion'], angles['gear'])
+    def _rows(self, rows: list) -> Samples:
+        if not rows:
+            return Samples.empty()
+        m = np.array(rows, dtype=float)
+        rows.clear()
+        return self._matrix(m)
 
-    def _header(self, fields: list[str]) -> None:
-        canon = [COLUMN_ALIASES[f.lower()] for f in fields]
-        missing = [c for c in DAQ_COLUMNS if c not in canon]
-        if missing or len(set(canon)) != len(canon):
-            return self._reject('malformed', f'header {fields} must name each of '
-                                             f'{", ".join(DAQ_COLUMNS)} once')
-        self._index = {name: canon.index(name) for name in DAQ_COLUMNS}
+    # ------------------------------------------------------------------ validation
+    def _matrix(self, m: np.ndarray) -> Samples:
+        """Rows of raw numbers (the current column order) → validated, tracked samples."""
+        ix = self._index
+        raw_t = m[:, ix['time']]
+        raw_a = m[:, [ix['pinion'], ix['gear']]]
+        raw_s = m[:, ix['seq']] if 'seq' in ix else None
+        with np.errstate(over='ignore', invalid='ignore'):
+            t_s = raw_t * self._factor['time']
+            ang = raw_a * np.array([self._factor['pinion'], self._factor['gear']])
+            kind = np.zeros(m.shape[0], dtype=np.int8)      # 0: good
+            checks = [
+                (~np.isfinite(raw_t) | ~np.all(np.isfinite(raw_a), axis=1)
+                 | (False if raw_s is None else ~np.isfinite(raw_s)), 'nonfinite'),
+                (t_s < 0.0, 'negative_stamp'),
+                (~(t_s < MAX_TIME_S), 'stamp_range'),
+                (~np.all(np.abs(ang) <= MAX_ANGLE_RAD, axis=1), 'out_of_range'),
+            ]
+            if raw_s is not None:
+                checks.append((~((raw_s >= 0) & (raw_s < MAX_SEQUENCE)
+                                 & (raw_s == np.floor(raw_s))), 'bad_sequence'))
+        for code, (mask, name) in enumerate(checks, start=1):
+            hit = mask & (kind == 0)
+            n_hit = int(np.count_nonzero(hit))
+            if n_hit:
+                kind[hit] = code
+                first = int(np.argmax(hit))
+                self._reject(name, f'line with {m[first].tolist()!r}', n_hit)
+        good = kind == 0
+        if not np.all(good):
+            t_s, ang = t_s[good], ang[good]
+            raw_s = None if raw_s is None else raw_s[good]
+        ns = np.rint(t_s * NS_PER_S).astype(np.int64)
+        seq = None if raw_s is None else raw_s.astype(np.int64)
+        out = self.tracker.push(ns, ang, seq)
+        self.stats.accepted += out.n
+        return out
+
+    # ------------------------------------------------------------------ control lines
+    def _set_columns(self, fields: list[str]) -> bool:
+        canon = [_canon(f) for f in fields]
+        if any(c is None for c in canon) or len(set(canon)) != len(canon) or \
+                any(c not in canon for c in DAQ_COLUMNS):
+            return False
+        self._index = {name: canon.index(name) for name in DAQ_COLUMNS + ('seq',)
+                       if name in canon}
         self._width = max(self._index.values()) + 1
-        self.stats.headers += 1
-        return None
+        self._ncols = len(canon)
+        return True
 
     def _units_line(self, body: str) -> None:
         factors = dict(self._factor)
@@ -209,7 +321,8 @@ class DaqLineParser:
             col, _, unit = item.partition('=')
             canon = COLUMN_ALIASES.get(col.strip().lower())
             if canon is None or not unit or canon in seen:
-                return self._reject('malformed', f'units entry {item!r}')
+                self._reject('malformed', f'units entry {_clip(item)!r}')
+                return
             seen.add(canon)
             if canon not in factors:
                 continue    # a column the bridge does not publish (torque, speed)
@@ -217,15 +330,14 @@ class DaqLineParser:
                 factors[canon] = (time_factor(unit.strip()) if canon == 'time'
                                   else angle_factor(unit.strip(), self._counts_per_rev))
             except ConfigError as exc:
-                return self._reject('malformed', f'units entry {item!r}: {exc}')
+                self._reject('malformed', f'units entry {_clip(item)!r}: {exc}')
+                return
         self._factor = factors
         self.stats.headers += 1
-        return None
 
-    def _reject(self, kind: str, why: str) -> None:
-        self.stats.rejected[kind] += 1
-        self.stats.last_error = f'{kind}: {why}'
-        return None
+    def _reject(self, kind: str, why: str, n: int = 1) -> None:
+        self._rejected[kind] = self._rejected.get(kind, 0) + n
+        self.stats.last_error = f'{kind}: {_clip(why, 200)}'
 
 
 def _clip(text: str, n: int = 60) -> str:

@@ -9,6 +9,7 @@ topic                      type                                    publisher
 ``/clock``                 rosgraph_msgs/msg/Clock                 gear_dynamics, bag_player
 ``/rig/drive``             sensor_msgs/msg/JointState              motor_torque
 ``/rig/gratings``          sensor_msgs/msg/JointState              gear_dynamics (rig driver)
+``/rig/gratings/block``    sensor_msgs/msg/JointState (blocks)     grating_bridge
 ``/rig/truth``             sensor_msgs/msg/JointState              gear_dynamics
 ``/rig/loa_accel``         geometry_msgs/msg/AccelStamped          gear_dynamics
 ``/rig/lte``               geometry_msgs/msg/PointStamped          lte_estimator
@@ -38,6 +39,8 @@ samples ahead of the slowest consumer it was told to wait for.
 """
 from __future__ import annotations
 
+from gear_twin.io.sample_block import GRATINGS_BLOCK, GRATINGS_BLOCK_TYPE
+
 CLOCK = '/clock'
 DRIVE = '/rig/drive'
 GRATINGS = '/rig/gratings'
@@ -56,6 +59,7 @@ TOPIC_TYPES: dict[str, str] = {
     CLOCK: 'rosgraph_msgs/msg/Clock',
     DRIVE: 'sensor_msgs/msg/JointState',
     GRATINGS: 'sensor_msgs/msg/JointState',
+    GRATINGS_BLOCK: GRATINGS_BLOCK_TYPE,
     TRUTH: 'sensor_msgs/msg/JointState',
     LOA_ACCEL: 'geometry_msgs/msg/AccelStamped',
     LTE: 'geometry_msgs/msg/PointStamped',
@@ -68,8 +72,9 @@ TOPIC_TYPES: dict[str, str] = {
 }
 
 #: the topics the recorder writes by default (every twin topic except the flow reports)
-RECORDED_TOPICS: tuple[str, ...] = (CLOCK, DRIVE, GRATINGS, TRUTH, LOA_ACCEL, LTE,
-                                    LTE_SUMMARY, DYNAMICS_STATUS, OPTIMIZER_STATUS)
+RECORDED_TOPICS: tuple[str, ...] = (CLOCK, DRIVE, GRATINGS, GRATINGS_BLOCK, TRUTH,
+                                    LOA_ACCEL, LTE, LTE_SUMMARY, DYNAMICS_STATUS,
+                                    OPTIMIZER_STATUS)
 
 #: the high-rate (one message per simulation step) streams
 SAMPLE_TOPICS: tuple[str, ...] = (GRATINGS, TRUTH, LOA_ACCEL, LTE)
