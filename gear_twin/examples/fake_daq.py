@@ -10,7 +10,8 @@ the mesh order (paper Eq. 36 read backwards):
 
 so the estimator's per-mesh-cycle peak-to-peak must come out as δ_pp. Angles are sent in
 ``--unit`` (``rad`` or ``counts`` with ``--counts-per-rev``, counters wrapping once per
-revolution as a real counter card does). ``--bad-every N`` inserts one malformed line
+revolution as a real counter card does); ``--seq`` adds a sequence-number column
+(``seq,time,pinion,gear``). ``--bad-every N`` inserts one malformed line
 after every N samples (the bridge must count them and go on).
 
 Run it::
@@ -36,8 +37,11 @@ def sample_lines(k0: int, k1: int, args: argparse.Namespace) -> str:
     z1, z2 = args.teeth
     omega = rpm_to_rad_s(args.speed_rpm)
     half = 0.5 * args.lte_ptp_arcsec * ARCSEC
+    seq = getattr(args, 'seq', False)
     out = []
     for k in range(k0, k1):
+        if seq:
+            out.append(f'{k},')
         t = k / args.rate_hz
         phi1 = omega * t
         phi2 = phi1 * z1 / z2 + half * math.sin(z1 * phi1)
@@ -57,7 +61,7 @@ def stream(send, args: argparse.Namespace) -> int:
     per_batch = max(1, int(round(BATCH_S * args.rate_hz)))
     start = time.monotonic()
     send(f'# units: time=s pinion={args.unit} gear={args.unit}\n'
-         f'time,pinion,gear\n'.encode())
+         f'{"seq," if getattr(args, "seq", False) else ""}time,pinion,gear\n'.encode())
     k = 0
     while k < total:
         k1 = min(total, k + per_batch)
@@ -82,6 +86,8 @@ def main(argv=None) -> int:
     ap.add_argument('--unit', choices=('rad', 'counts'), default='rad')
     ap.add_argument('--counts-per-rev', type=int, default=90000 * 4096)
     ap.add_argument('--bad-every', type=int, default=0)
+    ap.add_argument('--seq', action='store_true', help='send the DAQ sequence number as '
+                    'the first column (seq,time,pinion,gear)')
     ap.add_argument('--clients', type=int, default=1, help='TCP: serve this many clients '
                     'one after the other, then exit')
     args = ap.parse_args(argv)

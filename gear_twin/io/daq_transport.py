@@ -125,6 +125,7 @@ class DaqReceiver:
         self._discarding = False
         self.beyond_loopback = False
         self._opened = False
+        self._stop_at = 0.0
         self._stats = LinkStats(transport=transport, endpoint=f'{host}:{int(port)}')
         self._thread = threading.Thread(target=self._run, name='daq-receiver', daemon=True)
 
@@ -175,6 +176,9 @@ class DaqReceiver:
         return self
 
     def stop(self, timeout: float = 3.0) -> None:
+        """Stop within about POLL_S (TCP: after reading, for up to ``drain_s``, what the
+        kernel already holds)."""
+        self._stop_at = time.monotonic()
         self._stop.set()
         if self._thread.is_alive():
             self._thread.join(timeout)
@@ -244,13 +248,10 @@ class DaqReceiver:
     def _read_tcp(self, sock: socket.socket) -> bytes:
         """Read until the DAQ closes or stop(); then drain what the kernel holds."""
         pending = b''
-        deadline = None
         while True:
-            if self._stop.is_set():
-                if deadline is None:
-                    deadline = time.monotonic() + self._drain_s
-                if _queued(sock) == 0 or time.monotonic() > deadline:
-                    return pending
+            if self._stop.is_set() and (_queued(sock) == 0 or
+                                        time.monotonic() > self._stop_at + self._drain_s):
+                return pending
             try:
                 chunk = sock.recv(READ_BYTES)
             except socket.timeout:
