@@ -207,7 +207,7 @@ class DaqReceiver:
                     self._stats.receiver_restarts += 1
                     self._stats.last_error = f'receiver restarted: {type(exc).__name__}: {exc}'
                     self._stats.connected = self._transport == 'udp'
-                self._stop.wait(self._reconnect_s)
+                self._pause(self._reconnect_s)
 
     def _run_tcp(self) -> None:
         first = self._stats.connects == 0
@@ -216,7 +216,7 @@ class DaqReceiver:
                 sock = socket.create_connection(self._addr, timeout=max(POLL_S, 1.0))
             except OSError as exc:
                 self._note_error(f'connect {self._stats.endpoint}: {exc}', failure=True)
-                self._stop.wait(self._reconnect_s)
+                self._pause(self._reconnect_s)
                 continue
             with self._lock:
                 self._stats.connected = True
@@ -243,7 +243,7 @@ class DaqReceiver:
                 if not self._stop.is_set():
                     self._stats.disconnects += 1
             if not self._stop.is_set():
-                self._stop.wait(self._reconnect_s)
+                self._pause(self._reconnect_s)
 
     def _read_tcp(self, sock: socket.socket) -> bytes:
         """Read until the DAQ closes or stop(); then drain what the kernel holds."""
@@ -349,6 +349,15 @@ class DaqReceiver:
         else:
             self._idle()           # bytes without a newline: a trickle is still a stall
         return tail
+
+    def _pause(self, seconds: float) -> None:
+        """Wait (stop ends it), with the idle callback every POLL_S (a pending block is
+        still sent while the DAQ is away)."""
+        end = time.monotonic() + seconds
+        while not self._stop.is_set() and time.monotonic() < end:
+            self._stop.wait(min(POLL_S, max(0.0, end - time.monotonic())))
+            if self._on_idle is not None:
+                self._on_idle()
 
     def _idle(self) -> None:
         if self._on_idle is not None:

@@ -7,16 +7,17 @@ read in blocks and parsed with numpy; gaps (sequence numbers, stamp jumps beyond
 ``gap_factor`` × the sample period) end a gap-free segment and the unwrapping of the
 counters restarts after each (:mod:`gear_twin.io.daq_segments`).
 
-Published, with **SensorDataQoS** (best effort, keep last 5: what a hardware driver offers)
-and **the rig's own time stamp** (the DAQ's t, not the receive time), joints named by
+Published with **the rig's own time stamp** (the DAQ's t, not the receive time), joints named by
 ``joint_names`` (default ``['pinion', 'gear']``), angles in rad:
 
 * ``rig/gratings/block`` (``block_samples`` > 0): blocks of samples in the convention of
   :mod:`gear_twin.io.sample_block`; a block holds at most ``block_samples`` samples and
   ``block_period_s`` of rig time, never spans a gap and is sent at the latest
-  ``block_period_s`` (wall) after its first sample arrived;
+  ``block_period_s`` (wall) after its first sample arrived; QoS :data:`BLOCK_QOS`
+  (reliable, keep last 200: best-effort and reliable subscribers both match);
 * ``rig/gratings`` (``publish_samples``): one ``JointState`` per sample, for consumers that
-  want one sample per message.
+  want one sample per message, with **SensorDataQoS** (best effort, keep last 5: what a
+  hardware driver offers).
 
 Bad input never kills it: bad lines are counted by kind and never published; a DAQ that
 disconnects is reconnected every ``reconnect_s`` (TCP); a stream without a complete line
@@ -38,7 +39,8 @@ import numpy as np
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
-from rclpy.qos import qos_profile_sensor_data
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
+                       qos_profile_sensor_data)
 from sensor_msgs.msg import JointState
 
 from gear_twin.errors import ConfigError
@@ -54,6 +56,12 @@ from gear_twin.nodes.qos import status_qos, to_stamp
 from gear_twin.nodes.spin import spin_main
 
 LINK_STATUS = 'grating_bridge: link'
+#: the block topic's offer: reliable (a best-effort subscriber matches it too), volatile,
+#: the last 200 blocks (4-10 s of stream) kept for a reader that falls behind; a burst of
+#: blocks from one large read does not overwrite unread ones, as keep-last-5 would
+BLOCK_QOS = QoSProfile(depth=200, history=HistoryPolicy.KEEP_LAST,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
 OK, WARN = 0, 1
 
 #: (kind, name, default, lo, hi, description): the parameters, for the node and --help
@@ -147,8 +155,7 @@ class GratingBridge(Node):
                                           qos_profile_sensor_data)
                     if p['publish_samples'] else None)
         self.block_pub = (self.create_publisher(JointState,
-                                                T.relative(T.GRATINGS_BLOCK),
-                                                qos_profile_sensor_data)
+                                                T.relative(T.GRATINGS_BLOCK), BLOCK_QOS)
                           if self._block_n else None)
         self.diag_pub = self.create_publisher(DiagnosticArray, T.relative(T.DIAGNOSTICS),
                                               status_qos(100))
