@@ -12,9 +12,16 @@
   figures leave out the wall time gear_dynamics spends rebuilding the TVMS and the
   transition matrices at each of the 35 operating points (``sweep_model_building_s``).
 
+* ``bridge_*`` — ``grating_bridge`` alone at 10, 20 and 50 kHz, block path and per-sample
+  path, ``bridge_duration_s`` each (60 s by default; ``gear-twin bench --only rig
+  --rig-duration-s 10`` for a shorter run): lines sent / parsed / published, CPU per line
+  and the per-sample / block CPU ratio (:mod:`gear_twin.benchmarks.rig_bridge`).
+
 Run (the network rule: discovery on loopback only)::
 
     scripts/in-loopback-netns .venv/bin/python -m gear_twin.benchmarks.rig [--repeats 3]
+    scripts/in-loopback-netns .venv/bin/python -m gear_twin.benchmarks.rig --bridge-only \
+        --bridge-duration-s 10
 
 Numbers on a shared 2-core machine vary with its load; the command prints the load
 average next to them.
@@ -34,10 +41,15 @@ from gear_twin.core.rig.scenario import check_network_env
 from gear_twin.io import topics as T
 
 
-def run(repeats: int = 3) -> dict:
+def run(repeats: int = 3, duration_s: float = 60.0, bridge_only: bool = False) -> dict:
+    from gear_twin.benchmarks import rig_bridge
     from gear_twin.nodes.rig import run_scenario
 
     out: dict = {'load_average_before': os.getloadavg()[0]}
+    out.update(rig_bridge.run(duration_s))
+    if bridge_only:
+        out['load_average_after'] = os.getloadavg()[0]
+        return out
     tmp = Path(tempfile.mkdtemp(prefix='gear_twin_bench_'))
     rtf, startup, wall = [], [], []
     for i in range(max(1, int(repeats))):
@@ -84,9 +96,14 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog='python -m gear_twin.benchmarks.rig',
                                 description=__doc__.splitlines()[0])
     p.add_argument('--repeats', type=int, default=3, help='LTE runs (median)')
+    p.add_argument('--bridge-duration-s', type=float, default=60.0,
+                   help='seconds of stream per bridge case (1..3600)')
+    p.add_argument('--bridge-only', action='store_true', help='only the bridge figures')
     args = p.parse_args(argv)
+    if not 1.0 <= args.bridge_duration_s <= 3600.0:
+        p.error(f'--bridge-duration-s {args.bridge_duration_s}: must be in [1, 3600]')
     check_network_env()
-    res = run(args.repeats)
+    res = run(args.repeats, args.bridge_duration_s, args.bridge_only)
     json.dump(res, sys.stdout, indent=2)
     sys.stdout.write('\n')
     return 0

@@ -151,13 +151,7 @@ class SegmentTracker:
         ns = np.asarray(ns, dtype=np.int64)
         raw = np.asarray(raw, dtype=float)
         seq = np.full(m, -1, dtype=np.int64) if seq is None else np.asarray(seq, np.int64)
-        reg = np.zeros(m, dtype=bool)          # row i regular after row i-1
-        if self._bound is not None and m > 1:
-            dt = np.diff(ns)
-            ok_seq = np.where(seq[1:] < 0, seq[:-1] < 0,
-                              (seq[:-1] >= 0) & (seq[1:] == seq[:-1] + 1))
-            reg[1:] = (dt > 0) & (dt <= self._bound) & ok_seq
-        breaks = np.flatnonzero(~reg)
+        breaks, mask_bound = self._breaks(ns, seq, 0), self._bound
         out: list[Samples] = []
         seg_col: list[int] = []
         scalar: list[tuple[int, np.ndarray, int]] = []
@@ -165,6 +159,8 @@ class SegmentTracker:
         while i < m:
             if (self._cand is None and self._last_ns is not None and self._bound is not None
                     and self._regular(self._last_ns, self._last_seq, int(ns[i]), int(seq[i]))):
+                if mask_bound != self._bound:     # the period was learned in this push
+                    breaks, mask_bound = self._breaks(ns, seq, i), self._bound
                 nxt = breaks[np.searchsorted(breaks, i, side='right'):]
                 k = int(nxt[0]) if nxt.size else m
                 if scalar:
@@ -177,6 +173,18 @@ class SegmentTracker:
         if scalar:
             out.append(self._scalar_samples(scalar, seg_col))
         return Samples.concat(out)
+
+    def _breaks(self, ns: np.ndarray, seq: np.ndarray, start: int) -> np.ndarray:
+        """Indices >= ``start`` of the rows that are not the regular successor of the row
+        before them (all of them while the period is unknown)."""
+        m = ns.shape[0]
+        reg = np.zeros(m, dtype=bool)
+        if self._bound is not None and m - start > 1:
+            dt = np.diff(ns[start:])
+            a, b = seq[start:-1], seq[start + 1:]
+            ok_seq = np.where(b < 0, a < 0, (a >= 0) & (b == a + 1))
+            reg[start + 1:] = (dt > 0) & (dt <= self._bound) & ok_seq
+        return np.flatnonzero(~reg)
 
     def _run(self, ns, raw, seq) -> Samples:
         """A regular stretch after the last accepted sample, vectorised."""

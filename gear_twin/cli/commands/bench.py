@@ -30,6 +30,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
     parser.add_argument("--repeats", type=int, default=7, help="repeats per figure (>= 3)")
     parser.add_argument("--only", choices=SUITES + OPTIONAL_SUITES, action="append",
                         help="run only this suite (repeatable)")
+    parser.add_argument("--rig-duration-s", type=float, default=60.0,
+                        help="rig suite: seconds of DAQ stream per grating_bridge case "
+                             "(1..3600)")
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
@@ -37,6 +40,8 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
         raise GearTwinError(f"--repeats {args.repeats}: must be >= 3 for a median")
     if args.repeats > MAX_REPEATS:
         raise GearTwinError(f"--repeats {args.repeats}: must be <= {MAX_REPEATS}")
+    if not 1.0 <= args.rig_duration_s <= 3600.0:
+        raise GearTwinError(f"--rig-duration-s {args.rig_duration_s}: must be in [1, 3600]")
     out: dict = {"machine": {"python": platform.python_version(),
                              "processor": platform.machine(),
                              "cpus": os.cpu_count()}}
@@ -48,7 +53,8 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
             continue
         progress(f"bench: {name} ...")
         t0 = time.perf_counter()
-        out[name] = module.run(args.repeats)
+        out[name] = (module.run(args.repeats, args.rig_duration_s) if name == "rig"
+                     else module.run(args.repeats))
         out[name]["suite_wall_s"] = time.perf_counter() - t0
     lines = []
     for suite, figures in out.items():
