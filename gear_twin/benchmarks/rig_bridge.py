@@ -8,9 +8,10 @@ loopback. Reported per case:
 
 * ``sent`` (lines the DAQ wrote), ``parsed`` (the bridge's ``accepted``), ``published``
   (samples the bridge published), ``lost`` = sent − published, ``gaps``;
-* ``received``: samples a subscriber in this process got (the block path: reliable, and
-  checked in order by sequence number; the per-sample path: best effort, so a Python
-  subscriber that cannot keep up shows here, not in the bridge's figures);
+* ``received`` (block path): samples a reliable subscriber in this process got, checked in
+  order by sequence number (``received_in_order``); ``received_best_effort`` (per-sample
+  path): what a best-effort Python subscriber (its own executor thread) got, which shows
+  the subscriber's limit, not the bridge's;
 * ``cpu_us_per_line``: the bridge **process** CPU time (user + system, from
   ``/proc/<pid>/stat``) from the DAQ's first line until the last sample was published,
   per line; ``cores`` the same CPU time over the wall time of the stream;
@@ -31,6 +32,7 @@ import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 
 from gear_twin.units import US
 
@@ -54,8 +56,7 @@ def _free_port() -> int:
 
 
 def _env() -> dict:
-    import gear_twin
-    repo = os.path.dirname(os.path.dirname(os.path.abspath(gear_twin.__file__)))
+    repo = str(Path(__file__).resolve().parents[2])
     return dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                 PYTHONPATH=repo + os.pathsep + os.environ.get('PYTHONPATH', ''))
 
@@ -72,7 +73,7 @@ def _wait(cond, timeout_s: float) -> bool:
 class _Listener:
     """Counts what the bridge publishes and its diagnostics (a node in this process)."""
 
-    def __init__(self, node) -> None:
+    def __init__(self, node, sample_node) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
         from sensor_msgs.msg import JointState
@@ -86,11 +87,13 @@ class _Listener:
                          reliability=ReliabilityPolicy.RELIABLE)
         best = QoSProfile(depth=10000, history=HistoryPolicy.KEEP_LAST,
                           reliability=ReliabilityPolicy.BEST_EFFORT)
-        self._subs = [node.create_subscription(JointState, 'rig/gratings/block',
-                                               self._block, rel),
-                      node.create_subscription(JointState, 'rig/gratings', self._one, best),
-                      node.create_subscription(DiagnosticArray, '/diagnostics', self._diag,
-                                               100)]
+        self.single = 0
+        self._subs = [(node, node.create_subscription(JointState, 'rig/gratings/block',
+                                                      self._block, rel)),
+                      (node, node.create_subscription(DiagnosticArray, '/diagnostics',
+                                                      self._diag, 100)),
+                      (sample_node, sample_node.create_subscription(
+                          JointState, 'rig/gratings', self._one, best))]
 
     def _block(self, msg) -> None:
         eff = msg.effort
@@ -101,7 +104,7 @@ class _Listener:
         self.received += n
 
     def _one(self, msg) -> None:
-        self.received += 1
+        self.single += 1
 
     def _diag(self, msg) -> None:
         for st in msg.status:
@@ -109,13 +112,13 @@ class _Listener:
                 self.diag = {kv.key: kv.value for kv in st.values}
 
     def close(self) -> None:
-        for s in self._subs:
-            self.node.destroy_subscription(s)
+        for node, sub in self._subs:
+            node.destroy_subscription(sub)
 
 
-def _case(node, rate: int, path: str, duration_s: float) -> dict:
+def _case(node, sample_node, rate: int, path: str, duration_s: float) -> dict:
     port = _free_port()
-    listener = _Listener(node)
+    listener = _Listener(node, sample_node)
     bridge = subprocess.Popen(
         [sys.executable, '-m', 'gear_twin.nodes.grating_bridge', '--ros-args',
          '-p', f'port:={port}', '-p', 'angle_unit:=counts',
@@ -140,14 +143,15 @@ def _case(node, rate: int, path: str, duration_s: float) -> dict:
         sent = int(round(duration_s * rate))
         last = [-1, time.monotonic()]
 
-        def settled() -> bool:          # every line published, or no progress for 5 s
+        def settled() -> bool:          # every line published, or no progress for 15 s
             pub = int(listener.diag.get('published', 0))
             if pub != last[0]:
                 last[:] = [pub, time.monotonic()]
-            return pub >= sent or time.monotonic() - last[1] > 5.0
+            return pub >= sent or time.monotonic() - last[1] > 15.0
         _wait(settled, 600.0)
         cpu1, t1 = _cpu_s(bridge.pid), time.monotonic()
-        _wait(lambda: listener.received >= int(listener.diag.get('published', 0)), 10.0)
+        if path == 'block':
+            _wait(lambda: listener.received >= int(listener.diag.get('published', 0)), 10.0)
     finally:
         bridge.send_signal(2)
         try:
@@ -161,14 +165,21 @@ def _case(node, rate: int, path: str, duration_s: float) -> dict:
     published = int(final.group(1)) if final else int(d.get('published', 0))
     cpu = cpu1 - cpu0
     out = {'sent': sent, 'parsed': int(d.get('accepted', 0)), 'published': published,
-           'lost': sent - published, 'gaps': int(d.get('gaps', 0)),
-           'received': listener.received, 'cpu_s': cpu,
+           'lost': sent - published, 'gaps': int(d.get('gaps', 0)), 'cpu_s': cpu,
            'cpu_us_per_line': cpu / max(1, published) / US, 'cores': cpu / (t1 - t0),
            'daq_wall_s': daq_wall,
            'backlog_left_bytes': int(final.group(2)) if final else -1}
     if path == 'block':
+        out['received'] = listener.received
         out['received_in_order'] = listener.in_order
+    else:
+        out['received_best_effort'] = listener.single
     return out
+
+
+def _spin(executor, stop: threading.Event) -> None:
+    while not stop.is_set():
+        executor.spin_once(timeout_sec=0.05)
 
 
 def run(duration_s: float = 60.0, rates=RATES, paths=PATHS) -> dict:
@@ -182,21 +193,20 @@ def run(duration_s: float = 60.0, rates=RATES, paths=PATHS) -> dict:
     ctx = Context()
     rclpy.init(context=ctx)
     node = Node('bench_bridge_listener', context=ctx)
-    executor = make_executor(ctx)
-    executor.add_node(node)
+    sample_node = Node('bench_bridge_samples', context=ctx)
     stop = threading.Event()
-
-    def spin() -> None:
-        while not stop.is_set():
-            executor.spin_once(timeout_sec=0.05)
-
-    spinner = threading.Thread(target=spin, daemon=True)
-    spinner.start()
+    executors, spinners = [], []
+    for n in (node, sample_node):     # one executor each: diagnostics never queue behind
+        ex = make_executor(ctx)       # 50 000 sample callbacks a second
+        ex.add_node(n)
+        executors.append(ex)
+        spinners.append(threading.Thread(target=_spin, args=(ex, stop), daemon=True))
+        spinners[-1].start()
     out: dict = {'bridge_duration_s': float(duration_s)}
     try:
         for rate in rates:
             for path in paths:
-                res = _case(node, int(rate), path, float(duration_s))
+                res = _case(node, sample_node, int(rate), path, float(duration_s))
                 for k, v in res.items():
                     out[f'bridge_{path}_{int(rate) // 1000}khz_{k}'] = v
             if set(paths) >= {'block', 'samples'}:
@@ -206,8 +216,11 @@ def run(duration_s: float = 60.0, rates=RATES, paths=PATHS) -> dict:
                     max(1e-9, out[f'bridge_block_{k}khz_cpu_us_per_line'])
     finally:
         stop.set()
-        spinner.join(10)
-        executor.shutdown()
+        for t in spinners:
+            t.join(10)
+        for ex in executors:
+            ex.shutdown()
         node.destroy_node()
+        sample_node.destroy_node()
         rclpy.try_shutdown(context=ctx)
     return out
