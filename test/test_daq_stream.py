@@ -36,10 +36,6 @@ from gear_twin.units import ARCSEC, DEG, REV, rpm_to_rad_s
 COUNTS = 90000 * 4096
 
 
-def _feed_all(p: DaqLineParser, lines: list[str]):
-    return p.feed_lines(lines)
-
-
 # --------------------------------------------------------------------------- parser
 def test_units_header_and_aliases_follow_the_csv_conventions():
     p = DaqLineParser()
