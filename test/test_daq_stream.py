@@ -13,6 +13,7 @@
   segment, every drop starts a new segment, and exactly the samples that have a kept
   neighbour are published (the rule of io.daq_segments).
 * One absurd stamp costs one line; a DAQ clock restart starts a segment and costs none.
+* Blocks (the node's rule) cover every sample once, in order, never across a segment.
 * The fake DAQ's lines, parsed and fed to the core estimator (what the node does), give
   the injected LTE: within 0.05″ (the issue's tolerance; the 32-bit count quantization of
   the RPN 886, 2π/368 640 000 rad = 0.0035″, bounds the error at 0.007″).
@@ -30,6 +31,7 @@ from hypothesis import strategies as st
 from gear_twin.core.lte.estimator import LteEstimator
 from gear_twin.errors import ConfigError
 from gear_twin.examples.fake_daq import sample_lines
+from gear_twin.io.daq_segments import block_ranges
 from gear_twin.io.daq_stream import DaqLineParser
 from gear_twin.units import ARCSEC, DEG, REV, rpm_to_rad_s
 
@@ -224,6 +226,24 @@ def test_random_drops_never_give_a_wrong_angle(speed_rpm, seed, with_seq):
         on = s.segment == seg
         assert np.all(turns[on] == turns[on][0]), f'segment {seg} changes whole turns'
     assert np.all(turns[s.segment == 1] == 0)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.tuples(st.integers(1, 50), st.booleans()), min_size=1, max_size=300),
+       st.integers(1, 40), st.integers(1, 400))
+def test_blocks_partition_the_samples_and_never_span_a_segment(steps, n_max, span):
+    """The block rule of the node: the ranges cover every sample once, in order; each lies
+    in one segment, holds at most n_max samples and less than span ns; and each is closed
+    only for a reason (segment end, full, span reached, end of data)."""
+    ns = np.cumsum([d for d, _ in steps])
+    seg = np.cumsum([new for _, new in steps])
+    r = block_ranges(ns, seg, n_max, span)
+    assert [a for a, _ in r] == [0] + [z for _, z in r[:-1]] and r[-1][1] == len(ns)
+    for a, z in r:
+        assert len(set(seg[a:z].tolist())) == 1 and z - a <= n_max
+        assert ns[z - 1] - ns[a] < span or z - a == 1
+        if z < len(ns):
+            assert seg[z] != seg[a] or z - a == n_max or ns[z] - ns[a] >= span
 
 
 # --------------------------------------------------------------------------- end to end

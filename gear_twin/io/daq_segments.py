@@ -273,3 +273,27 @@ class SegmentTracker:
         self._last_ns, self._last_seq, self._last_raw = ns, seq, raw
         rows.append((ns, angle, seq))
         seg_col.append(self.segments)
+
+
+def block_ranges(stamp_ns: np.ndarray, segment: np.ndarray, max_samples: int,
+                 max_span_ns: int) -> list[tuple[int, int]]:
+    """Split samples into blocks ``[a, z)``: each inside one segment, at most
+    ``max_samples`` samples, and its stamps less than ``max_span_ns`` after its first. The
+    last range may be a block still open (the caller keeps it until it is full, its
+    segment ends, or it is old enough).
+
+    >>> block_ranges(np.array([0, 1, 2, 3, 10, 11]), np.array([1, 1, 1, 1, 2, 2]), 3, 100)
+    [(0, 3), (3, 4), (4, 6)]
+    """
+    n = int(stamp_ns.shape[0])
+    cuts = np.flatnonzero(np.diff(segment)) + 1
+    bounds = [0, *cuts.tolist(), n]
+    out = []
+    for a, z in zip(bounds, bounds[1:]):
+        b = a
+        while b < z:
+            span = int(np.searchsorted(stamp_ns[b:z], stamp_ns[b] + max_span_ns)) + b
+            end = max(b + 1, min(b + max_samples, z, span))
+            out.append((b, end))
+            b = end
+    return out

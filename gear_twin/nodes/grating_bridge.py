@@ -45,7 +45,7 @@ from sensor_msgs.msg import JointState
 
 from gear_twin.errors import ConfigError
 from gear_twin.io import topics as T
-from gear_twin.io.daq_segments import NS_PER_S, Samples
+from gear_twin.io.daq_segments import NS_PER_S, Samples, block_ranges
 from gear_twin.io.daq_stream import DAQ_COLUMNS, DaqLineParser
 from gear_twin.io.daq_transport import TRANSPORTS, DaqReceiver
 from gear_twin.io.sample_block import MAX_BLOCK_SAMPLES
@@ -215,23 +215,14 @@ class GratingBridge(Node):
         """Send every complete block of the pending samples (all when ``force``)."""
         s = Samples.concat(self._pending)
         self._pending = []
-        cuts = np.flatnonzero(np.diff(s.segment)) + 1
-        bounds = [0, *cuts.tolist(), s.n]
-        for j, (a, z) in enumerate(zip(bounds, bounds[1:])):
-            last_piece = j == len(bounds) - 2
-            b = a
-            while b < z:
-                end = min(b + self._block_n, z,
-                          int(np.searchsorted(s.stamp_ns[b:z], s.stamp_ns[b]
-                                              + self._block_ns)) + b)
-                end = max(end, b + 1)
-                if last_piece and end == z and not force and end - b < self._block_n:
-                    keep = Samples(s.stamp_ns[b:z], s.angles[b:z], s.seq[b:z],
-                                   s.segment[b:z])
-                    self._pending = [keep]
-                    return
-                self._send_block(s, b, end)
-                b = end
+        ranges = block_ranges(s.stamp_ns, s.segment, self._block_n, self._block_ns)
+        for i, (a, z) in enumerate(ranges):
+            if i == len(ranges) - 1 and z == s.n and not force and z - a < self._block_n \
+                    and s.stamp_ns[z - 1] - s.stamp_ns[a] < self._block_ns:
+                self._pending = [Samples(s.stamp_ns[a:z], s.angles[a:z], s.seq[a:z],
+                                         s.segment[a:z])]
+                return          # the open block: not full, not old enough in rig time
+            self._send_block(s, a, z)
 
     def _send_block(self, s: Samples, a: int, z: int) -> None:
         msg = JointState()
