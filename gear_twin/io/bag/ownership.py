@@ -10,8 +10,9 @@ reported and taken over.
 **Replacing a bag** (``--force`` / ``--overwrite``). Only what is recognisably a bag
 gear_twin wrote is deleted (:func:`replaceable_files`): its ``metadata.yaml``, the files
 it lists, the ``.mcap`` files whose MCAP header names the gear_twin writer, a
-``metadata.yaml.tmp`` and the lock. A folder holding anything else (a user's notes, a
-sub-folder, another tool's bag) is refused as a whole; so are ``/``, the home folder,
+``metadata.yaml.tmp`` (or its exclusive temporary ``.metadata.yaml.*.tmp``) and the lock.
+A folder holding anything else (a user's notes, a sub-folder, another tool's bag) is
+refused as a whole; so are ``/``, the home folder,
 the working directory and any folder that contains it (:func:`refuse_dangerous`).
 Nothing is ever removed recursively.
 """
@@ -31,6 +32,7 @@ from typing import Any, Callable
 import yaml
 
 from gear_twin.errors import DataError
+from gear_twin.runtime.securefile import atomic_write
 
 #: the lock file held in a bag folder while it is written
 LOCK_NAME = '.gear_twin.lock'
@@ -219,7 +221,8 @@ def replaceable_files(folder: Path) -> list[Path]:
         name = e.name
         if e.is_symlink() or not e.is_file():
             foreign.append(name + ('/' if e.is_dir() and not e.is_symlink() else ''))
-        elif name == LOCK_NAME or name == 'metadata.yaml.tmp':
+        elif name == LOCK_NAME or name == 'metadata.yaml.tmp' or (
+                name.startswith('.metadata.yaml.') and name.endswith('.tmp')):
             own.append(e)
         elif name in ours_mcap:
             own.append(e)
@@ -313,23 +316,8 @@ def write_atomically(out: Path, write: Callable[[Any], None], *, mode: str = 'w'
     """Call ``write(fh)`` on a temporary file next to ``out`` and rename it to ``out`` when
     it succeeded: a reader never sees a partial file and a failed write (disk full)
     leaves ``out`` as it was, the temporary file removed; one-line :class:`DataError`."""
-    tmp = out.with_name(f'.{out.name}.{os.getpid()}.tmp')
-    try:
-        with open(tmp, mode, **({'encoding': 'utf-8'} if 'b' not in mode else {})) as fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, out)
+    try:      # an exclusive temporary (a link planted at its name is never followed)
+        atomic_write(Path(out), writer=write, mode=mode)
     except OSError as exc:
-        try:
-            tmp.unlink()
-        except OSError:
-            pass
         raise DataError(f"cannot write {str(out)!r}: {exc.strerror or exc}; nothing was "
                         f"written (the previous file, if any, is unchanged)") from None
-    except BaseException:
-        try:
-            tmp.unlink()
-        except OSError:
-            pass
-        raise
