@@ -25,8 +25,9 @@ SUITES = ("surfaces", "ltca", "dynamics", "bag_io", "verification")
 #: fe builds the FE influence of the default pair when it is not cached, ~1-3 min)
 OPTIONAL_SUITES = ("rig", "fe")
 #: modules run right after a suite, reported as their own section (the rig's consumers:
-#: estimator + recorder per-sample vs block path, gear_twin.benchmarks.rig_consumers)
-WITH_SUITE = {"rig": ("rig_consumers",)}
+#: estimator + recorder per-sample vs block path, gear_twin.benchmarks.rig_consumers; the
+#: whole DAQ -> bridge -> estimator + recorder chain, gear_twin.benchmarks.rig_chain)
+WITH_SUITE = {"rig": ("rig_consumers", "rig_chain")}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
@@ -62,8 +63,9 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
         for extra in WITH_SUITE.get(name, ()):
             progress(f"bench: {extra} ...")
             t0 = time.perf_counter()
-            out[extra] = importlib.import_module(f"gear_twin.benchmarks.{extra}").run(
-                args.repeats)
+            extra_mod = importlib.import_module(f"gear_twin.benchmarks.{extra}")
+            out[extra] = (extra_mod.run(args.repeats, args.rig_duration_s)
+                          if extra == "rig_chain" else extra_mod.run(args.repeats))
             out[extra]["suite_wall_s"] = time.perf_counter() - t0
     lines = []
     for suite, figures in out.items():
