@@ -42,6 +42,8 @@ dynamics:
   mass_kg: null                 # null: from the blank geometry
   polar_inertia_kg_m2: null     # null: from the blank geometry
   diametral_inertia_kg_m2: null # null: from the blank geometry
+  model: lumped                 # lumped: the 12-DOF model; shafts: the shaft-bearing system
+                                # of the shafts section (docs/system-model.md)
 
 ltca:
   positions_per_mesh_cycle: 48
@@ -163,6 +165,40 @@ drive_line:                     # the rig's drive line (issue 14; docs/drive-lin
   runup_torque_Nm: 250.0        # brake torque referred to the pinion (N m)
   sample_rate_Hz: 65536.0       # fixed time step of the drive-line stepper (1/dt)
   block_samples: 1024           # samples per /rig/runup block message
+shafts:                         # dynamics.model: shafts (docs/system-model.md). ALL values
+                                # below are OUR assumption for the paper's rig (the paper
+                                # publishes only the supports' stiffness): two bearings 100 mm
+                                # apart with the gear midway, bearing stiffness chosen so that
+                                # shaft + bearings at the gear give supports.* (radial, axial;
+                                # the tilt follows as k_radial L^2/4, the supports' own rule)
+  pinion:                       # along +z from the motor end
+    segments:                   # ours: stub, bearing seat to bearing seat, stub
+      - {length_mm: 50.0, outer_diameter_mm: 30.0, inner_diameter_mm: 0.0}
+      - {length_mm: 100.0, outer_diameter_mm: 40.0, inner_diameter_mm: 0.0}
+      - {length_mm: 50.0, outer_diameter_mm: 30.0, inner_diameter_mm: 0.0}
+    gear_at_mm: 100.0           # ours: midway between the bearings
+    bearings:                   # ours (fitted: the gear node sees supports.*[0])
+      - {at_mm: 50.0, radial_N_per_m: 2.9364e9, axial_N_per_m: 3.6627e8, tilt_Nm_per_rad: 0.0,
+         radial_damping_Ns_per_m: 0.0, axial_damping_Ns_per_m: 0.0}
+      - {at_mm: 150.0, radial_N_per_m: 2.9364e9, axial_N_per_m: 3.6627e8, tilt_Nm_per_rad: 0.0,
+         radial_damping_Ns_per_m: 0.0, axial_damping_Ns_per_m: 0.0}
+    coupling_at_mm: 0.0         # drive_line.input_coupling to the motor rotor (ours)
+  gear:                         # along +z from the free end
+    segments:                   # ours
+      - {length_mm: 50.0, outer_diameter_mm: 40.0, inner_diameter_mm: 0.0}
+      - {length_mm: 100.0, outer_diameter_mm: 55.0, inner_diameter_mm: 0.0}
+      - {length_mm: 50.0, outer_diameter_mm: 40.0, inner_diameter_mm: 0.0}
+    gear_at_mm: 100.0           # ours
+    bearings:                   # ours (fitted: the gear node sees supports.*[1])
+      - {at_mm: 50.0, radial_N_per_m: 2.3313e8, axial_N_per_m: 1.6054e8, tilt_Nm_per_rad: 0.0,
+         radial_damping_Ns_per_m: 0.0, axial_damping_Ns_per_m: 0.0}
+      - {at_mm: 150.0, radial_N_per_m: 2.3313e8, axial_N_per_m: 1.6054e8, tilt_Nm_per_rad: 0.0,
+         radial_damping_Ns_per_m: 0.0, axial_damping_Ns_per_m: 0.0}
+    coupling_at_mm: 200.0       # drive_line.output_coupling to the brake rotor (ours)
+  element_length_mm: 10.0       # longest Timoshenko element (ours)
+  retained_modes: null          # null: fixed-interface modes per shaft by the convergence check
+  frequency_limit_Hz: 30000.0   # ... every shaft mode below this (ours: > 5x the mesh mode)
+  convergence_tolerance: 0.001  # ... within this relative error of the unreduced shaft
 misalignment:                   # lead slope deviations, um over the face along the line of action
   f_ma_um: 0.0                  # mesh misalignment (ISO 6336-1 f_ma); > 0 opens the gap at z = +b/2
   f_hb_um: 0.0                  # helix slope deviation of the pinion (ISO 1328 f_Hbeta)

@@ -48,6 +48,7 @@ from gear_twin.config.sections import (parse_drive_line, parse_duty_cycle, parse
                                        parse_misalignment,
                                        parse_objective, parse_tolerance, parse_uncertainty,
                                        parse_vehicle)
+from gear_twin.config.shafts_section import parse_shafts
 from gear_twin.config.yaml_safe import read_config_yaml
 from gear_twin.core.flank.modification import A_MAX
 from gear_twin.core.geometry import GearGeometry
@@ -124,7 +125,7 @@ _SECTIONS = ("gear_pair", "material", "basic_rack", "supports", "dynamics", "ltc
              "modification", "operating", "lte_experiment", "grating", "optimizer",
              "schemes", "paper_reference", "objective", "uncertainty", "vehicle",
              "duty_cycle", "drive_line", "misalignment", "tolerance", "fe_mesh",
-             "slice_compliance")
+             "slice_compliance", "shafts")
 
 
 
@@ -202,7 +203,7 @@ def _parse(raw: Mapping[str, Any], source: str) -> Config:
 
     c = top.sub("dynamics")
     c.no_unknown(("mesh_damping_ratio", "helix_projection", "harmonics", "mass_kg",
-                  "polar_inertia_kg_m2", "diametral_inertia_kg_m2"))
+                  "polar_inertia_kg_m2", "diametral_inertia_kg_m2", "model"))
     dynamics = DynamicsConfig(
         c.number("mesh_damping_ratio", 0.0, 1.0),
         c.choice("helix_projection", ("base", "reference")),
@@ -211,7 +212,8 @@ def _parse(raw: Mapping[str, Any], source: str) -> Config:
         c.pair_numbers("polar_inertia_kg_m2", *INERTIA_RANGE_KG_M2, "kg m^2",
                        allow_none=True),
         c.pair_numbers("diametral_inertia_kg_m2", *INERTIA_RANGE_KG_M2, "kg m^2",
-                       allow_none=True))
+                       allow_none=True),
+        c.choice("model", ("lumped", "shafts")) if "model" in c.data else "lumped")
 
     c = top.sub("ltca")
     c.no_unknown(("positions_per_mesh_cycle", "points_per_contact_line", "fit_loads_Nm",
@@ -317,7 +319,8 @@ def _parse(raw: Mapping[str, Any], source: str) -> Config:
              "drive_line": parse_drive_line(top.sub("drive_line")),
              "misalignment": parse_misalignment(top),
              "tolerance": parse_tolerance(top),
-             "slice_compliance": parse_slice_compliance(top.sub("slice_compliance"))}
+             "slice_compliance": parse_slice_compliance(top.sub("slice_compliance")),
+             "shafts": parse_shafts(top.sub("shafts"), material) if "shafts" in raw else None}
     cfg = Config(pair, material, rack, supports, dynamics, ltca, modification, operating,
                  lte, grating, optimizer, tuple(schemes), **extra, fe=parse_fe(top),
                  paper_reference=ref, source=source, raw=raw)

@@ -64,6 +64,7 @@ class DynamicsConfig:
     mass: tuple[float, float] | None            # kg
     polar_inertia: tuple[float, float] | None   # kg m^2
     diametral_inertia: tuple[float, float] | None  # kg m^2
+    model: str = "lumped"                       # "lumped" | "shafts" (docs/system-model.md)
 
 
 @dataclass(frozen=True)
@@ -157,6 +158,7 @@ class Config:
     tolerance: "ToleranceConfig" = field(default_factory=lambda: ToleranceConfig())
     fe: "FeConfig" = field(default_factory=lambda: FeConfig())
     slice_compliance: "SliceComplianceConfig | None" = field(default=None)
+    shafts: "ShaftsConfig | None" = field(default=None)
     paper_reference: Mapping[str, Any] = field(default_factory=dict)
     source: str = "<embedded default>"
     raw: Mapping[str, Any] = field(default_factory=dict, repr=False, compare=False)

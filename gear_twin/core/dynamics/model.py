@@ -47,14 +47,10 @@ on which neither mesh nor supports act: 11 DOF
 projection cos β on q — Eq. 19: ``m_e q̈ + F cos β = T1/R1``. ``DynamicModel`` exposes both
 the full and the reduced matrices.
 
-First-order form (used by the transient reference and the time stepper): with the reduced
-state s = [x_r, v_r] (22) and diagonal M_r, K_s,r, C_s,r,
-
-    ṡ = A0 s + k_m(t) A1 s + b,
-    A0 = [[0, I], [−M⁻¹K_s, −M⁻¹(C_s + c_m g gᵀ)]],  A1 = [[0, 0], [−M⁻¹g gᵀ, 0]],
-    b = [0, M⁻¹ f_r T1]                                              (Eqs. 1-13, 18-19)
-
-(:meth:`DynamicModel.first_order`).
+First-order form (transient reference, time stepper): on s = [x_r, v_r] with diagonal
+M_r, K_s,r, C_s,r, ṡ = A0 s + k_m(t) A1 s + b (:meth:`DynamicModel.first_order`).
+``dynamics.model: shafts`` puts the shaft-bearing system (:mod:`.shafts`) in place of the
+supports: the full matrices are its reduced ones, the reduced coordinates its modes.
 
 Entry points: :meth:`DynamicModel.steady_state` / :meth:`~DynamicModel.rms_accel`
 (harmonic balance, Eq. 35: :mod:`.harmonic_balance`); the ``solve_ivp`` reference is
@@ -85,6 +81,7 @@ from gear_twin.core.dynamics.harmonic_balance import (
     periodic_response,
     rms_acceleration,
 )
+from gear_twin.core.dynamics.shafts import ShaftSystem
 from gear_twin.core.dynamics.stiffness import as_stiffness
 from gear_twin.core.geometry import GearGeometry
 from gear_twin.errors import GearTwinError
@@ -130,7 +127,7 @@ class DynamicModel:
     Attributes (SI): ``m`` (kg), ``Ip`` polar and ``Id`` diametral inertias (kg m²),
     ``Rb`` base radii (m), ``beta`` the projection helix angle (rad), ``phi`` the angle of
     the meshing plane to the y axis (rad, = α_wt), ``m_e`` (Eq. 20, kg), ``xi`` (Eq. 17),
-    ``harmonics`` N.
+    ``harmonics`` N, ``system`` the shaft-bearing system (:mod:`.shafts`) or None.
     """
 
     def __init__(self, cfg, geo=None) -> None:
@@ -172,6 +169,10 @@ class DynamicModel:
         self._cr = _frozen(2.0 * self.zeta * np.sqrt(self._kr * self._mr))  # c = 2ζ sqrt(km)
         self._gr = _frozen(self._reduction().T @ self.projection_vector())
         self._rec_cache: OrderedDict = OrderedDict()
+        self.system = None if getattr(dyn, "model", "lumped") == "lumped" else ShaftSystem(
+            cfg, list(zip(self.m, self.Id, self.Ip)), self.projection_vector(), self.Rb, self.zeta)
+        if self.system is not None:
+            self._mr, self._kr, self._cr, self._gr = self.system.modal
 
     @classmethod
     def from_config(cls, cfg, geo=None) -> "DynamicModel":
@@ -201,6 +202,8 @@ class DynamicModel:
     # ------------------------------------------------------------------ full 12-DOF
     def projection_vector(self) -> np.ndarray:
         """g (12,) of Eq. 13: y = gᵀx is the approach along the line of action (m)."""
+        if getattr(self, "system", None) is not None:
+            return self.system.g.copy()
         cb, sb = math.cos(self.beta), math.sin(self.beta)
         cp, sp = math.cos(self.phi), math.sin(self.phi)
         R1, R2 = self.Rb
@@ -209,6 +212,8 @@ class DynamicModel:
 
     def mass_matrix(self) -> np.ndarray:
         """M (12×12, kg / kg m²): diag(m1, m1, m1, Id1, Id1, Ip1, m2, …, Ip2)."""
+        if self.system is not None:
+            return self.system.M.copy()
         d = []
         for i in (0, 1):
             d += [self.m[i]] * 3 + [self.Id[i]] * 2 + [self.Ip[i]]
@@ -216,6 +221,8 @@ class DynamicModel:
 
     def support_stiffness_matrix(self) -> np.ndarray:
         """K_s (12×12): radial (x, y), axial (z), tilt (θx, θy), no torsional support."""
+        if self.system is not None:
+            return self.system.K_s.copy()
         sup = self.cfg.supports
         d = []
         for i in (0, 1):
@@ -224,6 +231,8 @@ class DynamicModel:
 
     def support_damping_matrix(self) -> np.ndarray:
         """C_s (12×12): c = 2 ζ sqrt(k m) per supported DOF (N s/m, N m s/rad)."""
+        if self.system is not None:
+            return self.system.C_s.copy()
         return 2.0 * self.zeta * np.sqrt(self.support_stiffness_matrix() * self.mass_matrix())
 
     def mesh_damping(self, k_mean: float) -> float:
@@ -246,6 +255,8 @@ class DynamicModel:
 
     def load_vector(self, torque_Nm: float) -> np.ndarray:
         """f (12,): input torque T1 on θ1z, balanced load torque −T2 = −T1 R2/R1 on θ2z."""
+        if self.system is not None:
+            return self.system.f_per_Nm * torque_Nm
         f = np.zeros(12)
         f[5] = torque_Nm
         f[11] = -torque_Nm * self.Rb[1] / self.Rb[0]
@@ -253,7 +264,7 @@ class DynamicModel:
 
     def rigid_mode(self) -> np.ndarray:
         """The rigid rotation (12,): θ1z = 1/R1, θ2z = 1/R2; K φ = C φ = 0, gᵀφ = 0."""
-        phi = np.zeros(12)
+        phi = np.zeros(12 if self.system is None else self.system.size)
         phi[5], phi[11] = 1.0 / self.Rb[0], 1.0 / self.Rb[1]
         return phi
 
@@ -286,10 +297,12 @@ class DynamicModel:
         """The 11-DOF model (Eq. 18-20): T (12×11), M_r = TᵀMT, K_s,r, C_s,r (diagonal),
         g_r = Tᵀg, and f_r per N·m of input torque (on q: 1/R1). Optionally K, C with a
         mesh stiffness ``k_m``."""
-        T = self._reduction()
-        out = {"dof": REDUCED_DOF_NAMES, "T": T, "M": np.diag(self._mr),
-               "K_s": np.diag(self._kr), "C_s": np.diag(self._cr), "g": self._gr.copy(),
-               "f_per_Nm": T.T @ self.load_vector(1.0)}
+        s = self.system                  # shafts: modal coordinates, T to the gear nodes
+        T = self._reduction() if s is None else s.T12
+        out = {"dof": REDUCED_DOF_NAMES if s is None else s.dof_names, "T": T,
+               "M": np.diag(self._mr), "K_s": np.diag(self._kr), "C_s": np.diag(self._cr),
+               "g": self._gr.copy(),
+               "f_per_Nm": T.T @ self.load_vector(1.0) if s is None else s.modal_load}
         if k_m is not None:
             gg = np.outer(self._gr, self._gr)
             out["K"] = out["K_s"] + k_m * gg
@@ -403,7 +416,7 @@ class DynamicModel:
         g = self._gr
         minv = 1.0 / self._mr
         cm = self.mesh_damping(k_mean)
-        n = 11
+        n = self._mr.size
         A0 = np.zeros((2 * n, 2 * n))
         A0[:n, n:] = np.eye(n)
         A0[n:, :n] = -np.diag(self._kr * minv)
@@ -428,7 +441,7 @@ class DynamicModel:
         """Reduced state of static equilibrium with a constant mesh stiffness k_m."""
         r = self.reduced_matrices(k_m)
         x = np.linalg.solve(r["K"], r["f_per_Nm"] * torque_Nm)
-        return np.concatenate([x, np.zeros(11)])
+        return np.concatenate([x, np.zeros(x.size)])
 
 
 def _frozen(values) -> np.ndarray:
