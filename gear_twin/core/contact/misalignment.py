@@ -130,7 +130,7 @@ def shaft_slope_per_Nm(model, k_mesh: float) -> float:
     """s_sh of Eq. 3 (m per N·m): the gap slope over b from the static tilts of the
     12-DOF ``model`` (:class:`~gear_twin.core.dynamics.model.DynamicModel`) at the mesh
     stiffness ``k_mesh`` (N/m) under 1 N·m of pinion torque (the static model is linear)."""
-    xr = model.static_state(1.0, float(k_mesh))[:11]
+    xr = model.static_state(1.0, float(k_mesh))[:model.reduced_mass.size]
     x = model.reduced_matrices()["T"] @ xr
     phi = model.geo.working_pressure_angle
     b = model.geo.common_face_width

@@ -54,6 +54,7 @@ from scipy.linalg import eigh
 from gear_twin.config.schema import Config, DriveLineConfig
 from gear_twin.core.dynamics.harmonic_balance import Receptance, SteadyState, periodic_response
 from gear_twin.core.dynamics.model import DynamicModel, check_positive
+from gear_twin.core.dynamics.shafts import require_lumped
 from gear_twin.core.dynamics.stiffness import as_stiffness
 from gear_twin.errors import GearTwinError
 from gear_twin.units import rpm_to_rad_s
@@ -90,6 +91,7 @@ class DriveLineModel:
     def __init__(self, model: DynamicModel, dl: DriveLineConfig, pi: bool = True) -> None:
         if dl is None:
             raise GearTwinError("drive_line: the config has no drive_line section")
+        require_lumped(model, "the drive-line model (its couplings are the shafts' own)")
         self.model = model
         self.dl = dl
         self.pi = bool(pi)

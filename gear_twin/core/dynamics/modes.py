@@ -64,6 +64,8 @@ class Modes:
     mass_diagonal: np.ndarray = field(repr=False)
     torque_Nm: float | None = None
     modification: dict = field(default_factory=dict)
+    #: names of the energy columns before "mesh" (12 supports, or the two shafts)
+    structure_parts: tuple = DOF_NAMES
 
     @property
     def mesh_energy_share(self) -> np.ndarray:
@@ -90,7 +92,7 @@ class Modes:
     def to_dict(self) -> dict:
         return {"mesh_stiffness_N_per_m": self.mesh_stiffness_N_per_m,
                 "torque_Nm": self.torque_Nm, "modification": dict(self.modification),
-                "dof": list(DOF_NAMES), "energy_columns": list(DOF_NAMES) + ["mesh"],
+                "dof": list(DOF_NAMES), "energy_columns": list(self.structure_parts) + ["mesh"],
                 "modes": self.rows(), "frequencies_Hz": self.frequencies_Hz,
                 "shapes": self.shapes, "energy_shares": self.energy_shares}
 
@@ -108,15 +110,21 @@ def modes(model: DynamicModel, k_mesh: float, torque_Nm: float | None = None,
     idx = np.abs(phi).argmax(axis=1)
     phi = phi * np.sign(phi[np.arange(phi.shape[0]), idx])[:, None]
     g = model.projection_vector()
-    ks = np.diag(model.support_stiffness_matrix())
-    shares = np.empty((phi.shape[0], 13))
-    shares[:, :12] = ks[None, :] * phi ** 2 / w2[:, None]
-    shares[:, 12] = k * (phi @ g) ** 2 / w2
+    Ks = model.support_stiffness_matrix()
+    # strain energy per part: each supported DOF (lumped), each shaft's block (shafts)
+    parts, names = ([[i] for i in range(12)], DOF_NAMES) if model.system is None else \
+        (model.system.parts, ("pinion shaft", "gear shaft"))
+    shares = np.empty((phi.shape[0], len(parts) + 1))
+    for j, p in enumerate(parts):
+        shares[:, j] = np.einsum("ri,ij,rj->r", phi[:, p], Ks[np.ix_(p, p)], phi[:, p]) / w2
+    shares[:, -1] = k * (phi @ g) ** 2 / w2
     C = model.damping_matrix(k)
     omega = np.sqrt(w2)
     zeta = np.einsum("ri,ij,rj->r", phi, C, phi) / (2.0 * omega)
-    return Modes(omega / (2 * math.pi), phi, shares, zeta, k, np.diag(M).copy(),
-                 None if torque_Nm is None else float(torque_Nm), dict(modification or {}))
+    # shapes over the gear nodes' 12 DOFs (the whole shape for the lumped model)
+    return Modes(omega / (2 * math.pi), phi[:, :12], shares, zeta, k, np.diag(M)[:12].copy(),
+                 None if torque_Nm is None else float(torque_Nm), dict(modification or {}),
+                 tuple(names))
 
 
 def modes_at_load(source, mod, torque_Nm: float, tvms=None) -> Modes:

@@ -40,6 +40,8 @@ from gear_twin.errors import GearTwinError
 
 #: candidate numbers of retained fixed-interface modes per shaft (convergence check)
 RETAINED_CANDIDATES = (0, 1, 2, 3, 4, 6, 8, 10, 12, 16, 20, 24, 32, 48, 64, 96, 128)
+#: a frequency below this fraction of the highest (or of the first elastic) is a free motion
+RIGID_REL = 1e-6
 
 
 def require_lumped(model, what: str) -> None:
@@ -90,11 +92,11 @@ class ShaftModel:
         shaft's within ``tol``; returns (n_k, [(n_k, worst relative error), …])."""
         full = self.frequencies_Hz()
         ref = full[(full > 0) & (full < f_limit)]
-        ref = ref[ref > 1e-6 * full.max()]
+        ref = ref[ref > RIGID_REL * full.max()]
         history = []
         for n_k in [c for c in RETAINED_CANDIDATES if c <= self.interior.size]:
             red = self.frequencies_Hz(self.basis(n_k))
-            red = red[red > 1e-6 * full.max()]
+            red = red[red > RIGID_REL * full.max()]
             err = 0.0 if ref.size == 0 else (
                 math.inf if red.size < ref.size else
                 float(np.max(np.abs(red[:ref.size] - ref) / ref)))
@@ -134,6 +136,8 @@ class ShaftSystem:
         n1, n2 = 6 + nks[0], 6 + nks[1]
         order = np.r_[0:6, n1:n1 + 6, 6:n1, n1 + 6:n1 + n2]
         self.size = n1 + n2
+        #: reduced coordinates of each shaft (its gear node, then its interior modes)
+        self.parts = (np.r_[0:6, 12:12 + nks[0]], np.r_[6:12, 12 + nks[0]:self.size])
         P = np.eye(self.size)[:, order]
         red = [[t.T @ getattr(s, a) @ t for s, t in zip(self.shafts, self.T)]
                for a in ("K", "M", "C")]
@@ -148,7 +152,7 @@ class ShaftSystem:
 
     def _modal(self, R, zeta: float, C_b: np.ndarray) -> None:
         w2, phi = eigh(self.K_s, self.M)
-        if w2[1] > 1e-8 * w2[2:].min() or w2[2] <= 0:
+        if w2[1] > RIGID_REL * w2[2] or w2[2] <= 0:
             raise GearTwinError("shafts: the system has more free motions than the two "
                                 "shaft rotations (a shaft is not supported)")
         r1, r2 = np.zeros(self.size), np.zeros(self.size)

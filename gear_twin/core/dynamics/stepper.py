@@ -30,6 +30,7 @@ from scipy.linalg import expm
 
 from gear_twin.core.dynamics.harmonic_balance import state_harmonics, synthesize
 from gear_twin.core.dynamics.model import DynamicModel, check_positive
+from gear_twin.core.dynamics.shafts import require_lumped
 from gear_twin.core.dynamics.stiffness import MeshStiffness, as_stiffness
 from gear_twin.errors import GearTwinError
 from gear_twin.units import rpm_to_rad_s
@@ -86,6 +87,7 @@ class TimeStepper:
     def __init__(self, model: DynamicModel, tvms_curve_N_per_m, torque_Nm: float,
                  speed_rpm: float, steps_per_mesh: int = 64, substeps: int | None = None,
                  initial: str = "periodic", ripple=()) -> None:
+        require_lumped(model, "the time stepper (the twin's plant)")
         S = int(steps_per_mesh)
         if S < 4:
             raise GearTwinError(f"steps_per_mesh = {steps_per_mesh!r}: must be >= 4")
