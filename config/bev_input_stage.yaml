@@ -125,6 +125,12 @@ uncertainty:                    # `gear-twin uncertainty`: plausible values of w
   mesh_damping_ratio: [0.05, 0.15]    # xi of Eq. 17 (paper 0.1)
   torsion_projection: [printed] # Eq. 13 torsion term: printed R theta cos(phi) cos(beta)
                                 # (ours: consistent R theta cos(beta))
+  bearing_stiffness_factor: [0.5, 2.0]  # x bearing (lumped: support) stiffness (ours: preload
+                                # and fits move a rolling bearing's stiffness ~2x)
+  shaft_stiffness_factor: [0.8, 1.25]   # x E of the shafts (shafts model only; ours: +-5 %
+                                # of the seat diameters is +-20 % of E I)
+  mass_factor: [0.8, 1.25]      # x blank masses / inertias (and shaft density; ours: hubs,
+                                # bearing rings, nuts are not modelled)
 vehicle:                        # the BEV of the duty cycle (issue 14; our assumptions, not the
                                 # paper's): the motor drives the pinion directly
   mass_kg: 2100.0               # test mass

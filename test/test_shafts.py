@@ -277,3 +277,38 @@ def test_pinion_rotor_matches_ross_modal_analysis():
                                         cxx=0.0, kzz=b.axial) for b in sh.bearings])
     wn = np.sort(rotor.run_modal(speed=0.0, num_modes=40, sparse=False).wn) / (2 * math.pi)
     np.testing.assert_allclose(ours[1:21], wn[:20], rtol=1e-2)
+
+
+def test_uncertainty_varies_bearings_shafts_and_masses():
+    """gear-twin uncertainty's system factors on the shafts model: at the nominal value
+    (1) the objective is unchanged (1e-12); bearings x2 and shafts x2 together scale the
+    static stiffness at the gear nodes by exactly 2 (K is linear in both: 1e-9); masses
+    x1.25 lower every natural frequency of the pinion shaft without its coupling by
+    sqrt(1.25) (M scales as a whole; the motor rotor is not scaled: 1e-9); the
+    study reports 6 variants and a claim count k <= 6."""
+    from gear_twin.core.dynamics.shafts_variants import scaled_config
+    from gear_twin.core.flank.modification import PhysicalModification as P
+    from gear_twin.core.optimize.objective import EvaluationContext, SyntheticProvider, evaluate
+    from gear_twin.core.optimize.uncertainty import Variant, study, variant_context
+    cfg = shafts_cfg()
+    ctx = EvaluationContext.from_config(cfg, provider=SyntheticProvider())
+    design = {"ours_400": P(40e-6, 20e-6), "ours_full": P(20e-6, 10e-6)}
+    base = evaluate(design["ours_full"], ctx).objective
+    for p in ("bearing_stiffness_factor", "shaft_stiffness_factor", "mass_factor"):
+        c = variant_context(ctx, Variant(p, 1.0, 1.0))
+        assert evaluate(design["ours_full"], c).objective == pytest.approx(base, rel=1e-12), p
+    m = ctx.model
+    both = scaled_config(scaled_config(cfg, m.m, m.Ip, m.Id, "bearing_stiffness_factor", 2.0),
+                         m.m, m.Ip, m.Id, "shaft_stiffness_factor", 2.0)
+    stiff = DynamicModel(both)
+    for s0, s2 in zip(m.system.shafts, stiff.system.shafts):
+        np.testing.assert_allclose(s2.gear_node_stiffness(), 2 * s0.gear_node_stiffness(),
+                                   rtol=1e-9, atol=1e-9 * np.abs(s0.gear_node_stiffness()).max())
+    free = shafts_cfg(pinion=dataclasses.replace(cfg.shafts.pinion, coupling_at=None))
+    f0 = DynamicModel(free).system.shafts[0].frequencies_Hz()[1:]
+    heavy = DynamicModel(scaled_config(free, m.m, m.Ip, m.Id, "mass_factor", 1.25))
+    np.testing.assert_allclose(heavy.system.shafts[0].frequencies_Hz()[1:] * math.sqrt(1.25),
+                               f0, rtol=1e-9)
+    res = study(ctx, design, parameters=("bearing_stiffness_factor", "shaft_stiffness_factor",
+                                         "mass_factor"), progress=False)
+    assert res.n_variants == 6

@@ -37,6 +37,8 @@ def test_a_variant_at_the_nominal_value_changes_nothing(coarse_ctx):
     variant changes its own parameter only."""
     base = evaluate(DESIGNS["ours_full"], coarse_ctx).objective
     for p in PARAMETERS:
+        if not variants(coarse_ctx, (p,)):
+            continue                # shaft_stiffness_factor: the lumped model has no shaft
         v = Variant(p, nominal_value(coarse_ctx, p), nominal_value(coarse_ctx, p))
         c = variant_context(coarse_ctx, v)
         assert evaluate(DESIGNS["ours_full"], c).objective == pytest.approx(base, rel=1e-12), p
@@ -46,7 +48,7 @@ def test_variants_change_what_they_name(coarse_ctx):
     """A compliance variant rebuilds the compliance with that option; a dynamics variant
     keeps the pair (its TVMS cache) and changes the model's parameter."""
     vs = {(v.parameter, v.value): v for v in variants(coarse_ctx)}
-    assert len(vs) == 16
+    assert len(vs) == 20        # 16 + bearing stiffness and masses x2 (no shaft: lumped)
     c = variant_context(coarse_ctx, vs[("solid_blank_hf", 3.0)])
     assert c.pair.compliance.options.solid_blank_hf == 3.0 and c.model is coarse_ctx.model
     for p, v in (("rim_coupling", 0.39), ("beam_compliance_factor", 0.45)):
@@ -99,13 +101,13 @@ def test_printed_torsion_projection_closed_form():
 
 
 def test_study_on_a_coarse_grid(coarse_ctx):
-    """Study of three fixed designs under all 16 variants (coarse grid): the band holds the
+    """Study of three fixed designs under all 20 variants (coarse grid): the band holds the
     nominal; each variant's claim is 'the recommended design has the lowest objective';
     k <= n; the tornado's low <= high; more mesh damping (ξ 0.15 vs 0.05) lowers the
     resonance-dominated X of every design (a physical direction, not a value)."""
     res = study(coarse_ctx, DESIGNS, progress=False)
     lo, hi = res.band_m_s2
-    assert lo <= res.nominal.recommended_m_s2 <= hi and res.n_variants == 16
+    assert lo <= res.nominal.recommended_m_s2 <= hi and res.n_variants == 20
     for v in res.variants:
         assert v.claim_holds == (min(v.objectives_m_s2.values()) == v.recommended_m_s2)
         assert (v.margin > 0) == v.claim_holds

@@ -208,6 +208,9 @@ class UncertaintyConfig:
     tilt_factor: tuple[float, ...] = (0.25, 4.0)
     mesh_damping_ratio: tuple[float, ...] = (0.05, 0.15)
     torsion_projection: tuple[str, ...] = ("printed",)
+    bearing_stiffness_factor: tuple[float, ...] = (0.5, 2.0)    # docs/system-model.md
+    shaft_stiffness_factor: tuple[float, ...] = (0.8, 1.25)
+    mass_factor: tuple[float, ...] = (0.8, 1.25)
 
 
 @dataclass(frozen=True)

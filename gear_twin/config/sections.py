@@ -52,10 +52,13 @@ def parse_uncertainty(c: Checker) -> UncertaintyConfig:
     """``uncertainty:`` the variants of ``gear-twin uncertainty`` (each list may be empty)."""
     keys = ("solid_blank_hf", "coupling_length_factor", "rim_coupling",
             "beam_compliance_factor", "section", "support_damping_ratio", "tilt_factor",
-            "mesh_damping_ratio", "torsion_projection")
+            "mesh_damping_ratio", "torsion_projection", "bearing_stiffness_factor",
+            "shaft_stiffness_factor", "mass_factor")
     c.no_unknown(keys)
     ranges = {**SLICE_RANGES, "support_damping_ratio": (0.0, 1.0, False), "tilt_factor": (0.0, 1e3, True),
-              "mesh_damping_ratio": (0.0, 1.0, False)}
+              "mesh_damping_ratio": (0.0, 1.0, False),
+              **{k: (0.0, 1e3, True) for k in ("bearing_stiffness_factor",
+                                               "shaft_stiffness_factor", "mass_factor")}}
     out = {}
     for key, (lo, hi, open_lo) in ranges.items():
         vals = c.seq(key, min_len=0)

@@ -61,6 +61,7 @@ from typing import Mapping, Sequence
 from gear_twin.config.loader import config_with
 from gear_twin.core.contact.compliance import build_compliance
 from gear_twin.core.dynamics.model import DynamicModel
+from gear_twin.core.dynamics.shafts_variants import SYSTEM_FACTORS, applies, scaled_config
 from gear_twin.core.flank.modification import PhysicalModification
 from gear_twin.core.optimize.objective import EvaluationContext, TvmsProvider, evaluate
 from gear_twin.core.pair import GearPair
@@ -78,6 +79,9 @@ PARAMETERS: dict[str, tuple[str, str]] = {
     "tilt_factor": ("tilt stiffness ×", "dynamics"),
     "mesh_damping_ratio": ("mesh damping ξ", "dynamics"),
     "torsion_projection": ("Eq. 13 torsion projection", "dynamics"),
+    "bearing_stiffness_factor": ("bearing stiffness ×", "dynamics"),   # docs/system-model.md
+    "shaft_stiffness_factor": ("shaft stiffness ×", "dynamics"),       # (shafts model only)
+    "mass_factor": ("masses and inertias ×", "dynamics"),
 }
 #: the recommended design (the product's answer) among the designs
 RECOMMENDED = "ours_full"
@@ -121,7 +125,7 @@ def nominal_value(ctx, parameter: str):
     if PARAMETERS[parameter][1] == "compliance":
         return getattr(ctx.pair.compliance.options, parameter)
     return {"support_damping_ratio": ctx.cfg.supports.damping_ratio,
-            "tilt_factor": 1.0,
+            "tilt_factor": 1.0, **{k: 1.0 for k in SYSTEM_FACTORS},
             "mesh_damping_ratio": ctx.cfg.dynamics.mesh_damping_ratio,
             "torsion_projection": "printed" if isinstance(ctx.model, PrintedTorsionModel)
             else "consistent"}[parameter]
@@ -135,6 +139,8 @@ def variants(ctx, parameters: Sequence[str] | None = None) -> list[Variant]:
             raise GearTwinError(f"parameters = {p!r}: unknown; known: {', '.join(PARAMETERS)}")
     out = []
     for p in names:
+        if p in SYSTEM_FACTORS and not applies(p, ctx.cfg):
+            continue                         # shaft stiffness: the lumped model has no shaft
         for v in getattr(ctx.cfg.uncertainty, p):
             out.append(Variant(p, v if isinstance(v, str) else float(v), nominal_value(ctx, p)))
     return out
@@ -156,6 +162,9 @@ def variant_context(ctx, variant: Variant) -> EvaluationContext:
         return EvaluationContext(pair, ctx.model, ctx.conditions, provider)
     if p == "torsion_projection":
         model = PrintedTorsionModel(cfg, geo) if v == "printed" else DynamicModel(cfg, geo)
+    elif p in SYSTEM_FACTORS:
+        m = ctx.model
+        model = type(m)(scaled_config(cfg, m.m, m.Ip, m.Id, p, v), geo)
     else:
         over = {"support_damping_ratio": {"supports": {"damping_ratio": v}},
                 "mesh_damping_ratio": {"dynamics": {"mesh_damping_ratio": v}},
