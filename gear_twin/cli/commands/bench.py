@@ -23,7 +23,7 @@ MAX_REPEATS = 1000
 SUITES = ("surfaces", "ltca", "dynamics", "bag_io")
 #: suites run only when asked for with --only (rig needs the loopback netns, ~30 s;
 #: fe builds the FE influence of the default pair when it is not cached, ~1-3 min)
-OPTIONAL_SUITES = ("rig", "fe")
+OPTIONAL_SUITES = ("rig", "fe", "shafts")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
