@@ -312,3 +312,15 @@ def test_uncertainty_varies_bearings_shafts_and_masses():
     res = study(ctx, design, parameters=("bearing_stiffness_factor", "shaft_stiffness_factor",
                                          "mass_factor"), progress=False)
     assert res.n_variants == 6
+
+
+def test_printed_torsion_variant_on_the_shafts_model():
+    """The uncertainty's printed-torsion model (g's torsion terms × cos φ) on the shafts:
+    modes() (full reduced matrices) and the modal route give the same frequencies (1e-6),
+    so the factor is applied once on both routes."""
+    from gear_twin.core.optimize.uncertainty import PrintedTorsionModel
+    m = PrintedTorsionModel(shafts_cfg())
+    np.testing.assert_allclose(modes(m, K_MESH).frequencies_Hz, m.natural_frequencies(K_MESH),
+                               rtol=1e-6)
+    assert m.projection_vector()[5] == pytest.approx(
+        DynamicModel(shafts_cfg()).projection_vector()[5] * math.cos(m.phi), rel=1e-12)

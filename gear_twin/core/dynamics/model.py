@@ -202,13 +202,13 @@ class DynamicModel:
     # ------------------------------------------------------------------ full 12-DOF
     def projection_vector(self) -> np.ndarray:
         """g (12,) of Eq. 13: y = gᵀx is the approach along the line of action (m)."""
-        if getattr(self, "system", None) is not None:
-            return self.system.g.copy()
         cb, sb = math.cos(self.beta), math.sin(self.beta)
         cp, sp = math.cos(self.phi), math.sin(self.phi)
         R1, R2 = self.Rb
-        return np.array([cb * sp, cb * cp, sb, -R1 * sb * sp, -R1 * sb * cp, R1 * cb,
-                         -cb * sp, -cb * cp, -sb, -R2 * sb * sp, -R2 * sb * cp, -R2 * cb])
+        n = 12 if getattr(self, "system", None) is None else self.system.size  # shafts: pad
+        return np.r_[[cb * sp, cb * cp, sb, -R1 * sb * sp, -R1 * sb * cp, R1 * cb,
+                      -cb * sp, -cb * cp, -sb, -R2 * sb * sp, -R2 * sb * cp, -R2 * cb],
+                     np.zeros(n - 12)]
 
     def mass_matrix(self) -> np.ndarray:
         """M (12×12, kg / kg m²): diag(m1, m1, m1, Id1, Id1, Ip1, m2, …, Ip2)."""
