@@ -129,8 +129,10 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
         "misalignment": pair.misalignment.to_dict(),
         "lead_slope_total_um": to_um(pair.misalignment.slope(torque, mod.lead_slope)),
         "face_load": res.face_load.to_dict(),
+        # ISO method C on the same slope: the shafts' tilt under load as f_sh (x 1.33 B1)
         "khb_iso": iso_khb_method_c(geo, torque, f_ma=pair.misalignment.slope(
-            torque, mod.lead_slope)).to_dict(),
+            torque, mod.lead_slope) - pair.misalignment.shaft_per_Nm * torque,
+            f_sh=pair.misalignment.shaft_per_Nm * torque).to_dict(),
         "contact_pattern": contact_pattern(res, pair.compliance),
         "elapsed_s": elapsed,
         "notes": {
