@@ -324,3 +324,23 @@ def test_printed_torsion_variant_on_the_shafts_model():
                                rtol=1e-6)
     assert m.projection_vector()[5] == pytest.approx(
         DynamicModel(shafts_cfg()).projection_vector()[5] * math.cos(m.phi), rel=1e-12)
+
+
+def test_ltca_cli_gives_iso_the_shaft_tilt_as_f_sh(tmp_path, capsys):
+    """``ltca --json`` with the shafts model, the pinion off-centre and shaft deflection on:
+    ISO method C gets f_sh = s_sh T (the shafts' static tilt, µm, 1e-9) and f_ma = 0, so
+    F_βx = 1.33 f_sh (ISO 6336-1, B1 = 1; 1e-9); the LTCA's K_Hβ exceeds 1."""
+    import json
+    from gear_twin.cli.main import main
+    cfgfile = tmp_path / "c.yaml"
+    cfgfile.write_text("dynamics: {model: shafts}\nmisalignment: {shaft_deflection: true}\n"
+                       "shafts: {pinion: {gear_at_mm: 70.0}}\n")
+    assert main(["ltca", "--torque", "400", "--json", "--config", str(cfgfile)]) == 0
+    d = json.loads(capsys.readouterr().out)
+    iso = d["khb_iso"]
+    f_sh = d["misalignment"]["shaft_um_per_Nm"] * 400.0
+    assert f_sh > 1.0
+    assert iso["f_sh_um"] == pytest.approx(f_sh, rel=1e-9)
+    assert abs(iso["f_ma_um"]) < 1e-9 * f_sh
+    assert iso["F_betax_um"] == pytest.approx(1.33 * f_sh, rel=1e-9)
+    assert d["face_load"]["khb"] > 1.1
