@@ -203,7 +203,7 @@ shafts:                         # dynamics.model: shafts (docs/system-model.md).
     coupling_at_mm: 200.0       # drive_line.output_coupling to the brake rotor (ours)
   element_length_mm: 10.0       # longest Timoshenko element (ours)
   retained_modes: null          # null: fixed-interface modes per shaft by the convergence check
-  frequency_limit_Hz: 30000.0   # ... every shaft mode below this (ours: > 5x the mesh mode)
+  frequency_limit_Hz: 30000.0   # ... every shaft mode below this (ours: 4x the main mesh mode)
   convergence_tolerance: 0.001  # ... within this relative error of the unreduced shaft
 misalignment:                   # lead slope deviations, um over the face along the line of action
   f_ma_um: 0.0                  # mesh misalignment (ISO 6336-1 f_ma); > 0 opens the gap at z = +b/2
