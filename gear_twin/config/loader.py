@@ -47,6 +47,7 @@ from gear_twin.config.sections import (parse_drive_line, parse_duty_cycle, parse
                                        parse_slice_compliance,
                                        parse_misalignment,
                                        parse_objective, parse_tolerance, parse_uncertainty,
+                                       parse_verification,
                                        parse_vehicle)
 from gear_twin.config.shafts_section import parse_shafts
 from gear_twin.config.yaml_safe import read_config_yaml
@@ -125,7 +126,7 @@ _SECTIONS = ("gear_pair", "material", "basic_rack", "supports", "dynamics", "ltc
              "modification", "operating", "lte_experiment", "grating", "optimizer",
              "schemes", "paper_reference", "objective", "uncertainty", "vehicle",
              "duty_cycle", "drive_line", "misalignment", "tolerance", "fe_mesh",
-             "slice_compliance", "shafts")
+             "slice_compliance", "verification", "shafts")
 
 
 
@@ -320,6 +321,7 @@ def _parse(raw: Mapping[str, Any], source: str) -> Config:
              "misalignment": parse_misalignment(top),
              "tolerance": parse_tolerance(top),
              "slice_compliance": parse_slice_compliance(top.sub("slice_compliance")),
+             "verification": parse_verification(top),
              "shafts": parse_shafts(top.sub("shafts"), material) if "shafts" in raw else None}
     cfg = Config(pair, material, rack, supports, dynamics, ltca, modification, operating,
                  lte, grating, optimizer, tuple(schemes), **extra, fe=parse_fe(top),
