@@ -64,6 +64,7 @@ class DynamicsConfig:
     mass: tuple[float, float] | None            # kg
     polar_inertia: tuple[float, float] | None   # kg m^2
     diametral_inertia: tuple[float, float] | None  # kg m^2
+    model: str = "lumped"                       # "lumped" | "shafts" (docs/system-model.md)
 
 
 @dataclass(frozen=True)
@@ -158,6 +159,7 @@ class Config:
     fe: "FeConfig" = field(default_factory=lambda: FeConfig())
     slice_compliance: "SliceComplianceConfig | None" = field(default=None)
     verification: "VerificationConfig" = field(default_factory=lambda: VerificationConfig())
+    shafts: "ShaftsConfig | None" = field(default=None)
     paper_reference: Mapping[str, Any] = field(default_factory=dict)
     source: str = "<embedded default>"
     raw: Mapping[str, Any] = field(default_factory=dict, repr=False, compare=False)
@@ -207,6 +209,9 @@ class UncertaintyConfig:
     tilt_factor: tuple[float, ...] = (0.25, 4.0)
     mesh_damping_ratio: tuple[float, ...] = (0.05, 0.15)
     torsion_projection: tuple[str, ...] = ("printed",)
+    bearing_stiffness_factor: tuple[float, ...] = (0.5, 2.0)    # docs/system-model.md
+    shaft_stiffness_factor: tuple[float, ...] = (0.8, 1.25)
+    mass_factor: tuple[float, ...] = (0.8, 1.25)
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,7 @@ MAX_REPEATS = 1000
 SUITES = ("surfaces", "ltca", "dynamics", "bag_io", "verification")
 #: suites run only when asked for with --only (rig needs the loopback netns, ~30 s;
 #: fe builds the FE influence of the default pair when it is not cached, ~1-3 min)
-OPTIONAL_SUITES = ("rig", "fe")
+OPTIONAL_SUITES = ("rig", "fe", "shafts")
 #: modules run right after a suite, reported as their own section (the rig's consumers:
 #: estimator + recorder per-sample vs block path, gear_twin.benchmarks.rig_consumers; the
 #: whole DAQ -> bridge -> estimator + recorder chain, gear_twin.benchmarks.rig_chain)
