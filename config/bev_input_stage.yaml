@@ -45,7 +45,7 @@ dynamics:
 
 ltca:
   positions_per_mesh_cycle: 48
-  points_per_contact_line: 24
+  points_per_contact_line: 48
   fit_loads_Nm: [100.0, 250.0, 400.0]   # the three loads of the Eq. 23 fit
   stiffness_definition: secant  # secant: K = P / Z (Eq. 21, the paper); tangent: dP/dZ
   compliance: slice             # tooth compliance: slice (analytic) or fe (docs/fe-compliance.md)

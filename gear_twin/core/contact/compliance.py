@@ -97,7 +97,7 @@ COMPLIANCE_PEAK_FACTOR = 22
 #: |κ| <= 1/2 keeps the tridiagonal pair matrix of Eq. (5) PSD for any number of pairs
 RIM_COUPLING_LIMIT = 0.5
 BEAM_COMPLIANCE_FACTOR_MAX = 2.0
-MODEL_VERSION = 2                # bump when the model changes (on-disk cache key)
+MODEL_VERSION = 3                # bump when the model changes (on-disk cache key)
 
 
 # --------------------------------------------------------------------------- compliance

@@ -49,6 +49,10 @@ from gear_twin.errors import GearTwinError
 
 #: clipped cells narrower than this fraction of the nominal axial width are dropped
 MIN_CELL_FRACTION = 1e-3
+#: cell layout: "rolling" (cell boundaries move with the contact lines, module docstring)
+#: or "fixed" (cells at fixed axial positions; the grid before, for the study of
+#: docs/ltca-tvms.md §5)
+LAYOUT = "rolling"
 
 
 @dataclass(frozen=True, eq=False)
@@ -135,7 +139,7 @@ def _build(geo: GearGeometry, n_positions: int, points_per_line: int) -> Contact
     b = geo.common_face_width
     tan_bb = math.tan(geo.base_helix_angle)
     dz = b / points_per_line
-    lo = -b / 2 + np.arange(points_per_line) * dz          # cell i spans [lo_i, lo_i + dz]
+    rolling = LAYOUT == "rolling" and tan_bb > 0
     cos_bb = math.cos(geo.base_helix_angle)
     # pair indices whose line can intersect the zone for any phase in [0, 1)
     j_min = int(math.floor(-(b * tan_bb) / p_bt)) - 1
@@ -144,6 +148,16 @@ def _build(geo: GearGeometry, n_positions: int, points_per_line: int) -> Contact
     z1 = geo.teeth[0]
     for k in range(n_positions):
         phase = k / n_positions
+        if rolling:
+            # cell boundaries move with the contact lines: the same roll stations at every
+            # phase; cells cut by the face ends are clipped there
+            f = (phase * p_bt / (tan_bb * dz)) % 1.0
+            lo = -b / 2 + (np.arange(-1, points_per_line) + f) * dz
+            hi = np.minimum(lo + dz, b / 2)
+            lo = np.maximum(lo, -b / 2)
+        else:
+            lo = -b / 2 + np.arange(points_per_line) * dz       # cell i spans [lo_i, lo_i + dz]
+            hi = lo + dz
         rolls, faces, widths, pairs, idx = [], [], [], [], []
         for j in range(j_min, j_max + 1):
             s0 = s_a + (phase + j) * p_bt          # roll of the line at z = -b/2
@@ -152,11 +166,11 @@ def _build(geo: GearGeometry, n_positions: int, points_per_line: int) -> Contact
                 z_in = (s0 - s_e) / tan_bb - b / 2
                 z_out = (s0 - s_a) / tan_bb - b / 2
                 a = np.maximum(lo, z_in)
-                e = np.minimum(lo + dz, z_out)
+                e = np.minimum(hi, z_out)
             else:  # spur: the line is parallel to the axis, the whole line is in or out
                 inside_line = s_a <= s0 <= s_e
-                a = lo if inside_line else lo + dz
-                e = lo + dz
+                a = lo if inside_line else hi
+                e = hi
             w = e - a
             keep = w > MIN_CELL_FRACTION * dz
             if keep.any():
@@ -165,7 +179,8 @@ def _build(geo: GearGeometry, n_positions: int, points_per_line: int) -> Contact
                 faces.append(zc)
                 widths.append(w[keep])
                 pairs.append(np.full(int(keep.sum()), j))
-                idx.append(np.nonzero(keep)[0])
+                idx.append(np.clip(np.floor((zc + b / 2) / dz).astype(int), 0,
+                                   points_per_line - 1))
         roll = np.concatenate(rolls)
         width = np.concatenate(widths)
         positions.append(MeshPosition(

@@ -66,12 +66,19 @@ LOAD_THRESHOLD = 1e-4
 #: the semismooth Newton evaluates the Hertz slope of a cell at no less than this
 #: fraction of the mean cell load F_n / cells (δ_H ~ p ln p has an infinite slope at 0)
 NEWTON_FLOOR = 1e-6
+#: the Newton also stops only when the gap of every cell loaded above the floor is within
+#: this of 0 (m): the partial contact's √p law converges quadratically only close in
+GAP_TOL = 1e-13
 #: the same floor in the fixed-point fallback solver (fraction of F_n / active cells)
 FALLBACK_FLOOR = 1e-9
 #: run the PDAS in the compiled kernel (:mod:`gear_twin.core.contact.pdas_kernel`, the
 #: same iteration system by system) when numba is installed and the environment variable
 #: GEAR_TWIN_NO_NUMBA_KERNEL is not set (also in the GA's spawned workers); False: numpy
 USE_KERNEL = pdas_kernel.AVAILABLE and not os.environ.get("GEAR_TWIN_NO_NUMBA_KERNEL")
+#: the partial contact of a cell (its gap's variation over its width, :func:`partial_contact`)
+#: in the cell law; False: every cell takes its centre gap (the model before the rolling
+#: grid, kept for the discretisation study of docs/ltca-tvms.md §5)
+SUBCELL = True
 _BLOCKS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 _GROUPS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
@@ -180,6 +187,51 @@ def _hertz(comp: ToothCompliance, p: np.ndarray):
     return d, slope / comp.length
 
 
+def subcell_range(comp: ToothCompliance, gaps: np.ndarray) -> np.ndarray:
+    """Half-range r (m) of the initial gap over each cell's axial width: |dg/dz| w / 2,
+    the slope dg/dz along the contact line from the neighbouring cells of the same
+    tooth pair (central difference, one-sided at the ends of a line). gaps (..., n, m)."""
+    g = np.asarray(gaps, dtype=float)
+    mask, pair, face = comp.mask, comp.pair, comp.face
+    width = comp.length * math.cos(comp.geometry.base_helix_angle)
+    nb = np.zeros(mask.shape, dtype=bool)
+    prev = np.concatenate([nb[:, :1], mask[:, 1:] & mask[:, :-1] & (pair[:, 1:] == pair[:, :-1])], axis=1)
+    nxt = np.concatenate([prev[:, 1:], nb[:, :1]], axis=1)
+    gp = np.concatenate([g[..., :1], g[..., :-1]], axis=-1)
+    gn = np.concatenate([g[..., 1:], g[..., -1:]], axis=-1)
+    zp = np.concatenate([face[:, :1], face[:, :-1]], axis=-1)
+    zn = np.concatenate([face[:, 1:], face[:, -1:]], axis=-1)
+    hi_g = np.where(nxt, gn, g)
+    lo_g = np.where(prev, gp, g)
+    hi_z = np.where(nxt, zn, face)
+    lo_z = np.where(prev, zp, face)
+    dz = hi_z - lo_z
+    slope = np.where(dz > 0, (hi_g - lo_g) / np.where(dz > 0, dz, 1.0), 0.0)
+    return np.where(mask, 0.5 * np.abs(slope) * width, 0.0)
+
+
+def local_compliance(comp: ToothCompliance, F: np.ndarray) -> np.ndarray:
+    """c (m per N/m): the Hertz secant compliance per unit length of every cell at the
+    mean line load F_n / (contact length of the position); F (L,) -> (L, n, m)."""
+    E, nu = comp.youngs_modulus, comp.poisson_ratio
+    total = np.where(comp.mask, comp.length, 0.0).sum(axis=1)          # (n,)
+    q = (np.asarray(F, dtype=float)[:, None] / total)[:, :, None] * np.ones(comp.mask.shape)
+    d, _ = approach_and_slope(q, comp.radius_eff, E, nu, E, nu, comp.depth[0], comp.depth[1])
+    return d / q
+
+
+def partial_contact(p, r, c, length):
+    """(δ_s, dδ_s/dp): the cell's extra approach (<= 0, m) when only part of it is in
+    contact: -(sqrt(r) - sqrt(u))^2 for u = c p / ℓ < r, else 0."""
+    u = c * np.maximum(p, 0.0) / length
+    part = u < r
+    su = np.sqrt(np.maximum(u, 1e-300))
+    sr = np.sqrt(r)
+    d = np.where(part, -(sr - su) ** 2, 0.0)
+    s = np.where(part, (c / length) * (sr / su - 1.0), 0.0)
+    return d, s
+
+
 def _start(maskb, Fb, ncell, start):
     """Initial loads and active set (B, m): every cell active with the mean load (one
     Newton step then gives a good active set), or ``start``'s active set rescaled to F."""
@@ -222,12 +274,15 @@ def _pdas(comp: ToothCompliance, gaps: np.ndarray, F: np.ndarray, tol: float,
     ncell = maskb.sum(axis=1)
     c_scale = 1.0 / np.median(np.einsum("kii->ki", C)[mask])    # N/m, PDAS parameter
     p, active = _start(maskb, Fb, ncell, start)
+    rsub = subcell_range(comp, g.reshape(L, n, m)).reshape(B, m) if SUBCELL else np.zeros((B, m))
+    csub = local_compliance(comp, F).reshape(B, m)
     blocks = _blocks(comp) if USE_KERNEL else None
     if blocks is not None:
         Z, h, conv, its = pdas_kernel.pdas_batch(
             C, mask, blocks, np.tile(np.arange(n), L), Fb, g, comp.length,
             comp.radius_eff, comp.depth[0], comp.depth[1], p, active,
-            comp.youngs_modulus, comp.poisson_ratio, c_scale, NEWTON_FLOOR, tol, max_iter)
+            comp.youngs_modulus, comp.poisson_ratio, c_scale, NEWTON_FLOOR, tol, max_iter,
+            rsub, csub, GAP_TOL)
         return (p.reshape(L, n, m), Z.reshape(L, n), h.reshape(L, n, m), int(its.max()),
                 conv.reshape(L, n))
     Cb = np.broadcast_to(C, (L, n, m, m)).reshape(B, m, m)
@@ -252,9 +307,11 @@ def _pdas(comp: ToothCompliance, gaps: np.ndarray, F: np.ndarray, tol: float,
         Ct = Cb if every else Cb[todo]
         ell, Rt, d1t, d2t = length[todo], Reff[todo], d1[todo], d2[todo]
         gt, Ft, mt = g[todo], Fb[todo], maskb[todo]
+        rt, ct = rsub[todo], csub[todo]
         plin = np.maximum(pt, p_floor[todo])
-        T = slope / ell
-        r = gt + dH - T * plin                                # linearised δ_H
+        ds, dss = partial_contact(plin, rt, ct, ell)
+        T = slope / ell + dss
+        r = gt + dH + ds - T * plin                           # linearised δ_H
         af = a.astype(float)
         # M = C_AA (rows / columns of inactive cells zeroed) + diag(δ_H' on A, 1 off A),
         # built in place (the same numbers as C * (a aᵀ) + diag, in two passes)
@@ -271,13 +328,15 @@ def _pdas(comp: ToothCompliance, gaps: np.ndarray, F: np.ndarray, tol: float,
         dH_new, slope_new = approach_and_slope(plin_new / ell, Rt, E, nu, E, nu, d1t, d2t)
         # (below the floor δ_H is scaled linearly to 0; the exact gaps are recomputed
         # after convergence)
-        dH_gap = dH_new * np.clip(p_new / plin_new, 0.0, 1.0)
+        dH_gap = dH_new * np.clip(p_new / plin_new, 0.0, 1.0) + \
+            partial_contact(p_new, rt, ct, ell)[0]
         ht = gt + np.einsum("bij,bj->bi", Ct, p_new) + dH_gap - Zt[:, None]
         ht = np.where(mt, ht, 0.0)
         step = np.abs(p_new - pt).max(axis=1)
         new_a = mt & (p_new - c_scale * ht > 0)
+        gres = np.abs(np.where(p_new >= p_floor[todo], ht, 0.0)).max(axis=1)
         done = (new_a == a).all(axis=1) & (step <= tol * Ft) & \
-            (np.where(mt, p_new, 0.0).min(axis=1) >= 0)
+            (np.where(mt, p_new, 0.0).min(axis=1) >= 0) & (gres <= GAP_TOL)
         p[todo], Z[todo], h[todo] = p_new, Zt, ht
         active[todo] = new_a
         converged[todo] = done
@@ -290,13 +349,16 @@ def _pdas(comp: ToothCompliance, gaps: np.ndarray, F: np.ndarray, tol: float,
             converged.reshape(L, n))
 
 
-def _fallback(comp: ToothCompliance, g: np.ndarray, F: float, k: int, tol: float):
+def _fallback(comp: ToothCompliance, g: np.ndarray, F: float, k: int, tol: float,
+              rsub: np.ndarray | None = None, csub: np.ndarray | None = None):
     """Serial robust solve of (1) at position k: secant-Hertz fixed point around a
-    primal active-set QP (min ½ pᵀ M p + gᵀ p, p >= 0, Σ p = F)."""
+    primal active-set QP (min ½ pᵀ M p + gᵀ p, p >= 0, Σ p = F); the partial contact
+    (``rsub``, ``csub`` of the position's cells) enters as a load-dependent gap."""
     mask = comp.mask[k]
     idx = np.nonzero(mask)[0]
     C = comp.C[k][np.ix_(idx, idx)]
-    gk = g[idx]
+    g0 = g[idx]
+    gk = g0
     nc = idx.size
     p = np.full(nc, F / nc)
     E, nu = comp.youngs_modulus, comp.poisson_ratio
@@ -308,6 +370,8 @@ def _fallback(comp: ToothCompliance, g: np.ndarray, F: float, k: int, tol: float
         dH, _ = approach_and_slope(q, R, E, nu, E, nu, d1, d2)
         Hs = dH / (q * ell)                                 # secant m/N
         M = C + np.diag(Hs)
+        if rsub is not None:
+            gk = g0 + partial_contact(p, rsub[idx], csub[idx], ell)[0]
         active = np.ones(nc, dtype=bool)
         for _inner in range(4 * nc + 10):
             a = np.nonzero(active)[0]
@@ -362,13 +426,19 @@ def solve_many(comp: ToothCompliance, gaps: np.ndarray, torques_Nm, *, tol: floa
     g = np.broadcast_to(gaps, (L,) + comp.mask.shape)
     p, Z, h, it, conv = _pdas(comp, g, F, tol, max_iter, start)
     if not conv.all():
+        rs = subcell_range(comp, g) if SUBCELL else None
+        cs = local_compliance(comp, F)
         for li, k in zip(*np.nonzero(~conv)):
-            pk, zk = _fallback(comp, g[li, k], F[li], k, tol)
+            pk, zk = _fallback(comp, g[li, k], F[li], k, tol,
+                               None if rs is None else rs[li, k], cs[li, k])
             p[li, k] = pk
             Z[li, k] = zk
     # exact gaps after loading (nonlinear δ_H at the final loads)
     p = np.where(comp.mask, p, 0.0)
     dH, _ = _hertz(comp, np.maximum(p, 0.0))
+    if SUBCELL:
+        dH = dH + partial_contact(p, subcell_range(comp, g), local_compliance(comp, F),
+                                  comp.length)[0]
     h = np.where(comp.mask, g + np.einsum("kij,lkj->lki", comp.C, p) + dH - Z[..., None], 0.0)
     return [_result(comp, torques[i], F[i], p[i], Z[i], h[i], it, conv[i])
             for i in range(L)]

@@ -10,7 +10,8 @@ for the cell loads p (N) and the approach Z (m) of one mesh position at one load
                   r = g + δ_H(p̄) − T p̄,  Z = (F_n + Σ x2) / Σ x1,  p_A = Z x1 − x2,
     gap           h = g + C p + δ_H(p) min(1, p / p̄) − Z                    (m)
 
-and the same stop (active set repeated, max |Δp| <= tol F_n, p >= 0). The Newton matrix
+and the same stop (active set repeated, max |Δp| <= tol F_n, p >= 0, |h| <= ``gap_tol``
+on the cells loaded above the floor). The Newton matrix
 is symmetric positive definite (C is a symmetric compliance, T > 0), so it is factored by
 Cholesky instead of LU, and only on the active cells (used only for an exactly
 symmetric C; a pivot <= 0 leaves the system to the serial fallback). C couples the cells
@@ -123,8 +124,19 @@ def _cell_hertz_py(pl, pf, dH_floor, T_floor, L, R, E, nu, d1, d2):
     return pl / L * f, s / L
 
 
-def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E, nu,
-                   c_scale, floor_frac, tol, max_iter, Z, h, conv, iters):
+def _partial_py(p, r, c, L):
+    """(δ_s, dδ_s/dp) of the partial contact of a cell (ltca.partial_contact): with
+    u = c p / L, −(√r − √u)² and (c / L)(√r / √u − 1) for u < r, else 0."""
+    u = c * max(p, 0.0) / L
+    if not u < r:
+        return 0.0, 0.0
+    su = math.sqrt(max(u, 1e-300))
+    sr = math.sqrt(r)
+    return -(sr - su) * (sr - su), (c / L) * (sr / su - 1.0)
+
+
+def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, rsub, csub, p, active,
+                   E, nu, c_scale, floor_frac, tol, max_iter, gap_tol, Z, h, conv, iters):
     B = F.shape[0]
     m = mask.shape[1]
     idx = np.empty(m, dtype=np.int64)
@@ -153,8 +165,12 @@ def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E
                 Tf[i] = s / length[k, i]
         for i in range(m):
             if mask[k, i]:
-                dH[i], T[i] = _cell_hertz(max(p[b, i], pf), pf, dHf[i], Tf[i], length[k, i],
+                pl = max(p[b, i], pf)
+                dH[i], T[i] = _cell_hertz(pl, pf, dHf[i], Tf[i], length[k, i],
                                           reff[k, i], E, nu, d1[k, i], d2[k, i])
+                ds, ts = _partial(pl, rsub[b, i], csub[b, i], length[k, i])
+                dH[i] += ds
+                T[i] += ts
         for it in range(1, max_iter + 1):
             iters[b] = it
             na = 0
@@ -223,6 +239,7 @@ def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E
             # δ_H at the new iterate (the next linearisation point), gaps, active set
             step = 0.0
             pmin = np.inf
+            gres = 0.0
             same = True
             for i in range(m):
                 step = max(step, abs(pn[i] - p[b, i]))
@@ -234,9 +251,16 @@ def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E
                 dH[i], T[i] = _cell_hertz(pl, pf, dHf[i], Tf[i], length[k, i], reff[k, i],
                                           E, nu, d1[k, i], d2[k, i])
                 hi = g[b, i] + dH[i] * min(max(pn[i] / pl, 0.0), 1.0) - z
+                if rsub[b, i] > 0.0:
+                    ds, ts = _partial(pl, rsub[b, i], csub[b, i], length[k, i])
+                    dH[i] += ds
+                    T[i] += ts
+                    hi += _partial(pn[i], rsub[b, i], csub[b, i], length[k, i])[0]
                 for jj in range(na):                # pn is 0 off the active cells
                     hi += C[k, i, idx[jj]] * pn[idx[jj]]
                 h[b, i] = hi
+                if pn[i] >= pf:
+                    gres = max(gres, abs(hi))
             for i in range(m):
                 na_i = mask[k, i] and (pn[i] - c_scale * h[b, i] > 0.0)
                 if na_i != active[b, i]:
@@ -244,20 +268,21 @@ def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E
                 active[b, i] = na_i
                 p[b, i] = pn[i]
             Z[b] = z
-            if same and step <= tol * F[b] and pmin >= 0.0:
+            if same and step <= tol * F[b] and pmin >= 0.0 and gres <= gap_tol:
                 conv[b] = True
                 break
 
 
 _hertz = _hertz_py          # the compiled one after _compiled() (numba resolves globals then)
 _cell_hertz = _cell_hertz_py
+_partial = _partial_py
 _KERNEL = []
 
 
 def _compiled():
     """The compiled batch function (numba.njit, cache=True), built once per process."""
     if not _KERNEL:
-        global _hertz, _cell_hertz
+        global _hertz, _cell_hertz, _partial
         try:
             import numba
         except ImportError as exc:  # pragma: no cover - AVAILABLE was True
@@ -265,25 +290,32 @@ def _compiled():
         _hertz = numba.njit(cache=True, inline="always", error_model="numpy")(_hertz_py)
         _cell_hertz = numba.njit(cache=True, inline="always",
                                  error_model="numpy")(_cell_hertz_py)
+        _partial = numba.njit(cache=True, inline="always", error_model="numpy")(_partial_py)
         _KERNEL.append(numba.njit(cache=True, error_model="numpy")(_pdas_batch_py))
     return _KERNEL[0]
 
 
 def pdas_batch(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E, nu,
-               c_scale, floor_frac, tol, max_iter):
+               c_scale, floor_frac, tol, max_iter, rsub=None, csub=None, gap_tol=1e-13):
     """Run the PDAS of every system b (position ``pos[b]``, load ``F[b]``, gaps
-    ``g[b]``) from the loads ``p`` and active set ``active`` (B, m), in place.
+    ``g[b]``) from the loads ``p`` and active set ``active`` (B, m), in place;
+    ``rsub`` / ``csub`` (B, m): half-range of the gap over each cell and the local
+    compliance of its partial contact (:func:`gear_twin.core.contact.ltca.partial_contact`;
+    None: zero range, no partial contact).
     Returns (Z (B,), h (B, m), converged (B,), iterations (B,))."""
     B, m = g.shape
     Z = np.zeros(B)
     h = np.zeros((B, m))
     conv = np.zeros(B, dtype=np.bool_)
     iters = np.zeros(B, dtype=np.int64)
+    rsub = np.zeros((B, m)) if rsub is None else np.ascontiguousarray(rsub, dtype=float)
+    csub = np.ones((B, m)) if csub is None else np.ascontiguousarray(csub, dtype=float)
     _compiled()(np.ascontiguousarray(C), np.ascontiguousarray(mask), block,
                 np.ascontiguousarray(pos, dtype=np.int64), np.ascontiguousarray(F),
                 np.ascontiguousarray(g), np.ascontiguousarray(length),
                 np.ascontiguousarray(reff), np.ascontiguousarray(d1),
-                np.ascontiguousarray(d2), p, active, float(E), float(nu),
-                float(c_scale), float(floor_frac), float(tol), int(max_iter), Z, h, conv,
+                np.ascontiguousarray(d2), rsub, csub, p, active, float(E), float(nu),
+                float(c_scale), float(floor_frac), float(tol), int(max_iter),
+                float(gap_tol), Z, h, conv,
                 iters)
     return Z, h, conv, iters

@@ -1,0 +1,120 @@
+"""Discretisation study of the Eq. 34 objective: designs × LTCA grids (docs/ltca-tvms.md §5).
+
+For every grid (positions per mesh cycle × cells per contact line) the compliance is
+built once and the Eq. 34 objective (the config's working conditions: 7 loads 100–400
+N·m, 5000 rpm) of each design evaluated; the table gives the objective (m/s²) and its
+deviation from the last (finest) grid, and the median time of one cold candidate
+evaluation per grid (three-load TVMS fit + the 7-load objective; the machine's load
+goes with it).
+
+Designs: the unmodified pair, the paper's four schemes (printed a, b), our four Table 3
+optima (the README's GA optima at the old 48 × 24 grid, fixed here so that every grid
+sees the same flanks) and the robust optimum (tip relief 0, crown 36.9 µm, lead slope
++4.6 µm; its nominal objective).
+
+    python -m gear_twin.benchmarks.grid_study [--grids 48x24,48x48,96x96] [--designs ...]
+        [--layout fixed --no-subcell]      # the model before the rolling grid
+
+``--layout fixed --no-subcell`` switch the contact grid back to fixed axial cells and the
+cells to their centre gaps (one layout per process: the grids are cached).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+
+from gear_twin.config.loader import load_config
+from gear_twin.core.contact import contact_grid, ltca
+from gear_twin.core.flank.modification import Modification, PhysicalModification
+from gear_twin.core.geometry import GearGeometry
+from gear_twin.core.optimize.objective import EvaluationContext, evaluate
+from gear_twin.core.pair import GearPair
+from gear_twin.errors import GearTwinError
+from gear_twin.units import UM
+
+#: (a, b) of the designs; "robust" is physical (see module docstring)
+DESIGNS = {
+    "unmodified": (0.0, 0.0),
+    "scheme1": (1.048e-2, 1.840e-3), "scheme2": (8.600e-3, 3.950e-3),
+    "scheme3": (8.540e-3, 4.890e-3), "scheme4": (7.450e-3, 2.540e-3),
+    "opt100": (2.61e-4, 3.28e-4), "opt300": (1.54e-3, 1.04e-3),
+    "opt400": (7.43e-4, 1.24e-3), "opt_full": (4.67e-4, 1.30e-3),
+    "robust": None,
+}
+ROBUST_PHYSICAL = (0.0, 36.9 * UM, 4.6 * UM)     # tip relief, crown, lead slope (m)
+DEFAULT_GRIDS = "48x16,48x24,48x32,48x40,48x48,48x64,48x96,96x96"
+
+
+def design(name: str, pair: GearPair):
+    """The modification of a design name on ``pair``."""
+    if name not in DESIGNS:
+        raise GearTwinError(f"--designs = {name}: unknown (one of {', '.join(DESIGNS)})")
+    if DESIGNS[name] is None:
+        t, c, s = ROBUST_PHYSICAL
+        return pair.from_physical(PhysicalModification(t, c, lead_slope=s))
+    return Modification(*DESIGNS[name])
+
+
+def parse_grids(text: str) -> list[tuple[int, int]]:
+    """'48x24,96x96' -> [(48, 24), (96, 96)]."""
+    out = []
+    for item in text.split(","):
+        try:
+            n, m = (int(v) for v in item.lower().split("x"))
+        except ValueError:
+            raise GearTwinError(f"--grids = {item}: expected POSITIONSxCELLS, e.g. 48x48"
+                                ) from None
+        out.append((n, m))
+    return out
+
+
+def run(grids, names, cfg=None) -> dict:
+    """{grid: {"objective": {design: m/s²}, "ms": median ms per candidate}}."""
+    cfg = cfg or load_config()
+    geo = GearGeometry.from_config(cfg)
+    out = {}
+    for n, m in grids:
+        pair = GearPair(cfg, geo).with_discretisation(n, m)
+        ctx = EvaluationContext.from_config(cfg, pair=pair)
+        obj, times = {}, []
+        for name in names:
+            mod = design(name, pair)
+            t0 = time.perf_counter()
+            obj[name] = float(evaluate(mod, ctx).objective)
+            times.append(time.perf_counter() - t0)
+        out[f"{n}x{m}"] = {"objective": obj, "ms": 1e3 * statistics.median(times)}
+    return out
+
+
+def markdown(res: dict, names) -> str:
+    """The table: one row per grid, one column per design (value and % vs the last grid)."""
+    ref = list(res.values())[-1]["objective"]
+    head = "| grid | " + " | ".join(names) + " | ms / candidate |"
+    lines = [head, "|---|" + "---:|" * (len(names) + 1)]
+    for g, row in res.items():
+        cells = [f"{row['objective'][d]:.1f} ({100 * (row['objective'][d] / ref[d] - 1):+.1f} %)"
+                 for d in names]
+        lines.append(f"| {g} | " + " | ".join(cells) + f" | {row['ms']:.0f} |")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m gear_twin.benchmarks.grid_study")
+    ap.add_argument("--grids", default=DEFAULT_GRIDS)
+    ap.add_argument("--designs", default=",".join(DESIGNS))
+    ap.add_argument("--layout", choices=("rolling", "fixed"), default="rolling")
+    ap.add_argument("--no-subcell", action="store_true")
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args(argv)
+    contact_grid.LAYOUT = args.layout
+    ltca.SUBCELL = not args.no_subcell
+    names = args.designs.split(",")
+    res = run(parse_grids(args.grids), names)
+    print(json.dumps(res, indent=1) if args.json else markdown(res, names))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
