@@ -76,11 +76,15 @@ def test_kkt_conditions(cfg, geo, comp, name, torque):
 
 
 def test_against_independent_qp_solution(cfg, geo, comp):
-    """At one position of scheme 1, with the Hertz compliance frozen at its secant value
-    at the solution, (1) is the convex QP min ½ pᵀ(C + H)p + gᵀp, p >= 0, Σp = F_n. SLSQP
+    """At one position of scheme 1, with the Hertz compliance and the partial contact
+    frozen at their secant values at the solution (δ_H + δ_s = −r + H p: the partial
+    contact starts at the cell's smallest gap g − r), (1) is the convex QP
+    min ½ pᵀ(C + H)p + (g − r)ᵀp, p >= 0, Σp = F_n. SLSQP
     (scipy, an independent algorithm) must give the same loads within 1e-4 F_n (SLSQP's
     tolerance) and the same approach within 1e-4 relative."""
     from gear_twin.core.contact.hertz import approach
+    from gear_twin.core.contact.partial_contact import (local_compliance, partial_contact,
+                                                        subcell_range)
     gaps = GearPair(cfg, geo, comp).gaps(_scheme(cfg, "scheme1"))
     res = ltca.solve(comp, gaps, 100.0)
     k = 7
@@ -88,11 +92,14 @@ def test_against_independent_qp_solution(cfg, geo, comp):
     p_ref = res.loads[k, m]
     E, nu = comp.youngs_modulus, comp.poisson_ratio
     q = np.maximum(p_ref, 1e-9) / comp.length[k, m]
-    H = approach(q, comp.radius_eff[k, m], E, nu, E, nu, comp.depth[0, k, m],
-                 comp.depth[1, k, m]) / np.maximum(p_ref, 1e-9)
+    r = subcell_range(comp, gaps)[k, m]
+    ds, _ = partial_contact(p_ref, r, local_compliance(comp, [res.normal_force])[0, k, m],
+                            comp.length[k, m])
+    H = (approach(q, comp.radius_eff[k, m], E, nu, E, nu, comp.depth[0, k, m],
+                  comp.depth[1, k, m]) + ds + r) / np.maximum(p_ref, 1e-9)
     H = np.where(p_ref > 0, H, H.max())
     M = comp.C[k][np.ix_(m, m)] + np.diag(H)
-    g = gaps[k, m]
+    g = gaps[k, m] - r
     F = res.normal_force
     scale = F / m.sum()
 

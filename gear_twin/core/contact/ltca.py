@@ -5,14 +5,15 @@ cells of all tooth pairs in mesh and their compliance) the contact problem is th
 complementarity problem, for the cell loads p (N, normal to the flanks) and the rigid
 approach Z (m, normal direction: the relative rotation of the bodies, the same at all
 cells):
-    h_i(p, Z) = g_i + Σ_j C_ij p_j + δ_H,i(p_i) − Z   (gap after loading, m)
+    h_i(p, Z) = g_i + Σ_j C_ij p_j + δ_H,i(p_i) + δ_s,i(p_i) − Z   (gap after loading, m)
     p_i >= 0,   h_i >= 0,   p_i h_i = 0,   Σ_i p_i = F_n,                           (1)
 
 g the initial (unloaded) normal gaps of the modified flanks (from :mod:`gear_twin.core.flank.tca`),
 C the tooth compliance (bending, shear, axial, foundation, face-width coupling) and
 δ_H(p) the nonlinear Hertzian approach of each cell's line contact
-(:func:`gear_twin.core.contact.hertz.approach`, load per unit length p_i / ℓ_i). The normal force is
-F_n = T / (r_b1 cos β_b) for a pinion torque T.
+(:func:`gear_twin.core.contact.hertz.approach`, load per unit length p_i / ℓ_i), δ_s the
+partial contact of a cell over which the gap varies (:mod:`gear_twin.core.contact.partial_contact`,
+<= 0; ``SUBCELL``). The normal force is F_n = T / (r_b1 cos β_b) for a pinion torque T.
 
 Solver: semismooth Newton = primal-dual active set (PDAS, Hintermüller–Ito–Kunisch 2002)
 with a Newton linearisation of δ_H, batched over all mesh positions × loads with fixed-
@@ -20,8 +21,8 @@ size padded matrices and masks. One iteration: active set A = {i : p_i − c h_i
 solve (C + diag δ_H')_AA p_A = Z 1 − r_A with Σ p = F_n (Schur complement on Z, one
 batched ``np.linalg.solve`` with two right-hand sides), p_I = 0. It stops when the active
 set repeats and the Newton step is below ``tol``·F_n (quadratic convergence: the error left
-is ~tol² F_n); the KKT conditions are then checked
-(:attr:`LtcaResult.kkt`). Systems that do not settle within ``max_iter`` fall back to a
+is ~tol² F_n) and the gaps of the loaded cells are within ``GAP_TOL``; the KKT conditions
+are then checked (:attr:`LtcaResult.kkt`). Systems that do not settle within ``max_iter`` fall back to a
 serial projected active-set loop (:func:`_fallback`). With numba installed the same
 iteration runs compiled, system by system (:mod:`gear_twin.core.contact.pdas_kernel`:
 Cholesky of the tooth-pair blocks of C on the active cells; ``USE_KERNEL``); the numpy
@@ -56,6 +57,8 @@ from gear_twin.core.contact import pdas_kernel
 from gear_twin.core.contact.compliance import ToothCompliance
 from gear_twin.core.contact.hertz import approach_and_slope, max_pressure
 from gear_twin.core.contact.misalignment import FaceLoad, face_load_of
+from gear_twin.core.contact.partial_contact import (local_compliance, partial_contact,
+                                                    subcell_range)
 from gear_twin.errors import GearTwinError, short_repr
 from gear_twin.units import MPA, to_arcsec, to_um
 
@@ -66,18 +69,16 @@ LOAD_THRESHOLD = 1e-4
 #: the semismooth Newton evaluates the Hertz slope of a cell at no less than this
 #: fraction of the mean cell load F_n / cells (δ_H ~ p ln p has an infinite slope at 0)
 NEWTON_FLOOR = 1e-6
-#: the Newton also stops only when the gap of every cell loaded above the floor is within
-#: this of 0 (m): the partial contact's √p law converges quadratically only close in
-GAP_TOL = 1e-13
+#: the Newton stops only when the gaps of the cells loaded above the floor are within this
+GAP_TOL = 1e-13     # of 0 (m): the partial contact's √p law is quadratic only close in
 #: the same floor in the fixed-point fallback solver (fraction of F_n / active cells)
 FALLBACK_FLOOR = 1e-9
 #: run the PDAS in the compiled kernel (:mod:`gear_twin.core.contact.pdas_kernel`, the
 #: same iteration system by system) when numba is installed and the environment variable
 #: GEAR_TWIN_NO_NUMBA_KERNEL is not set (also in the GA's spawned workers); False: numpy
 USE_KERNEL = pdas_kernel.AVAILABLE and not os.environ.get("GEAR_TWIN_NO_NUMBA_KERNEL")
-#: the partial contact of a cell (its gap's variation over its width, :func:`partial_contact`)
-#: in the cell law; False: every cell takes its centre gap (the model before the rolling
-#: grid, kept for the discretisation study of docs/ltca-tvms.md §5)
+#: partial contact of the cells (:mod:`gear_twin.core.contact.partial_contact`); False:
+#: centre gaps only (the model before, for the study of docs/ltca-tvms.md §5)
 SUBCELL = True
 _BLOCKS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 _GROUPS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
@@ -119,13 +120,8 @@ class LtcaResult:
         """The loaded transmission error as the normal approach Z (m)."""
         return self.approach
 
-    @property
-    def lte_ptp_arcsec(self) -> float:
-        return float(np.ptp(self.lte_arcsec))
-
-    @property
-    def lte_mean_arcsec(self) -> float:
-        return float(np.mean(self.lte_arcsec))
+    lte_ptp_arcsec = property(lambda self: float(np.ptp(self.lte_arcsec)))
+    lte_mean_arcsec = property(lambda self: float(np.mean(self.lte_arcsec)))
 
     @property
     def max_pressure(self) -> float:
@@ -187,51 +183,6 @@ def _hertz(comp: ToothCompliance, p: np.ndarray):
     return d, slope / comp.length
 
 
-def subcell_range(comp: ToothCompliance, gaps: np.ndarray) -> np.ndarray:
-    """Half-range r (m) of the initial gap over each cell's axial width: |dg/dz| w / 2,
-    the slope dg/dz along the contact line from the neighbouring cells of the same
-    tooth pair (central difference, one-sided at the ends of a line). gaps (..., n, m)."""
-    g = np.asarray(gaps, dtype=float)
-    mask, pair, face = comp.mask, comp.pair, comp.face
-    width = comp.length * math.cos(comp.geometry.base_helix_angle)
-    nb = np.zeros(mask.shape, dtype=bool)
-    prev = np.concatenate([nb[:, :1], mask[:, 1:] & mask[:, :-1] & (pair[:, 1:] == pair[:, :-1])], axis=1)
-    nxt = np.concatenate([prev[:, 1:], nb[:, :1]], axis=1)
-    gp = np.concatenate([g[..., :1], g[..., :-1]], axis=-1)
-    gn = np.concatenate([g[..., 1:], g[..., -1:]], axis=-1)
-    zp = np.concatenate([face[:, :1], face[:, :-1]], axis=-1)
-    zn = np.concatenate([face[:, 1:], face[:, -1:]], axis=-1)
-    hi_g = np.where(nxt, gn, g)
-    lo_g = np.where(prev, gp, g)
-    hi_z = np.where(nxt, zn, face)
-    lo_z = np.where(prev, zp, face)
-    dz = hi_z - lo_z
-    slope = np.where(dz > 0, (hi_g - lo_g) / np.where(dz > 0, dz, 1.0), 0.0)
-    return np.where(mask, 0.5 * np.abs(slope) * width, 0.0)
-
-
-def local_compliance(comp: ToothCompliance, F: np.ndarray) -> np.ndarray:
-    """c (m per N/m): the Hertz secant compliance per unit length of every cell at the
-    mean line load F_n / (contact length of the position); F (L,) -> (L, n, m)."""
-    E, nu = comp.youngs_modulus, comp.poisson_ratio
-    total = np.where(comp.mask, comp.length, 0.0).sum(axis=1)          # (n,)
-    q = (np.asarray(F, dtype=float)[:, None] / total)[:, :, None] * np.ones(comp.mask.shape)
-    d, _ = approach_and_slope(q, comp.radius_eff, E, nu, E, nu, comp.depth[0], comp.depth[1])
-    return d / q
-
-
-def partial_contact(p, r, c, length):
-    """(δ_s, dδ_s/dp): the cell's extra approach (<= 0, m) when only part of it is in
-    contact: -(sqrt(r) - sqrt(u))^2 for u = c p / ℓ < r, else 0."""
-    u = c * np.maximum(p, 0.0) / length
-    part = u < r
-    su = np.sqrt(np.maximum(u, 1e-300))
-    sr = np.sqrt(r)
-    d = np.where(part, -(sr - su) ** 2, 0.0)
-    s = np.where(part, (c / length) * (sr / su - 1.0), 0.0)
-    return d, s
-
-
 def _start(maskb, Fb, ncell, start):
     """Initial loads and active set (B, m): every cell active with the mean load (one
     Newton step then gives a good active set), or ``start``'s active set rescaled to F."""
@@ -274,7 +225,7 @@ def _pdas(comp: ToothCompliance, gaps: np.ndarray, F: np.ndarray, tol: float,
     ncell = maskb.sum(axis=1)
     c_scale = 1.0 / np.median(np.einsum("kii->ki", C)[mask])    # N/m, PDAS parameter
     p, active = _start(maskb, Fb, ncell, start)
-    rsub = subcell_range(comp, g.reshape(L, n, m)).reshape(B, m) if SUBCELL else np.zeros((B, m))
+    rsub = subcell_range(comp, g.reshape(L, n, m)).reshape(B, m) * SUBCELL
     csub = local_compliance(comp, F).reshape(B, m)
     blocks = _blocks(comp) if USE_KERNEL else None
     if blocks is not None:
@@ -309,9 +260,9 @@ def _pdas(comp: ToothCompliance, gaps: np.ndarray, F: np.ndarray, tol: float,
         gt, Ft, mt = g[todo], Fb[todo], maskb[todo]
         rt, ct = rsub[todo], csub[todo]
         plin = np.maximum(pt, p_floor[todo])
-        ds, dss = partial_contact(plin, rt, ct, ell)
+        ds, dss = partial_contact(pt, rt, ct, ell)           # δ_s: linearised at p
         T = slope / ell + dss
-        r = gt + dH + ds - T * plin                           # linearised δ_H
+        r = gt + dH - slope / ell * plin + ds - dss * np.maximum(pt, 0.0)
         af = a.astype(float)
         # M = C_AA (rows / columns of inactive cells zeroed) + diag(δ_H' on A, 1 off A),
         # built in place (the same numbers as C * (a aᵀ) + diag, in two passes)
@@ -357,8 +308,7 @@ def _fallback(comp: ToothCompliance, g: np.ndarray, F: float, k: int, tol: float
     mask = comp.mask[k]
     idx = np.nonzero(mask)[0]
     C = comp.C[k][np.ix_(idx, idx)]
-    g0 = g[idx]
-    gk = g0
+    gk = g0 = g[idx]
     nc = idx.size
     p = np.full(nc, F / nc)
     E, nu = comp.youngs_modulus, comp.poisson_ratio
@@ -368,10 +318,11 @@ def _fallback(comp: ToothCompliance, g: np.ndarray, F: float, k: int, tol: float
     for _ in range(200):
         q = np.maximum(p, FALLBACK_FLOOR * F / nc) / ell
         dH, _ = approach_and_slope(q, R, E, nu, E, nu, d1, d2)
+        if rsub is not None:        # δ_s = −r + (δ_s + r): a gap g − r and a secant part
+            dH = dH + partial_contact(q * ell, rsub[idx], csub[idx], ell)[0] + rsub[idx]
+            gk = g0 - rsub[idx]
         Hs = dH / (q * ell)                                 # secant m/N
         M = C + np.diag(Hs)
-        if rsub is not None:
-            gk = g0 + partial_contact(p, rsub[idx], csub[idx], ell)[0]
         active = np.ones(nc, dtype=bool)
         for _inner in range(4 * nc + 10):
             a = np.nonzero(active)[0]

@@ -50,6 +50,8 @@ __all__ = ["AVAILABLE", "pdas_batch", "block_starts"]
 #: commands that run no LTCA)
 AVAILABLE = importlib.util.find_spec("numba") is not None
 
+#: partial_contact.LINEAR_BELOW (the kernel imports no gear_twin module)
+LINEAR_BELOW = 1e-4
 #: cap of t = d / a in the Hertz depth term (a -> 0), as in hertz.approach_and_slope
 T_CAP = 1e100
 
@@ -125,12 +127,16 @@ def _cell_hertz_py(pl, pf, dH_floor, T_floor, L, R, E, nu, d1, d2):
 
 
 def _partial_py(p, r, c, L):
-    """(δ_s, dδ_s/dp) of the partial contact of a cell (ltca.partial_contact): with
-    u = c p / L, −(√r − √u)² and (c / L)(√r / √u − 1) for u < r, else 0."""
+    """(δ_s, dδ_s/dp) of the partial contact of a cell (partial_contact.partial_contact):
+    with u = c p / L, −(√r − √u)² and (c / L)(√r / √u − 1) for u < r, else 0; the chord
+    from (0, −r) below u = LINEAR_BELOW r."""
     u = c * max(p, 0.0) / L
     if not u < r:
         return 0.0, 0.0
-    su = math.sqrt(max(u, 1e-300))
+    if u < LINEAR_BELOW * r:
+        k = (2.0 / math.sqrt(LINEAR_BELOW) - 1.0) * c / L
+        return -r + k * max(p, 0.0), k
+    su = math.sqrt(u)
     sr = math.sqrt(r)
     return -(sr - su) * (sr - su), (c / L) * (sr / su - 1.0)
 
@@ -168,8 +174,8 @@ def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, rsub, csub, 
                 pl = max(p[b, i], pf)
                 dH[i], T[i] = _cell_hertz(pl, pf, dHf[i], Tf[i], length[k, i],
                                           reff[k, i], E, nu, d1[k, i], d2[k, i])
-                ds, ts = _partial(pl, rsub[b, i], csub[b, i], length[k, i])
-                dH[i] += ds
+                ds, ts = _partial(p[b, i], rsub[b, i], csub[b, i], length[k, i])
+                dH[i] += ds + ts * (pl - max(p[b, i], 0.0))    # its tangent, read at pl
                 T[i] += ts
         for it in range(1, max_iter + 1):
             iters[b] = it
@@ -252,10 +258,10 @@ def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, rsub, csub, 
                                           E, nu, d1[k, i], d2[k, i])
                 hi = g[b, i] + dH[i] * min(max(pn[i] / pl, 0.0), 1.0) - z
                 if rsub[b, i] > 0.0:
-                    ds, ts = _partial(pl, rsub[b, i], csub[b, i], length[k, i])
-                    dH[i] += ds
+                    ds, ts = _partial(pn[i], rsub[b, i], csub[b, i], length[k, i])
+                    dH[i] += ds + ts * (pl - max(pn[i], 0.0))   # its tangent, read at pl
                     T[i] += ts
-                    hi += _partial(pn[i], rsub[b, i], csub[b, i], length[k, i])[0]
+                    hi += ds
                 for jj in range(na):                # pn is 0 off the active cells
                     hi += C[k, i, idx[jj]] * pn[idx[jj]]
                 h[b, i] = hi
