@@ -55,3 +55,70 @@ def test_unmodified_objective_matches_the_finer_grid(cfg, geo, grids):
         ctx = EvaluationContext.from_config(cfg, conditions=cond, geo=geo, compliance=comp)
         x[name] = evaluate(Modification(0.0, 0.0), ctx).objective
     assert x["default"] == pytest.approx(x["reference"], rel=0.02), x
+
+
+# --------------------------------------------------------------------------- designs
+#: the designs of the default-suite check: our full-range and 400 N·m optima (the small
+#: crowned designs whose objective the old fixed grid got 13-26 % wrong), the robust
+#: optimum (a lead slope on top), paper scheme 3 (the largest modification) and the
+#: unmodified pair; the slow test runs all ten of benchmarks.grid_study
+DESIGN_SUBSET = ("opt_full", "opt400", "robust", "scheme3", "unmodified")
+#: the fine grid of the check: 96 x 96 itself (48 x 96 is not equivalent: its 48
+#: positions leave up to 1.3 % against 96 x 96, docs/ltca-tvms.md §5)
+FINE = (96, 96)
+
+
+def _objectives(cfg, geo, grid, names):
+    from gear_twin.benchmarks.grid_study import design
+    pair = GearPair(cfg, geo).with_discretisation(*grid)
+    ctx = EvaluationContext.from_config(cfg, pair=pair)
+    return {n: evaluate(design(n, pair), ctx).objective for n in names}
+
+
+def _check_within_2_percent(cfg, geo, fine, names):
+    default = (cfg.ltca.positions_per_mesh_cycle, cfg.ltca.points_per_contact_line)
+    x = _objectives(cfg, geo, default, names)
+    ref = _objectives(cfg, geo, fine, names)
+    off = {n: x[n] / ref[n] - 1 for n in names}
+    bad = {n: f"{x[n]:.2f} vs {ref[n]:.2f} ({off[n]:+.1%})" for n in names
+           if abs(off[n]) > 0.02}
+    assert not bad, f"Eq. 34 objective at the default grid {default} vs {fine}: {bad}"
+
+
+def test_designs_at_the_default_grid_within_2_percent_of_the_fine_grid(cfg, geo):
+    """Eq. 34 objective (7 loads, 5000 rpm) of the designs of DESIGN_SUBSET at the
+    config's grid within 2 % (the required bound) of 96 x 96. Measured at 48 x 48:
+    largest |deviation| 1.1 % (the robust optimum, −1.1 %; docs/ltca-tvms.md §5). It fails
+    at the old fixed 48 x 24 grid (full-range optimum +14 %) and, with the rolling grid,
+    at 48 x 24 / 32 (+5.4 / +6.7 %, the full-range optimum; the robust +8.8 / +2.2 %)."""
+    _check_within_2_percent(cfg, geo, FINE, DESIGN_SUBSET)
+
+
+@pytest.mark.slow
+def test_all_designs_within_2_percent_of_96_by_96(cfg, geo):
+    """All ten designs of benchmarks.grid_study against 96 x 96 (~2 min)."""
+    from gear_twin.benchmarks.grid_study import DESIGNS
+    _check_within_2_percent(cfg, geo, (96, 96), tuple(DESIGNS))
+
+
+def test_objective_with_error_reports_the_second_grid(cfg, geo):
+    """objective_with_error: the objective at the context's grid, at the fine grid (its
+    default: twice the cells per line), and the error = their difference: checked
+    against two separate evaluations; a grid that is not finer is refused naming the
+    keys."""
+    from gear_twin.core.optimize.discretisation import fine_grid, objective_with_error
+    from gear_twin.errors import GearTwinError
+    cond = make_conditions([250.0], [5000.0])
+    ctx = EvaluationContext.from_config(cfg, conditions=cond, geo=geo)
+    mod = Modification(4.67e-4, 1.30e-3)
+    res = objective_with_error(mod, ctx)
+    n, m = cfg.ltca.positions_per_mesh_cycle, cfg.ltca.points_per_contact_line
+    assert res.grid == (n, m) and res.fine_grid == (n, 2 * m)
+    fine = EvaluationContext.from_config(
+        cfg, conditions=cond, pair=GearPair(cfg, geo).with_discretisation(n, 2 * m))
+    assert res.objective == evaluate(mod, ctx).objective
+    assert res.fine_objective == evaluate(mod, fine).objective
+    assert res.error == pytest.approx(abs(res.fine_objective - res.objective), abs=0)
+    assert res.relative_error == pytest.approx(res.error / res.fine_objective)
+    with pytest.raises(GearTwinError, match="ltca.points_per_contact_line"):
+        fine_grid(cfg, (n, m))

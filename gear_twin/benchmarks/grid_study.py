@@ -88,6 +88,51 @@ def run(grids, names, cfg=None) -> dict:
     return out
 
 
+def cost(grids, repeats: int = 7, cfg=None) -> list[dict]:
+    """Per grid and model (before: fixed cells, centre gaps; after: rolling cells, partial
+    contact), in one process: the median time (ms) of a plain Eq. 34 candidate and of a
+    robust one (``tolerance.points`` nodes), new designs each repeat (as
+    benchmarks.ltca.robust_figures)."""
+    import numpy as np
+
+    from gear_twin.core.contact import compliance
+    from gear_twin.core.optimize.robust import RobustObjective
+    cfg = cfg or load_config()
+    geo = GearGeometry.from_config(cfg)
+    rng = np.random.default_rng(11)
+    rows = []
+    for model, layout, sub in (("before", "fixed", False), ("after", "rolling", True)):
+        contact_grid.LAYOUT, ltca.SUBCELL = layout, sub
+        for n, m in grids:
+            compliance.clear_cache()
+            contact_grid._build.cache_clear()
+            pair = GearPair(cfg, geo).with_discretisation(n, m)
+            ctx = EvaluationContext.from_config(cfg, pair=pair)
+            rob = RobustObjective(ctx)
+            designs = [PhysicalModification(float(t) * UM, float(c) * UM) for t, c in
+                       zip(rng.uniform(1, 30, 2 * repeats + 1),
+                           rng.uniform(5, 60, 2 * repeats + 1))]
+            evaluate(designs[-1], ctx)
+            rob.evaluation(designs[-1])                 # warm up
+            plain, robust = [], []
+            for i in range(repeats):
+                t0 = time.perf_counter()
+                evaluate(designs[2 * i], ctx)
+                plain.append(time.perf_counter() - t0)
+                t0 = time.perf_counter()
+                rob.evaluation(designs[2 * i + 1])
+                robust.append(time.perf_counter() - t0)
+            rows.append({"model": model, "grid": f"{n}x{m}",
+                         "plain_ms": 1e3 * statistics.median(plain),
+                         "robust_ms": 1e3 * statistics.median(robust)})
+    contact_grid.LAYOUT, ltca.SUBCELL = "rolling", True
+    base = rows[0]
+    for r in rows:
+        r["plain_ratio"] = r["plain_ms"] / base["plain_ms"]
+        r["robust_ratio"] = r["robust_ms"] / base["robust_ms"]
+    return rows
+
+
 def markdown(res: dict, names) -> str:
     """The table: one row per grid, one column per design (value and % vs the last grid)."""
     ref = list(res.values())[-1]["objective"]
@@ -107,7 +152,17 @@ def main(argv=None) -> int:
     ap.add_argument("--layout", choices=("rolling", "fixed"), default="rolling")
     ap.add_argument("--no-subcell", action="store_true")
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--cost", action="store_true",
+                    help="cost per candidate, before / after, per grid (one run)")
     args = ap.parse_args(argv)
+    if args.cost:
+        rows = cost(parse_grids(args.grids if args.grids != DEFAULT_GRIDS else "48x24,48x48"))
+        for r in rows:
+            print(json.dumps(r) if args.json else
+                  f"{r['model']:6s} {r['grid']:6s} plain {r['plain_ms']:7.1f} ms "
+                  f"({r['plain_ratio']:.2f}x)  robust {r['robust_ms']:7.1f} ms "
+                  f"({r['robust_ratio']:.2f}x)")
+        return 0
     contact_grid.LAYOUT = args.layout
     ltca.SUBCELL = not args.no_subcell
     names = args.designs.split(",")

@@ -18,15 +18,28 @@ contact) and |z| <= b/2. Rotating the pinion by one angular pitch 2π/z1 (one me
 moves every line by one transverse base pitch p_bt, so pair j at phase 1 is pair j+1 at
 phase 0.
 
-Each line is cut into ``points_per_line`` cells of equal axial width Δz = b / N, cell i
-spanning z in [−b/2 + iΔz, −b/2 + (i + 1)Δz]. A cell is clipped to the part of it that lies
-in the zone of action (s_A <= s <= s_E): its ``width`` is that axial extent, its centre
-(``face``, ``roll``) the middle of it and its ``length`` along the contact line
-width / cos(β_b). Cells are clipped rather than kept or dropped whole so that the contact
-length, and with it the stiffness, varies continuously with the mesh phase: dropping whole
-cells makes steps at every Δz tan(β_b) of roll (for the default 24 cells, a spurious 9th
-mesh harmonic of 1.8 % of the mean stiffness). Slivers narrower than ``MIN_CELL_FRACTION``
-Δz are dropped.
+Each line is cut into cells of axial width Δz = b / N (N = ``points_per_line``). The
+cells **roll with the contact lines** (``LAYOUT = "rolling"``): at phase φ the cell
+boundaries are z = −b/2 + (i + f(φ)) Δz, i = −1 .. N − 1, with f = (φ p_bt / (Δz tan β_b))
+mod 1, so every cell keeps its roll s while the line moves and the cells sit at the
+same roll stations at every mesh position; the cells cut by the face ends (|z| <= b/2)
+are clipped there (N or N + 1 cells per line). A cell is also clipped to the part of it
+that lies in the zone of action (s_A <= s <= s_E): its ``width`` is that axial extent,
+its centre (``face``, ``roll``) the middle of it and its ``length`` along the contact
+line width / cos(β_b). ``face_index`` is the fixed face bin ⌊(z + b/2) / Δz⌋ of the
+centre (0 .. N − 1: face-load bins, face-end cells). Slivers narrower than
+``MIN_CELL_FRACTION`` Δz are dropped.
+
+Why rolling: with cells at fixed axial positions (``LAYOUT = "fixed"``, the grid before)
+the pattern of roll stations repeats N/ε_β times per mesh cycle, and everything fixed in
+roll (the tip relief's start, the path ends, the profile's compliance) is sampled
+differently at each phase: a spurious TVMS harmonic at N/ε_β (the 9th at N = 24, the
+6th at N = 16) that the 10.4 kHz mode amplifies, so the Eq. 34 objective oscillated with
+N (docs/ltca-tvms.md §5). With rolling cells that pattern is the same at every phase;
+what moves across the cells is fixed in face (the crown's patch edges), which the
+partial contact of a cell (:mod:`gear_twin.core.contact.partial_contact`) integrates.
+Clipping (instead of keeping or dropping cells whole) keeps the contact length, and with
+it the stiffness, continuous in the mesh phase. A spur pair (β_b = 0) keeps fixed cells.
 
 Example
 -------
