@@ -25,11 +25,14 @@ import json
 import statistics
 import time
 
+import numpy as np
+
 from gear_twin.config.loader import load_config
-from gear_twin.core.contact import contact_grid, ltca
+from gear_twin.core.contact import compliance, contact_grid, ltca
 from gear_twin.core.flank.modification import Modification, PhysicalModification
 from gear_twin.core.geometry import GearGeometry
 from gear_twin.core.optimize.objective import EvaluationContext, evaluate
+from gear_twin.core.optimize.robust import RobustObjective
 from gear_twin.core.pair import GearPair
 from gear_twin.errors import GearTwinError
 from gear_twin.units import UM
@@ -93,10 +96,6 @@ def cost(grids, repeats: int = 7, cfg=None) -> list[dict]:
     contact), in one process: the median time (ms) of a plain Eq. 34 candidate and of a
     robust one (``tolerance.points`` nodes), new designs each repeat (as
     benchmarks.ltca.robust_figures)."""
-    import numpy as np
-
-    from gear_twin.core.contact import compliance
-    from gear_twin.core.optimize.robust import RobustObjective
     cfg = cfg or load_config()
     geo = GearGeometry.from_config(cfg)
     rng = np.random.default_rng(11)
