@@ -30,9 +30,10 @@ def grids(cfg, geo):
 def test_tvms_harmonics_match_the_finer_grid(cfg, geo, grids):
     """Unmodified pair, secant TVMS at 250 N·m: every harmonic 1..12 (complex, one-sided)
     at the default grid within 0.1 % of the mean stiffness of the reference grid's
-    (measured with the FE-calibrated default: largest 0.050 %, the 9th; 0.034 % before
-    the calibration; with whole cells: 1.9 %). Means within 0.2 % (measured 0.088 %,
-    before 0.03 %; with whole cells: 0.34 %)."""
+    (measured at the rolling 48 x 48 default: largest 0.012 %, the 12th; at the fixed
+    48 x 24 grid 0.050 %, the 9th; 0.034 % before the calibration; with whole cells:
+    1.9 %). Means within 0.2 % (measured 0.0002 %; fixed 48 x 24 0.088 %; with whole
+    cells: 0.34 %)."""
     unmod = Modification(0.0, 0.0)
     c = {name: GearPair(cfg, geo, comp).tvms(unmod).fourier(TORQUE_NM, 12)
          for name, comp in grids.items()}
@@ -46,9 +47,10 @@ def test_tvms_harmonics_match_the_finer_grid(cfg, geo, grids):
 
 def test_unmodified_objective_matches_the_finer_grid(cfg, geo, grids):
     """Eq. 35 RMS acceleration of the unmodified pair at 250 N·m and 5000 rpm: default
-    grid within 2 % of the reference (measured 474.3 vs 471.4 m/s², 0.6 %; before the
-    FE calibration 690.9 vs 684.8; with whole cells it was 1495 vs 1172; 48 x 16 clipped
-    cells give +30 %, docs/ltca-tvms.md)."""
+    grid within 2 % of the reference (measured at the rolling 48 x 48 default 475.9 vs
+    472.0 m/s², 0.8 %; fixed 48 x 24 474.3 vs 471.4; before the FE calibration 690.9 vs
+    684.8; with whole cells it was 1495 vs 1172; fixed 48 x 16 cells give +30 %,
+    docs/ltca-tvms.md)."""
     cond = make_conditions([TORQUE_NM], [5000.0])
     x = {}
     for name, comp in grids.items():
