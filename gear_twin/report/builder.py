@@ -28,8 +28,10 @@ the paper's counterpart named:
 16. run-ups (X against speed per load) and Campbell charts;
 17. the duty cycle (WLTC class 3b): torque × speed histogram, Eq. 34 over it, a GA over
     it, and X over the torque × speed plane as heat maps.
-18. misalignment (issue 12): load distribution along the face, K_Hβ of the LTCA against
-    ISO 6336-1 method C, the contact pattern and the robust objective of the schemes.
+18. misalignment: load distribution along the face, K_Hβ of the LTCA against
+    ISO 6336-1 method C, the contact pattern and the robust objective of the schemes;
+19. the flank-modification sheet of the recommended design (ISO 21771 terms, K-chart,
+    topography CSV).
 
 A :class:`ReportBuilder` carries what the sections share: ONE
 :class:`~gear_twin.core.pair.GearPair` (geometry, compliance, gaps, LTCA per torque, TVMS
@@ -67,13 +69,14 @@ from gear_twin.core.pair import GearPair
 from gear_twin.errors import DataError
 from gear_twin.report import paper_tables
 from gear_twin.report.figures import pyplot, save_figure
-from gear_twin.report.html import jsonable, render_page, skip_html
+from gear_twin.report.html import jsonable, numbered, render_page, skip_html
+from gear_twin.report.pdf import write_pdf
 from gear_twin.report.sections import (accel, decomposition, geometry, lte,
                                        measured_vs_simulated, objective_map, pareto,
                                        ptp_vs_load, schemes, table4, tca, tvms,
                                        twin_recordings, uncertainty)
 from gear_twin.report.sections import duty_cycle, modes, run_up
-from gear_twin.report.sections import misalignment
+from gear_twin.report.sections import flank_sheet, misalignment
 
 #: process-pool size of the report's own evaluator (full mode), at most the cores
 POOL_WORKERS = 2
@@ -163,6 +166,7 @@ def build_report(cfg=None, out_dir: str | Path = "reports/latest", *, quick: boo
                  measured: str | Path | None = None, simulated: str | Path | None = None,
                  schemes_result: Mapping | None = None, twin: Mapping | None = None,
                  evaluator=None, run_ga: bool = True, measured_note: str | None = None,
+                 pdf: bool = True,
                  progress: Callable[[str], None] | None = print) -> dict:
     """Compute and write the report (see the module docstring).
 
@@ -178,6 +182,7 @@ def build_report(cfg=None, out_dir: str | Path = "reports/latest", *, quick: boo
     evaluator : an open :class:`gear_twin.core.optimize.evaluator.Evaluator` to reuse (its
         context's :class:`~gear_twin.core.pair.GearPair` too, when it is of ``cfg``).
     run_ga : compute the Table 3 analogue if ``schemes_result`` is not given.
+    pdf : also write ``report.pdf`` (:mod:`gear_twin.report.pdf`).
     progress : callable receiving progress lines (None: silent).
 
     Returns ``{"html", "json", "figures", "numbers", "skipped", "schemes"}``.
@@ -198,7 +203,7 @@ def build_report(cfg=None, out_dir: str | Path = "reports/latest", *, quick: boo
     b = ReportBuilder(cfg, out, quick, progress,
                       pair=shared if shared is not None and shared.cfg == cfg else None)
     notes = [QUICK_NOTE] if quick else []
-    steps = 18
+    steps = 19
     b.say(f"[1/{steps}] geometry")
     geometry.add_section(b)
 
@@ -244,9 +249,16 @@ def build_report(cfg=None, out_dir: str | Path = "reports/latest", *, quick: boo
     duty_cycle.add_section(b, POOL_WORKERS)
     b.say(f"[18/{steps}] misalignment, K_Hbeta, robust objective")
     misalignment.add_section(b)
+    b.say(f"[19/{steps}] flank modification sheet")
+    flank_sheet.add_section(b)
 
     page = out / "index.html"
     page.write_text(render_page(b.sections, notes, b.elapsed_s), encoding="utf-8")
+    if pdf:
+        b.say("PDF")
+        pages = write_pdf(out / "report.pdf", "gear_twin — helical-gear modification report",
+                          notes, numbered(b.sections), out)
+        b.numbers["pdf_pages"] = pages
     js = out / "report.json"
     shown = {n: schemes.scheme_json(b, s) for n, s in b.schemes.items()}
     data = {"config": cfg.source, "quick": quick, "figures": b.figures,
