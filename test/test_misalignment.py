@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from gear_twin.config.loader import load_config
 from gear_twin.cli.main import main
 from gear_twin.core.contact import ltca
 from gear_twin.core.contact.iso_khb import iso_khb_method_c
@@ -164,7 +165,7 @@ def test_ltca_cli_misalignment_json(capsys):
     assert d["misalignment"]["f_ma_um"] == pytest.approx(20.0)
     assert d["khb"] == pytest.approx(d["face_load"]["khb"])
     assert d["khb"] > d["khb_iso"]["khb_iso"] > 1
-    assert len(d["face_load"]["line_load_N_per_mm"]) == 24
+    assert len(d["face_load"]["line_load_N_per_mm"]) == load_config().ltca.points_per_contact_line
     assert len(d["contact_pattern"]["max_pressure_MPa"]) == 16
 
 

@@ -60,8 +60,10 @@ def test_te_is_the_approach_converted_to_gear_arcsec(geo, cfg):
 def test_helical_profile_only_te_vanishes_because_lines_cross_the_vertex_row(geo, cfg):
     """Helical, profile only: TE ptp < 0.01 arcsec for every a, since (module docstring)
     at every position some contact line crosses s_ref inside the face; the in-contact
-    points lie on that row. The grid's cells alone would show a 0.7 arcsec artefact
-    (cell spacing 0.76 mm of roll along the line): the continuous minimum removes it."""
+    points lie on that row. The old fixed cells alone showed a 0.7 arcsec artefact
+    (cell spacing 0.76 mm of roll along the line) that the continuous minimum removes;
+    the rolling cells sit at the same roll stations at every phase, so the minimum over
+    the cells is flat too (measured 0.006 arcsec at 48 x 48)."""
     s_ref = geo.base_radius[0] * math.tan(geo.transverse_pressure_angle)
     for a in (0.004, 0.0105):
         res = run_tca(geo, Modification(a, 0.0), cfg.modification)
@@ -70,7 +72,7 @@ def test_helical_profile_only_te_vanishes_because_lines_cross_the_vertex_row(geo
         # "in contact" = within CONTACT_TIE (0.1 nm) of the minimum: on the parabola
         # 0.15 a (s - s_ref)^2 that is up to ~13 um of roll from the row at a = 0.004
         assert np.allclose(res.point_roll[on], s_ref, atol=2e-5)
-    assert np.ptp(res.te_cells_arcsec) > 0.1
+    assert np.ptp(res.te_cells_arcsec) < 0.01
     assert geo.overlap_ratio > 1
 
 

@@ -185,14 +185,22 @@ def face_load_of(loads: np.ndarray, comp) -> FaceLoad:
     """The :class:`FaceLoad` of cell loads ``loads`` (N, (n, m) as ``comp.mask``)."""
     ppl = comp.grid.points_per_line
     dz = comp.grid.cell_width
-    idx = np.where(comp.mask, comp.face_index, ppl)        # padded cells -> bin ppl
-    n = comp.mask.shape[0]
-    flat = (np.arange(n)[:, None] * (ppl + 1) + idx).ravel()
-    w = np.bincount(flat, weights=np.where(comp.mask, loads, 0.0).ravel(),
-                    minlength=n * (ppl + 1)).reshape(n, ppl + 1)
-    w = w[:, :ppl] / dz
-    mean = w.mean(axis=0)
     b = comp.geometry.common_face_width
+    n = comp.mask.shape[0]
+    # a cell (width <= dz, rolling cells straddle two bins) shares its load between the
+    # face bins it overlaps, by overlap; padded cells -> bin ppl
+    width = comp.length * math.cos(comp.geometry.base_helix_angle)
+    lo = (comp.face - width / 2 + b / 2) / dz
+    k0 = np.clip(np.floor(lo + 1e-9).astype(int), 0, ppl - 1)
+    share = np.clip((k0 + 1 - lo) * dz / np.maximum(width, 1e-300), 0.0, 1.0)
+    p = np.where(comp.mask, loads, 0.0)
+    w = np.zeros(n * (ppl + 1))
+    for k, frac in ((k0, share), (np.minimum(k0 + 1, ppl - 1), 1.0 - share)):
+        idx = np.where(comp.mask, k, ppl)
+        w += np.bincount((np.arange(n)[:, None] * (ppl + 1) + idx).ravel(),
+                         weights=(p * frac).ravel(), minlength=n * (ppl + 1))
+    w = w.reshape(n, ppl + 1)[:, :ppl] / dz
+    mean = w.mean(axis=0)
     face = -b / 2 + (np.arange(ppl) + 0.5) * dz
     k = int(np.argmax(mean))
     return FaceLoad(face=face, line_load=mean, line_load_max=w.max(axis=0),
