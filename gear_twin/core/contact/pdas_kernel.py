@@ -8,9 +8,11 @@ for the cell loads p (N) and the approach Z (m) of one mesh position at one load
     linearisation δ_H(p) ≈ δ_H(p̄) + T (p − p̄),  T = dδ_H/dp at p̄ = max(p, p_floor)
     Newton step   (C_AA + diag T_A) x1 = 1,  (C_AA + diag T_A) x2 = r_A,
                   r = g + δ_H(p̄) − T p̄,  Z = (F_n + Σ x2) / Σ x1,  p_A = Z x1 − x2,
-    gap           h = g + C p + δ_H(p) min(1, p / p̄) − Z                    (m)
+    gap           h = g + C p + δ_H(p) min(1, p / p̄) + δ_s(p) − Z           (m)
 
-and the same stop (active set repeated, max |Δp| <= tol F_n, p >= 0, |h| <= ``gap_tol``
+with the partial contact δ_s of a cell (``rsub``, ``csub``; :mod:`gear_twin.core.contact.partial_contact`)
+linearised at p itself (its slope is finite at 0) and added to δ_H and T, and the same
+stop (active set repeated, max |Δp| <= tol F_n, p >= 0, |h| <= ``gap_tol``
 on the cells loaded above the floor). The Newton matrix
 is symmetric positive definite (C is a symmetric compliance, T > 0), so it is factored by
 Cholesky instead of LU, and only on the active cells (used only for an exactly
