@@ -227,7 +227,7 @@ def _pdas(comp: ToothCompliance, gaps: np.ndarray, F: np.ndarray, tol: float,
     p, active = _start(maskb, Fb, ncell, start)
     rsub = subcell_range(comp, g.reshape(L, n, m)).reshape(B, m) * SUBCELL
     csub = local_compliance(comp, F).reshape(B, m)
-    blocks = _blocks(comp) if USE_KERNEL else None
+    blocks = _blocks(comp) if USE_KERNEL and pdas_kernel.ready() else None
     if blocks is not None:
         Z, h, conv, its = pdas_kernel.pdas_batch(
             C, mask, blocks, np.tile(np.arange(n), L), Fb, g, comp.length,
