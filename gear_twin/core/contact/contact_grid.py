@@ -18,15 +18,28 @@ contact) and |z| <= b/2. Rotating the pinion by one angular pitch 2π/z1 (one me
 moves every line by one transverse base pitch p_bt, so pair j at phase 1 is pair j+1 at
 phase 0.
 
-Each line is cut into ``points_per_line`` cells of equal axial width Δz = b / N, cell i
-spanning z in [−b/2 + iΔz, −b/2 + (i + 1)Δz]. A cell is clipped to the part of it that lies
-in the zone of action (s_A <= s <= s_E): its ``width`` is that axial extent, its centre
-(``face``, ``roll``) the middle of it and its ``length`` along the contact line
-width / cos(β_b). Cells are clipped rather than kept or dropped whole so that the contact
-length, and with it the stiffness, varies continuously with the mesh phase: dropping whole
-cells makes steps at every Δz tan(β_b) of roll (for the default 24 cells, a spurious 9th
-mesh harmonic of 1.8 % of the mean stiffness). Slivers narrower than ``MIN_CELL_FRACTION``
-Δz are dropped.
+Each line is cut into cells of axial width Δz = b / N (N = ``points_per_line``). The
+cells **roll with the contact lines** (``LAYOUT = "rolling"``): at phase φ the cell
+boundaries are z = −b/2 + (i + f(φ)) Δz, i = −1 .. N − 1, with f = (φ p_bt / (Δz tan β_b))
+mod 1, so every cell keeps its roll s while the line moves and the cells sit at the
+same roll stations at every mesh position; the cells cut by the face ends (|z| <= b/2)
+are clipped there (N or N + 1 cells per line). A cell is also clipped to the part of it
+that lies in the zone of action (s_A <= s <= s_E): its ``width`` is that axial extent,
+its centre (``face``, ``roll``) the middle of it and its ``length`` along the contact
+line width / cos(β_b). ``face_index`` is the fixed face bin ⌊(z + b/2) / Δz⌋ of the
+centre (0 .. N − 1: face-load bins, face-end cells). Slivers narrower than
+``MIN_CELL_FRACTION`` Δz are dropped.
+
+Why rolling: with cells at fixed axial positions (``LAYOUT = "fixed"``, the grid before)
+the pattern of roll stations repeats N/ε_β times per mesh cycle, and everything fixed in
+roll (the tip relief's start, the path ends, the profile's compliance) is sampled
+differently at each phase: a spurious TVMS harmonic at N/ε_β (the 9th at N = 24, the
+6th at N = 16) that the 10.4 kHz mode amplifies, so the Eq. 34 objective oscillated with
+N (docs/ltca-tvms.md §5). With rolling cells that pattern is the same at every phase;
+what moves across the cells is fixed in face (the crown's patch edges), which the
+partial contact of a cell (:mod:`gear_twin.core.contact.partial_contact`) integrates.
+Clipping (instead of keeping or dropping cells whole) keeps the contact length, and with
+it the stiffness, continuous in the mesh phase. A spur pair (β_b = 0) keeps fixed cells.
 
 Example
 -------
@@ -49,6 +62,10 @@ from gear_twin.errors import GearTwinError
 
 #: clipped cells narrower than this fraction of the nominal axial width are dropped
 MIN_CELL_FRACTION = 1e-3
+#: cell layout: "rolling" (cell boundaries move with the contact lines, module docstring)
+#: or "fixed" (cells at fixed axial positions; the grid before, for the study of
+#: docs/ltca-tvms.md §5)
+LAYOUT = "rolling"
 
 
 @dataclass(frozen=True, eq=False)
@@ -135,7 +152,7 @@ def _build(geo: GearGeometry, n_positions: int, points_per_line: int) -> Contact
     b = geo.common_face_width
     tan_bb = math.tan(geo.base_helix_angle)
     dz = b / points_per_line
-    lo = -b / 2 + np.arange(points_per_line) * dz          # cell i spans [lo_i, lo_i + dz]
+    rolling = LAYOUT == "rolling" and tan_bb > 0
     cos_bb = math.cos(geo.base_helix_angle)
     # pair indices whose line can intersect the zone for any phase in [0, 1)
     j_min = int(math.floor(-(b * tan_bb) / p_bt)) - 1
@@ -144,6 +161,16 @@ def _build(geo: GearGeometry, n_positions: int, points_per_line: int) -> Contact
     z1 = geo.teeth[0]
     for k in range(n_positions):
         phase = k / n_positions
+        if rolling:
+            # cell boundaries move with the contact lines: the same roll stations at every
+            # phase; cells cut by the face ends are clipped there
+            f = (phase * p_bt / (tan_bb * dz)) % 1.0
+            lo = -b / 2 + (np.arange(-1, points_per_line) + f) * dz
+            hi = np.minimum(lo + dz, b / 2)
+            lo = np.maximum(lo, -b / 2)
+        else:
+            lo = -b / 2 + np.arange(points_per_line) * dz       # cell i spans [lo_i, lo_i + dz]
+            hi = lo + dz
         rolls, faces, widths, pairs, idx = [], [], [], [], []
         for j in range(j_min, j_max + 1):
             s0 = s_a + (phase + j) * p_bt          # roll of the line at z = -b/2
@@ -152,11 +179,11 @@ def _build(geo: GearGeometry, n_positions: int, points_per_line: int) -> Contact
                 z_in = (s0 - s_e) / tan_bb - b / 2
                 z_out = (s0 - s_a) / tan_bb - b / 2
                 a = np.maximum(lo, z_in)
-                e = np.minimum(lo + dz, z_out)
+                e = np.minimum(hi, z_out)
             else:  # spur: the line is parallel to the axis, the whole line is in or out
                 inside_line = s_a <= s0 <= s_e
-                a = lo if inside_line else lo + dz
-                e = lo + dz
+                a = lo if inside_line else hi
+                e = hi
             w = e - a
             keep = w > MIN_CELL_FRACTION * dz
             if keep.any():
@@ -165,7 +192,8 @@ def _build(geo: GearGeometry, n_positions: int, points_per_line: int) -> Contact
                 faces.append(zc)
                 widths.append(w[keep])
                 pairs.append(np.full(int(keep.sum()), j))
-                idx.append(np.nonzero(keep)[0])
+                idx.append(np.clip(np.floor((zc + b / 2) / dz).astype(int), 0,
+                                   points_per_line - 1))
         roll = np.concatenate(rolls)
         width = np.concatenate(widths)
         positions.append(MeshPosition(
