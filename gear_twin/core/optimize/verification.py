@@ -42,6 +42,7 @@ from typing import Any, Sequence
 
 from gear_twin.config.loader import config_with
 from gear_twin.core.contact.fe.build import cache_status
+from gear_twin.core.optimize.discretisation import fine_grid as default_fine_grid
 from gear_twin.core.optimize.objective import EvaluationContext, TvmsProvider, evaluate
 from gear_twin.core.flank.modification import Modification
 from gear_twin.core.optimize.robust import RobustObjective, iso1328_tolerances
@@ -119,8 +120,9 @@ class Verifier:
         s = settings if settings is not None else ctx.cfg.verification
         lt = ctx.cfg.ltca
         coarse = (lt.positions_per_mesh_cycle, lt.points_per_contact_line)
-        fine_grid = (s.fine_positions_per_mesh_cycle or coarse[0],
-                     s.fine_points_per_contact_line or 2 * coarse[1])
+        rule = default_fine_grid(ctx.cfg)        # the one doubling rule of the estimate
+        fine_grid = (s.fine_positions_per_mesh_cycle or rule[0],
+                     s.fine_points_per_contact_line or rule[1])
         if not isinstance(ctx.provider, TvmsProvider):
             return cls(ctx, ctx, None, f"stiffness provider {ctx.provider.name}: no LTCA "
                        f"grid", (coarse, coarse), s)
