@@ -75,7 +75,9 @@ def test_helix_projection_setting(cfg):
     cosines (exact); the mean force always balances the torque through cos β."""
     base = DynamicModel(cfg)
     ref = DynamicModel(load_config(overrides={"dynamics": {"helix_projection": "reference"}}))
-    assert base.beta == pytest.approx(math.radians(30.1678547), abs=1e-8)
+    # sin β_b = sin β cos α_n (the base helix of an involute helicoid), β = 32°, α_n = 18.5°
+    beta_b = math.asin(math.sin(math.radians(32.0)) * math.cos(math.radians(18.5)))
+    assert base.beta == pytest.approx(beta_b, rel=1e-12)
     assert ref.beta == pytest.approx(math.radians(32.0), abs=1e-12)
     assert ref.static_force(100.0) / base.static_force(100.0) == \
         pytest.approx(math.cos(base.beta) / math.cos(ref.beta), rel=1e-12)
@@ -83,6 +85,48 @@ def test_helix_projection_setting(cfg):
     a = base.rms_accel(k, 250.0, 5000.0)
     b = ref.rms_accel(k, 250.0, 5000.0)
     assert a != pytest.approx(b, rel=1e-3)   # the setting matters (shown in the docs)
+
+
+def test_projection_vector_by_hand_for_a_helical_pair(cfg):
+    """g derived here from rigid-body kinematics, not copied from the model: the unit
+    normal n = (cβ sφ, cβ cφ, sβ) (β = β_b by sin β_b = sin β cos α_n, φ = α_wt); the
+    contact at the pinion's tangency point r1 = R1 (cφ, −sφ, 0) from O1 (its positive
+    rotation e_z × r1 = R1 (sφ, cφ, 0) runs along the line of action) and at the gear's
+    r2 = −R2 (cφ, −sφ, 0) from O2. A small rotation θ moves a point by θ × r, whose normal
+    component is θ · (r × n); the approach is pinion minus gear, with the gear's torsion
+    counted in its own sense (θz2 → −θz2):
+
+        g = [n, r1 × n, −n, −(r2 × n)_x, −(r2 × n)_y, +(r2 × n)_z]
+
+    i.e. swing entries −R_i sβ sφ, −R_i sβ cφ for BOTH gears (cross products evaluated by
+    numpy here). A second path: the normal displacement of the contact points under
+    finite rotations (scipy Rotation, 1e-7 rad) divided by the angle. Tolerances 1e-12
+    (round-off) and 1e-6 of R (the second-order term of a 1e-7 rad rotation)."""
+    from scipy.spatial.transform import Rotation
+
+    m = DynamicModel(cfg)
+    beta = math.asin(math.sin(math.radians(32.0)) * math.cos(math.radians(18.5)))
+    phi = m.phi
+    R1, R2 = m.Rb
+    cb, sb, cp, sp = math.cos(beta), math.sin(beta), math.cos(phi), math.sin(phi)
+    n = np.array([cb * sp, cb * cp, sb])
+    r1 = R1 * np.array([cp, -sp, 0.0])
+    r2 = -R2 * np.array([cp, -sp, 0.0])
+    c1, c2 = np.cross(r1, n), np.cross(r2, n)
+    expected = np.concatenate([n, c1, -n, [-c2[0], -c2[1], c2[2]]])
+    g = m.projection_vector()
+    np.testing.assert_allclose(g, expected, rtol=1e-12, atol=1e-15 * R2)
+    assert sb > 0.4 and abs(g[9]) > 0.1 * R2 and abs(g[10]) > 0.1 * R2  # β ≠ 0 matters
+    assert np.sign(g[3]) == np.sign(g[9]) and np.sign(g[4]) == np.sign(g[10])
+    eps = 1e-7
+    for i, axis in ((3, 0), (4, 1), (5, 2)):
+        rot = np.zeros(3)
+        rot[axis] = eps
+        d1 = Rotation.from_rotvec(rot).apply(r1) - r1
+        assert g[i] == pytest.approx(n @ d1 / eps, abs=1e-6 * R1)
+        rot2 = rot * (-1.0 if axis == 2 else 1.0)       # gear torsion in its own sense
+        d2 = Rotation.from_rotvec(rot2).apply(r2) - r2
+        assert g[i + 6] == pytest.approx(-(n @ d2) / eps, abs=1e-6 * R2)
 
 
 # --------------------------------------------------------------------------- closed forms

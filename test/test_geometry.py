@@ -86,14 +86,41 @@ def test_iso6336_worked_example_by_hand():
     assert iso.mesh_stiffness_beta == pytest.approx(0.85 * iso.mesh_stiffness_alpha)
 
 
-def test_iso6336_default_pair(geo):
-    """The paper's pair: virtual teeth z_n = z / (cos^2 beta_b cos beta) and C_B for
-    alpha_n = 18.5 deg: (1 - 0.025)(1 - 0.03) = 0.94575."""
+def test_iso6336_profile_shifted_helical_example_by_hand(geo):
+    """ISO 6336-1:2019 method B for the paper's pair (x1 = 0.4578, x2 = -0.31, beta = 32 deg,
+    alpha_n = 18.5 deg, h_fP = 1.25 m_n), worked by hand - every term of q' is non-zero:
+
+    * sin beta_b = sin beta cos alpha_n = 0.529919 * 0.948324 -> beta_b = 30.167855 deg;
+      cos^2 beta_b cos beta = 0.747459 * 0.848048 = 0.633881;
+    * z_n = z / (cos^2 beta_b cos beta): z_n1 = 22 / 0.633881 = 34.70684,
+      z_n2 = 59 / 0.633881 = 93.07743;
+    * q' = C1 + C2/z_n1 + C3/z_n2 + C4 x1 + C5 x1/z_n1 + C6 x2 + C7 x2/z_n2 + C8 x1^2
+      + C9 x2^2 (Table 9: C1..C9 = 0.04723, 0.15551, 0.25791, -0.00635, -0.11654, -0.00193,
+      -0.24188, 0.00529, 0.00182)
+      = 0.04723 + 0.00448067 + 0.00277092 - 0.00290703 - 0.00153722 + 0.00059830
+      + 0.00080560 + 0.00110868 + 0.00017490 = 0.05272482 mm um/N;
+    * c'_th = 1/q' = 18.966398 N/(mm um); C_M = 0.8, C_R = 1 (solid blanks),
+      C_B = (1 + 0.5 (1.2 - 1.25)) (1 - 0.02 (20 - 18.5)) = 0.975 * 0.97 = 0.94575;
+      c' = c'_th C_M C_R C_B cos beta = 18.966398 * 0.8 * 0.94575 * 0.848048 = 12.169471;
+    * c_gamma_alpha = c' (0.75 eps_alpha + 0.25) with eps_alpha = 1.3134296 (checked from
+      the tip pressure angles in test_contact_ratios_from_tip_pressure_angles): 12.169471 *
+      1.2350722 = 15.030175,
+      c_gamma_beta = 0.85 c_gamma_alpha = 12.775649.
+
+    Tolerance 2e-7 relative: the hand values are rounded to 7-8 significant digits. The
+    C5 x1/z_n1 and C7 x2/z_n2 terms are 2.9 % and 1.5 % of q'; taking the other gear's
+    virtual tooth number in either moves q' by +1.8 % and +2.6 % (10^5 times the
+    tolerance)."""
     iso = geo.iso6336()
-    zn1 = Z1 / (math.cos(geo.base_helix_angle) ** 2 * math.cos(BETA))
-    assert iso.virtual_teeth[0] == pytest.approx(zn1)
-    assert iso.C_B == pytest.approx(0.94575)
-    assert 10 < iso.mesh_stiffness_alpha < 25  # N/(mm um): the usual steel-gear range
+    assert iso.virtual_teeth[0] == pytest.approx(34.70684, rel=2e-7)
+    assert iso.virtual_teeth[1] == pytest.approx(93.07743, rel=2e-7)
+    assert iso.q_prime == pytest.approx(0.05272482, rel=2e-7)
+    assert iso.single_stiffness_theoretical == pytest.approx(18.966398, rel=2e-7)
+    assert iso.C_B == pytest.approx(0.94575, rel=1e-12)
+    assert iso.single_stiffness == pytest.approx(12.169471, rel=2e-7)
+    assert geo.transverse_contact_ratio == pytest.approx(1.3134296, rel=2e-7)
+    assert iso.mesh_stiffness_alpha == pytest.approx(15.030175, rel=2e-7)
+    assert iso.mesh_stiffness_beta == pytest.approx(12.775649, rel=2e-7)
 
 
 def test_blank_masses_positive_and_scale(geo):
