@@ -93,18 +93,27 @@ def test_khb_against_the_winkler_closed_form(pair, geo):
 
 
 def test_iso_method_c_by_hand(geo):
-    """ISO 6336-1 method C by hand for f_ma = 20 µm, f_sh = 0: F_βx = 20, y_β = 3,
-    F_βy = 17 µm, linear branch 1 + F_βy c_γβ / (2 F_m/b); a large f_ma takes the square
-    root branch (> 2); f_sh enters × 1.33 (exact to 1e-12)."""
+    """ISO 6336-1 method C by hand for f_ma = 20 µm, f_sh = 0 at T = 400 N·m: F_βx = 20,
+    y_β = 3, F_βy = 17 µm; c_γβ = 0.85 c_γα = 12.775649 N/(mm µm) (method B, worked by
+    hand in test_geometry.test_iso6336_profile_shifted_helical_example_by_hand);
+    F_t = 2 T / d1 = 800 / 0.05188385 m = 15419.06 N (d1 = 22 · 2 / cos 32° = 51.88385 mm),
+    F_m/b = 15419.06 / 31.5 = 489.4939 N/mm; linear branch
+    K_Hβ = 1 + F_βy c_γβ / (2 F_m/b) = 1 + 17 · 12.775649 / 978.9877 = 1.221848; f_ma =
+    200 µm: y_β = 6 (the cap), F_βy = 194, square-root branch sqrt(2 · 194 · 12.775649 /
+    489.4939) = 3.182246; f_sh enters × 1.33. Tolerance 1e-6 relative (the hand values'
+    7 digits); the F_β terms exact to 1e-12."""
     T = T_HIGH
-    c = geo.iso6336().mesh_stiffness_beta
-    w = T / geo.pitch_radius[0] / (geo.common_face_width * 1e3)
+    c = 12.775649
+    w = 489.4939
+    assert geo.iso6336().mesh_stiffness_beta == pytest.approx(c, rel=1e-6)
     r = iso_khb_method_c(geo, T, f_ma=20e-6)
     assert (r.F_betax, r.y_beta, r.F_betay) == pytest.approx((20e-6, 3e-6, 17e-6), abs=1e-15)
-    assert r.khb == pytest.approx(1 + 17 * c / (2 * w), rel=1e-12)
+    assert r.line_load_N_per_mm == pytest.approx(w, rel=1e-6)
+    assert r.khb == pytest.approx(1 + 17 * c / (2 * w), rel=1e-6)
+    assert r.khb == pytest.approx(1.221848, rel=1e-6)
     big = iso_khb_method_c(geo, T, f_ma=200e-6)
     assert big.y_beta == pytest.approx(6e-6) and big.khb > 2
-    assert big.khb == pytest.approx(math.sqrt(2 * 194 * c / w), rel=1e-12)
+    assert big.khb == pytest.approx(3.182246, rel=1e-6)
     sh = iso_khb_method_c(geo, T, f_sh=10e-6)
     assert sh.F_betax == pytest.approx(13.3e-6, rel=1e-12)
     with pytest.raises(GearTwinError, match="^f_ma = nan"):

@@ -28,9 +28,10 @@ from gear_twin.config.loader import load_config
 from gear_twin.core.contact.contact_grid import ContactGrid
 from gear_twin.core.flank.deviation import deviation_map
 from gear_twin.core.flank.modification import Modification
+from gear_twin.core.flank.surfaces import deviation_full
 from gear_twin.core.flank.tca import gap_field, run_tca
 from gear_twin.core.geometry import GearGeometry
-from gear_twin.units import ARCSEC_PER_RAD
+from gear_twin.units import ARCSEC_PER_RAD, CM, MM, to_um
 
 
 @pytest.fixture(scope="module")
@@ -126,17 +127,33 @@ def test_spur_crowning_only_contact_at_mid_face(spur):
 
 def test_table3_schemes_give_localised_contact_and_te(geo, cfg):
     """Profile + crown: contact near the pitch-circle / mid-face corner of the flank
-    (the only place both reliefs vanish), TE ptp between 5 and 60 arcsec (17-29 arcsec at
-    the cm reading, docs/surfaces-tca.md), and ptp grows with the crown (scheme1 < 2 < 3)."""
+    (the only place both reliefs vanish), and TE ptp against a closed form: near the
+    vertex the gap is the quadratic form A d² + B z² (d = s − s_ref roll from the vertex
+    row, z along the face) with A = a (sin α_t / cos α_n)² (the rack parabola a u², u =
+    d sin α_t / cos α_n) and B = b cos β_b cos α_t / (cos β · 1 cm) (Eq. 32 on the normal,
+    b per cm), both as in test_modification's first-order closed forms. A contact line
+    d = d0 + z tan β_b has the minimum gap A B d0² / (A tan² β_b + B); the approach is the
+    minimum over the lines d0 = d + k p_bt, largest when the vertex lies midway between
+    two lines (d0 = p_bt / 2), zero when one crosses it: TE ptp = A B (p_bt/2)² /
+    ((A tan² β_b + B) cos β_b r_b2) — 17.0, 26.1, 29.0, 19.0 arcsec for schemes 1-4
+    (17-29 arcsec read in docs/surfaces-tca.md). Within 1.5 %: the two first-order forms
+    are each within 1 % of the generated flank at the vertex (observed here 0.3-0.4 %)."""
     s_ref = geo.base_radius[0] * math.tan(geo.transverse_pressure_angle)
+    at, an = geo.transverse_pressure_angle, geo.normal_pressure_angle
+    bb, tb = geo.base_helix_angle, math.tan(geo.base_helix_angle)
     ptp = {}
     for s in cfg.schemes:
-        res = run_tca(geo, Modification.from_scheme(s), cfg.modification)
+        mod = Modification.from_scheme(s)
+        res = run_tca(geo, mod, cfg.modification)
         on = res.point_in_contact
         assert np.max(np.abs(res.point_roll[on] - s_ref)) < 2.5e-3
         assert np.max(np.abs(res.point_face[on])) < 6e-3
         ptp[s.name] = res.te_ptp_arcsec
-        assert 5 < ptp[s.name] < 60
+        A = mod.a / MM * (math.sin(at) / math.cos(an)) ** 2          # 1/m
+        B = mod.b / CM * math.cos(bb) * math.cos(at) / math.cos(geo.helix_angle)
+        z_n = A * B * (geo.transverse_base_pitch / 2) ** 2 / (A * tb ** 2 + B)
+        expected = z_n / (math.cos(bb) * geo.base_radius[1]) * ARCSEC_PER_RAD
+        assert ptp[s.name] == pytest.approx(expected, rel=0.015), s.name
     assert ptp["scheme1"] < ptp["scheme2"] < ptp["scheme3"]
 
 
@@ -180,14 +197,20 @@ def test_coast_flank_tca_equals_drive(geo, cfg):
 
 
 # --------------------------------------------------------------------------- CLI
-def test_cli_tca_json_keys(capsys):
+def test_cli_tca_json_keys(capsys, geo, cfg):
+    """The JSON keys; the tip relief of scheme 4 (a = 7.45e-3) is the normal deviation
+    measured on the fully generated flank at the end of the path of contact (mid-face) -
+    the independent path of test_modification - within 1 nm (the solver's tolerance)."""
     assert cli.main(["tca", "--scheme", "scheme4", "--positions", "16", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     for key in ("te_ptp_arcsec", "te_arcsec", "contact_path", "a", "b", "tip_relief_um",
                 "root_relief_um", "crown_um", "phases"):
         assert key in data
     assert len(data["te_arcsec"]) == 16 and data["a"] == 7.45e-3
-    assert data["tip_relief_um"] == pytest.approx(46.05, abs=0.01)
+    scheme4 = next(s for s in cfg.schemes if s.name == "scheme4")
+    tip = deviation_full(geo, Modification.from_scheme(scheme4), cfg.modification,
+                         np.array([geo.path_of_contact[1]]), np.array([0.0]))[0]
+    assert data["tip_relief_um"] == pytest.approx(to_um(tip), abs=1e-3)
     assert {"roll_mm", "radius_mm", "face_mm", "in_contact"} <= set(data["contact_path"])
 
 
