@@ -174,14 +174,30 @@ def test_load_share_and_flags(cfg, geo, comp):
     """Load shares per tooth pair sum to 1 at every position (1e-12); the unmodified pair
     loads the face ends and both tips, the crowned and relieved scheme 1 at 100 N·m
     neither the face ends nor the pinion tip; the Hertz pressure is positive exactly on
-    loaded cells."""
+    loaded cells. The pressure of every cell is the Hertz line-contact p0 = sqrt(q E* /
+    (pi R)) with q = load / cell length and E* = E / (2 (1 - nu^2)), written out here
+    (1e-12: round-off); its maximum (2.66 GPa, edge and tip loaded) is at least the
+    uniform-load Hertz pressure sqrt(q_mean E* / (pi R_max)) (q_mean = F_n over the
+    contact length in mesh; the max of p over cells >= p at the mean line load and the
+    largest radius) and at most the same with the peak line load and the smallest radius
+    (a check of the per-cell bookkeeping, not a band)."""
     u = ltca.solve(comp, np.zeros(comp.mask.shape), 382.0)
     np.testing.assert_allclose(u.load_share.sum(axis=1), 1.0, atol=1e-12)
     assert u.edge_contact and u.tip_contact_pinion and u.tip_contact_gear
     s = ltca.solve(comp, GearPair(cfg, geo, comp).gaps(_scheme(cfg, "scheme1")), 100.0)
     assert not s.edge_contact and not s.tip_contact_pinion
     assert np.array_equal(s.pressure > 0, s.loads > 0)
-    assert 500e6 < u.max_pressure < 3000e6
+    E, nu = geo.material.youngs_modulus, geo.material.poisson_ratio
+    e_star = E / (2 * (1 - nu ** 2))
+    on = comp.mask
+    q = np.where(on, np.maximum(u.loads, 0.0), 0.0) / comp.length
+    p0 = np.where(on, np.sqrt(q * e_star / (math.pi * comp.radius_eff)), 0.0)
+    np.testing.assert_allclose(u.pressure, p0, rtol=1e-12, atol=1e-12 * u.max_pressure)
+    r_max, r_min = comp.radius_eff[on].max(), comp.radius_eff[on].min()
+    q_mean = (u.normal_force / (comp.length * on).sum(axis=1)).max()
+    assert u.max_pressure >= math.sqrt(q_mean * e_star / (math.pi * r_max))
+    assert u.max_pressure <= math.sqrt(q.max() * e_star / (math.pi * r_min)) * (1 + 1e-12)
+    assert u.max_pressure > 1.5 * math.sqrt(q_mean * e_star / (math.pi * r_max))  # edges
 
 
 def test_cli_ltca_json(capsys):

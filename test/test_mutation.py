@@ -43,7 +43,8 @@ RUNNER = (
     "sys.path.insert(0, root)\n"
     "import gear_twin\n"
     "if not gear_twin.__file__.startswith(root):\n"
-    "    sys.exit(f'mutant not imported: gear_twin from {gear_twin.__file__}')\n"
+    "    print(f'mutant not imported: gear_twin from {gear_twin.__file__}', file=sys.stderr)\n"
+    "    sys.exit(3)\n"
     "import pytest\n"
     "sys.exit(pytest.main(['-x', '-q', '-p', 'no:cacheprovider', '-p', 'no:randomly',\n"
     "                      *sys.argv[2:]]))\n")
@@ -100,6 +101,16 @@ MUTATIONS = (
              "nrm = np.stack([-2 * A * u, np.ones_like(u)",
              "nrm = np.stack([-A * u, np.ones_like(u)",
              ("test/test_surfaces.py::test_profile_deviation_is_the_rack_parabola",)),
+    Mutation("tca-te-reference-helix", "core/flank/tca.py",
+             "np.asarray(approach) / (math.cos(geo.base_helix_angle)",
+             "np.asarray(approach) / (math.cos(geo.helix_angle)",
+             ("test/test_tca.py::test_table3_schemes_give_localised_contact_and_te",)),
+    Mutation("iso-khb-line-load-on-diameter", "core/contact/iso_khb.py",
+             "Ft = T / geo.pitch_radius[0]", "Ft = T / geo.pitch_diameter[0]",
+             ("test/test_misalignment.py::test_iso_method_c_by_hand",)),
+    Mutation("iso6336-cgb-factor-0.8", "core/geometry.py",
+             "cga, 0.85 * cga, (zn1, zn2))", "cga, 0.8 * cga, (zn1, zn2))",
+             ("test/test_geometry.py::test_iso6336_profile_shifted_helical_example_by_hand",)),
     Mutation("dynamics-eq20-equivalent-mass", "core/dynamics/model.py",
              "self.m_e = I1 * I2 / (I1 * R2 ** 2 + I2 * R1 ** 2)",
              "self.m_e = I1 * I2 / (I1 * R1 ** 2 + I2 * R2 ** 2)",
@@ -120,6 +131,7 @@ MUTATIONS = (
 )
 
 
+# --------------------------------------------------------------------------- machinery
 def _mutated_source(m: Mutation) -> str:
     """The module's source with the one replacement (fails naming the mutation if the
     snippet is not there exactly once, or the result does not parse)."""
@@ -178,6 +190,17 @@ def test_the_list_covers_every_core_package():
     assert "core/geometry.py" in {m.path for m in MUTATIONS}
 
 
+def test_a_mutant_is_really_the_one_imported(tmp_path):
+    """The runner refuses to test the real package instead of the copy: a copy under a
+    folder that is not first on the path is reported (exit code not 0 or 1)."""
+    m = MUTATIONS[0]
+    _mutant_package(m, tmp_path)
+    proc = subprocess.run([sys.executable, "-c", RUNNER, str(tmp_path / "elsewhere"),
+                           *m.tests], cwd=REPO, text=True, capture_output=True,
+                          timeout=TIMEOUT_S)
+    assert proc.returncode == 3 and "mutant not imported" in proc.stderr
+
+
 @pytest.mark.parametrize("m", MUTATIONS, ids=[m.name for m in MUTATIONS])
 def test_planted_bug_is_caught(m, tmp_path):
     """The covering tests fail (pytest exit 1: a test failed, not a collection or usage
@@ -188,6 +211,26 @@ def test_planted_bug_is_caught(m, tmp_path):
                                   f"{m.old!r} -> {m.new!r} passes {', '.join(m.tests)}")
     assert proc.returncode == 1, (f"mutation {m.name}: the covering tests did not run "
                                   f"(pytest exit {proc.returncode}):\n{tail}")
+
+
+# --------------------------------------------------------------------------- no copied results
+def test_robust_table_designs_come_from_a_schemes_run(cfg):
+    """benchmarks/ltca.py holds no optimum: robust_designs takes our designs from the
+    ``table3[]`` rows of a ``gear-twin schemes --json`` output, the paper's scheme 4 from
+    the config; its source and robust_table's have no number but 0."""
+    import inspect
+
+    from gear_twin.benchmarks import ltca as bench
+    rows = {"table3": [{"name": "full_range", "label": "full working range",
+                        "a": 1.25e-3, "b": 2.5e-3}]}
+    designs = bench.robust_designs(cfg, rows)
+    s4 = cfg.scheme("scheme4")
+    assert designs == {"our full working range": (1.25e-3, 2.5e-3),
+                       "paper scheme 4": (s4.a, s4.b), "unmodified": (0.0, 0.0)}
+    for fn in (bench.robust_designs, bench.robust_table):
+        numbers = [n.value for n in ast.walk(ast.parse(inspect.getsource(fn)))
+                   if isinstance(n, ast.Constant) and isinstance(n.value, float)]
+        assert set(numbers) <= {0.0}, (fn.__name__, numbers)
 
 
 if __name__ == "__main__":      # a report of every mutation, with its time

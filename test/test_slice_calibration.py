@@ -28,9 +28,11 @@ def _small(cfg):
 def test_calibration_recovers_known_parameters():
     """Target: the slice TVMS with λ/h 0.9, κ 0.2, beam factor 0.7 at h_f 2.5 (inside
     the bounds). Started from the uncalibrated options, the fit drives the residual to
-    < 1e-4 rms (the log errors of the mean and h1..h8) and recovers λ and κ to 2 %, the
-    beam factor to 5 %; h_f is the least identified (it trades against the beam factor,
-    std error in docs/fe-compliance.md) and is only required to be inside its bounds."""
+    < 1e-4 rms (the log errors of the mean and h1..h8) and recovers all four parameters,
+    h_f = 2.5 included, to 1e-5 relative: the target is noise-free and built by the same
+    model, so the least-squares optimum is the truth (observed: 1e-11 relative, residual
+    rms 5e-11; 1e-5 leaves room for another platform's round-off in the finite-difference
+    Jacobian — h_f, the least identified, has the largest standard error)."""
     cfg = _small(load_config())
     geo = GearGeometry.from_config(cfg)
     truth = ComplianceOptions(solid_blank_hf=2.5, coupling_length_factor=0.9,
@@ -40,11 +42,10 @@ def test_calibration_recovers_known_parameters():
     got = res["fitted"]
     assert res["rms_log_before"] > 0.05
     assert res["rms_log_after"] < 1e-4
-    assert got["coupling_length_factor"] == pytest.approx(0.9, rel=0.02)
-    assert got["rim_coupling"] == pytest.approx(0.2, rel=0.02)
-    assert got["beam_compliance_factor"] == pytest.approx(0.7, rel=0.05)
-    lo, hi = sc.CALIBRATION_BOUNDS
-    assert lo[0] <= got["solid_blank_hf"] <= hi[0]
+    assert got["coupling_length_factor"] == pytest.approx(0.9, rel=1e-5)
+    assert got["rim_coupling"] == pytest.approx(0.2, rel=1e-5)
+    assert got["beam_compliance_factor"] == pytest.approx(0.7, rel=1e-5)
+    assert got["solid_blank_hf"] == pytest.approx(2.5, rel=1e-5)
 
 
 def test_residuals_weigh_harmonics_by_relative_error():

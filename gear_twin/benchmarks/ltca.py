@@ -37,8 +37,9 @@ Every repeat uses a different modification (a, b) so that no gap field is cached
 ``profile_robust()`` (``--profile``) the cProfile of robust candidates of
 docs/misalignment.md §5; ``convergence(...)`` is the discretisation study of docs/ltca-tvms.md; ``khb_table()`` and
 ``robust_table()`` the K_Hβ (LTCA vs ISO 6336-1 method C, three pairs) and robust-objective
-tables of docs/misalignment.md (``python -m gear_twin.benchmarks.ltca --khb`` /
-``--robust``).
+tables (docs/misalignment.md, docs/dynamics-optimizer.md §5: ``python -m
+gear_twin.benchmarks.ltca --khb`` / ``--robust [--markdown] SCHEMES.json``, the designs read
+from a ``gear-twin schemes --json`` output).
 """
 from __future__ import annotations
 
@@ -59,6 +60,7 @@ from gear_twin.core.contact.iso_khb import iso_khb_method_c
 from gear_twin.core.contact.ltca import solve_many
 from gear_twin.core.contact.misalignment import Misalignment
 from gear_twin.core.flank.modification import Modification, PhysicalModification
+from gear_twin.core.flank.physical import to_physical
 from gear_twin.core.optimize.objective import EvaluationContext, evaluate
 from gear_twin.core.optimize.robust import RobustObjective
 from gear_twin.core.geometry import GearGeometry
@@ -281,22 +283,48 @@ def khb_table(torques=(200.0, 400.0), f_ma_um=(0.0, 10.0, 20.0, 40.0)) -> list[d
     return rows
 
 
-def robust_table() -> list[dict]:
-    """Nominal and robust Eq. 34 (default ``tolerance``) of the schemes of
-    docs/misalignment.md §4."""
-    ctx = EvaluationContext.from_config(load_config())
+def robust_designs(cfg, schemes_json: dict | None = None) -> dict[str, tuple[float, float]]:
+    """The designs of :func:`robust_table`: our Table 3 optima, read from the
+    ``table3[]`` rows of a ``gear-twin schemes --json`` output (``schemes_json``, a dict;
+    None: none), then the paper's scheme 4 (the config's ``schemes``) and the unmodified
+    pair. Nothing is copied: a stale optimum cannot outlive the schemes run it came from."""
+    designs = {}
+    for row in (schemes_json or {}).get("table3", []):
+        designs[f"our {row['label']}" if row.get("label") else row["name"]] = \
+            (float(row["a"]), float(row["b"]))
+    s4 = cfg.scheme("scheme4")
+    designs["paper scheme 4"] = (s4.a, s4.b)
+    designs["unmodified"] = (0.0, 0.0)
+    return designs
+
+
+def robust_table(schemes_json: dict | None = None) -> list[dict]:
+    """Nominal and robust Eq. 34 (default ``tolerance``) of :func:`robust_designs`
+    (docs/dynamics-optimizer.md §5: ``python -m gear_twin.benchmarks.ltca --robust
+    SCHEMES.json``, SCHEMES.json from ``gear-twin schemes --json``)."""
+    cfg = load_config()
+    ctx = EvaluationContext.from_config(cfg)
     rob = RobustObjective(ctx)
-    # the optima of `gear-twin schemes --json` (default budget, seed 1) with the
-    # FE-calibrated slice compliance
-    designs = {"full-range optimum": (4.666e-4, 1.3044e-3),
-               "400 N m optimum": (7.432e-4, 1.2410e-3),
-               "300 N m optimum": (1.5403e-3, 1.0369e-3), "paper scheme 4": (7.45e-3, 2.54e-3),
-               "unmodified": (0.0, 0.0)}
     out = []
-    for name, ab in designs.items():
-        r = rob.evaluate(ctx.pair.modification(ab))
-        out.append({"design": name, **r.to_dict()})
+    for name, ab in robust_designs(cfg, schemes_json).items():
+        mod = ctx.pair.modification(ab)
+        um = to_physical(mod, ctx.pair.geo, cfg.modification).as_um()
+        out.append({"design": name, "a": ab[0], "b": ab[1],
+                    "tip_relief_um": um["tip_relief_um"], "crown_um": um["crown_um"],
+                    **rob.evaluate(mod).to_dict()})
     return out
+
+
+def robust_markdown(rows: list[dict]) -> str:
+    """The rows of :func:`robust_table` as the Markdown table of the docs."""
+    lines = ["| design | nominal (m/s²) | robust mean | p90 | std | per node |",
+             "|---|---|---|---|---|---|"]
+    for r in rows:
+        per = " / ".join(f"{v:.1f}" for v in r["per_point_m_s2"])
+        lines.append(f"| {r['design']} ({r['tip_relief_um']:.1f} / {r['crown_um']:.1f} µm) "
+                     f"| {r['nominal_m_s2']:.1f} | {r['robust_mean_m_s2']:.1f} "
+                     f"| {r['robust_p90_m_s2']:.1f} | {r['robust_std_m_s2']:.1f} | {per} |")
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":  # pragma: no cover - manual use: python -m gear_twin.benchmarks.ltca
@@ -311,7 +339,12 @@ if __name__ == "__main__":  # pragma: no cover - manual use: python -m gear_twin
     elif "--profile" in sys.argv:
         print(profile_robust())
     elif "--robust" in sys.argv:
-        for row in robust_table():
+        rest = [a for a in sys.argv[1:] if not a.startswith("--")]
+        src = json.loads(open(rest[0]).read()) if rest else None
+        rows = robust_table(src)
+        if "--markdown" in sys.argv:
+            print(robust_markdown(rows))
+        for row in rows if "--markdown" not in sys.argv else ():
             print(json.dumps({k: v for k, v in row.items() if k != "points"}))
     else:
         print(json.dumps(run(7), indent=2))
