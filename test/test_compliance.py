@@ -166,12 +166,21 @@ def test_foundation_diagonal_is_sainsot_formula(geo):
     """With transverse sections the diagonal foundation term is Sainsot et al. (2004):
     cos²α/E [L* (u_f/S_f)² + M* u_f/S_f + P*(1 + Q* tan²α)] per unit face width, with
     u_f the distance from the root circle to where the load line crosses the centre-line
-    and S_f = 2 r_f sin θ_f, evaluated here from the load angle directly.
-    Tolerance 1e-12 relative."""
+    and S_f = 2 r_f sin θ_f, evaluated here from the load angle directly. L*, M*, P*, Q*
+    from Sainsot's Table 1 written out here (X* = A/θ_f² + B h_f² + C h_f/θ_f + D/θ_f +
+    E h_f + F), not from the product's copy. Tolerance 1e-12 relative."""
     E = geo.material.youngs_modulus
     prof = tp.tooth_profile(geo, 0)
-    found = tb.sainsot_coefficients(prof.theta_root, 2.0)
-    L, M, P, Q = found
+    table1 = {  # Sainsot, Velex, Duverger, J. Mech. Des. 126 (2004) 748, Table 1
+        "L": (-5.574e-5, -1.9986e-3, -2.3015e-4, 4.7702e-3, 0.0271, 6.8045),
+        "M": (60.111e-5, 28.100e-3, -83.431e-4, -9.9256e-3, 0.1624, 0.9086),
+        "P": (-50.952e-5, 185.50e-3, 0.0538e-4, 53.300e-3, 0.2895, 0.9236),
+        "Q": (-6.2042e-5, 9.0889e-3, -4.0964e-4, 7.8297e-3, -0.1472, 0.6904)}
+    th, hf = prof.theta_root, 2.0
+    L, M, P, Q = (A / th ** 2 + B * hf ** 2 + C * hf / th + D / th + E_ * hf + F_
+                  for A, B, C, D, E_, F_ in table1.values())
+    found = tb.sainsot_coefficients(th, hf)
+    np.testing.assert_allclose(found, [L, M, P, Q], rtol=1e-12)
     rf = prof.root_radius
     Sf = 2 * rf * math.sin(prof.theta_root)
     r = np.array([geo.form_diameter(0) / 2 * 1.01, geo.pitch_radius[0], geo.tip_radius[0]])

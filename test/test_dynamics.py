@@ -87,6 +87,18 @@ def test_helix_projection_setting(cfg):
     assert a != pytest.approx(b, rel=1e-3)   # the setting matters (shown in the docs)
 
 
+def _g_by_hand(m):
+    """(n, r1, r2, g) of the kinematic derivation in the test below (β_b from β, α_n)."""
+    beta = math.asin(math.sin(math.radians(32.0)) * math.cos(math.radians(18.5)))
+    R1, R2 = m.Rb
+    cb, sb, cp, sp = math.cos(beta), math.sin(beta), math.cos(m.phi), math.sin(m.phi)
+    n = np.array([cb * sp, cb * cp, sb])
+    r1 = R1 * np.array([cp, -sp, 0.0])
+    r2 = -R2 * np.array([cp, -sp, 0.0])
+    c1, c2 = np.cross(r1, n), np.cross(r2, n)
+    return n, r1, r2, np.concatenate([n, c1, -n, [-c2[0], -c2[1], c2[2]]])
+
+
 def test_projection_vector_by_hand_for_a_helical_pair(cfg):
     """g derived here from rigid-body kinematics, not copied from the model: the unit
     normal n = (cβ sφ, cβ cφ, sβ) (β = β_b by sin β_b = sin β cos α_n, φ = α_wt); the
@@ -105,15 +117,9 @@ def test_projection_vector_by_hand_for_a_helical_pair(cfg):
     from scipy.spatial.transform import Rotation
 
     m = DynamicModel(cfg)
-    beta = math.asin(math.sin(math.radians(32.0)) * math.cos(math.radians(18.5)))
-    phi = m.phi
     R1, R2 = m.Rb
-    cb, sb, cp, sp = math.cos(beta), math.sin(beta), math.cos(phi), math.sin(phi)
-    n = np.array([cb * sp, cb * cp, sb])
-    r1 = R1 * np.array([cp, -sp, 0.0])
-    r2 = -R2 * np.array([cp, -sp, 0.0])
-    c1, c2 = np.cross(r1, n), np.cross(r2, n)
-    expected = np.concatenate([n, c1, -n, [-c2[0], -c2[1], c2[2]]])
+    n, r1, r2, expected = _g_by_hand(m)
+    sb = n[2]
     g = m.projection_vector()
     np.testing.assert_allclose(g, expected, rtol=1e-12, atol=1e-15 * R2)
     assert sb > 0.4 and abs(g[9]) > 0.1 * R2 and abs(g[10]) > 0.1 * R2  # β ≠ 0 matters
@@ -176,12 +182,14 @@ def test_energy_balance_undamped_symmetric_mesh(cfg):
     E = ½ẋᵀMẋ + ½xᵀK_s x + ½k(t)y² − fᵀx changes only by the parametric work
     ∫ ½ k̇ y² dt. Holds to 1e-7 of the energy scale (integration tolerance 1e-11). A
     mesh force applied along a different vector than the displacement (the printed Eq. 13
-    vs Eqs. 4-5/10-11 swing signs) breaks it by orders of magnitude — so the test can fail."""
+    vs Eqs. 4-5/10-11 swing signs) breaks it by orders of magnitude — so the test can fail.
+    g for force and displacement is the hand-derived one (_g_by_hand), not the model's;
+    the stiffness K_s, mass and load are the model's (their entries are checked above)."""
     und = load_config(overrides={"supports": {"damping_ratio": 0.0},
                                  "dynamics": {"mesh_damping_ratio": 0.0}})
     m = DynamicModel(und)
     ks = MeshStiffness.from_samples(synthetic_stiffness(48, 4.5e8, 0.1, "smooth"))
-    M, Ks, g = m.mass_matrix(), m.support_stiffness_matrix(), m.projection_vector()
+    M, Ks, g = m.mass_matrix(), m.support_stiffness_matrix(), _g_by_hand(m)[3]
     f = m.load_vector(250.0)
     wm = m.z1 * 5000.0 * 2 * np.pi / 60
     Minv = 1.0 / np.diag(M)
@@ -199,7 +207,7 @@ def test_energy_balance_undamped_symmetric_mesh(cfg):
             a = Minv * (f - Ks @ x - g_force * kt(t) * y)
             return np.concatenate([v, a, [0.5 * dkt(t) * y * y]])
 
-        x0 = np.linalg.lstsq(m.stiffness_matrix(ks.mean), f, rcond=None)[0]
+        x0 = np.linalg.lstsq(Ks + ks.mean * np.outer(g, g), f, rcond=None)[0]
         s0 = np.concatenate([x0, np.zeros(12), [0.0]])
         Tm = 2 * np.pi / wm
         sol = solve_ivp(rhs, (0, 3 * Tm), s0, method="DOP853", rtol=1e-11, atol=1e-16)
