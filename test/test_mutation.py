@@ -221,11 +221,11 @@ def test_robust_table_designs_come_from_a_schemes_run(cfg):
     import inspect
 
     from gear_twin.benchmarks import ltca as bench
-    rows = {"table3": [{"name": "full_range", "label": "full working range",
+    rows = {"table3": [{"name": "ours_full", "label": "Our optimum over the full range",
                         "a": 1.25e-3, "b": 2.5e-3}]}
     designs = bench.robust_designs(cfg, rows)
     s4 = cfg.scheme("scheme4")
-    assert designs == {"our full working range": (1.25e-3, 2.5e-3),
+    assert designs == {"Our optimum over the full range": (1.25e-3, 2.5e-3),
                        "paper scheme 4": (s4.a, s4.b), "unmodified": (0.0, 0.0)}
     for fn in (bench.robust_designs, bench.robust_table):
         numbers = [n.value for n in ast.walk(ast.parse(inspect.getsource(fn)))
@@ -233,13 +233,20 @@ def test_robust_table_designs_come_from_a_schemes_run(cfg):
         assert set(numbers) <= {0.0}, (fn.__name__, numbers)
 
 
-if __name__ == "__main__":      # a report of every mutation, with its time
+if __name__ == "__main__":      # a report of every mutation, with its wall and CPU time
+    import resource
     import tempfile
+
+    def _cpu() -> float:
+        r = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return r.ru_utime + r.ru_stime
+
     for mut in MUTATIONS:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), _cpu()
         with tempfile.TemporaryDirectory() as tmp:
             res = run_mutant(mut, Path(tmp))
         verdict = {0: "SURVIVED", 1: "caught"}.get(res.returncode, f"exit {res.returncode}")
-        print(f"{mut.name:36s} {verdict:9s} {time.perf_counter() - t0:6.1f} s")
+        print(f"{mut.name:36s} {verdict:9s} {time.perf_counter() - t0:6.1f} s wall "
+              f"{_cpu() - c0:6.1f} s cpu")
         if res.returncode not in (0, 1):
             print(res.stdout[-2000:], res.stderr[-2000:])

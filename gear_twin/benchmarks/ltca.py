@@ -290,8 +290,7 @@ def robust_designs(cfg, schemes_json: dict | None = None) -> dict[str, tuple[flo
     pair. Nothing is copied: a stale optimum cannot outlive the schemes run it came from."""
     designs = {}
     for row in (schemes_json or {}).get("table3", []):
-        designs[f"our {row['label']}" if row.get("label") else row["name"]] = \
-            (float(row["a"]), float(row["b"]))
+        designs[row.get("label") or row["name"]] = (float(row["a"]), float(row["b"]))
     s4 = cfg.scheme("scheme4")
     designs["paper scheme 4"] = (s4.a, s4.b)
     designs["unmodified"] = (0.0, 0.0)
