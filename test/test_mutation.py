@@ -6,23 +6,29 @@ in its module, so a snippet that moved or changed fails the check loudly, naming
 mutation) and the handful of test ids that claim to cover that formula. For each mutation
 the package is copied to a temporary folder, the one snippet is replaced there (the real
 tree is never edited, so an interrupted run leaves nothing behind), and the covering tests
-run in a subprocess with the copy first on ``PYTHONPATH`` (``pytest -x -q``). The check
-passes only if they *fail* with test failures (pytest exit code 1); a mutation that
-survives fails the check and names itself, its file and its tests.
+run in a subprocess with the copy first on the path (``pytest -x -q``; the subprocess
+checks that gear_twin is imported from the copy). The check passes only if they *fail*
+by a test failure (exit code 1, "failed" and no error in pytest's summary: a fixture or
+import error is not a catch); a mutation that survives fails the check and names itself,
+its file and its tests. The unmutated copy must pass all covering tests (one run).
 
 Isolation: every subprocess gets its own ``XDG_CACHE_HOME`` / ``GEAR_TWIN_CACHE`` (the
 compliance and FE disk caches are keyed by the config, not by the source, so a shared
 cache could hand a mutant the unmutated arrays) and, unless the mutation is in the numba
 kernel, ``GEAR_TWIN_NO_NUMBA_KERNEL=1`` (the numpy LTCA path, equal to the kernel to
-round-off, so that no mutant pays a fresh numba compile). Cost: one interpreter start and
-a few tests per mutation (about 25 s in all on an idle machine).
+round-off, so that no mutant pays a fresh numba compile). Cost: one fork of a runner that
+has numpy, scipy and pytest's plugins imported, plus a few tests, per mutation: the 17
+mutations took 17.7 s of CPU in all, the kernel mutation's numba compile included
+(``python test/test_mutation.py`` on the shared machine: 76 s wall there).
 
 Run ``python test/test_mutation.py`` to print every mutation's result and time.
 """
 from __future__ import annotations
 
 import ast
+import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -36,18 +42,79 @@ REPO = Path(__file__).resolve().parents[1]
 PKG = REPO / "gear_twin"
 TIMEOUT_S = 300
 
-#: started as ``python -c RUNNER <copy> <test ids...>``: the package must come from the copy
-RUNNER = (
-    "import sys\n"
-    "root = sys.argv[1]\n"
-    "sys.path.insert(0, root)\n"
-    "import gear_twin\n"
-    "if not gear_twin.__file__.startswith(root):\n"
-    "    print(f'mutant not imported: gear_twin from {gear_twin.__file__}', file=sys.stderr)\n"
-    "    sys.exit(3)\n"
-    "import pytest\n"
-    "sys.exit(pytest.main(['-x', '-q', '-p', 'no:cacheprovider', '-p', 'no:randomly',\n"
-    "                      *sys.argv[2:]]))\n")
+#: the forking runner, started once as ``python -c SERVER``: it imports the heavy third-party
+#: modules (never gear_twin), then per job (a JSON line on stdin: root, env, tests, out)
+#: forks a child that puts the copy first on sys.path, checks that gear_twin comes from it
+#: (else exit 3), runs ``pytest -x -q`` on the tests with its output in ``out``, and
+#: answers the child's exit code as a JSON line. A fork costs ~0.1 s where a fresh
+#: interpreter re-imports numpy, scipy, pytest and its plugins (hypothesis's alone is ~1 s
+#: of CPU) for every mutation.
+SERVER = """
+import json, os, sys
+for name in ('numpy', 'scipy', 'scipy.optimize', 'scipy.integrate', 'scipy.linalg',
+             'scipy.sparse', 'scipy.sparse.linalg', 'scipy.spatial', 'scipy.interpolate',
+             'scipy.signal', 'scipy.special', 'scipy.stats', 'scipy.fft', 'yaml', 'pytest',
+             '_pytest.python', '_pytest.fixtures', '_pytest.assertion.rewrite',
+             'hypothesis', 'hypothesis.strategies', '_hypothesis_pytestplugin', 'coverage',
+             'pytest_cov.plugin', 'pytest_rerunfailures', 'pytest_repeat'):
+    try:
+        __import__(name)
+    except ImportError:
+        pass
+assert not any(m == 'gear_twin' or m.startswith('gear_twin.') for m in sys.modules)
+for line in sys.stdin:
+    job = json.loads(line)
+    pid = os.fork()
+    if pid == 0:
+        try:
+            fd = os.open(job['out'], os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+            os.dup2(fd, 1)
+            os.dup2(fd, 2)
+            os.environ.clear()
+            os.environ.update(job['env'])
+            sys.path.insert(0, job['root'])
+            import gear_twin
+            if not gear_twin.__file__.startswith(job['root']):
+                print('mutant not imported: gear_twin from', gear_twin.__file__, flush=True)
+                os._exit(3)
+            import pytest
+            rc = pytest.main(['-x', '-q', '-p', 'no:cacheprovider', *job['tests']])
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(int(rc))
+        except BaseException as exc:
+            print('runner error:', repr(exc), flush=True)
+            os._exit(4)
+    _, status = os.waitpid(pid, 0)
+    print(json.dumps({'rc': os.waitstatus_to_exitcode(status)}), flush=True)
+"""
+
+
+class Runner:
+    """The forking runner (:data:`SERVER`) in a subprocess, started once per use."""
+
+    def __init__(self):
+        env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1",
+                   MKL_NUM_THREADS="1")
+        self.proc = subprocess.Popen([sys.executable, "-c", SERVER], cwd=REPO, env=env,
+                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                     text=True)
+
+    def run(self, root: Path, env: dict, tests) -> subprocess.CompletedProcess:
+        """pytest on ``tests`` with the package of ``root`` first; stdout = its output."""
+        out = root / "pytest.out"
+        self.proc.stdin.write(json.dumps({"root": str(root), "env": env,
+                                          "tests": list(tests), "out": str(out)}) + "\n")
+        self.proc.stdin.flush()
+        line = self.proc.stdout.readline()
+        if not line:
+            raise RuntimeError("the mutation runner died")
+        text = out.read_text() if out.exists() else ""
+        return subprocess.CompletedProcess(list(tests), json.loads(line)["rc"], text, "")
+
+    def close(self) -> None:
+        self.proc.stdin.close()
+        self.proc.wait(timeout=TIMEOUT_S)
 
 
 @dataclass(frozen=True)
@@ -100,7 +167,7 @@ MUTATIONS = (
     Mutation("flank-rack-normal-slope", "core/flank/rack.py",
              "nrm = np.stack([-2 * A * u, np.ones_like(u)",
              "nrm = np.stack([-A * u, np.ones_like(u)",
-             ("test/test_surfaces.py::test_profile_deviation_is_the_rack_parabola",)),
+             ("test/test_surfaces.py::test_profile_section_equals_brute_force_envelope",)),
     Mutation("tca-te-reference-helix", "core/flank/tca.py",
              "np.asarray(approach) / (math.cos(geo.base_helix_angle)",
              "np.asarray(approach) / (math.cos(geo.helix_angle)",
@@ -148,28 +215,47 @@ def _mutated_source(m: Mutation) -> str:
     return out
 
 
-def _mutant_package(m: Mutation, root: Path) -> Path:
-    """A copy of gear_twin/ under ``root`` with ``m`` applied; returns ``root``."""
+def _copy_package(root: Path) -> Path:
+    """A copy of gear_twin/ under ``root`` (the embedded config files are data: the
+    subprocess finds them through $GEAR_TWIN_CONFIG_DIR); returns ``root``."""
     shutil.copytree(PKG, root / "gear_twin",
                     ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.nbi", "*.nbc"))
+    return root
+
+
+def _mutant_package(m: Mutation, root: Path) -> Path:
+    """A copy of gear_twin/ under ``root`` with ``m`` applied; returns ``root``."""
+    _copy_package(root)
     (root / "gear_twin" / m.path).write_text(_mutated_source(m))
     return root
 
 
-def run_mutant(m: Mutation, root: Path) -> subprocess.CompletedProcess:
-    """Run ``m``'s covering tests on a mutated copy under ``root`` (a fresh folder)."""
-    _mutant_package(m, root)
+def run_mutant(runner: Runner, m: Mutation | None, root: Path,
+               tests=None) -> subprocess.CompletedProcess:
+    """Run ``m``'s covering tests (or ``tests``) on a copy under ``root`` (a fresh folder)
+    mutated by ``m`` (None: the unmutated copy)."""
+    if m is None:
+        _copy_package(root)
+    else:
+        _mutant_package(m, root)
+    tests = tests or m.tests
     cache = root / "cache"
     cache.mkdir()
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
         [str(root)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]),
         XDG_CACHE_HOME=str(cache), GEAR_TWIN_CACHE=str(cache / "fe"),
-        NUMBA_CACHE_DIR=str(cache / "numba"))
+        NUMBA_CACHE_DIR=str(cache / "numba"), GEAR_TWIN_CONFIG_DIR=str(REPO / "config"))
     env.pop("GEAR_TWIN_NO_NUMBA_KERNEL", None)
-    if not m.kernel:
+    if m is None or not m.kernel:
         env["GEAR_TWIN_NO_NUMBA_KERNEL"] = "1"
-    return subprocess.run([sys.executable, "-c", RUNNER, str(root), *m.tests], cwd=REPO,
-                          env=env, text=True, capture_output=True, timeout=TIMEOUT_S)
+    return runner.run(root, env, tests)
+
+
+@pytest.fixture(scope="module")
+def runner():
+    r = Runner()
+    yield r
+    r.close()
 
 
 def test_every_snippet_occurs_once_and_every_covering_test_exists():
@@ -190,27 +276,49 @@ def test_the_list_covers_every_core_package():
     assert "core/geometry.py" in {m.path for m in MUTATIONS}
 
 
-def test_a_mutant_is_really_the_one_imported(tmp_path):
-    """The runner refuses to test the real package instead of the copy: a copy under a
-    folder that is not first on the path is reported (exit code not 0 or 1)."""
-    m = MUTATIONS[0]
-    _mutant_package(m, tmp_path)
-    proc = subprocess.run([sys.executable, "-c", RUNNER, str(tmp_path / "elsewhere"),
-                           *m.tests], cwd=REPO, text=True, capture_output=True,
-                          timeout=TIMEOUT_S)
-    assert proc.returncode == 3 and "mutant not imported" in proc.stderr
+def test_a_mutant_is_really_the_one_imported(runner, tmp_path):
+    """The runner refuses to test the real package instead of the copy: a root that
+    holds no copy is reported (exit code 3, not a pytest result)."""
+    (tmp_path / "empty").mkdir()
+    proc = runner.run(tmp_path / "empty", dict(os.environ), MUTATIONS[0].tests)
+    assert proc.returncode == 3 and "mutant not imported" in proc.stdout
+
+
+def outcome(proc: subprocess.CompletedProcess) -> str:
+    """'passed', 'failed' (a test assertion failed: exit 1, "N failed" and no error in
+    pytest's summary) or 'broken' (anything else: an error in a fixture or at import,
+    a collection or usage error - the mutation was not *caught* by a test)."""
+    lines = proc.stdout.strip().splitlines()
+    summary = lines[-1] if lines else ""
+    if proc.returncode == 0 and re.search(r"\d+ passed", summary) and \
+            not re.search(r"failed|error", summary):
+        return "passed"
+    if proc.returncode == 1 and re.search(r"\d+ failed", summary) and \
+            not re.search(r"\d+ errors?", summary):
+        return "failed"
+    return "broken"
+
+
+def test_the_unmutated_copy_passes_every_covering_test(runner, tmp_path):
+    """The copy itself is sound: all covering tests pass on it (one run), so a failure on
+    a mutant is the mutation's doing."""
+    tests = sorted({t for m in MUTATIONS for t in m.tests})
+    proc = run_mutant(runner, None, tmp_path, tests)
+    tail = "\n".join((proc.stdout + proc.stderr).strip().splitlines()[-20:])
+    assert outcome(proc) == "passed", f"the unmutated copy fails:\n{tail}"
 
 
 @pytest.mark.parametrize("m", MUTATIONS, ids=[m.name for m in MUTATIONS])
-def test_planted_bug_is_caught(m, tmp_path):
-    """The covering tests fail (pytest exit 1: a test failed, not a collection or usage
-    error) on the mutant."""
-    proc = run_mutant(m, tmp_path)
+def test_planted_bug_is_caught(runner, m, tmp_path):
+    """The covering tests fail on the mutant by a test failure (not an error in a
+    fixture, at import or in collection)."""
+    proc = run_mutant(runner, m, tmp_path)
     tail = "\n".join((proc.stdout + proc.stderr).strip().splitlines()[-15:])
-    assert proc.returncode != 0, (f"mutation {m.name} SURVIVED: gear_twin/{m.path} "
-                                  f"{m.old!r} -> {m.new!r} passes {', '.join(m.tests)}")
-    assert proc.returncode == 1, (f"mutation {m.name}: the covering tests did not run "
-                                  f"(pytest exit {proc.returncode}):\n{tail}")
+    result = outcome(proc)
+    assert result != "passed", (f"mutation {m.name} SURVIVED: gear_twin/{m.path} "
+                                f"{m.old!r} -> {m.new!r} passes {', '.join(m.tests)}")
+    assert result == "failed", (f"mutation {m.name}: the covering tests did not fail "
+                                f"cleanly (pytest exit {proc.returncode}):\n{tail}")
 
 
 # --------------------------------------------------------------------------- no copied results
@@ -233,20 +341,21 @@ def test_robust_table_designs_come_from_a_schemes_run(cfg):
         assert set(numbers) <= {0.0}, (fn.__name__, numbers)
 
 
-if __name__ == "__main__":      # a report of every mutation, with its wall and CPU time
+if __name__ == "__main__":      # a report of every mutation, its wall time, the total CPU
     import resource
     import tempfile
 
-    def _cpu() -> float:
-        r = resource.getrusage(resource.RUSAGE_CHILDREN)
-        return r.ru_utime + r.ru_stime
-
+    run = Runner()
+    t_all = time.perf_counter()
     for mut in MUTATIONS:
-        t0, c0 = time.perf_counter(), _cpu()
+        t0 = time.perf_counter()
         with tempfile.TemporaryDirectory() as tmp:
-            res = run_mutant(mut, Path(tmp))
-        verdict = {0: "SURVIVED", 1: "caught"}.get(res.returncode, f"exit {res.returncode}")
-        print(f"{mut.name:36s} {verdict:9s} {time.perf_counter() - t0:6.1f} s wall "
-              f"{_cpu() - c0:6.1f} s cpu")
-        if res.returncode not in (0, 1):
-            print(res.stdout[-2000:], res.stderr[-2000:])
+            res = run_mutant(run, mut, Path(tmp))
+        verdict = {"passed": "SURVIVED", "failed": "caught"}.get(outcome(res), "BROKEN")
+        print(f"{mut.name:36s} {verdict:9s} {time.perf_counter() - t0:6.1f} s wall")
+        if outcome(res) != "failed":
+            print(res.stdout[-3000:])
+    run.close()
+    use = resource.getrusage(resource.RUSAGE_CHILDREN)
+    print(f"{len(MUTATIONS)} mutations: {time.perf_counter() - t_all:.1f} s wall, "
+          f"{use.ru_utime + use.ru_stime:.1f} s CPU (runner and its children)")
