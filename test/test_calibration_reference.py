@@ -62,8 +62,11 @@ def test_one_gauss_newton_step_from_the_constants_stays_within_their_standard_er
         if key in step["held"]:
             assert step["x"][key] in (lo[i], hi[i]), key
             continue
-        assert abs(step["step"][key]) < 0.5 * step["std_error"][key], \
-            (key, step["x"][key], step["step"][key], step["std_error"][key])
+        assert abs(step["step"][key]) < 0.5 * step["std_error"][key], (
+            f"slice_compliance.{key} = {step['x'][key]}: not the fit to the recorded FE "
+            f"(Gauss-Newton step {step['step'][key]:+.4f}, standard error "
+            f"{step['std_error'][key]:.4f}); if the FE changed, rerun "
+            f"scripts/record_fe_reference.py, then gear-twin fe-compliance --calibrate")
     assert step["rms_log_step"] > 0.99 * step["rms_log"]
 
 
