@@ -17,9 +17,10 @@ compliance and FE disk caches are keyed by the config, not by the source, so a s
 cache could hand a mutant the unmutated arrays) and, unless the mutation is in the numba
 kernel, ``GEAR_TWIN_NO_NUMBA_KERNEL=1`` (the numpy LTCA path, equal to the kernel to
 round-off, so that no mutant pays a fresh numba compile). Cost: one fork of a runner that
-has numpy, scipy and pytest's plugins imported, plus a few tests, per mutation: the 17
-mutations took 17.7 s of CPU in all, the kernel mutation's numba compile included
-(``python test/test_mutation.py`` on the shared machine: 76 s wall there).
+has numpy, scipy and pytest's plugins imported, plus a few tests, per mutation: the 18
+mutations took 15.0 s of CPU in all, the runner's start and the kernel mutation's numba
+compile included (``python test/test_mutation.py``, 56 s wall on the shared machine at
+load average ~13; 47 s of CPU for 17 with a fresh interpreter per mutation).
 
 Run ``python test/test_mutation.py`` to print every mutation's result and time.
 """
@@ -178,6 +179,11 @@ MUTATIONS = (
     Mutation("iso6336-cgb-factor-0.8", "core/geometry.py",
              "cga, 0.85 * cga, (zn1, zn2))", "cga, 0.8 * cga, (zn1, zn2))",
              ("test/test_geometry.py::test_iso6336_profile_shifted_helical_example_by_hand",)),
+    Mutation("dynamics-eq35-parseval-factor", "core/dynamics/harmonic_balance.py",
+             "return math.sqrt(2.0 * float(np.sum(np.abs(accel_harmonics[1:hi]) ** 2)))",
+             "return math.sqrt(float(np.sum(np.abs(accel_harmonics[1:hi]) ** 2)))",
+             ("test/test_decomposition.py::"
+              "test_shares_sum_to_one_and_parseval_against_the_time_domain",)),
     Mutation("dynamics-eq20-equivalent-mass", "core/dynamics/model.py",
              "self.m_e = I1 * I2 / (I1 * R2 ** 2 + I2 * R1 ** 2)",
              "self.m_e = I1 * I2 / (I1 * R1 ** 2 + I2 * R2 ** 2)",
