@@ -196,7 +196,9 @@ def test_a_rig_driver_with_standard_qos_is_recorded_and_estimated(graph, tmp_pat
     assert int(s['gaps']) == 20 and int(s['malformed']) == 0
     assert float(s['ptp_arcsec']) == pytest.approx(6.0, abs=0.02)
     want = 'reliable' if kind == 'default' else 'best_effort'
-    assert est.sub_gratings.policy == (want, 'volatile')
+    # the subscription adapts on its graph poll (every 0.25 s): it gets there
+    assert graph.spin_until(lambda: est.sub_gratings.policy == (want, 'volatile'), 5), \
+        est.sub_gratings.policy
     rec.close()
     meta = _metadata(bag)
     topic = next(t for t in meta['topics_with_message_count']
