@@ -31,17 +31,68 @@ def pair(cfg, geo):
 
 
 def test_lead_gap_closed_form(geo):
-    """Eq. 1 exactly (1e-18 m): linear in z with slope f cos β_b / b, min 0 at the closed
-    end; f > 0 opens the gap at z = +b/2."""
+    """Eq. 1 exactly (1e-18 m): linear in z with slope f cos β_b / b, zero at mid-face
+    (the aligned datum), ∓ f cos β_b / 2 at the face ends; f > 0 opens the gap at
+    z = +b/2."""
     b = geo.common_face_width
     z = np.linspace(-b / 2, b / 2, 11)
     f = 20e-6
     g = lead_gap(geo, z, f)
     cb = math.cos(geo.base_helix_angle)
-    assert g[0] == pytest.approx(0.0, abs=1e-18)
-    assert g[-1] == pytest.approx(f * cb, rel=1e-12)
+    assert g[5] == pytest.approx(0.0, abs=1e-18)
+    assert g[0] == pytest.approx(-f * cb / 2, rel=1e-12)
+    assert g[-1] == pytest.approx(f * cb / 2, rel=1e-12)
     assert np.allclose(np.diff(g), f * cb / 10, rtol=1e-9)
     assert np.allclose(lead_gap(geo, z, -f), g[::-1], atol=1e-18)
+
+
+def test_a_gap_datum_moves_only_the_approach(pair, geo):
+    """A constant c added to every gap (another datum, e.g. the former min-zero shift
+    c = cos β_b |f|/2) gives the same loads (1e-9 F_n) and Z + c (1e-12 m); the tangent
+    dF/dZ (a central difference of ±0.1 % load) is the same to 1e-6 — only the secant
+    F/Z depends on the datum, which is why Eq. 1 fixes it at the aligned pair's."""
+    comp = pair.compliance
+    f = 20e-6
+    c = math.cos(geo.base_helix_angle) * f / 2
+    g = pair.gaps((0.0, 0.0), misalignment=Misalignment(f_ma=f))
+    loads = [T_HIGH * 0.999, T_HIGH, T_HIGH * 1.001]
+    new = ltca.solve_many(comp, g, loads)
+    old = ltca.solve_many(comp, np.where(comp.mask, g + c, 0.0), loads)
+    for a, b in zip(new, old):
+        assert np.abs(a.loads - b.loads).max() <= 1e-9 * a.normal_force
+        np.testing.assert_allclose(b.approach, a.approach + c, rtol=0, atol=1e-12)
+
+    def tangent(rs):
+        return (rs[2].normal_force - rs[0].normal_force) / (rs[2].approach - rs[0].approach)
+    np.testing.assert_allclose(tangent(old), tangent(new), rtol=1e-6)
+
+
+@pytest.mark.parametrize("f, torque", [(10e-6, 200.0), (20e-6, T_HIGH)])
+def test_secant_about_the_aligned_datum_against_the_winkler_closed_form(pair, geo, f,
+                                                                       torque):
+    """Closed form: a Winkler face (uniform foundation c per unit face width) under the
+    gap f_n z / b about mid-face (f_n = f cos β_b) stays in full contact while the
+    approach Z exceeds f_n / 2, and then Z = F / (c b) exactly as for the aligned pair: the
+    secant about the aligned datum equals the aligned secant and the tangent c b is
+    unchanged, whereas a min-zero datum would give F / (Z + f_n/2). The LTCA (full contact
+    checked: min Z > f_n / 2 at every position) must give the aligned mean secant and
+    tangent within 0.5 % (its face is not uniform — aligned K_Hβ 1.06, the contact lines
+    end inside the face — a second-order effect of f; measured 0.01–0.15 %), and the old
+    datum's secant is ≥ 15 % lower (what ``ltca --f-ma-um`` used to report)."""
+    fn = f * math.cos(geo.base_helix_angle)
+    mis = Misalignment(f_ma=f)
+    T3 = [torque * 0.999, torque, torque * 1.001]
+    a = pair.ltca((0.0, 0.0), T3)
+    m = pair.ltca((0.0, 0.0), T3, misalignment=mis)
+    assert m[1].approach.min() > fn / 2                     # full contact (closed form)
+    assert m[1].stiffness.mean() == pytest.approx(a[1].stiffness.mean(), rel=5e-3)
+
+    def tangent(rs):
+        return ((rs[2].normal_force - rs[0].normal_force) /
+                (rs[2].approach - rs[0].approach)).mean()
+    assert tangent(m) == pytest.approx(tangent(a), rel=5e-3)
+    old = (m[1].normal_force / (m[1].approach + fn / 2)).mean()
+    assert old < 0.85 * a[1].stiffness.mean()
 
 
 def test_aligned_pair_is_unchanged_and_correction_cancels_misalignment(pair, cfg):
@@ -166,6 +217,17 @@ def test_ltca_cli_misalignment_json(capsys):
     assert d["khb"] > d["khb_iso"]["khb_iso"] > 1
     assert len(d["face_load"]["line_load_N_per_mm"]) == 24
     assert len(d["contact_pattern"]["max_pressure_MPa"]) == 16
+
+
+def test_ltca_cli_misalignment_keeps_the_stiffness(capsys):
+    """``ltca --torque 250 --f-ma-um 20``: the ratio to ISO 6336-1 of the mean stiffness
+    within 1 % of the aligned pair's (full contact, the Winkler closed form above: equal;
+    it was 0.83 against 1.34 with the min-zero gap datum)."""
+    ratios = []
+    for f in ("0", "20"):
+        assert main(["ltca", "--torque", "250", "--f-ma-um", f, "--json"]) == 0
+        ratios.append(json.loads(capsys.readouterr().out)["ratio_to_iso6336"])
+    assert ratios[1] == pytest.approx(ratios[0], rel=0.01)
 
 
 @pytest.mark.parametrize("argv, msg", [

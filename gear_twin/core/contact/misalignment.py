@@ -6,11 +6,19 @@ A lead (helix) slope deviation f (m, *along the line of action over the common f
 b*, as ISO 6336-1 / ISO 1328 state F_β, f_Hβ and f_ma) tilts the gap between the flanks
 linearly along the face. In the normal direction of the LTCA (× cos β_b) it adds
 
-    Δg(z) = cos β_b · ( f · z / b + |f| / 2 ),      z ∈ [−b/2, b/2] from mid-face,   (1)
+    Δg(z) = cos β_b · f · z / b,      z ∈ [−b/2, b/2] from mid-face,               (1)
 
-the same as f·(z'/b − ½) with z' ∈ [0, b] from the face end, shifted by a constant so that
-min_z Δg = 0 (the pair first touches at the closed end; the constant only moves the rigid
-approach Z and keeps Z > 0 so the secant stiffness F/Z stays defined).
+zero at mid-face: **the gap datum is the aligned pair's** (DESIGN.md §4: the approach Z is
+measured from the unmodified, aligned conjugate position, as for every other flank
+deviation), so the secant stiffness F/Z of Eq. 21 that the dynamics take is the one about
+the aligned datum. An earlier version shifted Δg by cos β_b |f|/2 so that its minimum was
+zero; that added the same constant to Z and cut the secant stiffness by a datum choice
+(27–43 % at 10–20 µm, 200–250 N·m) that the physics does not have. The tangent dF/dZ and
+the loads do not depend on the datum (a constant gap offset moves Z by that constant and
+changes nothing else; tested). Under edge loading at light load (the contact has left part
+of the face: e.g. f ≥ 30 µm at 100 N·m on the unmodified pair) every secant depends on its
+datum; there the datum-free tangent (``ltca.stiffness_definition: tangent``) is the
+consistent choice (docs/misalignment.md §1).
 **Sign:** f > 0 opens the gap towards z = +b/2, so the load moves to the end z = −b/2.
 
 The slope of the LTCA is the sum (all along the line of action, m over b)
@@ -121,9 +129,10 @@ class Misalignment:
 
 
 def lead_gap(geo, face: np.ndarray, slope: float) -> np.ndarray:
-    """Δg(z) of Eq. 1 (m, normal) at the face positions ``face`` (m from mid-face)."""
+    """Δg(z) of Eq. 1 (m, normal) at the face positions ``face`` (m from mid-face): zero
+    at mid-face (the aligned datum), negative towards the closed end."""
     b = geo.common_face_width
-    return math.cos(geo.base_helix_angle) * (slope * np.asarray(face) / b + 0.5 * abs(slope))
+    return math.cos(geo.base_helix_angle) * slope * np.asarray(face) / b
 
 
 def shaft_slope_per_Nm(model, k_mesh: float) -> float:
