@@ -28,7 +28,7 @@ def _small(cfg):
 def test_calibration_recovers_known_parameters():
     """Target: the slice TVMS with λ/h 0.9, κ 0.2, beam factor 0.7 at h_f 2.5 (inside
     the bounds). Started from the uncalibrated options, the fit drives the residual to
-    < 1e-4 rms (the log errors of the mean and h1..h8) and recovers λ and κ to 2 %, the
+    < 1e-4 rms (the mean's relative error, h1..h8 over the ripple) and recovers λ and κ to 2 %, the
     beam factor to 5 %; h_f is the least identified (it trades against the beam factor,
     std error in docs/fe-compliance.md) and is only required to be inside its bounds."""
     cfg = _small(load_config())
@@ -38,8 +38,11 @@ def test_calibration_recovers_known_parameters():
     target = sc.slice_pair(cfg, geo, truth)
     res = sc.calibrate(target)
     got = res["fitted"]
-    assert res["rms_log_before"] > 0.05
-    assert res["rms_log_after"] < 1e-4
+    assert res["rms_before"] > 0.05
+    assert res["rms_after"] < 1e-4
+    fitted = res["errors"]["fitted"]
+    assert fitted["mean_rms"] < 1e-4 and fitted["harmonics_rms"] < 1e-4
+    assert res["errors"]["uncalibrated"]["harmonics_rms"] > 0.05
     assert got["coupling_length_factor"] == pytest.approx(0.9, rel=0.02)
     assert got["rim_coupling"] == pytest.approx(0.2, rel=0.02)
     assert got["beam_compliance_factor"] == pytest.approx(0.7, rel=0.05)
@@ -47,24 +50,38 @@ def test_calibration_recovers_known_parameters():
     assert lo[0] <= got["solid_blank_hf"] <= hi[0]
 
 
-def test_residuals_weigh_harmonics_by_relative_error():
-    """ln ratios: a 10 % error of h5 counts as much as a 10 % error of h1."""
+def test_residuals_weigh_harmonics_by_amplitude():
+    """By hand: a 10 % error of h1 (1e6 N/m) is a residual of 1e5 / R_ref, a 10 % error
+    of h3 (1e4 N/m) one of 1e3 / R_ref — 100× smaller (the log residual made them equal);
+    the mean enters as MEAN_WEIGHT × its relative error; a zero harmonic is admitted, a
+    zero reference ripple is one error line. transfer_errors: rms of the same ratios."""
     ref = {"100": {"mean_N_per_m": 1e8, "h_N_per_m": [1e6, 1e5, 1e4]}}
-    a = {"100": {"mean_N_per_m": 1e8, "h_N_per_m": [1.1e6, 1e5, 1e4]}}
+    R = (1e12 + 1e10 + 1e8) ** 0.5
+    a = {"100": {"mean_N_per_m": 1.02e8, "h_N_per_m": [1.1e6, 1e5, 1e4]}}
     b = {"100": {"mean_N_per_m": 1e8, "h_N_per_m": [1e6, 1e5, 1.1e4]}}
     ra = sc.calibration_residuals(ref, a, 3)
     rb = sc.calibration_residuals(ref, b, 3)
-    assert abs(ra).sum() == pytest.approx(abs(rb).sum(), rel=1e-12)
+    assert ra == pytest.approx([sc.MEAN_WEIGHT * 0.02, 1e5 / R, 0.0, 0.0], rel=1e-9, abs=1e-15)
+    assert rb == pytest.approx([0.0, 0.0, 0.0, 1e3 / R], rel=1e-9, abs=1e-15)
+    e = sc.transfer_errors(ref, a, 3)
+    assert e["mean_rms"] == pytest.approx(0.02, rel=1e-9)
+    assert e["harmonics_rms"] == pytest.approx(1e5 / R / 3 ** 0.5, rel=1e-9)
+    assert e["ripple_ratio"][0] == pytest.approx((1.21e12 + 1e10 + 1e8) ** 0.5 / R)
     zero = {"100": {"mean_N_per_m": 1e8, "h_N_per_m": [1e6, 0.0, 1e4]}}
+    assert sc.calibration_residuals(ref, zero, 3)[2] == pytest.approx(-1e5 / R)
     from gear_twin.errors import GearTwinError
-    with pytest.raises(GearTwinError, match=r"^TVMS \|h2\| at 100 N m = 0.0"):
-        sc.calibration_residuals(ref, zero, 3)
+    with pytest.raises(GearTwinError, match=r"^TVMS ripple at 100 N m = 0"):
+        sc.calibration_residuals({"100": {"mean_N_per_m": 1e8, "h_N_per_m": [0.0] * 3}},
+                                 a, 3)
+    with pytest.raises(GearTwinError, match=r"^TVMS \|h2\| at 100 N m = nan"):
+        sc.calibration_residuals(ref, {"100": {"mean_N_per_m": 1e8,
+                                               "h_N_per_m": [1e6, float("nan"), 1e4]}}, 3)
 
 
 @pytest.mark.slow
 def test_embedded_defaults_are_the_fit_to_the_default_fe():
     """A new fit to the default FE (built into the user's cache if missing) gives the
-    embedded defaults within half their standard error, and the rms log error of the TVMS
+    embedded defaults within half their standard error, and the rms residual of the TVMS
     mean and h1..h8 falls from > 0.2 (uncalibrated) to < 0.06."""
     cfg = load_config()
     geo = GearGeometry.from_config(cfg)
@@ -72,8 +89,8 @@ def test_embedded_defaults_are_the_fit_to_the_default_fe():
     default = ComplianceOptions()
     for key, value in res["fitted"].items():
         assert abs(value - getattr(default, key)) <= 0.5 * res["std_error"][key] + 0.01, key
-    assert res["rms_log_before"] > 0.2
-    assert res["rms_log_after"] < 0.06
+    assert res["rms_before"] > 0.2
+    assert res["rms_after"] < 0.06
 
 
 def test_config_section_is_the_model_default_and_reaches_the_pair():
@@ -118,7 +135,7 @@ def test_cli_calibrate_prints_a_config_block(tmp_path, capsys):
     assert "slice calibration" in out.err
     cal = json.loads(out.out)["calibration"]
     assert set(cal["fitted"]) == set(sc.CALIBRATED)
-    assert cal["rms_log_after"] <= cal["rms_log_before"]
+    assert cal["rms_after"] <= cal["rms_before"]
     assert main(base) == 0
     text = capsys.readouterr().out
     block = text[text.index("slice_compliance:"):]

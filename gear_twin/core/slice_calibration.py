@@ -9,12 +9,17 @@ fitted by least squares (scipy ``least_squares``, trust-region reflective within
 ``CALIBRATION_BOUNDS``) to the reference TVMS of the unmodified pair: per load of
 ``LOADS`` (N·m) the residuals
 
-    r = [ w ln(k̄ / k̄_ref),  ln(|h_1| / |h_1,ref|), …, ln(|h_8| / |h_8,ref|) ]
+    r = [ w (k̄ / k̄_ref − 1),  (|h_1| − |h_1,ref|) / R_ref, …, (|h_8| − |h_8,ref|) / R_ref ]
 
 (k̄ the mean and h_k the mesh harmonics of the secant stiffness, N/m; w = ``MEAN_WEIGHT``;
-the log weighs every harmonic by its relative error). The standard errors of the fitted
-parameters are rms(r) · sqrt(diag (JᵀJ)⁻¹), J the Jacobian at the optimum: how well the
-TVMS identifies each. ``gear-twin fe-compliance --calibrate`` runs it for the config's pair.
+R_ref = (Σ_k |h_k,ref|²)^½ the reference's ripple amplitude). Each harmonic's error counts
+by its amplitude against the whole ripple: a harmonic near zero cannot dominate the fit
+(the earlier ln(|h_k| / |h_k,ref|) residual weighted a 10 % error of a 0.1 % harmonic like
+one of h1 and fitted noise; docs/fe-compliance.md). :func:`transfer_errors` gives the
+figures of a check on another pair: rms of the mean's relative error and of the h1–h8
+errors over R_ref. The standard errors of the fitted parameters are rms(r) · sqrt(diag
+(JᵀJ)⁻¹), J the Jacobian at the optimum: how well the TVMS identifies each.
+``gear-twin fe-compliance --calibrate`` runs it for the config's pair.
 """
 from __future__ import annotations
 
@@ -63,14 +68,12 @@ CALIBRATION_BOUNDS = ((SAINSOT_HF_RANGE[0], 0.2, -RIM_COUPLING_LIMIT, 0.3),
                       (SAINSOT_HF_RANGE[1], 5.0, RIM_COUPLING_LIMIT, 1.5))
 UNCALIBRATED = ComplianceOptions(solid_blank_hf=2.0, coupling_length_factor=1.0,
                                  rim_coupling=0.0, beam_compliance_factor=1.0)
-#: weight of the log mean against each log |h_k| in the calibration residual
+#: weight of the mean's relative error against the harmonics' (relative to the ripple)
 MEAN_WEIGHT = 3.0
 
 
-def calibration_residuals(ref: dict, other: dict, n_harm: int = HARMONICS,
-                          mean_weight: float = MEAN_WEIGHT) -> np.ndarray:
-    """Per load: mean_weight · ln(mean / mean_FE), then ln(|h_k| / |h_k,FE|), k = 1..n_harm
-    (the log makes every harmonic count by its relative error, not by its size)."""
+def _checked(ref: dict, other: dict, n_harm: int):
+    """Per load: (mean, mean_ref, |h| array, |h_ref| array, R_ref); one-line errors."""
     out = []
     for T, r in ref.items():
         o = other[T]
@@ -78,13 +81,44 @@ def calibration_residuals(ref: dict, other: dict, n_harm: int = HARMONICS,
             [(a, b, f"|h{k + 1}|") for k, (a, b) in
              enumerate(zip(o["h_N_per_m"][:n_harm], r["h_N_per_m"][:n_harm]))]
         for a, b, what in pairs:
-            if not (math.isfinite(a) and math.isfinite(b) and a > 0 and b > 0):
+            ok = math.isfinite(a) and math.isfinite(b) and a >= 0 and b >= 0
+            if not ok or (what == "mean" and not (a > 0 and b > 0)):
                 raise GearTwinError(f"TVMS {what} at {T} N m = {a!r} (slice) / {b!r} "
                                     f"(reference) N/m: the calibration needs finite, "
-                                    f"positive values")
-        out.append(mean_weight * math.log(pairs[0][0] / pairs[0][1]))
-        out += [math.log(a / b) for a, b, _ in pairs[1:]]
+                                    f"non-negative harmonics and a positive mean")
+        h = np.array([a for a, _, _ in pairs[1:]])
+        h_ref = np.array([b for _, b, _ in pairs[1:]])
+        R = float(np.sqrt(np.sum(h_ref ** 2)))
+        if not R > 0:
+            raise GearTwinError(f"TVMS ripple at {T} N m = 0 N/m (reference |h1..h{n_harm}|"
+                                f"): the calibration needs a reference with a ripple")
+        out.append((pairs[0][0], pairs[0][1], h, h_ref, R))
+    return out
+
+
+def calibration_residuals(ref: dict, other: dict, n_harm: int = HARMONICS,
+                          mean_weight: float = MEAN_WEIGHT) -> np.ndarray:
+    """Per load: mean_weight · (mean / mean_ref − 1), then (|h_k| − |h_k,ref|) / R_ref,
+    k = 1..n_harm, R_ref the reference's ripple amplitude (Σ |h_k,ref|²)^½ — each
+    harmonic weighed by its amplitude, not by its relative error."""
+    out = []
+    for m, m_ref, h, h_ref, R in _checked(ref, other, n_harm):
+        out.append(mean_weight * (m / m_ref - 1.0))
+        out += list((h - h_ref) / R)
     return np.asarray(out)
+
+
+def transfer_errors(ref: dict, other: dict, n_harm: int = HARMONICS) -> dict:
+    """How well ``other`` (e.g. the slice TVMS table) matches ``ref`` (the FE's), over
+    the loads of both: ``mean_rms`` the rms relative error of the mean, ``harmonics_rms``
+    the rms of (|h_k| − |h_k,ref|) / R_ref over the loads and k = 1..n_harm, and
+    ``ripple_ratio`` (Σ |h_k|²)^½ / R_ref per load."""
+    rows = _checked(ref, other, n_harm)
+    mean = np.array([m / m_ref - 1.0 for m, m_ref, *_ in rows])
+    harm = np.concatenate([(h - h_ref) / R for _, _, h, h_ref, R in rows])
+    return {"mean_rms": float(np.sqrt(np.mean(mean ** 2))),
+            "harmonics_rms": float(np.sqrt(np.mean(harm ** 2))),
+            "ripple_ratio": [float(np.sqrt(np.sum(h ** 2)) / R) for _, _, h, _, R in rows]}
 
 
 def slice_pair(cfg, geo, options: ComplianceOptions) -> GearPair:
@@ -122,13 +156,17 @@ def calibrate(fe_pair: GearPair, scheme: str = "unmodified",
     dof = max(1, J.shape[0] - J.shape[1])
     s2 = float(sol.fun @ sol.fun) / dof
     cov = np.linalg.pinv(J.T @ J) * s2
+    config_x = [getattr(options_of(cfg.slice_compliance), k) for k in CALIBRATED]
+    tabs = {name: tvms_table(slice_pair(cfg, geo, opts(x)), (scheme,))[scheme]
+            for name, x in (("uncalibrated", x0), ("config", config_x), ("fitted", sol.x))}
+
+    def rms(name):
+        return float(np.sqrt(np.mean(calibration_residuals(ref, tabs[name]) ** 2)))
     return {"fitted": dict(zip(CALIBRATED, map(float, sol.x))),
             "std_error": dict(zip(CALIBRATED, map(float, np.sqrt(np.diag(cov))))),
             "at_bound": [k for k, v, lo, hi in zip(CALIBRATED, sol.x, *CALIBRATION_BOUNDS)
                          if min(v - lo, hi - v) < 1e-6],
-            "rms_log_before": float(np.sqrt(np.mean(resid(x0) ** 2))),
-            "rms_log_after": float(np.sqrt(np.mean(sol.fun ** 2))),
-            "rms_log_config": float(np.sqrt(np.mean(
-                resid([getattr(options_of(cfg.slice_compliance), k) for k in CALIBRATED])
-                ** 2))),
+            "rms_before": rms("uncalibrated"), "rms_after": rms("fitted"),
+            "rms_config": rms("config"),
+            "errors": {name: transfer_errors(ref, tab) for name, tab in tabs.items()},
             "residuals": sol.fun.tolist(), "evaluations": int(sol.nfev)}

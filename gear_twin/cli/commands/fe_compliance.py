@@ -70,10 +70,14 @@ def _table(d: dict) -> str:
     if "calibration" in d:
         c = d["calibration"]
         lines.append(f"slice calibration to the FE TVMS (mean and |h1..h8| at "
-                     f"{', '.join(f'{t:g}' for t in c['loads_Nm'])} N m, unmodified): rms "
-                     f"log error {c['rms_log_before']:.3f} uncalibrated, "
-                     f"{c['rms_log_config']:.3f} with this config, {c['rms_log_after']:.3f} "
-                     f"fitted ({c['evaluations']} evaluations)")
+                     f"{', '.join(f'{t:g}' for t in c['loads_Nm'])} N m, unmodified; "
+                     f"harmonics weighed by amplitude): rms residual "
+                     f"{c['rms_before']:.3f} uncalibrated, {c['rms_config']:.3f} with this "
+                     f"config, {c['rms_after']:.3f} fitted ({c['evaluations']} evaluations)")
+        for name, e in c["errors"].items():
+            lines.append(f"  {name}: rms error of the mean {e['mean_rms']:.2%}, of h1-h8 "
+                         f"{e['harmonics_rms']:.2%} of the FE ripple, ripple / FE "
+                         + " ".join(f"{r:.2f}" for r in e["ripple_ratio"]))
         lines.append("slice_compliance:")
         lines.append(f"  section: {c['section']}")
         for key, v in c["fitted"].items():
