@@ -113,10 +113,10 @@ uncertainty:                    # `gear-twin uncertainty`: plausible values of w
                                 # does not publish; each value is one variant (docs/uncertainty.md)
                                 # the four compliance parameters: FE calibration (ours)
                                 # +- ~1-2 standard errors of the fit, widened to the FE's ~4 %
-  solid_blank_hf: [2.0, 3.0]    # Sainsot h_f = r_f / r_int of a solid blank (ours 1.4 +- 0.48)
-  coupling_length_factor: [0.6, 1.0]  # face coupling lambda / whole depth (ours 0.79 +- 0.06)
-  rim_coupling: [0.13, 0.39]    # kappa of Eq. 5, adjacent teeth (ours 0.26 +- 0.026)
-  beam_compliance_factor: [0.45, 0.8] # x slice beam compliance, Eq. 2 (ours 0.62 +- 0.17)
+  solid_blank_hf: [2.0, 3.0]    # Sainsot h_f = r_f / r_int of a solid blank (ours 1.4 +- 0.59)
+  coupling_length_factor: [0.6, 1.0]  # face coupling lambda / whole depth (ours 0.80 +- 0.045)
+  rim_coupling: [0.21, 0.47]    # kappa of Eq. 5, adjacent teeth (ours 0.34 +- 0.022)
+  beam_compliance_factor: [0.6, 1.05] # x slice beam compliance, Eq. 2 (ours 0.82 +- 0.23)
   section: [transverse]         # slice direction (ours: normal to the helix)
   support_damping_ratio: [0.01, 0.05] # supports' zeta (ours 0.02)
   tilt_factor: [0.25, 4.0]      # x the tilt stiffnesses of the supports (ours 1)
@@ -178,7 +178,7 @@ fe_mesh:                        # FE tooth model of ltca.compliance: fe (docs/fe
   flank_size_modules: 0.5       # triangle size on the loaded tooth, in normal modules
   body_size_modules: 2.0        # triangle size at the rim
   layer_size_modules: 1.5       # layer thickness along the face
-  rim_depth_modules: 4.0        # rim cut this far below the root circle (or at the bore)
+  rim_depth_modules: 8.0        # rim cut (clamp) this far below the root circle (or at the bore): the clamp-depth study
   grid_roll: 8                  # flank load points along the path of contact
   grid_face: 12                 # flank load points across the face
   rim_coupling: true            # couple adjacent tooth pairs through the rim (FE response)
@@ -186,8 +186,9 @@ fe_mesh:                        # FE tooth model of ltca.compliance: fe (docs/fe
 slice_compliance:               # free parameters of ltca.compliance: slice (docs/fe-compliance.md)
   section: normal               # normal: helical plate slices; transverse: spur slices
   solid_blank_hf: 1.4           # Sainsot h_f of a solid blank (fit range 1.4-7)
-  coupling_length_factor: 0.79  # face coupling length / whole depth (Pasternak kernel)
-  rim_coupling: 0.26            # foundation share of adjacent teeth (|k| <= 0.5)
-  beam_compliance_factor: 0.62  # multiplier of the slice beam compliance (bending, shear, axial)
-  # these four are the least-squares fit to the FE of this pair; for another pair run
+  coupling_length_factor: 0.80  # face coupling length / whole depth (Pasternak kernel)
+  rim_coupling: 0.34            # foundation share of adjacent teeth (|k| <= 0.5)
+  beam_compliance_factor: 0.82  # multiplier of the slice beam compliance (bending, shear, axial)
+  # these four are the least-squares fit to the FE of this pair (they do not transfer to
+  # other pairs: docs/fe-compliance.md, hold-out pairs); for another pair run
   # `gear-twin fe-compliance --calibrate --config yours.yaml` and paste its values here

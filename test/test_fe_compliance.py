@@ -305,3 +305,27 @@ def test_fine_mesh_default_pair(tmp_path):
         k.append(GearPair(cfg, geo, comp).tvms(cfg.scheme("unmodified")).stiffness(250.0)
                  .mean())
     assert k[0] == pytest.approx(k[1], rel=0.03)
+
+
+def test_clamp_depth_default_is_the_same_in_config_and_model():
+    """The embedded ``fe_mesh.rim_depth_modules`` is the FeConfig default (the clamp depth
+    of the convergence study, docs/fe-compliance.md): one value, two places."""
+    from gear_twin.config.schema import FeConfig
+    assert load_config().fe.rim_depth == FeConfig().rim_depth
+
+
+@pytest.mark.slow
+def test_clamp_depth_is_converged(tmp_path, monkeypatch):
+    """The clamp-depth study's criterion on the spur pair (docs/fe-compliance.md, "Clamp
+    depth"): with the rim cut two modules deeper than the embedded default, the FE
+    single-pair and mesh-mean stiffness at 250 N·m change by at most 1 % (the study's
+    ≤ 1 % rule; measured in the table there)."""
+    from gear_twin.benchmarks.fe import spur_check
+    d = load_config().fe.rim_depth
+    k = []
+    for depth in (d, d + 2.0):
+        monkeypatch.setenv("GEAR_TWIN_CACHE", str(tmp_path / f"d{depth:g}"))
+        fe_build.clear_memory()
+        k.append(spur_check(250.0, {"rim_depth": depth})["fe"])
+    for key in ("single_pair_N_per_mm_um", "mesh_mean_N_per_mm_um"):
+        assert k[1][key] == pytest.approx(k[0][key], rel=0.01), key

@@ -141,3 +141,21 @@ def tooth_ratios(cfg=None) -> dict:
     out["pair_line_mean"] = float(np.mean(ratios))
     out["pair_line_range"] = [float(np.min(ratios)), float(np.max(ratios))]
     return out
+
+
+def clamp_row(depth_modules: float, torque_Nm: float = 250.0) -> dict:
+    """One row of the clamp-depth study (docs/fe-compliance.md): the FE with the rim cut
+    ``depth_modules`` normal modules below the root circle — the spur pair's single-pair
+    and mesh-mean stiffness (:func:`spur_check`, N/(mm·µm)) and the helical default pair's
+    TVMS mean and |h1..h8| (N/m) at ``torque_Nm``, with the pinion / gear dofs."""
+    clear_memory()
+    spur = spur_check(torque_Nm, {"rim_depth": float(depth_modules)})
+    cfg = fe_config(load_config(), rim_depth=float(depth_modules))
+    geo = GearGeometry.from_config(cfg)
+    pair = GearPair(cfg, geo)
+    tv = pair.tvms(cfg.scheme("unmodified"))
+    comp = pair.compliance
+    return {"rim_depth_modules": float(depth_modules), "spur_fe": spur["fe"],
+            "spur_slice": spur["slice"], "iso_c_th_N_per_mm_um": spur["iso_c_th_N_per_mm_um"],
+            "helical_dofs": [comp.components[f"gear{k}_fe"]["n_dofs"] for k in (0, 1)],
+            "helical": tvms_harmonics(tv, torque_Nm)}

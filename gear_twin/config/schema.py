@@ -189,7 +189,7 @@ class UncertaintyConfig:
     ``solid_blank_hf``: Sainsot h_f of a solid blank; ``coupling_length_factor``: face
     coupling λ / whole depth; ``rim_coupling``: κ of Eq. 5 (adjacent teeth's shared
     foundation); ``beam_compliance_factor``: × the slice beam compliance of Eq. 2 — these
-    four default to the FE calibration (1.4, 0.79, 0.26, 0.62) ± about 1–2 standard errors
+    four default to the FE calibration (1.4, 0.80, 0.34, 0.82) ± about 1–2 standard errors
     of the fit, widened to the FE's ≈4 % uncertainty; ``section``: slice directions
     ('normal', 'transverse');
     ``support_damping_ratio``: ζ of the supports; ``tilt_factor``: multiplier of the tilt
@@ -199,8 +199,8 @@ class UncertaintyConfig:
 
     solid_blank_hf: tuple[float, ...] = (2.0, 3.0)
     coupling_length_factor: tuple[float, ...] = (0.6, 1.0)
-    rim_coupling: tuple[float, ...] = (0.13, 0.39)
-    beam_compliance_factor: tuple[float, ...] = (0.45, 0.8)
+    rim_coupling: tuple[float, ...] = (0.21, 0.47)
+    beam_compliance_factor: tuple[float, ...] = (0.6, 1.05)
     section: tuple[str, ...] = ("transverse",)
     support_damping_ratio: tuple[float, ...] = (0.01, 0.05)
     tilt_factor: tuple[float, ...] = (0.25, 4.0)
@@ -309,7 +309,7 @@ class FeConfig:
     flank_size: float = 0.5
     body_size: float = 2.0
     layer_size: float = 1.5
-    rim_depth: float = 4.0
+    rim_depth: float = 8.0
     grid_roll: int = 8
     grid_face: int = 12
     rim_coupling: bool = True
