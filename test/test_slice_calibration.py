@@ -82,15 +82,19 @@ def test_residuals_weigh_harmonics_by_amplitude():
 def test_embedded_defaults_are_the_fit_to_the_default_fe():
     """A new fit to the default FE (built into the user's cache if missing) gives the
     embedded defaults within half their standard error, and the rms residual of the TVMS
-    mean and h1..h8 falls from > 0.2 (uncalibrated) to < 0.06."""
+    mean and h1..h8 falls from > 0.08 (uncalibrated; measured 0.111) to < 0.02 (measured
+    0.0077; docs/fe-compliance.md), the mean within 0.5 % and h1..h8 within 2 % of the FE
+    ripple (measured 0.06 % / 0.8 %)."""
     cfg = load_config()
     geo = GearGeometry.from_config(cfg)
     res = sc.calibrate(GearPair(fe.fe_config(cfg), geo))
     default = ComplianceOptions()
     for key, value in res["fitted"].items():
         assert abs(value - getattr(default, key)) <= 0.5 * res["std_error"][key] + 0.01, key
-    assert res["rms_before"] > 0.2
-    assert res["rms_after"] < 0.06
+    assert res["rms_before"] > 0.08
+    assert res["rms_after"] < 0.02
+    assert res["errors"]["fitted"]["mean_rms"] < 5e-3
+    assert res["errors"]["fitted"]["harmonics_rms"] < 0.02
 
 
 def test_config_section_is_the_model_default_and_reaches_the_pair():
