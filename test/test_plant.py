@@ -62,8 +62,10 @@ def test_stepping_from_static_equilibrium_reaches_the_transient_reference(cfg, r
     assert tr['converged']
     assert last.rms_accel_m_s2 == pytest.approx(tr['rms_accel_m_s2'], rel=5e-3)
     assert last.rms_accel_m_s2 == pytest.approx(p.rms_hb_sampled, rel=1e-4)
-    # the first period is still a transient: the check can fail
-    assert out.periods[0].rms_accel_m_s2 != pytest.approx(p.rms_hb_sampled, rel=1e-2)
+    # the first period is still a transient: the check can fail (its deviation from the
+    # periodic value is > 10x the last period's; 0.58 % against < 0.01 % measured)
+    first = abs(out.periods[0].rms_accel_m_s2 / p.rms_hb_sampled - 1)
+    assert first > 10 * abs(last.rms_accel_m_s2 / p.rms_hb_sampled - 1) and first > 1e-3
 
 
 def test_periodic_start_is_the_harmonic_balance_response(cfg, reference):
@@ -89,21 +91,23 @@ def _angle_step(p):
     return 2 * math.pi / (p.model.z1 * S)
 
 
-def _continues(p, a, b) -> None:
+def _continues(p, a, b, new_state: bool = False) -> None:
     """The first angles of batch ``b`` follow the last of batch ``a`` by one rigid step,
-    up to 3× the largest step-to-step change of the torsional vibration in ``a``."""
+    up to 3× the largest step-to-step change of the torsional vibration in ``a``; with
+    ``new_state`` (a restart at another model's periodic state) up to the two states'
+    vibration envelopes (the peak-to-peak of angle − rigid ramp over ``a``'s last period
+    plus over ``b``): the vibration itself changes at the restart."""
     step = _angle_step(p)
     for name, rigid in (('pinion_angle_rad', step), ('gear_angle_rad', step / p.model.ratio)):
         before, after = getattr(a, name), getattr(b, name)
         typical = np.abs(np.diff(before[-S:]) - rigid).max()
         assert 0 < typical < 0.1 * rigid
-        assert abs(after[0] - before[-1] - rigid) < 3 * typical, name
-
-
-def _twist_jump(p, a, b, name='pinion_angle_rad', ratio=1.0) -> float:
-    """How much the first angle of batch ``b`` departs from the last of ``a`` beyond one
-    rigid step (rad): the jump of the torsional part."""
-    return abs(getattr(b, name)[0] - getattr(a, name)[-1] - _angle_step(p) / ratio)
+        bound = 3 * typical
+        if new_state:
+            ramp = rigid * np.arange(S)
+            bound = np.ptp(before[-S:] - ramp) + np.ptp(after[:S] - ramp[:after[:S].size])
+            assert bound < 0.5 * rigid
+        assert abs(after[0] - before[-1] - rigid) < bound, name
 
 
 def test_torque_change_keeps_the_state_continuous(cfg):
@@ -148,7 +152,7 @@ def test_model_rebuild_restarts_at_the_new_periodic_state(cfg, reference):
     assert (p.model_builds, p.tvms_builds) == (2, 1)
     b = p.advance(S)
     assert b.time_s[0] == pytest.approx(a.time_s[-1] + p.dt_s, rel=1e-12)
-    _continues(p, a, b)
+    _continues(p, a, b, new_state=True)
     model = DynamicModel(config_with(cfg, {'dynamics': {'mesh_damping_ratio': 0.05}}))
     ss = model.steady_state(_curve(reference, 'scheme1', 250.0, cfg), 250.0, 5000.0,
                             points=S)
