@@ -49,7 +49,7 @@ def test_variants_change_what_they_name(coarse_ctx):
     assert len(vs) == 16
     c = variant_context(coarse_ctx, vs[("solid_blank_hf", 3.0)])
     assert c.pair.compliance.options.solid_blank_hf == 3.0 and c.model is coarse_ctx.model
-    for p, v in (("rim_coupling", 0.39), ("beam_compliance_factor", 0.45)):
+    for p, v in (("rim_coupling", 0.47), ("beam_compliance_factor", 0.6)):
         assert PARAMETERS[p][1] == "compliance"
         opts = variant_context(coarse_ctx, vs[(p, v)]).pair.compliance.options
         assert getattr(opts, p) == v and opts.solid_blank_hf == \
