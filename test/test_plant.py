@@ -110,6 +110,12 @@ def _continues(p, a, b, new_state: bool = False) -> None:
         assert abs(after[0] - before[-1] - rigid) < bound, name
 
 
+def _twist_jump(p, a, b, name='pinion_angle_rad', ratio=1.0) -> float:
+    """How much the first angle of batch ``b`` departs from the last of ``a`` beyond one
+    rigid step (rad): the jump of the torsional part."""
+    return abs(getattr(b, name)[0] - getattr(a, name)[-1] - _angle_step(p) / ratio)
+
+
 def test_torque_change_keeps_the_state_continuous(cfg):
     """200 -> 350 N m with transient on: a new op_id; time continues by one step; y moves
     by less than 3× its largest step-to-step change of the steady period (no jump), and
