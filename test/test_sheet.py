@@ -160,7 +160,7 @@ def test_measured_flank_replaces_the_design_gaps(setup, tmp_path):
     assert other.measured.objective == pytest.approx(evaluate(SCHEME4, ctx).objective,
                                                      rel=1e-6)
     assert abs(other.change) > 0.05      # the unmodified design differs from scheme 4
-    # one profile + one lead trace: the separable reconstruction (1), within 2.5 % (0.7 %
+    # one profile + one lead trace: the separable reconstruction (1), within 2.5 % (< 1 %
     # with the first slice calibration, 1.8 % with the refit to the FE clamped at 8 m_n:
     # the stiffer rim coupling makes scheme 4's objective more sensitive to the topography)
     mid, ref = sheet.profile_charts["drive"][1], sheet.lead_charts["drive"][1]
