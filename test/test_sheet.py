@@ -161,8 +161,7 @@ def test_measured_flank_replaces_the_design_gaps(setup, tmp_path):
                                                      rel=1e-6)
     assert abs(other.change) > 0.05      # the unmodified design differs from scheme 4
     # one profile + one lead trace: the separable reconstruction (1), within 2.5 % (< 1 %
-    # with the first slice calibration, 1.8 % with the refit to the FE clamped at 8 m_n:
-    # the stiffer rim coupling makes scheme 4's objective more sensitive to the topography)
+    # with the first slice calibration, 1.8 % with the refit to the FE clamped at 8 m_n)
     mid, ref = sheet.profile_charts["drive"][1], sheet.lead_charts["drive"][1]
     sep = from_charts(mid.position, mid.relief_t, mid.at, ref.position, ref.relief_t, ref.at,
                       math.cos(geo.base_helix_angle))
