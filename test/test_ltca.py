@@ -76,11 +76,15 @@ def test_kkt_conditions(cfg, geo, comp, name, torque):
 
 
 def test_against_independent_qp_solution(cfg, geo, comp):
-    """At one position of scheme 1, with the Hertz compliance frozen at its secant value
-    at the solution, (1) is the convex QP min ½ pᵀ(C + H)p + gᵀp, p >= 0, Σp = F_n. SLSQP
+    """At one position of scheme 1, with the Hertz compliance and the partial contact
+    frozen at their secant values at the solution (δ_H + δ_s = −r + H p: the partial
+    contact starts at the cell's smallest gap g − r), (1) is the convex QP
+    min ½ pᵀ(C + H)p + (g − r)ᵀp, p >= 0, Σp = F_n. SLSQP
     (scipy, an independent algorithm) must give the same loads within 1e-4 F_n (SLSQP's
     tolerance) and the same approach within 1e-4 relative."""
     from gear_twin.core.contact.hertz import approach
+    from gear_twin.core.contact.partial_contact import (local_compliance, partial_contact,
+                                                        subcell_range)
     gaps = GearPair(cfg, geo, comp).gaps(_scheme(cfg, "scheme1"))
     res = ltca.solve(comp, gaps, 100.0)
     k = 7
@@ -88,11 +92,14 @@ def test_against_independent_qp_solution(cfg, geo, comp):
     p_ref = res.loads[k, m]
     E, nu = comp.youngs_modulus, comp.poisson_ratio
     q = np.maximum(p_ref, 1e-9) / comp.length[k, m]
-    H = approach(q, comp.radius_eff[k, m], E, nu, E, nu, comp.depth[0, k, m],
-                 comp.depth[1, k, m]) / np.maximum(p_ref, 1e-9)
+    r = subcell_range(comp, gaps)[k, m]
+    ds, _ = partial_contact(p_ref, r, local_compliance(comp, [res.normal_force])[0, k, m],
+                            comp.length[k, m])
+    H = (approach(q, comp.radius_eff[k, m], E, nu, E, nu, comp.depth[0, k, m],
+                  comp.depth[1, k, m]) + ds + r) / np.maximum(p_ref, 1e-9)
     H = np.where(p_ref > 0, H, H.max())
     M = comp.C[k][np.ix_(m, m)] + np.diag(H)
-    g = gaps[k, m]
+    g = gaps[k, m] - r
     F = res.normal_force
     scale = F / m.sum()
 
@@ -177,14 +184,30 @@ def test_load_share_and_flags(cfg, geo, comp):
     """Load shares per tooth pair sum to 1 at every position (1e-12); the unmodified pair
     loads the face ends and both tips, the crowned and relieved scheme 1 at 100 N·m
     neither the face ends nor the pinion tip; the Hertz pressure is positive exactly on
-    loaded cells."""
+    loaded cells. The pressure of every cell is the Hertz line-contact p0 = sqrt(q E* /
+    (pi R)) with q = load / cell length and E* = E / (2 (1 - nu^2)), written out here
+    (1e-12: round-off); its maximum (2.66 GPa, edge and tip loaded) is at least the
+    uniform-load Hertz pressure sqrt(q_mean E* / (pi R_max)) (q_mean = F_n over the
+    contact length in mesh; the max of p over cells >= p at the mean line load and the
+    largest radius) and at most the same with the peak line load and the smallest radius
+    (a check of the per-cell bookkeeping, not a band)."""
     u = ltca.solve(comp, np.zeros(comp.mask.shape), 382.0)
     np.testing.assert_allclose(u.load_share.sum(axis=1), 1.0, atol=1e-12)
     assert u.edge_contact and u.tip_contact_pinion and u.tip_contact_gear
     s = ltca.solve(comp, GearPair(cfg, geo, comp).gaps(_scheme(cfg, "scheme1")), 100.0)
     assert not s.edge_contact and not s.tip_contact_pinion
     assert np.array_equal(s.pressure > 0, s.loads > 0)
-    assert 500e6 < u.max_pressure < 3000e6
+    E, nu = geo.material.youngs_modulus, geo.material.poisson_ratio
+    e_star = E / (2 * (1 - nu ** 2))
+    on = comp.mask
+    q = np.where(on, np.maximum(u.loads, 0.0), 0.0) / comp.length
+    p0 = np.where(on, np.sqrt(q * e_star / (math.pi * comp.radius_eff)), 0.0)
+    np.testing.assert_allclose(u.pressure, p0, rtol=1e-12, atol=1e-12 * u.max_pressure)
+    r_max, r_min = comp.radius_eff[on].max(), comp.radius_eff[on].min()
+    q_mean = (u.normal_force / (comp.length * on).sum(axis=1)).max()
+    assert u.max_pressure >= math.sqrt(q_mean * e_star / (math.pi * r_max))
+    assert u.max_pressure <= math.sqrt(q.max() * e_star / (math.pi * r_min)) * (1 + 1e-12)
+    assert u.max_pressure > 1.5 * math.sqrt(q_mean * e_star / (math.pi * r_max))  # edges
 
 
 def test_cli_ltca_json(capsys):

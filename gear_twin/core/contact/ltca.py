@@ -5,14 +5,15 @@ cells of all tooth pairs in mesh and their compliance) the contact problem is th
 complementarity problem, for the cell loads p (N, normal to the flanks) and the rigid
 approach Z (m, normal direction: the relative rotation of the bodies, the same at all
 cells):
-    h_i(p, Z) = g_i + Σ_j C_ij p_j + δ_H,i(p_i) − Z   (gap after loading, m)
+    h_i(p, Z) = g_i + Σ_j C_ij p_j + δ_H,i(p_i) + δ_s,i(p_i) − Z   (gap after loading, m)
     p_i >= 0,   h_i >= 0,   p_i h_i = 0,   Σ_i p_i = F_n,                           (1)
 
 g the initial (unloaded) normal gaps of the modified flanks (from :mod:`gear_twin.core.flank.tca`),
 C the tooth compliance (bending, shear, axial, foundation, face-width coupling) and
 δ_H(p) the nonlinear Hertzian approach of each cell's line contact
-(:func:`gear_twin.core.contact.hertz.approach`, load per unit length p_i / ℓ_i). The normal force is
-F_n = T / (r_b1 cos β_b) for a pinion torque T.
+(:func:`gear_twin.core.contact.hertz.approach`, load per unit length p_i / ℓ_i), δ_s the
+partial contact of a cell over which the gap varies (:mod:`gear_twin.core.contact.partial_contact`,
+<= 0; ``SUBCELL``). The normal force is F_n = T / (r_b1 cos β_b) for a pinion torque T.
 
 Solver: semismooth Newton = primal-dual active set (PDAS, Hintermüller–Ito–Kunisch 2002)
 with a Newton linearisation of δ_H, batched over all mesh positions × loads with fixed-
@@ -20,8 +21,8 @@ size padded matrices and masks. One iteration: active set A = {i : p_i − c h_i
 solve (C + diag δ_H')_AA p_A = Z 1 − r_A with Σ p = F_n (Schur complement on Z, one
 batched ``np.linalg.solve`` with two right-hand sides), p_I = 0. It stops when the active
 set repeats and the Newton step is below ``tol``·F_n (quadratic convergence: the error left
-is ~tol² F_n); the KKT conditions are then checked
-(:attr:`LtcaResult.kkt`). Systems that do not settle within ``max_iter`` fall back to a
+is ~tol² F_n) and the gaps of the loaded cells are within ``GAP_TOL``; the KKT conditions
+are then checked (:attr:`LtcaResult.kkt`). Systems that do not settle within ``max_iter`` fall back to a
 serial projected active-set loop (:func:`_fallback`). With numba installed the same
 iteration runs compiled, system by system (:mod:`gear_twin.core.contact.pdas_kernel`:
 Cholesky of the tooth-pair blocks of C on the active cells; ``USE_KERNEL``); the numpy
@@ -56,6 +57,8 @@ from gear_twin.core.contact import pdas_kernel
 from gear_twin.core.contact.compliance import ToothCompliance
 from gear_twin.core.contact.hertz import approach_and_slope, max_pressure
 from gear_twin.core.contact.misalignment import FaceLoad, face_load_of
+from gear_twin.core.contact.partial_contact import (local_compliance, partial_contact,
+                                                    subcell_range)
 from gear_twin.errors import GearTwinError, short_repr
 from gear_twin.units import MPA, to_arcsec, to_um
 
@@ -66,12 +69,17 @@ LOAD_THRESHOLD = 1e-4
 #: the semismooth Newton evaluates the Hertz slope of a cell at no less than this
 #: fraction of the mean cell load F_n / cells (δ_H ~ p ln p has an infinite slope at 0)
 NEWTON_FLOOR = 1e-6
+#: the Newton stops only when the gaps of the cells loaded above the floor are within this
+GAP_TOL = 1e-13     # of 0 (m): the partial contact's √p law is quadratic only close in
 #: the same floor in the fixed-point fallback solver (fraction of F_n / active cells)
 FALLBACK_FLOOR = 1e-9
 #: run the PDAS in the compiled kernel (:mod:`gear_twin.core.contact.pdas_kernel`, the
 #: same iteration system by system) when numba is installed and the environment variable
 #: GEAR_TWIN_NO_NUMBA_KERNEL is not set (also in the GA's spawned workers); False: numpy
 USE_KERNEL = pdas_kernel.AVAILABLE and not os.environ.get("GEAR_TWIN_NO_NUMBA_KERNEL")
+#: partial contact of the cells (:mod:`gear_twin.core.contact.partial_contact`); False:
+#: centre gaps only (the model before, for the study of docs/ltca-tvms.md §5)
+SUBCELL = True
 _BLOCKS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 _GROUPS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
@@ -112,13 +120,8 @@ class LtcaResult:
         """The loaded transmission error as the normal approach Z (m)."""
         return self.approach
 
-    @property
-    def lte_ptp_arcsec(self) -> float:
-        return float(np.ptp(self.lte_arcsec))
-
-    @property
-    def lte_mean_arcsec(self) -> float:
-        return float(np.mean(self.lte_arcsec))
+    lte_ptp_arcsec = property(lambda self: float(np.ptp(self.lte_arcsec)))
+    lte_mean_arcsec = property(lambda self: float(np.mean(self.lte_arcsec)))
 
     @property
     def max_pressure(self) -> float:
@@ -222,12 +225,15 @@ def _pdas(comp: ToothCompliance, gaps: np.ndarray, F: np.ndarray, tol: float,
     ncell = maskb.sum(axis=1)
     c_scale = 1.0 / np.median(np.einsum("kii->ki", C)[mask])    # N/m, PDAS parameter
     p, active = _start(maskb, Fb, ncell, start)
+    rsub = subcell_range(comp, g.reshape(L, n, m)).reshape(B, m) * SUBCELL
+    csub = local_compliance(comp, F).reshape(B, m)
     blocks = _blocks(comp) if USE_KERNEL and pdas_kernel.ready() else None
     if blocks is not None:
         Z, h, conv, its = pdas_kernel.pdas_batch(
             C, mask, blocks, np.tile(np.arange(n), L), Fb, g, comp.length,
             comp.radius_eff, comp.depth[0], comp.depth[1], p, active,
-            comp.youngs_modulus, comp.poisson_ratio, c_scale, NEWTON_FLOOR, tol, max_iter)
+            comp.youngs_modulus, comp.poisson_ratio, c_scale, NEWTON_FLOOR, tol, max_iter,
+            rsub, csub, GAP_TOL)
         return (p.reshape(L, n, m), Z.reshape(L, n), h.reshape(L, n, m), int(its.max()),
                 conv.reshape(L, n))
     Cb = np.broadcast_to(C, (L, n, m, m)).reshape(B, m, m)
@@ -252,9 +258,11 @@ def _pdas(comp: ToothCompliance, gaps: np.ndarray, F: np.ndarray, tol: float,
         Ct = Cb if every else Cb[todo]
         ell, Rt, d1t, d2t = length[todo], Reff[todo], d1[todo], d2[todo]
         gt, Ft, mt = g[todo], Fb[todo], maskb[todo]
+        rt, ct = rsub[todo], csub[todo]
         plin = np.maximum(pt, p_floor[todo])
-        T = slope / ell
-        r = gt + dH - T * plin                                # linearised δ_H
+        ds, dss = partial_contact(pt, rt, ct, ell)           # δ_s: linearised at p
+        T = slope / ell + dss
+        r = gt + dH - slope / ell * plin + ds - dss * np.maximum(pt, 0.0)
         af = a.astype(float)
         # M = C_AA (rows / columns of inactive cells zeroed) + diag(δ_H' on A, 1 off A),
         # built in place (the same numbers as C * (a aᵀ) + diag, in two passes)
@@ -271,13 +279,15 @@ def _pdas(comp: ToothCompliance, gaps: np.ndarray, F: np.ndarray, tol: float,
         dH_new, slope_new = approach_and_slope(plin_new / ell, Rt, E, nu, E, nu, d1t, d2t)
         # (below the floor δ_H is scaled linearly to 0; the exact gaps are recomputed
         # after convergence)
-        dH_gap = dH_new * np.clip(p_new / plin_new, 0.0, 1.0)
+        dH_gap = dH_new * np.clip(p_new / plin_new, 0.0, 1.0) + \
+            partial_contact(p_new, rt, ct, ell)[0]
         ht = gt + np.einsum("bij,bj->bi", Ct, p_new) + dH_gap - Zt[:, None]
         ht = np.where(mt, ht, 0.0)
         step = np.abs(p_new - pt).max(axis=1)
         new_a = mt & (p_new - c_scale * ht > 0)
+        gres = np.abs(np.where(p_new >= p_floor[todo], ht, 0.0)).max(axis=1)
         done = (new_a == a).all(axis=1) & (step <= tol * Ft) & \
-            (np.where(mt, p_new, 0.0).min(axis=1) >= 0)
+            (np.where(mt, p_new, 0.0).min(axis=1) >= 0) & (gres <= GAP_TOL)
         p[todo], Z[todo], h[todo] = p_new, Zt, ht
         active[todo] = new_a
         converged[todo] = done
@@ -290,13 +300,15 @@ def _pdas(comp: ToothCompliance, gaps: np.ndarray, F: np.ndarray, tol: float,
             converged.reshape(L, n))
 
 
-def _fallback(comp: ToothCompliance, g: np.ndarray, F: float, k: int, tol: float):
+def _fallback(comp: ToothCompliance, g: np.ndarray, F: float, k: int, tol: float,
+              rsub: np.ndarray | None = None, csub: np.ndarray | None = None):
     """Serial robust solve of (1) at position k: secant-Hertz fixed point around a
-    primal active-set QP (min ½ pᵀ M p + gᵀ p, p >= 0, Σ p = F)."""
+    primal active-set QP (min ½ pᵀ M p + gᵀ p, p >= 0, Σ p = F); the partial contact
+    (``rsub``, ``csub`` of the position's cells) enters as a load-dependent gap."""
     mask = comp.mask[k]
     idx = np.nonzero(mask)[0]
     C = comp.C[k][np.ix_(idx, idx)]
-    gk = g[idx]
+    gk = g0 = g[idx]
     nc = idx.size
     p = np.full(nc, F / nc)
     E, nu = comp.youngs_modulus, comp.poisson_ratio
@@ -306,6 +318,9 @@ def _fallback(comp: ToothCompliance, g: np.ndarray, F: float, k: int, tol: float
     for _ in range(200):
         q = np.maximum(p, FALLBACK_FLOOR * F / nc) / ell
         dH, _ = approach_and_slope(q, R, E, nu, E, nu, d1, d2)
+        if rsub is not None:        # δ_s = −r + (δ_s + r): a gap g − r and a secant part
+            dH = dH + partial_contact(q * ell, rsub[idx], csub[idx], ell)[0] + rsub[idx]
+            gk = g0 - rsub[idx]
         Hs = dH / (q * ell)                                 # secant m/N
         M = C + np.diag(Hs)
         active = np.ones(nc, dtype=bool)
@@ -362,13 +377,19 @@ def solve_many(comp: ToothCompliance, gaps: np.ndarray, torques_Nm, *, tol: floa
     g = np.broadcast_to(gaps, (L,) + comp.mask.shape)
     p, Z, h, it, conv = _pdas(comp, g, F, tol, max_iter, start)
     if not conv.all():
+        rs = subcell_range(comp, g) if SUBCELL else None
+        cs = local_compliance(comp, F)
         for li, k in zip(*np.nonzero(~conv)):
-            pk, zk = _fallback(comp, g[li, k], F[li], k, tol)
+            pk, zk = _fallback(comp, g[li, k], F[li], k, tol,
+                               None if rs is None else rs[li, k], cs[li, k])
             p[li, k] = pk
             Z[li, k] = zk
     # exact gaps after loading (nonlinear δ_H at the final loads)
     p = np.where(comp.mask, p, 0.0)
     dH, _ = _hertz(comp, np.maximum(p, 0.0))
+    if SUBCELL:
+        dH = dH + partial_contact(p, subcell_range(comp, g), local_compliance(comp, F),
+                                  comp.length)[0]
     h = np.where(comp.mask, g + np.einsum("kij,lkj->lki", comp.C, p) + dH - Z[..., None], 0.0)
     return [_result(comp, torques[i], F[i], p[i], Z[i], h[i], it, conv[i])
             for i in range(L)]

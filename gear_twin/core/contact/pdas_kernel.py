@@ -8,9 +8,12 @@ for the cell loads p (N) and the approach Z (m) of one mesh position at one load
     linearisation δ_H(p) ≈ δ_H(p̄) + T (p − p̄),  T = dδ_H/dp at p̄ = max(p, p_floor)
     Newton step   (C_AA + diag T_A) x1 = 1,  (C_AA + diag T_A) x2 = r_A,
                   r = g + δ_H(p̄) − T p̄,  Z = (F_n + Σ x2) / Σ x1,  p_A = Z x1 − x2,
-    gap           h = g + C p + δ_H(p) min(1, p / p̄) − Z                    (m)
+    gap           h = g + C p + δ_H(p) min(1, p / p̄) + δ_s(p) − Z           (m)
 
-and the same stop (active set repeated, max |Δp| <= tol F_n, p >= 0). The Newton matrix
+with the partial contact δ_s of a cell (``rsub``, ``csub``; :mod:`gear_twin.core.contact.partial_contact`)
+linearised at p itself (its slope is finite at 0) and added to δ_H and T, and the same
+stop (active set repeated, max |Δp| <= tol F_n, p >= 0, |h| <= ``gap_tol``
+on the cells loaded above the floor). The Newton matrix
 is symmetric positive definite (C is a symmetric compliance, T > 0), so it is factored by
 Cholesky instead of LU, and only on the active cells (used only for an exactly
 symmetric C; a pivot <= 0 leaves the system to the serial fallback). C couples the cells
@@ -51,6 +54,8 @@ __all__ = ["AVAILABLE", "pdas_batch", "block_starts"]
 #: commands that run no LTCA)
 AVAILABLE = importlib.util.find_spec("numba") is not None
 
+#: partial_contact.LINEAR_BELOW (the kernel imports no gear_twin module)
+LINEAR_BELOW = 1e-4
 #: cap of t = d / a in the Hertz depth term (a -> 0), as in hertz.approach_and_slope
 T_CAP = 1e100
 
@@ -125,8 +130,23 @@ def _cell_hertz_py(pl, pf, dH_floor, T_floor, L, R, E, nu, d1, d2):
     return pl / L * f, s / L
 
 
-def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E, nu,
-                   c_scale, floor_frac, tol, max_iter, Z, h, conv, iters):
+def _partial_py(p, r, c, L):
+    """(δ_s, dδ_s/dp) of the partial contact of a cell (partial_contact.partial_contact):
+    with u = c p / L, −(√r − √u)² and (c / L)(√r / √u − 1) for u < r, else 0; the chord
+    from (0, −r) below u = LINEAR_BELOW r."""
+    u = c * max(p, 0.0) / L
+    if not u < r:
+        return 0.0, 0.0
+    if u < LINEAR_BELOW * r:
+        k = (2.0 / math.sqrt(LINEAR_BELOW) - 1.0) * c / L
+        return -r + k * max(p, 0.0), k
+    su = math.sqrt(u)
+    sr = math.sqrt(r)
+    return -(sr - su) * (sr - su), (c / L) * (sr / su - 1.0)
+
+
+def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, rsub, csub, p, active,
+                   E, nu, c_scale, floor_frac, tol, max_iter, gap_tol, Z, h, conv, iters):
     B = F.shape[0]
     m = mask.shape[1]
     idx = np.empty(m, dtype=np.int64)
@@ -155,8 +175,12 @@ def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E
                 Tf[i] = s / length[k, i]
         for i in range(m):
             if mask[k, i]:
-                dH[i], T[i] = _cell_hertz(max(p[b, i], pf), pf, dHf[i], Tf[i], length[k, i],
+                pl = max(p[b, i], pf)
+                dH[i], T[i] = _cell_hertz(pl, pf, dHf[i], Tf[i], length[k, i],
                                           reff[k, i], E, nu, d1[k, i], d2[k, i])
+                ds, ts = _partial(p[b, i], rsub[b, i], csub[b, i], length[k, i])
+                dH[i] += ds + ts * (pl - max(p[b, i], 0.0))    # its tangent, read at pl
+                T[i] += ts
         for it in range(1, max_iter + 1):
             iters[b] = it
             na = 0
@@ -225,6 +249,7 @@ def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E
             # δ_H at the new iterate (the next linearisation point), gaps, active set
             step = 0.0
             pmin = np.inf
+            gres = 0.0
             same = True
             for i in range(m):
                 step = max(step, abs(pn[i] - p[b, i]))
@@ -236,9 +261,16 @@ def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E
                 dH[i], T[i] = _cell_hertz(pl, pf, dHf[i], Tf[i], length[k, i], reff[k, i],
                                           E, nu, d1[k, i], d2[k, i])
                 hi = g[b, i] + dH[i] * min(max(pn[i] / pl, 0.0), 1.0) - z
+                if rsub[b, i] > 0.0:
+                    ds, ts = _partial(pn[i], rsub[b, i], csub[b, i], length[k, i])
+                    dH[i] += ds + ts * (pl - max(pn[i], 0.0))   # its tangent, read at pl
+                    T[i] += ts
+                    hi += ds
                 for jj in range(na):                # pn is 0 off the active cells
                     hi += C[k, i, idx[jj]] * pn[idx[jj]]
                 h[b, i] = hi
+                if pn[i] >= pf:
+                    gres = max(gres, abs(hi))
             for i in range(m):
                 na_i = mask[k, i] and (pn[i] - c_scale * h[b, i] > 0.0)
                 if na_i != active[b, i]:
@@ -246,13 +278,14 @@ def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E
                 active[b, i] = na_i
                 p[b, i] = pn[i]
             Z[b] = z
-            if same and step <= tol * F[b] and pmin >= 0.0:
+            if same and step <= tol * F[b] and pmin >= 0.0 and gres <= gap_tol:
                 conv[b] = True
                 break
 
 
 _hertz = _hertz_py          # the compiled one after _compiled() (numba resolves globals then)
 _cell_hertz = _cell_hertz_py
+_partial = _partial_py
 _KERNEL = []
 
 
@@ -267,7 +300,7 @@ def _compiled():
     """The compiled batch function (numba.njit, cache=True, its cache in this user's
     private folder), built once per process; None without such a folder."""
     if not _KERNEL:
-        global _hertz, _cell_hertz
+        global _hertz, _cell_hertz, _partial
         numba = jitcache.numba_module()
         if numba is None:
             _KERNEL.append(None)
@@ -275,26 +308,33 @@ def _compiled():
         _hertz = numba.njit(cache=True, inline="always", error_model="numpy")(_hertz_py)
         _cell_hertz = numba.njit(cache=True, inline="always",
                                  error_model="numpy")(_cell_hertz_py)
+        _partial = numba.njit(cache=True, inline="always", error_model="numpy")(_partial_py)
         _KERNEL.append(jitcache.seal_after(
             numba.njit(cache=True, error_model="numpy")(_pdas_batch_py)))
     return _KERNEL[0]
 
 
 def pdas_batch(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E, nu,
-               c_scale, floor_frac, tol, max_iter):
+               c_scale, floor_frac, tol, max_iter, rsub=None, csub=None, gap_tol=1e-13):
     """Run the PDAS of every system b (position ``pos[b]``, load ``F[b]``, gaps
-    ``g[b]``) from the loads ``p`` and active set ``active`` (B, m), in place.
+    ``g[b]``) from the loads ``p`` and active set ``active`` (B, m), in place;
+    ``rsub`` / ``csub`` (B, m): half-range of the gap over each cell and the local
+    compliance of its partial contact (:func:`gear_twin.core.contact.ltca.partial_contact`;
+    None: zero range, no partial contact).
     Returns (Z (B,), h (B, m), converged (B,), iterations (B,))."""
     B, m = g.shape
     Z = np.zeros(B)
     h = np.zeros((B, m))
     conv = np.zeros(B, dtype=np.bool_)
     iters = np.zeros(B, dtype=np.int64)
+    rsub = np.zeros((B, m)) if rsub is None else np.ascontiguousarray(rsub, dtype=float)
+    csub = np.ones((B, m)) if csub is None else np.ascontiguousarray(csub, dtype=float)
     _compiled()(np.ascontiguousarray(C), np.ascontiguousarray(mask), block,
                 np.ascontiguousarray(pos, dtype=np.int64), np.ascontiguousarray(F),
                 np.ascontiguousarray(g), np.ascontiguousarray(length),
                 np.ascontiguousarray(reff), np.ascontiguousarray(d1),
-                np.ascontiguousarray(d2), p, active, float(E), float(nu),
-                float(c_scale), float(floor_frac), float(tol), int(max_iter), Z, h, conv,
+                np.ascontiguousarray(d2), rsub, csub, p, active, float(E), float(nu),
+                float(c_scale), float(floor_frac), float(tol), int(max_iter),
+                float(gap_tol), Z, h, conv,
                 iters)
     return Z, h, conv, iters
