@@ -116,9 +116,9 @@ uncertainty:                    # `gear-twin uncertainty`: plausible values of w
                                 # the four compliance parameters: FE calibration (ours)
                                 # +- ~1-2 standard errors of the fit, widened to the FE's ~4 %
   solid_blank_hf: [2.0, 3.0]    # Sainsot h_f = r_f / r_int of a solid blank (ours 1.4 +- 0.59)
-  coupling_length_factor: [0.6, 1.0]  # face coupling lambda / whole depth (ours 0.80 +- 0.045)
-  rim_coupling: [0.21, 0.47]    # kappa of Eq. 5, adjacent teeth (ours 0.34 +- 0.022)
-  beam_compliance_factor: [0.6, 1.05] # x slice beam compliance, Eq. 2 (ours 0.82 +- 0.23)
+  coupling_length_factor: [0.6, 1.0]  # face coupling lambda / whole depth (ours 0.84 +- 0.056)
+  rim_coupling: [0.21, 0.47]    # kappa of Eq. 5, adjacent teeth (ours 0.37 +- 0.02)
+  beam_compliance_factor: [0.6, 1.05] # x slice beam compliance, Eq. 2 (ours 0.82 +- 0.26)
   section: [transverse]         # slice direction (ours: normal to the helix)
   support_damping_ratio: [0.01, 0.05] # supports' zeta (ours 0.02)
   tilt_factor: [0.25, 4.0]      # x the tilt stiffnesses of the supports (ours 1)
@@ -234,8 +234,8 @@ fe_mesh:                        # FE tooth model of ltca.compliance: fe (docs/fe
 slice_compliance:               # free parameters of ltca.compliance: slice (docs/fe-compliance.md)
   section: normal               # normal: helical plate slices; transverse: spur slices
   solid_blank_hf: 1.4           # Sainsot h_f of a solid blank (fit range 1.4-7)
-  coupling_length_factor: 0.80  # face coupling length / whole depth (Pasternak kernel)
-  rim_coupling: 0.34            # foundation share of adjacent teeth (|k| <= 0.5)
+  coupling_length_factor: 0.84  # face coupling length / whole depth (Pasternak kernel)
+  rim_coupling: 0.37            # foundation share of adjacent teeth (|k| <= 0.5)
   beam_compliance_factor: 0.82  # multiplier of the slice beam compliance (bending, shear, axial)
   # these four are the least-squares fit to the FE of this pair (they do not transfer to
   # other pairs: docs/fe-compliance.md, hold-out pairs); for another pair run

@@ -192,7 +192,7 @@ class UncertaintyConfig:
     ``solid_blank_hf``: Sainsot h_f of a solid blank; ``coupling_length_factor``: face
     coupling λ / whole depth; ``rim_coupling``: κ of Eq. 5 (adjacent teeth's shared
     foundation); ``beam_compliance_factor``: × the slice beam compliance of Eq. 2 — these
-    four default to the FE calibration (1.4, 0.80, 0.34, 0.82) ± about 1–2 standard errors
+    four default to the FE calibration (1.4, 0.84, 0.37, 0.82) ± about 1–2 standard errors
     of the fit, widened to the FE's ≈4 % uncertainty; ``section``: slice directions
     ('normal', 'transverse');
     ``support_damping_ratio``: ζ of the supports; ``tilt_factor``: multiplier of the tilt

@@ -90,9 +90,9 @@ __all__ = ["ToothCompliance", "ComplianceOptions", "build_compliance", "clear_ca
 #: h_f used for a solid blank (bore 0); the fit ends on the lower edge of Sainsot's range
 SOLID_BLANK_HF = 1.4
 #: face-coupling length λ / whole depth of Eq. (4)
-COUPLING_LENGTH_FACTOR = 0.80
+COUPLING_LENGTH_FACTOR = 0.84
 #: κ of Eq. (5): foundation compliance shared by adjacent teeth (0 = uncoupled pairs)
-RIM_COUPLING = 0.34
+RIM_COUPLING = 0.37
 #: multiplier of the slice beam compliance (bending + shear + axial of Eq. 2)
 BEAM_COMPLIANCE_FACTOR = 0.82
 #: peak memory of a build / (positions x cells^2 x 8 bytes), measured 21.6 (96 and 192
