@@ -14,12 +14,8 @@ adaptation for its topic.
 Nothing lost at start: before any publisher is known the subscription is **best effort,
 volatile** (:func:`probe_profile`, the ``default``'s depth and history), which matches
 every offer, so the first samples of a publisher discovered by the messages themselves
-arrive (and no "incompatible QoS" warning is printed); beside it a reliable
-*companion* subscription with the default's durability (the twin's own profile) runs from
-the start, so a reliable publisher's stream is complete even if it floods the best-effort
-reader before its offer is known (the companion's incompatible-QoS events with other
-offers are expected and silenced; when the adapted profile is the companion's, the
-companion simply stays); when the offers are known the adapted subscription is created *before* the old one is retired, so the two overlap. During the
+arrive (and no "incompatible QoS" event is raised); when the offers are known the adapted
+subscription is created *before* the old one is retired, so the two overlap. During the
 overlap both deliver, and a transient-local subscription replays the publisher's
 history: every message is delivered once — per subscription the contents of the last
 :data:`SEEN_CAP` messages are counted (hash of the serialized bytes), and a copy the
@@ -30,9 +26,8 @@ The subscriptions are raw internally; a non-raw caller gets the deserialized mes
 
 A replaced subscription is retired, not destroyed at once: it is destroyed when it has
 delivered nothing the new one had not for :data:`RETIRE_S` — so the backlog it alone
-holds (what was published before the new one matched) is delivered first, and the events
-executor, which crashes (SIGSEGV, reproduced) on a subscription destroyed with an event
-still queued, never sees one destroyed under load.
+holds is delivered first, and the events executor, which crashes (SIGSEGV, reproduced) on
+a subscription destroyed with an event still queued, never sees one destroyed under load.
 
 The offers seen (in the rosbag2 metadata layout) are kept in :attr:`offered`, the
 publishing nodes in :attr:`sources` (``/ns/node`` names), every publisher seen in
@@ -45,7 +40,6 @@ from collections import OrderedDict
 from typing import Any, Callable, Mapping
 
 from rclpy.duration import Duration
-from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy,
@@ -79,21 +73,10 @@ RETIRE_S = 2.0
 SEEN_CAP = 1 << 16
 
 
-#: history depth of the probe subscription (at least): a best-effort reader drops what
-#: does not fit its queue, and until the adapted (reliable) subscription has matched, the
-#: probe is the only one receiving a stream that may already run at its full rate (a
-#: transient-local replay covers only the publisher's last ``depth`` messages)
-PROBE_DEPTH = 1 << 15
-
-
-def _expected(_status) -> None:
-    """An incompatible-QoS event of the companion subscription: expected, not a problem."""
-
-
 def probe_profile(default: QoSProfile) -> QoSProfile:
-    """Best effort + volatile, ``default``'s history, depth at least :data:`PROBE_DEPTH`:
-    compatible with any offer (the subscription before the publishers are known)."""
-    return QoSProfile(depth=max(default.depth, PROBE_DEPTH), history=default.history,
+    """Best effort + volatile with ``default``'s depth and history: compatible with any
+    offer (the subscription before the publishers are known)."""
+    return QoSProfile(depth=default.depth, history=default.history,
                       reliability=ReliabilityPolicy.BEST_EFFORT,
                       durability=DurabilityPolicy.VOLATILE)
 
@@ -150,12 +133,10 @@ class AdaptiveSubscription:
         self._seen: OrderedDict[int, int] = OrderedDict()     # content -> delivered
         self._retired: list[tuple[float, Any, list[float]]] = []
         self._last_unique: list[float] = [time.monotonic()]
-        self._companion: tuple | None = None
-        self.in_order = True
         self._poll(first=True)
         self.timer = node.create_timer(poll_s, self._poll, clock=steady_clock())
 
-    def _forward(self, last_unique: list[float], reliable: bool = False
+    def _forward(self, last_unique: list[float], probe: bool = False
                  ) -> Callable[[bytes], None]:
         """The callback of one subscription of the topic. Each subscription counts the
         messages it got per content (hash of the bytes); a message is delivered when this
@@ -163,13 +144,14 @@ class AdaptiveSubscription:
         what two overlapping subscriptions both get is delivered once, and a publisher
         that sends the same bytes k times still has them delivered k times.
         ``last_unique[0]`` is set to the time of this subscription's last delivery (a
-        message the other one had not delivered). Before the callback,
-        :attr:`in_order` says whether the message comes from a subscription whose stream
-        is complete and in order (a reliable one, or the only one): a consumer reports its
-        progress (``/rig/flow``) only from those, never from a best-effort reader running
-        ahead of a reliable one that still delivers what the former dropped."""
+        message the other one had not delivered). The probe's first message makes the
+        subscription look at the graph at once: a publisher whose first messages arrive
+        is (almost always) known by then, so the adapted subscription — and a
+        transient-local publisher's replay of its history — starts within a message or
+        two instead of up to a poll period later, while a best-effort reader may drop."""
         callback, delivered, msg_cls, raw = self.callback, self._seen, self.msg_cls, self.raw
         mine: OrderedDict[int, int] = OrderedDict()
+        polled = [False]
 
         def forward(data: bytes) -> None:
             key = hash(data)
@@ -184,8 +166,10 @@ class AdaptiveSubscription:
             last_unique[0] = time.monotonic()
             if len(delivered) > SEEN_CAP:
                 delivered.popitem(last=False)
-            self.in_order = reliable or not self._reliable_active()
             callback(data if raw else deserialize_message(data, msg_cls))
+            if probe and not polled[0]:
+                polled[0] = True
+                self._poll()
         return forward
 
     @property
@@ -228,8 +212,6 @@ class AdaptiveSubscription:
         if not infos:
             if self.sub is None:        # nobody yet: subscribe what matches any offer
                 self._subscribe(self.qos)
-                if self.override is None:
-                    self._subscribe_companion()
             return                      # publishers gone: keep what matched them
         if self.override is not None:
             qos = self.override
@@ -238,19 +220,10 @@ class AdaptiveSubscription:
             rel, dur = adapt(offers, (d['reliability'], d['durability']))
             qos = QoSProfile(depth=self.default.depth, history=self.default.history,
                              reliability=RELIABILITY[rel], durability=DURABILITY[dur])
-        comp, self._companion = self._companion, None
-        if comp is not None and qos_metadata(qos) == qos_metadata(comp[2]):
-            old, old_last = self.sub, self._last_unique     # the companion is it:
-            self.sub, self._last_unique, self.qos = comp    # it ran from the start
-        elif self.sub is not None and qos_metadata(qos) == qos_metadata(self.qos):
-            if comp is not None:
-                self._retired.append((now, comp[0], comp[1]))
+        if self.sub is not None and qos_metadata(qos) == qos_metadata(self.qos):
             return
-        else:
-            if comp is not None:
-                self._retired.append((now, comp[0], comp[1]))
-            old, old_last = self.sub, self._last_unique
-            self._subscribe(qos)        # the new one first: the two overlap, no gap
+        old, old_last = self.sub, self._last_unique
+        self._subscribe(qos)            # the new one first: the two overlap, no gap
         if old is not None:
             self._retired.append((now, old, old_last))
             self.adaptations += 1
@@ -260,33 +233,10 @@ class AdaptiveSubscription:
         if self.on_change is not None:
             self.on_change(self)
 
-    def _subscribe_companion(self) -> None:
-        """Beside the best-effort probe, a reliable subscription with the default's durability
-        (the twin's profile: reliable, transient-local) from the start (its
-        incompatible-QoS events with best-effort offers are expected and silenced): a
-        reliable publisher's stream arrives complete even when its offer is discovered
-        only after it has published more than a best-effort reader can hold."""
-        d = self.default
-        qos = QoSProfile(depth=d.depth, history=d.history,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=d.durability if d.durability in
-                         (DurabilityPolicy.VOLATILE, DurabilityPolicy.TRANSIENT_LOCAL)
-                         else DurabilityPolicy.VOLATILE)
-        last = [time.monotonic()]
-        sub = self.node.create_subscription(
-            self.msg_cls, self.topic, self._forward(last, True), qos, raw=True,
-            event_callbacks=SubscriptionEventCallbacks(incompatible_qos=_expected))
-        self._companion = (sub, last, qos)
-
     def _subscribe(self, qos: QoSProfile) -> None:
         self.qos = qos
         self._last_unique = [time.monotonic()]
-        rel = qos.reliability == ReliabilityPolicy.RELIABLE
+        probe = self.sub is None and self.override is None
         self.sub = self.node.create_subscription(self.msg_cls, self.topic,
-                                                 self._forward(self._last_unique, rel), qos,
-                                                 raw=True)
-
-    def _reliable_active(self) -> bool:
-        """A reliable subscription (the adapted one or the companion) is running."""
-        return self._companion is not None or \
-            self.qos.reliability == ReliabilityPolicy.RELIABLE
+                                                 self._forward(self._last_unique, probe),
+                                                 qos, raw=True)

@@ -274,7 +274,7 @@ class Recorder(Node):
                 self._stop_on(exc)
                 return
             received[topic] += 1
-            if flow and topic in self.flow_topics and self._subs[topic].in_order:
+            if flow and topic in self.flow_topics:
                 last[topic] = ns
                 self.flow.note(min(last.values()))
         return on_message
