@@ -69,8 +69,10 @@ LIVELINESS = {'automatic': LivelinessPolicy.AUTOMATIC,
 #: wall seconds a replaced subscription lives on (delivering, deduplicated) before it is
 #: destroyed
 RETIRE_S = 2.0
-#: messages remembered (by hash of their bytes) to deliver each once across subscriptions
-SEEN_CAP = 1 << 16
+#: messages remembered (by hash of their bytes) to deliver each once across subscriptions:
+#: more than an overlap holds (a transient-local replay of a publisher's 1000 and what is
+#: in flight), small enough that the recorder's memory stays flat under a sustained stream
+SEEN_CAP = 1 << 13
 
 
 def probe_profile(default: QoSProfile) -> QoSProfile:
