@@ -35,7 +35,7 @@ def report(tmp_path_factory):
     d = tmp_path_factory.mktemp("report")
     bag = d / "measured"
     write_bag(read_csv(EXAMPLE), bag)
-    res = build_report(out_dir=d / "out", quick=True, measured=bag, progress=None)
+    res = build_report(out_dir=d / "out", quick=True, measured=bag, progress=None, pdf=True)
     html = Path(res["html"]).read_text(encoding="utf-8")
     return res, html, d / "out"
 

@@ -167,7 +167,7 @@ def build_report(cfg=None, out_dir: str | Path = "reports/latest", *, quick: boo
                  measured: str | Path | None = None, simulated: str | Path | None = None,
                  schemes_result: Mapping | None = None, twin: Mapping | None = None,
                  evaluator=None, run_ga: bool = True, measured_note: str | None = None,
-                 pdf: bool = True,
+                 pdf: bool | None = None,
                  progress: Callable[[str], None] | None = print) -> dict:
     """Compute and write the report (see the module docstring).
 
@@ -183,7 +183,8 @@ def build_report(cfg=None, out_dir: str | Path = "reports/latest", *, quick: boo
     evaluator : an open :class:`gear_twin.core.optimize.evaluator.Evaluator` to reuse (its
         context's :class:`~gear_twin.core.pair.GearPair` too, when it is of ``cfg``).
     run_ga : compute the Table 3 analogue if ``schemes_result`` is not given.
-    pdf : also write ``report.pdf`` (:mod:`gear_twin.report.pdf`).
+    pdf : also write ``report.pdf`` (:mod:`gear_twin.report.pdf`); None: unless ``quick``
+        (a first look; the PDF is for the report one files).
     progress : callable receiving progress lines (None: silent).
 
     Returns ``{"html", "json", "figures", "answer", "numbers", "skipped", "schemes"}``
@@ -258,6 +259,8 @@ def build_report(cfg=None, out_dir: str | Path = "reports/latest", *, quick: boo
     b.numbers["answer"] = {"lines": list(ans.lines), **ans.data}
     page = out / "index.html"
     page.write_text(render_page(b.sections, notes, b.elapsed_s, ans.html()), encoding="utf-8")
+    if pdf is None:
+        pdf = not quick
     if pdf:
         b.say("PDF")
         pages = write_pdf(out / "report.pdf", "gear_twin — helical-gear modification report",

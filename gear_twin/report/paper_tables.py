@@ -33,13 +33,18 @@ def schemes_result(b, given: Mapping | None, run_ga: bool, evaluator,
     ``b.ctx`` (``QUICK_GA`` in quick mode, else ``cfg.optimizer``) if ``run_ga``."""
     cfg = b.cfg
     if given is None and run_ga:
-        pop, gens = QUICK_GA if b.quick else (None, None)
+        pop, gens = QUICK_GA if b.quick else (cfg.optimizer.population,
+                                              cfg.optimizer.generations)
+        # the single-load optima on half the budget, as the demo runs them: they only set
+        # the context of the full-range optimum (the same optima as `gear-twin demo`)
+        single = None if b.quick else (max(4, pop // 2), max(2, gens // 2))
         with b.evaluator(evaluator) as ev:
             res = run_schemes(b.ctx, ev, population=pop, generations=gens,
-                              progress=progress).to_dict()
+                              progress=progress, single_load_budget=single).to_dict()
         return res, (f"GA (pymoo) over the physical box, Eq. 34 on each scheme's loads; "
-                     f"population × generations = {pop or cfg.optimizer.population} × "
-                     f"{gens or cfg.optimizer.generations}, seed {cfg.optimizer.seed}.")
+                     f"population × generations = {pop} × {gens} for the full range"
+                     + (f", {single[0]} × {single[1]} for the single loads" if single else "")
+                     + f", seed {cfg.optimizer.seed}.")
     if given is not None:
         t3 = table3_rows(given)
         return given, ("GA (pymoo) over the physical box, run by the caller (gear-twin demo)"

@@ -33,7 +33,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
                         help="reuse saved GA results instead of running the GAs: the demo's "
                              "<report folder>/schemes.json or `gear-twin schemes --json`")
     parser.add_argument("--no-pdf", action="store_true",
-                        help="skip report.pdf (the page as a PDF, for filing)")
+                        help="skip report.pdf (the page as a PDF, for filing; --quick never "
+                             "writes it)")
     parser.add_argument("--no-ga", action="store_true",
                         help="skip the GA (no Table 3 analogue; the paper's schemes only)")
     parser.add_argument("--backend", choices=("serial", "pool", "dask"), default=None,
@@ -59,7 +60,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
     try:
         res = build_report(cfg, args.out, quick=args.quick, measured=args.measured,
                            simulated=args.simulated, evaluator=evaluator,
-                           run_ga=not args.no_ga, progress=progress, pdf=not args.no_pdf,
+                           run_ga=not args.no_ga, progress=progress, pdf=False if args.no_pdf else None,
                            schemes_result=saved)
     finally:
         if evaluator is not None:
