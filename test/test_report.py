@@ -287,7 +287,8 @@ def test_the_answer_comes_first(report):
                    "Rig LTE experiment", "What limits confidence most"):
         assert needle in text, needle
     claim = res["numbers"]["claim"]
-    assert claim["summary"] in lines
+    from gear_twin.report.answer import readable
+    assert readable(claim["summary"]) in lines and "ours_" not in text
     ans = res["numbers"]["answer"]
     assert ans["lines"] == lines and len(ans["limits"]) == 3
     widths = [x["width_m_s2"] for x in ans["limits"]]

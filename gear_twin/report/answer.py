@@ -31,6 +31,10 @@ from typing import Any, Mapping
 from gear_twin.core.flank.modification import Modification
 from gear_twin.errors import GearTwinError
 
+#: our designs' internal names as a reader says them
+DESIGN_WORDS = {"ours_full": "the full-range optimum", "ours_100": "the 100 N m optimum",
+                "ours_300": "the 300 N m optimum", "ours_400": "the 400 N m optimum"}
+
 #: what the labels of the claim's uncertainty parts mean to a reader
 PART_LABELS = {"discretisation": "contact-grid discretisation (GA vs verification grid)",
                "slice_vs_fe": "tooth compliance model (slice vs FE)",
@@ -53,6 +57,14 @@ class Answer:
         items = "".join(f"<li>{html.escape(ln)}</li>" for ln in self.lines[1:])
         return (f'<section class="answer" id="answer"><h2>{html.escape(self.lines[0])}</h2>'
                 f"<ul>{items}</ul></section>")
+
+
+def readable(text: str) -> str:
+    """``text`` with our designs' internal names in words (no internal names on the page)."""
+    text = text.replace(" (ours_full)", "")
+    for name, words in DESIGN_WORDS.items():
+        text = text.replace(name, words)
+    return text
 
 
 def recommended_name(claim: Mapping[str, Any]) -> str:
@@ -115,7 +127,7 @@ def build_answer(numbers: Mapping[str, Any], pair, lte_experiment) -> Answer:
              f"Objective (Eq. 34, mean RMS acceleration over the working range): {value:.1f}"
              + (f" ± {float(unc):.1f}" if unc is not None else "") + " m/s^2"
              + (f" (FE compliance: {float(fe):.1f} m/s^2)" if fe is not None else "") + ".",
-             claim.get("summary") or f"The paper's claim: {claim['verdict']}."]
+             readable(claim.get("summary") or f"The paper's claim: {claim['verdict']}.")]
     if robust.get("robust_mean_m_s2") is not None:
         lines.append(f"Under the tolerances and misalignment of the config (robust): mean "
                      f"{robust['robust_mean_m_s2']:.1f} m/s^2, p90 "
