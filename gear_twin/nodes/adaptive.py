@@ -24,10 +24,12 @@ other subscription already delivered is skipped (counted in
 has both delivered). When the publishers go, the subscription stays as it was.
 The subscriptions are raw internally; a non-raw caller gets the deserialized message.
 
-A replaced subscription is retired, not destroyed at once: it is destroyed when it has
-delivered nothing the new one had not for :data:`RETIRE_S` — so the backlog it alone
-holds is delivered first, and the events executor, which crashes (SIGSEGV, reproduced) on
-a subscription destroyed with an event still queued, never sees one destroyed under load.
+A replaced subscription is retired, not destroyed at once: it is destroyed
+:data:`RETIRE_S` later — the events executor crashes (SIGSEGV, reproduced) on a
+subscription destroyed with an event still queued. (Not later than that: while a
+best-effort reader runs beside the reliable one it may deliver the newest messages first
+and drop others, and a consumer's progress report would run ahead of what the reliable
+one has delivered.)
 
 The offers seen (in the rosbag2 metadata layout) are kept in :attr:`offered`, the
 publishing nodes in :attr:`sources` (``/ns/node`` names), every publisher seen in
@@ -187,13 +189,8 @@ class AdaptiveSubscription:
 
     def _poll(self, first: bool = False) -> None:
         now = time.monotonic()
-        keep = []
-        for retired_at, sub, last in self._retired:    # drained: nothing only it delivers
-            if now - max(retired_at, last[0]) >= RETIRE_S:
-                self.node.destroy_subscription(sub)
-            else:
-                keep.append((retired_at, sub, last))
-        self._retired = keep
+        while self._retired and now - self._retired[0][0] >= RETIRE_S:
+            self.node.destroy_subscription(self._retired.pop(0)[1])
         infos = self.node.get_publishers_info_by_topic(self.resolved)
         own = self.node.get_fully_qualified_name()
         for i in infos:     # names may be unknown until the node's info is discovered
