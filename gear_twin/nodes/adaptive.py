@@ -26,10 +26,11 @@ The subscriptions are raw internally; a non-raw caller gets the deserialized mes
 
 A replaced subscription is retired, not destroyed at once: it is destroyed
 :data:`RETIRE_S` later — the events executor crashes (SIGSEGV, reproduced) on a
-subscription destroyed with an event still queued. (Not later than that: while a
-best-effort reader runs beside the reliable one it may deliver the newest messages first
-and drop others, and a consumer's progress report would run ahead of what the reliable
-one has delivered.)
+subscription destroyed with an event still queued. It stops delivering as soon as its
+successor delivers its first message (which, transient-local, starts with the publisher's
+history): a best-effort reader racing a reliable one could deliver the newest messages
+first and drop others, and a consumer's progress report would run ahead of what the
+reliable one has delivered.
 
 The offers seen (in the rosbag2 metadata layout) are kept in :attr:`offered`, the
 publishing nodes in :attr:`sources` (``/ns/node`` names), every publisher seen in
@@ -135,13 +136,14 @@ class AdaptiveSubscription:
         self.qos = override or probe_profile(default)
         self.sub = None
         self._seen: OrderedDict[int, int] = OrderedDict()     # content -> delivered
-        self._retired: list[tuple[float, Any, list[float]]] = []
+        self._retired: list[tuple[float, Any, list[float], list[bool]]] = []
         self._last_unique: list[float] = [time.monotonic()]
+        self._muted: list[bool] = [False]
         self._poll(first=True)
         self.timer = node.create_timer(poll_s, self._poll, clock=steady_clock())
 
-    def _forward(self, last_unique: list[float], probe: bool = False
-                 ) -> Callable[[bytes], None]:
+    def _forward(self, last_unique: list[float], probe: bool = False,
+                 muted: list[bool] | None = None) -> Callable[[bytes], None]:
         """The callback of one subscription of the topic. Each subscription counts the
         messages it got per content (hash of the bytes); a message is delivered when this
         subscription has now seen that content more often than it was delivered — so
@@ -157,7 +159,16 @@ class AdaptiveSubscription:
         mine: OrderedDict[int, int] = OrderedDict()
         polled = [False]
 
+        muted = muted if muted is not None else [False]
+        first = [True]
+
         def forward(data: bytes) -> None:
+            if muted[0]:            # retired, and its successor delivers: drop
+                return
+            if first[0]:            # the successor's first message mutes the retired ones
+                first[0] = False
+                for entry in self._retired:
+                    entry[3][0] = True
             key = hash(data)
             c = mine.get(key, 0) + 1
             mine[key] = c
@@ -221,10 +232,10 @@ class AdaptiveSubscription:
                              reliability=RELIABILITY[rel], durability=DURABILITY[dur])
         if self.sub is not None and qos_metadata(qos) == qos_metadata(self.qos):
             return
-        old, old_last = self.sub, self._last_unique
+        old, old_last, old_muted = self.sub, self._last_unique, self._muted
         self._subscribe(qos)            # the new one first: the two overlap, no gap
         if old is not None:
-            self._retired.append((now, old, old_last))
+            self._retired.append((now, old, old_last, old_muted))
             self.adaptations += 1
             self.node.get_logger().info(
                 f'{self.resolved}: subscription adapted to {qos_metadata(qos)["reliability"]}'
@@ -235,7 +246,8 @@ class AdaptiveSubscription:
     def _subscribe(self, qos: QoSProfile) -> None:
         self.qos = qos
         self._last_unique = [time.monotonic()]
+        self._muted = [False]
         probe = self.sub is None and self.override is None
-        self.sub = self.node.create_subscription(self.msg_cls, self.topic,
-                                                 self._forward(self._last_unique, probe),
-                                                 qos, raw=True)
+        self.sub = self.node.create_subscription(
+            self.msg_cls, self.topic, self._forward(self._last_unique, probe, self._muted),
+            qos, raw=True)
