@@ -26,8 +26,12 @@ from reliability_helpers import (REPO_ROOT, RosHarness, RssSampler, grating_samp
 pytestmark = pytest.mark.ros
 
 PARAMS_FILE = REPO_ROOT / "config" / "twin_params.yaml"
-#: grating samples of the sustained-stream test (issue 7: at least 200 000)
+#: grating samples of the full sustained-stream test (at least 200 000; ``slow``)
 LOAD_SAMPLES = int(os.environ.get("GEAR_TWIN_LOAD_SAMPLES", "200000"))
+#: grating samples of its default-suite form: the same assertions (every sample recorded
+#: and estimated, none rejected, the LTE, a flat recorder RSS) on a tenth of the stream,
+#: ~10 s instead of ~75 s on the shared machine; the full size runs with ``-m slow``
+DEFAULT_LOAD_SAMPLES = 20_000
 
 
 def report(name: str, **values) -> None:
@@ -203,8 +207,13 @@ def test_signal_gear_dynamics_delivers_its_tail(signal_run):
 
 
 # --------------------------------------------------------------------------- load
-def test_sustained_stream_every_sample_recorded_and_estimated(ros, procs, tmp_path):
-    """LOAD_SAMPLES (200 000) grating samples as fast as the publisher can send them
+@pytest.mark.parametrize("n_samples", [
+    pytest.param(DEFAULT_LOAD_SAMPLES, id="20k"),
+    pytest.param(LOAD_SAMPLES, id="full", marks=pytest.mark.slow)])
+def test_sustained_stream_every_sample_recorded_and_estimated(ros, procs, tmp_path,
+                                                              n_samples):
+    """``n_samples`` grating samples (DEFAULT_LOAD_SAMPLES = 20 000 in ``make test``;
+    LOAD_SAMPLES = 200 000, ``slow``, with ``-m slow``) as fast as the publisher can send them
     (reliable QoS, the twin's flow control) to the recorder and the LTE estimator, two
     processes: the recorder's bag holds every one (and every /rig/lte the estimator
     published), the estimator counted every one, none rejected, its LTE is the 6.0″
@@ -222,8 +231,8 @@ def test_sustained_stream_every_sample_recorded_and_estimated(ros, procs, tmp_pa
     node, pub, gate = _source(ros, ["recorder", "lte_estimator"])
     rss = RssSampler({"recorder": rec.pid, "lte_estimator": est.pid,
                       "publisher": "self"})
-    sent, pub_s = publish_gratings(ros, node, pub, gate, 0, LOAD_SAMPLES, timeout_s=150)
-    assert sent == LOAD_SAMPLES, f"only {sent} sent in 150 s"
+    sent, pub_s = publish_gratings(ros, node, pub, gate, 0, n_samples, timeout_s=150)
+    assert sent == n_samples, f"only {sent} sent in 150 s"
     assert ros.spin_until(gate.drained, 60.0)
     total_s = time.monotonic() - rss.t0
     res = ros.call(node.create_client(Trigger, "/lte_estimator/summarize"),
@@ -234,18 +243,18 @@ def test_sustained_stream_every_sample_recorded_and_estimated(ros, procs, tmp_pa
     assert stop_process(rec, signal.SIGINT, 30) == 0
     assert stop_process(est, signal.SIGINT, 30) == 0
     counts = bag_counts(bag)
-    assert counts["/rig/gratings"] == LOAD_SAMPLES
-    assert counts["/rig/lte"] == LOAD_SAMPLES
-    assert int(summary["samples"]) == int(summary["received"]) == LOAD_SAMPLES
+    assert counts["/rig/gratings"] == n_samples
+    assert counts["/rig/lte"] == n_samples
+    assert int(summary["samples"]) == int(summary["received"]) == n_samples
     assert sum(int(summary[f"rejected_{k}"]) for k in
                ("nonfinite", "out_of_order", "duplicate")) == 0
     assert float(summary["ptp_per_mesh_arcsec"]) == pytest.approx(6.0, rel=0.01)
     r = rss.series("recorder")
     third = max(1, len(r) // 3)
     assert max(r[-third:]) <= max(r[:third]) + 15.0, r
-    report("sustained_stream", samples=LOAD_SAMPLES, publish_s=round(pub_s, 2),
-           rate_samples_per_s=round(LOAD_SAMPLES / pub_s),
-           recorded_messages_per_s=round(2 * LOAD_SAMPLES / total_s),
+    report("sustained_stream", samples=n_samples, publish_s=round(pub_s, 2),
+           rate_samples_per_s=round(n_samples / pub_s),
+           recorded_messages_per_s=round(2 * n_samples / total_s),
            recorder_rss_mb=[round(min(r)), round(max(r))],
            estimator_rss_mb=[round(min(rss.series("lte_estimator"))),
                              round(max(rss.series("lte_estimator")))],
@@ -368,10 +377,17 @@ def _startup_cases(tmp: Path, create: bool = True):
     ]
 
 
+#: how long a node started with a bad parameter may take to refuse it
+STARTUP_LIMIT_S = 40.0
+
+
 @pytest.fixture(scope="module")
 def startup_results(tmp_path_factory):
     """Every bad start-up case as its own node process, all started together; each is
-    given 10 s to refuse (a node still running then has accepted the value)."""
+    given STARTUP_LIMIT_S to refuse (a node still running then has accepted the value).
+    The wait ends as soon as the last one has exited, so the limit costs nothing when
+    they refuse; 10 s was too short for twelve interpreters starting at once on two busy
+    cores (a correct refusal reported as "still running")."""
     import subprocess
     import sys
 
@@ -386,7 +402,7 @@ def startup_results(tmp_path_factory):
             [sys.executable, "-m", f"gear_twin.nodes.{node}", "--ros-args", *args],
             stdout=subprocess.DEVNULL, stderr=log, env=node_env(), cwd=str(REPO_ROOT),
             stdin=subprocess.DEVNULL, start_new_session=True)
-    deadline = time.monotonic() + 10.0
+    deadline = time.monotonic() + STARTUP_LIMIT_S
     out = {}
     for name, p in running.items():
         try:
@@ -411,7 +427,7 @@ def test_bad_startup_parameter_one_line(startup_results, name, expect):
     and one error line ``<node>: error: ...`` naming the parameter and the value."""
     rc, err = startup_results[name]
     lines = [ln for ln in err.splitlines() if ln.strip() and not ln.startswith("[INFO]")]
-    assert rc == 2, f"exit status {rc} (None: still running after 10 s)\n{err[-1500:]}"
+    assert rc == 2, f"exit status {rc} (None: still running after {STARTUP_LIMIT_S:g} s)\n{err[-1500:]}"
     assert "Traceback" not in err, err
     assert len(lines) == 1 and ": error: " in lines[0], lines
     for e in expect:
