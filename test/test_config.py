@@ -84,3 +84,37 @@ def test_missing_file_and_cli_exit_status(tmp_path):
     assert proc.stdout == ""
     lines = proc.stderr.strip().splitlines()
     assert lines == ["gear-twin: error: gear_pair.helix_angle_deg = 95.0: must be in [0, 45] deg"]
+
+
+def test_parsed_config_cache_is_keyed_by_the_bytes_and_hands_out_copies(tmp_path,
+                                                                         default_config_path):
+    """The reader keeps successful parses by the SHA-256 of the file's bytes: a second
+    read of the same bytes (another path too) equals PyYAML's own safe_load of the text
+    (an independent parse) and is a fresh object each time (changing it changes no later
+    read); a file rewritten with other bytes is parsed afresh; a refusal is repeated on
+    every read (never kept), as are the checks on the path."""
+    import yaml
+
+    from gear_twin.config.yaml_safe import read_config_yaml
+
+    text = default_config_path.read_text(encoding="utf-8")
+    copy_path = tmp_path / "same.yaml"
+    copy_path.write_text(text, encoding="utf-8")
+    first = read_config_yaml(default_config_path)
+    second = read_config_yaml(copy_path)
+    assert first == second == yaml.safe_load(text)
+    assert second is not first and second["gear_pair"] is not first["gear_pair"]
+    second["gear_pair"]["teeth"] = [1, 2]
+    assert read_config_yaml(copy_path) == yaml.safe_load(text)
+    copy_path.write_text(text.replace("helix_angle_deg:", "helix_angle_deg: 14 #", 1),
+                         encoding="utf-8")
+    changed = read_config_yaml(copy_path)
+    assert changed["gear_pair"]["helix_angle_deg"] == 14
+    dup = tmp_path / "dup.yaml"
+    dup.write_text("a: 1\na: 2\n")
+    for _ in range(2):
+        with pytest.raises(ConfigError, match="duplicate key 'a'"):
+            read_config_yaml(dup)
+    dup.unlink()
+    with pytest.raises(ConfigError, match="does not exist"):
+        read_config_yaml(dup)

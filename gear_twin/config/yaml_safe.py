@@ -20,6 +20,13 @@ messages naming the file (and the line where there is one):
 
 Only the safe YAML tags are built (``yaml.SafeLoader``): ``!!python/...`` is refused.
 
+The pure-Python parse is the expensive part (~30 ms for the embedded default, which every
+:func:`~gear_twin.config.loader.load_config` reads): the last :data:`PARSED_CACHE_SIZE`
+successful parses are kept keyed by the SHA-256 of the file's bytes, and a later read
+of the same bytes (from any path) returns a deep copy. Every check on the path and the
+size still runs on each read; a changed file has other bytes and is parsed afresh;
+refusals are never kept.
+
 >>> import tempfile, os
 >>> with tempfile.NamedTemporaryFile("w", suffix=".yaml", delete=False) as f:
 ...     _ = f.write("a: 1\\nb: 2\\na: 3\\n")
@@ -32,8 +39,11 @@ duplicate key 'a' at line 3 (first at line 1)
 """
 from __future__ import annotations
 
+import copy
+import hashlib
 import os
 import stat
+from collections import OrderedDict
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -52,6 +62,9 @@ PATH_MAX_CHARS = 4096
 PATH_SHOWN_CHARS = 4200
 
 _MERGE_TAG = "tag:yaml.org,2002:merge"
+#: successful parses kept (keyed by the SHA-256 of the bytes; module docstring)
+PARSED_CACHE_SIZE = 8
+_PARSED: OrderedDict = OrderedDict()
 
 
 class _Loader(yaml.SafeLoader):
@@ -175,6 +188,19 @@ def read_config_yaml(path: str | Path) -> Mapping[str, Any]:
                           f"{PATH_MAX_CHARS})")
     shown = short_repr(str(path), PATH_SHOWN_CHARS)
     data = _read_bytes(Path(path), shown)
+    key = hashlib.sha256(data).digest()
+    if key in _PARSED:
+        _PARSED.move_to_end(key)
+        return copy.deepcopy(_PARSED[key])
+    doc = _parse(data, shown)
+    _PARSED[key] = copy.deepcopy(doc)
+    while len(_PARSED) > PARSED_CACHE_SIZE:
+        _PARSED.popitem(last=False)
+    return doc
+
+
+def _parse(data: bytes, shown: str) -> Mapping[str, Any]:
+    """The top-level mapping of a config file's bytes (the refusals of the module doc)."""
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
