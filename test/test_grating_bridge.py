@@ -136,6 +136,23 @@ def _stop(proc: subprocess.Popen) -> tuple[int, str]:
     return proc.returncode, out
 
 
+def _output_until(proc: subprocess.Popen, text: str, timeout_s: float = 60.0) -> str:
+    """What ``proc`` wrote until ``text`` appeared in it (or it ended, or ``timeout_s``):
+    raw reads of its stdout pipe, so nothing is left in a buffer that ``communicate``
+    would not see."""
+    import os
+    import select
+    fd, got, end = proc.stdout.fileno(), b'', time.monotonic() + timeout_s
+    while text.encode() not in got and time.monotonic() < end:
+        ready, _, _ = select.select([fd], [], [], 0.1)
+        if ready:
+            chunk = os.read(fd, 65536)
+            if not chunk:
+                break
+            got += chunk
+    return got.decode(errors='replace')
+
+
 def _exit_of(proc: subprocess.Popen) -> tuple[int, str]:
     """A node that must end by itself (a start-up error)."""
     out, _ = proc.communicate(timeout=60)
@@ -307,9 +324,11 @@ def test_bad_host_port_in_use_and_a_public_bind(tmp_path):
                        "resolve it" in out, out
     assert 'Traceback' not in out
     proc = _bridge(free_port(), tmp_path, transport='udp', host='0.0.0.0')
-    time.sleep(3.0)
+    warning = "host = '0.0.0.0': the UDP socket is reachable beyond"
+    early = _output_until(proc, warning)      # the node is up once it has warned
     rc, out = _stop(proc)
-    assert rc == 0 and "host = '0.0.0.0': the UDP socket is reachable beyond" in out, out
+    out = early + out
+    assert rc == 0 and warning in out, out
 
 
 def test_help_lists_every_parameter_and_exits_0():
