@@ -104,23 +104,27 @@ def test_all_designs_within_2_percent_of_96_by_96(cfg, geo):
 
 
 def test_objective_with_error_reports_the_second_grid(cfg, geo):
-    """objective_with_error: the objective at the context's grid, at the fine grid (its
-    default: twice the cells per line), and the error = their difference: checked
-    against two separate evaluations; a grid that is not finer is refused naming the
-    keys."""
-    from gear_twin.core.optimize.discretisation import fine_grid, objective_with_error
+    """The one error estimator (``verification.objective_with_error``): the value at the
+    context's grid, at the fine grid (the default rule of ``discretisation.fine_grid``:
+    twice the cells per line), and the error = their difference, checked against two
+    separate evaluations (the second on a pair built at the fine grid by hand); FE off so
+    the value is the fine grid's; a grid that is not finer is refused naming the keys."""
+    from dataclasses import replace
+    from gear_twin.core.optimize.discretisation import fine_grid
+    from gear_twin.core.optimize.verification import Verifier, objective_with_error
     from gear_twin.errors import GearTwinError
     cond = make_conditions([250.0], [5000.0])
     ctx = EvaluationContext.from_config(cfg, conditions=cond, geo=geo)
     mod = Modification(4.67e-4, 1.30e-3)
-    res = objective_with_error(mod, ctx)
+    ver = Verifier.of(ctx, replace(cfg.verification, fe="off"))
+    res = objective_with_error(mod, ver)
     n, m = cfg.ltca.positions_per_mesh_cycle, cfg.ltca.points_per_contact_line
-    assert res.grid == (n, m) and res.fine_grid == (n, 2 * m)
+    assert ver.grids == ((n, m), (n, 2 * m)) and ver.fe is None
     fine = EvaluationContext.from_config(
         cfg, conditions=cond, pair=GearPair(cfg, geo).with_discretisation(n, 2 * m))
-    assert res.objective == evaluate(mod, ctx).objective
-    assert res.fine_objective == evaluate(mod, fine).objective
-    assert res.error == pytest.approx(abs(res.fine_objective - res.objective), abs=0)
-    assert res.relative_error == pytest.approx(res.error / res.fine_objective)
+    assert res.ga_grid == evaluate(mod, ctx).objective
+    assert res.fine == evaluate(mod, fine).objective
+    assert res.value == res.fine
+    assert res.error == pytest.approx(abs(res.fine - res.ga_grid), abs=0)
     with pytest.raises(GearTwinError, match="ltca.points_per_contact_line"):
         fine_grid(cfg, (n, m))

@@ -5,14 +5,16 @@ The Eq. 34 objective (or the robust mean) of a design is computed on the GA's LT
 (``ltca.positions_per_mesh_cycle`` x ``ltca.points_per_contact_line``) and on a finer one
 (``verification.fine_positions_per_mesh_cycle`` x ``fine_points_per_contact_line``; by
 default the same positions and twice the points per contact line). The discretisation
-error of a value is estimated by the one function :func:`objective_with_error`:
+error of a value is estimated by the one function :func:`objective_with_error` (the second
+grid from :func:`gear_twin.core.optimize.discretisation.fine_grid`):
 
     error = |f(GA grid) - f(fine grid)|
 
 — the change the refinement makes, taken as the error of the GA grid's value and, as a
-bound, of the fine value too: the objective does not converge monotonically with the
-points per contact line (docs/ltca-tvms.md), so no Richardson extrapolation is made and
-the fine value is not assumed to be better by a known factor. When the FE influence cache
+bound, of the fine value too: with the rolling cells the objective converges without
+the old oscillation (docs/ltca-tvms.md §5), but its order of convergence is not
+established for every design, so no Richardson extrapolation is made and the fine value
+is not assumed to be better by a known factor. When the FE influence cache
 of the pair exists (``verification.fe: auto``, ``ltca.compliance: slice``), the design is
 also evaluated with the FE compliance on the fine grid; the reported (verified) value is
 then the FE one and ``|f_FE - f_fine|`` is the model uncertainty (slice vs FE).
