@@ -136,21 +136,19 @@ class AdaptiveSubscription:
         self.qos = override or probe_profile(default)
         self.sub = None
         self._seen: OrderedDict[int, int] = OrderedDict()     # content -> delivered
-        self._retired: list[tuple[float, Any, list[float], list[bool]]] = []
-        self._last_unique: list[float] = [time.monotonic()]
+        self._retired: list[tuple[float, Any, list[bool]]] = []
         self._muted: list[bool] = [False]
         self._poll(first=True)
         self.timer = node.create_timer(poll_s, self._poll, clock=steady_clock())
 
-    def _forward(self, last_unique: list[float], probe: bool = False,
+    def _forward(self, probe: bool = False,
                  muted: list[bool] | None = None) -> Callable[[bytes], None]:
         """The callback of one subscription of the topic. Each subscription counts the
         messages it got per content (hash of the bytes); a message is delivered when this
         subscription has now seen that content more often than it was delivered — so
         what two overlapping subscriptions both get is delivered once, and a publisher
-        that sends the same bytes k times still has them delivered k times.
-        ``last_unique[0]`` is set to the time of this subscription's last delivery (a
-        message the other one had not delivered). The probe's first message makes the
+        that sends the same bytes k times still has them delivered k times. A retired
+        subscription is muted (``muted[0]``) at its successor's first message. The probe's first message makes the
         subscription look at the graph at once: a publisher whose first messages arrive
         is (almost always) known by then, so the adapted subscription — and a
         transient-local publisher's replay of its history — starts within a message or
@@ -168,7 +166,7 @@ class AdaptiveSubscription:
             if first[0]:            # the successor's first message mutes the retired ones
                 first[0] = False
                 for entry in self._retired:
-                    entry[3][0] = True
+                    entry[2][0] = True
             key = hash(data)
             c = mine.get(key, 0) + 1
             mine[key] = c
@@ -178,7 +176,6 @@ class AdaptiveSubscription:
                 self.duplicates += 1
                 return
             delivered[key] = c
-            last_unique[0] = time.monotonic()
             if len(delivered) > SEEN_CAP:
                 delivered.popitem(last=False)
             callback(data if raw else deserialize_message(data, msg_cls))
@@ -232,10 +229,10 @@ class AdaptiveSubscription:
                              reliability=RELIABILITY[rel], durability=DURABILITY[dur])
         if self.sub is not None and qos_metadata(qos) == qos_metadata(self.qos):
             return
-        old, old_last, old_muted = self.sub, self._last_unique, self._muted
+        old, old_muted = self.sub, self._muted
         self._subscribe(qos)            # the new one first: the two overlap, no gap
         if old is not None:
-            self._retired.append((now, old, old_last, old_muted))
+            self._retired.append((now, old, old_muted))
             self.adaptations += 1
             self.node.get_logger().info(
                 f'{self.resolved}: subscription adapted to {qos_metadata(qos)["reliability"]}'
@@ -245,9 +242,8 @@ class AdaptiveSubscription:
 
     def _subscribe(self, qos: QoSProfile) -> None:
         self.qos = qos
-        self._last_unique = [time.monotonic()]
         self._muted = [False]
         probe = self.sub is None and self.override is None
         self.sub = self.node.create_subscription(
-            self.msg_cls, self.topic, self._forward(self._last_unique, probe, self._muted),
+            self.msg_cls, self.topic, self._forward(probe, self._muted),
             qos, raw=True)
