@@ -135,15 +135,11 @@ def test_every_import_is_declared(folder: str, tags: tuple[str, ...]) -> None:
 
 #: the ROS-graph benchmarks (``gear-twin bench --only rig``) drive the graph from outside,
 #: as the ROS tests do: they are the one other place that imports rclpy (ARCHITECTURE)
-GRAPH_BENCHMARKS = ('gear_twin/benchmarks/rig_bridge.py', 'gear_twin/benchmarks/rig_chain.py',
-                    'gear_twin/benchmarks/rig_consumers.py')
-
-
 def test_rclpy_only_in_nodes() -> None:
-    """The science core never imports rclpy: only gear_twin/nodes/ does, and the ROS-graph
-    benchmarks (ARCHITECTURE)."""
+    """Only gear_twin/nodes/ imports rclpy (ARCHITECTURE): the science core never does, and
+    the ROS-graph benchmarks drive the graph through nodes/bench_*.py."""
     offenders = sorted(f for f in _imports(REPO / 'gear_twin').get('rclpy', set())
-                       if not f.startswith('gear_twin/nodes/') and f not in GRAPH_BENCHMARKS)
+                       if not f.startswith('gear_twin/nodes/'))
     assert not offenders, f'rclpy imported outside gear_twin/nodes/: {offenders}'
 
 
