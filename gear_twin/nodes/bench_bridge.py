@@ -35,6 +35,14 @@ import threading
 import time
 from pathlib import Path
 
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.context import Context
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+
+from gear_twin.nodes.spin import make_executor
 from gear_twin.units import US
 
 #: counts per revolution of the stand-in DAQ (RPN 886 with a 4096× interpolator)
@@ -123,9 +131,6 @@ class BridgeListener:
     topic (best effort) on ``sample_node``."""
 
     def __init__(self, node, sample_node) -> None:
-        from diagnostic_msgs.msg import DiagnosticArray
-        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-        from sensor_msgs.msg import JointState
 
         self.received = 0
         self.in_order = True
@@ -220,12 +225,6 @@ def _spin(executor, stop: threading.Event) -> None:
 
 def run_bridge_cases(cases, duration_s: float) -> list[tuple[int, str, dict]]:
     """Every (rate, path) of ``cases`` on one context: [(rate, path, figures)]."""
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.node import Node
-
-    from gear_twin.nodes.spin import make_executor
-
     ctx = Context()
     rclpy.init(context=ctx)
     node = Node('bench_bridge_listener', context=ctx)

@@ -24,11 +24,21 @@ from pathlib import Path
 
 import numpy as np
 
+import rclpy
+from rclpy.context import Context
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+
 from gear_twin.io import sample_block
 from gear_twin.io import topics as T
 from gear_twin.io.bag.blocks import read_grating_blocks
 from gear_twin.nodes.bench_bridge import (child_env, free_port, process_cpu_s, published_from_log,
                                           start_bridge, start_daq, stop_bridge)
+from gear_twin.nodes.lte_estimator import LteEstimatorNode
+from gear_twin.nodes.qos import to_stamp
+from gear_twin.nodes.recorder import Recorder
+from gear_twin.nodes.spin import make_executor
 from gear_twin.units import US
 
 #: samples per block (s): 20 ms
@@ -39,15 +49,8 @@ class ConsumerGraph:
     """The estimator and the recorder (``topics`` into ``bag``) on one executor."""
 
     def __init__(self, bag: Path, topics) -> None:
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.parameter import Parameter
 
-        from gear_twin.nodes.lte_estimator import LteEstimatorNode
-        from gear_twin.nodes.recorder import Recorder
-        from gear_twin.nodes.spin import make_executor
 
-        self._rclpy = rclpy
         self.ctx = Context()
         rclpy.init(context=self.ctx)
         self.est = LteEstimatorNode(context=self.ctx, parameter_overrides=[
@@ -76,17 +79,11 @@ class ConsumerGraph:
     def close(self) -> None:
         for n in (self.est, self.rec):
             n.destroy_node()
-        self._rclpy.try_shutdown(context=self.ctx)
+        rclpy.try_shutdown(context=self.ctx)
 
 
 def publish_stream(mode: str, rate: float, duration_s: float) -> int:
     """The child: publish the stream (module docstring), print {"sent": n} on stdout."""
-    import rclpy
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from sensor_msgs.msg import JointState
-
-    from gear_twin.nodes.qos import to_stamp
-
     rclpy.init()
     node = rclpy.create_node('bench_daq')
     if mode == 'block':
