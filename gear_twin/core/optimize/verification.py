@@ -128,7 +128,7 @@ class Verifier:
         if not isinstance(ctx.provider, TvmsProvider):
             return cls(ctx, ctx, None, f"stiffness provider {ctx.provider.name}: no LTCA "
                        f"grid", (coarse, coarse), s)
-        fine = _at_grid(ctx, ctx.pair, fine_grid, "verification.fine_points_per_contact_line")
+        fine = _at_grid(ctx, ctx.pair, fine_grid, _grid_key(s))
         fe, why = None, "verification.fe = off"
         if s.fe == "auto":
             fe, why = _fe_context(ctx, fine_grid)
@@ -182,13 +182,28 @@ def _with_robust_like(ref: EvaluationContext, ctx: EvaluationContext) -> Evaluat
     return RobustObjective(ctx, len(ref.robust.points), ref.robust.tolerance).context()
 
 
-def _at_grid(ctx, pair: GearPair, grid, option: str) -> EvaluationContext:
-    """``ctx`` on ``pair`` at ``grid`` (positions, points); a refused grid names ``option``."""
+def _grid_key(settings) -> tuple[str, int | None]:
+    """The key that set the verification grid (the one a refusal names) and its value;
+    both keys (value None) when neither or both are set."""
+    p, n = settings.fine_positions_per_mesh_cycle, settings.fine_points_per_contact_line
+    if n is not None and p is None:
+        return "verification.fine_points_per_contact_line", n
+    if p is not None and n is None:
+        return "verification.fine_positions_per_mesh_cycle", p
+    return "verification.fine_positions_per_mesh_cycle x fine_points_per_contact_line", None
+
+
+def _at_grid(ctx, pair: GearPair, grid, key=(None, None)) -> EvaluationContext:
+    """``ctx`` on ``pair`` at ``grid`` (positions, points); a refused grid names the
+    ``key`` (name, value) that set it."""
     try:
         p = pair.with_discretisation(*grid)
     except GearTwinError as exc:
-        raise GearTwinError(f"{option} = {grid[1]} (grid {grid[0]} x {grid[1]}): {exc}"
-                            ) from None
+        name, value = key if key[0] else _grid_key(ctx.cfg.verification)
+        shown = f"{grid[0]} x {grid[1]}"
+        if value is not None:
+            shown = f"{value} (grid {shown})"
+        raise GearTwinError(f"{name} = {shown}: {exc}") from None
     c = EvaluationContext(p, ctx.model, ctx.conditions, TvmsProvider(p))
     return _with_robust_like(ctx, c)
 
@@ -205,7 +220,7 @@ def _fe_context(ctx, grid) -> tuple[EvaluationContext | None, str]:
                           f"; build it with gear-twin fe-compliance")
     fe_cfg = config_with(cfg, {"ltca": {"compliance": "fe"}})
     pair = GearPair(fe_cfg, ctx.geo, misalignment=ctx.pair.misalignment)
-    return _at_grid(ctx, pair, grid, "verification.fine_points_per_contact_line"), ""
+    return _at_grid(ctx, pair, grid), ""
 
 
 def _design(candidate):
