@@ -28,6 +28,7 @@ from gear_twin.core.lte.window import analyze_lte
 from gear_twin.io.bag.contract import Drive, StatusMessage
 from gear_twin.units import ARCSEC_PER_RAD
 from gear_twin.errors import DataError
+from reliability_helpers import run_cli
 
 Z1, Z2 = 22, 59
 # (order per pinion revolution, amplitude arcsec, phase rad)
@@ -214,8 +215,10 @@ def test_cli_analyze_json_and_errors(tmp_path):
     data = json.loads(r.stdout)
     assert len(data["segments"]) == 3 and "spectrum" in data["segments"][0]["lte"]
     assert (tmp_path / "a.png").stat().st_size > 10_000
+    # the refusals in this process (reliability_helpers.run_cli, as the console script
+    # runs main; test_reliability_cli.py::test_subprocess_and_in_process_agree checks that
+    # it gives a real process's status and stderr): no interpreter start per case
     for bad in (tmp_path / "nothing", tmp_path):
-        r = subprocess.run([sys.executable, "-m", "gear_twin.cli.main", "analyze", str(bad)],
-                           capture_output=True, text=True, timeout=60)
-        assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
-        assert r.stderr.strip().splitlines()[-1].startswith("gear-twin: error: ")
+        r = run_cli(["analyze", bad])
+        assert r.rc == 2 and "Traceback" not in r.stderr, r.stderr
+        assert r.error_lines[-1].startswith("gear-twin: error: "), r.stderr

@@ -24,6 +24,7 @@ from gear_twin.analysis.compare import compare_bags, mesh_phase_shift, plot_comp
 from gear_twin.io.csv_import import MeasuredLog
 from gear_twin.io.measured_bag import write_bag
 from gear_twin.errors import DataError
+from reliability_helpers import run_cli
 
 Z1, Z2 = 22, 59
 AS = 180.0 / math.pi * 3600.0
@@ -101,11 +102,11 @@ def test_mismatched_pairs_and_cli_errors(bags, tmp_path):
     other = make_bag(tmp_path / "other", 6.9, 0.0, 14.0, 250.0, 12.0, teeth=(23, 59))
     with pytest.raises(DataError, match="different pairs"):
         compare_bags(meas, other)
-    r = subprocess.run([sys.executable, "-m", "gear_twin.cli.main", "compare", str(meas),
-                        str(tmp_path / "missing")], capture_output=True, text=True,
-                       timeout=60)
-    assert r.returncode == 2 and "Traceback" not in r.stderr
-    assert "does not exist" in r.stderr.strip().splitlines()[-1]
+    # in this process (reliability_helpers.run_cli; a real process gives the same status
+    # and stderr: test_reliability_cli.py::test_subprocess_and_in_process_agree)
+    r = run_cli(["compare", meas, tmp_path / "missing"])
+    assert r.rc == 2 and "Traceback" not in r.stderr
+    assert "does not exist" in r.error_lines[-1], r.stderr
 
 
 def test_cli_compare_json(bags, tmp_path):

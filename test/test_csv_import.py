@@ -21,6 +21,7 @@ from gear_twin.analysis.analyze import analyze_bag
 from gear_twin.io.csv_import import read_csv
 from gear_twin.io.measured_bag import export_csv, write_bag
 from gear_twin.errors import DataError
+from reliability_helpers import run_cli
 
 DATA = Path(__file__).parent / "data"
 EXAMPLE = DATA / "measured_lte_example.csv"
@@ -209,16 +210,16 @@ def test_cli_import_and_errors(tmp_path):
     data = json.loads(r.stdout)
     assert data["messages"]["/rig/gratings"] == 8621 and data["teeth"] == [22, 59]
     assert (out / "metadata.yaml").is_file()
-    # again without --force: one-line error, exit 2, no traceback
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
-    assert r.returncode == 2
-    assert r.stderr.strip().splitlines()[-1].startswith("gear-twin: error: output bag")
+    # again without --force: one-line error, exit 2, no traceback; the refusals in this
+    # process (reliability_helpers.run_cli; a real process gives the same status and
+    # stderr: test_reliability_cli.py::test_subprocess_and_in_process_agree)
+    r = run_cli(cmd[3:])
+    assert r.rc == 2
+    assert r.error_lines[-1].startswith("gear-twin: error: output bag"), r.stderr
     assert "Traceback" not in r.stderr
     bad = _write(tmp_path, GOOD_HEAD + "0,0,0\n0.1,1,x7\n")
-    r = subprocess.run([sys.executable, "-m", "gear_twin.cli.main", "import-csv", str(bad),
-                        "--out", str(tmp_path / "b2")], capture_output=True, text=True,
-                       timeout=60)
-    assert r.returncode == 2 and "Traceback" not in r.stderr
+    r = run_cli(["import-csv", bad, "--out", tmp_path / "b2"])
+    assert r.rc == 2 and "Traceback" not in r.stderr
     assert "line 4, column 'gear'" in r.stderr
 
 
