@@ -1,12 +1,10 @@
 """Config loader: the embedded default and bad inputs that must fail with one line naming
 the key (issue 2: at least ten kinds; the reliability suite extends the table)."""
-import subprocess
-import sys
-
 import pytest
 
 from gear_twin.config.loader import load_config
 from gear_twin.errors import ConfigError
+from reliability_helpers import run_cli
 
 
 def test_default_matches_table2():
@@ -78,9 +76,11 @@ def test_missing_file_and_cli_exit_status(tmp_path):
         load_config(tmp_path / "nope.yaml")
     bad = tmp_path / "bad.yaml"
     bad.write_text("gear_pair:\n  helix_angle_deg: 95\n")
-    proc = subprocess.run([sys.executable, "-m", "gear_twin.cli.main", "geometry", "--config",
-                           str(bad)], capture_output=True, text=True, timeout=60)
-    assert proc.returncode == 2
+    # in this process (reliability_helpers.run_cli, as the console script runs main); a
+    # real process's status and stderr are the same: test_reliability_cli.py's
+    # test_subprocess_and_in_process_agree and test_unreadable_config_file_subprocess
+    proc = run_cli(["geometry", "--config", bad])
+    assert proc.rc == 2
     assert proc.stdout == ""
     lines = proc.stderr.strip().splitlines()
     assert lines == ["gear-twin: error: gear_pair.helix_angle_deg = 95.0: must be in [0, 45] deg"]
