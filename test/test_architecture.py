@@ -6,7 +6,8 @@ the file and line to change:
 1. no import cycle between the package's modules, function-local imports included;
 2. function-local imports only for the optional or heavy dependencies in ``LAZY_OK``
    (and, outside ``nodes/``, the ROS client libraries and ``gear_twin.nodes``, which load
-   rclpy), or inside ``try: ... except ImportError``;
+   rclpy), or inside ``try: ... except ImportError``; in ``cli/`` any (a command imports
+   the core it runs inside ``run``, so that ``gear-twin --help`` loads no scipy);
 3. layering: the science core (``core/``, ``config/``, ``units``, ``errors``) imports no
    ROS package and nothing but ``runtime/`` (resources, thread limits) of the outer
    layers ``io/``, ``analysis/``, ``report/``, ``nodes/``, ``cli/``;
@@ -185,6 +186,8 @@ def bad_function_local_imports(modules: dict[str, Path]) -> list[str]:
                 continue
             if not in_nodes and any(_area(m) == "nodes" for m in _resolve(mod, node, modules)):
                 continue   # the ROS graph (rclpy) loaded only by the command that runs it
+            if _area(mod) == "cli":
+                continue   # the front door: a command imports what it runs when it runs
             bad.append(f"{mod}:{node.lineno} {ast.unparse(node)}")
     return bad
 

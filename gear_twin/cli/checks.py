@@ -21,11 +21,7 @@ import os
 from pathlib import Path
 from typing import Mapping
 
-import numpy as np
-
 from gear_twin.config.checks import TEETH_RANGE
-from gear_twin.config.loader import (GENERATIONS_RANGE, MAX_SPEED_RPM, POPULATION_RANGE,
-                                     SEED_RANGE)
 from gear_twin.errors import GearTwinError
 
 #: local worker processes per CPU at most (``--workers``)
@@ -68,6 +64,7 @@ def ga_settings(args: argparse.Namespace, cfg) -> tuple[int, int, int]:
     """(population, generations, seed) of ``--pop/--generations/--seed`` (default: the
     config's ``optimizer``) within the config's bounds of ``optimizer.*``, checked before
     the GA sizes anything by them."""
+    from gear_twin.config.loader import GENERATIONS_RANGE, POPULATION_RANGE, SEED_RANGE
     out = []
     for opt, attr, default, (lo, hi) in (
             ("--pop", "pop", cfg.optimizer.population, POPULATION_RANGE),
@@ -84,9 +81,10 @@ def ga_settings(args: argparse.Namespace, cfg) -> tuple[int, int, int]:
 #: --k-mesh (N/m): a mesh stiffness of real gears is 1e7-1e10 N/m; beyond these bounds the
 #: 12-DOF eigenproblem loses modes in floating point (1e300: 1 of 12 printed)
 K_MESH_RANGE = (1e5, 1e12)
-#: run-up speeds (rpm): the config's bound of operating speeds above; below 1 rpm the mesh
-#: frequency underflows the harmonic balance (1e-300 rpm: NaN peaks)
-RUNUP_SPEED_RANGE = (1.0, MAX_SPEED_RPM)
+#: the lowest run-up speed (rpm; the highest is the config's bound of operating speeds,
+#: ``config.loader.MAX_SPEED_RPM``): below 1 rpm the mesh frequency underflows the harmonic
+#: balance (1e-300 rpm: NaN peaks)
+RUNUP_SPEED_MIN_RPM = 1.0
 #: run-up work: loads x speeds x modifications evaluated at most (default 7 x 300 x 1)
 MAX_RUNUP_POINTS = 1_000_000
 #: --refine of the FE mesh: element sizes divided by F; the tetrahedra grow as F^3 (F = 1:
@@ -99,6 +97,7 @@ def bounded(option: str, value: float | None, lo: float, hi: float, unit: str = 
             why: str = "") -> float | None:
     """``value`` (None: not given) within [lo, hi]; GearTwinError naming ``option``, the
     value and the bound (NaN and inf refused)."""
+    import numpy as np
     if value is None:
         return None
     v = float(value)
@@ -111,6 +110,7 @@ def bounded(option: str, value: float | None, lo: float, hi: float, unit: str = 
 
 def work_points(what: str, sizes: Mapping[str, int], limit: int) -> None:
     """GearTwinError when the product of ``sizes`` (option -> count) exceeds ``limit``."""
+    import numpy as np
     total = int(np.prod([max(int(n), 1) for n in sizes.values()], dtype=object))
     if total > limit:
         parts = " x ".join(f"{n:,} ({o})" for o, n in sizes.items())
@@ -121,6 +121,7 @@ def work_points(what: str, sizes: Mapping[str, int], limit: int) -> None:
 # =========================================================================== results
 def _first_nonfinite(value, path: str):
     """(key path, value) of the first NaN / inf number in a nested result, else None."""
+    import numpy as np
     if isinstance(value, bool) or value is None or isinstance(value, (str, bytes)):
         return None
     if isinstance(value, (int, np.integer)):   # always finite (and may exceed int64)

@@ -2,9 +2,11 @@
 
 Each sub-command lives in ``gear_twin/cli/commands/<name>.py`` (dashes in the command name
 become underscores) and provides ``HELP``, ``add_arguments(parser)`` and
-``run(args) -> int``; :data:`COMMANDS` lists the names. The command modules import
-rclpy, pymoo and matplotlib only where they use them, so ``gear-twin geometry`` never
-pays for them.
+``run(args) -> int``; :data:`COMMANDS` lists the names. The command modules import the
+core (numpy, scipy), rclpy, pymoo and matplotlib inside ``run``, where they use them, so
+``gear-twin --help`` and ``gear-twin <command> --help`` load none of them (about 0.3 s of
+CPU) and ``gear-twin geometry`` never pays for rclpy. A dependency missing (another
+interpreter than the project's venv) is one line saying to use the venv.
 
 User errors (:class:`gear_twin.errors.GearTwinError`) are printed as one line on stderr,
 exit status 2; never a traceback. A quantity the core names in an error is replaced by the
@@ -192,6 +194,12 @@ def _main(argv: Sequence[str] | None) -> int:
             raise
         name = f" {short_repr(exc.filename, PATH_SHOWN_CHARS)}" if exc.filename else ""
         _error(f"cannot access{name}: {exc.strerror or type(exc).__name__}")
+        return 2
+    except ModuleNotFoundError as exc:   # another interpreter than the project's venv
+        if (exc.name or "gear_twin").split(".")[0] == "gear_twin":
+            raise
+        _error(f"No module named {exc.name!r}: run gear-twin from the project's venv "
+               f"(`make setup`, then `.venv/bin/gear-twin`)")
         return 2
     except MemoryError as exc:   # an allocation nothing sized beforehand: one line
         _error(f"out of memory: {str(exc) or 'an allocation failed'}; use smaller sizes")

@@ -10,9 +10,12 @@ loads × speeds × modifications, then opens the recorded rosbag2/MCAP bag with
   the row's window (the samples the twin really produced), next to the core's
   harmonic-balance value.
 
-Run it (the network rule: discovery on loopback only)::
+Run it with the project's venv (``make setup`` builds ``.venv``; another interpreter
+lacks the dependencies and gets one line saying so) and inside the loopback-only network
+namespace (the network rule: discovery on loopback only)::
 
-    scripts/in-loopback-netns python -m gear_twin.examples.custom_sweep \\
+    make setup
+    scripts/in-loopback-netns .venv/bin/python -m gear_twin.examples.custom_sweep \\
         --out bags/custom --loads 150,300 --speeds-rpm 3000,5000 \\
         --modification 0.00745,0.00254 --modification 0.0,0.0 --steady
 
@@ -28,9 +31,16 @@ import sys
 from pathlib import Path
 from typing import Any, Sequence
 
-import numpy as np
+from gear_twin.examples.venv_hint import exit_missing
 
-from gear_twin.io.bag.reader import read_bag
+try:
+    import numpy as np
+
+    from gear_twin.io.bag.reader import read_bag
+except ModuleNotFoundError as _missing:   # another interpreter than the project's venv
+    if __name__ != "__main__" or (_missing.name or "").startswith("gear_twin"):
+        raise
+    exit_missing(_missing, "custom_sweep")
 
 
 def custom_sweep(out: str | Path, loads: Sequence[float], speeds_rpm: Sequence[float],

@@ -14,9 +14,10 @@ revolution as a real counter card does); ``--seq`` adds a sequence-number column
 (``seq,time,pinion,gear``). ``--bad-every N`` inserts one malformed line
 after every N samples (the bridge must count them and go on).
 
-Run it::
+Run it (it needs only the standard library, any Python >= 3.10 does; the bridge it feeds
+runs with the project's venv, ``make setup``)::
 
-    python -m gear_twin.examples.fake_daq --port 5555 --rate-hz 10000 --duration-s 30
+    .venv/bin/python -m gear_twin.examples.fake_daq --port 5555 --rate-hz 10000 --duration-s 30
 """
 from __future__ import annotations
 

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import argparse
 
-from gear_twin.analysis.compare import compare_bags, plot_compare, without_curves
 from gear_twin.cli.checks import plot_path, teeth_pair
 from gear_twin.cli.main import emit
 from gear_twin.errors import GearTwinError
@@ -73,6 +72,7 @@ def table_for(r: dict) -> str:
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
 
+    from gear_twin.analysis.compare import compare_bags, plot_compare, without_curves
     if not (0.0 <= args.settle < 1.0):
         raise GearTwinError(f"--settle {args.settle}: must be in [0, 1)")
     plot = plot_path("--plot", args.plot)

@@ -4,7 +4,6 @@ from __future__ import annotations
 import argparse
 
 from gear_twin.cli.main import emit
-from gear_twin.io.measured_bag import export_csv
 from gear_twin.runtime.progress import progress
 
 HELP = ("write a bag's /rig/gratings and /rig/drive as a grating-log CSV (the format of "
@@ -19,6 +18,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
 
+    from gear_twin.io.measured_bag import export_csv
     progress(f"export-csv: {args.bag} -> {args.out}")
     res = export_csv(args.bag, args.out, overwrite=args.force)
     emit(args, res, f"csv      {res['csv']}\nrows     {res['rows']}\n"

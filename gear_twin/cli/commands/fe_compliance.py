@@ -24,12 +24,6 @@ import dataclasses
 
 from gear_twin.cli import checks
 from gear_twin.cli.main import emit
-from gear_twin.config.loader import load_config
-from gear_twin.core.contact.fe.build import cache_status, fe_compliance, gear_influence
-from gear_twin.core.geometry import GearGeometry
-from gear_twin.core.contact.compliance import options_of
-from gear_twin.core.pair import GearPair
-from gear_twin.core.slice_calibration import LOADS, calibrate
 from gear_twin.runtime.progress import progress
 
 HELP = "FE tooth compliance (gmsh + scikit-fem): cache status, or --build it"
@@ -88,6 +82,12 @@ def _table(d: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
+    from gear_twin.config.loader import load_config
+    from gear_twin.core.contact.compliance import options_of
+    from gear_twin.core.contact.fe.build import cache_status, fe_compliance, gear_influence
+    from gear_twin.core.geometry import GearGeometry
+    from gear_twin.core.pair import GearPair
+    from gear_twin.core.slice_calibration import LOADS, calibrate
     lo, hi = checks.REFINE_RANGE
     checks.bounded("--refine", args.refine, lo, hi, why="the tetrahedra grow as F^3")
     cfg = load_config(args.config)

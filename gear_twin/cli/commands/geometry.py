@@ -4,8 +4,6 @@ from __future__ import annotations
 import argparse
 
 from gear_twin.cli.main import emit
-from gear_twin.config.loader import load_config
-from gear_twin.core.geometry import GearGeometry
 
 HELP = "derived geometry and ISO 6336-1 (method B) stiffness of the gear pair"
 
@@ -45,6 +43,8 @@ def _table(s: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
+    from gear_twin.config.loader import load_config
+    from gear_twin.core.geometry import GearGeometry
     cfg = load_config(args.config)
     summary = GearGeometry.from_config(cfg).summary()
     summary["config"] = cfg.source

@@ -15,24 +15,18 @@ import time
 
 from gear_twin.cli import checks
 from gear_twin.cli.main import emit
-from gear_twin.config.loader import load_config
 from gear_twin.errors import GearTwinError
-from gear_twin.io.bag.contract import custom_data
-from gear_twin.io.bag.ownership import preflight
-from gear_twin.io.bag.writer import PARTIAL_KEY
-from gear_twin.io.csv_import import (
-    ANGLE_UNITS,
-    SPEED_UNITS,
-    TIME_UNITS,
-    TORQUE_UNITS,
-    read_csv,
-    with_teeth,
-)
-from gear_twin.io.measured_bag import DEFAULT_DRIVE_RATE_HZ, write_bag
+from gear_twin.cli.source_constants import source_constant, source_keys
 from gear_twin.runtime.progress import progress
 
 #: the highest --drive-rate (Hz): a drive message per log row of a 1 MHz log at most
 MAX_DRIVE_RATE_HZ = 1e6
+#: :data:`gear_twin.io.measured_bag.DEFAULT_DRIVE_RATE_HZ` and the unit names of
+#: :mod:`gear_twin.io.csv_import` (read without importing them: they load numpy / mcap)
+DEFAULT_DRIVE_RATE_HZ = source_constant("gear_twin.io.measured_bag", "DEFAULT_DRIVE_RATE_HZ")
+TIME_UNITS, ANGLE_UNITS, TORQUE_UNITS, SPEED_UNITS = (
+    source_keys("gear_twin.io.csv_import", name)
+    for name in ("TIME_UNITS", "ANGLE_UNITS", "TORQUE_UNITS", "SPEED_UNITS"))
 HELP = "import a measured grating log (CSV) into a rosbag2 MCAP bag (docs/measured-data.md)"
 
 
@@ -114,6 +108,12 @@ def _terminate(signum, frame):    # SIGTERM ends the import like Ctrl-C
 def run(args: argparse.Namespace) -> int:  # noqa: D103
 
 
+    from gear_twin.config.loader import load_config
+    from gear_twin.io.bag.contract import custom_data
+    from gear_twin.io.bag.ownership import preflight
+    from gear_twin.io.bag.writer import PARTIAL_KEY
+    from gear_twin.io.csv_import import read_csv, with_teeth
+    from gear_twin.io.measured_bag import write_bag
     preflight(args.out, args.force)
     checks.teeth_pair("--teeth", args.teeth)
     if not 0 < args.drive_rate <= MAX_DRIVE_RATE_HZ:   # sizes the drive bins: bound it

@@ -23,8 +23,6 @@ import argparse
 import math
 import time
 
-import numpy as np
-
 from gear_twin.cli.main import emit
 from gear_twin.cli.options import (
     add_grid_arguments,
@@ -36,11 +34,7 @@ from gear_twin.cli.options import (
     resolve_modification,
     with_lead_slope,
 )
-from gear_twin.config.loader import load_config
 from gear_twin.units import to_um
-from gear_twin.core.contact.iso_khb import iso_khb_method_c
-from gear_twin.core.contact.misalignment import contact_pattern
-from gear_twin.core.pair import GearPair
 
 #: the core's quantities -> this command's options (the TVMS fit names the torque)
 QUANTITY_OPTIONS = {"torque": "--torque"}
@@ -93,6 +87,11 @@ def _table(d: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
+    import numpy as np
+    from gear_twin.config.loader import load_config
+    from gear_twin.core.contact.iso_khb import iso_khb_method_c
+    from gear_twin.core.contact.misalignment import contact_pattern
+    from gear_twin.core.pair import GearPair
     t0 = time.perf_counter()
     torque = positive_number("--torque", args.torque, MAX_TORQUE_NM, "N m")
     cfg = config_with_misalignment_args(args, load_config(args.config))

@@ -14,12 +14,6 @@ import argparse
 from gear_twin.cli import checks, options
 from gear_twin.cli.checks import plot_path
 from gear_twin.cli.main import emit
-from gear_twin.config.loader import load_config
-from gear_twin.core.dynamics.model import DynamicModel
-from gear_twin.core.dynamics.modes import modes, modes_at_load
-from gear_twin.core.optimize.objective import Condition
-from gear_twin.report.figures import save_figure
-from gear_twin.report.map_figures import modes_figure
 
 HELP = "natural frequencies, mode shapes and mesh strain-energy shares of the 12-DOF model"
 #: quantities the core names -> this command's options
@@ -53,6 +47,12 @@ def _table(d: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
+    from gear_twin.config.loader import load_config
+    from gear_twin.core.dynamics.model import DynamicModel
+    from gear_twin.core.dynamics.modes import modes, modes_at_load
+    from gear_twin.core.optimize.objective import Condition
+    from gear_twin.report.figures import save_figure
+    from gear_twin.report.map_figures import modes_figure
     plot = plot_path("--plot", args.plot)       # checked before any work
     cfg = load_config(args.config)
     if args.k_mesh is not None:

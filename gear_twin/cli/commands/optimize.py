@@ -29,12 +29,12 @@ import argparse
 
 from gear_twin.cli import checks, options
 from gear_twin.cli.main import emit
-from gear_twin.config.loader import load_config
-from gear_twin.core.optimize.ga import optimize
-from gear_twin.core.optimize.pareto import OBJECTIVES, optimize_pareto, parse_objectives
-from gear_twin.core.optimize.robust import RobustObjective
+from gear_twin.cli.source_constants import source_keys
 from gear_twin.units import to_um
 
+#: the objective names of :data:`gear_twin.core.optimize.pareto.OBJECTIVES` (read
+#: without importing it)
+OBJECTIVE_NAMES = source_keys("gear_twin.core.optimize.pareto", "OBJECTIVES")
 HELP = "genetic algorithm over the modification (full working range, Eq. 34)"
 
 
@@ -47,7 +47,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
     options.add_verification_args(parser)
     parser.add_argument("--objectives", metavar="LIST", default=None,
                         help="multi-objective NSGA-II over two or more of "
-                             f"{', '.join(OBJECTIVES)} (default: rms alone, the GA)")
+                             f"{', '.join(OBJECTIVE_NAMES)} (default: rms alone, the GA)")
     options.add_misalignment_args(parser, robust=True)
     parser.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
 
@@ -113,6 +113,7 @@ def _verification_lines(d: dict) -> list[str]:
 
 
 def _front_table(d: dict) -> str:
+    from gear_twin.core.optimize.pareto import OBJECTIVES
     keys = [OBJECTIVES[n][0] for n in d["objectives"]]
     lines = [f"Pareto front (NSGA-II, {len(d['front'])} non-dominated of {d['evaluations']} "
              f"evaluations, {d['population']} x {d['generations']}, seed {d['seed']}, "
@@ -126,6 +127,10 @@ def _front_table(d: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
+    from gear_twin.config.loader import load_config
+    from gear_twin.core.optimize.ga import optimize
+    from gear_twin.core.optimize.pareto import optimize_pareto, parse_objectives
+    from gear_twin.core.optimize.robust import RobustObjective
     cfg = options.config_with_misalignment_args(
         args, options.config_with_band(args, load_config(args.config)))
     checks.ga_settings(args, cfg)                  # sized before anything is built

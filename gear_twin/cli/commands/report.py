@@ -6,11 +6,6 @@ import os
 
 from gear_twin.cli import checks
 from gear_twin.cli.main import emit
-from gear_twin.config.loader import load_config
-from gear_twin.core.optimize.evaluator import Evaluator
-from gear_twin.core.optimize.objective import EvaluationContext
-from gear_twin.report.builder import POOL_WORKERS, build_report
-from gear_twin.report.saved import read_schemes_json
 from gear_twin.runtime.progress import progress
 
 HELP = ("HTML report with PNG figures: geometry, TCA, LTE, TVMS, LOA acceleration, "
@@ -48,6 +43,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
+    from gear_twin.config.loader import load_config
+    from gear_twin.core.optimize.evaluator import Evaluator
+    from gear_twin.core.optimize.objective import EvaluationContext
+    from gear_twin.report.builder import POOL_WORKERS, build_report
+    from gear_twin.report.saved import read_schemes_json
     checks.workers_option("--workers", args.workers)
     cfg = load_config(args.config)
     saved = None if args.schemes_json is None else read_schemes_json(args.schemes_json, cfg)

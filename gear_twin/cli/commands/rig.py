@@ -23,8 +23,7 @@ import sys
 
 from gear_twin.cli.main import emit
 from gear_twin.cli.options import parse_list
-from gear_twin.config.loader import GENERATIONS_RANGE, POPULATION_RANGE
-from gear_twin.core.rig.scenario import SCENARIOS, check_network_env, rows_table
+from gear_twin.cli.source_constants import source_constant
 from gear_twin.errors import GearTwinError
 from gear_twin.runtime.domain import DOMAIN_VAR, parse_domain_id
 
@@ -32,8 +31,12 @@ from gear_twin.runtime.domain import DOMAIN_VAR, parse_domain_id
 #: optimizer collect_periods / settle_periods) and the config's optimizer.population /
 #: generations, checked before the graph starts
 RIG_SIZE_RANGES = {'steps_per_mesh': (8, 1024), 'collect_periods': (1, 100_000_000),
-                   'settle_periods': (0, 1_000_000), 'population': POPULATION_RANGE,
-                   'generations': GENERATIONS_RANGE}
+                   'settle_periods': (0, 1_000_000),
+                   'population': source_constant('gear_twin.config.loader', 'POPULATION_RANGE'),
+                   'generations': source_constant('gear_twin.config.loader',
+                                                  'GENERATIONS_RANGE')}
+#: the scenarios (:data:`gear_twin.core.rig.scenario.SCENARIOS`, read without importing it)
+SCENARIOS = source_constant('gear_twin.core.rig.scenario', 'SCENARIOS')
 #: most gear revolutions of the LTE experiment (the optimizer's lte_revolutions bound)
 MAX_REVOLUTIONS = 1e6
 
@@ -103,6 +106,7 @@ def _mods(values):
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
+    from gear_twin.core.rig.scenario import check_network_env, rows_table
     check_network_env()          # before rclpy is even imported
     parse_domain_id(os.environ.get(DOMAIN_VAR))
     if not (math.isfinite(args.timeout) and args.timeout > 0):

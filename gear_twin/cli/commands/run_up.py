@@ -18,16 +18,15 @@ import time
 from gear_twin.cli import checks, options
 from gear_twin.cli.checks import plot_prefix
 from gear_twin.cli.main import emit
-from gear_twin.config.loader import load_config
-from gear_twin.core.dynamics.runup import (DEFAULT_SPEED_COUNT, DEFAULT_SPEED_RANGE_RPM,
-                                           run_up_map, speed_grid)
+from gear_twin.cli.source_constants import source_constant
 from gear_twin.core.flank.modification import Modification
-from gear_twin.core.optimize.objective import make_conditions
 from gear_twin.errors import GearTwinError
-from gear_twin.report.figures import save_figure
-from gear_twin.report.map_figures import campbell_figure, runup_figure
 from gear_twin.runtime.progress import progress
 
+#: the default speeds of :mod:`gear_twin.core.dynamics.runup` (read without importing it)
+DEFAULT_SPEED_RANGE_RPM, DEFAULT_SPEED_COUNT = (
+    source_constant("gear_twin.core.dynamics.runup", name)
+    for name in ("DEFAULT_SPEED_RANGE_RPM", "DEFAULT_SPEED_COUNT"))
 HELP = "run-up: RMS acceleration and mesh-order amplitudes against speed (Campbell chart)"
 #: quantities the core names -> this command's options
 QUANTITY_OPTIONS = {"torque_Nm": "--loads", "speed_min_rpm": "--speed-min-rpm",
@@ -92,12 +91,17 @@ def _table(d: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
+    from gear_twin.config.loader import MAX_SPEED_RPM, load_config
+    from gear_twin.core.dynamics.runup import run_up_map, speed_grid
+    from gear_twin.core.optimize.objective import make_conditions
+    from gear_twin.report.figures import save_figure
+    from gear_twin.report.map_figures import campbell_figure, runup_figure
     plot_prefix("--plot", args.plot)              # checked before any work
     cfg = load_config(args.config)
     loads = options.parse_list(args.loads, "--loads") if args.loads is not None \
         else list(cfg.operating.loads)
     make_conditions(loads, [1.0])                 # positive finite loads, or one line
-    lo, hi = checks.RUNUP_SPEED_RANGE
+    lo, hi = checks.RUNUP_SPEED_MIN_RPM, MAX_SPEED_RPM
     checks.bounded("--speed-min-rpm", args.speed_min_rpm, lo, hi, "rpm")
     checks.bounded("--speed-max-rpm", args.speed_max_rpm, lo, hi, "rpm")
     speeds = speed_grid(args.speed_min_rpm, args.speed_max_rpm, args.speeds)

@@ -17,9 +17,6 @@ import argparse
 
 from gear_twin.cli import checks, options
 from gear_twin.cli.main import emit
-from gear_twin.config.loader import load_config
-from gear_twin.config.model_limits import check_scheme
-from gear_twin.core.optimize import schemes
 
 HELP = "Table 3 / Table 4 analogues computed by our model (GA optima + paper schemes)"
 
@@ -80,6 +77,9 @@ def _table(d: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
+    from gear_twin.config.loader import load_config
+    from gear_twin.config.model_limits import check_scheme
+    from gear_twin.core.optimize import schemes
     cfg = load_config(args.config)
     checks.ga_settings(args, cfg)                  # sized before anything is built
     checks.workers_option("--workers", args.workers)

@@ -16,8 +16,6 @@ from __future__ import annotations
 
 import argparse
 
-import numpy as np
-
 from gear_twin.cli.main import emit
 from gear_twin.cli.options import (
     add_grid_arguments,
@@ -25,9 +23,6 @@ from gear_twin.cli.options import (
     integer_in,
     resolve_modification,
 )
-from gear_twin.config.loader import load_config
-from gear_twin.core.flank.tca import run_tca
-from gear_twin.core.pair import GearPair
 from gear_twin.units import to_um
 
 HELP = "unloaded tooth contact analysis: geometric transmission error and contact path"
@@ -72,6 +67,10 @@ def _table(d: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
+    import numpy as np
+    from gear_twin.config.loader import load_config
+    from gear_twin.core.flank.tca import run_tca
+    from gear_twin.core.pair import GearPair
     cfg = load_config(args.config)
     pair = GearPair(cfg)
     positions = integer_in("--positions", args.positions, cfg.ltca.positions_per_mesh_cycle,

@@ -16,8 +16,6 @@ from __future__ import annotations
 import argparse
 import time
 
-import numpy as np
-
 from gear_twin.cli.main import emit
 from gear_twin.cli.options import (
     add_grid_arguments,
@@ -29,9 +27,6 @@ from gear_twin.cli.options import (
     resolve_modification,
     with_lead_slope,
 )
-from gear_twin.config.loader import MIN_FIT_LOAD_NM, fit_loads_problem, load_config
-from gear_twin.core.contact.tvms import fit, fit_error
-from gear_twin.core.pair import GearPair
 from gear_twin.errors import GearTwinError
 from gear_twin.units import to_um
 
@@ -82,6 +77,10 @@ def _table(d: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
+    import numpy as np
+    from gear_twin.config.loader import MIN_FIT_LOAD_NM, fit_loads_problem, load_config
+    from gear_twin.core.contact.tvms import fit, fit_error
+    from gear_twin.core.pair import GearPair
     t0 = time.perf_counter()
     loads = number_list("--loads", args.loads)
     cfg = config_with_misalignment_args(args, load_config(args.config))

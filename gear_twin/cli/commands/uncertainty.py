@@ -16,13 +16,13 @@ import argparse
 from gear_twin.cli import options
 from gear_twin.cli.checks import plot_path
 from gear_twin.cli.main import emit
-from gear_twin.config.loader import load_config
-from gear_twin.core.optimize import schemes
-from gear_twin.core.optimize.uncertainty import PARAMETERS, RECOMMENDED, designs_from_rows, study
+from gear_twin.cli.source_constants import source_constant, source_keys
 from gear_twin.errors import DataError, GearTwinError
-from gear_twin.runtime.securefile import load_json
-from gear_twin.report.sections.uncertainty import write_tornado
 
+#: the varied parameters and the recommended design of
+#: :mod:`gear_twin.core.optimize.uncertainty` (read without importing it)
+PARAMETERS = source_keys("gear_twin.core.optimize.uncertainty", "PARAMETERS")
+RECOMMENDED = source_constant("gear_twin.core.optimize.uncertainty", "RECOMMENDED")
 HELP = "the recommended design and the paper's claim under the unpublished parameters"
 
 
@@ -48,6 +48,7 @@ MAX_SCHEMES_JSON_BYTES = 16 << 20
 
 
 def _rows_from_file(path: str) -> list:
+    from gear_twin.runtime.securefile import load_json
     data = load_json(path, MAX_SCHEMES_JSON_BYTES, "--schemes-json")
     rows = data.get("table3") if isinstance(data, dict) else None
     if not rows:
@@ -70,6 +71,10 @@ def _table(d: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
+    from gear_twin.config.loader import load_config
+    from gear_twin.core.optimize import schemes
+    from gear_twin.core.optimize.uncertainty import designs_from_rows, study
+    from gear_twin.report.sections.uncertainty import write_tornado
     plot = plot_path("--plot", args.plot)       # checked before any work
     cfg = options.config_with_band(args, load_config(args.config))
     params = None
