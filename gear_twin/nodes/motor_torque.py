@@ -9,8 +9,9 @@ Set-points come from the parameters ``torque_Nm`` / ``speed_rpm`` (changing them
 at once) or from a load programme (``program_*`` arrays: ramp to each (torque, speed) and
 dwell there; ``~/start_program`` restarts it). Ramps: ``torque_ramp_Nm_per_s``,
 ``speed_ramp_rpm_per_s`` (0: steps). Optional torque ripple: amplitude
-``ripple_amplitude_Nm`` at ``ripple_order`` per pinion revolution (on the published drive
-torque; gear_dynamics follows the ripple-free set-point — see docs/ros-graph.md).
+``ripple_amplitude_Nm`` at ``ripple_order`` per pinion revolution, on the published drive
+torque, which gear_dynamics takes as its torque (``drive_source: topic``): a quasi-static
+ripple at the drive rate; the brake torque stays ripple-free (docs/ros-graph.md).
 
 The ramps, the programme and the ripple are :class:`gear_twin.core.rig.drive.DriveProgram`.
 
