@@ -10,13 +10,14 @@ PY = $(VENV)/bin/python
 PYTHON ?= python3
 NETNS = scripts/in-loopback-netns
 PYTEST_ARGS ?=
+REPORT ?= reports/demo/index.html
 
 .DEFAULT_GOAL := help
-.PHONY: help setup demo test bench report figures clean distclean
+.PHONY: help setup demo test bench report report-check figures clean distclean
 
 help:  ## list the targets
 	@echo "gear_twin make targets:"
-	@grep -E '^[a-z]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/^([a-z]+):.*## (.*)/  make \1\t\2/' | expand -t 18
+	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/^([a-z-]+):.*## (.*)/  make \1\t\2/' | expand -t 22
 	@echo "variables: VENV=$(VENV)  PYTHON=$(PYTHON)  PYTEST_ARGS=$(PYTEST_ARGS)"
 
 $(VENV)/.installed: requirements.txt setup.py setup.cfg package.xml
@@ -42,6 +43,9 @@ bench: setup  ## benchmarks of the science core
 
 report: setup  ## HTML report with figures
 	$(NETNS) $(VENV)/bin/gear-twin report
+
+report-check: setup  ## open REPORT (default reports/demo/index.html) in headless Chromium: images, console errors, screenshot
+	$(NETNS) $(PY) -m gear_twin.report.browser_check $(REPORT)
 
 figures: setup  ## regenerate the README figures in docs/figures/
 	$(NETNS) $(PY) scripts/readme_figures.py
