@@ -13,7 +13,7 @@ PYTEST_ARGS ?=
 REPORT ?= reports/demo/index.html
 
 .DEFAULT_GOAL := help
-.PHONY: help setup demo test bench report report-check figures clean distclean
+.PHONY: help setup demo test lint bench report report-check figures clean distclean
 
 help:  ## list the targets
 	@echo "gear_twin make targets:"
@@ -37,6 +37,9 @@ test: setup  ## the whole pytest suite, in a loopback-only network namespace
 	if [ $$rc -eq 5 ]; then echo "make test: FAILED: pytest collected no tests (exit 5)" >&2; \
 	elif [ $$rc -ne 0 ]; then echo "make test: FAILED: pytest exited $$rc" >&2; fi; \
 	exit $$rc
+
+lint: setup  ## ruff with the rule set of ruff.toml
+	$(VENV)/bin/ruff check .
 
 bench: setup  ## benchmarks of the science core
 	$(NETNS) $(VENV)/bin/gear-twin bench

@@ -237,11 +237,6 @@ class GearGeometry:
         return math.pi * self.transverse_module * math.cos(self.transverse_pressure_angle)
 
     @property
-    def normal_base_pitch(self) -> float:
-        """p_bn = pi m_n cos(alpha_n) (m)."""
-        return math.pi * self.pair.normal_module * math.cos(self.pair.normal_pressure_angle)
-
-    @property
     def roll_tip(self) -> tuple[float, float]:
         """Roll lengths of the tips, measured from T1: pinion sqrt(r_a1^2 - r_b1^2) and, for
         the gear, T1T2 - sqrt(r_a2^2 - r_b2^2) (m). The path of contact runs from the gear

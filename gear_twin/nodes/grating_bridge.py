@@ -35,8 +35,6 @@ import sys
 import threading
 import time
 
-import numpy as np
-
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,

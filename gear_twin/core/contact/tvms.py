@@ -139,10 +139,6 @@ class TvmsModel:
         k = self.stiffness(torque_Nm, definition)
         return _one_sided(k, n_harmonics)
 
-    def deflection_fourier(self, torque_Nm: float, n_harmonics: int) -> np.ndarray:
-        """One-sided Fourier coefficients (m) of Z over the mesh cycle (same convention)."""
-        return _one_sided(self.deflection(torque_Nm), n_harmonics)
-
     def summary(self, torque_Nm: float, definition: str | None = None) -> dict:
         k = self.stiffness(torque_Nm, definition)
         return {"torque_Nm": float(torque_Nm),

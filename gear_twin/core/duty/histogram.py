@@ -60,11 +60,6 @@ class DutyMap:
         e = self.torque_edges_Nm
         return 0.5 * (e[1:] + e[:-1])
 
-    @property
-    def speed_centres_rpm(self) -> np.ndarray:
-        e = self.speed_edges_rpm
-        return 0.5 * (e[1:] + e[:-1])
-
     def weights(self) -> list[float]:
         return [w for _, _, w in self.conditions]
 

@@ -20,7 +20,7 @@ reference period (the median of the previous :data:`GAP_WINDOW` intervals; count
 round(Δt / period) − 1 missing sample periods in ``gaps``), a DAQ sequence number that
 does not follow the previous one by 1 (``seq_gaps``: the numbers missing; a number that
 goes back is a restart; one that stays the same is no sequence number and ignored — a
-driver that fills ``effort`` with zeros), or a segment start the caller marks (:meth:`LteEstimator.mark_segment`).
+driver that fills ``effort`` with zeros).
 The sample after a gap starts a new *segment* with its own reference: Eq. 36 restarts
 there, so an angle that jumped across the gap (a counter unwrapped over a long loss skips
 whole revolutions) never enters δ. :meth:`LteEstimator.summary` computes every figure per
@@ -132,10 +132,6 @@ class LteEstimator:
         self._new_segment = True
         self._intervals: list[float] = []
         self._period = math.nan
-
-    def mark_segment(self) -> None:
-        """The next accepted sample starts a new segment (a restart the sender marks)."""
-        self._new_segment = True
 
     def _note_interval(self, dt: float) -> bool:
         """Gap count of one accepted interval (see the module docstring); True: a gap."""
