@@ -152,3 +152,14 @@ def test_the_checks_can_fail(tmp_path):
     assert _is_repo_path("core/no_such.py") and not _exists("core/no_such.py", ROOT / "x.md")
     assert _exists("runtime/jitcache", ROOT / "x.md") and _exists("nodes/spin.spin_main",
                                                                   ROOT / "x.md")
+
+
+def test_readme_commands_table_lists_every_command():
+    """The README's commands table names each registered sub-command once, and nothing
+    else (its first column: `name …`, two commands joined by " / ")."""
+    text = (ROOT / "README.md").read_text()
+    section = text.split("## Commands", 1)[1].split("\n## ", 1)[0]
+    named = []
+    for row in re.findall(r"^\| (`[^|]+(?:\\\|[^|]+)*`(?: / `[^`]+`)*) \|", section, re.M):
+        named += [cell.strip("`").split()[0] for cell in row.split(" / ")]
+    assert sorted(named) == sorted(COMMANDS)
