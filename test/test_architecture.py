@@ -38,7 +38,7 @@ ROS_PACKAGES = {"rclpy", "rosidl_runtime_py", "builtin_interfaces", "rcl_interfa
 #: optional or heavy dependencies that may be imported inside a function anywhere
 LAZY_OK = {"matplotlib", "dask", "distributed", "pymoo", "launch", "launch_ros",
            "ament_index_python", "gmsh", "skfem"}
-CORE = ("core", "config", "units", "errors")
+CORE = ("core", "config", "units", "errors", "limits")
 MAX_LINES = 450
 
 

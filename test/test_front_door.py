@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from gear_twin.cli.main import COMMANDS
-from gear_twin.cli.source_constants import source_constant, source_keys
+from gear_twin import limits
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -82,41 +82,40 @@ def test_a_command_still_loads_its_core_when_it_runs(tmp_path):
     assert json.loads(rest)["center_distance_mm"] == pytest.approx(95.806, abs=5e-4)
 
 
-@pytest.mark.parametrize("module, name", [
-    ("gear_twin.core.rig.scenario", "SCENARIOS"),
-    ("gear_twin.core.dynamics.runup", "DEFAULT_SPEED_RANGE_RPM"),
-    ("gear_twin.core.dynamics.runup", "DEFAULT_SPEED_COUNT"),
-    ("gear_twin.core.optimize.uncertainty", "RECOMMENDED"),
-    ("gear_twin.io.measured_bag", "DEFAULT_DRIVE_RATE_HZ"),
-    ("gear_twin.config.loader", "POPULATION_RANGE"),
-    ("gear_twin.config.loader", "GENERATIONS_RANGE"),
+@pytest.mark.parametrize("module, name, leaf", [
+    ("gear_twin.core.rig.scenario", "SCENARIOS", "SCENARIOS"),
+    ("gear_twin.core.dynamics.runup", "DEFAULT_SPEED_RANGE_RPM", "DEFAULT_SPEED_RANGE_RPM"),
+    ("gear_twin.core.dynamics.runup", "DEFAULT_SPEED_COUNT", "DEFAULT_SPEED_COUNT"),
+    ("gear_twin.core.optimize.uncertainty", "RECOMMENDED", "RECOMMENDED_VARIANT"),
+    ("gear_twin.core.optimize.uncertainty", "PARAMETERS", "UNCERTAINTY_PARAMETERS"),
+    ("gear_twin.io.measured_bag", "DEFAULT_DRIVE_RATE_HZ", "DEFAULT_DRIVE_RATE_HZ"),
+    ("gear_twin.config.loader", "POPULATION_RANGE", "POPULATION_RANGE"),
+    ("gear_twin.config.loader", "GENERATIONS_RANGE", "GENERATIONS_RANGE"),
+    ("gear_twin.io.csv_import", "TIME_UNITS", "TIME_UNITS"),
+    ("gear_twin.io.csv_import", "ANGLE_UNITS", "ANGLE_UNITS"),
+    ("gear_twin.io.csv_import", "TORQUE_UNITS", "TORQUE_UNITS"),
+    ("gear_twin.io.csv_import", "SPEED_UNITS", "SPEED_UNITS"),
 ])
-def test_source_constant_equals_the_imported_value(module, name):
-    """What the option definitions read from the source is the module's value, exactly."""
-    assert source_constant(module, name) == getattr(importlib.import_module(module), name)
+def test_the_core_uses_the_leaf_values_the_options_are_built_from(module, name, leaf):
+    """One definition: the owning module's constant is the leaf's object (not a copy)."""
+    assert getattr(importlib.import_module(module), name) is getattr(limits, leaf)
 
 
-@pytest.mark.parametrize("module, name", [
-    ("gear_twin.core.optimize.pareto", "OBJECTIVES"),
-    ("gear_twin.core.optimize.uncertainty", "PARAMETERS"),
-    ("gear_twin.io.csv_import", "TIME_UNITS"),
-    ("gear_twin.io.csv_import", "ANGLE_UNITS"),
-    ("gear_twin.io.csv_import", "TORQUE_UNITS"),
-    ("gear_twin.io.csv_import", "SPEED_UNITS"),
-])
-def test_source_keys_equal_the_imported_keys(module, name):
-    """Keys in order (the help lists them in this order)."""
-    assert source_keys(module, name) == tuple(getattr(importlib.import_module(module), name))
+def test_the_objective_names_are_the_search_objectives_in_order():
+    """The ``--objectives`` help lists exactly the NSGA-II objectives, in their order."""
+    from gear_twin.core.optimize.pareto import OBJECTIVES
+    assert tuple(OBJECTIVES) == limits.OBJECTIVE_NAMES
 
 
-def test_source_constants_refuse_what_they_cannot_read():
-    """A missing name or a non-literal value is an error, not a silent default."""
-    with pytest.raises(LookupError):
-        source_constant("gear_twin.core.rig.scenario", "NO_SUCH_NAME")
-    with pytest.raises(ValueError):
-        source_constant("gear_twin.core.optimize.pareto", "OBJECTIVES")  # holds functions
-    with pytest.raises(LookupError):
-        source_constant("gear_twin.no_such_module", "X")
+def test_the_leaf_imports_nothing_heavy():
+    """gear_twin.limits loads only gear_twin.units (and math) in a fresh interpreter, beyond
+    what importing the package itself loads (the discovery default)."""
+    code = ("import sys, gear_twin; before = set(sys.modules); import gear_twin.limits; "
+            "print(sorted(m for m in set(sys.modules) - before if m.startswith('gear_twin')), "
+            "'numpy' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    assert out == "['gear_twin.limits', 'gear_twin.units'] False", out
 
 
 #: run a module as __main__ with some top-level packages made unimportable (as in an

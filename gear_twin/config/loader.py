@@ -54,6 +54,7 @@ from gear_twin.config.yaml_safe import read_config_yaml
 from gear_twin.core.flank.modification import A_MAX
 from gear_twin.core.geometry import GearGeometry
 from gear_twin.errors import did_you_mean
+from gear_twin.limits import GENERATIONS_RANGE, POPULATION_RANGE
 from gear_twin.runtime.resources import config_path
 from gear_twin.units import DEG, GPA, MM, UM
 
@@ -71,12 +72,8 @@ FIT_LOAD_MIN_SEPARATION = 1e-10
 
 
 
-#: bounds of optimizer.population / generations / seed (also of --pop, --generations, --seed)
-POPULATION_RANGE = (2, 100_000)
-
-
-
-GENERATIONS_RANGE = (1, 100_000)
+#: bounds of optimizer.population / generations (also of --pop, --generations): POPULATION_RANGE,
+#: GENERATIONS_RANGE from the leaf gear_twin.limits
 
 
 

@@ -49,23 +49,11 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from gear_twin.errors import DataError
-from gear_twin.units import ARCMIN, ARCSEC, DEG, REV, RPM
+from gear_twin.limits import ANGLE_UNITS, SPEED_UNITS, TIME_UNITS, TORQUE_UNITS
 
 # --------------------------------------------------------------------------- units
-#: unit name -> factor to SI, per quantity
-TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6, "ns": 1e-9}
-
-
-ANGLE_UNITS = {"rad": 1.0, "mrad": 1e-3, "urad": 1e-6, "µrad": 1e-6,
-               "deg": DEG, "arcmin": ARCMIN, "arcsec": ARCSEC, "rev": REV}
-
-
-TORQUE_UNITS = {"N*m": 1.0, "N.m": 1.0, "N·m": 1.0, "Nm": 1.0, "N m": 1.0,
-                "kN*m": 1e3, "kNm": 1e3, "kN.m": 1e3}
-
-
-SPEED_UNITS = {"rpm": RPM, "r/min": RPM, "rad/s": 1.0, "deg/s": DEG, "Hz": REV,
-               "rev/s": REV}
+# TIME_UNITS, ANGLE_UNITS, TORQUE_UNITS, SPEED_UNITS (unit name -> SI factor): defined
+# in the leaf gear_twin.limits
 
 
 #: canonical column -> (quantity, accepted aliases)

@@ -23,10 +23,11 @@ from gear_twin.io.bag.cdr_encode import clock_payloads, joint_state_payloads
 from gear_twin.io.bag.ownership import check_file_output, write_atomically
 from gear_twin.io.bag.writer import BagWriter
 from gear_twin.io.csv_import import MeasuredLog
+from gear_twin.limits import DEFAULT_DRIVE_RATE_HZ
 from gear_twin.io.topics import CLOCK, DRIVE, DRIVE_NAMES, GRATING_NAMES, GRATINGS
 
 #: default rate of the /rig/drive and /clock messages written from a log (Hz)
-DEFAULT_DRIVE_RATE_HZ = 200.0
+# DEFAULT_DRIVE_RATE_HZ (drive messages per second): defined in the leaf gear_twin.limits
 
 
 def smoothed_speed(t: np.ndarray, angle: np.ndarray, window_s: float = 0.05) -> np.ndarray:

@@ -16,17 +16,12 @@ import time
 from gear_twin.cli import checks
 from gear_twin.cli.main import emit
 from gear_twin.errors import GearTwinError
-from gear_twin.cli.source_constants import source_constant, source_keys
+from gear_twin.limits import (ANGLE_UNITS, DEFAULT_DRIVE_RATE_HZ, SPEED_UNITS, TIME_UNITS,
+                              TORQUE_UNITS)
 from gear_twin.runtime.progress import progress
 
 #: the highest --drive-rate (Hz): a drive message per log row of a 1 MHz log at most
 MAX_DRIVE_RATE_HZ = 1e6
-#: :data:`gear_twin.io.measured_bag.DEFAULT_DRIVE_RATE_HZ` and the unit names of
-#: :mod:`gear_twin.io.csv_import` (read without importing them: they load numpy / mcap)
-DEFAULT_DRIVE_RATE_HZ = source_constant("gear_twin.io.measured_bag", "DEFAULT_DRIVE_RATE_HZ")
-TIME_UNITS, ANGLE_UNITS, TORQUE_UNITS, SPEED_UNITS = (
-    source_keys("gear_twin.io.csv_import", name)
-    for name in ("TIME_UNITS", "ANGLE_UNITS", "TORQUE_UNITS", "SPEED_UNITS"))
 HELP = "import a measured grating log (CSV) into a rosbag2 MCAP bag (docs/measured-data.md)"
 
 

@@ -29,12 +29,9 @@ import argparse
 
 from gear_twin.cli import checks, options
 from gear_twin.cli.main import emit
-from gear_twin.cli.source_constants import source_keys
+from gear_twin.limits import OBJECTIVE_NAMES
 from gear_twin.units import to_um
 
-#: the objective names of :data:`gear_twin.core.optimize.pareto.OBJECTIVES` (read
-#: without importing it)
-OBJECTIVE_NAMES = source_keys("gear_twin.core.optimize.pareto", "OBJECTIVES")
 HELP = "genetic algorithm over the modification (full working range, Eq. 34)"
 
 

@@ -23,7 +23,7 @@ import sys
 
 from gear_twin.cli.main import emit
 from gear_twin.cli.options import parse_list
-from gear_twin.cli.source_constants import source_constant
+from gear_twin.limits import GENERATIONS_RANGE, POPULATION_RANGE, SCENARIOS
 from gear_twin.errors import GearTwinError
 from gear_twin.runtime.domain import DOMAIN_VAR, parse_domain_id
 
@@ -32,11 +32,7 @@ from gear_twin.runtime.domain import DOMAIN_VAR, parse_domain_id
 #: generations, checked before the graph starts
 RIG_SIZE_RANGES = {'steps_per_mesh': (8, 1024), 'collect_periods': (1, 100_000_000),
                    'settle_periods': (0, 1_000_000),
-                   'population': source_constant('gear_twin.config.loader', 'POPULATION_RANGE'),
-                   'generations': source_constant('gear_twin.config.loader',
-                                                  'GENERATIONS_RANGE')}
-#: the scenarios (:data:`gear_twin.core.rig.scenario.SCENARIOS`, read without importing it)
-SCENARIOS = source_constant('gear_twin.core.rig.scenario', 'SCENARIOS')
+                   'population': POPULATION_RANGE, 'generations': GENERATIONS_RANGE}
 #: most gear revolutions of the LTE experiment (the optimizer's lte_revolutions bound)
 MAX_REVOLUTIONS = 1e6
 

@@ -18,15 +18,11 @@ import time
 from gear_twin.cli import checks, options
 from gear_twin.cli.checks import plot_prefix
 from gear_twin.cli.main import emit
-from gear_twin.cli.source_constants import source_constant
+from gear_twin.limits import DEFAULT_SPEED_COUNT, DEFAULT_SPEED_RANGE_RPM
 from gear_twin.core.flank.modification import Modification
 from gear_twin.errors import GearTwinError
 from gear_twin.runtime.progress import progress
 
-#: the default speeds of :mod:`gear_twin.core.dynamics.runup` (read without importing it)
-DEFAULT_SPEED_RANGE_RPM, DEFAULT_SPEED_COUNT = (
-    source_constant("gear_twin.core.dynamics.runup", name)
-    for name in ("DEFAULT_SPEED_RANGE_RPM", "DEFAULT_SPEED_COUNT"))
 HELP = "run-up: RMS acceleration and mesh-order amplitudes against speed (Campbell chart)"
 #: quantities the core names -> this command's options
 QUANTITY_OPTIONS = {"torque_Nm": "--loads", "speed_min_rpm": "--speed-min-rpm",

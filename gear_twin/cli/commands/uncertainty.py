@@ -16,13 +16,10 @@ import argparse
 from gear_twin.cli import options
 from gear_twin.cli.checks import plot_path
 from gear_twin.cli.main import emit
-from gear_twin.cli.source_constants import source_constant, source_keys
 from gear_twin.errors import DataError, GearTwinError
+from gear_twin.limits import RECOMMENDED_VARIANT as RECOMMENDED
+from gear_twin.limits import UNCERTAINTY_PARAMETERS as PARAMETERS
 
-#: the varied parameters and the recommended design of
-#: :mod:`gear_twin.core.optimize.uncertainty` (read without importing it)
-PARAMETERS = source_keys("gear_twin.core.optimize.uncertainty", "PARAMETERS")
-RECOMMENDED = source_constant("gear_twin.core.optimize.uncertainty", "RECOMMENDED")
 HELP = "the recommended design and the paper's claim under the unpublished parameters"
 
 

@@ -44,13 +44,13 @@ from gear_twin.core.dynamics.model import DynamicModel, check_positive
 from gear_twin.core.dynamics.stiffness import as_stiffness
 from gear_twin.core.optimize.objective import TvmsProvider
 from gear_twin.errors import GearTwinError
+from gear_twin.limits import DEFAULT_SPEED_COUNT, DEFAULT_SPEED_RANGE_RPM
 from gear_twin.units import RPM, rpm_to_rad_s
 
 #: the mesh orders of the Campbell chart by default
 DEFAULT_ORDERS = tuple(range(1, 9))
 #: the default speed range of a run-up (pinion rpm) and the number of speeds
-DEFAULT_SPEED_RANGE_RPM = (500.0, 16000.0)
-DEFAULT_SPEED_COUNT = 300
+# DEFAULT_SPEED_RANGE_RPM, DEFAULT_SPEED_COUNT: defined in the leaf gear_twin.limits
 #: at most this many speeds in one run-up
 MAX_SPEEDS = 100_000
 

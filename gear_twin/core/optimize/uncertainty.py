@@ -66,25 +66,12 @@ from gear_twin.core.flank.modification import PhysicalModification
 from gear_twin.core.optimize.objective import EvaluationContext, TvmsProvider, evaluate
 from gear_twin.core.pair import GearPair
 from gear_twin.errors import GearTwinError
+# the varied parameters: name -> (label, kind); the recommended design (the product's
+# answer) among the designs — defined in the leaf gear_twin.limits
+from gear_twin.limits import RECOMMENDED_VARIANT as RECOMMENDED
+from gear_twin.limits import UNCERTAINTY_PARAMETERS as PARAMETERS
 from gear_twin.units import from_um, to_um
 
-#: the varied parameters: name -> (label, kind)
-PARAMETERS: dict[str, tuple[str, str]] = {
-    "solid_blank_hf": ("Sainsot foundation h_f", "compliance"),
-    "coupling_length_factor": ("face coupling λ / whole depth", "compliance"),
-    "rim_coupling": ("rim coupling κ", "compliance"),
-    "beam_compliance_factor": ("beam compliance ×", "compliance"),
-    "section": ("slice direction", "compliance"),
-    "support_damping_ratio": ("support damping ζ", "dynamics"),
-    "tilt_factor": ("tilt stiffness ×", "dynamics"),
-    "mesh_damping_ratio": ("mesh damping ξ", "dynamics"),
-    "torsion_projection": ("Eq. 13 torsion projection", "dynamics"),
-    "bearing_stiffness_factor": ("bearing stiffness ×", "dynamics"),   # docs/system-model.md
-    "shaft_stiffness_factor": ("shaft stiffness ×", "dynamics"),       # (shafts model only)
-    "mass_factor": ("masses and inertias ×", "dynamics"),
-}
-#: the recommended design (the product's answer) among the designs
-RECOMMENDED = "ours_full"
 
 
 class PrintedTorsionModel(DynamicModel):

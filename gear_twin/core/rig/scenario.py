@@ -36,9 +36,10 @@ from typing import Any, Mapping, Sequence
 from gear_twin.config.schema import Config
 from gear_twin.core.pair import GearPair
 from gear_twin.errors import GearTwinError
+from gear_twin.limits import SCENARIOS
 from gear_twin.runtime.rosenv import DEFAULT_DISCOVERY_RANGE, DISCOVERY_RANGE_VAR
 
-SCENARIOS = ('lte-experiment', 'sweep', 'optimize', 'run-up')
+# SCENARIOS, the rig's scenarios: defined in the leaf gear_twin.limits
 #: the optimizer node's mode of each scenario
 MODE = {'lte-experiment': 'lte', 'sweep': 'sweep', 'optimize': 'optimize', 'run-up': 'idle'}
 #: pinion torques (N m) and speeds (rpm) a scenario accepts: (0, max]
