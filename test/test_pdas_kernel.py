@@ -5,6 +5,10 @@ the SPD Newton matrix by Cholesky on the active cells of each tooth-pair block, 
 path by LU of the padded matrix. Tolerance: loads within 1e-12 F_n and Z within 1e-12
 relative — the two differ by round-off only (~1e-16 measured), and any difference in the
 iteration (a wrong block, a missed cell, another stop) moves loads by >= 1e-6 F_n.
+These comparisons run the kernel with ``ltca.WARM_POSITIONS`` off (every position from the
+all-active start, as the numpy path); the default, each position started from the one
+before it, reaches the same solution from another start and is checked at the solver's
+own tolerance (test_warm_positions_reach_the_numpy_solution).
 """
 import numpy as np
 import pytest
@@ -24,8 +28,9 @@ def pair():
     return GearPair(load_config())
 
 
-def _solve(comp, g, kernel, monkeypatch, **kw):
+def _solve(comp, g, kernel, monkeypatch, warm_positions=False, **kw):
     monkeypatch.setattr(ltca, "USE_KERNEL", kernel)
+    monkeypatch.setattr(ltca, "WARM_POSITIONS", warm_positions)
     return ltca.solve_many(comp, g, LOADS, **kw)
 
 
@@ -54,6 +59,48 @@ def test_kernel_warm_start_equals_numpy(pair, monkeypatch):
     g = pair.gaps((8e-3, 2e-3), misalignment=Misalignment(f_ma=5e-6))
     _assert_same(_solve(comp, g, False, monkeypatch, start=start),
                  _solve(comp, g, True, monkeypatch, start=start))
+
+
+@pytest.mark.parametrize("mod,f_ma", [((0.0, 0.0), 0.0), ((7.45e-3, 2.54e-3), 0.0),
+                                      ((4.67e-4, 1.30e-3), 0.0), ((9e-3, 3e-3), 12e-6),
+                                      ((0.0, 0.0), -30e-6)])
+def test_warm_positions_reach_the_numpy_solution(pair, monkeypatch, mod, f_ma):
+    """The kernel's default start (each mesh position from the loads of the one before
+    it, moved with the contact lines) against the numpy path's all-active start: the
+    same contact problem, a different Newton path, the same stop (active set repeated,
+    step <= 1e-6 F_n, loaded gaps within GAP_TOL; quadratic convergence leaves ~1e-12
+    F_n). Loads within 1e-9 F_n and Z within 1e-9 relative or GAP_TOL (1e-13 m, the gap
+    accuracy the stop demands; measured <= 3e-11 relative for new designs, 9e-16 m at the
+    edge-loaded -30 µm case, whose Z is only 0.76 µm); a start that changed the solution (a lost cell, a wrong pair)
+    moves loads by >= 1e-6 F_n. Every system converges in the batched iteration."""
+    comp = pair.compliance
+    g = pair.gaps(mod, misalignment=Misalignment(f_ma=f_ma))
+    ref = _solve(comp, g, False, monkeypatch)
+    fast = _solve(comp, g, True, monkeypatch, warm_positions=True)
+    for x, y in zip(ref, fast):
+        assert np.abs(x.loads - y.loads).max() <= 1e-9 * x.normal_force
+        np.testing.assert_allclose(y.approach, x.approach, rtol=1e-9, atol=ltca.GAP_TOL)
+        assert y.kkt["converged_batched"]
+        assert y.kkt["max_penetration_m"] <= 1e-10
+
+
+def test_warm_positions_start_from_the_previous_position():
+    """The start of a position is the previous position's line load along the face,
+    interpolated per tooth pair, times the new cells' lengths and scaled to F_n: on a
+    hand-made two-position case against the values worked out by hand."""
+    mask = np.array([[True, True, True, False], [True, True, True, True]])
+    pair_ids = np.array([[0, 0, 1, 0], [0, 0, 1, 2]])
+    face = np.array([[0.0, 2.0, 1.0, 0.0], [1.0, 3.0, 1.0, 0.0]])
+    length = np.array([[1.0, 2.0, 1.0, 1.0], [1.0, 1.0, 2.0, 1.0]])
+    p = np.array([[2.0, 4.0, 3.0, 0.0], [9.0, 9.0, 9.0, 9.0]])  # q = 2, 2, 3 at k = 0
+    active = np.zeros((2, 4), dtype=bool)
+    F = np.array([9.0, 10.0])
+    pdas_kernel._start_from_previous_py(1, 1, 0, mask, pair_ids, face, length, p, active,
+                                        F, np.empty(4))
+    # pair 0: z = 1 between q(0) = 2 and q(2) = 2 -> 2 (x length 1); z = 3 beyond -> 0;
+    # pair 1: z = 1 on q = 3 -> 3 x length 2 = 6; pair 2 is new -> 0; total 8 -> x 10/8
+    np.testing.assert_allclose(p[1], [2.5, 0.0, 7.5, 0.0], rtol=1e-15)
+    assert active[1].tolist() == [True, False, True, False]
 
 
 def test_default_coupling_gives_envelopes_to_the_previous_pair(pair):

@@ -27,6 +27,15 @@ evaluated once per system. The arithmetic differs from the numpy path only by ro
 Cholesky, libm vs numpy transcendental functions): loads agree to ~1e-12 F_n
 (test/test_pdas_kernel.py).
 
+Start (``pair`` and ``face`` given, ``ltca.WARM_POSITIONS``): each system whose previous
+system is the previous mesh position at the same load, and converged, starts from that
+solution moved with the contact lines (:func:`_start_from_previous_py`: per tooth pair
+the line load interpolated along the face, scaled to F_n) instead of the all-active start.
+The first Newton systems are then the size of the loaded patch, not of every cell, and
+fewer are needed: a three-load solve of the default 48 x 48 grid takes 25 instead of 34 ms
+and 990 instead of 1 160 Newton steps (cold designs, one run, machine shared). The solution
+is the same (the stop is unchanged): loads within 1e-9 F_n of the numpy path (test).
+
 Why: numpy's batched ``linalg.solve`` on 36×36 systems and the elementwise passes over
 (systems × cells × cells) arrays cost ~2.5 ms per Newton iteration of the 144 systems of a
 three-load TVMS; the compiled loop does the same work in a fraction of that (numbers in
@@ -145,8 +154,52 @@ def _partial_py(p, r, c, L):
     return -(sr - su) * (sr - su), (c / L) * (sr / su - 1.0)
 
 
+def _start_from_previous_py(b, k, kp, mask, pair, face, length, p, active, F, pw):
+    """Start system b (position k) from the converged loads of system b − 1 (position
+    kp, the same load): per tooth pair, the line load p / ℓ interpolated linearly along
+    the face to the cells of k (0 outside the previous cells of that pair), times the
+    cells' lengths, scaled to F[b]; the active set is where that start is > 0. False (p
+    and active untouched) when it gives no load."""
+    m = mask.shape[1]
+    tot = 0.0
+    for i in range(m):
+        pw[i] = 0.0
+        if not mask[k, i]:
+            continue
+        zi = face[k, i]
+        jlo = -1
+        jhi = -1
+        zlo = -np.inf
+        zhi = np.inf
+        for j in range(m):
+            if mask[kp, j] and pair[kp, j] == pair[k, i]:
+                zj = face[kp, j]
+                if zlo < zj <= zi:
+                    zlo = zj
+                    jlo = j
+                if zi <= zj < zhi:
+                    zhi = zj
+                    jhi = j
+        if jlo < 0 or jhi < 0:
+            continue
+        qlo = max(p[b - 1, jlo], 0.0) / length[kp, jlo]
+        q = qlo
+        if jhi != jlo:
+            qhi = max(p[b - 1, jhi], 0.0) / length[kp, jhi]
+            q = qlo + (zi - zlo) / (zhi - zlo) * (qhi - qlo)
+        pw[i] = q * length[k, i]
+        tot += pw[i]
+    if not tot > 0.0:
+        return False
+    for i in range(m):
+        p[b, i] = pw[i] * (F[b] / tot)
+        active[b, i] = mask[k, i] and pw[i] > 0.0
+    return True
+
+
 def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, rsub, csub, p, active,
-                   E, nu, c_scale, floor_frac, tol, max_iter, gap_tol, Z, h, conv, iters):
+                   E, nu, c_scale, floor_frac, tol, max_iter, gap_tol, warm, pair, face, Z,
+                   h, conv, iters):
     B = F.shape[0]
     m = mask.shape[1]
     idx = np.empty(m, dtype=np.int64)
@@ -159,8 +212,11 @@ def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, rsub, csub, 
     pn = np.empty(m)
     dHf = np.empty(m)
     Tf = np.empty(m)
+    pw = np.empty(m)
     for b in range(B):
         k = pos[b]
+        if warm and b > 0 and conv[b - 1] and pos[b - 1] == k - 1 and F[b - 1] == F[b]:
+            _start_prev(b, k, k - 1, mask, pair, face, length, p, active, F, pw)
         ncell = 0
         for i in range(m):
             if mask[k, i]:
@@ -286,6 +342,7 @@ def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, rsub, csub, 
 _hertz = _hertz_py          # the compiled one after _compiled() (numba resolves globals then)
 _cell_hertz = _cell_hertz_py
 _partial = _partial_py
+_start_prev = _start_from_previous_py
 _KERNEL = []
 
 
@@ -300,7 +357,7 @@ def _compiled():
     """The compiled batch function (numba.njit, cache=True, its cache in this user's
     private folder), built once per process; None without such a folder."""
     if not _KERNEL:
-        global _hertz, _cell_hertz, _partial
+        global _hertz, _cell_hertz, _partial, _start_prev
         numba = jitcache.numba_module()
         if numba is None:
             _KERNEL.append(None)
@@ -309,13 +366,15 @@ def _compiled():
         _cell_hertz = numba.njit(cache=True, inline="always",
                                  error_model="numpy")(_cell_hertz_py)
         _partial = numba.njit(cache=True, inline="always", error_model="numpy")(_partial_py)
+        _start_prev = numba.njit(cache=True, error_model="numpy")(_start_from_previous_py)
         _KERNEL.append(jitcache.seal_after(
             numba.njit(cache=True, error_model="numpy")(_pdas_batch_py)))
     return _KERNEL[0]
 
 
 def pdas_batch(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E, nu,
-               c_scale, floor_frac, tol, max_iter, rsub=None, csub=None, gap_tol=1e-13):
+               c_scale, floor_frac, tol, max_iter, rsub=None, csub=None, gap_tol=1e-13,
+               pair=None, face=None):
     """Run the PDAS of every system b (position ``pos[b]``, load ``F[b]``, gaps
     ``g[b]``) from the loads ``p`` and active set ``active`` (B, m), in place;
     ``rsub`` / ``csub`` (B, m): half-range of the gap over each cell and the local
@@ -329,12 +388,15 @@ def pdas_batch(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E, nu
     iters = np.zeros(B, dtype=np.int64)
     rsub = np.zeros((B, m)) if rsub is None else np.ascontiguousarray(rsub, dtype=float)
     csub = np.ones((B, m)) if csub is None else np.ascontiguousarray(csub, dtype=float)
+    warm = pair is not None and face is not None
+    pair = np.zeros(mask.shape, dtype=np.int64) if pair is None else \
+        np.ascontiguousarray(pair, dtype=np.int64)
+    face = np.zeros(mask.shape) if face is None else np.ascontiguousarray(face, dtype=float)
     _compiled()(np.ascontiguousarray(C), np.ascontiguousarray(mask), block,
                 np.ascontiguousarray(pos, dtype=np.int64), np.ascontiguousarray(F),
                 np.ascontiguousarray(g), np.ascontiguousarray(length),
                 np.ascontiguousarray(reff), np.ascontiguousarray(d1),
                 np.ascontiguousarray(d2), rsub, csub, p, active, float(E), float(nu),
                 float(c_scale), float(floor_frac), float(tol), int(max_iter),
-                float(gap_tol), Z, h, conv,
-                iters)
+                float(gap_tol), warm, pair, face, Z, h, conv, iters)
     return Z, h, conv, iters
