@@ -80,9 +80,7 @@ USE_KERNEL = pdas_kernel.AVAILABLE and not os.environ.get("GEAR_TWIN_NO_NUMBA_KE
 #: partial contact of the cells (:mod:`gear_twin.core.contact.partial_contact`); False:
 #: centre gaps only (the model before, for the study of docs/ltca-tvms.md §5)
 SUBCELL = True
-#: the kernel starts each mesh position from the solution of the one before it (same
-#: load; :func:`~gear_twin.core.contact.pdas_kernel.pdas_batch`); False: all-active start
-WARM_POSITIONS = True
+WARM_POSITIONS = True   #: kernel: position k starts from k − 1's solution (pdas_kernel)
 _BLOCKS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 _GROUPS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
@@ -187,8 +185,8 @@ def _hertz(comp: ToothCompliance, p: np.ndarray):
 
 
 def _start(maskb, Fb, ncell, start):
-    """Initial loads and active set (B, m): every cell active with the mean load (one
-    Newton step then gives a good active set), or ``start``'s active set rescaled to F."""
+    """Initial loads and active set (B, m): every cell active with the mean load, or
+    ``start``'s active set rescaled to F."""
     if start is None:
         active = maskb.copy()
         return np.where(active, (Fb / ncell)[:, None], 0.0), active
@@ -236,8 +234,7 @@ def _pdas(comp: ToothCompliance, gaps: np.ndarray, F: np.ndarray, tol: float,
             C, mask, blocks, np.tile(np.arange(n), L), Fb, g, comp.length,
             comp.radius_eff, comp.depth[0], comp.depth[1], p, active,
             comp.youngs_modulus, comp.poisson_ratio, c_scale, NEWTON_FLOOR, tol, max_iter,
-            rsub, csub, GAP_TOL, *((comp.pair, comp.face) if start is None and
-                                   WARM_POSITIONS else ()))
+            rsub, csub, GAP_TOL, *((comp.pair, comp.face) * (start is None and WARM_POSITIONS)))
         return (p.reshape(L, n, m), Z.reshape(L, n), h.reshape(L, n, m), int(its.max()),
                 conv.reshape(L, n))
     Cb = np.broadcast_to(C, (L, n, m, m)).reshape(B, m, m)
