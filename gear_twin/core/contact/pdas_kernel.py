@@ -115,7 +115,8 @@ def block_starts(pair: np.ndarray, mask: np.ndarray, C: np.ndarray | None = None
 
 
 def _hertz_py(q, R, E, nu, d1, d2):
-    """δ_H / q and dδ_H/dq (scalar) of hertz.approach_and_slope for equal materials."""
+    """δ_H / q and dδ_H/dq (scalar) of hertz.approach_and_slope for equal materials
+    (asinh t = log(t + √(1 + t²)) with the root already at hand; t = d / a > 0)."""
     e_star = 1.0 / (2.0 * (1.0 - nu * nu) / E)
     a = math.sqrt(4.0 * q * R / (math.pi * e_star))
     c = 2.0 / (math.pi * E)
@@ -124,7 +125,7 @@ def _hertz_py(q, R, E, nu, d1, d2):
     for d in (d1, d2):
         t = min(d / max(a, 2.2250738585072014e-308), T_CAP)
         r = math.sqrt(1.0 + t * t)
-        f += c * ((1.0 - nu * nu) * math.asinh(t) - nu * (1.0 + nu) * t / (r + t))
+        f += c * ((1.0 - nu * nu) * math.log(t + r) - nu * (1.0 + nu) * t / (r + t))
         g_prime = 1.0 / ((r + t) ** 2 * r)
         df += c * 0.5 * (-(1.0 - nu * nu) * t / r + nu * (1.0 + nu) * t * g_prime)
     return f, f + df
@@ -213,6 +214,7 @@ def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, rsub, csub, 
     dHf = np.empty(m)
     Tf = np.empty(m)
     pw = np.empty(m)
+    dinv = np.empty(m)
     for b in range(B):
         k = pos[b]
         if warm and b > 0 and conv[b - 1] and pos[b - 1] == k - 1 and F[b - 1] == F[b]:
@@ -267,8 +269,9 @@ def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, rsub, csub, 
                             fail = True
                             break
                         M[ii, ii] = math.sqrt(s + T[i])
+                        dinv[ii] = 1.0 / M[ii, ii]
                     else:
-                        M[ii, jj] = s / M[jj, jj]
+                        M[ii, jj] = s * dinv[jj]
             if fail:                # conv[b] stays False: the serial fallback solves it
                 break
             # right-hand sides 1 and r = g + δ_H − T p̄ (forward, then back substitution)
@@ -280,8 +283,8 @@ def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, rsub, csub, 
                 for kk in range(bs[ii], ii):
                     s1 -= M[ii, kk] * x1[kk]
                     s2 -= M[ii, kk] * x2[kk]
-                x1[ii] = s1 / M[ii, ii]
-                x2[ii] = s2 / M[ii, ii]
+                x1[ii] = s1 * dinv[ii]
+                x2[ii] = s2 * dinv[ii]
             for ii in range(na - 1, -1, -1):
                 s1 = x1[ii]
                 s2 = x2[ii]
@@ -290,8 +293,8 @@ def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, rsub, csub, 
                         break
                     s1 -= M[kk, ii] * x1[kk]
                     s2 -= M[kk, ii] * x2[kk]
-                x1[ii] = s1 / M[ii, ii]
-                x2[ii] = s2 / M[ii, ii]
+                x1[ii] = s1 * dinv[ii]
+                x2[ii] = s2 * dinv[ii]
             sx1 = 0.0
             sx2 = 0.0
             for ii in range(na):
