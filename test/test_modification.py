@@ -106,6 +106,25 @@ def test_round_trip_amounts_to_coefficients_and_back(geo, cfg, tip_um, crown_um)
     assert phys.root_relief >= 0 and (phys.root_relief < phys.tip_relief or tip_um == 0)
 
 
+@pytest.mark.parametrize("tip_um,crown_um", [(20.0, 8.0), (60.0, 30.0), (3.0, 140.0)])
+def test_first_guess_of_the_table_is_close_and_the_answer_unchanged(geo, cfg, monkeypatch,
+                                                                    tip_um, crown_um):
+    """The table's first guess (physical._first_guess, splines of the exact amounts) is
+    within 1e-8 m of the asked amounts (measured <= 4.4e-10 m over 23 designs in the box), and from_physical gives the
+    same (a, b) as from the old chord guesses (the guess failing over to them) to 1e-9
+    relative: the two secants stop within SOLVE_TOL = 1e-14 m of the same amounts, and
+    dT/da, dC/db ~ 6e-3 m·mm, 3e-2 m·cm bound the coefficient difference far below."""
+    from gear_twin.core.flank import physical
+    unit = cfg.modification.axial_length_unit
+    a, b, _, _ = physical._first_guess(tip_um * 1e-6, crown_um * 1e-6, geo, unit)
+    t, c = physical._amounts(a, b, geo, unit)
+    assert abs(t - tip_um * 1e-6) <= 1e-8 and abs(c - crown_um * 1e-6) <= 1e-8
+    fast = from_physical(tip_um * 1e-6, crown_um * 1e-6, geo, cfg.modification)
+    monkeypatch.setattr(physical, "_first_guess", lambda *a: (math.nan,) * 4)
+    slow = from_physical(tip_um * 1e-6, crown_um * 1e-6, geo, cfg.modification)
+    assert fast.a == pytest.approx(slow.a, rel=1e-9) and fast.b == pytest.approx(slow.b, rel=1e-9)
+
+
 def test_amounts_grow_monotonically(geo, cfg):
     """Tip and root relief grow with a, crown with b (the GA relies on a 1:1 map)."""
     tips = [to_physical(Modification(a, 0.0), geo, cfg.modification).tip_relief

@@ -24,10 +24,12 @@ Example
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from functools import lru_cache
 
 import numpy as np
+from scipy.interpolate import RectBivariateSpline
 
 from gear_twin.core.flank.deviation import DeviationModel, a_limit, deviation_model
 from gear_twin.core.flank.modification import (
@@ -81,12 +83,54 @@ def to_physical(mod: Modification, geo, mcfg) -> PhysicalModification:
                                 lead_slope=float(getattr(mod, "lead_slope", 0.0)))
 
 
-def _amounts(a: float, b: float, geo, unit: str) -> tuple[float, float]:
-    """(tip relief, crown) in m of Modification(a, b), from a freshly built model."""
-    model = _model(geo, Modification(a, b), unit, cached=False)
+def _amounts(a: float, b: float, geo, unit: str, cached: bool = False,
+             model=None) -> tuple[float, float]:
+    """(tip relief, crown) in m of Modification(a, b), from a freshly built model (or the
+    cached one: ``cached``; or ``model``)."""
+    model = model or _model(geo, Modification(a, b), unit, cached=cached)
     s_tip, _, s_ref, half = _points(geo)
     v = model(np.array([s_tip, s_ref, s_ref, s_ref]), np.array([0.0, -half, half, 0.0]))
     return float(v[0]), float(0.5 * (v[1] + v[2]) - v[3])
+
+
+#: nodes per coefficient of the table that gives :func:`from_physical` its first guess
+TABLE_NODES = 9
+
+
+@lru_cache(maxsize=8)
+def _table(geo, unit: str):
+    """Bicubic splines of (tip relief, crown) (m) over a TABLE_NODES² grid of (a, b) in
+    [0, a_max] × [0, b_max], built once per geometry (one section per a: the crown only
+    moves the points, :class:`~gear_twin.core.flank.deviation.DeviationModel`)."""
+    amax, bmax = a_limit(geo), _max_b(geo, unit)
+    ag, bg = np.linspace(0.0, amax, TABLE_NODES), np.linspace(0.0, bmax, TABLE_NODES)
+    tip, crown = np.empty((2, TABLE_NODES, TABLE_NODES))
+    for i, a in enumerate(ag):
+        base = _model(geo, Modification(float(a), 0.0), unit, cached=False)
+        for j, b in enumerate(bg):
+            m = dataclasses.replace(base, modification=Modification(float(a), float(b)))
+            tip[i, j], crown[i, j] = _amounts(a, b, geo, unit, model=m)
+    return RectBivariateSpline(ag, bg, tip), RectBivariateSpline(ag, bg, crown), amax, bmax
+
+
+def _first_guess(tip_relief: float, crown: float, geo, unit: str):
+    """(a, b, dT/da, dC/db) from Newton on the splines of :func:`_table` (no exact model
+    evaluated): within ~1e-9 m of the amounts for the GA's box, so the exact secant of
+    :func:`from_physical` needs about two evaluations instead of four to six."""
+    st, sc, amax, bmax = _table(geo, unit)
+    a, b = 0.5 * amax, 0.5 * bmax
+    for _ in range(12):
+        r = np.array([st(a, b)[0, 0] - tip_relief, sc(a, b)[0, 0] - crown])
+        J = np.array([[st(a, b, dx=1)[0, 0], st(a, b, dy=1)[0, 0]],
+                      [sc(a, b, dx=1)[0, 0], sc(a, b, dy=1)[0, 0]]])
+        try:
+            da, db = np.linalg.solve(J, r)
+        except np.linalg.LinAlgError:
+            break
+        a, b = min(max(a - float(da), 0.0), amax), min(max(b - float(db), 0.0), bmax)
+        if abs(da) <= 1e-12 * amax and abs(db) <= 1e-12 * bmax:
+            break
+    return float(a), float(b), float(J[0, 0]), float(J[1, 1])
 
 
 def max_b(geo, mcfg) -> float:
@@ -126,8 +170,8 @@ def from_physical(tip_relief: float, crown: float, geo, mcfg) -> Modification:
 
     Inverse of :func:`to_physical` (the root relief then follows from a). The tip relief
     depends on a (and ~1e-6 relatively on b), the crown on b (and ~1e-4 on a): the 2 x 2
-    system is solved by per-coefficient secant steps to 1e-14 m, typically in 4-6
-    evaluations (~2 ms). Raises GearTwinError naming the amount if it is negative, not
+    system is solved by per-coefficient secant steps to 1e-14 m from the first guess of
+    the per-geometry table (:func:`_first_guess`), typically in 2-3 exact evaluations. Raises GearTwinError naming the amount if it is negative, not
     finite or out of reach (a <= :func:`gear_twin.core.flank.deviation.a_limit`, b <= :func:`max_b`).
     """
     unit = _unit(mcfg)
@@ -143,12 +187,17 @@ def from_physical(tip_relief: float, crown: float, geo, mcfg) -> Modification:
     if crown > top_crown:
         raise GearTwinError(f"crown = {to_um(crown):g} um: more than the {to_um(top_crown):.1f}"
                             f" um reachable with b <= {bmax:.4g} (1/{unit})")
-    # first guesses from chords through the origin (T(0, b) = 0, C(a, 0) = 0)
+    # first guesses from the table's splines (chords through the origin if they fail)
     a, b = tip_relief * a_ref / t_ref, crown * b_ref / c_ref
     ka, kb = t_ref / a_ref, c_ref / b_ref          # secant slopes dT/da, dC/db
+    ga, gb, gka, gkb = _first_guess(tip_relief, crown, geo, unit)
+    if all(math.isfinite(v) for v in (ga, gb, gka, gkb)) and gka > 0 and gkb > 0:
+        a, b, ka, kb = ga, gb, gka, gkb
+    a, b = (a if tip_relief > 0 else 0.0), (b if crown > 0 else 0.0)
     prev = None
     for _ in range(40):
-        t, c = _amounts(a, b, geo, unit)
+        # the cached model: the last one (the answer's) is the one the gaps then use
+        t, c = _amounts(a, b, geo, unit, cached=True)
         ea, eb = t - tip_relief, c - crown
         if abs(ea) <= SOLVE_TOL and abs(eb) <= SOLVE_TOL:
             break
