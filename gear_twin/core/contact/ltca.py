@@ -56,6 +56,7 @@ import numpy as np
 from gear_twin.core.contact import pdas_kernel
 from gear_twin.core.contact.compliance import ToothCompliance
 from gear_twin.core.contact.hertz import approach_and_slope, max_pressure
+from gear_twin.core.contact.ltca_fallback import FALLBACK_FLOOR, fallback as _fallback  # noqa: F401
 from gear_twin.core.contact.misalignment import FaceLoad, face_load_of
 from gear_twin.core.contact.partial_contact import (local_compliance, partial_contact,
                                                     subcell_range)
@@ -71,8 +72,6 @@ LOAD_THRESHOLD = 1e-4
 NEWTON_FLOOR = 1e-6
 #: the Newton stops only when the gaps of the cells loaded above the floor are within this
 GAP_TOL = 1e-13     # of 0 (m): the partial contact's √p law is quadratic only close in
-#: the same floor in the fixed-point fallback solver (fraction of F_n / active cells)
-FALLBACK_FLOOR = 1e-9
 #: run the PDAS in the compiled kernel (:mod:`gear_twin.core.contact.pdas_kernel`, the
 #: same iteration system by system) when numba is installed and the environment variable
 #: GEAR_TWIN_NO_NUMBA_KERNEL is not set (also in the GA's spawned workers); False: numpy
@@ -83,6 +82,7 @@ SUBCELL = True
 WARM_POSITIONS = True   #: kernel: position k starts from k − 1's solution (pdas_kernel)
 _BLOCKS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 _GROUPS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+_LOCAL: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 
 def normal_force(geo, torque_Nm: float) -> float:
@@ -208,8 +208,20 @@ def _blocks(comp: ToothCompliance):
     return _BLOCKS[comp]
 
 
+def _local(comp: ToothCompliance, F: np.ndarray) -> np.ndarray:
+    """:func:`local_compliance` (L, n, m), cached per compliance and loads (it depends on
+    no gap: the fit loads of every candidate share it); a fresh copy each call."""
+    per = _LOCAL.setdefault(comp, {})
+    key = np.asarray(F, dtype=float).tobytes()
+    if key not in per:
+        if len(per) >= 16:
+            per.clear()
+        per[key] = local_compliance(comp, F)
+    return per[key].copy()
+
+
 def _pdas(comp: ToothCompliance, gaps: np.ndarray, F: np.ndarray, tol: float,
-          max_iter: int, start: np.ndarray | None = None):
+          max_iter: int, start: np.ndarray | None = None, rs=None, cs=None):
     """Batched semismooth Newton / PDAS for (1). gaps (L, n, m), F (L,) -> p, Z, h, it,
     converged flags (L, n). Only the systems not yet converged are iterated. ``start``
     (L, n, m): loads of a neighbouring solution (warm start: its active set, rescaled to
@@ -226,8 +238,9 @@ def _pdas(comp: ToothCompliance, gaps: np.ndarray, F: np.ndarray, tol: float,
     ncell = maskb.sum(axis=1)
     c_scale = 1.0 / np.median(np.einsum("kii->ki", C)[mask])    # N/m, PDAS parameter
     p, active = _start(maskb, Fb, ncell, start)
-    rsub = subcell_range(comp, g.reshape(L, n, m)).reshape(B, m) * SUBCELL
-    csub = local_compliance(comp, F).reshape(B, m)
+    rs = subcell_range(comp, g.reshape(L, n, m)) if rs is None else rs
+    rsub = rs.reshape(B, m) * SUBCELL
+    csub = (_local(comp, F) if cs is None else cs).reshape(B, m)
     blocks = _blocks(comp) if USE_KERNEL and pdas_kernel.ready() else None
     if blocks is not None:
         Z, h, conv, its = pdas_kernel.pdas_batch(
@@ -301,59 +314,6 @@ def _pdas(comp: ToothCompliance, gaps: np.ndarray, F: np.ndarray, tol: float,
             converged.reshape(L, n))
 
 
-def _fallback(comp: ToothCompliance, g: np.ndarray, F: float, k: int, tol: float,
-              rsub: np.ndarray | None = None, csub: np.ndarray | None = None):
-    """Serial robust solve of (1) at position k: secant-Hertz fixed point around a
-    primal active-set QP (min ½ pᵀ M p + gᵀ p, p >= 0, Σ p = F); the partial contact
-    (``rsub``, ``csub`` of the position's cells) enters as a load-dependent gap."""
-    mask = comp.mask[k]
-    idx = np.nonzero(mask)[0]
-    C = comp.C[k][np.ix_(idx, idx)]
-    gk = g0 = g[idx]
-    nc = idx.size
-    p = np.full(nc, F / nc)
-    E, nu = comp.youngs_modulus, comp.poisson_ratio
-    ell, R = comp.length[k, idx], comp.radius_eff[k, idx]
-    d1, d2 = comp.depth[0, k, idx], comp.depth[1, k, idx]
-    Z = 0.0
-    for _ in range(200):
-        q = np.maximum(p, FALLBACK_FLOOR * F / nc) / ell
-        dH, _ = approach_and_slope(q, R, E, nu, E, nu, d1, d2)
-        if rsub is not None:        # δ_s = −r + (δ_s + r): a gap g − r and a secant part
-            dH = dH + partial_contact(q * ell, rsub[idx], csub[idx], ell)[0] + rsub[idx]
-            gk = g0 - rsub[idx]
-        Hs = dH / (q * ell)                                 # secant m/N
-        M = C + np.diag(Hs)
-        active = np.ones(nc, dtype=bool)
-        for _inner in range(4 * nc + 10):
-            a = np.nonzero(active)[0]
-            Ma = M[np.ix_(a, a)]
-            x1 = np.linalg.solve(Ma, np.ones(a.size))
-            x2 = np.linalg.solve(Ma, gk[a])
-            Z = (F + x2.sum()) / x1.sum()
-            pa = Z * x1 - x2
-            if (pa < 0).any():
-                # drop the most negative load
-                active[a[np.argmin(pa)]] = False
-                continue
-            pn = np.zeros(nc)
-            pn[a] = pa
-            h = gk + M @ pn - Z
-            viol = np.where(~active, h, np.inf)
-            j = int(np.argmin(viol))
-            if viol[j] < -1e-15:
-                active[j] = True
-                continue
-            break
-        done = np.abs(pn - p).max() <= min(tol, 1e-12) * F   # linear (secant) rate
-        p = pn
-        if done:
-            break
-    out = np.zeros(mask.size)
-    out[idx] = p
-    return out, Z
-
-
 def solve_many(comp: ToothCompliance, gaps: np.ndarray, torques_Nm, *, tol: float = 1e-6,
                max_iter: int = 40, start: np.ndarray | None = None) -> list[LtcaResult]:
     """LTCA at several pinion torques (N·m) for the same modification, batched.
@@ -376,21 +336,19 @@ def solve_many(comp: ToothCompliance, gaps: np.ndarray, torques_Nm, *, tol: floa
     if gaps.shape != comp.mask.shape and gaps.shape != (L,) + comp.mask.shape:
         raise ValueError(f"gaps shape {gaps.shape} != cells {comp.mask.shape}")
     g = np.broadcast_to(gaps, (L,) + comp.mask.shape)
-    p, Z, h, it, conv = _pdas(comp, g, F, tol, max_iter, start)
+    rs, cs = subcell_range(comp, g), _local(comp, F)
+    p, Z, h, it, conv = _pdas(comp, g, F, tol, max_iter, start, rs, cs)
     if not conv.all():
-        rs = subcell_range(comp, g) if SUBCELL else None
-        cs = local_compliance(comp, F)
         for li, k in zip(*np.nonzero(~conv)):
             pk, zk = _fallback(comp, g[li, k], F[li], k, tol,
-                               None if rs is None else rs[li, k], cs[li, k])
+                               rs[li, k] if SUBCELL else None, cs[li, k])
             p[li, k] = pk
             Z[li, k] = zk
     # exact gaps after loading (nonlinear δ_H at the final loads)
     p = np.where(comp.mask, p, 0.0)
     dH, _ = _hertz(comp, np.maximum(p, 0.0))
     if SUBCELL:
-        dH = dH + partial_contact(p, subcell_range(comp, g), local_compliance(comp, F),
-                                  comp.length)[0]
+        dH = dH + partial_contact(p, rs, cs, comp.length)[0]
     h = np.where(comp.mask, g + np.einsum("kij,lkj->lki", comp.C, p) + dH - Z[..., None], 0.0)
     return [_result(comp, torques[i], F[i], p[i], Z[i], h[i], it, conv[i])
             for i in range(L)]
