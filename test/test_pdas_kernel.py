@@ -86,8 +86,9 @@ def test_warm_positions_reach_the_numpy_solution(pair, monkeypatch, mod, f_ma):
 
 def test_warm_positions_start_from_the_previous_position():
     """The start of a position is the previous position's line load along the face,
-    interpolated per tooth pair, times the new cells' lengths and scaled to F_n: on a
-    hand-made two-position case against the values worked out by hand."""
+    interpolated per tooth pair (the nearest previous cell's beyond them), times the new
+    cells' lengths and scaled to F_n: on a hand-made two-position case against the
+    values worked out by hand."""
     mask = np.array([[True, True, True, False], [True, True, True, True]])
     pair_ids = np.array([[0, 0, 1, 0], [0, 0, 1, 2]])
     face = np.array([[0.0, 2.0, 1.0, 0.0], [1.0, 3.0, 1.0, 0.0]])
@@ -97,10 +98,15 @@ def test_warm_positions_start_from_the_previous_position():
     F = np.array([9.0, 10.0])
     pdas_kernel._start_from_previous_py(1, 1, 0, mask, pair_ids, face, length, p, active,
                                         F, np.empty(4))
-    # pair 0: z = 1 between q(0) = 2 and q(2) = 2 -> 2 (x length 1); z = 3 beyond -> 0;
-    # pair 1: z = 1 on q = 3 -> 3 x length 2 = 6; pair 2 is new -> 0; total 8 -> x 10/8
-    np.testing.assert_allclose(p[1], [2.5, 0.0, 7.5, 0.0], rtol=1e-15)
-    assert active[1].tolist() == [True, False, True, False]
+    # pair 0: z = 1 between q(0) = 2 and q(2) = 2 -> 2 (x length 1); z = 3 beyond the
+    # previous cells -> the nearest one's q(2) = 2; pair 1: z = 1 on q = 3 -> 3 x length
+    # 2 = 6; pair 2 is new -> 0; total 10 -> x 10/10
+    np.testing.assert_allclose(p[1], [2.0, 2.0, 6.0, 0.0], rtol=1e-15)
+    assert active[1].tolist() == [True, True, True, False]
+    p[0] = [0.0, 4.0, 3.0, 0.0]          # q = 0, 2 on pair 0: z = 1 halfway -> 1
+    pdas_kernel._start_from_previous_py(1, 1, 0, mask, pair_ids, face, length, p, active,
+                                        F, np.empty(4))
+    np.testing.assert_allclose(p[1], np.array([1.0, 2.0, 6.0, 0.0]) * 10 / 9, rtol=1e-15)
 
 
 def test_default_coupling_gives_envelopes_to_the_previous_pair(pair):

@@ -72,6 +72,9 @@ LOAD_THRESHOLD = 1e-4
 NEWTON_FLOOR = 1e-6
 #: the Newton stops only when the gaps of the cells loaded above the floor are within this
 GAP_TOL = 1e-13     # of 0 (m): the partial contact's √p law is quadratic only close in
+#: ... those loaded below the Newton floor within SUBFLOOR_GAP · GAP_TOL = 1e-10 m (their
+#: δ_H is the floor's, scaled, so the Newton model is not exact there; unchecked before)
+SUBFLOOR_GAP = pdas_kernel.SUBFLOOR_GAP
 #: run the PDAS in the compiled kernel (:mod:`gear_twin.core.contact.pdas_kernel`, the
 #: same iteration system by system) when numba is installed and the environment variable
 #: GEAR_TWIN_NO_NUMBA_KERNEL is not set (also in the GA's spawned workers); False: numpy
@@ -299,7 +302,8 @@ def _pdas(comp: ToothCompliance, gaps: np.ndarray, F: np.ndarray, tol: float,
         ht = np.where(mt, ht, 0.0)
         step = np.abs(p_new - pt).max(axis=1)
         new_a = mt & (p_new - c_scale * ht > 0)
-        gres = np.abs(np.where(p_new >= p_floor[todo], ht, 0.0)).max(axis=1)
+        gres = np.abs(np.where(p_new >= p_floor[todo], ht, np.where(
+            p_new > 0, ht / SUBFLOOR_GAP, 0.0))).max(axis=1)
         done = (new_a == a).all(axis=1) & (step <= tol * Ft) & \
             (np.where(mt, p_new, 0.0).min(axis=1) >= 0) & (gres <= GAP_TOL)
         p[todo], Z[todo], h[todo] = p_new, Zt, ht

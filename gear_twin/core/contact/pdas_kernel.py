@@ -65,6 +65,8 @@ AVAILABLE = importlib.util.find_spec("numba") is not None
 
 #: partial_contact.LINEAR_BELOW (the kernel imports no gear_twin module)
 LINEAR_BELOW = 1e-4
+#: ltca.SUBFLOOR_GAP (the kernel imports no gear_twin module)
+SUBFLOOR_GAP = 1000.0
 #: cap of t = d / a in the Hertz depth term (a -> 0), as in hertz.approach_and_slope
 T_CAP = 1e100
 
@@ -158,8 +160,8 @@ def _partial_py(p, r, c, L):
 def _start_from_previous_py(b, k, kp, mask, pair, face, length, p, active, F, pw):
     """Start system b (position k) from the converged loads of system b − 1 (position
     kp, the same load): per tooth pair, the line load p / ℓ interpolated linearly along
-    the face to the cells of k (0 outside the previous cells of that pair), times the
-    cells' lengths, scaled to F[b]; the active set is where that start is > 0. False (p
+    the face to the cells of k (beyond the previous cells of that pair the nearest one's;
+    0 on a pair new at k), times the cells' lengths, scaled to F[b]; the active set is where that start is > 0. False (p
     and active untouched) when it gives no load."""
     m = mask.shape[1]
     tot = 0.0
@@ -181,8 +183,10 @@ def _start_from_previous_py(b, k, kp, mask, pair, face, length, p, active, F, pw
                 if zi <= zj < zhi:
                     zhi = zj
                     jhi = j
-        if jlo < 0 or jhi < 0:
+        if jlo < 0 and jhi < 0:
             continue
+        if jlo < 0 or jhi < 0:            # beyond the previous cells: the nearest one's
+            jlo = jhi = max(jlo, jhi)
         qlo = max(p[b - 1, jlo], 0.0) / length[kp, jlo]
         q = qlo
         if jhi != jlo:
@@ -330,6 +334,8 @@ def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, rsub, csub, 
                 h[b, i] = hi
                 if pn[i] >= pf:
                     gres = max(gres, abs(hi))
+                elif pn[i] > 0.0:           # loaded below the floor: SUBFLOOR_GAP × looser
+                    gres = max(gres, abs(hi) / SUBFLOOR_GAP)
             for i in range(m):
                 na_i = mask[k, i] and (pn[i] - c_scale * h[b, i] > 0.0)
                 if na_i != active[b, i]:
