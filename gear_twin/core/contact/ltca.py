@@ -250,7 +250,7 @@ def _pdas(comp: ToothCompliance, gaps: np.ndarray, F: np.ndarray, tol: float,
             C, mask, blocks, np.tile(np.arange(n), L), Fb, g, comp.length,
             comp.radius_eff, comp.depth[0], comp.depth[1], p, active,
             comp.youngs_modulus, comp.poisson_ratio, c_scale, NEWTON_FLOOR, tol, max_iter,
-            rsub, csub, GAP_TOL, *((comp.pair, comp.face) * (start is None and WARM_POSITIONS)))
+            rsub, csub, GAP_TOL, *((comp.pair, comp.face) * WARM_POSITIONS))
         return (p.reshape(L, n, m), Z.reshape(L, n), h.reshape(L, n, m), int(its.max()),
                 conv.reshape(L, n))
     Cb = np.broadcast_to(C, (L, n, m, m)).reshape(B, m, m)
@@ -327,7 +327,9 @@ def solve_many(comp: ToothCompliance, gaps: np.ndarray, torques_Nm, *, tol: floa
     :func:`gear_twin.core.flank.tca.gap_field`, or one such array per torque
     (n_torques, n_positions, max_cells: load-dependent gaps, e.g. the shafts' tilt).
     ``start``: (n_torques, n_positions, max_cells) loads of a neighbouring solution to
-    warm-start the solver (same solution, fewer iterations). Returns one
+    warm-start the solver (same solution, fewer iterations; the compiled kernel takes it
+    for the first position and starts each later one from the one before it,
+    ``WARM_POSITIONS``). Returns one
     :class:`LtcaResult` per torque.
     """
     geo = comp.geometry
