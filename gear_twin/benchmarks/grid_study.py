@@ -17,6 +17,13 @@ sees the same flanks) and the robust optimum (tip relief 0, crown 36.9 µm, lead
 
 ``--layout fixed --no-subcell`` switch the contact grid back to fixed axial cells and the
 cells to their centre gaps (one layout per process: the grids are cached).
+
+    python -m gear_twin.benchmarks.grid_study --speed [--grids 48x24,48x48,48x96]
+
+the cost per grid of a plain and of a robust candidate on the reference path (every mesh
+position of the contact solver from the all-active start, ``ltca.WARM_POSITIONS`` off;
+``from_physical`` from its chord guesses, ``physical.TABLE_GUESS`` off) and on the fast
+path (the defaults), alternating, new designs every repeat, in one process (:func:`speed`).
 """
 from __future__ import annotations
 
@@ -29,6 +36,7 @@ import numpy as np
 
 from gear_twin.config.loader import load_config
 from gear_twin.core.contact import compliance, contact_grid, ltca
+from gear_twin.core.flank import physical
 from gear_twin.core.flank.modification import Modification, PhysicalModification
 from gear_twin.core.geometry import GearGeometry
 from gear_twin.core.optimize.objective import EvaluationContext, evaluate
@@ -132,6 +140,65 @@ def cost(grids, repeats: int = 7, cfg=None) -> list[dict]:
     return rows
 
 
+def _paths(fast: bool) -> None:
+    ltca.WARM_POSITIONS = physical.TABLE_GUESS = bool(fast)
+
+
+def speed(grids, repeats: int = 7, cfg=None) -> list[dict]:
+    """Per grid: medians (ms) of a plain Eq. 34 candidate and of a robust one
+    (``tolerance.points`` nodes) on the reference and on the fast path (module doc),
+    the two alternating candidate by candidate (new designs every repeat; both paths see
+    the same designs' distribution), and their ratios, measured in the same run."""
+    cfg = cfg or load_config()
+    geo = GearGeometry.from_config(cfg)
+    rng = np.random.default_rng(13)
+    rows = []
+    try:
+        for n, m in grids:
+            pair = GearPair(cfg, geo).with_discretisation(n, m)
+            ctx = EvaluationContext.from_config(cfg, pair=pair)
+            rob = RobustObjective(ctx)
+            designs = iter([PhysicalModification(float(t) * UM, float(c) * UM) for t, c in
+                            zip(rng.uniform(1, 30, 4 * repeats + 2),
+                                rng.uniform(5, 60, 4 * repeats + 2))])
+            for fast in (False, True):          # warm up both paths
+                _paths(fast)
+                rob.evaluation(next(designs))
+            t = {(f, kind): [] for f in (False, True) for kind in ("plain", "robust")}
+            for _ in range(repeats):
+                for fast in (False, True):
+                    _paths(fast)
+                    t0 = time.perf_counter()
+                    evaluate(next(designs), ctx)
+                    t[fast, "plain"].append(time.perf_counter() - t0)
+                    t0 = time.perf_counter()
+                    rob.evaluation(next(designs))
+                    t[fast, "robust"].append(time.perf_counter() - t0)
+            med = {k: 1e3 * statistics.median(v) for k, v in t.items()}
+            rows.append({"grid": f"{n}x{m}", "max_cells": int(pair.compliance.max_cells),
+                         "plain_reference_ms": med[False, "plain"],
+                         "plain_fast_ms": med[True, "plain"],
+                         "robust_reference_ms": med[False, "robust"],
+                         "robust_fast_ms": med[True, "robust"],
+                         "plain_ratio": med[False, "plain"] / med[True, "plain"],
+                         "robust_ratio": med[False, "robust"] / med[True, "robust"]})
+    finally:
+        _paths(True)
+    return rows
+
+
+def speed_markdown(rows: list[dict]) -> str:
+    """The rows of :func:`speed` as the table of docs/ltca-tvms.md §5.4."""
+    lines = ["| grid | cells / position | plain: reference | plain: fast | ratio "
+             "| robust: reference | robust: fast | ratio |", "|---|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        lines.append(f"| {r['grid'].replace('x', ' × ')} | {r['max_cells']} "
+                     f"| {r['plain_reference_ms']:.1f} ms | {r['plain_fast_ms']:.1f} ms "
+                     f"| {r['plain_ratio']:.2f} | {r['robust_reference_ms']:.1f} ms "
+                     f"| {r['robust_fast_ms']:.1f} ms | {r['robust_ratio']:.2f} |")
+    return "\n".join(lines)
+
+
 def markdown(res: dict, names) -> str:
     """The table: one row per grid, one column per design (value and % vs the last grid)."""
     ref = list(res.values())[-1]["objective"]
@@ -153,7 +220,15 @@ def main(argv=None) -> int:
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--cost", action="store_true",
                     help="cost per candidate, before / after, per grid (one run)")
+    ap.add_argument("--speed", action="store_true",
+                    help="cost per candidate, reference / fast path, per grid (one run)")
+    ap.add_argument("--repeats", type=int, default=7)
     args = ap.parse_args(argv)
+    if args.speed:
+        rows = speed(parse_grids(args.grids if args.grids != DEFAULT_GRIDS
+                                 else "48x24,48x48,48x96"), max(1, args.repeats))
+        print(json.dumps(rows, indent=1) if args.json else speed_markdown(rows))
+        return 0
     if args.cost:
         rows = cost(parse_grids(args.grids if args.grids != DEFAULT_GRIDS else "48x24,48x48"))
         for r in rows:

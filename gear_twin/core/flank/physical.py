@@ -95,6 +95,9 @@ def _amounts(a: float, b: float, geo, unit: str, cached: bool = False,
 
 #: nodes per coefficient of the table that gives :func:`from_physical` its first guess
 TABLE_NODES = 9
+#: use that table (False: the chord guesses and fresh models of before, the reference of
+#: ``python -m gear_twin.benchmarks.grid_study --speed``)
+TABLE_GUESS = True
 
 
 @lru_cache(maxsize=8)
@@ -190,14 +193,15 @@ def from_physical(tip_relief: float, crown: float, geo, mcfg) -> Modification:
     # first guesses from the table's splines (chords through the origin if they fail)
     a, b = tip_relief * a_ref / t_ref, crown * b_ref / c_ref
     ka, kb = t_ref / a_ref, c_ref / b_ref          # secant slopes dT/da, dC/db
-    ga, gb, gka, gkb = _first_guess(tip_relief, crown, geo, unit)
+    ga, gb, gka, gkb = _first_guess(tip_relief, crown, geo, unit) if TABLE_GUESS else \
+        (math.nan,) * 4
     if all(math.isfinite(v) for v in (ga, gb, gka, gkb)) and gka > 0 and gkb > 0:
         a, b, ka, kb = ga, gb, gka, gkb
     a, b = (a if tip_relief > 0 else 0.0), (b if crown > 0 else 0.0)
     prev = None
     for _ in range(40):
         # the cached model: the last one (the answer's) is the one the gaps then use
-        t, c = _amounts(a, b, geo, unit, cached=True)
+        t, c = _amounts(a, b, geo, unit, cached=TABLE_GUESS)
         ea, eb = t - tip_relief, c - crown
         if abs(ea) <= SOLVE_TOL and abs(eb) <= SOLVE_TOL:
             break
