@@ -33,6 +33,12 @@ Robust objective (issue 12, Speed), same run, new designs every repeat:
   numpy solver (``ltca.USE_KERNEL = False``), and ``ratio_numpy_over_kernel`` (robust
   candidate), in the same loop.
 
+Reference against fast path, same run (:func:`gear_twin.benchmarks.grid_study.speed` at the
+default grid, the two alternating candidate by candidate): ``plain_candidate_reference_s``
+/ ``robust_candidate_reference_s`` (every mesh position of the contact solver from the
+all-active start, ``from_physical`` from its chord guesses), ``..._fast_s`` (the
+defaults) and ``ratio_plain_reference_over_fast`` / ``ratio_robust_reference_over_fast``.
+
 Every repeat uses a different modification (a, b) so that no gap field is cached.
 ``profile_robust()`` (``--profile``) the cProfile of robust candidates of
 docs/misalignment.md §5; ``convergence(...)`` is the discretisation study of docs/ltca-tvms.md; ``khb_table()`` and
@@ -52,6 +58,7 @@ import time
 
 import numpy as np
 
+from gear_twin.benchmarks.grid_study import speed
 from gear_twin.config.loader import load_config
 from gear_twin.core.contact import compliance, contact_grid
 from gear_twin.core.contact import ltca as ltca_mod
@@ -125,8 +132,15 @@ def run(repeats: int = 7) -> dict:
         GearPair(cfg, geo, build_compliance(geo, npos, ppl, opts)).tvms(mod)
         three_unc.append(time.perf_counter() - t)
     med = statistics.median
+    sp = speed([(npos, ppl)], repeats, cfg)[0]
     return {
         **robust_figures(cfg, comp, repeats),
+        "plain_candidate_reference_s": sp["plain_reference_ms"] * 1e-3,
+        "plain_candidate_fast_s": sp["plain_fast_ms"] * 1e-3,
+        "robust_candidate_reference_s": sp["robust_reference_ms"] * 1e-3,
+        "robust_candidate_fast_s": sp["robust_fast_ms"] * 1e-3,
+        "ratio_plain_reference_over_fast": sp["plain_ratio"],
+        "ratio_robust_reference_over_fast": sp["robust_ratio"],
         "positions_per_mesh_cycle": npos,
         "points_per_contact_line": ppl,
         "max_cells_per_position": int(comp.max_cells),
