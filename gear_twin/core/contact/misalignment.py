@@ -63,6 +63,7 @@ Example
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -78,6 +79,7 @@ __all__ = ["Misalignment", "lead_gap", "shaft_slope_per_Nm", "misalignment_from_
 MAX_SLOPE = 1e-3
 #: roll bins of the contact pattern raster
 PATTERN_ROLL_BINS = 16
+_FACE_BINS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 
 def check_slope(name: str, value: float) -> float:
@@ -190,24 +192,38 @@ def face_load(res, comp) -> FaceLoad:
     return face_load_of(res.loads, comp)
 
 
+def _face_bins(comp):
+    """(flat bin index, share) of each cell's two face bins, cached per compliance: a cell
+    (width <= dz, rolling cells straddle two bins) shares its load between the face bins
+    it overlaps, by overlap; padded cells -> bin ppl (dropped)."""
+    out = _FACE_BINS.get(comp)
+    if out is None:
+        ppl = comp.grid.points_per_line
+        dz = comp.grid.cell_width
+        b = comp.geometry.common_face_width
+        n = comp.mask.shape[0]
+        width = comp.length * math.cos(comp.geometry.base_helix_angle)
+        lo = (comp.face - width / 2 + b / 2) / dz
+        k0 = np.clip(np.floor(lo + 1e-9).astype(int), 0, ppl - 1)
+        share = np.clip((k0 + 1 - lo) * dz / np.maximum(width, 1e-300), 0.0, 1.0)
+        out = []
+        for k, frac in ((k0, share), (np.minimum(k0 + 1, ppl - 1), 1.0 - share)):
+            idx = np.where(comp.mask, k, ppl)
+            out.append(((np.arange(n)[:, None] * (ppl + 1) + idx).ravel(), frac))
+        out = _FACE_BINS[comp] = tuple(out)
+    return out
+
+
 def face_load_of(loads: np.ndarray, comp) -> FaceLoad:
     """The :class:`FaceLoad` of cell loads ``loads`` (N, (n, m) as ``comp.mask``)."""
     ppl = comp.grid.points_per_line
     dz = comp.grid.cell_width
     b = comp.geometry.common_face_width
     n = comp.mask.shape[0]
-    # a cell (width <= dz, rolling cells straddle two bins) shares its load between the
-    # face bins it overlaps, by overlap; padded cells -> bin ppl
-    width = comp.length * math.cos(comp.geometry.base_helix_angle)
-    lo = (comp.face - width / 2 + b / 2) / dz
-    k0 = np.clip(np.floor(lo + 1e-9).astype(int), 0, ppl - 1)
-    share = np.clip((k0 + 1 - lo) * dz / np.maximum(width, 1e-300), 0.0, 1.0)
     p = np.where(comp.mask, loads, 0.0)
     w = np.zeros(n * (ppl + 1))
-    for k, frac in ((k0, share), (np.minimum(k0 + 1, ppl - 1), 1.0 - share)):
-        idx = np.where(comp.mask, k, ppl)
-        w += np.bincount((np.arange(n)[:, None] * (ppl + 1) + idx).ravel(),
-                         weights=(p * frac).ravel(), minlength=n * (ppl + 1))
+    for flat, frac in _face_bins(comp):
+        w += np.bincount(flat, weights=(p * frac).ravel(), minlength=n * (ppl + 1))
     w = w.reshape(n, ppl + 1)[:, :ppl] / dz
     mean = w.mean(axis=0)
     face = -b / 2 + (np.arange(ppl) + 0.5) * dz
