@@ -18,14 +18,9 @@ import time
 from gear_twin.cli import checks, options
 from gear_twin.cli.checks import plot_prefix
 from gear_twin.cli.main import emit
-from gear_twin.config.loader import load_config
-from gear_twin.core.dynamics.runup import (DEFAULT_SPEED_COUNT, DEFAULT_SPEED_RANGE_RPM,
-                                           run_up_map, speed_grid)
+from gear_twin.limits import DEFAULT_SPEED_COUNT, DEFAULT_SPEED_RANGE_RPM
 from gear_twin.core.flank.modification import Modification
-from gear_twin.core.optimize.objective import make_conditions
 from gear_twin.errors import GearTwinError
-from gear_twin.report.figures import save_figure
-from gear_twin.report.map_figures import campbell_figure, runup_figure
 from gear_twin.runtime.progress import progress
 
 HELP = "run-up: RMS acceleration and mesh-order amplitudes against speed (Campbell chart)"
@@ -92,12 +87,17 @@ def _table(d: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
+    from gear_twin.config.loader import MAX_SPEED_RPM, load_config
+    from gear_twin.core.dynamics.runup import run_up_map, speed_grid
+    from gear_twin.core.optimize.objective import make_conditions
+    from gear_twin.report.figures import save_figure
+    from gear_twin.report.map_figures import campbell_figure, runup_figure
     plot_prefix("--plot", args.plot)              # checked before any work
     cfg = load_config(args.config)
     loads = options.parse_list(args.loads, "--loads") if args.loads is not None \
         else list(cfg.operating.loads)
     make_conditions(loads, [1.0])                 # positive finite loads, or one line
-    lo, hi = checks.RUNUP_SPEED_RANGE
+    lo, hi = checks.RUNUP_SPEED_MIN_RPM, MAX_SPEED_RPM
     checks.bounded("--speed-min-rpm", args.speed_min_rpm, lo, hi, "rpm")
     checks.bounded("--speed-max-rpm", args.speed_max_rpm, lo, hi, "rpm")
     speeds = speed_grid(args.speed_min_rpm, args.speed_max_rpm, args.speeds)
