@@ -10,6 +10,8 @@ PY = $(VENV)/bin/python
 PYTHON ?= python3
 NETNS = scripts/in-loopback-netns
 PYTEST_ARGS ?=
+#: pytest worker processes of make test (pytest-xdist; 0 runs in this process)
+TEST_WORKERS ?= 2
 REPORT ?= reports/demo/index.html
 
 .DEFAULT_GOAL := help
@@ -18,7 +20,7 @@ REPORT ?= reports/demo/index.html
 help:  ## list the targets
 	@echo "gear_twin make targets:"
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/^([a-z-]+):.*## (.*)/  make \1\t\2/' | expand -t 22
-	@echo "variables: VENV=$(VENV)  PYTHON=$(PYTHON)  PYTEST_ARGS=$(PYTEST_ARGS)"
+	@echo "variables: VENV=$(VENV)  PYTHON=$(PYTHON)  PYTEST_ARGS=$(PYTEST_ARGS)  TEST_WORKERS=$(TEST_WORKERS)"
 
 $(VENV)/.installed: requirements.txt setup.py setup.cfg package.xml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -31,9 +33,9 @@ setup: $(VENV)/.installed  ## create the venv and install the package (editable)
 demo: setup  ## the main job on the embedded default config
 	$(NETNS) $(VENV)/bin/gear-twin demo
 
-test: setup  ## the whole pytest suite, in a loopback-only network namespace
-	@echo "$(NETNS) $(PY) -m pytest -q $(PYTEST_ARGS)"; \
-	rc=0; $(NETNS) $(PY) -m pytest -q $(PYTEST_ARGS) || rc=$$?; \
+test: setup lint  ## ruff, then the whole pytest suite in a loopback-only network namespace
+	@echo "$(NETNS) $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile $(PYTEST_ARGS)"; \
+	rc=0; $(NETNS) $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile $(PYTEST_ARGS) || rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "make test: FAILED: pytest collected no tests (exit 5)" >&2; \
 	elif [ $$rc -ne 0 ]; then echo "make test: FAILED: pytest exited $$rc" >&2; fi; \
 	exit $$rc

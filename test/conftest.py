@@ -19,6 +19,13 @@ import gear_twin  # noqa: F401  (applies ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
+# pytest-xdist workers (``make test`` runs two): each worker's ROS graph on its own DDS
+# domain, so that two ROS tests running at once on the loopback never see each other's
+# topics (a worker's child processes inherit it). Unset outside xdist: domain 0.
+_XDIST_WORKER = os.environ.get('PYTEST_XDIST_WORKER', '')
+if _XDIST_WORKER.startswith('gw') and 'ROS_DOMAIN_ID' not in os.environ:
+    os.environ['ROS_DOMAIN_ID'] = str(40 + int(_XDIST_WORKER[2:]))
+
 
 def network_interfaces() -> list[str]:
     """Interfaces of this process's network namespace (netlink; /sys/class/net would show

@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from gear_twin.core.lte.estimator import LteEstimator
@@ -186,6 +186,7 @@ def _drops(draw_rng: np.random.Generator, n: int, rate: float) -> np.ndarray:
 
 @settings(max_examples=40, deadline=None)
 @given(st.floats(500.0, 8000.0), st.integers(0, 2**32 - 1), st.booleans())
+@example(500.0, 3214096, False)     # every line dropped: nothing published
 def test_random_drops_never_give_a_wrong_angle(speed_rpm, seed, with_seq):
     """4 s at 2 kHz of an RPN 886 counter (wrapping each revolution), lines dropped at
     random: each published angle is the truth within half a count (the grating resolution;
@@ -208,12 +209,15 @@ def test_random_drops_never_give_a_wrong_angle(speed_rpm, seed, with_seq):
         end = text.find(b'\n', min(len(text) - 1, pos + int(rng.integers(1, 40000)))) + 1
         parts.append(p.feed_bytes(text[pos:end]))
         pos = end
-    s = type(parts[0]).concat(parts) if parts else None
     # exactly the kept samples with a kept neighbour are published, in order
     nb = np.zeros(n, dtype=bool)
     nb[1:] |= keep[:-1]
     nb[:-1] |= keep[1:]
     want = np.flatnonzero(keep & nb)
+    if want.size == 0:                  # every line (or all but isolated ones) dropped
+        assert sum(len(x.stamp_ns) for x in parts) == 0
+        return
+    s = type(parts[0]).concat(parts)
     got = np.round(s.stamp_ns / (1e9 / rate)).astype(int)
     assert np.array_equal(got, want)
     runs = np.flatnonzero(np.diff(want) != 1).size + 1
