@@ -22,9 +22,8 @@ from gear_twin.core.dynamics.model import DynamicModel
 from gear_twin.core.dynamics.modes import modes
 from gear_twin.core.dynamics.shafts import ShaftModel
 from gear_twin.core.dynamics.shafts_elements import beam_element, shear_coefficient
-from gear_twin.core.dynamics.stepper import TimeStepper
 from gear_twin.core.dynamics.stiffness import synthetic_stiffness
-from gear_twin.errors import ConfigError, GearTwinError
+from gear_twin.errors import ConfigError
 
 E, NU, RHO = 2.1e11, 0.3, 7850.0
 K_MESH = 4.5e8
@@ -228,14 +227,6 @@ def test_bad_shafts_input_is_one_line_naming_the_key(override, key):
     with pytest.raises(ConfigError) as e:
         config_with(load_config(), {"shafts": override})
     assert str(e.value).startswith(key) and "\n" not in str(e.value)
-
-
-def test_time_domain_paths_refuse_the_shafts_model():
-    """The time stepper is built on the 11 lumped DOFs: with dynamics.model: shafts it
-    refuses with one line naming the key instead of stepping the wrong coordinates."""
-    m = DynamicModel(shafts_cfg())
-    with pytest.raises(GearTwinError, match="^dynamics.model = 'shafts'"):
-        TimeStepper(m, synthetic_stiffness(48, mean=K_MESH, ripple=0.08), 250.0, 3000.0)
 
 
 # ------------------------------------------------------------------ ROSS (reference only)

@@ -28,7 +28,6 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from gear_twin.core.dynamics.driveline import MOTOR, NDOF
 from gear_twin.core.flank.modification import Modification
 from gear_twin.core.rig.driveline_plant import RUNUP_CHANNELS, DriveLinePlant
 from gear_twin.io import topics as T
@@ -88,7 +87,7 @@ class DriveLineStepping:
                 'modification_b': pl.mod.b, 'torque_Nm': pl.torque_Nm,
                 'sample_rate_Hz': 1.0 / pl.dt_s, 'samples': st.count,
                 'blocks': self.node.published[T.RUNUP], 'sim_time_s': st.time_s,
-                'final_speed_rpm': float(st.state[NDOF + MOTOR]) / RPM}
+                'final_speed_rpm': st.motor_speed_rad_s / RPM}
 
     def _on_drive(self, msg: JointState) -> None:
         if len(msg.velocity) >= 1 and len(msg.effort) >= 2:

@@ -35,6 +35,16 @@ k_1 = k_2 = 0 and the PI off, H is the paper's pair receptance exactly (the roto
 disconnected); with infinitely stiff couplings it is the pair with the rotor inertias
 added to the blanks (tests).
 
+With ``dynamics.model: shafts`` the couplings and rotors are the shafts' own (the
+``shafts:`` section puts ``drive_line.input_coupling`` / ``output_coupling`` and the rotor
+inertias at ``coupling_at_mm``, :mod:`.shafts`): the coordinates are the reduced shafts'
+(the 12 gear-node DOFs, then the retained interior modes; both rigid rotations kept), M,
+K_s, C_s their reduced matrices (damping: the bearings' and the modal 2ζω of
+``supports.damping_ratio``, no separate coupling dampers), and the angles of pinion, gear,
+motor and brake are rows ``sel`` of the reduction. The time steppers work in the Ritz
+basis of :mod:`.shafts_time` (modes below ``shafts.frequency_limit_Hz`` + the static
+residuals of the loads g, motor and brake); the harmonic balance keeps every coordinate.
+
 >>> from gear_twin.config.loader import load_config
 >>> from gear_twin.core.dynamics.stiffness import synthetic_stiffness
 >>> cfg = load_config()
@@ -54,7 +64,8 @@ from scipy.linalg import eigh
 from gear_twin.config.schema import Config, DriveLineConfig
 from gear_twin.core.dynamics.harmonic_balance import Receptance, SteadyState, periodic_response
 from gear_twin.core.dynamics.model import DynamicModel, check_positive
-from gear_twin.core.dynamics.shafts import require_lumped
+from gear_twin.core.dynamics.shafts_time import first_order as general_first_order
+from gear_twin.core.dynamics.shafts_time import ritz_basis
 from gear_twin.core.dynamics.stiffness import as_stiffness
 from gear_twin.errors import GearTwinError
 from gear_twin.units import rpm_to_rad_s
@@ -71,8 +82,9 @@ NSTATE = 2 * NDOF + 1
 
 @dataclass(frozen=True)
 class DriveLineMatrices:
-    """M, K_s, C_s (14 × 14, supports + couplings, no mesh, no PI), g (14,), and the
-    PI gains (kp N m s/rad, ki N m/rad; 0 when the PI is off)."""
+    """M, K_s, C_s (n × n, supports + couplings, no mesh, no PI; lumped n = 14), g (n,),
+    the PI gains (kp N m s/rad, ki N m/rad; 0 when the PI is off) and ``sel`` (4 × n):
+    the angles of pinion, gear, motor and brake are ``sel @ x``."""
 
     M: np.ndarray
     K_s: np.ndarray
@@ -80,6 +92,7 @@ class DriveLineMatrices:
     g: np.ndarray
     kp: float
     ki: float
+    sel: np.ndarray = None
 
 
 class DriveLineModel:
@@ -91,36 +104,23 @@ class DriveLineModel:
     def __init__(self, model: DynamicModel, dl: DriveLineConfig, pi: bool = True) -> None:
         if dl is None:
             raise GearTwinError("drive_line: the config has no drive_line section")
-        require_lumped(model, "the drive-line model (its couplings are the shafts' own)")
         self.model = model
         self.dl = dl
         self.pi = bool(pi)
-        I1, I2 = model.Ip
         Jm, Jb = float(dl.motor_inertia), float(dl.brake_inertia)
-        k1, k2 = float(dl.input_coupling), float(dl.output_coupling)
         if Jm <= 0 or Jb <= 0:
             raise GearTwinError(f"drive_line.motor_inertia_kg_m2 / brake_inertia_kg_m2 = "
                                 f"{Jm!r} / {Jb!r}: must be > 0")
-        M = np.zeros((NDOF, NDOF))
-        M[:12, :12] = model.mass_matrix()
-        M[MOTOR, MOTOR], M[BRAKE, BRAKE] = Jm, Jb
-        K = np.zeros((NDOF, NDOF))
-        K[:12, :12] = model.support_stiffness_matrix()
-        C = np.zeros((NDOF, NDOF))
-        C[:12, :12] = model.support_damping_matrix()
-        zc = float(dl.coupling_damping_ratio)
-        for (a, b, k, Ja, Jb_) in ((MOTOR, PINION, k1, Jm, I1), (GEAR, BRAKE, k2, I2, Jb)):
-            c = 2.0 * zc * math.sqrt(k * Ja * Jb_ / (Ja + Jb_))
-            for mat, v in ((K, k), (C, c)):
-                mat[a, a] += v
-                mat[b, b] += v
-                mat[a, b] -= v
-                mat[b, a] -= v
-        g = np.zeros(NDOF)
-        g[:12] = model.projection_vector()
         kp, ki = (float(dl.speed_kp), float(dl.speed_ki)) if self.pi else (0.0, 0.0)
-        self.matrices = DriveLineMatrices(M, K, C, g, kp, ki)
-        self.rigid_inertia = Jm + I1 + (I2 + Jb) / model.ratio ** 2
+        M, K, C, g, sel = (_lumped if model.system is None else _shafts)(model, dl)
+        self.matrices = DriveLineMatrices(M, K, C, g, kp, ki, sel)
+        self.n = g.size
+        r = self.rigid_mode()
+        #: J of the rigid rotation referred to the pinion (= J_m + I_1 + (I_2 + J_b)/i12²)
+        self.rigid_inertia = float(r @ M @ r)
+        #: the time steppers' basis (n × m; None: the coordinates themselves, lumped)
+        self.time_basis = None if model.system is None else ritz_basis(
+            K, M, np.column_stack([g, sel[2], sel[3]]), model.cfg.shafts.frequency_limit_Hz)
         self._rec_cache: dict = {}
 
     @classmethod
@@ -128,18 +128,21 @@ class DriveLineModel:
         return cls(DynamicModel(cfg, geo), cfg.drive_line, pi)
 
     def with_params(self, pi: bool | None = None, **changes) -> "DriveLineModel":
-        """The same pair with some drive-line fields replaced (``input_coupling=…``)."""
-        return DriveLineModel(self.model, replace(self.dl, **changes),
-                              self.pi if pi is None else pi)
+        """The same pair with some drive-line fields replaced (``input_coupling=…``;
+        shafts: the shafts rebuilt with them, their couplings are the shafts' own)."""
+        dl, model = replace(self.dl, **changes), self.model
+        if model.system is not None:
+            model = DynamicModel(replace(model.cfg, drive_line=dl), model.geo)
+        return DriveLineModel(model, dl, self.pi if pi is None else pi)
 
     # ------------------------------------------------------------------ frequency domain
     def dynamic_stiffness(self, omega) -> np.ndarray:
         """Z(ω) = K_s − ω²M + iω C_s with the PI as spring k_i / damper k_p on θm
-        (…, 14, 14), no mesh."""
+        (…, n, n), no mesh."""
         w = np.asarray(omega, dtype=float)[..., None, None]
         m = self.matrices
         Z = m.K_s - w ** 2 * m.M + 1j * w * m.C_s
-        Z[..., MOTOR, MOTOR] += m.ki + 1j * w[..., 0, 0] * m.kp
+        Z += (m.ki + 1j * w * m.kp) * np.outer(m.sel[2], m.sel[2])
         return Z
 
     def structure_receptance(self, omega) -> np.ndarray:
@@ -188,70 +191,87 @@ class DriveLineModel:
         Z = self.dynamic_stiffness(n * wm)
         g = self.matrices.g.astype(complex)
         x = -np.linalg.solve(Z, (g[None, :] * ss.harmonics_F[n][:, None])[..., None])[..., 0]
-        return x[:, GEAR] - x[:, PINION] / self.model.ratio
+        return x @ self.matrices.sel[1] - x @ self.matrices.sel[0] / self.model.ratio
 
     def natural_frequencies(self, k_m: float) -> np.ndarray:
         """Undamped natural frequencies (Hz) with a constant mesh k_m, the PI's k_i as a
         spring on θm (a zero rigid mode when the PI is off)."""
         m = self.matrices
-        K = m.K_s + float(k_m) * np.outer(m.g, m.g)
-        K[MOTOR, MOTOR] += m.ki
+        K = m.K_s + float(k_m) * np.outer(m.g, m.g) + m.ki * np.outer(m.sel[2], m.sel[2])
         w2 = eigh(K, m.M, eigvals_only=True)
         return np.sqrt(np.clip(w2, 0, None)) / (2 * math.pi)
 
     # ------------------------------------------------------------------ time domain
+    def time_system(self):
+        """(M, K_s, C_s, g, sel) in the time steppers' coordinates: lumped the 14 DOFs,
+        shafts the Ritz basis ``time_basis`` V (x = V η, :mod:`.shafts_time`)."""
+        m, V = self.matrices, self.time_basis
+        if V is None:
+            return m.M, m.K_s, m.C_s, m.g, m.sel
+        return V.T @ m.M @ V, V.T @ m.K_s @ V, V.T @ m.C_s @ V, V.T @ m.g, m.sel @ V
+
     def first_order(self, k_mean: float):
-        """(A0, A1, B, c_m) of ṡ = (A0 + k_m(t) A1) s + B u on s = [x, v, z] (29),
-        u = [ω_ref (rad/s), T_ff (N m, on the motor), T_b (N m, the brake)]."""
-        m = self.matrices
-        n = NDOF
-        minv = 1.0 / np.diag(m.M)
+        """(A0, A1, B, c_m) of ṡ = (A0 + k_m(t) A1) s + B u on s = [x, v, z] (2n + 1, in
+        the coordinates of :meth:`time_system`), u = [ω_ref (rad/s), T_ff (N m, on the
+        motor), T_b (N m, the brake)]."""
+        M, K, C, g, sel = self.time_system()
+        kp, ki = self.matrices.kp, self.matrices.ki
+        n = g.size
+        Minv = np.linalg.inv(M)
         cm = self.model.mesh_damping(k_mean)
-        gg = np.outer(m.g, m.g)
-        A0 = np.zeros((NSTATE, NSTATE))
-        A0[:n, n:2 * n] = np.eye(n)
-        A0[n:2 * n, :n] = -minv[:, None] * m.K_s
-        A0[n:2 * n, n:2 * n] = -minv[:, None] * (m.C_s + cm * gg)
-        A0[n + MOTOR, n + MOTOR] -= m.kp * minv[MOTOR]     # PI: −kp θ̇m
-        A0[n + MOTOR, 2 * n] += m.ki * minv[MOTOR]         # PI: +ki z
-        A0[2 * n, n + MOTOR] = -1.0                        # ż = ω_ref − θ̇m
-        A1 = np.zeros((NSTATE, NSTATE))
-        A1[n:2 * n, :n] = -minv[:, None] * gg
-        B = np.zeros((NSTATE, 3))
-        B[n + MOTOR, 0] = m.kp * minv[MOTOR]
+        a0, a1 = general_first_order(M, K, C, g, cm)
+        A0 = np.zeros((2 * n + 1, 2 * n + 1))
+        A0[:2 * n, :2 * n] = a0
+        mm, mb = Minv @ sel[2], Minv @ sel[3]
+        A0[n:2 * n, n:2 * n] -= kp * np.outer(mm, sel[2])  # PI: −kp θ̇m
+        A0[n:2 * n, 2 * n] += ki * mm                      # PI: +ki z
+        A0[2 * n, n:2 * n] = -sel[2]                       # ż = ω_ref − θ̇m
+        A1 = np.zeros_like(A0)
+        A1[:2 * n, :2 * n] = a1
+        B = np.zeros((2 * n + 1, 3))
+        B[n:2 * n, 0] = kp * mm
         B[2 * n, 0] = 1.0
-        B[n + MOTOR, 1] = minv[MOTOR]
-        B[n + BRAKE, 2] = -minv[BRAKE]
+        B[n:2 * n, 1] = mm
+        B[n:2 * n, 2] = -mb
         return A0, A1, B, cm
 
     def static_state(self, torque_Nm: float, k_m: float, speed_rad_s: float = 0.0,
                      pinion_angle_rad: float = 0.0) -> np.ndarray:
-        """State [x, v, z] of a steady rotation at ``speed_rad_s`` (pinion) under T1 and
-        T_b = i12 T1 with a constant mesh k_m: the static deflection (pinion angle
-        ``pinion_angle_rad``), all shafts at the kinematic speeds, the PI integrator
-        holding T1 (z = T1/k_i; with the PI off the motor torque is T1 itself)."""
-        m, model = self.matrices, self.model
+        """State [x, v, z] (full coordinates) of a steady rotation at ``speed_rad_s``
+        (pinion) under T1 and T_b = i12 T1 with a constant mesh k_m: the static deflection
+        (pinion angle ``pinion_angle_rad``), all shafts at the kinematic speeds, the PI
+        integrator holding T1 (z = T1/k_i; with the PI off the motor torque is T1 itself)."""
+        m, model, n = self.matrices, self.model, self.n
         K = m.K_s + float(k_m) * np.outer(m.g, m.g)
-        f = np.zeros(NDOF)
-        f[MOTOR] = torque_Nm
-        f[BRAKE] = -torque_Nm * model.ratio
+        f = m.sel[2] * torque_Nm - m.sel[3] * torque_Nm * model.ratio
         r = self.rigid_mode()
         # K is singular along the rigid mode: solve with the pinion angle fixed
-        keep = [i for i in range(NDOF) if i != PINION]
-        x = np.zeros(NDOF)
+        keep = [i for i in range(n) if i != PINION]
+        x = np.zeros(n)
         x[keep] = np.linalg.solve(K[np.ix_(keep, keep)], f[keep])
         x += pinion_angle_rad * r
-        s = np.zeros(NSTATE)
-        s[:NDOF] = x
-        s[NDOF:2 * NDOF] = speed_rad_s * r
-        s[2 * NDOF] = torque_Nm / m.ki if m.ki > 0 else 0.0
+        s = np.zeros(2 * n + 1)
+        s[:n] = x
+        s[n:2 * n] = speed_rad_s * r
+        s[2 * n] = torque_Nm / m.ki if m.ki > 0 else 0.0
         return s
 
+    def to_time(self, s: np.ndarray) -> np.ndarray:
+        """[η, η̇, z] of a full state [x, v, z] (V M-orthonormal: η = Vᵀ M x)."""
+        V = self.time_basis
+        if V is None:
+            return np.array(s, dtype=float)
+        n, P = self.n, V.T @ self.matrices.M
+        return np.concatenate([P @ s[:n], P @ s[n:2 * n], s[2 * n:]])
+
     def rigid_mode(self) -> np.ndarray:
-        """Rigid rotation per rad of the pinion: θm = θz1 = 1, θz2 = θb = 1/i12."""
-        r = np.zeros(NDOF)
-        r[[MOTOR, PINION]] = 1.0
-        r[[GEAR, BRAKE]] = 1.0 / self.model.ratio
+        """Rigid rotation per rad of the pinion: θm = θz1 = 1, θz2 = θb = 1/i12 (shafts:
+        the gear nodes' θz, which the constraint modes carry to every node and rotor)."""
+        r = np.zeros(self.n)
+        r[[PINION]] = 1.0
+        r[[GEAR]] = 1.0 / self.model.ratio
+        if self.model.system is None:
+            r[MOTOR], r[BRAKE] = 1.0, 1.0 / self.model.ratio
         return r
 
     def speed_loop(self) -> dict:
@@ -279,3 +299,41 @@ def pi_step_response(t, J: float, kp: float, ki: float) -> np.ndarray:
     r = math.sqrt(-d)
     s1, s2 = -sigma + r, -sigma - r            # 1/s − s/((s − s1)(s − s2))
     return 1 - (s1 * np.exp(s1 * t) - s2 * np.exp(s2 * t)) / (s1 - s2)
+
+
+def _lumped(model, dl):
+    """(M, K_s, C_s, g, sel) of the 12-DOF pair + motor and brake rotors (14 DOFs)."""
+    I1, I2 = model.Ip
+    Jm, Jb = float(dl.motor_inertia), float(dl.brake_inertia)
+    k1, k2 = float(dl.input_coupling), float(dl.output_coupling)
+    M = np.zeros((NDOF, NDOF))
+    M[:12, :12] = model.mass_matrix()
+    M[MOTOR, MOTOR], M[BRAKE, BRAKE] = Jm, Jb
+    K = np.zeros((NDOF, NDOF))
+    K[:12, :12] = model.support_stiffness_matrix()
+    C = np.zeros((NDOF, NDOF))
+    C[:12, :12] = model.support_damping_matrix()
+    zc = float(dl.coupling_damping_ratio)
+    for (a, b, k, Ja, Jb_) in ((MOTOR, PINION, k1, Jm, I1), (GEAR, BRAKE, k2, I2, Jb)):
+        c = 2.0 * zc * math.sqrt(k * Ja * Jb_ / (Ja + Jb_))
+        for mat, v in ((K, k), (C, c)):
+            mat[a, a] += v
+            mat[b, b] += v
+            mat[a, b] -= v
+            mat[b, a] -= v
+    g = np.zeros(NDOF)
+    g[:12] = model.projection_vector()
+    return M, K, C, g, np.eye(NDOF)[[PINION, GEAR, MOTOR, BRAKE]]
+
+
+def _shafts(model, dl):
+    """(M, K_s, C_s, g, sel) of the reduced shafts with their couplings and rotors."""
+    sysm = model.system
+    for s, key in zip(sysm.shafts, ("pinion", "gear")):
+        if s.K.shape[0] % 6 == 0:
+            raise GearTwinError(f"shafts.{key}.coupling_at_mm = None: the drive line needs "
+                                f"the {key} shaft's coupling to its machine rotor")
+    sel = np.zeros((4, sysm.size))
+    sel[0, PINION], sel[1, GEAR] = 1.0, 1.0
+    sel[2:] = sysm.drive_rows
+    return sysm.M, sysm.K_s, sysm.C_s, sysm.g, sel

@@ -1,6 +1,7 @@
 """Fixed-time-step simulation of the drive-line model (:mod:`.driveline`): the run-up plant.
 
-The state s = [x (14), v (14), z] obeys ``ṡ = (A0 + k_m(t) A1) s + B u(t)`` with the
+The state s = [x, v, z] (lumped: 14 + 14 + 1; shafts: the Ritz coordinates of
+:meth:`.driveline.DriveLineModel.time_system`) obeys ``ṡ = (A0 + k_m(t) A1) s + B u(t)`` with the
 inputs u = [ω_ref, T_ff, T_b] (the speed set-point of the PI, the feed-forward motor torque
 with the ripple, the brake torque; :meth:`.driveline.DriveLineModel.first_order`). The speed
 is not imposed: the mesh phase follows the model's own pinion angle, φ_m = z1 θz1/2π, and
@@ -30,8 +31,7 @@ import math
 import numpy as np
 from scipy.linalg import expm
 
-from gear_twin.core.dynamics.driveline import (BRAKE, MOTOR, NDOF, NSTATE, PINION, GEAR,
-                                               DriveLineModel)
+from gear_twin.core.dynamics.driveline import DriveLineModel
 from gear_twin.core.dynamics.stepkernel import step_loop, transposed
 from gear_twin.core.dynamics.stiffness import as_stiffness
 from gear_twin.errors import GearTwinError
@@ -41,6 +41,8 @@ PHASE_TABLE = 4096
 _PHASE_GRID = np.linspace(0.0, 1.0, PHASE_TABLE + 1)
 #: steps per chunk of predicted phases
 CHUNK = 1024
+#: most bytes of the stepper's transition tables (the default number of stiffness levels)
+TABLE_BYTES = 64 * 2 ** 20
 #: weights of the fourth-order commutator-free Magnus factors (Blanes & Moan)
 A1W, A2W = 0.25 + math.sqrt(3.0) / 6.0, 0.25 - math.sqrt(3.0) / 6.0
 
@@ -48,8 +50,9 @@ A1W, A2W = 0.25 + math.sqrt(3.0) / 6.0, 0.25 - math.sqrt(3.0) / 6.0
 class DriveLineStepper:
     """Fixed steps of ``dt_s`` of the drive-line model on one TVMS curve (module docstring).
 
-    ``state`` the initial [x, v, z] (default: at rest, statically loaded by ``torque_Nm``);
-    ``ripple`` False drops the motor torque ripple.
+    ``state`` the initial [x, v, z] in the model's full coordinates (default: at rest,
+    statically loaded by ``torque_Nm``); ``ripple`` False drops the motor torque ripple.
+    ``k_levels`` None: 1024, fewer when the tables would exceed TABLE_BYTES.
 
     >>> from gear_twin.config.loader import load_config
     >>> from gear_twin.core.dynamics.stiffness import synthetic_stiffness
@@ -61,9 +64,13 @@ class DriveLineStepper:
     """
 
     def __init__(self, dlm: DriveLineModel, tvms_curve, dt_s: float, torque_Nm: float = 0.0,
-                 state=None, k_levels: int = 1024, ripple: bool = True) -> None:
+                 state=None, k_levels: int | None = None, ripple: bool = True) -> None:
         if not (math.isfinite(dt_s) and dt_s > 0):
             raise GearTwinError(f"dt_s = {dt_s!r}: must be a positive finite number")
+        A0, A1, B, self.mesh_damping = dlm.first_order(as_stiffness(tvms_curve).mean)
+        n = A0.shape[0]
+        if k_levels is None:
+            k_levels = max(64, min(1024, TABLE_BYTES // (8 * n * (n + 3))))
         if int(k_levels) < 2:
             raise GearTwinError(f"k_levels = {k_levels!r}: must be >= 2")
         self.dlm = dlm
@@ -77,9 +84,10 @@ class DriveLineStepper:
         if hi - lo < 1e-12 * abs(hi):
             hi = lo * (1 + 1e-9) + 1.0
         self._levels = np.linspace(lo, hi, int(k_levels))
-        A0, A1, B, self.mesh_damping = dlm.first_order(ks.mean)
         self._A0, self._A1, self._B = A0, A1, B
-        n = NSTATE
+        #: coordinates of the stepper (lumped 14, shafts the Ritz basis) and their rows
+        self.nc = nc = (n - 1) // 2
+        _, _, _, self._g, self._sel = dlm.time_system()
         aug = np.zeros((n + 3, n + 3))
         aug[:n, n:] = 0.5 * B
         Phi = np.empty((len(self._levels), n, n))
@@ -96,13 +104,14 @@ class DriveLineStepper:
                      zip(dl.ripple_orders, dl.ripple_amplitudes) if a] if ripple else []
         self.z1 = dlm.model.z1
         r = dlm.rigid_mode()
-        mr = r * np.diag(dlm.matrices.M)
+        mr = dlm.matrices.M @ r
         #: ψ = wᵀx: the momentum-weighted rigid angle of the pinion (rad), the mesh phase
-        self._rigid_weights = mr / (mr @ r)
+        w = mr / (mr @ r)
+        self._rigid_weights = w if dlm.time_basis is None else dlm.time_basis.T @ w
         self.count = 0
         self.time_s = 0.0
-        self.state = dlm.static_state(torque_Nm, ks.mean) if state is None \
-            else np.array(state, dtype=float)
+        self.state = dlm.to_time(dlm.static_state(torque_Nm, ks.mean) if state is None
+                                 else np.asarray(state, dtype=float))
 
     # ------------------------------------------------------------------ stiffness
     def k_at_phase(self, phase):
@@ -132,7 +141,8 @@ class DriveLineStepper:
         tf = np.broadcast_to(np.asarray(torque_ff_Nm, dtype=float), (n,))
         if not (np.all(np.isfinite(wr)) and np.all(np.isfinite(tb)) and np.all(np.isfinite(tf))):
             raise GearTwinError("drive inputs: must be finite numbers")
-        S = np.empty((n, NSTATE))
+        S = np.empty((n, self._A0.shape[0]))
+        nc, sm = self.nc, self._sel[2]
         U = np.empty((n, 3))
         h = self.dt_s
         s = self.state
@@ -147,13 +157,13 @@ class DriveLineStepper:
             m = c1 - c0
             tau = h * np.arange(m + 1)
             # rigid acceleration now, exact: J ψ̈ = T_m − T_b / i12 (internal forces cancel)
-            alpha = (mat.kp * (wr[c0] - s[NDOF + MOTOR]) + mat.ki * s[2 * NDOF] + tf[c0]
+            alpha = (mat.kp * (wr[c0] - sm @ s[nc:2 * nc]) + mat.ki * s[2 * nc] + tf[c0]
                      - tb[c0] / ratio) / J
-            thm_mid = s[MOTOR] + s[NDOF + MOTOR] * (tau[:-1] + h / 2) + \
+            thm_mid = sm @ s[:nc] + (sm @ s[nc:2 * nc]) * (tau[:-1] + h / 2) + \
                 0.5 * alpha * (tau[:-1] + h / 2) ** 2
             r3 = math.sqrt(3.0) / 6.0
             tg = np.concatenate([tau[:-1] + (0.5 - r3) * h, tau[:-1] + (0.5 + r3) * h])
-            psi, dpsi = wr_ @ s[:NDOF], wr_ @ s[NDOF:2 * NDOF]
+            psi, dpsi = wr_ @ s[:nc], wr_ @ s[nc:2 * nc]
             kg = self.k_at_phase(z1 * (psi + dpsi * tg + 0.5 * alpha * tg ** 2)).reshape(2, m)
             kA = A2W * kg[0] + A1W * kg[1]                 # applied second
             kB = A1W * kg[0] + A2W * kg[1]                 # applied first
@@ -171,23 +181,26 @@ class DriveLineStepper:
             self.time_s = float(times[-1])
         return self._outputs(S, U, times)
 
+    @property
+    def motor_speed_rad_s(self) -> float:
+        """The motor's speed now (rad/s)."""
+        return float(self._sel[2] @ self.state[self.nc:2 * self.nc])
+
     def _outputs(self, S: np.ndarray, U: np.ndarray, times: np.ndarray) -> dict:
-        dlm = self.dlm
-        g = dlm.matrices.g
-        x, v = S[:, :NDOF], S[:, NDOF:2 * NDOF]
+        nc, g, mat = self.nc, self._g, self.dlm.matrices
+        x, v = S[:, :nc], S[:, nc:2 * nc]
         k = self.k_at_phase(self.z1 * (x @ self._rigid_weights) / (2 * math.pi))
         y, yd = x @ g, v @ g
-        rows = slice(NDOF, 2 * NDOF)
+        rows = slice(nc, 2 * nc)
         acc = S @ self._A0[rows].T + U @ self._B[rows].T      # all but the mesh stiffness
-        minv = 1.0 / np.diag(dlm.matrices.M)
-        acc -= (k * y)[:, None] * (g * minv)[None, :]
-        mat = dlm.matrices
-        tm = mat.kp * (U[:, 0] - v[:, MOTOR]) + mat.ki * S[:, 2 * NDOF] + U[:, 1]
+        acc += k[:, None] * (x @ self._A1[rows, :nc].T)
+        th, om = x @ self._sel.T, v @ self._sel.T             # pinion, gear, motor, brake
+        tm = mat.kp * (U[:, 0] - om[:, 2]) + mat.ki * S[:, 2 * nc] + U[:, 1]
         return {"time_s": times,
-                "pinion_angle_rad": x[:, PINION], "gear_angle_rad": x[:, GEAR],
-                "motor_angle_rad": x[:, MOTOR], "brake_angle_rad": x[:, BRAKE],
-                "pinion_speed_rad_s": v[:, PINION], "gear_speed_rad_s": v[:, GEAR],
-                "motor_speed_rad_s": v[:, MOTOR], "brake_speed_rad_s": v[:, BRAKE],
+                "pinion_angle_rad": th[:, 0], "gear_angle_rad": th[:, 1],
+                "motor_angle_rad": th[:, 2], "brake_angle_rad": th[:, 3],
+                "pinion_speed_rad_s": om[:, 0], "gear_speed_rad_s": om[:, 1],
+                "motor_speed_rad_s": om[:, 2], "brake_speed_rad_s": om[:, 3],
                 "loa_disp_m": y, "loa_vel_m_s": yd, "loa_accel_m_s2": acc @ g,
                 "mesh_force_N": k * y + self.mesh_damping * yd, "stiffness_N_per_m": k,
                 "motor_torque_Nm": tm, "brake_torque_Nm": U[:, 2].copy()}

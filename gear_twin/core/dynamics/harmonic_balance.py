@@ -252,12 +252,15 @@ def rms_acceleration(ks: MeshStiffness, rec: Receptance, static_force_N: float,
 
 
 def state_harmonics(model, ss: SteadyState) -> np.ndarray:
-    """Harmonics X_n (N+1, 11) of the reduced displacements of a steady state (m, rad)
-    of ``model`` (a :class:`~gear_twin.core.dynamics.model.DynamicModel`).
+    """Harmonics X_n (N+1, n_r) of the reduced displacements of a steady state (m, rad)
+    of ``model`` (a :class:`~gear_twin.core.dynamics.model.DynamicModel`; lumped: the 11
+    DOFs, shafts: the modal coordinates).
 
     x_r,n = −Z_s(nω_m)⁻¹ g_r F_n for n ≠ 0 (Z_s = K_s,r − (nω_m)² M_r + i nω_m C_s,r,
-    diagonal: supports only); at n = 0 the supports carry −g F̄ and q follows from the
-    mean approach Y_0.
+    diagonal: supports only); at n = 0 the supports carry the drive torques' load f T1
+    (shafts: the couplings' wind-up; lumped: none, the torques act on q alone) and −g F̄,
+    and the rigid coordinate q (the one without support stiffness) follows from the mean
+    approach Y_0.
     """
     g, m = model.reduced_projection, model.reduced_mass
     k, c = model.reduced_support_stiffness, model.reduced_support_damping
@@ -265,16 +268,19 @@ def state_harmonics(model, ss: SteadyState) -> np.ndarray:
     wm = 2 * math.pi * ss.mesh_frequency_Hz
     n = np.arange(1, N + 1)[:, None]
     Zs = k[None, :] - (n * wm) ** 2 * m[None, :] + 1j * n * wm * c[None, :]
-    X = np.zeros((N + 1, 11), dtype=complex)
+    X = np.zeros((N + 1, k.size), dtype=complex)
     X[1:] = -g[None, :] * ss.harmonics_F[1:, None] / Zs
     F0 = ss.harmonics_F[0].real
-    X[0, :10] = -g[:10] * F0 / k[:10]
-    X[0, 10] = (ss.harmonics_Y[0].real - g[:10] @ X[0, :10].real) / g[10]
+    sup = k > 0
+    q = int(np.flatnonzero(~sup)[0])
+    f = model.reduced_matrices()["f_per_Nm"] * ss.torque_Nm
+    X[0, sup] = (f[sup] - g[sup] * F0) / k[sup]
+    X[0, q] = (ss.harmonics_Y[0].real - g[sup] @ X[0, sup].real) / g[q]
     return X
 
 
 def periodic_state(model, ss: SteadyState, phase: float = 0.0) -> np.ndarray:
-    """Reduced state [x_r (11), v_r (11)] of a steady state of ``model`` at a mesh phase
+    """Reduced state [x_r, v_r] of a steady state of ``model`` at a mesh phase
     (fraction of a mesh cycle): ``x_r(θ) = Σ_n X_n e^{inθ}`` and its time derivative."""
     X = state_harmonics(model, ss)
     N = X.shape[0] - 1

@@ -44,13 +44,6 @@ RETAINED_CANDIDATES = (0, 1, 2, 3, 4, 6, 8, 10, 12, 16, 20, 24, 32, 48, 64, 96, 
 RIGID_REL = 1e-6
 
 
-def require_lumped(model, what: str) -> None:
-    """Refuse ``what`` (a time-domain path built on the 11 lumped DOFs) on a shafts model."""
-    if getattr(model, "system", None) is not None:
-        raise GearTwinError(f"dynamics.model = 'shafts': {what} uses the lumped 11 DOFs; "
-                            f"set dynamics.model: lumped for it")
-
-
 class ShaftModel:
     """One shaft: unreduced matrices, gear node, Craig–Bampton basis (SI)."""
 
@@ -148,6 +141,11 @@ class ShaftSystem:
         f[0][self.shafts[0].torque_dof] = 1.0
         f[1][self.shafts[1].torque_dof] = -base_radii[1] / base_radii[0]
         self.f_per_Nm = P.T @ np.concatenate([t.T @ fi for t, fi in zip(self.T, f)])
+        #: reduced coordinates of each shaft's drive DOF (its machine rotor, else the gear
+        #: node θz): that DOF's angle is ``drive_rows[i] @ x`` (the drive line's selectors)
+        self.drive_rows = np.zeros((2, self.size))
+        for i, (s, t) in enumerate(zip(self.shafts, self.T)):
+            self.drive_rows[i, self.parts[i]] = t[s.torque_dof]
         self._modal(base_radii, zeta, C_b)
 
     def _modal(self, R, zeta: float, C_b: np.ndarray) -> None:
@@ -179,6 +177,8 @@ class ShaftSystem:
         self.T12 = self.Phi[:12].copy()
         #: modal load per N·m of pinion torque; names of the modal coordinates
         self.modal_load = self.Phi.T @ self.f_per_Nm
+        #: modal load per N·m on the pinion shaft's drive DOF alone (the motor's ripple)
+        self.modal_pinion_load = self.Phi.T @ self.drive_rows[0]
         self.dof_names = ("q",) + tuple(f"mode{i}" for i in range(1, self.size - 1))
 
     def full_matrices(self):

@@ -30,7 +30,7 @@ from scipy.linalg import expm
 
 from gear_twin.core.dynamics.harmonic_balance import state_harmonics, synthesize
 from gear_twin.core.dynamics.model import DynamicModel, check_positive
-from gear_twin.core.dynamics.shafts import require_lumped
+from gear_twin.core.dynamics.shafts_time import ModalPropagation
 from gear_twin.core.dynamics.stiffness import MeshStiffness, as_stiffness
 from gear_twin.errors import GearTwinError
 from gear_twin.units import rpm_to_rad_s
@@ -87,7 +87,6 @@ class TimeStepper:
     def __init__(self, model: DynamicModel, tvms_curve_N_per_m, torque_Nm: float,
                  speed_rpm: float, steps_per_mesh: int = 64, substeps: int | None = None,
                  initial: str = "periodic", ripple=()) -> None:
-        require_lumped(model, "the time stepper (the twin's plant)")
         S = int(steps_per_mesh)
         if S < 4:
             raise GearTwinError(f"steps_per_mesh = {steps_per_mesh!r}: must be >= 4")
@@ -104,12 +103,20 @@ class TimeStepper:
         self.time_s = 0.0
         self._cache: OrderedDict = OrderedDict()
         self._g = model.reduced_projection
+        #: reduced coordinates (lumped 11, shafts: the modal ones); shafts: the deviation
+        #: propagates in the Ritz basis of :mod:`.shafts_time` (size m), else in them
+        self._n = n = model.reduced_mass.size
+        self._prop = None if model.system is None else ModalPropagation(model)
+        self._ns = 2 * (n if self._prop is None else self._prop.size)
+        #: (θ1z, θ2z) = x_r @ rows.T: the gear nodes' torsion of the reduced coordinates
+        self._rows = model.reduced_matrices()["T"][[5, 11]]
         self._e = None
         self.set_operating_point(torque_Nm, speed_rpm, tvms_curve_N_per_m)
         if initial == "periodic":
-            self._e = np.zeros(22)
+            self._e = np.zeros(self._ns)
         else:
-            self._e = model.static_state(self.torque_Nm, self._ks.mean) - self._sp[0]
+            self._e = self._project(model.static_state(self.torque_Nm, self._ks.mean)
+                                    - self._sp[0])
 
     # ------------------------------------------------------------------ configuration
     def set_operating_point(self, torque_Nm: float, speed_rpm: float,
@@ -135,7 +142,14 @@ class TimeStepper:
         self.torque_Nm, self.speed_rpm = torque, speed
         self._sp, self._ap = self._periodic_table(ks, torque, speed)
         if s_now is not None:
-            self._e = s_now - self._sp[self.count % self.steps_per_mesh]
+            self._e = self._project(s_now - self._sp[self.count % self.steps_per_mesh])
+
+    def _project(self, s: np.ndarray) -> np.ndarray:
+        """The deviation's propagated coordinates of a full reduced state deviation."""
+        return s if self._prop is None else self._prop.from_full(s)
+
+    def _full(self, e: np.ndarray) -> np.ndarray:
+        return e if self._prop is None else self._prop.to_full(e)
 
     def clear_transitions(self) -> None:
         """Forget the cached transition matrices (benchmarks of an uncached change)."""
@@ -144,29 +158,39 @@ class TimeStepper:
     def _auto_substeps(self, speed: float) -> int:
         if self.substeps is not None:
             return self.substeps
-        wmax = 2 * math.pi * float(self.model.natural_frequencies(self._ks.mean).max())
+        if self._prop is None:
+            wmax = 2 * math.pi * float(self.model.natural_frequencies(self._ks.mean).max())
+        else:
+            pr = self._prop
+            wmax = math.sqrt(float(np.linalg.eigvalsh(
+                pr.K + self._ks.mean * np.outer(pr.g, pr.g)).max()))
         dt = 2 * math.pi / (self.model.z1 * rpm_to_rad_s(speed) * self.steps_per_mesh)
         return int(min(MAX_AUTO_SUBSTEPS, max(1, math.ceil(dt * wmax / MAX_OMEGA_H))))
 
     def _transitions(self, ks: MeshStiffness, speed: float):
-        """Φ_p (S, 22, 22) of the homogeneous system over phase step p → p+1."""
+        """Φ_p (S, 2n, 2n) of the homogeneous system over phase step p → p+1."""
 
         model = self.model
         S = self.steps_per_mesh
         ns = self._auto_substeps(speed)
         wm = model.z1 * rpm_to_rad_s(speed)
         dt = 2 * math.pi / (wm * S)
-        fo = model.first_order(0.0, ks.mean)
-        A0, A1, cm = fo.A0, fo.A1, fo.mesh_damping
+        if self._prop is None:
+            fo = model.first_order(0.0, ks.mean)
+            A0, A1, cm = fo.A0, fo.A1, fo.mesh_damping
+        else:
+            cm = model.mesh_damping(ks.mean)
+            A0, A1 = self._prop.first_order(cm)
         nr = 2 * len(self.ripple)
         if nr:        # ripple: one exact oscillator (cos, sin of o_j φ) per order drives q
             w1 = rpm_to_rad_s(speed)
             A0, A1 = np.pad(A0, ((0, nr), (0, nr))), np.pad(A1, ((0, nr), (0, nr)))
             b1 = self._ripple_input()
+            ns_ = self._ns
             for j, (o, amp) in enumerate(self.ripple):
-                c, si = 22 + 2 * j, 23 + 2 * j
+                c, si = ns_ + 2 * j, ns_ + 1 + 2 * j
                 A0[c, si], A0[si, c] = -o * w1, o * w1
-                A0[:22, si] = amp * b1
+                A0[:ns_, si] = amp * b1
         n = A0.shape[0]
         h = dt / ns
         r3 = math.sqrt(3.0) / 6.0
@@ -183,14 +207,19 @@ class TimeStepper:
             Phi = E[:, i] @ Phi
         kp = ks.at_phase(np.arange(S) / S)                      # k at phase p/S
         if nr:
-            return Phi[:, :22, :22].copy(), dt, cm, kp, Phi[:, :22, 22:].copy()
+            ns_ = self._ns
+            return Phi[:, :ns_, :ns_].copy(), dt, cm, kp, Phi[:, :ns_, ns_:].copy()
         return Phi, dt, cm, kp, None
 
     def _ripple_input(self) -> np.ndarray:
-        """ṡ per N·m of torque on the pinion alone (22,): on q, Tᵀe_θz1/m_e = R1/I1 (the
-        brake does not carry the ripple; its rigid share goes to ψ, held by the speed)."""
-        b = np.zeros(22)
-        b[21] = self.model.Rb[0] / self.model.Ip[0]
+        """ṡ per N·m of torque on the pinion alone (2n,): lumped on q, Tᵀe_θz1/m_e = R1/I1
+        (the brake does not carry the ripple; its rigid share goes to ψ, held by the
+        speed); shafts: the modal load of the pinion shaft's drive DOF (the motor rotor)."""
+        b = np.zeros(self._ns)
+        if self._prop is None:
+            b[-1] = self.model.Rb[0] / self.model.Ip[0]
+        else:
+            b[self._ns // 2:] = self._prop.pinion_load
         return b
 
     def ripple_torque(self, rigid_angle_rad) -> np.ndarray:
@@ -199,26 +228,27 @@ class TimeStepper:
         return sum((a * np.sin(o * phi) for o, a in self.ripple), np.zeros_like(phi))
 
     def _periodic_table(self, ks: MeshStiffness, torque: float, speed: float):
-        """Periodic state s_p (S, 22) and its accelerations (S, 11) at phases p/S."""
+        """Periodic state s_p (S, 2n) and its accelerations (S, n) at phases p/S."""
         model = self.model
         S = self.steps_per_mesh
         ss = model.steady_state(ks, torque, speed, curves=False, points=8)
-        Xn = state_harmonics(model, ss)                         # (N+1, 11)
+        Xn = state_harmonics(model, ss)                         # (N+1, n)
         N = Xn.shape[0] - 1
         wm = 2 * math.pi * ss.mesh_frequency_Hz
         n = np.arange(N + 1)[:, None]
-        x = np.stack([synthesize(Xn[:, i], S) for i in range(11)], axis=1)
-        v = np.stack([synthesize(1j * n[:, 0] * wm * Xn[:, i], S) for i in range(11)], axis=1)
-        a = np.stack([synthesize(-(n[:, 0] * wm) ** 2 * Xn[:, i], S) for i in range(11)], axis=1)
+        dofs = range(self._n)
+        x = np.stack([synthesize(Xn[:, i], S) for i in dofs], axis=1)
+        v = np.stack([synthesize(1j * n[:, 0] * wm * Xn[:, i], S) for i in dofs], axis=1)
+        a = np.stack([synthesize(-(n[:, 0] * wm) ** 2 * Xn[:, i], S) for i in dofs], axis=1)
         return np.concatenate([x, v], axis=1), a
 
     # ------------------------------------------------------------------ stepping
     def _state_now(self) -> np.ndarray:
-        return self._sp[self.count % self.steps_per_mesh] + self._e
+        return self._sp[self.count % self.steps_per_mesh] + self._full(self._e)
 
     @property
     def state(self) -> np.ndarray:
-        """Reduced state [x_r (11), v_r (11)] now (copy)."""
+        """Reduced state [x_r, v_r] now (copy; lumped 11 + 11, shafts the modal ones)."""
         return self._state_now().copy()
 
     @property
@@ -251,7 +281,7 @@ class TimeStepper:
         if n_steps < 0:
             raise GearTwinError(f"n_steps = {n_steps}: must be >= 0")
         S = self.steps_per_mesh
-        es = np.empty((n_steps, 22))
+        es = np.empty((n_steps, self._ns))
         e = self._e
         Phi = self._Phi
         p = self.count % S
@@ -282,22 +312,34 @@ class TimeStepper:
             self.time_s = float(times[-1])
         model = self.model
         ph = counts % S
-        s = self._sp[ph] + es
-        x, v = s[:, :11], s[:, 11:]
+        s = self._sp[ph] + self._full(es)
+        nr = self._n
+        x, v = s[:, :nr], s[:, nr:]
         g = self._g
         y = x @ g
         yd = v @ g
         k = self._kp[ph]
         F = k * y + self._cm * yd
         # acceleration of the deviation: −M⁻¹(K_s x_e + C_s v_e + g (k gᵀx_e + c gᵀv_e))
-        ae = model.free_acceleration(es[:, :11], es[:, 11:], k, self._cm)
+        if self._prop is None:
+            ae = model.free_acceleration(es[:, :nr], es[:, nr:], k, self._cm)
+        else:
+            ae = self._prop.acceleration(es, k, self._cm)
         if self.ripple:       # + M⁻¹ f ΔT at the step's end: the ripple reaches ÿ directly
             ae = ae + np.outer(self.ripple_torque(2 * math.pi * counts / (model.z1 * S)),
-                               self._ripple_input()[11:])
+                               self._ripple_input()[self._ns // 2:])
+        if self._prop is not None:
+            ae = ae @ self._prop.V.T
         a = (self._ap[ph] + ae) @ g
-        q = x[:, 10]
-        th1, th2 = model.torsion_angles(q)
-        w1, w2 = model.torsion_angles(v[:, 10])          # torsional speeds (linear in q̇)
+        if model.system is None:
+            q = x[:, 10]
+            th1, th2 = model.torsion_angles(q)
+            w1, w2 = model.torsion_angles(v[:, 10])      # torsional speeds (linear in q̇)
+            err = model.rotation_error(q)
+        else:                        # shafts: the gear nodes' torsion of the modes
+            th1, th2 = (x @ self._rows.T).T
+            w1, w2 = (v @ self._rows.T).T
+            err = th2 - th1 / model.ratio
         wr = rpm_to_rad_s(self.speed_rpm)
         rigid = 2 * math.pi * counts / (model.z1 * S)
         return {
@@ -305,7 +347,7 @@ class TimeStepper:
             "pinion_angle_rad": rigid + th1,
             "gear_angle_rad": rigid / model.ratio + th2,
             "pinion_speed_rad_s": wr + w1, "gear_speed_rad_s": wr / model.ratio + w2,
-            "rotation_error_rad": model.rotation_error(q),
+            "rotation_error_rad": err,
             "loa_disp_m": y, "loa_vel_m_s": yd, "loa_accel_m_s2": a,
             "mesh_force_N": F, "stiffness_N_per_m": k,
             "mesh_phase": ph / S,

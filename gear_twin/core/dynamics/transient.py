@@ -1,4 +1,5 @@
-"""Transient reference: the reduced 11-DOF ODE integrated with ``scipy.integrate.solve_ivp``.
+"""Transient reference: the reduced ODE (lumped 11 DOFs, or the shafts model's modal
+coordinates) integrated with ``scipy.integrate.solve_ivp``.
 
 The first-order form of the model (:meth:`.model.DynamicModel.first_order`, Eqs. 1-13,
 18-19) on s = [x_r, v_r],
@@ -55,7 +56,7 @@ def integrate_to_periodic(model: DynamicModel, tvms, torque_Nm: float, speed_rpm
     c0 = ks.coeffs[J].real
     cpos = 2.0 * ks.coeffs[J + 1:]
     g = model.reduced_projection
-    n = 11
+    n = g.size
     # sparse structure for speed: acceleration = b + A0 s - k minv g (gᵀx)
     minv_g = g / model.reduced_mass
 
@@ -72,8 +73,12 @@ def integrate_to_periodic(model: DynamicModel, tvms, torque_Nm: float, speed_rpm
     yscale = Fbar / ks.mean
     # absolute tolerances per state: displacement scale y, velocity scale y ω_m
     # (tilts: y / R1)
-    xs = np.full(n, yscale)
-    xs[[3, 4, 8, 9]] = yscale / model.Rb[0]
+    if model.system is None:
+        xs = np.full(n, yscale)
+        xs[[3, 4, 8, 9]] = yscale / model.Rb[0]
+    else:            # modal coordinates: the static one, at least what moves y by yscale
+        xs = np.maximum(np.abs(model.static_state(torque, ks.mean)[:n]),
+                        yscale / float(np.max(np.abs(g))))
     scale = np.concatenate([xs, xs * wm])
     nfev, periods, converged = 0, 0, False
     t0 = 0.0
