@@ -173,3 +173,44 @@ def test_plant_steps_the_shafts_model(tmp_path):
         assert last.rms_accel_m_s2 == pytest.approx(p.rms_hb_sampled, rel=1e-6)
         rms[name] = last.rms_accel_m_s2
     assert abs(rms["shafts"] / rms["lumped"] - 1) > 0.05
+
+
+@pytest.mark.ros
+def test_twin_runs_the_shafts_model_end_to_end(tmp_path):
+    """The twin graph with a config of dynamics.model: shafts (real DDS, loopback): a
+    sweep point (scheme 4, 250 N m, 5000 rpm, periodic start, 5 mesh periods) records the
+    shafts model's harmonic-balance RMS within 1 % (the sweep's bound), and a 2 s run-up
+    (0 -> 8000 rpm, 250 N m) records every sample with nothing lost; its mesh orders of ÿ
+    agree with the core's drive-line harmonic balance of the same shafts model above
+    2000 rpm: every difference within 6 % of the window's largest (the lumped 2 s
+    run-up's bound; measured 3.7 %), 70 % of the large orders within 2 % (measured 76 %;
+    lumped: >= 95 %. The shafts' many lightly damped modes ring longer after the ramp
+    passes them than the steady-state reference allows for; a 10 s run-up measured
+    89 % within 2 %, worst 1.9 %)."""
+    from gear_twin.analysis.order_tracking import analyze_runup
+    from gear_twin.core.pair import GearPair
+    from gear_twin.io.bag.reader import bag_counts
+    from gear_twin.nodes.rig import run_scenario
+    from test_runup_twin import _judge
+
+    path = tmp_path / "shafts.yaml"
+    path.write_text("dynamics: {model: shafts}\n")
+    cfg = load_config(str(path))
+    res = run_scenario("sweep", out=tmp_path / "sweep", config=path, loads=[TORQUE],
+                       speeds_rpm=[5000.0], schemes=["scheme4"], collect_periods=5,
+                       settle_periods=1, params={"gear_dynamics": {"transient": False}},
+                       timeout_s=300)
+    assert res.ok, res.error
+    (row,) = res.rows
+    pair = GearPair(cfg)
+    curve = pair.tvms(pair.modification(cfg.scheme("scheme4"))).stiffness(TORQUE)
+    core = DynamicModel(cfg, pair.geo).rms_accel(curve, TORQUE, 5000.0)
+    assert row["rms_accel_m_s2"] == pytest.approx(core, rel=0.01)
+    res = run_scenario("run-up", out=tmp_path / "runup", config=path, runup_duration_s=2.0)
+    assert res.ok, res.error
+    assert res.lost == {}, res.lost
+    assert {t: n for t, n in bag_counts(res.bag).items() if n} == res.published
+    assert res.rows[0]["samples"] == round(2.0 * res.rows[0]["sample_rate_Hz"])
+    assert res.rows[0]["final_speed_rpm"] > 7500.0
+    within, worst = _judge(analyze_runup(res.bag, cfg=cfg).to_dict())
+    assert within >= 0.7 and worst <= 0.06, (within, worst)

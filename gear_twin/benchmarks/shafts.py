@@ -14,7 +14,13 @@ Figures (ms unless the key says s), each lumped and shafts in the same run:
   for both models, so ``candidate_overhead`` = shafts / lumped − 1 is the system's
   share);
 * ``runup_one_load_*_s`` — a 300-speed run-up (500–16 000 rpm) at 250 N·m of a fresh
-  modification (its fit, the receptances of 300 speeds, 300 harmonic-balance solves).
+  modification (its fit, the receptances of 300 speeds, 300 harmonic-balance solves);
+* ``twin_apply_*_s`` / ``twin_second_*_s`` — the twin's plant (gear_dynamics without ROS,
+  scheme 4, 250 N·m, 5000 rpm, S = 48): the operating point's set-up (model, transition
+  matrices, periodic table; the TVMS from the pair's cache) and one simulated second
+  stepped with the gratings (88 000 steps), ``twin_second_ratio`` shafts / lumped;
+* ``driveline_build_*_s`` / ``driveline_second_*_s`` — the run-up plant: the stepper's
+  tables and one simulated second of a 0 → 8000 rpm ramp (65 536 steps), and the ratio.
 """
 from __future__ import annotations
 
@@ -30,7 +36,9 @@ from gear_twin.core.flank.modification import Modification, PhysicalModification
 from gear_twin.core.geometry import GearGeometry
 from gear_twin.core.optimize.objective import EvaluationContext, evaluate
 from gear_twin.core.pair import GearPair
-from gear_twin.units import from_um
+from gear_twin.core.rig.driveline_plant import DriveLinePlant
+from gear_twin.core.rig.plant import DynamicsPlant, ModelSettings
+from gear_twin.units import from_um, rpm_to_rad_s
 
 
 def _median_s(fn, repeats: int) -> float:
@@ -104,6 +112,48 @@ def run(repeats: int = 5) -> dict:  # noqa: D103
     out["candidate_overhead"] = (out["candidate_evaluation_shafts_ms"]
                                  / out["candidate_evaluation_lumped_ms"] - 1.0)
     out["runup_speeds"] = len(speeds)
+    out.update(_time_domain(cfgs, pair, repeats))
+    return out
+
+
+def _time_domain(cfgs: dict, pair: GearPair, repeats: int) -> dict:
+    """The twin's plant and the run-up plant, one simulated second each, per model."""
+    import tempfile
+    from pathlib import Path
+
+    out: dict = {}
+    s4 = cfgs["lumped"].scheme("scheme4")
+    curve = pair.tvms(Modification(s4.a, s4.b)).stiffness(250.0)
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, cfg in cfgs.items():
+            path = Path(tmp) / f"{name}.yaml"
+            path.write_text(f"dynamics: {{model: {name}}}\n")
+            plant = DynamicsPlant(cfg)
+            plant.pair = pair              # the same geometry: the TVMS from one cache
+            plant.set_modification("scheme4")
+            plant.set_gratings()
+            plant.set_operating_point(250.0, 5000.0)
+            plant.set_model(ModelSettings(config_file=str(path), steps_per_mesh=48))
+            pair.tvms(Modification(s4.a, s4.b))
+            t = time.perf_counter()
+            plant.apply()
+            out[f"twin_apply_{name}_s"] = time.perf_counter() - t
+            steps = round(1.0 / plant.dt_s)
+            t = time.perf_counter()
+            for _ in range(0, steps, 4800):
+                plant.advance(4800)
+            out[f"twin_second_{name}_s"] = time.perf_counter() - t
+            t = time.perf_counter()
+            dp = DriveLinePlant(cfg, "scheme4", 250.0, curve=curve)
+            out[f"driveline_build_{name}_s"] = time.perf_counter() - t
+            n = round(1.0 / dp.dt_s)
+            ramp = np.linspace(0.0, rpm_to_rad_s(8000.0), n)
+            t = time.perf_counter()
+            for i in range(0, n, 8192):
+                dp.advance(min(8192, n - i), ramp[i:i + 8192], 250.0 * dp.model.ratio)
+            out[f"driveline_second_{name}_s"] = time.perf_counter() - t
+    for key in ("twin_second", "driveline_second", "driveline_build"):
+        out[f"{key}_ratio"] = out[f"{key}_shafts_s"] / out[f"{key}_lumped_s"]
     return out
 
 
