@@ -25,7 +25,9 @@ Figures (ms unless the key says s), each lumped and shafts in the same run:
 from __future__ import annotations
 
 import statistics
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -118,9 +120,6 @@ def run(repeats: int = 5) -> dict:  # noqa: D103
 
 def _time_domain(cfgs: dict, pair: GearPair, repeats: int) -> dict:
     """The twin's plant and the run-up plant, one simulated second each, per model."""
-    import tempfile
-    from pathlib import Path
-
     out: dict = {}
     s4 = cfgs["lumped"].scheme("scheme4")
     curve = pair.tvms(Modification(s4.a, s4.b)).stiffness(250.0)
