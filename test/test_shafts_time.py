@@ -214,3 +214,29 @@ def test_twin_runs_the_shafts_model_end_to_end(tmp_path):
     assert res.rows[0]["final_speed_rpm"] > 7500.0
     within, worst = _judge(analyze_runup(res.bag, cfg=cfg).to_dict())
     assert within >= 0.7 and worst <= 0.06, (within, worst)
+
+
+@pytest.mark.parametrize("speed", [3000.0, 6000.0])
+def test_ripple_on_the_motor_rotor_is_the_lti_forced_response(model, speed):
+    """The motor torque ripple (orders 6, 12; 2, 1 N m) acts on the motor rotor of the
+    shafts model; at a constant mesh stiffness the imposed-speed pair is LTI, so the ÿ
+    order amplitudes equal ω²|gᵀZ(ω)⁻¹ f| of all 83 modal coordinates (f the modal load of
+    the motor rotor) within 0.5 % (the stepper propagates 51 Ritz coordinates and starts
+    without the ripple: the lightly damped drive-line mode's start transient leaks into
+    the order windows; measured <= 1.0e-3)."""
+    from gear_twin.analysis.order_tracking import track_orders
+
+    k0 = K_MESH
+    st = TimeStepper(model, synthetic_stiffness(48, mean=k0, kind="constant"), TORQUE,
+                     speed, steps_per_mesh=48, ripple=[(6.0, 2.0), (12.0, 1.0)])
+    out = st.advance(48 * 22 * 40)
+    ot = track_orders(out["time_s"], out["pinion_angle_rad"], out["loa_accel_m_s2"],
+                      [6, 12], revolutions=10)
+    r = model.reduced_matrices(k0)
+    w = rpm_to_rad_s(speed)
+    for j, (o, A) in enumerate(((6, 2.0), (12, 1.0))):
+        om = o * w
+        f = model.system.modal_pinion_load * A
+        y = r["g"] @ np.linalg.solve(r["K"] - om ** 2 * r["M"] + 1j * om * r["C"], f)
+        got = ot.amplitudes[:, j].mean()
+        assert got == pytest.approx(om ** 2 * abs(y), rel=5e-3)

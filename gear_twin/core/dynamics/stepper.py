@@ -19,6 +19,12 @@ Each order is an exact oscillator state (cos, sin of o_j φ; ω = o_j Ω) append
 homogeneous system, so the same Magnus transitions propagate ė = (A0 + k A1) e + b₁ ΔT(t)
 with the sinusoidal input integrated exactly (no held or interpolated input, whose kinks
 would ring the stiff support modes).
+
+``dynamics.model: shafts``: the reduced coordinates are the shafts model's modal ones (q
+and the elastic modes, :mod:`.shafts`), the periodic part their harmonic balance, and the
+deviation e propagates in the Ritz basis of :mod:`.shafts_time` (the modes below
+``shafts.frequency_limit_Hz`` and the static residuals of the loads); the ripple acts on
+the motor rotor, the angles are the gear nodes' (docs/system-model.md §6).
 """
 from __future__ import annotations
 
