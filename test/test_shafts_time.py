@@ -221,9 +221,9 @@ def test_ripple_on_the_motor_rotor_is_the_lti_forced_response(model, speed):
     """The motor torque ripple (orders 6, 12; 2, 1 N m) acts on the motor rotor of the
     shafts model; at a constant mesh stiffness the imposed-speed pair is LTI, so the ÿ
     order amplitudes equal ω²|gᵀZ(ω)⁻¹ f| of all 83 modal coordinates (f the modal load of
-    the motor rotor) within 0.5 % (the stepper propagates 51 Ritz coordinates and starts
-    without the ripple: the lightly damped drive-line mode's start transient leaks into
-    the order windows; measured <= 1.0e-3)."""
+    the motor rotor) within 0.1 % after the first 10-revolution window (the stepper starts
+    without the ripple: 2.2 % in the first window at 6000 rpm; afterwards measured <= 1e-3,
+    the same with every mode propagated: the Ritz truncation costs nothing here)."""
     from gear_twin.analysis.order_tracking import track_orders
 
     k0 = K_MESH
@@ -238,5 +238,5 @@ def test_ripple_on_the_motor_rotor_is_the_lti_forced_response(model, speed):
         om = o * w
         f = model.system.modal_pinion_load * A
         y = r["g"] @ np.linalg.solve(r["K"] - om ** 2 * r["M"] + 1j * om * r["C"], f)
-        got = ot.amplitudes[:, j].mean()
-        assert got == pytest.approx(om ** 2 * abs(y), rel=5e-3)
+        got = ot.amplitudes[1:, j].mean()          # the first window holds the start
+        assert got == pytest.approx(om ** 2 * abs(y), rel=1e-3)
