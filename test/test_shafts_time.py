@@ -110,7 +110,7 @@ def test_drive_line_stepper_lands_on_the_shafts_harmonic_balance(model):
     """The drive line on the shafts (their couplings and rotors, PI on the motor rotor's
     speed) at a constant set-point: the stepper (65 536 steps/s, the Ritz basis of the
     reduced shafts, 52 of 84 coordinates) reaches the drive-line harmonic balance of all
-    84 coordinates: X over the last 1/8 s within 1 % (measured 0.31 % at 5000 rpm, 0.20 %
+    84 coordinates: X over the last 1/8 s within 1 % (measured 0.32 % at 5000 rpm, 0.21 %
     at 3000 rpm: CF4 step, stiffness levels, truncation), the motor at the set speed
     within 1e-4."""
     dlm = DriveLineModel(model, model.cfg.drive_line)

@@ -17,8 +17,9 @@ K φ = ω² M φ, mass-normalised. Of its two rigid rotations (one per shaft lin
 combination ψ that the mesh does not see (θ1z R1 = θ2z R2 … g ᵀψ = 0, Eq. 18) is dropped;
 the other, M-orthogonal to ψ, is the rigid coordinate of the pair (k = 0, as q of the
 lumped model). Damping: ``supports.damping_ratio`` as modal damping 2ζω of every elastic
-mode plus the bearings' dashpots projected on the modes (diagonal part). The model then
-has diagonal M = 1, K = ω², C and projection g_r = Φᵀg, the same structure as the lumped
+mode plus the bearings' and couplings' dashpots projected on the modes (diagonal part;
+a coupling's is the lumped drive line's, ``drive_line.coupling_damping_ratio``). The
+model then has diagonal M = 1, K = ω², C and projection g_r = Φᵀg, the same structure as the lumped
 11-DOF model, so the harmonic balance, the receptance and the statics are unchanged.
 With rigid, massless shafts the system is the lumped 12-DOF model (test_shafts.py).
 
@@ -111,7 +112,8 @@ class ShaftSystem:
         if sh is None:
             raise GearTwinError("dynamics.model = 'shafts': the config has no shafts section")
         couplings = (None, None) if dl is None else (
-            (dl.input_coupling, dl.motor_inertia), (dl.output_coupling, dl.brake_inertia))
+            (dl.input_coupling, dl.motor_inertia, dl.coupling_damping_ratio),
+            (dl.output_coupling, dl.brake_inertia, dl.coupling_damping_ratio))
         self.shafts = [ShaftModel(n, s, sh.element_length, d, c) for n, s, d, c in
                        zip(("pinion", "gear"), (sh.pinion, sh.gear), disks, couplings)]
         self.history = []

@@ -120,7 +120,8 @@ def assemble_shaft(shaft, element_length: float, disk, coupling):
     """Unreduced K, C (bearings only), M of one shaft with its disk and coupling.
 
     ``disk`` = (m, I_d, I_p) of the gear blank at ``shaft.gear_at``; ``coupling`` = (k_t,
-    J) of the drive-line coupling and the machine rotor behind it, or None. DOFs: 6 per
+    J[, ζ_c]) of the drive-line coupling and the machine rotor behind it, or None; its
+    dashpot (ζ_c default 0) is the lumped drive line's, c = 2 ζ_c sqrt(k_t J I_p/(J + I_p)). DOFs: 6 per
     node, then one for the rotor. Returns (K, C, M, nodes, gear_node)."""
     nodes = node_positions(shaft, element_length)
     extra = 1 if coupling is not None and shaft.coupling_at is not None else 0
@@ -145,8 +146,11 @@ def assemble_shaft(shaft, element_length: float, disk, coupling):
     m, Id, Ip = disk
     M[np.arange(6 * g, 6 * g + 6), np.arange(6 * g, 6 * g + 6)] += [m, m, m, Id, Id, Ip]
     if extra:
-        kt, J = coupling
+        kt, J, *zeta = coupling
+        zc = zeta[0] if zeta else 0.0
         idx = [6 * nearest(nodes, shaft.coupling_at) + 5, n - 1]
         K[np.ix_(idx, idx)] += kt * np.array([[1.0, -1.0], [-1.0, 1.0]])
+        C[np.ix_(idx, idx)] += 2 * zc * math.sqrt(kt * J * Ip / (J + Ip)) * \
+            np.array([[1.0, -1.0], [-1.0, 1.0]])
         M[n - 1, n - 1] += J
     return K, C, M, nodes, g
