@@ -183,10 +183,10 @@ def test_twin_runs_the_shafts_model_end_to_end(tmp_path):
     (0 -> 8000 rpm, 250 N m) records every sample with nothing lost; its mesh orders of ÿ
     agree with the core's drive-line harmonic balance of the same shafts model above
     2000 rpm: every difference within 6 % of the window's largest (the lumped 2 s
-    run-up's bound; measured 3.7 %), 70 % of the large orders within 2 % (measured 76 %;
+    run-up's bound; measured 3.5 %), 70 % of the large orders within 2 % (measured 79 %;
     lumped: >= 95 %. The shafts' many lightly damped modes ring longer after the ramp
     passes them than the steady-state reference allows for; a 10 s run-up measured
-    89 % within 2 %, worst 1.9 %)."""
+    90 % within 2 %, worst 2.0 %)."""
     from gear_twin.analysis.order_tracking import analyze_runup
     from gear_twin.core.pair import GearPair
     from gear_twin.io.bag.reader import bag_counts
