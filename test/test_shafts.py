@@ -133,17 +133,21 @@ def test_reduced_response_matches_all_modes_kept():
             every.rms_accel(k, 250.0, speed), rel=1e-2)
 
 
-def rigid_massless(cfg):
+def rigid_massless(cfg, stiff=1e5, light=1e-6, couplings=False):
     """Shafts of the lumped supports: two bearings k_r/2, k_a/2 at ±L/2 with
-    L = 2 sqrt(k_tilt / k_radial), shafts 1e5 x stiffer and 1e-6 x lighter, no couplings."""
+    L = 2 sqrt(k_tilt / k_radial), shafts ``stiff`` x stiffer and ``light`` x lighter, no
+    couplings (``couplings``: the drive line's at the shaft ends, the rotor mode retained
+    — the convergence check cannot see it next to the stiffened shafts' modes)."""
     shafts = {}
     for i, name in enumerate(("pinion", "gear")):
         kr, ka, kt = cfg.supports.radial[i], cfg.supports.axial[i], cfg.supports.tilt[i]
         half = math.sqrt(kt / kr)
         L = 4 * half
-        seg = ShaftSegment(L, 0.04, 0.0, E * 1e5, NU, RHO * 1e-6)
+        seg = ShaftSegment(L, 0.04, 0.0, E * stiff, NU, RHO * light)
         brg = tuple(Bearing(L / 2 + s * half, kr / 2, ka / 2, 0.0, 0.0, 0.0) for s in (-1, 1))
-        shafts[name] = ShaftConfig((seg,), L / 2, brg, None)
+        shafts[name] = ShaftConfig((seg,), L / 2, brg, (0.0, L)[i] if couplings else None)
+    if couplings:
+        shafts["retained_modes"] = 2
     return shafts_cfg(cfg, element_length=0.01, **shafts)
 
 

@@ -128,6 +128,39 @@ def test_drive_line_stepper_lands_on_the_shafts_harmonic_balance(model):
         assert out["motor_speed_rad_s"][-1] == pytest.approx(st.motor_speed_rad_s, rel=1e-12)
 
 
+def test_drive_line_on_rigid_massless_shafts_is_the_lumped_drive_line():
+    """Rigid, massless shafts with the couplings at their ends are the lumped drive line,
+    with supports.damping_ratio 0 (the shafts damp every elastic mode by 2ζω, the lumped
+    drive line its couplings by their dashpots alone; with ζ = 0 both have the couplings'
+    dashpots and the mesh damping only): natural frequencies within 1e-4, X by the
+    harmonic balance at 1000 / 5000 / 8000 rpm within 1e-4 (measured 6e-6), and the
+    steppers (16 384 steps from a steady rotation at 3000 rpm, a ramp to 4000 rpm, motor
+    ripple on) give the mesh force and y within 1 % of their range (measured 0.40 %,
+    0.29 %: the undamped modes' ringing from the start drifts in phase with the 1e-6
+    frequency differences) and the motor speed and gear angle within 1e-4 (9e-6, 2e-6)."""
+    cfg = config_with(load_config(), {"supports": {"damping_ratio": 0.0}})
+    lumped = DriveLineModel.from_config(cfg)
+    shafts = DriveLineModel(DynamicModel(rigid_massless(cfg, couplings=True)),
+                            cfg.drive_line)
+    np.testing.assert_allclose(shafts.natural_frequencies(K_MESH)[:12],
+                               lumped.natural_frequencies(K_MESH)[:12], rtol=1e-4)
+    k = synthetic_stiffness(48, mean=K_MESH, ripple=0.1, kind="smooth")
+    for speed in (1000.0, 5000.0, 8000.0):
+        assert shafts.rms_accel(k, TORQUE, speed) == pytest.approx(
+            lumped.rms_accel(k, TORQUE, speed), rel=1e-4)
+    w = rpm_to_rad_s(3000.0)
+    ramp = np.linspace(w, rpm_to_rad_s(4000.0), 16384)
+    out = []
+    for d in (lumped, shafts):
+        st = DriveLineStepper(d, k, 1 / 65536, torque_Nm=TORQUE, k_levels=1024)
+        st.state = d.to_time(d.static_state(TORQUE, st.ks.mean, speed_rad_s=w))
+        out.append(st.advance(ramp, TORQUE * d.model.ratio))
+    for key, tol in (("mesh_force_N", 1e-2), ("loa_disp_m", 1e-2),
+                     ("motor_speed_rad_s", 1e-4), ("gear_angle_rad", 1e-4)):
+        a, b = out[0][key], out[1][key]
+        assert np.abs(a - b).max() < tol * np.ptp(a), key
+
+
 def test_drive_line_rigid_mode_and_speed_loop_on_the_shafts(model):
     """The rigid rotation is a null vector of the shafts' stiffness (1e-6 of its scale),
     and the speed loop's inertia is the rotors' + blanks' + shafts' polar inertia
