@@ -18,7 +18,8 @@ Figures (ms unless the key says s), each lumped and shafts in the same run:
 * ``twin_apply_*_s`` / ``twin_second_*_s`` — the twin's plant (gear_dynamics without ROS,
   scheme 4, 250 N·m, 5000 rpm, S = 48): the operating point's set-up (model, transition
   matrices, periodic table; the TVMS from the pair's cache) and one simulated second
-  stepped with the gratings (88 000 steps), ``twin_second_ratio`` shafts / lumped;
+  stepped with the gratings (88 000 steps; median over the repeats, the plant running on),
+  ``twin_second_ratio`` shafts / lumped;
 * ``driveline_build_*_s`` / ``driveline_second_*_s`` — the run-up plant: the stepper's
   tables and one simulated second of a 0 → 8000 rpm ramp (65 536 steps), and the ratio.
 """
@@ -138,19 +139,21 @@ def _time_domain(cfgs: dict, pair: GearPair, repeats: int) -> dict:
             plant.apply()
             out[f"twin_apply_{name}_s"] = time.perf_counter() - t
             steps = round(1.0 / plant.dt_s)
-            t = time.perf_counter()
-            for _ in range(0, steps, 4800):
-                plant.advance(4800)
-            out[f"twin_second_{name}_s"] = time.perf_counter() - t
+
+            def second(plant=plant, steps=steps):
+                for i in range(0, steps, 4800):
+                    plant.advance(min(4800, steps - i))
+            out[f"twin_second_{name}_s"] = _median_s(second, repeats)
             t = time.perf_counter()
             dp = DriveLinePlant(cfg, "scheme4", 250.0, curve=curve)
             out[f"driveline_build_{name}_s"] = time.perf_counter() - t
             n = round(1.0 / dp.dt_s)
             ramp = np.linspace(0.0, rpm_to_rad_s(8000.0), n)
-            t = time.perf_counter()
-            for i in range(0, n, 8192):
-                dp.advance(min(8192, n - i), ramp[i:i + 8192], 250.0 * dp.model.ratio)
-            out[f"driveline_second_{name}_s"] = time.perf_counter() - t
+
+            def ramp_second(dp=dp, n=n, ramp=ramp):
+                for i in range(0, n, 8192):
+                    dp.advance(min(8192, n - i), ramp[i:i + 8192], 250.0 * dp.model.ratio)
+            out[f"driveline_second_{name}_s"] = _median_s(ramp_second, repeats)
     for key in ("twin_second", "driveline_second", "driveline_build"):
         out[f"{key}_ratio"] = out[f"{key}_shafts_s"] / out[f"{key}_lumped_s"]
     return out
