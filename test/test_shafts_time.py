@@ -209,7 +209,7 @@ def test_plant_steps_the_shafts_model(tmp_path):
 
 
 @pytest.mark.ros
-def test_twin_runs_the_shafts_model_end_to_end(tmp_path):
+def test_twin_runs_the_shafts_model_end_to_end(tmp_path, capfd):
     """The twin graph with a config of dynamics.model: shafts (real DDS, loopback): a
     sweep point (scheme 4, 250 N m, 5000 rpm, periodic start, 5 mesh periods) records the
     shafts model's harmonic-balance RMS within 1 % (the sweep's bound), and a 2 s run-up
@@ -219,8 +219,11 @@ def test_twin_runs_the_shafts_model_end_to_end(tmp_path):
     run-up's bound; measured 3.5 %), 70 % of the large orders within 2 % (measured 79 %;
     lumped: >= 95 %. The shafts' many lightly damped modes ring longer after the ramp
     passes them than the steady-state reference allows for; a 10 s run-up measured
-    90 % within 2 %, worst 2.0 %)."""
+    90 % within 2 %, worst 2.0 %); ``gear-twin analyze --config`` gives the same."""
+    import json
+
     from gear_twin.analysis.order_tracking import analyze_runup
+    from gear_twin.cli.main import main
     from gear_twin.core.pair import GearPair
     from gear_twin.io.bag.reader import bag_counts
     from gear_twin.nodes.rig import run_scenario
@@ -245,8 +248,13 @@ def test_twin_runs_the_shafts_model_end_to_end(tmp_path):
     assert {t: n for t, n in bag_counts(res.bag).items() if n} == res.published
     assert res.rows[0]["samples"] == round(2.0 * res.rows[0]["sample_rate_Hz"])
     assert res.rows[0]["final_speed_rpm"] > 7500.0
-    within, worst = _judge(analyze_runup(res.bag, cfg=cfg).to_dict())
+    ru = analyze_runup(res.bag, cfg=cfg).to_dict()
+    within, worst = _judge(ru)
     assert within >= 0.7 and worst <= 0.06, (within, worst)
+    # `gear-twin analyze --config` compares the run-up with that config's model
+    capfd.readouterr()
+    assert main(["analyze", str(res.bag), "--json", "--config", str(path)]) == 0
+    assert json.loads(capfd.readouterr().out)["run_up"]["agreement"] == ru["agreement"]
 
 
 @pytest.mark.parametrize("speed", [3000.0, 6000.0])

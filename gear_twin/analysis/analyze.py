@@ -98,7 +98,7 @@ def analyze_bag(path: str | Path | BagData, *, teeth: Sequence[int] | None = Non
                 base_radius_gear: float | None = None, settle: float = 0.1,
                 spectrum: bool = False, segments: bool = True,
                 min_mesh_cycles: float = 5.0, recover: bool = False,
-                joints: Sequence[str] | None = None) -> dict:
+                joints: Sequence[str] | None = None, cfg=None) -> dict:
     """Analyse a bag per drive segment (see the module docstring).
 
     ``teeth`` (z1, z2) default to the bag's ``gear_twin.teeth`` metadata, else the
@@ -107,7 +107,9 @@ def analyze_bag(path: str | Path | BagData, *, teeth: Sequence[int] | None = Non
     ``/optimizer/status`` are used instead where the bag has them); ``recover`` reads a
     truncated bag's complete chunks (see :func:`read_bag`); ``joints`` the (pinion, gear)
     joint names of the gratings (default: the recorder's ``gear_twin.joint_names``
-    metadata, else the twin's; a plain ``ros2 bag record`` of a rig needs them). Samples with a non-finite
+    metadata, else the twin's; a plain ``ros2 bag record`` of a rig needs them); ``cfg``
+    the config whose model a run-up is compared with (default: the embedded one; a run
+    with ``dynamics.model: shafts`` needs its config). Samples with a non-finite
     stamp or value are dropped with a warning.
 
     Raises
@@ -230,5 +232,5 @@ def analyze_bag(path: str | Path | BagData, *, teeth: Sequence[int] | None = Non
            "gear_ratio": z2 / z1, "t_start_s": t_range[0], "t_end_s": t_range[1],
            "settle_fraction": settle, "segments": results, "warnings": warnings}
     if RUNUP in data.counts:                       # a run-up: order tracking
-        out["run_up"] = analyze_runup(data.path, recover=recover).to_dict()
+        out["run_up"] = analyze_runup(data.path, recover=recover, cfg=cfg).to_dict()
     return out

@@ -13,6 +13,7 @@ from gear_twin.analysis.analyze import analyze_bag
 from gear_twin.analysis.compare import plot_analysis
 from gear_twin.cli.checks import plot_path, teeth_pair
 from gear_twin.cli.main import emit
+from gear_twin.config.loader import load_config
 from gear_twin.errors import GearTwinError
 from gear_twin.io.bag.contract import TEETH_KEY, read_bag_data
 from gear_twin.runtime.progress import progress
@@ -132,6 +133,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
     plot = plot_path("--plot", args.plot)
     teeth_pair("--teeth", args.teeth)
     joints = joint_names(args.joints)
+    cfg = load_config(args.config) if args.config else None   # a run-up's core model
     results = []
     for bag in args.bags:
         progress(f"analyze: reading {bag}")
@@ -142,7 +144,8 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
                                 f"numbers; pass --teeth Z1 Z2")
         results.append(analyze_bag(data, teeth=args.teeth, settle=args.settle,
                                    spectrum=args.spectrum or bool(args.plot),
-                                   segments=not args.no_segments, recover=args.recover))
+                                   segments=not args.no_segments, recover=args.recover,
+                                   cfg=cfg))
     if plot:
         plot = plot_analysis(args.bags[0], results[0], plot, settle=args.settle,
                              teeth=args.teeth)
