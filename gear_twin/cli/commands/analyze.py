@@ -11,7 +11,6 @@ import argparse
 
 from gear_twin.cli.checks import plot_path, teeth_pair
 from gear_twin.cli.main import emit
-from gear_twin.config.loader import load_config
 from gear_twin.errors import GearTwinError
 from gear_twin.runtime.progress import progress
 
@@ -127,6 +126,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
 
     from gear_twin.analysis.analyze import analyze_bag
     from gear_twin.analysis.compare import plot_analysis
+    from gear_twin.config.loader import load_config
     from gear_twin.io.bag.contract import TEETH_KEY, read_bag_data
     if not (0.0 <= args.settle < 1.0):
         raise GearTwinError(f"--settle {args.settle}: must be in [0, 1)")
