@@ -86,7 +86,7 @@ class DriveLineStepper:
         self._levels = np.linspace(lo, hi, int(k_levels))
         self._A0, self._A1, self._B = A0, A1, B
         #: coordinates of the stepper (lumped 14, shafts the Ritz basis) and their rows
-        self.nc = nc = (n - 1) // 2
+        self.nc = (n - 1) // 2
         _, _, _, self._g, self._sel = dlm.time_system()
         aug = np.zeros((n + 3, n + 3))
         aug[:n, n:] = 0.5 * B
