@@ -58,6 +58,25 @@ def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line('markers', 'slow: takes more than about a minute')
 
 
+#: the longest modules of the default suite (seconds measured in one process, the table of
+#: docs/testing.md, longest first): collected first, so that the two ``make test`` workers
+#: (``--dist loadfile`` hands out whole modules in collection order) do not end with one
+#: long module running while the other worker has nothing left; the rest keep their order
+LONGEST_FIRST = ('test_reliability_faults', 'test_rig', 'test_mutation', 'test_report',
+                 'test_shafts_time', 'test_real_rig', 'test_fe_compliance', 'test_packaging',
+                 'test_grating_bridge', 'test_report_browser', 'test_verification',
+                 'test_reliability_property', 'test_real_rig_rates', 'test_reliability_pass2',
+                 'test_runup_twin', 'test_reliability_pass3', 'test_reliability_cli',
+                 'test_reliability_nodes', 'test_nodes')
+
+
+def pytest_collection_modifyitems(session, config, items) -> None:
+    """Reorder the collected tests: the :data:`LONGEST_FIRST` modules first (a stable sort:
+    the order inside a module and among the other modules is kept)."""
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda it: rank.get(it.path.stem, len(rank)))
+
+
 #: environment variable that runs the ``slow`` tests too (as ``-m slow`` selects them)
 SLOW_VAR = 'GEAR_TWIN_SLOW'
 
