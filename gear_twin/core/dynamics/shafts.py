@@ -17,8 +17,9 @@ K φ = ω² M φ, mass-normalised. Of its two rigid rotations (one per shaft lin
 combination ψ that the mesh does not see (θ1z R1 = θ2z R2 … g ᵀψ = 0, Eq. 18) is dropped;
 the other, M-orthogonal to ψ, is the rigid coordinate of the pair (k = 0, as q of the
 lumped model). Damping: ``supports.damping_ratio`` as modal damping 2ζω of every elastic
-mode plus the bearings' dashpots projected on the modes (diagonal part). The model then
-has diagonal M = 1, K = ω², C and projection g_r = Φᵀg, the same structure as the lumped
+mode plus the bearings' and couplings' dashpots projected on the modes (diagonal part;
+a coupling's is the lumped drive line's, ``drive_line.coupling_damping_ratio``). The
+model then has diagonal M = 1, K = ω², C and projection g_r = Φᵀg, the same structure as the lumped
 11-DOF model, so the harmonic balance, the receptance and the statics are unchanged.
 With rigid, massless shafts the system is the lumped 12-DOF model (test_shafts.py).
 
@@ -42,13 +43,6 @@ from gear_twin.errors import GearTwinError
 RETAINED_CANDIDATES = (0, 1, 2, 3, 4, 6, 8, 10, 12, 16, 20, 24, 32, 48, 64, 96, 128)
 #: a frequency below this fraction of the highest (or of the first elastic) is a free motion
 RIGID_REL = 1e-6
-
-
-def require_lumped(model, what: str) -> None:
-    """Refuse ``what`` (a time-domain path built on the 11 lumped DOFs) on a shafts model."""
-    if getattr(model, "system", None) is not None:
-        raise GearTwinError(f"dynamics.model = 'shafts': {what} uses the lumped 11 DOFs; "
-                            f"set dynamics.model: lumped for it")
 
 
 class ShaftModel:
@@ -118,7 +112,8 @@ class ShaftSystem:
         if sh is None:
             raise GearTwinError("dynamics.model = 'shafts': the config has no shafts section")
         couplings = (None, None) if dl is None else (
-            (dl.input_coupling, dl.motor_inertia), (dl.output_coupling, dl.brake_inertia))
+            (dl.input_coupling, dl.motor_inertia, dl.coupling_damping_ratio),
+            (dl.output_coupling, dl.brake_inertia, dl.coupling_damping_ratio))
         self.shafts = [ShaftModel(n, s, sh.element_length, d, c) for n, s, d, c in
                        zip(("pinion", "gear"), (sh.pinion, sh.gear), disks, couplings)]
         self.history = []
@@ -148,6 +143,11 @@ class ShaftSystem:
         f[0][self.shafts[0].torque_dof] = 1.0
         f[1][self.shafts[1].torque_dof] = -base_radii[1] / base_radii[0]
         self.f_per_Nm = P.T @ np.concatenate([t.T @ fi for t, fi in zip(self.T, f)])
+        #: reduced coordinates of each shaft's drive DOF (its machine rotor, else the gear
+        #: node θz): that DOF's angle is ``drive_rows[i] @ x`` (the drive line's selectors)
+        self.drive_rows = np.zeros((2, self.size))
+        for i, (s, t) in enumerate(zip(self.shafts, self.T)):
+            self.drive_rows[i, self.parts[i]] = t[s.torque_dof]
         self._modal(base_radii, zeta, C_b)
 
     def _modal(self, R, zeta: float, C_b: np.ndarray) -> None:
@@ -179,6 +179,8 @@ class ShaftSystem:
         self.T12 = self.Phi[:12].copy()
         #: modal load per N·m of pinion torque; names of the modal coordinates
         self.modal_load = self.Phi.T @ self.f_per_Nm
+        #: modal load per N·m on the pinion shaft's drive DOF alone (the motor's ripple)
+        self.modal_pinion_load = self.Phi.T @ self.drive_rows[0]
         self.dof_names = ("q",) + tuple(f"mode{i}" for i in range(1, self.size - 1))
 
     def full_matrices(self):
