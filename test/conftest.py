@@ -21,10 +21,16 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 
 # pytest-xdist workers (``make test`` runs two): each worker's ROS graph on its own DDS
 # domain, so that two ROS tests running at once on the loopback never see each other's
-# topics (a worker's child processes inherit it). Unset outside xdist: domain 0.
+# topics (a worker's child processes inherit it). The worker *claims* it the way a
+# ``gear-twin rig`` run does (an flock held for the worker's life,
+# gear_twin.runtime.domain), so that a rig run started by a test moves to a domain no
+# worker uses instead of landing in the other worker's graph. Unset outside xdist: 0.
 _XDIST_WORKER = os.environ.get('PYTEST_XDIST_WORKER', '')
+_WORKER_DOMAIN = None
 if _XDIST_WORKER.startswith('gw') and 'ROS_DOMAIN_ID' not in os.environ:
-    os.environ['ROS_DOMAIN_ID'] = str(40 + int(_XDIST_WORKER[2:]))
+    from gear_twin.runtime.domain import claim_domain
+    _WORKER_DOMAIN = claim_domain(40 + int(_XDIST_WORKER[2:]))
+    os.environ['ROS_DOMAIN_ID'] = str(_WORKER_DOMAIN.domain_id)
 
 
 def network_interfaces() -> list[str]:
