@@ -99,6 +99,16 @@ def run(grids, names, cfg=None) -> dict:
     return out
 
 
+def time_candidates(ctx, rob, plain_design, robust_design) -> tuple[float, float]:
+    """Wall seconds of one plain Eq. 34 candidate (``plain_design`` on ``ctx``) and of one
+    robust candidate (``robust_design`` through ``rob``), timed back to back."""
+    t0 = time.perf_counter()
+    evaluate(plain_design, ctx)
+    t1 = time.perf_counter()
+    rob.evaluation(robust_design)
+    return t1 - t0, time.perf_counter() - t1
+
+
 def cost(grids, repeats: int = 7, cfg=None) -> list[dict]:
     """Per grid and model (before: fixed cells, centre gaps; after: rolling cells, partial
     contact), in one process: the median time (ms) of a plain Eq. 34 candidate and of a
@@ -123,12 +133,9 @@ def cost(grids, repeats: int = 7, cfg=None) -> list[dict]:
             rob.evaluation(designs[-1])                 # warm up
             plain, robust = [], []
             for i in range(repeats):
-                t0 = time.perf_counter()
-                evaluate(designs[2 * i], ctx)
-                plain.append(time.perf_counter() - t0)
-                t0 = time.perf_counter()
-                rob.evaluation(designs[2 * i + 1])
-                robust.append(time.perf_counter() - t0)
+                tp, tr = time_candidates(ctx, rob, designs[2 * i], designs[2 * i + 1])
+                plain.append(tp)
+                robust.append(tr)
             rows.append({"model": model, "grid": f"{n}x{m}",
                          "plain_ms": 1e3 * statistics.median(plain),
                          "robust_ms": 1e3 * statistics.median(robust)})
@@ -168,12 +175,9 @@ def speed(grids, repeats: int = 7, cfg=None) -> list[dict]:
             for _ in range(repeats):
                 for fast in (False, True):
                     _paths(fast)
-                    t0 = time.perf_counter()
-                    evaluate(next(designs), ctx)
-                    t[fast, "plain"].append(time.perf_counter() - t0)
-                    t0 = time.perf_counter()
-                    rob.evaluation(next(designs))
-                    t[fast, "robust"].append(time.perf_counter() - t0)
+                    tp, tr = time_candidates(ctx, rob, next(designs), next(designs))
+                    t[fast, "plain"].append(tp)
+                    t[fast, "robust"].append(tr)
             med = {k: 1e3 * statistics.median(v) for k, v in t.items()}
             rows.append({"grid": f"{n}x{m}", "max_cells": int(pair.compliance.max_cells),
                          "plain_reference_ms": med[False, "plain"],

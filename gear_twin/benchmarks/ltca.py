@@ -58,7 +58,7 @@ import time
 
 import numpy as np
 
-from gear_twin.benchmarks.grid_study import speed
+from gear_twin.benchmarks.grid_study import speed, time_candidates
 from gear_twin.config.loader import load_config
 from gear_twin.core.contact import compliance, contact_grid
 from gear_twin.core.contact import ltca as ltca_mod
@@ -171,12 +171,9 @@ def robust_figures(cfg, comp, repeats: int) -> dict:
     loads = list(cfg.ltca.fit_loads)
     mis = Misalignment(f_ma=4e-6)
     for i in range(repeats):
-        t = time.perf_counter()
-        evaluate(designs[4 * i], ctx)
-        plain.append(time.perf_counter() - t)
-        t = time.perf_counter()
-        rob.evaluation(designs[4 * i + 1])
-        robust.append(time.perf_counter() - t)
+        tp, tr = time_candidates(ctx, rob, designs[4 * i], designs[4 * i + 1])
+        plain.append(tp)
+        robust.append(tr)
         m = ctx.pair.from_physical(designs[4 * i + 2])
         base = solve_many(comp, ctx.pair.gaps(m), loads)
         g = ctx.pair.gaps(m, misalignment=mis)
