@@ -70,13 +70,8 @@ DEFAULT_CONFIG_NAME = "bev_input_stage.yaml"
 #: refuses the loads as equal. 1e-10 sits just above that, with a margin
 FIT_LOAD_MIN_SEPARATION = 1e-10
 
-
-
-#: bounds of optimizer.population / generations (also of --pop, --generations): POPULATION_RANGE,
-#: GENERATIONS_RANGE from the leaf gear_twin.limits
-
-
-
+#: bounds of optimizer.seed (also of --seed); those of population / generations
+#: (POPULATION_RANGE, GENERATIONS_RANGE) come from the leaf gear_twin.limits
 SEED_RANGE = (0, 2**32 - 1)
 
 
