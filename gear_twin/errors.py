@@ -4,19 +4,88 @@ Every error raised for bad input (a config key, a command-line value, a file) is
 :class:`GearTwinError` whose message is ONE line that names the offending key or value.
 The command line prints it as ``gear-twin: error: <message>`` and exits with status 2;
 nodes log it and refuse the parameter. Programming errors stay ordinary exceptions.
+
+An error about one quantity carries it as fields — ``key`` (the core's name: a config
+key, a function argument), ``value``, ``unit``, ``reason`` — and its message is made
+from them (``<key> = <value>: <reason>``). A front end names its own option or parameter
+with :meth:`GearTwinError.renamed`, looking the key up in its table; it never parses the
+message text.
+
+>>> e = GearTwinError("must be >= 2", key="population", value=1)
+>>> str(e), e.key, e.value, e.reason
+('population = 1: must be >= 2', 'population', 1, 'must be >= 2')
+>>> str(e.renamed("--pop", sep=" "))
+'--pop 1: must be >= 2'
+>>> str(GearTwinError("needs at least one value", key="speeds_rpm"))
+'speeds_rpm: needs at least one value'
+>>> str(GearTwinError("standard output is closed"))
+'standard output is closed'
 """
 from __future__ import annotations
 
 import difflib
-import re
 import reprlib
+from typing import Any
+
+#: ``value`` of an error that names no value (``speeds_rpm: needs at least one value``)
+_NO_VALUE: Any = type("NoValue", (), {"__repr__": lambda self: "<no value>"})()
 
 
 class GearTwinError(Exception):
-    """A user-facing error with a one-line message naming the bad key or value."""
+    """A user-facing error with a one-line message naming the bad key or value.
 
-    def __init__(self, message: str) -> None:
-        super().__init__(" ".join(str(message).split()))
+    ``GearTwinError(reason)`` is a plain one-line message. With ``key`` it is about one
+    quantity: the message is ``<kind> <key><sep><shown>: <reason>`` — ``shown`` the text of
+    ``value`` in the message (default: its bounded repr, :func:`short_repr`), ``sep``
+    ``" = "`` (``" "``, ``" contains "`` … where the message says so), ``kind`` an
+    optional word before the key (``parameter``); without a value ``<key>: <reason>``.
+    ``unit`` is the unit of ``value`` (SI unless it says otherwise), for the front ends.
+    """
+
+    def __init__(self, reason: object, *, key: str | None = None, value: Any = _NO_VALUE,
+                 unit: str | None = None, shown: str | None = None, sep: str = " = ",
+                 kind: str = "") -> None:
+        self.reason = " ".join(str(reason).split())
+        self.key = key
+        self.has_value = value is not _NO_VALUE or shown is not None
+        self.value = None if value is _NO_VALUE else value
+        self.unit = unit
+        self.shown = shown if shown is not None or not self.has_value else short_repr(value)
+        self.sep = sep
+        self.kind = kind
+        super().__init__(self._line())
+
+    def _line(self) -> str:
+        if self.key is None:
+            return self.reason
+        head = f"{self.kind} {self.key}" if self.kind else str(self.key)
+        if self.has_value:
+            head += f"{self.sep}{self.shown}"
+        return " ".join(f"{head}: {self.reason}".split())
+
+    def _fields(self) -> dict[str, Any]:
+        return dict(key=self.key, value=self.value if self.has_value else _NO_VALUE,
+                    unit=self.unit, shown=self.shown if self.has_value else None,
+                    sep=self.sep, kind=self.kind)
+
+    def renamed(self, key: str, cls: type | None = None, **changes: Any) -> "GearTwinError":
+        """The same error (same value, reason; same class unless ``cls``) naming ``key``
+        instead — a front end's option or parameter; ``changes`` replace other fields
+        (``sep``, ``kind``, ``value`` with ``shown``, ``reason``)."""
+        fields = {**self._fields(), "key": key, **changes}
+        if "value" in changes and "shown" not in changes:
+            fields["shown"] = None
+        reason = fields.pop("reason", self.reason)
+        new = (cls or type(self))(reason, **fields)
+        new.__cause__ = self.__cause__
+        return new
+
+    def __reduce__(self):   # the fields survive pickling (process pools, Dask workers)
+        return (_rebuild, (type(self), self.reason, self._fields()))
+
+
+def _rebuild(cls, reason, fields):
+    return cls(reason, **fields)
 
 
 class ConfigError(GearTwinError):
@@ -61,21 +130,3 @@ def short_repr(value: object, limit: int = 60) -> str:
     except ValueError:   # an int beyond Python's str() digit limit
         text = f"<{type(value).__name__} too large to print>"
     return text if len(text) <= limit else text[:limit - 3] + "..."
-
-
-_QUANTITY = re.compile(r"[A-Za-z_][\w.]*")
-
-
-def split_quantity(message: str) -> tuple[str, str]:
-    """(the quantity a core error message starts with, the rest): the one parser the CLI
-    and the nodes use to name their own option or parameter instead.
-
-    >>> split_quantity("population = 1: must be >= 2")
-    ('population', ' = 1: must be >= 2')
-    >>> split_quantity("dynamics.mesh_damping_ratio -1: must be >= 0")
-    ('dynamics.mesh_damping_ratio', ' -1: must be >= 0')
-    >>> split_quantity("'x' is not a quantity")
-    ('', "'x' is not a quantity")
-    """
-    m = _QUANTITY.match(message)
-    return (m.group(0), message[m.end():]) if m else ("", message)

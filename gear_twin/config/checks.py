@@ -37,7 +37,7 @@ class Checker:
         return f"{self.prefix}.{name}" if self.prefix else name
 
     def fail(self, name: str, value: Any, why: str) -> None:
-        raise ConfigError(f"{self.key(name)} = {short_repr(value)}: {why}")
+        raise ConfigError(why, key=self.key(name), value=value)
 
     def get(self, name: str) -> Any:
         if name not in self.data:

@@ -34,8 +34,8 @@ from gear_twin.core.contact.compliance import (
 )
 from gear_twin.core.contact.tooth_beam import sainsot_coefficients
 from gear_twin.core.contact.tooth_profile import tooth_profile
-from gear_twin.core.flank.deviation import a_limit, transverse_section
-from gear_twin.core.flank.physical import max_b
+from gear_twin.core.flank.deviation import transverse_section
+from gear_twin.core.flank.limits import check_coefficients
 from gear_twin.core.geometry import GearGeometry
 from gear_twin.errors import ConfigError, GearTwinError
 
@@ -81,11 +81,10 @@ def check_generated_flank(geo: GearGeometry) -> None:
     try:
         transverse_section(geo, 0.0, report_limit=False)
     except GearTwinError as exc:
-        detail = str(exc).split(": ", 1)[-1]
         raise ConfigError(f"gear_pair (teeth {list(geo.pair.teeth)}, profile_shift "
                           f"{[round(x, 4) for x in geo.pair.profile_shift]}) with basic_rack: "
                           f"the unmodified pinion flank cannot be generated over its active "
-                          f"profile: {detail}") from None
+                          f"profile: {exc.reason}") from None
 
 
 def check_scheme(cfg, geo: GearGeometry, name: str) -> None:
@@ -93,20 +92,14 @@ def check_scheme(cfg, geo: GearGeometry, name: str) -> None:
     modification limits of this geometry. Called where a scheme is used (the limits
     depend on the pair, and the default Table 3 schemes are the paper pair's: a user
     config with other teeth need not redefine them unless it uses them)."""
-    unit = cfg.modification.axial_length_unit
     for i, s in enumerate(cfg.schemes):
         if s.name != name:
             continue
-        a_max = a_limit(geo)
-        if s.a > a_max:
-            raise ConfigError(f"schemes[{i}].a = {s.a:g} (scheme {s.name}): the parabolic "
-                              f"rack undercuts the active profile of this pinion above "
-                              f"a = {a_max:.4g} (1/mm)")
-        b_max = max_b(geo, cfg.modification)
-        if s.b > b_max:
-            raise ConfigError(f"schemes[{i}].b = {s.b:g} (scheme {s.name}): must be <= "
-                              f"{b_max:.4g} (1/{unit}; beyond, Eq. 31 has no real root on "
-                              f"this face or the crown exceeds 2 mm)")
+        try:
+            check_coefficients(geo, cfg.modification, s.a, s.b)
+        except GearTwinError as exc:
+            raise exc.renamed(f"schemes[{i}].{exc.key}", cls=ConfigError,
+                              shown=f"{exc.value:g} (scheme {s.name})") from None
 
 
 def check_model_limits(cfg, geo: GearGeometry) -> None:

@@ -81,7 +81,7 @@ def iso_khb_method_c(geo, torque_Nm: float, f_ma: float = 0.0, f_sh: float = 0.0
     (N/(mm·µm)) default: 0.85 c_γα of method B."""
     T = float(torque_Nm)
     if not math.isfinite(T) or T <= 0:
-        raise GearTwinError(f"torque = {T!r} N·m: must be > 0")
+        raise GearTwinError("must be > 0", key="torque", value=T, shown=f"{T!r} N·m")
     for name, v in (("f_ma", f_ma), ("f_sh", f_sh)):
         if not math.isfinite(v):
             raise GearTwinError(f"{name} = {v!r}: must be finite")

@@ -335,7 +335,8 @@ def solve_many(comp: ToothCompliance, gaps: np.ndarray, torques_Nm, *, tol: floa
     geo = comp.geometry
     torques = np.atleast_1d(np.asarray(torques_Nm, dtype=float))
     if (torques <= 0).any():
-        raise GearTwinError(f"torque = {short_repr(torques.tolist())} N·m: must be > 0")
+        raise GearTwinError("must be > 0", key="torque", value=torques.tolist(),
+                            shown=f"{short_repr(torques.tolist())} N·m")
     gaps = np.asarray(gaps, dtype=float)
     F = np.array([normal_force(geo, t) for t in torques])
     L = F.size

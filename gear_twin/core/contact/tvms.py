@@ -89,7 +89,8 @@ class TvmsModel:
         if d not in DEFINITIONS:
             raise GearTwinError(f"stiffness definition = {d!r}: must be 'secant' or 'tangent'")
         if torque_Nm <= 0:
-            raise GearTwinError(f"torque = {torque_Nm!r} N·m: must be > 0")
+            raise GearTwinError("must be > 0", key="torque", value=torque_Nm,
+                                shown=f"{torque_Nm!r} N·m")
         P = self.normal_force(torque_Nm)
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             if d == "secant":
@@ -108,11 +109,11 @@ class TvmsModel:
         lo, hi = min(self.fit_loads_Nm), max(self.fit_loads_Nm)
         fits = ", ".join(f"{t:g}" for t in sorted(self.fit_loads_Nm))
         where = ("below" if torque_Nm < lo else "above" if torque_Nm > hi else "inside")
-        raise GearTwinError(f"torque = {torque_Nm:g} N m: the three-load TVMS fit (Eq. 23 "
-                            f"through ltca.fit_loads_Nm = [{fits}] N m), evaluated {where} "
-                            f"its range [{lo:g}, {hi:g}] N m, gives a mesh stiffness of "
-                            f"{bad:.4g} N/m (must be positive and finite); use a torque in "
-                            f"that range or fit loads that bracket it")
+        raise GearTwinError("the three-load TVMS fit (Eq. 23 through ltca.fit_loads_Nm = "
+                            f"[{fits}] N m), evaluated {where} its range [{lo:g}, {hi:g}] N m, "
+                            f"gives a mesh stiffness of {bad:.4g} N/m (must be positive and "
+                            "finite); use a torque in that range or fit loads that bracket it",
+                            key="torque", value=torque_Nm, shown=f"{torque_Nm:g} N m")
 
     def mesh_stiffness(self, torque_Nm: float, definition: str | None = None) -> np.ndarray:
         """The curve the dynamics takes (N/m): secant K = P/Z (F = K y), or tangent

@@ -75,12 +75,12 @@ class DutyMap:
 
 def _edges(hi: float, width: float, what: str) -> np.ndarray:
     if not (math.isfinite(width) and width > 0):
-        raise GearTwinError(f"{what} = {width!r}: must be a positive number")
+        raise GearTwinError("must be a positive number", key=what, value=width)
     n = max(1, int(math.ceil(hi / width)))
     if hi >= n * width:            # a value exactly on the last edge
         n += 1
     if n > MAX_BINS:
-        raise GearTwinError(f"{what} = {width!r}: gives {n} bins, at most {MAX_BINS}")
+        raise GearTwinError(f"gives {n} bins, at most {MAX_BINS}", key=what, value=width)
     return np.arange(n + 1) * width
 
 
@@ -88,7 +88,7 @@ def duty_map(op: OperatingPoints, torque_bin_Nm: float, speed_bin_rpm: float,
              min_weight: float = 0.0) -> DutyMap:
     """Histogram and working conditions of the operating points ``op``."""
     if not (math.isfinite(min_weight) and 0 <= min_weight < 1):
-        raise GearTwinError(f"min_weight = {min_weight!r}: must be in [0, 1)")
+        raise GearTwinError("must be in [0, 1)", key="min_weight", value=min_weight)
     dt = op.dt_s
     T, n = op.torque_Nm, op.speed_rpm
     drive = (T > 0) & (n > 0)
@@ -109,8 +109,8 @@ def duty_map(op: OperatingPoints, torque_bin_Nm: float, speed_bin_rpm: float,
     h = h / drive_time
     keep = np.argwhere((h > 0) & (h >= min_weight))
     if keep.size == 0:
-        raise GearTwinError(f"min_weight = {min_weight!r}: no bin holds that share of the "
-                            f"drive time (largest {h.max():.3g})")
+        raise GearTwinError("no bin holds that share of the drive time (largest "
+                            f"{h.max():.3g})", key="min_weight", value=min_weight)
     kept = float(sum(h[j, k] for j, k in keep))
     conds = tuple((float(mT[j, k]), float(mn[j, k]), float(h[j, k] / kept))
                   for j, k in keep)

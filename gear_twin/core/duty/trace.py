@@ -191,8 +191,8 @@ def read_trace_csv(path) -> SpeedTrace:
 def builtin_trace(name: str) -> SpeedTrace:
     """A trace shipped with the package (:data:`BUILTIN_TRACES`)."""
     if name not in BUILTIN_TRACES:
-        raise GearTwinError(f"trace = {name!r}: not a shipped trace "
-                            f"({', '.join(BUILTIN_TRACES)}) and not a CSV file")
+        raise GearTwinError(f"not a shipped trace ({', '.join(BUILTIN_TRACES)}) and not a CSV "
+                            "file", key="trace", value=name)
     path = Path(__file__).with_name("data") / BUILTIN_TRACES[name]
     tr = read_trace_csv(path)
     return SpeedTrace(name, tr.time_s, tr.speed_m_s, f"{name} (shipped: {path.name})",
@@ -207,6 +207,6 @@ def load_trace(spec: str, base_dir=None) -> SpeedTrace:
     if not p.is_absolute() and base_dir is not None and not p.exists():
         p = Path(base_dir) / p
     if not p.exists():
-        raise GearTwinError(f"trace = {spec!r}: not a shipped trace "
-                            f"({', '.join(BUILTIN_TRACES)}) and no such CSV file")
+        raise GearTwinError(f"not a shipped trace ({', '.join(BUILTIN_TRACES)}) and no such "
+                            "CSV file", key="trace", value=spec)
     return read_trace_csv(p)

@@ -103,7 +103,7 @@ def check_positive(name: str, value: float) -> float:
     """``value`` as a float, or a GearTwinError naming ``name`` unless positive finite."""
     v = float(value)
     if not math.isfinite(v) or v <= 0.0:
-        raise GearTwinError(f"{name} = {value!r}: must be a positive finite number")
+        raise GearTwinError("must be a positive finite number", key=name, value=value)
     return v
 
 

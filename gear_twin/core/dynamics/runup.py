@@ -129,35 +129,36 @@ def speed_grid(lo_rpm: float = DEFAULT_SPEED_RANGE_RPM[0],
     lo = check_positive("speed_min_rpm", lo_rpm)
     hi = check_positive("speed_max_rpm", hi_rpm)
     if hi <= lo:
-        raise GearTwinError(f"speed_max_rpm = {hi_rpm!r}: must exceed speed_min_rpm "
-                            f"({lo_rpm!r})")
+        raise GearTwinError(f"must exceed speed_min_rpm ({lo_rpm!r})", key="speed_max_rpm",
+                            value=hi_rpm)
     n = int(count)
     if n < 2 or n > MAX_SPEEDS:
-        raise GearTwinError(f"speed_count = {count!r}: must be in [2, {MAX_SPEEDS}]")
+        raise GearTwinError(f"must be in [2, {MAX_SPEEDS}]", key="speed_count", value=count)
     return np.linspace(lo, hi, n)
 
 
 def _check_speeds(speeds_rpm) -> np.ndarray:
     s = np.array(speeds_rpm, dtype=float).ravel()      # a copy: it is frozen below
     if s.size == 0:
-        raise GearTwinError("speeds_rpm: needs at least one value")
+        raise GearTwinError("needs at least one value", key="speeds_rpm")
     if s.size > MAX_SPEEDS:
-        raise GearTwinError(f"speeds_rpm: {s.size} values, at most {MAX_SPEEDS}")
+        raise GearTwinError(f"{s.size} values, at most {MAX_SPEEDS}", key="speeds_rpm")
     bad = np.flatnonzero(~np.isfinite(s) | (s <= 0))
     if bad.size:
-        raise GearTwinError(f"speeds_rpm value {float(s[bad[0]])!r} (index {bad[0]}): must be a "
-                            f"positive rpm value")
+        raise GearTwinError("must be a positive rpm value", key="speeds_rpm",
+                            value=float(s[bad[0]]), sep=" value ",
+                            shown=f"{float(s[bad[0]])!r} (index {bad[0]})")
     return s
 
 
 def _check_orders(orders, N: int) -> tuple[int, ...]:
     out = tuple(int(o) for o in orders)
     if not out:
-        raise GearTwinError("orders: needs at least one mesh order")
+        raise GearTwinError("needs at least one mesh order", key="orders")
     for o in out:
         if o < 1 or o > N:
-            raise GearTwinError(f"orders value {o}: mesh orders must be in [1, {N}] "
-                                f"(dynamics.harmonics)")
+            raise GearTwinError(f"mesh orders must be in [1, {N}] (dynamics.harmonics)",
+                                key="orders", value=o, shown=f"{o}", sep=' value ')
     return out
 
 

@@ -185,9 +185,9 @@ def transverse_section(geo: GearGeometry, a: float, n: int = 241,
         where = r[start] if r[start] > need_lo else r[stop - 1]
         limit = f"; a must be below {a_limit(geo):.4g} for this pinion" \
             if report_limit else ""
-        raise GearTwinError(f"a = {a:g} (1/mm): the parabolic rack undercuts the active "
-                            f"profile (generated flank singular at radius "
-                            f"{to_mm(where):.3f} mm){limit}")
+        raise GearTwinError(f"the parabolic rack undercuts the active profile (generated "
+                            f"flank singular at radius {to_mm(where):.3f} mm){limit}",
+                            key="a", value=a, shown=f"{a:g} (1/mm)", unit="1/mm")
     # resample the regular branch between the wanted radii with n nodes
     want_lo = max(r[start], math.hypot(rb, s_lo))
     want_hi = min(r[stop - 1], math.hypot(rb, s_hi))

@@ -87,10 +87,10 @@ def check_lead_slope(value, name: str = "lead_slope") -> None:
     +-MAX_LEAD_SLOPE."""
     if isinstance(value, bool) or not isinstance(value, (int, float)) or \
             not math.isfinite(value):
-        raise GearTwinError(f"{name} = {value!r}: must be a finite length (m)")
+        raise GearTwinError("must be a finite length (m)", key=name, value=value, unit="m")
     if abs(value) > MAX_LEAD_SLOPE:
-        raise GearTwinError(f"{name} = {to_um(value):g} um: must be within "
-                            f"+-{to_um(MAX_LEAD_SLOPE):g} um")
+        raise GearTwinError(f"must be within +-{to_um(MAX_LEAD_SLOPE):g} um", key=name,
+                            value=value, shown=f"{to_um(value):g} um", unit="m")
 
 
 def check_modification(mod: Modification, names: tuple[str, str] = ("a", "b")) -> None:
@@ -99,12 +99,12 @@ def check_modification(mod: Modification, names: tuple[str, str] = ("a", "b")) -
     for name, value, hi, unit in ((names[0], mod.a, A_MAX, "1/mm"),
                                   (names[1], mod.b, None, "1/axial unit")):
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise GearTwinError(f"{name} = {value!r}: must be a number")
+            raise GearTwinError("must be a number", key=name, value=value, unit=unit)
         if not math.isfinite(value):
-            raise GearTwinError(f"{name} = {value!r}: must be finite")
+            raise GearTwinError("must be finite", key=name, value=value, unit=unit)
         if value < 0 or (hi is not None and value > hi):
             rng = f"in [0, {hi:g}]" if hi is not None else ">= 0"
-            raise GearTwinError(f"{name} = {value!r}: must be {rng} ({unit})")
+            raise GearTwinError(f"must be {rng} ({unit})", key=name, value=value, unit=unit)
 
 
 @dataclass(frozen=True)

@@ -181,15 +181,18 @@ def from_physical(tip_relief: float, crown: float, geo, mcfg) -> Modification:
     for name, v in (("tip relief", tip_relief), ("crown", crown)):
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
                 or v < 0:
-            raise GearTwinError(f"{name} = {v!r} m: must be finite and >= 0")
+            raise GearTwinError("must be finite and >= 0", key=name, value=v, shown=f"{v!r} m",
+                                unit="m")
     amax, bmax, top_tip, top_crown, a_ref, b_ref, t_ref, c_ref = _reach(geo, unit)
     if tip_relief > top_tip:
-        raise GearTwinError(f"tip relief = {to_um(tip_relief):g} um: more than the "
-                            f"{to_um(top_tip):.1f} um reachable with a <= {amax:.4g} (1/mm; "
-                            f"a larger a undercuts the active profile)")
+        raise GearTwinError(f"more than the {to_um(top_tip):.1f} um reachable with a <= "
+                            f"{amax:.4g} (1/mm; a larger a undercuts the active profile)",
+                            key="tip relief", value=tip_relief,
+                            shown=f"{to_um(tip_relief):g} um", unit="m")
     if crown > top_crown:
-        raise GearTwinError(f"crown = {to_um(crown):g} um: more than the {to_um(top_crown):.1f}"
-                            f" um reachable with b <= {bmax:.4g} (1/{unit})")
+        raise GearTwinError(f"more than the {to_um(top_crown):.1f} um reachable with b <= "
+                            f"{bmax:.4g} (1/{unit})", key="crown", value=crown,
+                            shown=f"{to_um(crown):g} um", unit="m")
     # first guesses from the table's splines (chords through the origin if they fail)
     a, b = tip_relief * a_ref / t_ref, crown * b_ref / c_ref
     ka, kb = t_ref / a_ref, c_ref / b_ref          # secant slopes dT/da, dC/db
@@ -215,6 +218,6 @@ def from_physical(tip_relief: float, crown: float, geo, mcfg) -> Modification:
         a = min(max(a - ea / ka, 0.0), amax) if tip_relief > 0 else 0.0
         b = min(max(b - eb / kb, 0.0), bmax) if crown > 0 else 0.0
     else:
-        raise GearTwinError(f"tip relief = {to_um(tip_relief):g} um, crown = "
-                            f"{to_um(crown):g} um: no (a, b) found")
+        raise GearTwinError("no (a, b) found", key="tip relief", value=tip_relief, unit="m",
+                            shown=f"{to_um(tip_relief):g} um, crown = {to_um(crown):g} um")
     return Modification(a, b)

@@ -119,12 +119,13 @@ class Evaluator:
         if backend == "pool":
             n = (os.cpu_count() or 1) if workers is None else int(workers)
             if n < 1:
-                raise GearTwinError(f"workers = {workers}: must be >= 1")
+                raise GearTwinError("must be >= 1", key="workers", value=workers,
+                                    shown=f"{workers}")
             self.workers = n
         elif backend == "dask":
             if scheduler is None:
-                raise GearTwinError("scheduler: the dask back end needs a scheduler address "
-                                    "tcp://HOST:PORT")
+                raise GearTwinError("the dask back end needs a scheduler address "
+                                    "tcp://HOST:PORT", key="scheduler")
             self._connect(scheduler)
         else:
             self.workers = 1
@@ -140,14 +141,14 @@ class Evaluator:
         else:
             addr = str(scheduler)
             if "://" not in addr:
-                raise GearTwinError(f"scheduler = {addr!r}: give the address as "
-                                    f"tcp://HOST:PORT")
+                raise GearTwinError("give the address as tcp://HOST:PORT", key="scheduler",
+                                    value=addr)
             probe_scheduler(addr)   # bounded connect + handshake (scheduler.py)
             try:
                 self._client = Client(addr, timeout="10s", set_as_default=False)
             except (OSError, TimeoutError) as exc:
-                raise GearTwinError(f"scheduler = {addr}: cannot connect "
-                                    f"({type(exc).__name__})") from None
+                raise GearTwinError(f"cannot connect ({type(exc).__name__})", key="scheduler",
+                                    value=addr, shown=f"{addr}") from None
             self._own_client = True
         info = self._client.scheduler_info()
         self.workers = max(1, sum(w.get("nthreads", 1) for w in info.get("workers", {}).values()))

@@ -191,11 +191,11 @@ def optimize(ctx, evaluator=None, population: int | None = None,
     gens = int(generations if generations is not None else ocfg.generations)
     seed = int(seed if seed is not None else ocfg.seed)
     if pop < 2:
-        raise GearTwinError(f"population = {pop}: must be >= 2")
+        raise GearTwinError("must be >= 2", key="population", value=pop, shown=f"{pop}")
     if gens < 1:
-        raise GearTwinError(f"generations = {gens}: must be >= 1")
+        raise GearTwinError("must be >= 1", key="generations", value=gens, shown=f"{gens}")
     if seed < 0:
-        raise GearTwinError(f"seed = {seed}: must be >= 0")
+        raise GearTwinError("must be >= 0", key="seed", value=seed, shown=f"{seed}")
     lo, hi = _bounds_um(ctx.cfg, bounds)
     conds = None if conditions is None else tuple(conditions)
     own = evaluator is None

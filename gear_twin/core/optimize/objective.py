@@ -64,24 +64,26 @@ def make_conditions(loads: Sequence[float], speeds_rpm: Sequence[float],
     speeds = [float(v) for v in speeds_rpm]
     for name, vals, unit in (("loads", loads, "N m"), ("speeds_rpm", speeds, "rpm")):
         if not vals:
-            raise GearTwinError(f"{name}: needs at least one value")
+            raise GearTwinError("needs at least one value", key=name)
         for v in vals:
             if not math.isfinite(v) or v <= 0:
-                raise GearTwinError(f"{name} value {v:g}: must be a positive {unit} value")
+                raise GearTwinError(f"must be a positive {unit} value", key=name, value=v,
+                                    shown=f"{v:g}", sep=" value ")
     n = len(loads) * len(speeds)
     if weights is None:
         w = [1.0] * n
     else:
         w = [float(v) for v in weights]
         if len(w) != n:
-            raise GearTwinError(f"weights: {len(w)} values given, needs one per "
-                                f"load x speed ({len(loads)} x {len(speeds)} = {n})")
+            raise GearTwinError(f"{len(w)} values given, needs one per load x speed "
+                                f"({len(loads)} x {len(speeds)} = {n})", key="weights")
         if any((not math.isfinite(v)) or v < 0 for v in w) or sum(w) <= 0:
-            raise GearTwinError(f"weights = {w}: must be >= 0 and not all zero")
+            raise GearTwinError("must be >= 0 and not all zero", key="weights", value=w,
+                                shown=f"{w}")
     total = sum(w)
     if not math.isfinite(total):   # 1e308 + 1e308 = inf would make every weight 0
-        raise GearTwinError(f"weights = {short_repr(w)}: their sum overflows to inf; scale "
-                            f"them down (only their ratios matter)")
+        raise GearTwinError("their sum overflows to inf; scale them down (only their ratios "
+                            "matter)", key="weights", value=w)
     out, i = [], 0
     for T in loads:
         for s in speeds:
@@ -191,10 +193,10 @@ class SyntheticProvider:
             ripple = self.r0 * abs(1.0 - tip / (20.0 * s ** 0.8)) + 0.0004 * crown + 0.01 \
                 + 0.003 * slope
             if not (mean > 0 and ripple < 1.0):
-                raise GearTwinError(f"torque_Nm = {float(T):g}: the synthetic stiffness "
-                                    f"(--stiffness synthetic) is not positive at this load "
-                                    f"(ripple {ripple:.3g}, tip relief {tip:.0f} um); use a "
-                                    f"larger load or --stiffness ltca")
+                raise GearTwinError("the synthetic stiffness (--stiffness synthetic) is not "
+                                    f"positive at this load (ripple {ripple:.3g}, tip relief "
+                                    f"{tip:.0f} um); use a larger load or --stiffness ltca",
+                                    key="torque_Nm", value=float(T), shown=f"{float(T):g}")
             out.append(synthetic_stiffness(self.n, mean, ripple, "smooth"))
         return out
 

@@ -102,14 +102,15 @@ def parse_objectives(names) -> tuple[str, ...]:
         names = [n.strip() for n in names.split(",")]
     names = tuple(str(n) for n in names)
     if not names or any(not n for n in names):
-        raise GearTwinError(f"objectives = {','.join(names)!r}: give one or more of "
-                            f"{', '.join(OBJECTIVES)}")
+        raise GearTwinError(f"give one or more of {', '.join(OBJECTIVES)}", key="objectives",
+                            value=','.join(names))
     for n in names:
         if n not in OBJECTIVES:
-            raise GearTwinError(f"objectives = {','.join(names)!r}: unknown objective {n!r}; "
-                                f"known: {', '.join(OBJECTIVES)}")
+            raise GearTwinError(f"unknown objective {n!r}; known: {', '.join(OBJECTIVES)}",
+                                key="objectives", value=','.join(names))
     if len(set(names)) != len(names):
-        raise GearTwinError(f"objectives = {','.join(names)!r}: an objective is repeated")
+        raise GearTwinError("an objective is repeated", key="objectives",
+                            value=','.join(names))
     return names
 
 
@@ -169,9 +170,11 @@ def nsga2(fn: Callable[[np.ndarray], np.ndarray], lo: np.ndarray, hi: np.ndarray
     from pymoo.optimize import minimize
 
     if population < 4:
-        raise GearTwinError(f"population = {population}: must be >= 4")
+        raise GearTwinError("must be >= 4", key="population", value=population,
+                            shown=f"{population}")
     if generations < 1:
-        raise GearTwinError(f"generations = {generations}: must be >= 1")
+        raise GearTwinError("must be >= 1", key="generations", value=generations,
+                            shown=f"{generations}")
     Fs, Xs = [], []
 
     class _Problem(Problem):
@@ -259,7 +262,7 @@ def optimize_pareto(ctx, objectives=("rms", "pressure"), evaluator: Evaluator | 
     gens = int(generations if generations is not None else ocfg.generations)
     seed = int(seed if seed is not None else ocfg.seed)
     if seed < 0:
-        raise GearTwinError(f"seed = {seed}: must be >= 0")
+        raise GearTwinError("must be >= 0", key="seed", value=seed, shown=f"{seed}")
     lo, hi = _bounds_um(ctx.cfg, bounds)
     vec = ObjectiveVector(names, scalar)
     own = evaluator is None

@@ -43,8 +43,7 @@ def split_address(address: str) -> tuple[str, str, int]:
     host = host.strip("[]")
     if not sep or proto not in ("tcp", "tls") or not colon or not host or \
             not port.isdigit() or not 0 < int(port) < 65536:
-        raise GearTwinError(f"scheduler = {short_repr(text)}: give the address as "
-                            f"tcp://HOST:PORT")
+        raise GearTwinError("give the address as tcp://HOST:PORT", key="scheduler", value=text)
     return proto, host, int(port)
 
 
@@ -66,11 +65,11 @@ def probe_scheduler(address: str, connect_timeout_s: float | None = None,
     try:
         sock = socket.create_connection((host, port), timeout=connect_timeout_s)
     except socket.timeout:
-        raise GearTwinError(f"scheduler = {address}: no connection within "
-                            f"{connect_timeout_s:g} s") from None
+        raise GearTwinError(f"no connection within {connect_timeout_s:g} s", key="scheduler",
+                            value=address, shown=f"{address}") from None
     except OSError as exc:
-        raise GearTwinError(f"scheduler = {address}: cannot connect "
-                            f"({exc.strerror or type(exc).__name__})") from None
+        raise GearTwinError(f"cannot connect ({exc.strerror or type(exc).__name__})",
+                            key="scheduler", value=address, shown=f"{address}") from None
     try:
         if proto == "tls":
             return time.monotonic() - t0
@@ -86,22 +85,25 @@ def probe_scheduler(address: str, connect_timeout_s: float | None = None,
             except socket.timeout:
                 break
             except OSError as exc:
-                raise GearTwinError(f"scheduler = {address}: connection failed during the "
-                                    f"handshake ({exc.strerror or type(exc).__name__})"
-                                    ) from None
+                raise GearTwinError("connection failed during the handshake "
+                                    f"({exc.strerror or type(exc).__name__})", key="scheduler",
+                                    value=address, shown=f"{address}") from None
             if not chunk:
-                raise GearTwinError(f"scheduler = {address}: the peer closed the connection "
-                                    f"without a handshake (not a Dask scheduler?)")
+                raise GearTwinError("the peer closed the connection without a handshake (not a "
+                                    "Dask scheduler?)", key="scheduler", value=address,
+                                    shown=f"{address}")
             data += chunk
         if len(data) < _HEADER:
             got = "nothing" if not data else f"only {len(data)} bytes"
-            raise GearTwinError(f"scheduler = {address}: connected, but {got} within "
-                                f"{handshake_timeout_s:g} s instead of a Dask scheduler's "
-                                f"handshake (an HTTP server or a silent peer?)")
+            raise GearTwinError(f"connected, but {got} within {handshake_timeout_s:g} s "
+                                "instead of a Dask scheduler's handshake (an HTTP server or a "
+                                "silent peer?)", key="scheduler", value=address,
+                                shown=f"{address}")
         total, frames = struct.unpack("<QQ", data)
         if not (_HEADER <= total <= MAX_HANDSHAKE_BYTES and 1 <= frames <= MAX_HANDSHAKE_FRAMES):
-            raise GearTwinError(f"scheduler = {address}: the peer is not a Dask scheduler "
-                                f"(it sent {short_repr(data)})")
+            raise GearTwinError("the peer is not a Dask scheduler (it sent "
+                                f"{short_repr(data)})", key="scheduler", value=address,
+                                shown=f"{address}")
         return time.monotonic() - t0
     finally:
         sock.close()

@@ -69,7 +69,7 @@ GA_OPTIMUM = Scheme('ga_optimum', 'GA optimum', 0.0, 0.0)
 def check_mode(mode: str) -> str:
     """``mode`` if it is one of :data:`MODES`, else GearTwinError."""
     if mode not in MODES:
-        raise GearTwinError(f"mode = {mode!r}: must be one of {', '.join(MODES)}")
+        raise GearTwinError(f"must be one of {', '.join(MODES)}", key="mode", value=mode)
     return mode
 
 
@@ -79,19 +79,20 @@ def check_values(quantity: str, values: Sequence[Any], lo: float, hi: float,
     [lo, hi]; else GearTwinError naming ``quantity``."""
     values = list(values)
     if not values:
-        raise GearTwinError(f'{quantity} = []: must not be empty')
+        raise GearTwinError('must not be empty', key=quantity, value=[])
     for v in values:
         if not (isinstance(v, (int, float)) and not isinstance(v, bool)
                 and math.isfinite(v) and lo <= v <= hi):
-            raise GearTwinError(f'{quantity} contains {v!r}: every value must be in '
-                                f'[{lo:g}, {hi:g}] {unit}')
+            raise GearTwinError(f'every value must be in [{lo:g}, {hi:g}] {unit}',
+                                key=quantity, value=v, sep=' contains ', unit=unit)
     return tuple(float(v) for v in values)
 
 
 def check_value(quantity: str, value: float, lo: float, hi: float, unit: str) -> float:
     """``value`` as a float if it is finite and in [lo, hi]; else GearTwinError."""
     if not (isinstance(value, (int, float)) and math.isfinite(value) and lo <= value <= hi):
-        raise GearTwinError(f'{quantity} = {value!r}: must be in [{lo:g}, {hi:g}] {unit}')
+        raise GearTwinError(f'must be in [{lo:g}, {hi:g}] {unit}', key=quantity, value=value,
+                            unit=unit)
     return float(value)
 
 
@@ -99,8 +100,8 @@ def modification_pairs(flat: Sequence[float]) -> list[tuple[float, float]]:
     """Flat ``[a1, b1, a2, b2, ...]`` as (a, b) pairs; GearTwinError for an odd length."""
     flat = list(flat)
     if len(flat) % 2:
-        raise GearTwinError(f'modifications: give a, b pairs (even length), got '
-                            f'{len(flat)} values')
+        raise GearTwinError(f'give a, b pairs (even length), got {len(flat)} values',
+                            key='modifications')
     return [(float(flat[i]), float(flat[i + 1])) for i in range(0, len(flat), 2)]
 
 
@@ -122,7 +123,7 @@ def check_settings(cfg: Config, settings: Mapping[str, Any]) -> None:
                 try:
                     cfg.scheme(s)
                 except GearTwinError as exc:        # ConfigError names the scheme
-                    raise GearTwinError(f'{name}: {exc}') from None
+                    raise GearTwinError(str(exc), key=name) from None
 
 
 def coefficient_scheme(a: float, b: float) -> Scheme:

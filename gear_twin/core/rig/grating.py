@@ -58,15 +58,15 @@ class GratingSpec:
 
     def __post_init__(self) -> None:
         if isinstance(self.lines, bool) or int(self.lines) != self.lines or self.lines < 1:
-            raise ConfigError(f'grating.lines = {self.lines!r}: must be an integer >= 1')
+            raise ConfigError('must be an integer >= 1', key='grating.lines', value=self.lines)
         if isinstance(self.interpolation, bool) or int(self.interpolation) != \
                 self.interpolation or self.interpolation < 1:
-            raise ConfigError(f'grating.interpolation = {self.interpolation!r}: must be an '
-                              f'integer >= 1')
+            raise ConfigError('must be an integer >= 1', key='grating.interpolation',
+                              value=self.interpolation)
         for name in ('accuracy_arcsec', 'noise_arcsec'):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                raise ConfigError(f'grating.{name} = {v!r}: must be a finite number >= 0')
+                raise ConfigError('must be a finite number >= 0', key=f'grating.{name}', value=v)
         if any(isinstance(k, bool) or int(k) != k or k < 1 for k in self.error_harmonics):
             raise ConfigError(f'grating.error_harmonics = {list(self.error_harmonics)!r}: '
                               f'orders must be integers >= 1')

@@ -140,10 +140,12 @@ def scenario_parameters(scenario: str, cfg: Config, *, loads: Sequence[float] | 
         raise GearTwinError('loads and speeds must not be empty')
     for v in loads:
         if not (0 < v <= MAX_LOAD_NM):
-            raise GearTwinError(f'load {v:g} N m: must be in (0, {MAX_LOAD_NM:g}]')
+            raise GearTwinError(f"must be in (0, {MAX_LOAD_NM:g}]", key="load", value=v,
+                                shown=f"{v:g} N m", sep=' ')
     for v in speeds:
         if not (0 < v <= MAX_SPEED_RPM):
-            raise GearTwinError(f'speed {v:g} rpm: must be in (0, {MAX_SPEED_RPM:g}]')
+            raise GearTwinError(f"must be in (0, {MAX_SPEED_RPM:g}]", key="speed", value=v,
+                                shown=f"{v:g} rpm", sep=' ')
     names = list(schemes) if schemes is not None else \
         ([s.name for s in cfg.schemes] + ['unmodified'] if not modifications else [])
     if scenario == 'run-up' and schemes is None and not modifications:

@@ -88,7 +88,7 @@ class FlankInfluence:
 def mesh_sizes(geo: GearGeometry, fe: FeConfig, refine: float = 1.0) -> MeshSizes:
     """The :class:`MeshSizes` (m) of ``fe`` for ``geo``, element sizes divided by refine."""
     if not refine > 0:
-        raise GearTwinError(f"refine = {refine!r}: must be > 0")
+        raise GearTwinError("must be > 0", key="refine", value=refine)
     mn = geo.normal_module
     return MeshSizes(fe.flank_size * mn, fe.body_size * mn, fe.layer_size * mn,
                      fe.rim_depth * mn, fe.segment_teeth).refined(refine)
