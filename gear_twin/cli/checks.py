@@ -38,8 +38,9 @@ def teeth_pair(option: str, value) -> tuple[int, int] | None:
     lo, hi = TEETH_RANGE
     z = [int(v) for v in value]
     if not all(lo <= v <= hi for v in z):
-        raise GearTwinError(f"{option} {z[0]} {z[1]}: tooth numbers must be in [{lo}, {hi}] "
-                            f"(the bounds of gear_pair.teeth)")
+        raise GearTwinError(f"tooth numbers must be in [{lo}, {hi}] (the bounds of "
+                            f"gear_pair.teeth)", key=option, value=z, shown=f"{z[0]} {z[1]}",
+                            sep=" ")
     return z[0], z[1]
 
 
@@ -55,8 +56,8 @@ def workers_option(option: str, value: int | None) -> int | None:
         return None
     hi = max_workers()
     if not 1 <= value <= hi:
-        raise GearTwinError(f"{option} {value}: must be in [1, {hi}] ({WORKERS_PER_CPU} per "
-                            f"CPU of this machine)")
+        raise GearTwinError(f"must be in [1, {hi}] ({WORKERS_PER_CPU} per CPU of this "
+                            f"machine)", key=option, value=value, shown=f"{value}", sep=" ")
     return int(value)
 
 
@@ -72,8 +73,9 @@ def ga_settings(args: argparse.Namespace, cfg) -> tuple[int, int, int]:
             ("--seed", "seed", cfg.optimizer.seed, SEED_RANGE)):
         v = getattr(args, attr, None)
         if v is not None and not lo <= v <= hi:
-            raise GearTwinError(f"{opt} {v}: must be in [{lo}, {hi}] (the bounds of "
-                                f"optimizer.{'population' if attr == 'pop' else attr})")
+            raise GearTwinError(f"must be in [{lo}, {hi}] (the bounds of optimizer."
+                                f"{'population' if attr == 'pop' else attr})", key=opt,
+                                value=v, shown=f"{v}", sep=" ")
         out.append(int(default if v is None else v))
     return out[0], out[1], out[2]
 
@@ -104,7 +106,8 @@ def bounded(option: str, value: float | None, lo: float, hi: float, unit: str = 
     if not (np.isfinite(v) and lo <= v <= hi):
         unit = f" {unit}" if unit else ""
         why = f" ({why})" if why else ""
-        raise GearTwinError(f"{option} {value!r}: must be in [{lo:g}, {hi:g}]{unit}{why}")
+        raise GearTwinError(f"must be in [{lo:g}, {hi:g}]{unit}{why}", key=option,
+                            value=value, shown=repr(value), sep=" ")
     return v
 
 
@@ -179,19 +182,21 @@ def plot_path(option: str, value: str | None) -> str | None:
         return None
     text = str(value)
     if not text.strip():
-        raise GearTwinError(f"{option} = '': needs a file name (e.g. lte.png)")
+        raise GearTwinError("needs a file name (e.g. lte.png)", key=option, value=text,
+                            shown="''")
     path = Path(text)
     if path.is_dir() or text.endswith(("/", os.sep)):
-        raise GearTwinError(f"{option} = {text!r}: is a folder; give a file name such as "
-                            f"{str(path / 'plot.png')!r}")
+        raise GearTwinError(f"is a folder; give a file name such as "
+                            f"{str(path / 'plot.png')!r}", key=option, value=text,
+                            shown=repr(text))
     ext = path.suffix.lstrip(".").lower()
     if not ext:
         return text + "." + DEFAULT_PLOT_FORMAT
     from matplotlib.backend_bases import FigureCanvasBase
     formats = sorted(FigureCanvasBase.get_supported_filetypes())
     if ext not in formats:
-        raise GearTwinError(f"{option} = {text!r}: matplotlib cannot write '.{ext}' files "
-                            f"(it writes {', '.join(formats)})")
+        raise GearTwinError(f"matplotlib cannot write '.{ext}' files (it writes "
+                            f"{', '.join(formats)})", key=option, value=text, shown=repr(text))
     return text
 
 
@@ -203,9 +208,11 @@ def plot_prefix(option: str, value: str | None) -> str | None:
         return None
     text = str(value)
     if not text.strip() or text.endswith(("/", os.sep)) or Path(text).is_dir():
-        raise GearTwinError(f"{option} = {text!r}: needs a file name prefix such as "
-                            f"'plots/runup' (PREFIX_<name>.png are written)")
+        raise GearTwinError("needs a file name prefix such as 'plots/runup' "
+                            "(PREFIX_<name>.png are written)", key=option, value=text,
+                            shown=repr(text))
     folder = Path(text).parent
     if not folder.is_dir():
-        raise GearTwinError(f"{option} = {text!r}: folder {str(folder)!r} does not exist")
+        raise GearTwinError(f"folder {str(folder)!r} does not exist", key=option, value=text,
+                            shown=repr(text))
     return text

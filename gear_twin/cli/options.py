@@ -17,11 +17,12 @@
 * Bounded numbers and integers (:func:`positive_number`, :func:`integer_in`) and number
   lists (:func:`parse_list`, :func:`number_list`).
 
-The science core names quantities in its errors (``population = 1: must be >= 2``);
-:func:`as_option_error` maps them to the options of this command line
-(:data:`QUANTITY_OPTIONS`: ``--pop 1: must be >= 2``); the dispatcher
-(:mod:`gear_twin.cli.main`) does so for every command, with the quantities whose option
-the command has (:func:`quantity_options`).
+The science core's errors carry the quantity they are about as fields (``key``
+``population``, ``value`` 1, ``reason`` ``must be >= 2``); :func:`as_option_error` names
+the option of this command line for the key (:data:`QUANTITY_OPTIONS`:
+``--pop 1: must be >= 2``) with :meth:`~gear_twin.errors.GearTwinError.renamed`; the
+dispatcher (:mod:`gear_twin.cli.main`) does so for every command, with the quantities
+whose option the command has (:func:`quantity_options`). No message text is parsed.
 """
 from __future__ import annotations
 
@@ -33,7 +34,7 @@ from typing import Mapping, TYPE_CHECKING
 
 from gear_twin.cli.checks import ga_settings, workers_option
 from gear_twin.core.flank.modification import A_MAX, Modification, PhysicalModification
-from gear_twin.errors import GearTwinError, split_quantity
+from gear_twin.errors import GearTwinError
 from gear_twin.units import from_um
 
 if TYPE_CHECKING:
@@ -52,6 +53,9 @@ QUANTITY_OPTIONS: dict[str, str] = {
 #: the options this command line prints as ``--option = value`` (the others, as it always
 #: has, ``--option value``)
 EQUALS_STYLE = frozenset({"--weights"})
+#: the core's keys of the (a, b) limits and of the physical amounts -> their options
+MODIFICATION_OPTIONS: dict[str, str] = {"a": "--a", "b": "--b",
+                                        "tip relief": "--tip-relief-um", "crown": "--crown-um"}
 #: a range start:stop:step closer than this (relative to the step) to a whole number of
 #: steps includes the stop value (100:400:50 gives 400 despite rounding)
 RANGE_STOP_TOL = 1e-9
@@ -60,19 +64,17 @@ RANGE_STOP_TOL = 1e-9
 # =========================================================================== core errors
 def as_option_error(exc: GearTwinError,
                     names: Mapping[str, str] = QUANTITY_OPTIONS) -> GearTwinError:
-    """``exc`` with the quantity it starts with replaced by its option:
-    ``population = 1: …`` -> ``--pop 1: …`` (``--weights = …``: :data:`EQUALS_STYLE`),
-    ``weights: …`` -> ``--weights: …``; other errors unchanged."""
-    quantity, rest = split_quantity(str(exc))
-    option = names.get(quantity)
+    """``exc`` naming the option of its ``key`` (``names``): ``population = 1: …`` ->
+    ``--pop 1: …`` (``--weights = …``: :data:`EQUALS_STYLE`), ``weights: …`` ->
+    ``--weights: …``, ``loads contains 0: …`` -> ``--loads contains 0: …``; an error
+    without a key, or with one the command has no option for, unchanged."""
+    option = names.get(exc.key) if exc.key is not None else None
     if option is None:
         return exc
-    if rest.startswith(" = "):
-        sep = " = " if option in EQUALS_STYLE else " "
-        return type(exc)(option + sep + rest[3:])
-    if rest.startswith((" ", ":")):
-        return type(exc)(option + rest)
-    return exc
+    sep = exc.sep
+    if sep == " = " and option not in EQUALS_STYLE:
+        sep = " "
+    return exc.renamed(option, sep=sep)
 
 
 def quantity_options(args: argparse.Namespace) -> dict[str, str]:
@@ -93,25 +95,28 @@ def parse_list(text: str, option: str, max_values: int = 10000) -> list[float]:
             if len(parts) != 3:
                 raise ValueError
             if not all(math.isfinite(p) for p in parts):
-                raise GearTwinError(f"{option} {text!r}: start, stop and step must be finite")
+                raise GearTwinError("start, stop and step must be finite", key=option,
+                                    value=text, shown=repr(text), sep=" ")
             a, b, st = parts
             if st <= 0 or b < a:
-                raise GearTwinError(f"{option} {text!r}: needs start:stop:step with "
-                                    f"step > 0 and stop >= start")
+                raise GearTwinError("needs start:stop:step with step > 0 and stop >= start",
+                                    key=option, value=text, shown=repr(text), sep=" ")
             n = int(math.floor((b - a) / st + RANGE_STOP_TOL)) + 1
             if n > max_values:
-                raise GearTwinError(f"{option} {text!r}: more than {max_values} values")
+                raise GearTwinError(f"more than {max_values} values", key=option,
+                                    value=text, shown=repr(text), sep=" ")
             return [a + i * st for i in range(n)]
         vals = [float(p) for p in s.split(",") if p.strip()]
         if not vals:
             raise ValueError
         bad = [v for v in vals if not math.isfinite(v)]
         if bad:
-            raise GearTwinError(f"{option} {text!r}: {bad[0]:g} is not a finite number")
+            raise GearTwinError(f"{bad[0]:g} is not a finite number", key=option,
+                                value=text, shown=repr(text), sep=" ")
         return vals
     except ValueError:
-        raise GearTwinError(f"{option} {text!r}: expected numbers like 100:400:50 or "
-                            f"100,250,400") from None
+        raise GearTwinError("expected numbers like 100:400:50 or 100,250,400", key=option,
+                            value=text, shown=repr(text), sep=" ") from None
 
 
 def number_list(option: str, text: str) -> list[float]:
@@ -120,8 +125,8 @@ def number_list(option: str, text: str) -> list[float]:
     vals = parse_list(text, option, max_values=1000)
     for v in vals:
         if v <= 0:
-            raise GearTwinError(f"{option} = {text!r}: every value must be > 0 "
-                                f"(got {v:g})")
+            raise GearTwinError(f"every value must be > 0 (got {v:g})", key=option,
+                                value=text, shown=repr(text))
     return vals
 
 
@@ -133,10 +138,12 @@ def nonnegative_number(option: str, value, hi: float | None = None,
     if value is None:
         return 0.0
     if not math.isfinite(value):
-        raise GearTwinError(f"{option} = {value!r}: must be finite")
+        raise GearTwinError("must be finite", key=option, value=value, shown=repr(value),
+                            unit=unit or None)
     if value < 0 or (hi is not None and value > hi):
         rng = f"in [0, {hi:g}]" if hi is not None else ">= 0"
-        raise GearTwinError(f"{option} = {value:g}: must be {rng}{u}")
+        raise GearTwinError(f"must be {rng}{u}", key=option, value=value, shown=f"{value:g}",
+                            unit=unit or None)
     return float(value)
 
 
@@ -144,10 +151,12 @@ def positive_number(option: str, value, hi: float | None = None, unit: str = "")
     """``value`` as a finite number > 0 (and <= hi), else GearTwinError naming ``option``."""
     u = f" {unit}" if unit else ""
     if value is None or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise GearTwinError(f"{option} = {value!r}: must be a finite number{u}")
+        raise GearTwinError(f"must be a finite number{u}", key=option, value=value,
+                            shown=repr(value), unit=unit or None)
     if value <= 0 or (hi is not None and value > hi):
         rng = f"in (0, {hi:g}]" if hi is not None else "> 0"
-        raise GearTwinError(f"{option} = {value:g}: must be {rng}{u}")
+        raise GearTwinError(f"must be {rng}{u}", key=option, value=value, shown=f"{value:g}",
+                            unit=unit or None)
     return float(value)
 
 
@@ -156,7 +165,8 @@ def integer_in(option: str, value, default: int, lo: int, hi: int) -> int:
     if value is None:
         return int(default)
     if not lo <= value <= hi:
-        raise GearTwinError(f"{option} = {value}: must be in [{lo}, {hi}]")
+        raise GearTwinError(f"must be in [{lo}, {hi}]", key=option, value=value,
+                            shown=f"{value}")
     return int(value)
 
 
@@ -190,8 +200,7 @@ def resolve_modification(args: argparse.Namespace, pair: GearPair
                          ) -> tuple[Modification, str]:
     """(Modification, source label) of ``pair`` from the mutually exclusive option groups."""
     from gear_twin.config.model_limits import check_scheme
-    from gear_twin.core.flank.deviation import a_limit
-    from gear_twin.core.flank.physical import max_b
+    from gear_twin.core.flank.limits import check_coefficients
     cfg, geo = pair.cfg, pair.geo
     coeff = args.a is not None or args.b is not None
     phys = args.tip_relief_um is not None or args.crown_um is not None
@@ -212,20 +221,18 @@ def resolve_modification(args: argparse.Namespace, pair: GearPair
         c = nonnegative_number("--crown-um", args.crown_um, unit="um")
         try:
             return pair.from_physical(PhysicalModification(from_um(r), from_um(c))), "physical"
-        except GearTwinError as exc:
-            text = str(exc)
-            option = "--crown-um" if text.startswith("crown") else "--tip-relief-um"
+        except GearTwinError as exc:   # names the amount: say its option and value
+            option = MODIFICATION_OPTIONS.get(exc.key)
+            if option is None:
+                raise
             value = c if option == "--crown-um" else r
-            raise GearTwinError(f"{option} = {value:g}: {text.split(': ', 1)[-1]}") from None
+            raise exc.renamed(option, value=value, shown=f"{value:g}", unit="um") from None
     a = nonnegative_number("--a", args.a, A_MAX, "(1/mm)")
     b = nonnegative_number("--b", args.b, None, f"(1/{unit})")
-    if a > a_limit(geo):
-        raise GearTwinError(f"--a = {a:g}: the parabolic rack undercuts the active profile "
-                            f"of this pinion above a = {a_limit(geo):.4g} (1/mm)")
-    if b > max_b(geo, cfg.modification):
-        raise GearTwinError(f"--b = {b:g}: must be <= {max_b(geo, cfg.modification):.4g} "
-                            f"(1/{unit}; beyond, Eq. 31 has no real root on this face or the "
-                            f"crown exceeds 2 mm)")
+    try:
+        check_coefficients(geo, cfg.modification, a, b)
+    except GearTwinError as exc:
+        raise exc.renamed(MODIFICATION_OPTIONS[exc.key]) from None
     return Modification(a, b), "coefficients"
 
 
@@ -422,9 +429,12 @@ def with_lead_slope(args: argparse.Namespace, mod: Modification) -> Modification
     if value is None:
         return mod
     if not math.isfinite(value):
-        raise GearTwinError(f"--lead-slope-um = {value}: must be finite")
+        raise GearTwinError("must be finite", key="--lead-slope-um", value=value,
+                            shown=f"{value}", unit="um")
     try:
         return Modification(mod.a, mod.b, from_um(value))
     except GearTwinError as exc:
-        raise GearTwinError(f"--lead-slope-um = {value:g}: "
-                            f"{str(exc).split(': ', 1)[-1]}") from None
+        if exc.key != "lead_slope":
+            raise
+        raise exc.renamed("--lead-slope-um", value=value, shown=f"{value:g}",
+                          unit="um") from None

@@ -37,41 +37,28 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from gear_twin.config.loader import load_config
-from gear_twin.core.flank.modification import Modification
-from gear_twin.core.flank.physical import max_b
+from gear_twin.core.flank.limits import check_coefficients
 from gear_twin.core.rig.plant import (DynamicsPlant,
                                       ModelSettings, PeriodStatus)
-from gear_twin.errors import GearTwinError, split_quantity
+from gear_twin.errors import GearTwinError
 from gear_twin.io import topics as T
 from gear_twin.nodes.delivery import deliver_tail
 from gear_twin.nodes.diagnostics import DiagnosticsPublisher, diagnostic
 from gear_twin.nodes.drive_line import DriveLineStepping
-from gear_twin.nodes.dynamics_params import declare_dynamics_params
+from gear_twin.nodes.dynamics_params import (GRATING_PARAMS, MOD_PARAMS, MODEL_PARAMS,
+                                             OP_PARAMS, PARAMETER_OF_FIELD,
+                                             PARAMETER_OF_QUANTITY, PARAMETERS,
+                                             PLANT_PARAMS, declare_dynamics_params)
 from gear_twin.nodes.flow import declare_flow_params, make_gate
 from gear_twin.nodes.names import node_kwargs
-from gear_twin.nodes.params import (check_choice, result,
+from gear_twin.nodes.params import (check_choice, parameter_error, request, result,
                                     validate_startup)
 from gear_twin.nodes.qos import clock_qos, sample_qos, status_qos, steady_clock, to_stamp
 from gear_twin.nodes.spin import spin_main
-from gear_twin.units import from_um, rad_s_to_rpm
+from gear_twin.units import rad_s_to_rpm
 
 STATUS_NAME = 'gear_dynamics: mesh period'
 STATE_NAME = 'gear_dynamics: state'
-#: parameters whose change rebuilds the dynamic model (and restarts the stepper)
-MODEL_PARAMS = {'mesh_damping_ratio', 'helix_projection', 'steps_per_mesh', 'substeps',
-                'config_file'}
-MOD_PARAMS = {'scheme', 'modification_a', 'modification_b', 'modification_lead_slope_um'}
-OP_PARAMS = {'torque_Nm', 'speed_rpm', 'drive_source'}
-PLANT_PARAMS = {'transient', 'tvms_torque_step_Nm'}
-GRATING_PARAMS = {'grating_error', 'grating_noise', 'grating_quantise',
-                  'grating_accuracy_arcsec', 'grating_noise_arcsec', 'grating_lines',
-                  'grating_interpolation', 'grating_seed'}
-#: the node's parameter for a quantity a core error names (where the names differ)
-PARAMETER_OF_QUANTITY = {
-    'dynamics.mesh_damping_ratio': 'mesh_damping_ratio',
-    'dynamics.helix_projection': 'helix_projection',
-    **{f'grating.{n}': f'grating_{n}' for n in ('lines', 'interpolation', 'accuracy_arcsec',
-                                                 'noise_arcsec')}}
 
 
 class GearDynamics(Node):
@@ -129,23 +116,18 @@ class GearDynamics(Node):
                 load_config(p['config_file'] or None)
             except GearTwinError as exc:
                 return result(f'parameter config_file: {exc}')
-        for name, choices in (('helix_projection', ('base', 'reference')),
-                              ('drive_source', ('topic', 'parameters'))):
-            reason = check_choice(name, p[name], choices) if name in p else None
+        for prm in PARAMETERS:
+            reason = check_choice(prm.name, p[prm.name], prm.choices) \
+                if prm.choices and prm.name in p else None
             if reason:
                 return result(reason)
         if p.keys() & {'modification_a', 'modification_b'}:
             a = p.get('modification_a', self.get_parameter('modification_a').value)
             b = p.get('modification_b', self.get_parameter('modification_b').value)
-            try:
-                Modification(float(a), float(b))
-                unit = self.plant.cfg.modification.axial_length_unit
-                bmax = max_b(self.plant.geo, self.plant.cfg.modification)
+            try:   # the flank's own limits, as for --a / --b and a config's schemes
+                check_coefficients(self.plant.geo, self.plant.cfg.modification, a, b)
             except GearTwinError as exc:
-                return result(f'modification (a={a!r}, b={b!r}): {exc}')
-            if b > bmax:
-                return result(f'parameter modification_b = {b!r}: this geometry admits '
-                                f'b <= {bmax:.6g} (1/{unit})')
+                return result(str(parameter_error(exc, PARAMETER_OF_FIELD)))
         return result(None)
 
     def _applied(self, params) -> None:
@@ -164,29 +146,16 @@ class GearDynamics(Node):
         """Hand the changed parameters ``names`` to the plant (applied before the next step)."""
         plant, p = self.plant, self._param
         if names & MODEL_PARAMS:
-            plant.set_model(ModelSettings(
-                config_file=p('config_file') or None,
-                mesh_damping_ratio=float(p('mesh_damping_ratio')),
-                helix_projection=p('helix_projection'),
-                steps_per_mesh=int(p('steps_per_mesh')),
-                substeps=int(p('substeps')) or None, initial=p('initial')))
+            plant.set_model(ModelSettings(**request(PARAMETERS, 'model', p)))
         if names & MOD_PARAMS:
-            plant.set_modification(p('scheme'), float(p('modification_a')),
-                                   float(p('modification_b')),
-                                   from_um(float(p('modification_lead_slope_um'))))
+            plant.set_modification(**request(PARAMETERS, 'modification', p))
         if names & GRATING_PARAMS:
-            plant.set_gratings(
-                lines=int(p('grating_lines')), interpolation=int(p('grating_interpolation')),
-                accuracy_arcsec=float(p('grating_accuracy_arcsec')),
-                noise_arcsec=float(p('grating_noise_arcsec')), seed=int(p('grating_seed')),
-                systematic=bool(p('grating_error')), noise=bool(p('grating_noise')),
-                quantise=bool(p('grating_quantise')))
+            plant.set_gratings(**request(PARAMETERS, 'grating', p))
         if names & OP_PARAMS:
             plant.set_operating_point(*self.operating_point())
-        if 'transient' in names:
-            plant.transient = bool(p('transient'))
-        if 'tvms_torque_step_Nm' in names:
-            plant.tvms_torque_step_Nm = float(p('tvms_torque_step_Nm'))
+        for field, value in request(PARAMETERS, 'plant', p).items():
+            if field in names:
+                setattr(plant, field, value)
 
     def operating_point(self) -> tuple[float, float]:
         """(torque N·m, speed rpm) to simulate now (drive topic or parameters)."""
@@ -198,8 +167,11 @@ class GearDynamics(Node):
         """Apply the pending changes; a core error names the node's parameter."""
         try:
             applied = self.plant.apply()
-        except GearTwinError as exc:
-            raise GearTwinError(_parameter_message(str(exc))) from exc
+        except GearTwinError as exc:   # a core error names the key: say the parameter
+            err = parameter_error(exc, PARAMETER_OF_QUANTITY)
+            if err is exc:
+                raise
+            raise err from exc
         if applied.tvms_build_s is not None:
             pl = self.plant
             self.get_logger().info(
@@ -378,13 +350,6 @@ class GearDynamics(Node):
         ]
         self.pub_status.publish(diagnostic(stamp_ns, STATUS_NAME, vals))
         self.published[T.DYNAMICS_STATUS] += 1
-
-
-def _parameter_message(message: str) -> str:
-    """A core error message with the quantity it names replaced by the node's parameter."""
-    quantity, rest = split_quantity(message)
-    param = PARAMETER_OF_QUANTITY.get(quantity)
-    return f'parameter {param}{rest}' if param and rest.startswith(' ') else message
 
 
 def main(args=None) -> None:

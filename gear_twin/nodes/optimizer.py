@@ -48,20 +48,20 @@ from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
 from gear_twin.config.loader import load_config
-from gear_twin.core.rig.experiment import (LOAD_RANGE_NM, MODES, REL_TOL, SPEED_RANGE_RPM,
-                                           ExperimentPlan, GaSettings, Step,
+from gear_twin.core.rig.experiment import (REL_TOL, ExperimentPlan, GaSettings, Step,
                                            check_settings, ga_summary)
 from gear_twin.core.rig.conductor import (DYNAMICS, Announce, ConductSettings, EstimatorAt,
                                           HeldAt, NextPeriod, ResetEstimator, SetParameters,
                                           StepFailed, SummarizeEstimator, run_step)
 from gear_twin.core.rig.results import ExperimentTable, StepRow
-from gear_twin.errors import GearTwinError, split_quantity
+from gear_twin.errors import GearTwinError
 from gear_twin.io import topics as T
 from gear_twin.nodes.diagnostics import (ERROR, OK, DiagnosticsPublisher, diagnostic,
                                          values_dict)
 from gear_twin.nodes.names import node_kwargs, service_name
-from gear_twin.nodes.params import (array_param, bool_param, float_param, int_param, result,
-                                    str_param, validate_startup)
+from gear_twin.nodes.optimizer_params import CONFIG_FILE, PARAMETER_OF_QUANTITY, PARAMETERS
+from gear_twin.nodes.params import (declare, parameter_error, request, result,
+                                    validate_startup)
 from gear_twin.nodes.qos import from_stamp, status_qos, steady_clock
 from gear_twin.nodes.procedure import Call, Procedure, Until
 from gear_twin.nodes.spin import spin_main
@@ -71,23 +71,12 @@ ROW_NAME = 'optimizer: row'
 RECORDER_MATCH_S = 5.0
 TABLE_NAME = 'optimizer: table'
 STATE_NAME = 'optimizer: state'
-#: parameters named as the ExperimentPlan fields they set
-PLAN_PARAMETERS = ('loads_Nm', 'speeds_rpm', 'schemes', 'modifications', 'collect_periods',
-                   'lte_scheme', 'lte_torque_Nm', 'lte_speed_rpm', 'lte_revolutions')
-#: parameters named as the ConductSettings fields they set
-CONDUCT_PARAMETERS = ('settle_periods', 'settle_window', 'settle_tol', 'max_settle_periods',
-                      'max_retries', 'step_timeout_s', 'use_estimator')
-#: the core's quantity names -> this node's parameter names (where they differ)
-PARAMETER = {'loads': 'loads_Nm', 'speeds': 'speeds_rpm', 'population': 'ga_population',
-             'generations': 'ga_generations', 'seed': 'ga_seed', 'lte_torque': 'lte_torque_Nm',
-             'lte_speed': 'lte_speed_rpm'}
 
 
-def parameter_message(exc: Exception) -> str:
-    """A core error's message with its leading quantity named as this node's parameter
+def parameter_message(exc: GearTwinError) -> str:
+    """A core error's message naming this node's parameter for its key
     (``loads contains 0.0: ...`` -> ``loads_Nm contains 0.0: ...``)."""
-    quantity, rest = split_quantity(str(exc))
-    return PARAMETER.get(quantity, quantity) + rest
+    return str(parameter_error(exc, PARAMETER_OF_QUANTITY, kind=''))
 
 
 class Optimizer(Node):
@@ -96,59 +85,10 @@ class Optimizer(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__('optimizer', **node_kwargs(kwargs))
 
-        str_param(self, 'config_file', '', 'gear_twin config YAML (empty: embedded '
-                    'default): schemes, working range, GA settings', read_only=True)
+        declare(self, [CONFIG_FILE])
         cfg = load_config(self.get_parameter('config_file').value or None)
         self.cfg = cfg
-        plan = ExperimentPlan.from_config(cfg)         # the defaults
-        (t_lo, t_hi), (n_lo, n_hi) = LOAD_RANGE_NM, SPEED_RANGE_RPM
-        str_param(self, 'mode', plan.mode, 'what ~/start_sweep runs', choices=MODES)
-        bool_param(self, 'autostart', False, 'start the mode as soon as the graph is up')
-        bool_param(self, 'exit_when_done', False, 'end the process when the experiment is '
-                   'done (status 0: every row measured, 1: otherwise)', read_only=True)
-        array_param(self, 'schemes', list(plan.schemes), 'string', 'config schemes of the sweep')
-        array_param(self, 'modifications', [], 'double', 'extra modifications of the sweep as '
-                    'flat a, b pairs [a1, b1, a2, b2, ...]')
-        array_param(self, 'loads_Nm', list(plan.loads_Nm), 'double', 'pinion torques of the '
-                    'sweep (N m)', constraints=f'each in [{t_lo:g}, {t_hi:g}]')
-        array_param(self, 'speeds_rpm', list(plan.speeds_rpm), 'double', 'pinion speeds of the '
-                    'sweep (rpm)', constraints=f'each in [{n_lo:g}, {n_hi:g}]')
-        int_param(self, 'settle_periods', 20, 0, 1_000_000,
-                  'least mesh periods after a change before the periodic test')
-        int_param(self, 'settle_window', 3, 1, 1000,
-                  'successive period RMS changes that must stay within settle_tol')
-        float_param(self, 'settle_tol', 1e-4, 0.0, 1.0,
-                    'relative agreement of successive period RMS values')
-        int_param(self, 'max_settle_periods', 5000, 1, 100_000_000,
-                  'most mesh periods to wait for the periodic state')
-        int_param(self, 'collect_periods', plan.collect_periods, 1, 100_000_000,
-                  'mesh periods over which the RMS is taken')
-        str_param(self, 'lte_scheme', plan.lte_scheme, 'LTE experiment scheme')
-        float_param(self, 'lte_torque_Nm', plan.lte_torque_Nm, t_lo, t_hi,
-                    'LTE experiment torque (N m)')
-        float_param(self, 'lte_speed_rpm', plan.lte_speed_rpm, n_lo, n_hi,
-                    'LTE experiment speed (rpm)')
-        float_param(self, 'lte_revolutions', plan.lte_revolutions, 0.01, 1e6,
-                    'gear revolutions of the LTE run')
-        int_param(self, 'ga_population', plan.ga.population, 2, 100_000, 'GA population')
-        int_param(self, 'ga_generations', plan.ga.generations, 1, 100_000, 'GA generations')
-        int_param(self, 'ga_seed', plan.ga.seed, 0, 2**31 - 1, 'GA seed')
-        str_param(self, 'ga_backend', 'serial', 'GA evaluator back end',
-                    choices=('serial', 'pool', 'dask'))
-        int_param(self, 'ga_workers', 0, 0, 1024, 'pool workers (0: all cores)')
-        str_param(self, 'ga_scheduler', '', 'dask scheduler address (ga_backend dask)')
-        float_param(self, 'service_timeout_s', 60.0, 0.1, 3600.0,
-                      'wall seconds to wait for a service or a node\'s progress')
-        int_param(self, 'max_retries', 2, 0, 100,
-                    'retries of a step whose operating point someone else changed')
-        float_param(self, 'step_timeout_s', 600.0, 1.0, 1e6,
-                      'wall seconds a step may take before it fails with a row error')
-        bool_param(self, 'use_estimator', True,
-                     'reset the LTE estimator per step and put its summary in the rows')
-        for name, default, what in (('dynamics_node', 'gear_dynamics', 'dynamics'),
-                                    ('motor_node', 'motor_torque', 'motor'),
-                                    ('estimator_node', 'lte_estimator', 'estimator')):
-            str_param(self, name, default, f'name of the {what} node', read_only=True)
+        declare(self, PARAMETERS[1:], ExperimentPlan.from_config(cfg))   # the defaults
         self.running = False
         self.add_on_set_parameters_callback(self._validate)
         validate_startup(self, self._validate)
@@ -210,11 +150,9 @@ class Optimizer(Node):
     # ------------------------------------------------------------------ plan
     def plan(self, mode: str) -> ExperimentPlan:
         """The experiment plan of ``mode`` from the parameters."""
-        p = self._p
         return ExperimentPlan.from_config(
-            self.cfg, mode=mode, **{name: p(name) for name in PLAN_PARAMETERS},
-            ga=GaSettings(p('ga_population'), p('ga_generations'), p('ga_seed'),
-                          p('ga_backend'), p('ga_workers') or None, p('ga_scheduler') or None))
+            self.cfg, mode=mode, **request(PARAMETERS, 'plan', self._p),
+            ga=GaSettings(**request(PARAMETERS, 'ga', self._p)))
 
     @property
     def rows(self) -> list[dict[str, Any]]:
@@ -285,7 +223,7 @@ class Optimizer(Node):
         self._finish()
 
     def _settings(self) -> ConductSettings:
-        return ConductSettings(**{name: self._p(name) for name in CONDUCT_PARAMETERS})
+        return ConductSettings(**request(PARAMETERS, 'conduct', self._p))
 
     def _serve(self, procedure):
         """Run a core procedure: answer each of its requests (over ROS), hand failures

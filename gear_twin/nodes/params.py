@@ -1,10 +1,17 @@
 """ROS parameters of the gear_twin nodes: declaration with descriptors (ranges, read-only,
 description) and the one-line checks a parameter callback returns.
+
+A node whose parameters feed the core declares each ONCE as a :class:`Param` row (name,
+type, default, range, unit, help, and which request of the core it belongs to); the
+declarations (:func:`declare`), the accepted-name sets (:func:`names_of`), the requests
+handed to the core (:func:`request`) and the names its errors are reported under
+(:func:`parameter_error`) are all derived from that table.
 """
 from __future__ import annotations
 
 import math
-from typing import Any, Callable, Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any, Callable, Iterable, Mapping, Sequence
 
 from rcl_interfaces.msg import (
     FloatingPointRange,
@@ -16,6 +23,84 @@ from rcl_interfaces.msg import (
 from rclpy.node import Node
 
 from gear_twin.errors import GearTwinError
+
+
+# --------------------------------------------------------------------------- the table
+@dataclass(frozen=True)
+class Param:
+    """One node parameter. ``kind``: ``double``, ``integer``, ``bool``, ``string`` or an
+    array (``double[]``, ``string[]``); ``default`` a value or a function of the node's
+    config; ``lo`` / ``hi`` the descriptor's range (arrays: the range every value must be
+    in, in the description); ``unit`` the unit of the value (as in the name); ``group``
+    the request of the core it is part of ('' : read where it is used), ``field`` its
+    name there (default: ``name``), ``to_core`` its conversion to that field's value;
+    ``quantity`` the core's key for it in errors (the field, a config key), when it is
+    not ``name``."""
+
+    name: str
+    kind: str
+    default: Any
+    help: str
+    lo: float | None = None
+    hi: float | None = None
+    unit: str = ''
+    choices: tuple[str, ...] = ()
+    read_only: bool = False
+    group: str = ''
+    field: str = ''
+    to_core: Callable[[Any], Any] | None = None
+    quantity: str = ''
+
+
+_CONVERT: dict[str, Callable[[Any], Any]] = {
+    'double': float, 'integer': int, 'bool': bool, 'string': str,
+    'double[]': lambda v: [float(x) for x in v], 'string[]': lambda v: [str(x) for x in v]}
+
+
+def declare(node: Node, params: Iterable[Param], cfg: Any = None) -> None:
+    """Declare every parameter of ``params`` on ``node`` (defaults: from ``cfg``)."""
+    for p in params:
+        default = p.default(cfg) if callable(p.default) else p.default
+        ro = {'read_only': p.read_only}
+        if p.kind == 'double':
+            float_param(node, p.name, default, p.lo, p.hi, p.help, **ro)
+        elif p.kind == 'integer':
+            int_param(node, p.name, default, p.lo, p.hi, p.help, **ro)
+        elif p.kind == 'bool':
+            bool_param(node, p.name, default, p.help, **ro)
+        elif p.kind == 'string':
+            str_param(node, p.name, default, p.help, choices=p.choices or None, **ro)
+        else:
+            bounds = f'each in [{p.lo:g}, {p.hi:g}]' if p.lo is not None else ''
+            array_param(node, p.name, list(default), p.kind[:-2], p.help,
+                        constraints=bounds, **ro)
+
+
+def names_of(params: Iterable[Param], group: str) -> frozenset[str]:
+    """The names of the parameters of request ``group``."""
+    return frozenset(p.name for p in params if p.group == group)
+
+
+def request(params: Iterable[Param], group: str, value: Callable[[str], Any]
+            ) -> dict[str, Any]:
+    """Request ``group`` as {field: value}: each parameter's ``value(name)`` converted."""
+    return {p.field or p.name: (p.to_core or _CONVERT[p.kind])(value(p.name))
+            for p in params if p.group == group}
+
+
+def quantity_names(params: Iterable[Param], group: str | None = None) -> dict[str, str]:
+    """{the core's key of a parameter: its name} (of request ``group`` only: its fields)."""
+    if group is not None:
+        return {p.field or p.name: p.name for p in params if p.group == group}
+    return {p.quantity or p.name: p.name for p in params}
+
+
+def parameter_error(exc: GearTwinError, names: Mapping[str, str],
+                    kind: str = 'parameter') -> GearTwinError:
+    """``exc`` naming the parameter of its key (``names``: :func:`quantity_names`) as
+    ``parameter <name> = <value>: <reason>``; unchanged if its key is not one of them."""
+    name = names.get(exc.key) if exc.key is not None else None
+    return exc if name is None else exc.renamed(name, kind=kind)
 
 
 # --------------------------------------------------------------------------- parameters

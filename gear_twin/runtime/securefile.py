@@ -139,19 +139,20 @@ def read_capped(path, cap: int, what: str) -> bytes:
     try:
         fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
     except OSError as exc:
-        raise GearTwinError(f"{what} = {str(path)!r}: cannot be read "
-                            f"({exc.strerror or type(exc).__name__})") from None
+        raise GearTwinError(f"cannot be read ({exc.strerror or type(exc).__name__})",
+                            key=what, value=str(path), shown=repr(str(path))) from None
     with os.fdopen(fd, "rb") as fh:
         st = os.fstat(fd)
         if not stat.S_ISREG(st.st_mode):
-            raise GearTwinError(f"{what} = {str(path)!r}: is {_kind(st.st_mode)}, "
-                                f"not a regular file")
+            raise GearTwinError(f"is {_kind(st.st_mode)}, not a regular file", key=what,
+                                value=str(path), shown=repr(str(path)))
         if st.st_size > cap:
-            raise GearTwinError(f"{what} = {str(path)!r}: {st.st_size:,} bytes, more than "
-                                f"the {cap:,} bytes allowed")
+            raise GearTwinError(f"{st.st_size:,} bytes, more than the {cap:,} bytes allowed",
+                                key=what, value=str(path), shown=repr(str(path)))
         data = fh.read(cap + 1)
     if len(data) > cap:
-        raise GearTwinError(f"{what} = {str(path)!r}: more than the {cap:,} bytes allowed")
+        raise GearTwinError(f"more than the {cap:,} bytes allowed", key=what,
+                            value=str(path), shown=repr(str(path)))
     return data
 
 

@@ -39,7 +39,7 @@ from gear_twin.core.dynamics.model import DynamicModel
 from gear_twin.core.dynamics.stiffness import synthetic_stiffness
 from gear_twin.core.flank.modification import Modification, PhysicalModification
 from gear_twin.core.pair import GearPair
-from gear_twin.errors import GearTwinError, short_repr
+from gear_twin.errors import GearTwinError
 from gear_twin.units import from_um, to_um
 
 

@@ -98,7 +98,7 @@ def read(path: Path, key: str, n_roll: int | None = None, n_face: int | None = N
     try:
         raw = read_capped(path, MAX_BYTES, "FE cache file")
     except GearTwinError as exc:
-        return "corrupt", None, str(exc).split(": ", 1)[-1]
+        return "corrupt", None, exc.reason
     try:
         with np.load(io.BytesIO(raw), allow_pickle=False) as d:
             stored = str(d["key"])
