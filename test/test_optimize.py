@@ -144,13 +144,14 @@ def test_ga_result_to_dict_and_quantity_errors(ctx):
         with pytest.raises(GearTwinError) as exc:
             optimize(ctx, **{"population": 4, "generations": 1, **kw}, progress=False)
         assert str(exc.value) == text
-    assert str(as_option_error(GearTwinError("population = 1: must be >= 2"))) == \
+    assert str(as_option_error(GearTwinError("must be >= 2", key="population", value=1))) == \
         "--pop 1: must be >= 2"
-    assert str(as_option_error(GearTwinError("weights = [0.0]: must be >= 0"))) == \
+    assert str(as_option_error(GearTwinError("must be >= 0", key="weights", value=[0.0]))) == \
         "--weights = [0.0]: must be >= 0"
-    assert str(as_option_error(GearTwinError("speeds_rpm: needs at least one value"))) == \
+    assert str(as_option_error(GearTwinError("needs at least one value",
+                                             key="speeds_rpm"))) == \
         "--speeds-rpm: needs at least one value"
-    assert str(as_option_error(GearTwinError("grating.seed = -1: bad"))) == \
+    assert str(as_option_error(GearTwinError("bad", key="grating.seed", value=-1))) == \
         "grating.seed = -1: bad"
 
 

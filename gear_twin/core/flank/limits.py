@@ -20,7 +20,7 @@ against the geometry (the command line's ``--a`` / ``--b``, the ``gear_dynamics`
 ...     check_coefficients(geo, cfg.modification, 0.0, 10.0)
 ... except GearTwinError as exc:
 ...     print(exc.key, exc.value, exc.unit)
-b 10.0 1/mm
+b 10.0 1/cm
 """
 from __future__ import annotations
 
