@@ -329,3 +329,33 @@ def test_no_front_end_parses_error_text():
         if hits:
             bad[str(path.relative_to(PACKAGE))] = hits
     assert not bad, bad
+
+
+@pytest.mark.ros
+def test_optimizer_node_refuses_from_its_table():
+    """The optimizer node (real rclpy, loopback namespace) refuses a value outside a
+    parameter's choices and names its own parameter for a core key (``loads``)."""
+    rclpy = pytest.importorskip("rclpy")
+    from rclpy.context import Context
+    from rclpy.parameter import Parameter
+
+    from gear_twin.nodes.optimizer import Optimizer
+    from gear_twin.runtime.rosenv import ensure_localhost_discovery
+    assert ensure_localhost_discovery() == "LOCALHOST"
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        node = Optimizer(context=ctx)
+        try:
+            res = node._validate([Parameter("ga_backend", value="fast")])
+            assert not res.successful
+            assert res.reason == "parameter ga_backend = 'fast': must be one of serial, " \
+                                 "pool, dask"
+            res = node._validate([Parameter("loads_Nm", value=[100.0, -5.0])])
+            assert res.reason == "parameter loads_Nm contains -5.0: every value must be in " \
+                                 "[0.1, 2000] N m"
+            assert node._validate([Parameter("ga_backend", value="pool")]).successful
+        finally:
+            node.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)

@@ -51,7 +51,7 @@ from gear_twin.nodes.dynamics_params import (GRATING_PARAMS, MOD_PARAMS, MODEL_P
                                              PLANT_PARAMS, declare_dynamics_params)
 from gear_twin.nodes.flow import declare_flow_params, make_gate
 from gear_twin.nodes.names import node_kwargs
-from gear_twin.nodes.params import (check_choice, parameter_error, request, result,
+from gear_twin.nodes.params import (check_choices, parameter_error, request, result,
                                     validate_startup)
 from gear_twin.nodes.qos import clock_qos, sample_qos, status_qos, steady_clock, to_stamp
 from gear_twin.nodes.spin import spin_main
@@ -116,11 +116,9 @@ class GearDynamics(Node):
                 load_config(p['config_file'] or None)
             except GearTwinError as exc:
                 return result(f'parameter config_file: {exc}')
-        for prm in PARAMETERS:
-            reason = check_choice(prm.name, p[prm.name], prm.choices) \
-                if prm.choices and prm.name in p else None
-            if reason:
-                return result(reason)
+        reason = check_choices(PARAMETERS, p)
+        if reason:
+            return result(reason)
         if p.keys() & {'modification_a', 'modification_b'}:
             a = p.get('modification_a', self.get_parameter('modification_a').value)
             b = p.get('modification_b', self.get_parameter('modification_b').value)

@@ -60,8 +60,8 @@ from gear_twin.nodes.diagnostics import (ERROR, OK, DiagnosticsPublisher, diagno
                                          values_dict)
 from gear_twin.nodes.names import node_kwargs, service_name
 from gear_twin.nodes.optimizer_params import CONFIG_FILE, PARAMETER_OF_QUANTITY, PARAMETERS
-from gear_twin.nodes.params import (declare, parameter_error, request, result,
-                                    validate_startup)
+from gear_twin.nodes.params import (check_choices, declare, parameter_error, request,
+                                    result, validate_startup)
 from gear_twin.nodes.qos import from_stamp, status_qos, steady_clock
 from gear_twin.nodes.procedure import Call, Procedure, Until
 from gear_twin.nodes.spin import spin_main
@@ -135,6 +135,9 @@ class Optimizer(Node):
     # ------------------------------------------------------------------ parameters
     def _validate(self, params):
         p = {q.name: q.value for q in params}
+        reason = check_choices(PARAMETERS, p)
+        if reason:
+            return result(reason)
         try:
             check_settings(self.cfg, p)
         except GearTwinError as exc:

@@ -95,6 +95,17 @@ def quantity_names(params: Iterable[Param], group: str | None = None) -> dict[st
     return {p.quantity or p.name: p.name for p in params}
 
 
+def check_choices(params: Iterable[Param], values: Mapping[str, Any]) -> str | None:
+    """The rejection reason of the first of ``values`` (name -> value) that is not one of
+    its parameter's ``choices`` (:func:`check_choice`), else None."""
+    for p in params:
+        if p.choices and p.name in values:
+            reason = check_choice(p.name, values[p.name], p.choices)
+            if reason:
+                return reason
+    return None
+
+
 def parameter_error(exc: GearTwinError, names: Mapping[str, str],
                     kind: str = 'parameter') -> GearTwinError:
     """``exc`` naming the parameter of its key (``names``: :func:`quantity_names`) as

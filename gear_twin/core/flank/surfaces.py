@@ -68,8 +68,8 @@ def crown_offset(z_f, r_g, frame: FlankFrame, b: float, unit: str) -> np.ndarray
     sg = tg * cg
     disc = cg * cg + 4.0 * b * z * sg
     if np.any(disc <= 0):
-        raise GearTwinError(f"b = {b:g} (1/{unit}): Eq. 31 has no real root on this face "
-                            f"width (b too large)")
+        raise GearTwinError("Eq. 31 has no real root on this face width (b too large)",
+                            key="b", value=b, shown=f"{b:g} (1/{unit})", unit=f"1/{unit}")
     zg = 2.0 * z / (cg + np.sqrt(disc))
     return b * zg * zg * cg * L
 
