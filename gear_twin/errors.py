@@ -64,9 +64,10 @@ class GearTwinError(Exception):
         return " ".join(f"{head}: {self.reason}".split())
 
     def _fields(self) -> dict[str, Any]:
-        return dict(key=self.key, value=self.value if self.has_value else _NO_VALUE,
-                    unit=self.unit, shown=self.shown if self.has_value else None,
-                    sep=self.sep, kind=self.kind)
+        fields = dict(key=self.key, unit=self.unit, sep=self.sep, kind=self.kind)
+        if self.has_value:
+            fields.update(value=self.value, shown=self.shown)
+        return fields
 
     def renamed(self, key: str, cls: type | None = None, **changes: Any) -> "GearTwinError":
         """The same error (same value, reason; same class unless ``cls``) naming ``key``
@@ -76,16 +77,21 @@ class GearTwinError(Exception):
         if "value" in changes and "shown" not in changes:
             fields["shown"] = None
         reason = fields.pop("reason", self.reason)
-        new = (cls or type(self))(reason, **fields)
+        new = _rebuild(cls or type(self), reason, fields)
+        new.__dict__.update({k: v for k, v in self.__dict__.items()
+                             if k not in new.__dict__})   # a subclass's own attributes
         new.__cause__ = self.__cause__
         return new
 
     def __reduce__(self):   # the fields survive pickling (process pools, Dask workers)
-        return (_rebuild, (type(self), self.reason, self._fields()))
+        return (_rebuild, (type(self), self.reason, self._fields()), dict(self.__dict__))
 
 
-def _rebuild(cls, reason, fields):
-    return cls(reason, **fields)
+def _rebuild(cls: type, reason: str, fields: dict) -> GearTwinError:
+    """An error of ``cls`` from its fields (also for a subclass with its own __init__)."""
+    new = cls.__new__(cls)
+    GearTwinError.__init__(new, reason, **fields)
+    return new
 
 
 class ConfigError(GearTwinError):

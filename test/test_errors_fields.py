@@ -71,6 +71,15 @@ def test_fields_survive_pickling():
     assert type(back) is GearTwinError
     assert (back.key, back.value, back.unit, back.reason, str(back)) == \
         ("population", 1, "1", "must be >= 2", "population = 1: must be >= 2")
+    plain = pickle.loads(pickle.dumps(ConfigError("needs a value", key="x")))
+    assert type(plain) is ConfigError and str(plain) == "x: needs a value"
+    # a subclass with its own constructor keeps its attributes too
+    import errno
+    from gear_twin.io.bag.writer import BagWriteError
+    w = BagWriteError(Path("/tmp/b"), OSError(errno.ENOSPC, "No space left"), 3)
+    back = pickle.loads(pickle.dumps(w))
+    assert (type(back), back.recoverable, back.path, str(back)) == \
+        (BagWriteError, 3, Path("/tmp/b"), str(w))
 
 
 # ------------------------------------------------------------------ a config key
