@@ -6,7 +6,8 @@ its options from the same values the core uses without loading numpy or scipy. E
 value is defined here once; the module that owns the concept imports it from here
 (``gear_twin.config.loader``, ``gear_twin.core.rig.scenario``,
 ``gear_twin.core.optimize.pareto`` / ``uncertainty``, ``gear_twin.core.dynamics.runup``,
-``gear_twin.io.measured_bag`` / ``csv_import``).
+``gear_twin.io.measured_bag`` / ``csv_import``, the config parsers and the models'
+admissible ranges of ``gear_twin.core.flank`` / ``gear_twin.core.contact``).
 
 >>> SCENARIOS[0], POPULATION_RANGE
 ('lte-experiment', (2, 100000))
@@ -16,6 +17,16 @@ True
 from __future__ import annotations
 
 from gear_twin.units import ARCMIN, ARCSEC, DEG, REV, RPM
+
+# ------------------------------------------- the models' admissible inputs (config + core)
+#: upper bound of a (1/mm); a geometry may allow less (:func:`gear_twin.core.flank.deviation.a_limit`)
+A_MAX = 0.1
+#: the range of h_f = r_f / r_int over which Sainsot's formula was fitted
+SAINSOT_HF_RANGE = (1.4, 7.0)
+#: |κ| <= 1/2 keeps the tridiagonal pair matrix of Eq. (5) PSD for any number of pairs
+RIM_COUPLING_LIMIT = 0.5
+#: largest multiplier of the slice beam compliance (bending + shear + axial of Eq. 2)
+BEAM_COMPLIANCE_FACTOR_MAX = 2.0
 
 # ------------------------------------------------------------------ the GA (config + rig)
 #: ``optimizer.population`` bounds (inclusive)

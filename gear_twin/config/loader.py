@@ -51,10 +51,9 @@ from gear_twin.config.sections import (parse_drive_line, parse_duty_cycle, parse
                                        parse_vehicle)
 from gear_twin.config.shafts_section import parse_shafts
 from gear_twin.config.yaml_safe import read_config_yaml
-from gear_twin.core.flank.modification import A_MAX
 from gear_twin.core.geometry import GearGeometry
 from gear_twin.errors import did_you_mean
-from gear_twin.limits import GENERATIONS_RANGE, POPULATION_RANGE
+from gear_twin.limits import A_MAX, GENERATIONS_RANGE, POPULATION_RANGE
 from gear_twin.runtime.resources import config_path
 from gear_twin.units import DEG, GPA, MM, UM
 

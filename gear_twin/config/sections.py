@@ -25,8 +25,7 @@ from gear_twin.config.schema import (
     ToleranceConfig,
     VerificationConfig,
 )
-from gear_twin.core.contact.compliance import BEAM_COMPLIANCE_FACTOR_MAX, RIM_COUPLING_LIMIT
-from gear_twin.core.contact.tooth_beam import SAINSOT_HF_RANGE
+from gear_twin.limits import BEAM_COMPLIANCE_FACTOR_MAX, RIM_COUPLING_LIMIT, SAINSOT_HF_RANGE
 from gear_twin.units import KW, MM, UM
 
 

@@ -30,14 +30,13 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from gear_twin.core.contact.compliance import (
-    RIM_COUPLING_LIMIT,
     ComplianceOptions,
     build_compliance,
     options_of,
 )
-from gear_twin.core.contact.tooth_beam import SAINSOT_HF_RANGE
 from gear_twin.core.pair import GearPair
 from gear_twin.errors import GearTwinError
+from gear_twin.limits import RIM_COUPLING_LIMIT, SAINSOT_HF_RANGE
 
 #: the loads of the TVMS comparison (N·m) and the harmonics compared
 LOADS = (100.0, 250.0, 400.0)

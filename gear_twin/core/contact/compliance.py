@@ -64,7 +64,6 @@ from gear_twin.core.contact.hertz import (
     normal_curvature_radii,
 )
 from gear_twin.core.contact.tooth_beam import (
-    SAINSOT_HF_RANGE,
     BeamIntegrals,
     LoadPoint,
     load_points,
@@ -74,6 +73,7 @@ from gear_twin.core.contact.tooth_beam import (
 from gear_twin.core.contact.tooth_profile import tooth_profile
 from gear_twin.core.geometry import GearGeometry
 from gear_twin.errors import GearTwinError
+from gear_twin.limits import BEAM_COMPLIANCE_FACTOR_MAX, RIM_COUPLING_LIMIT, SAINSOT_HF_RANGE
 from gear_twin.runtime.memory import require_memory
 from gear_twin.runtime.securefile import atomic_write, read_capped, seal, unseal
 
@@ -98,9 +98,6 @@ BEAM_COMPLIANCE_FACTOR = 0.82
 #: peak memory of a build / (positions x cells^2 x 8 bytes), measured 21.6 (96 and 192
 #: positions x 139 cells); :func:`gear_twin.runtime.memory.require_memory` checks it first
 COMPLIANCE_PEAK_FACTOR = 22
-#: |κ| <= 1/2 keeps the tridiagonal pair matrix of Eq. (5) PSD for any number of pairs
-RIM_COUPLING_LIMIT = 0.5
-BEAM_COMPLIANCE_FACTOR_MAX = 2.0
 MODEL_VERSION = 3                # bump when the model changes (on-disk cache key)
 
 

@@ -42,8 +42,6 @@ SAINSOT_COEFFICIENTS = np.array([
     [-6.2042e-5, 9.0889e-3, -4.0964e-4, 7.8297e-3, -0.1472, 0.6904],
 ])
 
-#: the range of h_f = r_f / r_int over which Sainsot's formula was fitted
-SAINSOT_HF_RANGE = (1.4, 7.0)
 SHEAR_COEFFICIENT = 1.2          # κ of a rectangular section (Timoshenko)
 
 

@@ -47,7 +47,6 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from gear_twin.core.flank.modification import (
-    A_MAX,
     LENGTH_UNITS,
     Modification,
     check_modification,
@@ -65,6 +64,7 @@ from gear_twin.core.flank.rack import (
 from gear_twin.core.flank.surfaces import crown_offset, face_to_zd
 from gear_twin.core.geometry import GearGeometry, involute
 from gear_twin.errors import GearTwinError
+from gear_twin.limits import A_MAX
 from gear_twin.units import to_mm
 
 

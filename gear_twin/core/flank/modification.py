@@ -36,6 +36,7 @@ import math
 from dataclasses import dataclass
 
 from gear_twin.errors import GearTwinError
+from gear_twin.limits import A_MAX
 from gear_twin.units import CM, MM, to_um
 
 #: metres per unit of the axial coordinate of Eq. 27-32 (``axial_length_unit``)
@@ -43,9 +44,6 @@ LENGTH_UNITS = {"mm": MM, "cm": CM, "m": 1.0}
 
 #: metres per unit of u and y_a in Eq. 24 (a in 1/mm)
 PROFILE_UNIT = MM
-
-#: upper bound of a (1/mm); a geometry may allow less (:func:`gear_twin.core.flank.deviation.a_limit`)
-A_MAX = 0.1
 
 #: largest crown Delta_y (m) at the face ends that :func:`max_b` admits (2 mm: so that
 #: every reading of Table 3, even b in 1/mm, stays admissible for comparison)
