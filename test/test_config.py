@@ -3,6 +3,7 @@ the key (issue 2: at least ten kinds; the reliability suite extends the table)."
 import pytest
 
 from gear_twin.config.loader import load_config
+from gear_twin.core.admissible import checked
 from gear_twin.errors import ConfigError
 from reliability_helpers import run_cli
 
@@ -65,7 +66,7 @@ def test_bad_config_one_line_naming_key(tmp_path, text, expected):
     f = tmp_path / "bad.yaml"
     f.write_text(text)
     with pytest.raises(ConfigError) as err:
-        load_config(f)
+        checked(load_config(f))   # the schema (loader), then the physics (core)
     msg = str(err.value)
     assert expected in msg, msg
     assert "\n" not in msg

@@ -178,8 +178,8 @@ def test_twin_plant_uses_the_fe_compliance(coarse, tmp_path, monkeypatch):
         f"layer_size_modules: {f.layer_size}, grid_roll: {f.grid_roll}, "
         f"grid_face: {f.grid_face}, segment_teeth: {f.segment_teeth}}}\n")
     fe_build.clear_memory()
-    plant = DynamicsPlant()
-    plant.set_model(ModelSettings(steps_per_mesh=48, config_file=str(cfg_file)))
+    plant = DynamicsPlant(load_config())
+    plant.set_model(ModelSettings(steps_per_mesh=48, config=load_config(cfg_file)))
     plant.set_modification("scheme4")
     plant.set_gratings()
     plant.set_operating_point(250.0, 1000.0)

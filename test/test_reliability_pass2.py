@@ -416,6 +416,7 @@ def test_sainsot_limit_config_agrees_with_the_model():
     calibrated solid-blank h_f = 1.4; 343 at the former 2.0)
     by the config, and the model refuses that geometry too."""
     from gear_twin.config.loader import load_config
+    from gear_twin.core.admissible import checked
     from gear_twin.core.contact.compliance import ToothCompliance
     from gear_twin.core.flank.modification import Modification
     from gear_twin.core.geometry import GearGeometry
@@ -427,7 +428,7 @@ def test_sainsot_limit_config_agrees_with_the_model():
     assert np.all(np.isfinite(res.stiffness)) and np.all(res.stiffness > 0)
     over = {"gear_pair": {"teeth": [60, 325], "profile_shift": [0, 0]}}
     with pytest.raises(ConfigError, match=r"^gear_pair\.teeth = \[60, 325\].*Sainsot"):
-        load_config(None, over)
+        checked(load_config(None, over))
     import dataclasses
     pair = dataclasses.replace(ok.pair, teeth=(60, 325))
     geo = GearGeometry.from_config(dataclasses.replace(ok, pair=pair))
@@ -490,11 +491,12 @@ def _accepted_config_computes(over: dict, speed_rpm: float) -> bool:
     the dynamics at a fit load and ``speed_rpm`` all succeed with finite, positive
     stiffness and a finite RMS acceleration (no exception at all). True if accepted."""
     from gear_twin.config.loader import load_config
+    from gear_twin.core.admissible import checked
     from gear_twin.core.flank.modification import Modification
     from gear_twin.core.optimize.objective import Condition, EvaluationContext
     from gear_twin.core.pair import GearPair
     try:
-        cfg = load_config(None, over)
+        cfg = checked(load_config(None, over))
     except ConfigError as exc:
         assert "\n" not in str(exc)
         return False

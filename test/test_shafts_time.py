@@ -196,7 +196,7 @@ def test_plant_steps_the_shafts_model(tmp_path):
     rms = {}
     for name, file in (("shafts", str(path)), ("lumped", None)):
         p = DynamicsPlant(load_config())
-        p.set_model(ModelSettings(config_file=file, steps_per_mesh=S))
+        p.set_model(ModelSettings(config=load_config(file), steps_per_mesh=S))
         p.set_modification("scheme4")
         p.set_gratings(systematic=False, noise=False, quantise=False)
         p.set_operating_point(TORQUE, 5000.0)

@@ -26,9 +26,7 @@ Figures (ms unless the key says s), each lumped and shafts in the same run:
 from __future__ import annotations
 
 import statistics
-import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -124,36 +122,33 @@ def _time_domain(cfgs: dict, pair: GearPair, repeats: int) -> dict:
     out: dict = {}
     s4 = cfgs["lumped"].scheme("scheme4")
     curve = pair.tvms(Modification(s4.a, s4.b)).stiffness(250.0)
-    with tempfile.TemporaryDirectory() as tmp:
-        for name, cfg in cfgs.items():
-            path = Path(tmp) / f"{name}.yaml"
-            path.write_text(f"dynamics: {{model: {name}}}\n")
-            plant = DynamicsPlant(cfg)
-            plant.pair = pair              # the same geometry: the TVMS from one cache
-            plant.set_modification("scheme4")
-            plant.set_gratings()
-            plant.set_operating_point(250.0, 5000.0)
-            plant.set_model(ModelSettings(config_file=str(path), steps_per_mesh=48))
-            pair.tvms(Modification(s4.a, s4.b))
-            t = time.perf_counter()
-            plant.apply()
-            out[f"twin_apply_{name}_s"] = time.perf_counter() - t
-            steps = round(1.0 / plant.dt_s)
+    for name, cfg in cfgs.items():
+        plant = DynamicsPlant(cfg)
+        plant.pair = pair              # the same geometry: the TVMS from one cache
+        plant.set_modification("scheme4")
+        plant.set_gratings()
+        plant.set_operating_point(250.0, 5000.0)
+        plant.set_model(ModelSettings(config=cfg, steps_per_mesh=48))
+        pair.tvms(Modification(s4.a, s4.b))
+        t = time.perf_counter()
+        plant.apply()
+        out[f"twin_apply_{name}_s"] = time.perf_counter() - t
+        steps = round(1.0 / plant.dt_s)
 
-            def second(plant=plant, steps=steps):
-                for i in range(0, steps, 4800):
-                    plant.advance(min(4800, steps - i))
-            out[f"twin_second_{name}_s"] = _median_s(second, repeats)
-            t = time.perf_counter()
-            dp = DriveLinePlant(cfg, "scheme4", 250.0, curve=curve)
-            out[f"driveline_build_{name}_s"] = time.perf_counter() - t
-            n = round(1.0 / dp.dt_s)
-            ramp = np.linspace(0.0, rpm_to_rad_s(8000.0), n)
+        def second(plant=plant, steps=steps):
+            for i in range(0, steps, 4800):
+                plant.advance(min(4800, steps - i))
+        out[f"twin_second_{name}_s"] = _median_s(second, repeats)
+        t = time.perf_counter()
+        dp = DriveLinePlant(cfg, "scheme4", 250.0, curve=curve)
+        out[f"driveline_build_{name}_s"] = time.perf_counter() - t
+        n = round(1.0 / dp.dt_s)
+        ramp = np.linspace(0.0, rpm_to_rad_s(8000.0), n)
 
-            def ramp_second(dp=dp, n=n, ramp=ramp):
-                for i in range(0, n, 8192):
-                    dp.advance(min(8192, n - i), ramp[i:i + 8192], 250.0 * dp.model.ratio)
-            out[f"driveline_second_{name}_s"] = _median_s(ramp_second, repeats)
+        def ramp_second(dp=dp, n=n, ramp=ramp):
+            for i in range(0, n, 8192):
+                dp.advance(min(8192, n - i), ramp[i:i + 8192], 250.0 * dp.model.ratio)
+        out[f"driveline_second_{name}_s"] = _median_s(ramp_second, repeats)
     for key in ("twin_second", "driveline_second", "driveline_build"):
         out[f"{key}_ratio"] = out[f"{key}_shafts_s"] / out[f"{key}_lumped_s"]
     return out

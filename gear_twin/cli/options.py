@@ -189,7 +189,7 @@ def add_grid_arguments(parser: argparse.ArgumentParser) -> None:
 def resolve_modification(args: argparse.Namespace, pair: GearPair
                          ) -> tuple[Modification, str]:
     """(Modification, source label) of ``pair`` from the mutually exclusive option groups."""
-    from gear_twin.config.model_limits import check_scheme
+    from gear_twin.core.admissible import check_scheme
     from gear_twin.core.flank.deviation import a_limit
     from gear_twin.core.flank.physical import max_b
     cfg, geo = pair.cfg, pair.geo

@@ -2,14 +2,16 @@
 
 The embedded default ``config/bev_input_stage.yaml`` is the paper's pair (Table 2) with the
 documented defaults of DESIGN.md §5. A user file may be partial: it is deep-merged over the
-default. Every value is checked (type, range, unknown keys, physical consistency) and a
-bad one raises :class:`~gear_twin.errors.ConfigError` with a one-line message naming the
-dotted key and the value, e.g.::
+default. Every value is checked (type, range, unknown keys) and a bad one raises
+:class:`~gear_twin.errors.ConfigError` with a one-line message naming the dotted key and
+the value, e.g.::
 
     gear_pair.helix_angle_deg = 95.0: must be in [0, 45] deg
 
 Config files carry units in their key names (mm, deg, rpm, GPa); the dataclasses below
-are SI (m, rad, Pa, N·m, rad/s) except where a field name says otherwise.
+are SI (m, rad, Pa, N·m, rad/s) except where a field name says otherwise. Whether the
+pair is physically consistent and computable is the core's check
+(:func:`gear_twin.core.admissible.check`), run before any model is built.
 
 Example
 -------
@@ -27,7 +29,6 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from gear_twin.config.checks import TEETH_RANGE, Checker
-from gear_twin.config.model_limits import check_model_limits
 from gear_twin.config.schema import (
     Config,
     DynamicsConfig,
@@ -51,7 +52,6 @@ from gear_twin.config.sections import (parse_drive_line, parse_duty_cycle, parse
                                        parse_vehicle)
 from gear_twin.config.shafts_section import parse_shafts
 from gear_twin.config.yaml_safe import read_config_yaml
-from gear_twin.core.geometry import GearGeometry
 from gear_twin.errors import did_you_mean
 from gear_twin.limits import A_MAX, GENERATIONS_RANGE, POPULATION_RANGE
 from gear_twin.runtime.resources import config_path
@@ -317,15 +317,7 @@ def _parse(raw: Mapping[str, Any], source: str) -> Config:
     cfg = Config(pair, material, rack, supports, dynamics, ltca, modification, operating,
                  lte, grating, optimizer, tuple(schemes), **extra, fe=parse_fe(top),
                  paper_reference=ref, source=source, raw=raw)
-    _check_physics(cfg)
     return cfg
-
-
-def _check_physics(cfg: Config) -> None:
-    """Physical consistency: interference, undercut, contact ratio >= 1 (via geometry),
-    then what the models can compute (:mod:`gear_twin.config.model_limits`)."""
-    geo = GearGeometry.from_config(cfg)  # raises ConfigError naming the key on inconsistency
-    check_model_limits(cfg, geo)
 
 
 

@@ -36,8 +36,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from gear_twin.config.loader import load_config
 from gear_twin.config.schema import Config
+from gear_twin.core.admissible import check
 from gear_twin.core.contact.compliance import ToothCompliance, build_compliance, options_of
 from gear_twin.core.contact.fe.build import fe_compliance
 from gear_twin.core.contact.ltca import LtcaResult, solve_many
@@ -84,11 +84,12 @@ class GearPair:
     by default it is built on first use at the config's discretisation.
     """
 
-    def __init__(self, cfg: Config | None = None, geo: GearGeometry | None = None,
+    def __init__(self, cfg: Config, geo: GearGeometry | None = None,
                  compliance: ToothCompliance | None = None,
                  misalignment: Misalignment | None = None) -> None:
-        self.cfg = cfg if cfg is not None else load_config()
-        self.geo = geo if geo is not None else GearGeometry.from_config(self.cfg)
+        self.cfg = cfg
+        checked_geo = check(self.cfg)   # refuses a pair the models cannot compute
+        self.geo = geo if geo is not None else checked_geo
         self._compliance = compliance
         #: the nominal misalignment (default: ``cfg.misalignment``)
         self.misalignment = misalignment if misalignment is not None else \

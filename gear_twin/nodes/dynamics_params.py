@@ -7,6 +7,7 @@ changes stay in :mod:`gear_twin.nodes.gear_dynamics`.
 from __future__ import annotations
 
 from gear_twin.config.loader import LEAD_SLOPE_MAX_UM, load_config
+from gear_twin.core.admissible import checked
 from gear_twin.config.schema import Config
 from gear_twin.core.flank.modification import A_MAX
 from gear_twin.core.rig.plant import MIN_SPEED_RPM, MIN_TORQUE_NM
@@ -20,7 +21,7 @@ def declare_dynamics_params(node) -> Config:
     """Declare every gear_dynamics parameter on ``node``; the config of ``config_file``."""
     str_param(node, 'config_file', '', 'gear_twin config YAML (empty: the embedded '
                 'default): pair, supports, damping, grating defaults')
-    cfg = load_config(node.get_parameter('config_file').value or None)
+    cfg = checked(load_config(node.get_parameter('config_file').value or None))
     str_param(node, 'scheme', cfg.lte_experiment.scheme,
                 'named modification of the config (scheme1..4, unmodified); empty: '
                 'use modification_a / modification_b')

@@ -37,6 +37,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from gear_twin.config.loader import load_config
+from gear_twin.core.admissible import checked
 from gear_twin.core.flank.modification import Modification
 from gear_twin.core.flank.physical import max_b
 from gear_twin.core.rig.plant import (DynamicsPlant,
@@ -126,7 +127,7 @@ class GearDynamics(Node):
                 return result(f'parameter scheme: {exc}')
         if 'config_file' in p:
             try:
-                load_config(p['config_file'] or None)
+                checked(load_config(p['config_file'] or None))
             except GearTwinError as exc:
                 return result(f'parameter config_file: {exc}')
         for name, choices in (('helix_projection', ('base', 'reference')),
@@ -165,7 +166,7 @@ class GearDynamics(Node):
         plant, p = self.plant, self._param
         if names & MODEL_PARAMS:
             plant.set_model(ModelSettings(
-                config_file=p('config_file') or None,
+                config=checked(load_config(p('config_file') or None)),
                 mesh_damping_ratio=float(p('mesh_damping_ratio')),
                 helix_projection=p('helix_projection'),
                 steps_per_mesh=int(p('steps_per_mesh')),

@@ -48,6 +48,7 @@ from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
 from gear_twin.config.loader import load_config
+from gear_twin.core.admissible import checked
 from gear_twin.core.rig.experiment import (LOAD_RANGE_NM, MODES, REL_TOL, SPEED_RANGE_RPM,
                                            ExperimentPlan, GaSettings, Step,
                                            check_settings, ga_summary)
@@ -98,7 +99,7 @@ class Optimizer(Node):
 
         str_param(self, 'config_file', '', 'gear_twin config YAML (empty: embedded '
                     'default): schemes, working range, GA settings', read_only=True)
-        cfg = load_config(self.get_parameter('config_file').value or None)
+        cfg = checked(load_config(self.get_parameter('config_file').value or None))
         self.cfg = cfg
         plan = ExperimentPlan.from_config(cfg)         # the defaults
         (t_lo, t_hi), (n_lo, n_hi) = LOAD_RANGE_NM, SPEED_RANGE_RPM

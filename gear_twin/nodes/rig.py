@@ -47,6 +47,7 @@ from rclpy.parameter import Parameter
 from rclpy.task import Future
 
 from gear_twin.config.loader import load_config
+from gear_twin.core.admissible import checked
 from gear_twin.core.rig.scenario import (ScenarioResult, check_network_env, ltca_reference,
                                          merge_overrides, row_line, scenario_parameters)
 from gear_twin.errors import GearTwinError
@@ -114,7 +115,7 @@ def _run_scenario(scenario: str = 'sweep', *, out: str | Path | None = None,
     preferred = parse_domain_id(os.environ.get(DOMAIN_VAR))
 
     t_start = time.monotonic()
-    cfg = load_config(config)
+    cfg = checked(load_config(config))
     cfg_file = str(Path(config).resolve()) if config else ''
     overrides = merge_overrides(scenario_parameters(scenario, cfg, config_file=cfg_file,
                                                     **scenario_kw), params)

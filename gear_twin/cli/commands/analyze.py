@@ -127,13 +127,14 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
     from gear_twin.analysis.analyze import analyze_bag
     from gear_twin.analysis.compare import plot_analysis
     from gear_twin.config.loader import load_config
+    from gear_twin.core.admissible import checked
     from gear_twin.io.bag.contract import TEETH_KEY, read_bag_data
     if not (0.0 <= args.settle < 1.0):
         raise GearTwinError(f"--settle {args.settle}: must be in [0, 1)")
     plot = plot_path("--plot", args.plot)
     teeth_pair("--teeth", args.teeth)
     joints = joint_names(args.joints)
-    cfg = load_config(args.config) if args.config else None   # a run-up's core model
+    cfg = checked(load_config(args.config)) if args.config else None   # a run-up's core model
     results = []
     for bag in args.bags:
         progress(f"analyze: reading {bag}")

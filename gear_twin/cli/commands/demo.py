@@ -35,9 +35,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
     from gear_twin.config.loader import load_config
+    from gear_twin.core.admissible import checked
     from gear_twin.pipeline.demo import run_demo
     checks.workers_option("--workers", args.workers)
-    cfg = load_config(args.config)
+    cfg = checked(load_config(args.config))
     result = run_demo(cfg, config=args.config, out_dir=args.out, bags_dir=args.bags,
                       quick=bool(args.quick), ros=not args.no_ros, workers=args.workers)
     data = result.to_dict()

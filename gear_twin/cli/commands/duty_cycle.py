@@ -98,13 +98,14 @@ def _table(d: dict) -> str:
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
     from gear_twin.config.loader import load_config
+    from gear_twin.core.admissible import checked
     from gear_twin.core.optimize.duty_cycle import (
         duty_context, duty_cycle_map, duty_cycle_points, duty_objective, evaluate_duty_cycle,
         finer_map, map_grid, optimize_duty_cycle, x_map)
     from gear_twin.report.figures import save_figure
     from gear_twin.report.map_figures import duty_histogram_figure, x_heatmap_figure
     plot_prefix("--plot", args.plot)              # checked before any work
-    cfg = load_config(args.config)
+    cfg = checked(load_config(args.config))
     op = duty_cycle_points(cfg, args.trace)
     dmap = duty_cycle_map(cfg, torque_bin_Nm=args.torque_bin_nm,
                           speed_bin_rpm=args.speed_bin_rpm, min_weight=args.min_weight,

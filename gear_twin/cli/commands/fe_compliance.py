@@ -83,6 +83,7 @@ def _table(d: dict) -> str:
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
     from gear_twin.config.loader import load_config
+    from gear_twin.core.admissible import checked
     from gear_twin.core.contact.compliance import options_of
     from gear_twin.core.contact.fe.build import cache_status, fe_compliance, gear_influence
     from gear_twin.core.geometry import GearGeometry
@@ -90,7 +91,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
     from gear_twin.core.slice_calibration import LOADS, calibrate
     lo, hi = checks.REFINE_RANGE
     checks.bounded("--refine", args.refine, lo, hi, why="the tetrahedra grow as F^3")
-    cfg = load_config(args.config)
+    cfg = checked(load_config(args.config))
     cfg = dataclasses.replace(cfg, fe=dataclasses.replace(cfg.fe, compliance="fe"))
     geo = GearGeometry.from_config(cfg)
     settings = {k: v for k, v in dataclasses.asdict(cfg.fe).items() if k != "compliance"}

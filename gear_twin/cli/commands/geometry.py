@@ -44,8 +44,9 @@ def _table(s: dict) -> str:
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
     from gear_twin.config.loader import load_config
+    from gear_twin.core.admissible import checked
     from gear_twin.core.geometry import GearGeometry
-    cfg = load_config(args.config)
+    cfg = checked(load_config(args.config))
     summary = GearGeometry.from_config(cfg).summary()
     summary["config"] = cfg.source
     emit(args, summary, _table(summary))

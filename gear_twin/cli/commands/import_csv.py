@@ -104,6 +104,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
 
 
     from gear_twin.config.loader import load_config
+    from gear_twin.core.admissible import checked
     from gear_twin.io.bag.contract import custom_data
     from gear_twin.io.bag.ownership import preflight
     from gear_twin.io.bag.writer import PARTIAL_KEY
@@ -120,7 +121,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
                    decimal="," if args.decimal_comma else ".")
     teeth_source = "option" if args.teeth else "file"
     if log.teeth is None:
-        log = with_teeth(log, load_config(args.config).pair.teeth)
+        log = with_teeth(log, checked(load_config(args.config)).pair.teeth)
         teeth_source = "config"
     progress(f"import-csv: {log.n} rows, {log.duration_s:.3f} s at "
              f"{log.sample_rate_hz:.1f} Hz from {args.file}; writing {args.out}")

@@ -125,11 +125,12 @@ def _front_table(d: dict) -> str:
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
     from gear_twin.config.loader import load_config
+    from gear_twin.core.admissible import checked
     from gear_twin.core.optimize.ga import optimize
     from gear_twin.core.optimize.pareto import optimize_pareto, parse_objectives
     from gear_twin.core.optimize.robust import RobustObjective
     cfg = options.config_with_misalignment_args(
-        args, options.config_with_band(args, load_config(args.config)))
+        args, options.config_with_band(args, checked(load_config(args.config))))
     checks.ga_settings(args, cfg)                  # sized before anything is built
     checks.workers_option("--workers", args.workers)
     names = parse_objectives(args.objectives) if args.objectives is not None else ("rms",)

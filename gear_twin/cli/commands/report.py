@@ -44,12 +44,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
     from gear_twin.config.loader import load_config
+    from gear_twin.core.admissible import checked
     from gear_twin.core.optimize.evaluator import Evaluator
     from gear_twin.core.optimize.objective import EvaluationContext
     from gear_twin.report.builder import POOL_WORKERS, build_report
     from gear_twin.report.saved import read_schemes_json
     checks.workers_option("--workers", args.workers)
-    cfg = load_config(args.config)
+    cfg = checked(load_config(args.config))
     saved = None if args.schemes_json is None else read_schemes_json(args.schemes_json, cfg)
     evaluator = None
     backend = args.backend or ("serial" if args.quick else "pool")

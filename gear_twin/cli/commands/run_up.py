@@ -88,12 +88,13 @@ def _table(d: dict) -> str:
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
     from gear_twin.config.loader import MAX_SPEED_RPM, load_config
+    from gear_twin.core.admissible import checked
     from gear_twin.core.dynamics.runup import run_up_map, speed_grid
     from gear_twin.core.optimize.objective import make_conditions
     from gear_twin.report.figures import save_figure
     from gear_twin.report.map_figures import campbell_figure, runup_figure
     plot_prefix("--plot", args.plot)              # checked before any work
-    cfg = load_config(args.config)
+    cfg = checked(load_config(args.config))
     loads = options.parse_list(args.loads, "--loads") if args.loads is not None \
         else list(cfg.operating.loads)
     make_conditions(loads, [1.0])                 # positive finite loads, or one line

@@ -139,10 +139,11 @@ def _measured(args, pair, mod) -> dict:
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
     from gear_twin.config.loader import load_config
+    from gear_twin.core.admissible import checked
     from gear_twin.core.flank.sheet import flank_sheet
     from gear_twin.core.pair import GearPair
     from gear_twin.report.flank_sheet import write_sheet
-    cfg = load_config(args.config)
+    cfg = checked(load_config(args.config))
     pair = GearPair(cfg)
     if args.design is not None:
         if any(getattr(args, k) is not None for k in ("a", "b", "tip_relief_um", "crown_um",

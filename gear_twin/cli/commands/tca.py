@@ -69,9 +69,10 @@ def _table(d: dict) -> str:
 def run(args: argparse.Namespace) -> int:  # noqa: D103
     import numpy as np
     from gear_twin.config.loader import load_config
+    from gear_twin.core.admissible import checked
     from gear_twin.core.flank.tca import run_tca
     from gear_twin.core.pair import GearPair
-    cfg = load_config(args.config)
+    cfg = checked(load_config(args.config))
     pair = GearPair(cfg)
     positions = integer_in("--positions", args.positions, cfg.ltca.positions_per_mesh_cycle,
                            4, 4096)

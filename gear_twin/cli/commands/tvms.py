@@ -79,11 +79,12 @@ def _table(d: dict) -> str:
 def run(args: argparse.Namespace) -> int:  # noqa: D103
     import numpy as np
     from gear_twin.config.loader import MIN_FIT_LOAD_NM, fit_loads_problem, load_config
+    from gear_twin.core.admissible import checked
     from gear_twin.core.contact.tvms import fit, fit_error
     from gear_twin.core.pair import GearPair
     t0 = time.perf_counter()
     loads = number_list("--loads", args.loads)
-    cfg = config_with_misalignment_args(args, load_config(args.config))
+    cfg = config_with_misalignment_args(args, checked(load_config(args.config)))
     pair = GearPair(cfg)
     fit_loads = number_list("--fit-loads", args.fit_loads) if args.fit_loads \
         else list(cfg.ltca.fit_loads)

@@ -69,11 +69,12 @@ def _table(d: dict) -> str:
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
     from gear_twin.config.loader import load_config
+    from gear_twin.core.admissible import checked
     from gear_twin.core.optimize import schemes
     from gear_twin.core.optimize.uncertainty import designs_from_rows, study
     from gear_twin.report.sections.uncertainty import write_tornado
     plot = plot_path("--plot", args.plot)       # checked before any work
-    cfg = options.config_with_band(args, load_config(args.config))
+    cfg = options.config_with_band(args, checked(load_config(args.config)))
     params = None
     if args.parameters is not None:
         params = [p.strip() for p in args.parameters.split(",")]

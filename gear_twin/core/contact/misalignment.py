@@ -52,8 +52,9 @@ is the LTCA face load factor (mean = F_n / b), compared against ISO 6336-1 metho
 
 Example
 -------
+>>> from gear_twin.config.loader import load_config
 >>> from gear_twin.core.pair import GearPair
->>> pair = GearPair()
+>>> pair = GearPair(load_config())
 >>> mis = Misalignment(f_ma=20e-6)
 >>> res = pair.ltca((0.0, 0.0), [300.0], misalignment=mis)[0]
 >>> dist = face_load(res, pair.compliance)

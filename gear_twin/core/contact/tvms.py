@@ -32,9 +32,10 @@ above n/2 are zero (the trigonometric interpolant of the sampled curve).
 
 Example
 -------
+>>> from gear_twin.config.loader import load_config
 >>> from gear_twin.core.pair import GearPair
 >>> from gear_twin.core.flank.modification import Modification
->>> pair = GearPair()                   # the default config; it caches the fits
+>>> pair = GearPair(load_config())                   # the default config; it caches the fits
 >>> model = pair.tvms(Modification(0.0, 0.0))
 >>> k = model.stiffness(382.0)          # N/m at the 48 positions
 >>> k.shape, bool(4e8 < k.mean() < 1.5e9)

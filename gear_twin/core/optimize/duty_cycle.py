@@ -49,7 +49,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gear_twin.config.loader import config_with
+from gear_twin.config.variation import with_section
 from gear_twin.core.duty.histogram import DutyMap, duty_map
 from gear_twin.core.duty.trace import load_trace
 from gear_twin.core.duty.vehicle import LIMIT_REL_TOL, OperatingPoints, operating_points
@@ -113,7 +113,7 @@ def duty_context(ctx, dmap: DutyMap, fit_loads=None):
     given = fit_loads if fit_loads is not None else \
         (ctx.cfg.duty_cycle.fit_loads_Nm if ctx.cfg.duty_cycle is not None else None)
     loads = duty_fit_loads(dmap, given)
-    cfg = config_with(ctx.cfg, {"ltca": {"fit_loads_Nm": list(loads)}})
+    cfg = with_section(ctx.cfg, "ltca", fit_loads=tuple(sorted(float(x) for x in loads)))
     pair = GearPair(cfg, ctx.geo, ctx.pair.compliance)
     return EvaluationContext(pair, ctx.model, conds, TvmsProvider(pair))
 

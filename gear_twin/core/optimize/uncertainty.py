@@ -58,7 +58,7 @@ import time
 from dataclasses import dataclass, replace
 from typing import Mapping, Sequence
 
-from gear_twin.config.loader import config_with
+from gear_twin.config.variation import with_section
 from gear_twin.core.contact.compliance import build_compliance
 from gear_twin.core.dynamics.model import DynamicModel
 from gear_twin.core.dynamics.shafts_variants import SYSTEM_FACTORS, applies, scaled_config
@@ -153,11 +153,11 @@ def variant_context(ctx, variant: Variant) -> EvaluationContext:
         m = ctx.model
         model = type(m)(scaled_config(cfg, m.m, m.Ip, m.Id, p, v), geo)
     else:
-        over = {"support_damping_ratio": {"supports": {"damping_ratio": v}},
-                "mesh_damping_ratio": {"dynamics": {"mesh_damping_ratio": v}},
-                "tilt_factor": {"supports": {"tilt_Nm_per_rad":
-                                             [k * v for k in cfg.supports.tilt]}}}[p]
-        model = type(ctx.model)(config_with(cfg, over), geo)
+        section, change = {"support_damping_ratio": ("supports", {"damping_ratio": v}),
+                           "mesh_damping_ratio": ("dynamics", {"mesh_damping_ratio": v}),
+                           "tilt_factor": ("supports", {"tilt": tuple(
+                               k * v for k in cfg.supports.tilt)})}[p]
+        model = type(ctx.model)(with_section(cfg, section, **change), geo)
     return EvaluationContext(ctx.pair, model, ctx.conditions, ctx.provider)
 
 

@@ -42,7 +42,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any, Sequence
 
-from gear_twin.config.loader import config_with
+from gear_twin.config.variation import with_section
 from gear_twin.core.contact.fe.build import cache_status
 from gear_twin.core.optimize.discretisation import fine_grid as default_fine_grid
 from gear_twin.core.optimize.objective import EvaluationContext, TvmsProvider, evaluate
@@ -218,7 +218,7 @@ def _fe_context(ctx, grid) -> tuple[EvaluationContext | None, str]:
         if status != "ok":
             return None, (f"FE cache {status}: {path}{' (' + cause + ')' if cause else ''}"
                           f"; build it with gear-twin fe-compliance")
-    fe_cfg = config_with(cfg, {"ltca": {"compliance": "fe"}})
+    fe_cfg = with_section(cfg, "fe", compliance="fe")
     pair = GearPair(fe_cfg, ctx.geo, misalignment=ctx.pair.misalignment)
     return _at_grid(ctx, pair, grid), ""
 

@@ -35,8 +35,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gear_twin.config.loader import config_with, load_config
 from gear_twin.config.schema import Config
+from gear_twin.config.variation import with_section
+from gear_twin.core.admissible import check
 from gear_twin.core.dynamics.model import DynamicModel
 from gear_twin.core.dynamics.stepper import TimeStepper
 from gear_twin.core.dynamics.stiffness import require_secant
@@ -52,6 +53,8 @@ MIN_TORQUE_NM = 0.1
 MIN_SPEED_RPM = 0.01
 #: name of the modification given by (a, b) rather than by a scheme
 CUSTOM = 'custom'
+#: the config sections a GearPair is built from: a rebuild with these equal keeps the pair
+_PAIR_PARTS = ('pair', 'material', 'rack', 'ltca', 'fe', 'slice_compliance', 'misalignment')
 #: slack (in steps) of "the steps before a time" against round-off of t / dt
 STEP_ROUND_TOL = 1e-9
 
@@ -60,7 +63,7 @@ STEP_ROUND_TOL = 1e-9
 class ModelSettings:
     """What the dynamic model and the stepper are built from.
 
-    ``config_file`` None: the embedded default config; ``mesh_damping_ratio`` (ξ of Eq. 17)
+    ``config`` None: the config the plant was made with; ``mesh_damping_ratio`` (ξ of Eq. 17)
     and ``helix_projection`` ('base' / 'reference', Eq. 13) None: the config's values;
     ``substeps`` None: automatic (:class:`~gear_twin.core.dynamics.stepper.TimeStepper`);
     ``initial``: the first stepper starts at the 'periodic' state or 'static' equilibrium;
@@ -68,7 +71,7 @@ class ModelSettings:
     (default off: the paper's constant input torque).
     """
 
-    config_file: str | None = None
+    config: Config | None = None
     mesh_damping_ratio: float | None = None
     helix_projection: str | None = None
     steps_per_mesh: int = 48
@@ -136,8 +139,8 @@ class DynamicsPlant:
     :meth:`apply` (GearTwinError naming the quantity on bad input), then :meth:`advance`.
     """
 
-    def __init__(self, cfg: Config | None = None) -> None:
-        self.cfg = cfg if cfg is not None else load_config()
+    def __init__(self, cfg: Config) -> None:
+        self.cfg = self._base_cfg = cfg
         require_secant(self.cfg)
         self._geo: GearGeometry | None = None
         self.pair: GearPair | None = None
@@ -174,7 +177,7 @@ class DynamicsPlant:
     def geo(self) -> GearGeometry:
         """The geometry of the config in effect."""
         if self._geo is None:
-            self._geo = GearGeometry.from_config(self.cfg)
+            self._geo = check(self.cfg)
         return self._geo
 
     @property
@@ -258,18 +261,17 @@ class DynamicsPlant:
 
     def _rebuild_model(self) -> None:
         s = self._settings
-        cfg = load_config(s.config_file or None)
+        cfg = s.config if s.config is not None else self._base_cfg
         dyn = {}
         if s.mesh_damping_ratio is not None:
             dyn['mesh_damping_ratio'] = float(s.mesh_damping_ratio)
         if s.helix_projection is not None:
             dyn['helix_projection'] = s.helix_projection
         if dyn:
-            cfg = config_with(cfg, {'dynamics': dyn})
-        geo = GearGeometry.from_config(cfg)
-        same_geo = self.pair is not None and \
-            cfg.raw.get('gear_pair') == self.cfg.raw.get('gear_pair') and \
-            cfg.raw.get('ltca') == self.cfg.raw.get('ltca')
+            cfg = with_section(cfg, 'dynamics', **dyn)
+        geo = check(cfg)
+        same_geo = self.pair is not None and all(
+            getattr(cfg, k) == getattr(self.cfg, k) for k in _PAIR_PARTS)
         self.cfg, self._geo = cfg, geo
         self.model = DynamicModel(cfg, geo)
         if not same_geo:

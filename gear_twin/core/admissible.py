@@ -1,10 +1,16 @@
-"""What the models can handle, checked when a config is loaded (not when it is first used).
+"""What the models can handle: the core's admissibility check of a config (:func:`check`).
 
-A config can describe a valid gear pair that a model cannot compute. These checks run
-after the geometry check (:func:`gear_twin.config.loader.load_config`) and refuse such a
-config with a one-line :class:`~gear_twin.errors.ConfigError` naming the key and the
-reason, so that ``geometry`` does not accept what ``ltca`` / ``dynamics`` / ``optimize``
-then refuse:
+The config reader (:func:`gear_twin.config.loader.load_config`) checks the schema (keys,
+types, ranges); whether the pair it describes is physically consistent and computable is
+the core's question, asked here once per pair before any model is built: every entry
+point that builds a model calls :func:`check` (a :class:`~gear_twin.core.pair.GearPair`
+does itself; the commands and nodes call it right after loading, so that ``geometry``
+does not accept what ``ltca`` / ``dynamics`` / ``optimize`` then refuse). A config that
+describes a valid gear pair a model cannot compute is refused with a one-line
+:class:`~gear_twin.errors.ConfigError` naming the key and the reason:
+
+* **Geometry** (:meth:`gear_twin.core.geometry.GearGeometry.validate`): interference,
+  undercut, a pointed tooth, a contact ratio below 1.
 
 * **Tooth compliance** (:mod:`gear_twin.core.contact.compliance`): Sainsot's foundation
   compliance u_f = (F cos²α_m / (E b)) [L* (u_f/S_f)² + M* (u_f/S_f) + P* (1 + Q* tan²α_m)]
@@ -25,6 +31,8 @@ then refuse:
   below Eq. 31's real-root limit (:func:`gear_twin.core.flank.physical.max_b`).
 """
 from __future__ import annotations
+
+from functools import lru_cache
 
 from gear_twin.core.contact.compliance import (
     ComplianceOptions,
@@ -110,6 +118,29 @@ def check_scheme(cfg, geo: GearGeometry, name: str) -> None:
 
 
 def check_model_limits(cfg, geo: GearGeometry) -> None:
-    """Every check of this module (called by the loader after the geometry check)."""
+    """The model checks of this module (:func:`check` runs them after the geometry check)."""
     check_foundation(geo, options_of(cfg.slice_compliance))
     check_generated_flank(geo)
+
+
+def check(cfg) -> GearGeometry:
+    """The geometry of ``cfg`` once it is admissible: physical consistency (interference,
+    undercut, contact ratio >= 1: :meth:`GearGeometry.from_config`), then what the models
+    can compute (:func:`check_model_limits`); ConfigError naming the key otherwise.
+    Memoised per (pair, material, rack, slice compliance), the parts the checks read."""
+    return _checked(cfg.pair, cfg.material, cfg.rack, cfg.slice_compliance)
+
+
+def checked(cfg):
+    """``cfg`` itself after :func:`check` (``cfg = checked(load_config(path))``)."""
+    check(cfg)
+    return cfg
+
+
+@lru_cache(maxsize=64)
+def _checked(pair, material, rack, slice_compliance) -> GearGeometry:
+    geo = GearGeometry(pair, material, rack)
+    geo.validate()   # raises ConfigError naming the key on inconsistency
+    check_foundation(geo, options_of(slice_compliance))
+    check_generated_flank(geo)
+    return geo
