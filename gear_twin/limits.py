@@ -27,6 +27,25 @@ SAINSOT_HF_RANGE = (1.4, 7.0)
 RIM_COUPLING_LIMIT = 0.5
 #: largest multiplier of the slice beam compliance (bending + shear + axial of Eq. 2)
 BEAM_COMPLIANCE_FACTOR_MAX = 2.0
+#: largest face-coupling length λ / whole depth of Eq. (4)
+COUPLING_LENGTH_FACTOR_MAX = 100.0
+
+# ------------------------------------------- the slice compliance's defaults (config + core)
+# The four free parameters below are calibrated to the FE tooth compliance of
+# gear_twin.core.contact.fe (docs/fe-compliance.md, "Calibration of the slice model":
+# least squares on the TVMS mean and |h1..h8| (each harmonic weighed by its amplitude) of
+# the unmodified default pair at 100 / 250 / 400 N·m against the FE clamped 8 m_n below
+# the root; ``gear_twin.core.slice_calibration.calibrate``). Before any calibration they
+# were h_f 2.0, λ/h 1.0, κ 0, beam factor 1; the first fit (log residual, clamp 4 m_n)
+# gave 1.4, 0.79, 0.26, 0.62.
+#: h_f used for a solid blank (bore 0); the fit ends on the lower edge of Sainsot's range
+SOLID_BLANK_HF = 1.4
+#: face-coupling length λ / whole depth of Eq. (4)
+COUPLING_LENGTH_FACTOR = 0.84
+#: κ of Eq. (5): foundation compliance shared by adjacent teeth (0 = uncoupled pairs)
+RIM_COUPLING = 0.37
+#: multiplier of the slice beam compliance (bending + shear + axial of Eq. 2)
+BEAM_COMPLIANCE_FACTOR = 0.82
 
 # ------------------------------------------------------------------ the GA (config + rig)
 #: ``optimizer.population`` bounds (inclusive)

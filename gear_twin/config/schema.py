@@ -10,7 +10,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
-from gear_twin.errors import ConfigError, did_you_mean
+from gear_twin.errors import ConfigError, GearTwinError, did_you_mean
+from gear_twin.limits import (BEAM_COMPLIANCE_FACTOR, BEAM_COMPLIANCE_FACTOR_MAX,
+                              COUPLING_LENGTH_FACTOR, COUPLING_LENGTH_FACTOR_MAX,
+                              RIM_COUPLING, RIM_COUPLING_LIMIT, SAINSOT_HF_RANGE,
+                              SOLID_BLANK_HF)
 
 
 # --------------------------------------------------------------------------- dataclasses
@@ -157,7 +161,7 @@ class Config:
     misalignment: "MisalignmentConfig" = field(default_factory=lambda: MisalignmentConfig())
     tolerance: "ToleranceConfig" = field(default_factory=lambda: ToleranceConfig())
     fe: "FeConfig" = field(default_factory=lambda: FeConfig())
-    slice_compliance: "SliceComplianceConfig | None" = field(default=None)
+    slice_compliance: "ComplianceOptions" = field(default_factory=lambda: ComplianceOptions())
     verification: "VerificationConfig" = field(default_factory=lambda: VerificationConfig())
     shafts: "ShaftsConfig | None" = field(default=None)
     paper_reference: Mapping[str, Any] = field(default_factory=dict)
@@ -338,20 +342,63 @@ class FeConfig:
     segment_teeth: int = 7
 
 
-@dataclass(frozen=True)
-class SliceComplianceConfig:
-    """Section ``slice_compliance``: the free parameters of the analytic slice compliance
-    (:class:`gear_twin.core.contact.compliance.ComplianceOptions`, same names and
-    meaning): ``section`` ('normal' plate slices, 'transverse' spur slices),
-    ``solid_blank_hf`` (Sainsot h_f of a solid blank), ``coupling_length_factor`` (face
-    coupling λ / whole depth), ``rim_coupling`` (κ, foundation share of adjacent teeth),
-    ``beam_compliance_factor`` (multiplier of the slice beam part). The embedded values
-    are the least-squares fit to the FE compliance of the embedded pair; ``gear-twin
-    fe-compliance --calibrate`` fits them for the config's own pair. None in a Config
-    built in code: the model's defaults."""
+#: the slice compliance's numeric options: (lo, hi, open at lo); |κ| <= 1/2 keeps the
+#: tooth compliance C positive semi-definite, h_f is Sainsot's fitted range
+COMPLIANCE_OPTION_RANGES = {
+    "coupling_length_factor": (0.0, COUPLING_LENGTH_FACTOR_MAX, True),
+    "solid_blank_hf": (*SAINSOT_HF_RANGE, False),
+    "rim_coupling": (-RIM_COUPLING_LIMIT, RIM_COUPLING_LIMIT, False),
+    "beam_compliance_factor": (0.0, BEAM_COMPLIANCE_FACTOR_MAX, True)}
+#: the slice directions of the compliance model
+SECTIONS = ("normal", "transverse")
 
-    section: str
-    solid_blank_hf: float
-    coupling_length_factor: float
-    rim_coupling: float
-    beam_compliance_factor: float
+
+def compliance_option_problem(name: str, value: Any) -> str | None:
+    """Why ``value`` is not admissible for the compliance option ``name`` (None: it is):
+    the one rule of :class:`ComplianceOptions`, of the ``slice_compliance:`` section and
+    of its ``uncertainty:`` variants."""
+    if name == "section":
+        return None if value in SECTIONS else "must be 'normal' or 'transverse'"
+    lo, hi, open_lo = COMPLIANCE_OPTION_RANGES[name]
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return "must be a number"
+    if name == "coupling_length_factor":   # a length: > 0; its upper bound a sanity limit
+        return "must be > 0" if not value > lo else \
+            (f"must be <= {hi:g}" if value > hi else None)
+    inside = (lo < value if open_lo else lo <= value) and value <= hi
+    return None if inside else f"must be in {'(' if open_lo else '['}{lo:g}, {hi:g}]"
+
+
+@dataclass(frozen=True)
+class ComplianceOptions:
+    """Section ``slice_compliance``: the options of the analytic slice tooth compliance
+    (:mod:`gear_twin.core.contact.compliance`; part of its cache key).
+
+    ``section``: ``normal`` (default) — slices of the helical tooth *plate* (sections
+    normal to the local helix, the flank load resolved on the plate, per unit axial
+    width); ``transverse`` — plain transverse spur slices loaded by the transverse
+    component cos β_b of the normal force (the common "slice method"; identical for
+    β = 0). ``coupling_length_factor``: λ / tooth whole depth of Eq. (4).
+    ``solid_blank_hf``: Sainsot's h_f = r_f / r_int used when the bore is 0.
+    ``rim_coupling``: κ of Eq. (5), the share of the foundation (body) compliance that
+    adjacent teeth have in common; in [−RIM_COUPLING_LIMIT, RIM_COUPLING_LIMIT], where
+    C stays PSD for any number of tooth pairs (0: tooth pairs uncoupled).
+    ``beam_compliance_factor``: multiplier of the slice beam part of Eq. (2) (bending,
+    shear, axial; the foundation and Hertz terms are not scaled).
+    The defaults are the FE calibration (:mod:`gear_twin.limits`), the embedded config's
+    values; ``gear-twin fe-compliance --calibrate`` fits them for the config's own pair.
+    A bad value raises GearTwinError naming the option (:func:`compliance_option_problem`).
+    """
+
+    section: str = "normal"
+    coupling_length_factor: float = COUPLING_LENGTH_FACTOR
+    solid_blank_hf: float = SOLID_BLANK_HF
+    rim_coupling: float = RIM_COUPLING
+    beam_compliance_factor: float = BEAM_COMPLIANCE_FACTOR
+
+    def __post_init__(self):
+        for name in ("section", *COMPLIANCE_OPTION_RANGES):
+            value = getattr(self, name)
+            why = compliance_option_problem(name, value)
+            if why:
+                raise GearTwinError(f"{name} = {value!r}: {why}")

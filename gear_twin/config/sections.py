@@ -13,7 +13,9 @@ from __future__ import annotations
 
 from gear_twin.config.checks import Checker
 from gear_twin.config.schema import (
-    SliceComplianceConfig,
+    COMPLIANCE_OPTION_RANGES,
+    ComplianceOptions,
+    compliance_option_problem,
     FeConfig,
     DriveLineConfig,
     DutyCycleConfig,
@@ -25,7 +27,6 @@ from gear_twin.config.schema import (
     ToleranceConfig,
     VerificationConfig,
 )
-from gear_twin.limits import BEAM_COMPLIANCE_FACTOR_MAX, RIM_COUPLING_LIMIT, SAINSOT_HF_RANGE
 from gear_twin.units import KW, MM, UM
 
 
@@ -39,13 +40,15 @@ def parse_objective(top: Checker, dynamics: DynamicsConfig) -> ObjectiveConfig:
     return ObjectiveConfig(n)
 
 
-#: (lo, hi, open at lo) of the slice compliance's free parameters, in the order of
-#: SliceComplianceConfig: the limits ComplianceOptions enforces (Sainsot's h_f range;
-#: |κ| <= 1/2 keeps C positive semi-definite)
-SLICE_RANGES = {"solid_blank_hf": (*SAINSOT_HF_RANGE, False),
-                "coupling_length_factor": (0.0, 100.0, True),
-                "rim_coupling": (-RIM_COUPLING_LIMIT, RIM_COUPLING_LIMIT, False),
-                "beam_compliance_factor": (0.0, BEAM_COMPLIANCE_FACTOR_MAX, True)}
+def _compliance_option(c: Checker, key: str, value, suffix: str = ""):
+    """One compliance option of the config: a number (or a slice direction) checked by
+    the one rule of :class:`ComplianceOptions` (:func:`compliance_option_problem`)."""
+    if key != "section":
+        value = c.number(key, value=value, key_suffix=suffix)
+    why = compliance_option_problem(key, value)
+    if why:
+        c.fail(key + suffix, value, why)
+    return value
 
 
 def parse_uncertainty(c: Checker) -> UncertaintyConfig:
@@ -55,22 +58,23 @@ def parse_uncertainty(c: Checker) -> UncertaintyConfig:
             "mesh_damping_ratio", "torsion_projection", "bearing_stiffness_factor",
             "shaft_stiffness_factor", "mass_factor")
     c.no_unknown(keys)
-    ranges = {**SLICE_RANGES, "support_damping_ratio": (0.0, 1.0, False), "tilt_factor": (0.0, 1e3, True),
+    out = {}
+    for key in ("section", *COMPLIANCE_OPTION_RANGES):   # the compliance options' own rule
+        out[key] = tuple(_compliance_option(c, key, v, f"[{i}]")
+                         for i, v in enumerate(c.seq(key, min_len=0)))
+    ranges = {"support_damping_ratio": (0.0, 1.0, False), "tilt_factor": (0.0, 1e3, True),
               "mesh_damping_ratio": (0.0, 1.0, False),
               **{k: (0.0, 1e3, True) for k in ("bearing_stiffness_factor",
                                                "shaft_stiffness_factor", "mass_factor")}}
-    out = {}
     for key, (lo, hi, open_lo) in ranges.items():
         vals = c.seq(key, min_len=0)
         out[key] = tuple(c.number(key, lo, hi, "", open_lo, value=v, key_suffix=f"[{i}]")
                          for i, v in enumerate(vals))
-    for key, options in (("section", ("normal", "transverse")),
-                         ("torsion_projection", ("consistent", "printed"))):
-        vals = c.seq(key, min_len=0)
-        for i, v in enumerate(vals):
-            if v not in options:
-                c.fail(f"{key}[{i}]", v, f"must be one of {', '.join(options)}")
-        out[key] = tuple(str(v) for v in vals)
+    vals = c.seq("torsion_projection", min_len=0)
+    for i, v in enumerate(vals):
+        if v not in ("consistent", "printed"):
+            c.fail(f"torsion_projection[{i}]", v, "must be one of consistent, printed")
+    out["torsion_projection"] = tuple(str(v) for v in vals)
     return UncertaintyConfig(**out)
 
 
@@ -205,10 +209,10 @@ def parse_fe(top: Checker) -> FeConfig:
                     c.integer("segment_teeth", 3, 15))
 
 
-def parse_slice_compliance(c: Checker) -> SliceComplianceConfig:
-    """``slice_compliance:`` the slice model's free parameters (ranges: Sainsot's h_f
-    fit 1.4–7; |κ| <= 1/2 keeps C positive semi-definite; docs/fe-compliance.md)."""
-    c.no_unknown(("section", *SLICE_RANGES))
-    return SliceComplianceConfig(
-        c.choice("section", ("normal", "transverse")),
-        *(c.number(key, lo, hi, "", open_lo) for key, (lo, hi, open_lo) in SLICE_RANGES.items()))
+def parse_slice_compliance(c: Checker) -> ComplianceOptions:
+    """``slice_compliance:`` the slice model's options (:class:`ComplianceOptions`, whose
+    one rule checks them: Sainsot's h_f fit 1.4–7; |κ| <= 1/2 keeps C positive
+    semi-definite; docs/fe-compliance.md)."""
+    keys = ("section", *COMPLIANCE_OPTION_RANGES)
+    c.no_unknown(keys)
+    return ComplianceOptions(**{k: _compliance_option(c, k, c.get(k)) for k in keys})

@@ -45,7 +45,6 @@ Example
 """
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import io
 import math
@@ -56,6 +55,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gear_twin.config.schema import ComplianceOptions
 from gear_twin.core.contact.contact_grid import ContactGrid
 from gear_twin.core.contact.face_coupling import face_kernel
 from gear_twin.core.contact.hertz import (
@@ -73,28 +73,13 @@ from gear_twin.core.contact.tooth_beam import (
 from gear_twin.core.contact.tooth_profile import tooth_profile
 from gear_twin.core.geometry import GearGeometry
 from gear_twin.errors import GearTwinError
-from gear_twin.limits import BEAM_COMPLIANCE_FACTOR_MAX, RIM_COUPLING_LIMIT, SAINSOT_HF_RANGE
+from gear_twin.limits import SAINSOT_HF_RANGE
 from gear_twin.runtime.memory import require_memory
 from gear_twin.runtime.securefile import atomic_write, read_capped, seal, unseal
 
 __all__ = ["ToothCompliance", "ComplianceOptions", "build_compliance", "clear_cache",
            "options_of"]
 
-# The four free parameters below are calibrated to the FE tooth compliance of
-# gear_twin.core.contact.fe (docs/fe-compliance.md, "Calibration of the slice model":
-# least squares on the TVMS mean and |h1..h8| (each harmonic weighed by its amplitude) of
-# the unmodified default pair at 100 / 250 / 400 N·m against the FE clamped 8 m_n below
-# the root; ``gear_twin.core.slice_calibration.calibrate``). Before any calibration they
-# were h_f 2.0, λ/h 1.0, κ 0, beam factor 1; the first fit (log residual, clamp 4 m_n)
-# gave 1.4, 0.79, 0.26, 0.62.
-#: h_f used for a solid blank (bore 0); the fit ends on the lower edge of Sainsot's range
-SOLID_BLANK_HF = 1.4
-#: face-coupling length λ / whole depth of Eq. (4)
-COUPLING_LENGTH_FACTOR = 0.84
-#: κ of Eq. (5): foundation compliance shared by adjacent teeth (0 = uncoupled pairs)
-RIM_COUPLING = 0.37
-#: multiplier of the slice beam compliance (bending + shear + axial of Eq. 2)
-BEAM_COMPLIANCE_FACTOR = 0.82
 #: peak memory of a build / (positions x cells^2 x 8 bytes), measured 21.6 (96 and 192
 #: positions x 139 cells); :func:`gear_twin.runtime.memory.require_memory` checks it first
 COMPLIANCE_PEAK_FACTOR = 22
@@ -167,54 +152,10 @@ def _hf_of(geo: GearGeometry, gear: int, solid_hf: float) -> float:
 
 
 
-@dataclass(frozen=True)
-class ComplianceOptions:
-    """Model options of the tooth compliance (part of the cache key).
-
-    ``section``: ``normal`` (default) — slices of the helical tooth *plate* (sections
-    normal to the local helix, the flank load resolved on the plate, per unit axial
-    width); ``transverse`` — plain transverse spur slices loaded by the transverse
-    component cos β_b of the normal force (the common "slice method"; identical for
-    β = 0). ``coupling_length_factor``: λ / tooth whole depth of Eq. (4).
-    ``solid_blank_hf``: Sainsot's h_f = r_f / r_int used when the bore is 0.
-    ``rim_coupling``: κ of Eq. (5), the share of the foundation (body) compliance that
-    adjacent teeth have in common; in [−RIM_COUPLING_LIMIT, RIM_COUPLING_LIMIT], where
-    C stays PSD for any number of tooth pairs (0: tooth pairs uncoupled).
-    ``beam_compliance_factor``: multiplier of the slice beam part of Eq. (2) (bending,
-    shear, axial; the foundation and Hertz terms are not scaled).
-    The defaults are the FE calibration (module constants above).
-    """
-
-    section: str = "normal"
-    coupling_length_factor: float = COUPLING_LENGTH_FACTOR
-    solid_blank_hf: float = SOLID_BLANK_HF
-    rim_coupling: float = RIM_COUPLING
-    beam_compliance_factor: float = BEAM_COMPLIANCE_FACTOR
-
-    def __post_init__(self):
-        if self.section not in ("normal", "transverse"):
-            raise GearTwinError(f"section = {self.section!r}: must be 'normal' or 'transverse'")
-        if not self.coupling_length_factor > 0:
-            raise GearTwinError(f"coupling_length_factor = {self.coupling_length_factor!r}: "
-                               f"must be > 0")
-        if not 0 < self.beam_compliance_factor <= BEAM_COMPLIANCE_FACTOR_MAX:
-            raise GearTwinError(f"beam_compliance_factor = {self.beam_compliance_factor!r}: "
-                               f"must be in (0, {BEAM_COMPLIANCE_FACTOR_MAX:g}]")
-        if not -RIM_COUPLING_LIMIT <= self.rim_coupling <= RIM_COUPLING_LIMIT:
-            raise GearTwinError(f"rim_coupling = {self.rim_coupling!r}: must be in "
-                               f"[{-RIM_COUPLING_LIMIT:g}, {RIM_COUPLING_LIMIT:g}]")
-        if not SAINSOT_HF_RANGE[0] <= self.solid_blank_hf <= SAINSOT_HF_RANGE[1]:
-            raise GearTwinError(f"solid_blank_hf = {self.solid_blank_hf!r}: must be in "
-                               f"[{SAINSOT_HF_RANGE[0]:g}, {SAINSOT_HF_RANGE[1]:g}]")
-
-
-
-def options_of(section) -> ComplianceOptions:
-    """The :class:`ComplianceOptions` of a config's ``slice_compliance`` section (a dataclass
-    with its five fields; None: the defaults)."""
-    if section is None:
-        return ComplianceOptions()
-    return ComplianceOptions(**dataclasses.asdict(section))
+def options_of(section: ComplianceOptions | None) -> ComplianceOptions:
+    """The options of a config's ``slice_compliance`` section (it *is* a
+    :class:`ComplianceOptions`; None: the defaults)."""
+    return section if section is not None else ComplianceOptions()
 
 
 
