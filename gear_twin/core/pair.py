@@ -22,7 +22,8 @@ misalignment: the compliance is the same (one build per geometry and grid).
 
     Z_k(P) = c1_k + c2_k P + c3_k P^(2/3),   K_k(P) = P / Z_k(P)   (secant, Eq. 21).
 
-It is the one such cache of the product: the optimizer's stiffness provider, the report,
+It is the one such cache of the product: the optimizer's stiffness provider
+(:class:`TvmsProvider`, defined here beside the pair it wraps), the report,
 the ``gear_dynamics`` plant and the CLI commands all hold a ``GearPair``. It pickles with
 its built compliance and without the per-modification caches (process-pool and Dask
 workers receive one copy each). The compliance builder keeps its own memo keyed by the
@@ -259,6 +260,11 @@ class GearPair:
 
         return self._tvms.get_or(_key(mod) + mis.key() + (definition,), fit_now)
 
+    def stiffness_provider(self) -> "TvmsProvider":
+        """The mesh stiffness provider of this pair (:class:`TvmsProvider`: its LTCA TVMS),
+        for callers that must not import the optimizer (the run-up)."""
+        return TvmsProvider(self)
+
     # ------------------------------------------------------------------ pickling
     def __getstate__(self) -> dict:
         return {"cfg": self.cfg, "geo": self.geo, "_compliance": self.compliance,
@@ -267,3 +273,44 @@ class GearPair:
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
         self._clear()
+
+
+class TvmsProvider:
+    """Mesh stiffness from LTCA: the three-load fit (Eqs. 21-23) of
+    :meth:`gear_twin.core.pair.GearPair.tvms` on the pair's cached compliance.
+
+    ``curves(mod, torques)`` → list of (n_positions,) arrays (N/m, normal direction); with
+    ``ltca.stiffness_definition: tangent`` arrays of the tangent K_t that carry the
+    excitation e of the consistent form F = K_t (y − e)
+    (:class:`~gear_twin.core.dynamics.stiffness.TangentCurve`,
+    :meth:`~gear_twin.core.contact.tvms.TvmsModel.mesh_stiffness`).
+    """
+
+    name = "ltca"
+
+    def __init__(self, pair: GearPair) -> None:
+        self.pair = pair
+
+    def tvms_model(self, mod, misalignment=None, warm=None):
+        return self.pair.tvms(mod, misalignment=misalignment, warm=warm)
+
+    def curves(self, mod, torques, misalignment=None, warm=None, deviation=None) -> list:
+        return self.curves_and_state(mod, torques, misalignment, warm, deviation)[0]
+
+    def curves_and_state(self, mod, torques, misalignment=None, warm=None, deviation=None):
+        """(curves, LTCA results at the fit loads: the next warm start). ``deviation``
+        (δt, δc) m: tip relief / crown deviations (:meth:`GearPair.tvms_deviated`)."""
+        if deviation is not None and any(deviation):
+            model = self.pair.tvms_deviated(mod, deviation, misalignment, warm)
+        else:
+            model = self.tvms_model(mod, misalignment, warm)
+        if model.definition == "tangent":     # F = K_t (y − e): the curve carries e
+            return [model.mesh_stiffness(float(T)) for T in torques], model.fit_results
+        return ([np.asarray(model.stiffness(float(T)), dtype=float) for T in torques],
+                model.fit_results)
+
+    def from_physical(self, cand: PhysicalModification) -> Modification:
+        return self.pair.from_physical(cand)
+
+    def to_physical(self, mod) -> PhysicalModification:
+        return self.pair.to_physical(mod)

@@ -42,7 +42,6 @@ import numpy as np
 from gear_twin.core.dynamics.harmonic_balance import solve_harmonics, tangent_excitation
 from gear_twin.core.dynamics.model import DynamicModel, check_positive
 from gear_twin.core.dynamics.stiffness import as_stiffness
-from gear_twin.core.optimize.objective import TvmsProvider
 from gear_twin.errors import GearTwinError
 from gear_twin.limits import DEFAULT_SPEED_COUNT, DEFAULT_SPEED_RANGE_RPM
 from gear_twin.units import RPM, rpm_to_rad_s
@@ -175,8 +174,8 @@ def model_and_provider(source):
         return source, None, None
     if hasattr(source, "provider") and hasattr(source, "model"):    # an EvaluationContext
         return source.model, source.provider, source
-    if hasattr(source, "tvms") and hasattr(source, "cfg"):           # a GearPair
-        return DynamicModel(source.cfg, source.geo), TvmsProvider(source), None
+    if hasattr(source, "stiffness_provider"):                        # a GearPair
+        return DynamicModel(source.cfg, source.geo), source.stiffness_provider(), None
     raise GearTwinError(f"run-up source {type(source).__name__}: needs an "
                         f"EvaluationContext, a GearPair or a DynamicModel")
 

@@ -14,9 +14,9 @@ Cost per candidate: one TVMS model (three LTCA solves at ``cfg.ltca.fit_loads``,
 on the cached compliance) and one (2N+1) harmonic-balance solve per condition on the
 receptance cached per speed (:class:`EvaluationContext`).
 
-Where the stiffness comes from is a *provider*: :class:`TvmsProvider` (the real one,
-the three-load fit of :class:`gear_twin.core.pair.GearPair` on its cached compliance) or
-:class:`SyntheticProvider` (a closed-form stand-in with the same interface, for fast
+Where the stiffness comes from is a *provider*: :class:`~gear_twin.core.pair.TvmsProvider`
+(the real one, the three-load fit of :class:`gear_twin.core.pair.GearPair` on its cached
+compliance) or :class:`SyntheticProvider` (a closed-form stand-in with the same interface, for fast
 tests of the optimiser and the evaluator back ends; never used for results).
 
 Example
@@ -38,7 +38,8 @@ import numpy as np
 from gear_twin.core.dynamics.model import DynamicModel
 from gear_twin.core.dynamics.stiffness import synthetic_stiffness
 from gear_twin.core.flank.modification import Modification, PhysicalModification
-from gear_twin.core.pair import GearPair
+# the LTCA stiffness provider lives beside the pair it wraps (the run-up uses it too)
+from gear_twin.core.pair import GearPair, TvmsProvider
 from gear_twin.errors import GearTwinError, short_repr
 from gear_twin.units import from_um, to_um
 
@@ -114,45 +115,6 @@ class Evaluation:
 
 
 # =========================================================================== providers
-class TvmsProvider:
-    """Mesh stiffness from LTCA: the three-load fit (Eqs. 21-23) of
-    :meth:`gear_twin.core.pair.GearPair.tvms` on the pair's cached compliance.
-
-    ``curves(mod, torques)`` → list of (n_positions,) arrays (N/m, normal direction); with
-    ``ltca.stiffness_definition: tangent`` arrays of the tangent K_t that carry the
-    excitation e of the consistent form F = K_t (y − e)
-    (:class:`~gear_twin.core.dynamics.stiffness.TangentCurve`,
-    :meth:`~gear_twin.core.contact.tvms.TvmsModel.mesh_stiffness`).
-    """
-
-    name = "ltca"
-
-    def __init__(self, pair: GearPair) -> None:
-        self.pair = pair
-
-    def tvms_model(self, mod, misalignment=None, warm=None):
-        return self.pair.tvms(mod, misalignment=misalignment, warm=warm)
-
-    def curves(self, mod, torques, misalignment=None, warm=None, deviation=None) -> list:
-        return self.curves_and_state(mod, torques, misalignment, warm, deviation)[0]
-
-    def curves_and_state(self, mod, torques, misalignment=None, warm=None, deviation=None):
-        """(curves, LTCA results at the fit loads: the next warm start). ``deviation``
-        (δt, δc) m: tip relief / crown deviations (:meth:`GearPair.tvms_deviated`)."""
-        if deviation is not None and any(deviation):
-            model = self.pair.tvms_deviated(mod, deviation, misalignment, warm)
-        else:
-            model = self.tvms_model(mod, misalignment, warm)
-        if model.definition == "tangent":     # F = K_t (y − e): the curve carries e
-            return [model.mesh_stiffness(float(T)) for T in torques], model.fit_results
-        return ([np.asarray(model.stiffness(float(T)), dtype=float) for T in torques],
-                model.fit_results)
-
-    def from_physical(self, cand: PhysicalModification) -> Modification:
-        return self.pair.from_physical(cand)
-
-    def to_physical(self, mod) -> PhysicalModification:
-        return self.pair.to_physical(mod)
 
 
 class SyntheticProvider:
