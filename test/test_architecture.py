@@ -18,7 +18,14 @@ the file and line to change:
    one ``PhysicalModification``, one ``Scheme`` ...), the retired duplicates
    (``RETIRED``) stay gone, and the unit names (``UNIT_NAMES``) live in units.py;
 6. no module longer than ``MAX_LINES`` (the guide is ~400 lines; a few modules that are
-   one job with long equations stay below the hard limit), every module has a docstring.
+   one job with long equations stay below the hard limit), every module has a docstring;
+7. at package level: the config is a schema leaf (``config/`` imports nothing of
+   ``core/``); the core reads no YAML (no ``load_config`` / ``config_with`` / YAML reader
+   outside doctests: it is handed Config objects); no import cycle between packages (the
+   top areas, and the sub-packages and top modules inside each area: ``core.contact``,
+   ``core.pair`` ...); every ``load_config`` of a command, node or pipeline is admitted
+   by the core (``checked(load_config(...))``) before a model is built, except the
+   nodes in ``TEETH_ONLY`` that read no more than the tooth numbers.
 
 Each check is a function of a module map; ``test_the_checks_can_fail`` runs all of them
 on a small generated package, clean and with one planted violation of each kind.
@@ -292,6 +299,71 @@ def duplicate_definitions(modules: dict[str, Path]) -> list[str]:
     return bad
 
 
+def config_imports_of_core(modules: dict[str, Path]) -> list[str]:
+    """Imports of ``core/`` in ``config/`` (the schema leaf)."""
+    return [f"{mod}:{node.lineno} imports {t}" for mod, path in modules.items()
+            if _area(mod) == "config" for node, _l, _p in _imports(path)
+            for t in _resolve(mod, node, modules) if _area(t) == "core"]
+
+
+#: what reads a config file: the loader's entry points and the YAML readers
+YAML_READERS = {"load_config", "config_with", "read_config_yaml", "deep_merge"}
+
+
+def core_yaml_reads(modules: dict[str, Path]) -> list[str]:
+    """Places in ``core/`` (code, not doctests) that import or call a config reader."""
+    bad = []
+    for mod, path in modules.items():
+        if _area(mod) != "core":
+            continue
+        for node, _l, _p in _imports(path):
+            if _top(node) in ("yaml", "ruamel") or any(
+                    t.endswith((".loader", ".yaml_safe")) for t in _resolve(mod, node, modules)):
+                bad.append(f"{mod}:{node.lineno} {ast.unparse(node)}")
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and \
+                    node.func.id in YAML_READERS:
+                bad.append(f"{mod}:{node.lineno} calls {node.func.id}")
+    return bad
+
+
+def package_cycles(modules: dict[str, Path]) -> list[list[str]]:
+    """Cycles between the packages at depth 2 (``x.core``, ``x.config`` ...) and 3
+    (``x.core.contact``, ``x.core.pair`` ...; a module directly in an area is its own)."""
+    graph = _graph(modules)
+    out = []
+    for depth in (2, 3):
+        pg: dict[str, set[str]] = {}
+        for mod, targets in graph.items():
+            a = ".".join(mod.split(".")[:depth])
+            pg.setdefault(a, set()).update(
+                b for t in targets if (b := ".".join(t.split(".")[:depth])) != a)
+        out += _cycles(pg)
+    return out
+
+
+#: nodes that take nothing but the tooth numbers from their config (no model is built)
+TEETH_ONLY = {"nodes.motor_torque", "nodes.lte_estimator"}
+
+
+def unchecked_entry_configs(modules: dict[str, Path]) -> list[str]:
+    """``load_config(...)`` calls of ``cli/``, ``nodes/``, ``pipeline/`` not wrapped in
+    ``checked(...)`` (the core's admissibility check, :mod:`gear_twin.core.admissible`)."""
+    bad = []
+    for mod, path in modules.items():
+        if _area(mod) not in ("cli", "nodes", "pipeline") or \
+                mod.split(".", 1)[-1] in TEETH_ONLY:
+            continue
+        tree = ast.parse(path.read_text())
+        wrapped = {id(a) for n in ast.walk(tree) if isinstance(n, ast.Call)
+                   and isinstance(n.func, ast.Name) and n.func.id == "checked"
+                   for a in n.args}
+        bad += [f"{mod}:{n.lineno} {ast.unparse(n)}" for n in ast.walk(tree)
+                if isinstance(n, ast.Call) and isinstance(n.func, ast.Name)
+                and n.func.id == "load_config" and id(n) not in wrapped]
+    return bad
+
+
 def long_modules(modules: dict[str, Path]) -> dict[str, int]:
     return {mod: n for mod, p in modules.items()
             if (n := len(p.read_text().splitlines())) > MAX_LINES}
@@ -352,15 +424,44 @@ def test_every_module_has_a_docstring():
     assert not bad, f"modules without a docstring: {bad}"
 
 
+def test_config_is_a_schema_leaf():
+    bad = config_imports_of_core(MODULES)
+    assert not bad, f"config/ imports the core:\n" + "\n".join(bad)
+
+
+def test_core_reads_no_yaml():
+    bad = core_yaml_reads(MODULES)
+    assert not bad, f"the core reads config files (pass a Config):\n" + "\n".join(bad)
+
+
+def test_no_package_cycles():
+    cycles = package_cycles(MODULES)
+    assert not cycles, "package cycles: " + "; ".join(" <-> ".join(c) for c in cycles)
+
+
+def test_entry_points_admit_their_config():
+    bad = unchecked_entry_configs(MODULES)
+    assert not bad, "load_config without the core's check:\n" + "\n".join(bad)
+
+
 # --------------------------------------------------------------------------- the checks fail
 _CLEAN = {
     "__init__.py": "",
     "units.py": '"""Units."""\nimport math\nMM = 1e-3\nUM = 1e-6\nRPM = math.pi / 30.0\n',
     "core/__init__.py": "",
-    "core/a.py": '"""A."""\nfrom demo.units import UM\n\n\ndef f(x):\n'
+    "core/a.py": '"""A.\n\n>>> from demo.config.loader import load_config\n>>> load_config()\n"""\n'
+                 'from demo.units import UM\n\n\ndef f(x):\n'
                  '    import matplotlib\n    try:\n        import numpy\n'
                  '    except ImportError:\n        numpy = None\n    return x / UM\n',
-    "core/b.py": '"""B."""\nfrom demo.core import a\n\n\nclass Thing:\n    pass\n',
+    "core/b.py": '"""B."""\nfrom demo.core import a\n\n\nclass Thing:\n    pass\n\n\n'
+                 'def checked(cfg):\n    return cfg\n',
+    "config/__init__.py": "",
+    "config/loader.py": '"""L."""\nfrom demo.units import MM\n\n\ndef load_config(path=None):\n'
+                        '    return MM\n',
+    "cli/__init__.py": "",
+    "cli/geometry.py": '"""G."""\nfrom demo.config.loader import load_config\n'
+                       'from demo.core.b import checked\n\n\ndef run(args):\n'
+                       '    return checked(load_config(args))\n',
     "io/__init__.py": "",
     "io/c.py": '"""C."""\nfrom demo.core.b import Thing\n',
     "nodes/__init__.py": "",
@@ -393,6 +494,21 @@ _BROKEN = {
                           '"""C."""\n\n\ndef compliance_for(cfg, geo):\n    pass\n'),
     "long module": (long_modules, "core/b.py", '"""B."""\n' + "x = 1\n" * MAX_LINES),
     "no docstring": (modules_without_docstring, "core/b.py", "x = 1\n"),
+    "config importing core": (config_imports_of_core, "config/loader.py",
+                              '"""L."""\nfrom demo.core import b\n'),
+    "core calling load_config": (core_yaml_reads, "core/b.py",
+                                 '"""B."""\nfrom demo.config import loader\n\n\n'
+                                 'def g():\n    return loader.load_config()\n'),
+    "core calling load_config by name": (core_yaml_reads, "core/b.py",
+                                         '"""B."""\n\n\ndef g(load_config):\n'
+                                         '    return load_config()\n'),
+    "core importing yaml": (core_yaml_reads, "core/b.py", '"""B."""\nimport yaml\n'),
+    "package cycle (no module cycle)": (package_cycles, "core/a.py",
+                                        _CLEAN["core/a.py"] + "from demo import io\n"),
+    "load_config unchecked at an entry point": (unchecked_entry_configs, "cli/geometry.py",
+                                                '"""G."""\nfrom demo.config.loader import '
+                                                'load_config\n\n\ndef run(args):\n'
+                                                '    return load_config(args)\n'),
 }
 
 
