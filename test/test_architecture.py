@@ -19,7 +19,9 @@ the file and line to change:
    (``RETIRED``) stay gone, and the unit names (``UNIT_NAMES``) live in units.py;
 6. no module longer than ``MAX_LINES`` (the guide is ~400 lines; a few modules that are
    one job with long equations stay below the hard limit), every module has a docstring;
-7. at package level: the config is a schema leaf (``config/`` imports nothing of
+7. at package level: every arrow points down the layers of the picture (``LAYERS``:
+   units, errors < limits, runtime < config < core < io < analysis < report, nodes <
+   pipeline < cli, benchmarks, examples); the config is a schema leaf (``config/`` imports nothing of
    ``core/``); the core reads no YAML (no ``load_config`` / ``config_with`` / YAML reader
    outside doctests: it is handed Config objects); no import cycle between packages (the
    top areas, and the sub-packages and top modules inside each area: ``core.contact``,
@@ -342,6 +344,31 @@ def package_cycles(modules: dict[str, Path]) -> list[list[str]]:
     return out
 
 
+#: the layers of docs/ARCHITECTURE.md, bottom up: an area imports only lower ranks (or itself)
+LAYERS = {"units": 0, "errors": 0, "limits": 1, "runtime": 1, "config": 2, "core": 3,
+          "io": 4, "analysis": 5, "report": 6, "nodes": 6, "pipeline": 7, "cli": 8,
+          "benchmarks": 8, "examples": 8}
+
+
+def upward_imports(modules: dict[str, Path]) -> list[str]:
+    """Imports from an area to one of the same or a higher layer (``LAYERS``), and areas
+    without a layer (a new package gets its place in the picture first)."""
+    bad = []
+    for mod, path in modules.items():
+        src = _area(mod)
+        if not src:
+            continue          # the package's own __init__ (the discovery default)
+        if src not in LAYERS:
+            bad.append(f"{mod}: area {src!r} has no layer")
+            continue
+        for node, _l, _p in _imports(path):
+            for t in _resolve(mod, node, modules):
+                dst = _area(t)
+                if dst and dst != src and LAYERS.get(dst, 99) >= LAYERS[src]:
+                    bad.append(f"{mod}:{node.lineno} ({src}) imports {t} ({dst}): upwards")
+    return bad
+
+
 #: nodes that take nothing but the tooth numbers from their config (no model is built)
 TEETH_ONLY = {"nodes.motor_torque", "nodes.lte_estimator"}
 
@@ -439,6 +466,11 @@ def test_no_package_cycles():
     assert not cycles, "package cycles: " + "; ".join(" <-> ".join(c) for c in cycles)
 
 
+def test_every_arrow_points_down():
+    bad = upward_imports(MODULES)
+    assert not bad, "imports against the layers:\n" + "\n".join(bad)
+
+
 def test_entry_points_admit_their_config():
     bad = unchecked_entry_configs(MODULES)
     assert not bad, "load_config without the core's check:\n" + "\n".join(bad)
@@ -505,6 +537,9 @@ _BROKEN = {
     "core importing yaml": (core_yaml_reads, "core/b.py", '"""B."""\nimport yaml\n'),
     "package cycle (no module cycle)": (package_cycles, "core/a.py",
                                         _CLEAN["core/a.py"] + "from demo import io\n"),
+    "arrow up (core importing nodes)": (upward_imports, "core/b.py",
+                                        '"""B."""\nfrom demo.nodes import n\n'),
+    "area without a layer": (upward_imports, "plugins/p.py", '"""P."""\n'),
     "load_config unchecked at an entry point": (unchecked_entry_configs, "cli/geometry.py",
                                                 '"""G."""\nfrom demo.config.loader import '
                                                 'load_config\n\n\ndef run(args):\n'

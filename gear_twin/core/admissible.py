@@ -11,7 +11,6 @@ describes a valid gear pair a model cannot compute is refused with a one-line
 
 * **Geometry** (:meth:`gear_twin.core.geometry.GearGeometry.validate`): interference,
   undercut, a pointed tooth, a contact ratio below 1.
-
 * **Tooth compliance** (:mod:`gear_twin.core.contact.compliance`): Sainsot's foundation
   compliance u_f = (F cos²α_m / (E b)) [L* (u_f/S_f)² + M* (u_f/S_f) + P* (1 + Q* tan²α_m)]
   is a fitted polynomial in 1/θ_f and h_f (θ_f the root half angle of the tooth, h_f =

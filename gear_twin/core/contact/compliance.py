@@ -27,7 +27,9 @@ which is PSD for |κ| <= 1/2 whatever the number of pairs: C stays PSD. The coup
 the FE shows (docs/fe-compliance.md: with the FE's rim coupling off, its relative TVMS
 ripple is the uncoupled slice model's). The model and its ISO 6336-1 comparison are
 derived in docs/ltca-tvms.md; the four free parameters are calibrated to the FE tooth
-compliance (docs/fe-compliance.md).
+compliance (docs/fe-compliance.md). The options are the config's ``slice_compliance``
+section itself (:class:`~gear_twin.config.schema.ComplianceOptions`; defaults and
+limits in :mod:`gear_twin.limits`).
 
 Contact (Hertz) data stored per cell for :mod:`gear_twin.core.contact.ltca`: the effective
 normal radius R = ρ_n1 ρ_n2 / (ρ_n1 + ρ_n2) with ρ_n = ρ_t / cos β_b
