@@ -453,12 +453,12 @@ def test_every_module_has_a_docstring():
 
 def test_config_is_a_schema_leaf():
     bad = config_imports_of_core(MODULES)
-    assert not bad, f"config/ imports the core:\n" + "\n".join(bad)
+    assert not bad, "config/ imports the core:\n" + "\n".join(bad)
 
 
 def test_core_reads_no_yaml():
     bad = core_yaml_reads(MODULES)
-    assert not bad, f"the core reads config files (pass a Config):\n" + "\n".join(bad)
+    assert not bad, "the core reads config files (pass a Config):\n" + "\n".join(bad)
 
 
 def test_no_package_cycles():

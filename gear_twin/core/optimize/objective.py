@@ -33,7 +33,6 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Sequence
 
-import numpy as np
 
 from gear_twin.core.dynamics.model import DynamicModel
 from gear_twin.core.dynamics.stiffness import synthetic_stiffness
