@@ -374,5 +374,7 @@ def load_config(path: str | Path | None = None,
 
 
 def config_with(cfg: Config, overrides: Mapping[str, Any]) -> Config:
-    """A new validated config: ``cfg``'s raw values with ``overrides`` merged in."""
+    """A new validated config: ``cfg``'s raw values with ``overrides`` merged in (for the
+    front ends, which hold the file's mapping; the core varies a Config with
+    :func:`gear_twin.config.variation.with_section`, whose changes are not in ``raw``)."""
     return _parse(deep_merge(cfg.raw, overrides), cfg.source)
