@@ -33,7 +33,7 @@ uncertainty (h_f only upwards: 1.4 is the lower edge of Sainsot's range).
 
 A compliance variant builds a new :class:`~gear_twin.core.pair.GearPair` on
 :func:`~gear_twin.core.contact.compliance.build_compliance` with changed
-:class:`~gear_twin.core.contact.compliance.ComplianceOptions` (new TVMS fits); a dynamics
+:class:`~gear_twin.config.schema.ComplianceOptions` (new TVMS fits); a dynamics
 variant keeps the nominal pair (its cached TVMS fits) and changes only the dynamic model.
 Outputs (:class:`UncertaintyResult`): the recommended design's objective per variant, its
 band [min, max] over the nominal and all variants, the tornado (per parameter: the lowest
