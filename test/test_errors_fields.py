@@ -23,7 +23,7 @@ import pytest
 from gear_twin.cli.main import main
 from gear_twin.cli.options import QUANTITY_OPTIONS, as_option_error, resolve_modification
 from gear_twin.config.loader import config_with, load_config
-from gear_twin.config.model_limits import check_scheme
+from gear_twin.core.admissible import check_scheme
 from gear_twin.core.flank.deviation import a_limit
 from gear_twin.core.flank.limits import check_coefficients
 from gear_twin.core.flank.physical import max_b
@@ -252,7 +252,7 @@ def test_each_node_parameter_is_declared_once_from_its_table(node):
         from gear_twin.core.rig.plant import DynamicsPlant, ModelSettings
         settings = ModelSettings(**request(table, "model", values.get))
         assert settings.mesh_damping_ratio == cfg.dynamics.mesh_damping_ratio
-        assert settings.config_file is None and settings.substeps is None
+        assert settings.config == cfg and settings.substeps is None   # '': the default
         assert set(request(table, "grating", values.get)) <= \
             {f.name for f in dataclasses.fields(GratingSpec)}
         mod = request(table, "modification", values.get)

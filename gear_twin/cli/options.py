@@ -199,7 +199,7 @@ def add_grid_arguments(parser: argparse.ArgumentParser) -> None:
 def resolve_modification(args: argparse.Namespace, pair: GearPair
                          ) -> tuple[Modification, str]:
     """(Modification, source label) of ``pair`` from the mutually exclusive option groups."""
-    from gear_twin.config.model_limits import check_scheme
+    from gear_twin.core.admissible import check_scheme
     from gear_twin.core.flank.limits import check_coefficients
     cfg, geo = pair.cfg, pair.geo
     coeff = args.a is not None or args.b is not None

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from gear_twin.config.loader import LEAD_SLOPE_MAX_UM, load_config
 from gear_twin.config.schema import Config
+from gear_twin.core.admissible import checked
 from gear_twin.core.flank.modification import A_MAX
 from gear_twin.core.rig.plant import MIN_SPEED_RPM, MIN_TORQUE_NM
 from gear_twin.nodes.params import Param, declare, names_of, quantity_names
@@ -25,7 +26,8 @@ B_LIMIT = 1.0
 #: the operating point, ``plant`` an attribute of the plant set as it is
 CONFIG_FILE = Param('config_file', 'string', '', 'gear_twin config YAML (empty: the '
                     'embedded default): pair, supports, damping, grating defaults',
-                    group='model', to_core=lambda v: v or None)
+                    group='model', field='config',
+                    to_core=lambda v: checked(load_config(v or None)))
 PARAMETERS: tuple[Param, ...] = (
     CONFIG_FILE,
     Param('scheme', 'string', lambda c: c.lte_experiment.scheme,
@@ -116,6 +118,6 @@ PARAMETER_OF_FIELD = quantity_names(PARAMETERS, 'modification')
 def declare_dynamics_params(node) -> Config:
     """Declare every gear_dynamics parameter on ``node``; the config of ``config_file``."""
     declare(node, [CONFIG_FILE])
-    cfg = load_config(node.get_parameter('config_file').value or None)
+    cfg = checked(load_config(node.get_parameter('config_file').value or None))
     declare(node, PARAMETERS[1:], cfg)
     return cfg

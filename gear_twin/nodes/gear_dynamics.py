@@ -37,6 +37,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from gear_twin.config.loader import load_config
+from gear_twin.core.admissible import checked
 from gear_twin.core.flank.limits import check_coefficients
 from gear_twin.core.rig.plant import (DynamicsPlant,
                                       ModelSettings, PeriodStatus)
@@ -113,7 +114,7 @@ class GearDynamics(Node):
                 return result(f'parameter scheme: {exc}')
         if 'config_file' in p:
             try:
-                load_config(p['config_file'] or None)
+                checked(load_config(p['config_file'] or None))
             except GearTwinError as exc:
                 return result(f'parameter config_file: {exc}')
         reason = check_choices(PARAMETERS, p)

@@ -48,6 +48,7 @@ from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
 from gear_twin.config.loader import load_config
+from gear_twin.core.admissible import checked
 from gear_twin.core.rig.experiment import (REL_TOL, ExperimentPlan, GaSettings, Step,
                                            check_settings, ga_summary)
 from gear_twin.core.rig.conductor import (DYNAMICS, Announce, ConductSettings, EstimatorAt,
@@ -86,7 +87,7 @@ class Optimizer(Node):
         super().__init__('optimizer', **node_kwargs(kwargs))
 
         declare(self, [CONFIG_FILE])
-        cfg = load_config(self.get_parameter('config_file').value or None)
+        cfg = checked(load_config(self.get_parameter('config_file').value or None))
         self.cfg = cfg
         declare(self, PARAMETERS[1:], ExperimentPlan.from_config(cfg))   # the defaults
         self.running = False
