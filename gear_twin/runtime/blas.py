@@ -37,7 +37,7 @@ class BlasThreads:
                 n = int(os.environ.get(BLAS_THREADS_VAR, '1'))
             except ValueError:
                 n = 1
-        self._restore: list[tuple[Callable[[int], Any], int]] = []
+        self._restore: list[tuple[Callable[[ctypes.c_int], Any], int]] = []
         if n <= 0:
             return
         try:
