@@ -5,10 +5,11 @@ the SPD Newton matrix by Cholesky on the active cells of each tooth-pair block, 
 path by LU of the padded matrix. Tolerance: loads within 1e-12 F_n and Z within 1e-12
 relative — the two differ by round-off only (~1e-16 measured), and any difference in the
 iteration (a wrong block, a missed cell, another stop) moves loads by >= 1e-6 F_n.
-These comparisons run the kernel with ``ltca.WARM_POSITIONS`` off (every position from the
-all-active start, as the numpy path); the default, each position started from the one
-before it, reaches the same solution from another start and is checked at the solver's
-own tolerance (test_warm_positions_reach_the_numpy_solution).
+These comparisons run the kernel with ``ltca.WARM_POSITIONS`` and ``ltca.SQRT_STEP`` off
+(every position from the all-active start, every step in p, as the numpy path); the
+default, each position started from the one before it and the cells in partial contact
+stepping in √p, reaches the same solution by another Newton path and is checked at the
+solver's own tolerance (test_warm_positions_reach_the_numpy_solution).
 """
 import numpy as np
 import pytest
@@ -31,6 +32,7 @@ def pair():
 def _solve(comp, g, kernel, monkeypatch, warm_positions=False, **kw):
     monkeypatch.setattr(ltca, "USE_KERNEL", kernel)
     monkeypatch.setattr(ltca, "WARM_POSITIONS", warm_positions)
+    monkeypatch.setattr(ltca, "SQRT_STEP", warm_positions)
     return ltca.solve_many(comp, g, LOADS, **kw)
 
 
@@ -107,6 +109,25 @@ def test_warm_positions_start_from_the_previous_position():
     pdas_kernel._start_from_previous_py(1, 1, 0, mask, pair_ids, face, length, p, active,
                                         F, np.empty(4))
     np.testing.assert_allclose(p[1], np.array([1.0, 2.0, 6.0, 0.0]) * 10 / 9, rtol=1e-15)
+
+
+def test_sqrt_step_is_the_newton_step_in_the_root_of_the_load():
+    """A cell in partial contact (load po below pr, the load at which all of it touches)
+    takes the Newton step po -> pn in y = √p: y' = √po + (pn − po) / (2√po), the next
+    linearisation point y'²; worked by hand. Where it does not apply (full contact, or
+    the step in √p leaves contact) the point is pn itself; it is capped at pr."""
+    f = pdas_kernel._sqrt_point_py
+    assert f(4.0, 6.0, 100.0) == pytest.approx((2.0 + 2.0 / 4.0) ** 2, rel=1e-15)   # 6.25
+    assert f(4.0, 1.0, 100.0) == pytest.approx((2.0 - 3.0 / 4.0) ** 2, rel=1e-15)   # 1.5625
+    assert f(4.0, -3.0, 100.0) == pytest.approx((2.0 - 7.0 / 4.0) ** 2, rel=1e-15)  # 0.0625
+    assert f(4.0, -5.0, 100.0) == -5.0          # √p would be < 0: the cell leaves
+    assert f(4.0, 9.0, 8.0) == 9.0              # pn in full contact
+    assert f(9.0, 5.0, 8.0) == 5.0              # po in full contact
+    assert f(4.0, 7.9, 8.0) == 8.0              # (2 + 3.9/4)² = 8.85 capped at pr
+    # the step is exact for a cell whose gap is linear in √p: h(p) = a √p − b
+    a, b, po = 3.0, 6.0, 1.0                     # root p* = 4
+    pn = po - (a * np.sqrt(po) - b) / (a / (2.0 * np.sqrt(po)))
+    assert f(po, pn, 100.0) == pytest.approx(4.0, rel=1e-15)
 
 
 def test_default_coupling_gives_envelopes_to_the_previous_pair(pair):

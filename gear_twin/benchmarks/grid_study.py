@@ -148,7 +148,7 @@ def cost(grids, repeats: int = 7, cfg=None) -> list[dict]:
 
 
 def _paths(fast: bool) -> None:
-    ltca.WARM_POSITIONS = physical.TABLE_GUESS = bool(fast)
+    ltca.WARM_POSITIONS = ltca.SQRT_STEP = physical.TABLE_GUESS = bool(fast)
 
 
 def speed(grids, repeats: int = 7, cfg=None) -> list[dict]:

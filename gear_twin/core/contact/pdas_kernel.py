@@ -157,6 +157,19 @@ def _partial_py(p, r, c, L):
     return -(sr - su) * (sr - su), (c / L) * (sr / su - 1.0)
 
 
+def _sqrt_point_py(po, pn, pr):
+    """The next linearisation point of a cell in partial contact (load po > 0 below pr,
+    the load at which all of it touches) after the Newton step po -> pn: the same step
+    taken in √p, (√po + (pn − po) / (2√po))², capped at pr; pn itself when pn >= pr or
+    po >= pr (full contact: no √ law) or when that step leaves contact (√p <= 0)."""
+    if pn >= pr or po >= pr:
+        return pn
+    y = (po + pn) / (2.0 * math.sqrt(po))
+    if not y > 0.0:
+        return pn
+    return min(y * y, pr)
+
+
 def _start_from_previous_py(b, k, kp, mask, pair, face, length, p, active, F, pw):
     """Start system b (position k) from the converged loads of system b − 1 (position
     kp, the same load): per tooth pair, the line load p / ℓ interpolated linearly along
@@ -203,8 +216,8 @@ def _start_from_previous_py(b, k, kp, mask, pair, face, length, p, active, F, pw
 
 
 def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, rsub, csub, p, active,
-                   E, nu, c_scale, floor_frac, tol, max_iter, gap_tol, warm, pair, face, Z,
-                   h, conv, iters):
+                   E, nu, c_scale, floor_frac, tol, max_iter, gap_tol, warm, sqrt_step, pair,
+                   face, Z, h, conv, iters):
     B = F.shape[0]
     m = mask.shape[1]
     idx = np.empty(m, dtype=np.int64)
@@ -338,19 +351,35 @@ def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, rsub, csub, 
                     gres = max(gres, abs(hi) / SUBFLOOR_GAP)
             for i in range(m):
                 na_i = mask[k, i] and (pn[i] - c_scale * h[b, i] > 0.0)
+                pb = pn[i]
+                if sqrt_step and active[b, i] and rsub[b, i] > 0.0 and p[b, i] > pf:
+                    pb = _sqrt_point(p[b, i], pn[i], rsub[b, i] * length[k, i] / csub[b, i])
+                    if pb != pn[i]:
+                        na_i = True          # the step in √p keeps the cell in contact
                 if na_i != active[b, i]:
                     same = False
                 active[b, i] = na_i
                 p[b, i] = pn[i]
+                if pb != pn[i] and na_i:     # the next linearisation point
+                    p[b, i] = pb
+                    pl = max(pb, pf)
+                    dH[i], T[i] = _cell_hertz(pl, pf, dHf[i], Tf[i], length[k, i],
+                                              reff[k, i], E, nu, d1[k, i], d2[k, i])
+                    ds, ts = _partial(pb, rsub[b, i], csub[b, i], length[k, i])
+                    dH[i] += ds + ts * (pl - pb)
+                    T[i] += ts
             Z[b] = z
             if same and step <= tol * F[b] and pmin >= 0.0 and gres <= gap_tol:
                 conv[b] = True
+                for i in range(m):           # the accepted iterate is the Newton one
+                    p[b, i] = pn[i]
                 break
 
 
 _hertz = _hertz_py          # the compiled one after _compiled() (numba resolves globals then)
 _cell_hertz = _cell_hertz_py
 _partial = _partial_py
+_sqrt_point = _sqrt_point_py
 _start_prev = _start_from_previous_py
 _KERNEL = []
 
@@ -366,7 +395,7 @@ def _compiled():
     """The compiled batch function (numba.njit, cache=True, its cache in this user's
     private folder), built once per process; None without such a folder."""
     if not _KERNEL:
-        global _hertz, _cell_hertz, _partial, _start_prev
+        global _hertz, _cell_hertz, _partial, _start_prev, _sqrt_point
         numba = jitcache.numba_module()
         if numba is None:
             _KERNEL.append(None)
@@ -375,6 +404,8 @@ def _compiled():
         _cell_hertz = numba.njit(cache=True, inline="always",
                                  error_model="numpy")(_cell_hertz_py)
         _partial = numba.njit(cache=True, inline="always", error_model="numpy")(_partial_py)
+        _sqrt_point = numba.njit(cache=True, inline="always",
+                                 error_model="numpy")(_sqrt_point_py)
         _start_prev = numba.njit(cache=True, error_model="numpy")(_start_from_previous_py)
         _KERNEL.append(jitcache.seal_after(
             numba.njit(cache=True, error_model="numpy")(_pdas_batch_py)))
@@ -383,7 +414,7 @@ def _compiled():
 
 def pdas_batch(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E, nu,
                c_scale, floor_frac, tol, max_iter, rsub=None, csub=None, gap_tol=1e-13,
-               pair=None, face=None):
+               pair=None, face=None, sqrt_step=False):
     """Run the PDAS of every system b (position ``pos[b]``, load ``F[b]``, gaps
     ``g[b]``) from the loads ``p`` and active set ``active`` (B, m), in place;
     ``rsub`` / ``csub`` (B, m): half-range of the gap over each cell and the local
@@ -407,5 +438,5 @@ def pdas_batch(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E, nu
                 np.ascontiguousarray(reff), np.ascontiguousarray(d1),
                 np.ascontiguousarray(d2), rsub, csub, p, active, float(E), float(nu),
                 float(c_scale), float(floor_frac), float(tol), int(max_iter),
-                float(gap_tol), warm, pair, face, Z, h, conv, iters)
+                float(gap_tol), warm, bool(sqrt_step), pair, face, Z, h, conv, iters)
     return Z, h, conv, iters
