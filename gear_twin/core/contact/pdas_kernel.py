@@ -36,6 +36,14 @@ fewer are needed: a three-load solve of the default 48 x 48 grid takes 25 instea
 and 990 instead of 1 160 Newton steps (cold designs, one run, machine shared). The solution
 is the same (the stop is unchanged): loads within 1e-9 F_n of the numpy path (test).
 
+Step in √p (``sqrt_step``, ``ltca.SQRT_STEP``): a cell in partial contact has the gap law
+δ_s = −(√r − √u)², u ∝ p, whose slope grows without bound as its load falls, so Newton
+steps in p crawl to the patch edge. Such a cell takes the same step in y = √p: the solve is
+unchanged (Δy = Δp / (2√p)), only the next linearisation point moves, to (√p + Δp/(2√p))²,
+and a cell whose √p stays > 0 stays in contact (:func:`_sqrt_point_py`). The stop is
+unchanged and tested on the Newton iterate: loads within 1e-10 F_n of the p-step path
+(measured; test 1e-9), ~500 instead of ~750 Newton steps per three-load solve at 48 x 48.
+
 Why: numpy's batched ``linalg.solve`` on 36×36 systems and the elementwise passes over
 (systems × cells × cells) arrays cost ~2.5 ms per Newton iteration of the 144 systems of a
 three-load TVMS; the compiled loop does the same work in a fraction of that (numbers in
@@ -158,10 +166,9 @@ def _partial_py(p, r, c, L):
 
 
 def _sqrt_point_py(po, pn, pr):
-    """The next linearisation point of a cell in partial contact (load po > 0 below pr,
-    the load at which all of it touches) after the Newton step po -> pn: the same step
-    taken in √p, (√po + (pn − po) / (2√po))², capped at pr; pn itself when pn >= pr or
-    po >= pr (full contact: no √ law) or when that step leaves contact (√p <= 0)."""
+    """Next linearisation point of a cell in partial contact (load po > 0 below pr, where
+    all of it touches) after the Newton step po -> pn: that step in √p, (√po + (pn − po) /
+    (2√po))², capped at pr; pn when pn or po >= pr (no √ law) or when √p would be <= 0."""
     if pn >= pr or po >= pr:
         return pn
     y = (po + pn) / (2.0 * math.sqrt(po))
