@@ -33,6 +33,7 @@ def _solve(comp, g, kernel, monkeypatch, warm_positions=False, **kw):
     monkeypatch.setattr(ltca, "USE_KERNEL", kernel)
     monkeypatch.setattr(ltca, "WARM_POSITIONS", warm_positions)
     monkeypatch.setattr(ltca, "SQRT_STEP", warm_positions)
+    monkeypatch.setattr(ltca, "ACTIVE_GAPS", warm_positions)
     return ltca.solve_many(comp, g, LOADS, **kw)
 
 

@@ -21,8 +21,9 @@ cells to their centre gaps (one layout per process: the grids are cached).
     python -m gear_twin.benchmarks.grid_study --speed [--grids 48x24,48x48,48x96]
 
 the cost per grid of a plain and of a robust candidate on the reference path (every mesh
-position of the contact solver from the all-active start, ``ltca.WARM_POSITIONS`` off;
-``from_physical`` from its chord guesses, ``physical.TABLE_GUESS`` off) and on the fast
+position of the contact solver from the all-active start, every Newton step in p and every
+gap from C p: ``ltca.WARM_POSITIONS``, ``SQRT_STEP``, ``ACTIVE_GAPS`` off; ``from_physical``
+from its chord guesses, ``physical.TABLE_GUESS`` off) and on the fast
 path (the defaults), alternating, new designs every repeat, in one process (:func:`speed`).
 """
 from __future__ import annotations
@@ -148,7 +149,7 @@ def cost(grids, repeats: int = 7, cfg=None) -> list[dict]:
 
 
 def _paths(fast: bool) -> None:
-    ltca.WARM_POSITIONS = ltca.SQRT_STEP = physical.TABLE_GUESS = bool(fast)
+    ltca.WARM_POSITIONS = ltca.SQRT_STEP = ltca.ACTIVE_GAPS = physical.TABLE_GUESS = bool(fast)
 
 
 def speed(grids, repeats: int = 7, cfg=None) -> list[dict]:

@@ -85,6 +85,8 @@ SUBCELL = True
 WARM_POSITIONS = True   #: kernel: position k starts from k − 1's solution (pdas_kernel)
 #: kernel: a cell in partial contact takes its Newton step in √p (pdas_kernel._sqrt_point_py)
 SQRT_STEP = True
+#: kernel: an active cell's gap from its Newton equation, not from C p (pdas_kernel)
+ACTIVE_GAPS = True
 _BLOCKS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 _GROUPS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 _LOCAL: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
@@ -253,7 +255,7 @@ def _pdas(comp: ToothCompliance, gaps: np.ndarray, F: np.ndarray, tol: float,
             comp.radius_eff, comp.depth[0], comp.depth[1], p, active,
             comp.youngs_modulus, comp.poisson_ratio, c_scale, NEWTON_FLOOR, tol, max_iter,
             rsub, csub, GAP_TOL, *((comp.pair, comp.face) * WARM_POSITIONS),
-            sqrt_step=SQRT_STEP)
+            sqrt_step=SQRT_STEP, active_gaps=ACTIVE_GAPS)
         return (p.reshape(L, n, m), Z.reshape(L, n), h.reshape(L, n, m), int(its.max()),
                 conv.reshape(L, n))
     Cb = np.broadcast_to(C, (L, n, m, m)).reshape(B, m, m)

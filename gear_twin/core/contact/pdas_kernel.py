@@ -23,18 +23,18 @@ factorisation is an envelope (skyline) Cholesky that skips everything before it
 (``block`` = the first cell of each row's envelope, :func:`block_starts`). Two savings
 that keep the arithmetic of the iteration: C p is summed over the active cells only (p
 is 0 elsewhere), and the Hertz terms of a cell at the load floor (every inactive cell) are
-evaluated once per system. The arithmetic differs from the numpy path only by round-off (LU vs
+evaluated once per system. With ``active_gaps`` (``ltca.ACTIVE_GAPS``) an active cell's
+g + (C p)_i − Z is read off its Newton equation, −(δ_H(p̄) + T (p − p̄)) (to round-off,
+~1e-19 m), so C p is summed for the inactive cells only (~9 % of the kernel, loads
+bit-identical for the designs measured). The arithmetic differs from the numpy path only by round-off (LU vs
 Cholesky, libm vs numpy transcendental functions): loads agree to ~1e-12 F_n
 (test/test_pdas_kernel.py).
 
-Start (``pair`` and ``face`` given, ``ltca.WARM_POSITIONS``): each system whose previous
-system is the previous mesh position at the same load, and converged, starts from that
-solution moved with the contact lines (:func:`_start_from_previous_py`: per tooth pair
-the line load interpolated along the face, scaled to F_n) instead of the all-active start.
-The first Newton systems are then the size of the loaded patch, not of every cell, and
-fewer are needed: a three-load solve of the default 48 x 48 grid takes 25 instead of 34 ms
-and 990 instead of 1 160 Newton steps (cold designs, one run, machine shared). The solution
-is the same (the stop is unchanged): loads within 1e-9 F_n of the numpy path (test).
+Start (``pair`` and ``face`` given, ``ltca.WARM_POSITIONS``): a system whose previous one is
+the previous mesh position at the same load, converged, starts from that solution moved
+with the contact lines (:func:`_start_from_previous_py`: per tooth pair the line load
+interpolated along the face, scaled to F_n), not from the all-active start: 990 instead of
+1 160 Newton steps per three-load solve at 48 x 48; loads within 1e-9 F_n of numpy (test).
 
 Step in √p (``sqrt_step``, ``ltca.SQRT_STEP``): a cell in partial contact has the gap law
 δ_s = −(√r − √u)², u ∝ p, whose slope grows without bound as its load falls, so Newton
@@ -44,16 +44,13 @@ and a cell whose √p stays > 0 stays in contact (:func:`_sqrt_point_py`). The s
 unchanged and tested on the Newton iterate: loads within 1e-10 F_n of the p-step path
 (measured; test 1e-9), ~500 instead of ~750 Newton steps per three-load solve at 48 x 48.
 
-Why: numpy's batched ``linalg.solve`` on 36×36 systems and the elementwise passes over
-(systems × cells × cells) arrays cost ~2.5 ms per Newton iteration of the 144 systems of a
-three-load TVMS; the compiled loop does the same work in a fraction of that (numbers in
-docs/misalignment.md, "Speed"). Without numba (``AVAILABLE`` False) the numpy path runs.
-``cache=True``: the compiled code is stored in this user's private folder, verified before
-it is loaded (:mod:`gear_twin.runtime.jitcache`), so the GA's worker processes load it instead
-of compiling: the first three-load LTCA of a process costs 1.7 s when it compiles, 0.29 s
-when it loads the cache (numba's import included), then ~3.5 ms. ``error_model="numpy"``:
-a division by zero (e.g. a subnormal torque) gives inf / nan as in the numpy path, which
-the callers report as a non-finite result, instead of raising.
+Why: numpy's batched ``linalg.solve`` and elementwise passes over (systems × cells ×
+cells) cost ~2.5 ms per Newton iteration of a three-load TVMS (docs/misalignment.md,
+"Speed"). Without numba (``AVAILABLE`` False) the numpy path runs. ``cache=True``: the
+compiled code is kept in this user's private folder, verified before it is loaded
+(:mod:`gear_twin.runtime.jitcache`): a GA worker loads it (0.29 s) instead of compiling
+(1.7 s). ``error_model="numpy"``: a division by zero gives inf / nan as in the numpy path
+(reported by the callers as a non-finite result) instead of raising.
 """
 from __future__ import annotations
 
@@ -223,8 +220,8 @@ def _start_from_previous_py(b, k, kp, mask, pair, face, length, p, active, F, pw
 
 
 def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, rsub, csub, p, active,
-                   E, nu, c_scale, floor_frac, tol, max_iter, gap_tol, warm, sqrt_step, pair,
-                   face, Z, h, conv, iters):
+                   E, nu, c_scale, floor_frac, tol, max_iter, gap_tol, warm, sqrt_step,
+                   active_gaps, pair, face, Z, h, conv, iters):
     B = F.shape[0]
     m = mask.shape[1]
     idx = np.empty(m, dtype=np.int64)
@@ -340,17 +337,24 @@ def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, rsub, csub, 
                     h[b, i] = 0.0
                     continue
                 pmin = min(pmin, pn[i])
+                lin = 0.0
+                if active[b, i]:    # g + C pn − z of an active cell, from its Newton equation
+                    lin = -(dH[i] + T[i] * (pn[i] - max(p[b, i], pf)))
                 pl = max(pn[i], pf)
                 dH[i], T[i] = _cell_hertz(pl, pf, dHf[i], Tf[i], length[k, i], reff[k, i],
                                           E, nu, d1[k, i], d2[k, i])
-                hi = g[b, i] + dH[i] * min(max(pn[i] / pl, 0.0), 1.0) - z
+                hi = dH[i] * min(max(pn[i] / pl, 0.0), 1.0)
                 if rsub[b, i] > 0.0:
                     ds, ts = _partial(pn[i], rsub[b, i], csub[b, i], length[k, i])
                     dH[i] += ds + ts * (pl - max(pn[i], 0.0))   # its tangent, read at pl
                     T[i] += ts
                     hi += ds
-                for jj in range(na):                # pn is 0 off the active cells
-                    hi += C[k, i, idx[jj]] * pn[idx[jj]]
+                if active[b, i] and active_gaps:
+                    hi += lin
+                else:
+                    hi += g[b, i] - z
+                    for jj in range(na):            # pn is 0 off the active cells
+                        hi += C[k, i, idx[jj]] * pn[idx[jj]]
                 h[b, i] = hi
                 if pn[i] >= pf:
                     gres = max(gres, abs(hi))
@@ -407,12 +411,9 @@ def _compiled():
         if numba is None:
             _KERNEL.append(None)
             return None
-        _hertz = numba.njit(cache=True, inline="always", error_model="numpy")(_hertz_py)
-        _cell_hertz = numba.njit(cache=True, inline="always",
-                                 error_model="numpy")(_cell_hertz_py)
-        _partial = numba.njit(cache=True, inline="always", error_model="numpy")(_partial_py)
-        _sqrt_point = numba.njit(cache=True, inline="always",
-                                 error_model="numpy")(_sqrt_point_py)
+        inline = numba.njit(cache=True, inline="always", error_model="numpy")
+        _hertz, _cell_hertz, _partial, _sqrt_point = (
+            inline(f) for f in (_hertz_py, _cell_hertz_py, _partial_py, _sqrt_point_py))
         _start_prev = numba.njit(cache=True, error_model="numpy")(_start_from_previous_py)
         _KERNEL.append(jitcache.seal_after(
             numba.njit(cache=True, error_model="numpy")(_pdas_batch_py)))
@@ -421,7 +422,7 @@ def _compiled():
 
 def pdas_batch(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E, nu,
                c_scale, floor_frac, tol, max_iter, rsub=None, csub=None, gap_tol=1e-13,
-               pair=None, face=None, sqrt_step=False):
+               pair=None, face=None, sqrt_step=False, active_gaps=False):
     """Run the PDAS of every system b (position ``pos[b]``, load ``F[b]``, gaps
     ``g[b]``) from the loads ``p`` and active set ``active`` (B, m), in place;
     ``rsub`` / ``csub`` (B, m): half-range of the gap over each cell and the local
@@ -429,10 +430,8 @@ def pdas_batch(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E, nu
     None: zero range, no partial contact).
     Returns (Z (B,), h (B, m), converged (B,), iterations (B,))."""
     B, m = g.shape
-    Z = np.zeros(B)
-    h = np.zeros((B, m))
-    conv = np.zeros(B, dtype=np.bool_)
-    iters = np.zeros(B, dtype=np.int64)
+    Z, h = np.zeros(B), np.zeros((B, m))
+    conv, iters = np.zeros(B, dtype=np.bool_), np.zeros(B, dtype=np.int64)
     rsub = np.zeros((B, m)) if rsub is None else np.ascontiguousarray(rsub, dtype=float)
     csub = np.ones((B, m)) if csub is None else np.ascontiguousarray(csub, dtype=float)
     warm = pair is not None and face is not None
@@ -445,5 +444,6 @@ def pdas_batch(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E, nu
                 np.ascontiguousarray(reff), np.ascontiguousarray(d1),
                 np.ascontiguousarray(d2), rsub, csub, p, active, float(E), float(nu),
                 float(c_scale), float(floor_frac), float(tol), int(max_iter),
-                float(gap_tol), warm, bool(sqrt_step), pair, face, Z, h, conv, iters)
+                float(gap_tol), warm, bool(sqrt_step), bool(active_gaps), pair, face, Z, h,
+                conv, iters)
     return Z, h, conv, iters
