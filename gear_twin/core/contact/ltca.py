@@ -90,6 +90,7 @@ ACTIVE_GAPS = True
 _BLOCKS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 _GROUPS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 _LOCAL: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+_CSCALE: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 
 def normal_force(geo, torque_Nm: float) -> float:
@@ -215,6 +216,13 @@ def _blocks(comp: ToothCompliance):
     return _BLOCKS[comp]
 
 
+def _c_scale(comp: ToothCompliance) -> float:
+    """1 / median(C_ii) over the real cells (N/m), the PDAS parameter c; cached."""
+    if comp not in _CSCALE:
+        _CSCALE[comp] = 1.0 / np.median(np.einsum("kii->ki", comp.C)[comp.mask])
+    return _CSCALE[comp]
+
+
 def _local(comp: ToothCompliance, F: np.ndarray) -> np.ndarray:
     """:func:`local_compliance` (L, n, m), cached per compliance and loads (it depends on
     no gap: the fit loads of every candidate share it); a fresh copy each call."""
@@ -243,7 +251,7 @@ def _pdas(comp: ToothCompliance, gaps: np.ndarray, F: np.ndarray, tol: float,
     Fb = np.repeat(F, n)                                     # (B,)
     g = np.where(maskb, np.asarray(gaps).reshape(B, m), 0.0)
     ncell = maskb.sum(axis=1)
-    c_scale = 1.0 / np.median(np.einsum("kii->ki", C)[mask])    # N/m, PDAS parameter
+    c_scale = _c_scale(comp)                                 # N/m, PDAS parameter
     p, active = _start(maskb, Fb, ncell, start)
     rs = subcell_range(comp, g.reshape(L, n, m)) if rs is None else rs
     rsub = rs.reshape(B, m) * SUBCELL
@@ -347,7 +355,10 @@ def solve_many(comp: ToothCompliance, gaps: np.ndarray, torques_Nm, *, tol: floa
     if gaps.shape != comp.mask.shape and gaps.shape != (L,) + comp.mask.shape:
         raise ValueError(f"gaps shape {gaps.shape} != cells {comp.mask.shape}")
     g = np.broadcast_to(gaps, (L,) + comp.mask.shape)
-    rs, cs = subcell_range(comp, g), _local(comp, F)
+    # the gaps' ranges once when every torque has the same gaps (identical values)
+    rs = np.broadcast_to(subcell_range(comp, gaps), g.shape) if gaps.ndim == 2 else \
+        subcell_range(comp, g)
+    cs = _local(comp, F)
     p, Z, h, it, conv = _pdas(comp, g, F, tol, max_iter, start, rs, cs)
     if not conv.all():
         for li, k in zip(*np.nonzero(~conv)):
