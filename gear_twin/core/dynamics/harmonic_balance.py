@@ -151,14 +151,6 @@ def solve_harmonics(k2: np.ndarray, H: np.ndarray, wm: float, cm: float, Fbar: f
     n = 0..N (H[0] unused); ``ke``: harmonics s_n (n = −N..N, N) of k·e of the tangent
     form (None: secant, no excitation).
     """
-    A, rhs = _system(k2, H, wm, cm, Fbar, N, ke)
-    Y = np.linalg.solve(A, rhs)
-    # enforce the conjugate symmetry of a real signal (removes round-off asymmetry)
-    return 0.5 * (Y + np.conj(Y[::-1]))
-
-
-def _system(k2, H, wm, cm, Fbar, N, ke):
-    """(A, rhs) of the (2N+1) harmonic-balance system of :func:`solve_harmonics`."""
     n, D = _indices(N)
     A = k2[D]                                   # Toeplitz  k_{n-m}
     Hn = np.empty(2 * N + 1, dtype=complex)
@@ -173,7 +165,10 @@ def _system(k2, H, wm, cm, Fbar, N, ke):
         rhs[:] = Hn * ke
         rhs[N] = ke[N]
     rhs[N] += Fbar
-    return A, rhs
+    Y = np.linalg.solve(A, rhs)
+    # enforce the conjugate symmetry of a real signal (removes round-off asymmetry)
+    Y = 0.5 * (Y + np.conj(Y[::-1]))
+    return Y
 
 
 def synthesize(cp: np.ndarray, M: int) -> np.ndarray:
@@ -254,22 +249,6 @@ def rms_acceleration(ks: MeshStiffness, rec: Receptance, static_force_N: float,
     Y = solve_harmonics(kk, rec.H, wm, mesh_damping, static_force_N, N, tangent_excitation(ks, kk, N))
     n = np.arange(N + 1)
     return band_rms(-(n * wm) ** 2 * Y[N:], band)
-
-
-def rms_accelerations(cases, rec: Receptance, band: int | None = None) -> list[float]:
-    """:func:`rms_acceleration` of every (ks, static_force_N, mesh_damping) of ``cases`` on
-    the receptance ``rec`` of one speed: the (2N+1) systems stacked in one batched solve
-    (numpy solves each the same way: the same numbers as one call per case, tested)."""
-    N, wm = rec.harmonics, rec.mesh_omega
-    systems = []
-    for ks, Fbar, cm in cases:
-        kk = ks.two_sided(2 * N)
-        systems.append(_system(kk, rec.H, wm, cm, Fbar, N, tangent_excitation(ks, kk, N)))
-    Y = np.linalg.solve(np.stack([a for a, _ in systems]),
-                        np.stack([r for _, r in systems])[..., None])[..., 0]
-    Y = 0.5 * (Y + np.conj(Y[:, ::-1]))
-    n = np.arange(N + 1)
-    return [band_rms(-(n * wm) ** 2 * y[N:], band) for y in Y]
 
 
 def state_harmonics(model, ss: SteadyState) -> np.ndarray:

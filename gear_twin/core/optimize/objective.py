@@ -35,9 +35,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from gear_twin.core.dynamics.harmonic_balance import rms_accelerations
-from gear_twin.core.dynamics.model import DynamicModel, check_positive
-from gear_twin.core.dynamics.stiffness import as_stiffness, synthetic_stiffness
+from gear_twin.core.dynamics.model import DynamicModel
+from gear_twin.core.dynamics.stiffness import synthetic_stiffness
 from gear_twin.core.flank.modification import Modification, PhysicalModification
 from gear_twin.core.pair import GearPair
 from gear_twin.errors import GearTwinError, short_repr
@@ -298,9 +297,7 @@ def evaluate_with_state(mod, ctx: EvaluationContext, with_dynamic_factor: bool =
     curve_list, state = ctx.provider.curves_and_state(m, ctx.torques, mis, warm, deviation)
     curves = dict(zip(ctx.torques, curve_list))
     rms, dyn = [], []
-    if not with_dynamic_factor and type(ctx.model).rms_accel is DynamicModel.rms_accel:
-        rms = _rms_batched(ctx, curves)
-    for c in ctx.conditions[len(rms):]:
+    for c in ctx.conditions:
         rec = ctx.receptances[c.speed_rpm]
         if with_dynamic_factor:
             ss = ctx.model.steady_state(curves[c.torque_Nm], c.torque_Nm, c.speed_rpm,
@@ -313,21 +310,3 @@ def evaluate_with_state(mod, ctx: EvaluationContext, with_dynamic_factor: bool =
     objective = float(sum(c.weight * x for c, x in zip(ctx.conditions, rms)))
     return (Evaluation(float(m.a), float(m.b), tuple(rms), objective, ctx.conditions,
                        tuple(dyn), physical, float(m.lead_slope)), state)
-
-
-def _rms_batched(ctx: EvaluationContext, curves: dict) -> list[float]:
-    """X_i of every condition (:meth:`DynamicModel.rms_accel`), the harmonic balance of
-    the conditions of one speed in one batched solve
-    (:func:`~gear_twin.core.dynamics.harmonic_balance.rms_accelerations`)."""
-    model, out = ctx.model, {}
-    stiff = {T: as_stiffness(k) for T, k in curves.items()}
-    for speed in {c.speed_rpm for c in ctx.conditions}:
-        conds = [i for i, c in enumerate(ctx.conditions) if c.speed_rpm == speed]
-        cases = []
-        for i in conds:
-            T = check_positive("torque_Nm", ctx.conditions[i].torque_Nm)
-            ks = stiff[ctx.conditions[i].torque_Nm]
-            cases.append((ks, model.static_force(T), model.mesh_damping(ks.mean)))
-        out.update(zip(conds, rms_accelerations(cases, ctx.receptances[speed],
-                                                model.objective_harmonics)))
-    return [out[i] for i in range(len(ctx.conditions))]
