@@ -44,8 +44,10 @@ from gear_twin.errors import GearTwinError
 from gear_twin.units import to_um
 
 
+@lru_cache(maxsize=32)
 def _points(geo):
-    """(s_tip, s_sap, s_ref, half pinion face) in m: where the amounts are measured."""
+    """(s_tip, s_sap, s_ref, half pinion face) in m: where the amounts are measured
+    (cached per geometry: ``path_of_contact`` costs ~45 µs a call)."""
     s_sap, s_tip = geo.path_of_contact
     s_ref = geo.base_radius[0] * math.tan(geo.transverse_pressure_angle)
     return s_tip, s_sap, s_ref, geo.face_width[0] / 2
