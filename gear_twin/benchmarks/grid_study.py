@@ -18,7 +18,7 @@ sees the same flanks) and the robust optimum (tip relief 0, crown 36.9 µm, lead
 ``--layout fixed --no-subcell`` switch the contact grid back to fixed axial cells and the
 cells to their centre gaps (one layout per process: the grids are cached).
 
-    python -m gear_twin.benchmarks.grid_study --speed [--grids 48x24,48x48,48x96]
+    python -m gear_twin.benchmarks.grid_study --speed [--grids 48x24,48x48,48x96] [--cpu]
 
 the cost per grid of a plain and of a robust candidate on the reference path (every mesh
 position of the contact solver from the all-active start, every Newton step in p and every
@@ -100,14 +100,16 @@ def run(grids, names, cfg=None) -> dict:
     return out
 
 
-def time_candidates(ctx, rob, plain_design, robust_design) -> tuple[float, float]:
-    """Wall seconds of one plain Eq. 34 candidate (``plain_design`` on ``ctx``) and of one
-    robust candidate (``robust_design`` through ``rob``), timed back to back."""
-    t0 = time.perf_counter()
+def time_candidates(ctx, rob, plain_design, robust_design, clock=time.perf_counter
+                    ) -> tuple[float, float]:
+    """Seconds (wall; ``clock=time.process_time``: CPU) of one plain Eq. 34 candidate
+    (``plain_design`` on ``ctx``) and of one robust candidate (``robust_design`` through
+    ``rob``), timed back to back."""
+    t0 = clock()
     evaluate(plain_design, ctx)
-    t1 = time.perf_counter()
+    t1 = clock()
     rob.evaluation(robust_design)
-    return t1 - t0, time.perf_counter() - t1
+    return t1 - t0, clock() - t1
 
 
 def cost(grids, repeats: int = 7, cfg=None) -> list[dict]:
@@ -152,11 +154,12 @@ def _paths(fast: bool) -> None:
     ltca.WARM_POSITIONS = ltca.SQRT_STEP = ltca.ACTIVE_GAPS = physical.TABLE_GUESS = bool(fast)
 
 
-def speed(grids, repeats: int = 7, cfg=None) -> list[dict]:
+def speed(grids, repeats: int = 7, cfg=None, clock=time.perf_counter) -> list[dict]:
     """Per grid: medians (ms) of a plain Eq. 34 candidate and of a robust one
     (``tolerance.points`` nodes) on the reference and on the fast path (module doc),
     the two alternating candidate by candidate (new designs every repeat; both paths see
-    the same designs' distribution), and their ratios, measured in the same run."""
+    the same designs' distribution), and their ratios, measured in the same run
+    (``clock``: wall time, or ``time.process_time`` for CPU time on a shared machine)."""
     cfg = cfg or load_config()
     geo = GearGeometry.from_config(cfg)
     rng = np.random.default_rng(13)
@@ -176,7 +179,7 @@ def speed(grids, repeats: int = 7, cfg=None) -> list[dict]:
             for _ in range(repeats):
                 for fast in (False, True):
                     _paths(fast)
-                    tp, tr = time_candidates(ctx, rob, next(designs), next(designs))
+                    tp, tr = time_candidates(ctx, rob, next(designs), next(designs), clock)
                     t[fast, "plain"].append(tp)
                     t[fast, "robust"].append(tr)
             med = {k: 1e3 * statistics.median(v) for k, v in t.items()}
@@ -228,10 +231,13 @@ def main(argv=None) -> int:
     ap.add_argument("--speed", action="store_true",
                     help="cost per candidate, reference / fast path, per grid (one run)")
     ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--cpu", action="store_true",
+                    help="--speed in CPU time (process_time) instead of wall time")
     args = ap.parse_args(argv)
     if args.speed:
         rows = speed(parse_grids(args.grids if args.grids != DEFAULT_GRIDS
-                                 else "48x24,48x48,48x96"), max(1, args.repeats))
+                                 else "48x24,48x48,48x96"), max(1, args.repeats),
+                     clock=time.process_time if args.cpu else time.perf_counter)
         print(json.dumps(rows, indent=1) if args.json else speed_markdown(rows))
         return 0
     if args.cost:
