@@ -112,6 +112,66 @@ def test_warm_positions_start_from_the_previous_position():
     np.testing.assert_allclose(p[1], np.array([1.0, 2.0, 6.0, 0.0]) * 10 / 9, rtol=1e-15)
 
 
+def _start_by_scan(b, k, kp, mask, pair, face, length, p, F):
+    """The start of a position by a scan of every previous cell (the kernel's former
+    loop): the reference of the bucketed, bisected one."""
+    m = mask.shape[1]
+    pw = np.zeros(m)
+    for i in range(m):
+        if not mask[k, i]:
+            continue
+        zi, jlo, jhi, zlo, zhi = face[k, i], -1, -1, -np.inf, np.inf
+        for j in range(m):
+            if mask[kp, j] and pair[kp, j] == pair[k, i]:
+                zj = face[kp, j]
+                if zlo < zj <= zi:
+                    zlo, jlo = zj, j
+                if zi <= zj < zhi:
+                    zhi, jhi = zj, j
+        if jlo < 0 and jhi < 0:
+            continue
+        if jlo < 0 or jhi < 0:
+            jlo = jhi = max(jlo, jhi)
+        q = qlo = max(p[b - 1, jlo], 0.0) / length[kp, jlo]
+        if jhi != jlo:
+            qhi = max(p[b - 1, jhi], 0.0) / length[kp, jhi]
+            q = qlo + (zi - zlo) / (zhi - zlo) * (qhi - qlo)
+        pw[i] = q * length[k, i]
+    tot = 0.0
+    for v in pw:                                    # the kernel's order of summation
+        tot += v
+    return pw * (F[b] / tot) if tot > 0 else None
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_start_from_the_previous_position_equals_a_scan_of_every_cell(seed):
+    """Random positions: pairs contiguous with increasing face (the contact grid's case:
+    bisection), shuffled pairs and faces, repeated faces (the fallback scan), cells
+    between, beyond and exactly on the previous ones, missing pairs, unloaded cells;
+    the kernel's start equals the scan bit for bit."""
+    rng = np.random.default_rng(seed)
+    m = 24
+    mask = rng.random((2, m)) < 0.85
+    pair_ids = np.sort(rng.integers(0, 4, (2, m)), axis=1)
+    face = np.sort(rng.uniform(-1, 1, (2, m)), axis=1)
+    if seed >= 3:                                   # not ordered: the fallback scan
+        order = rng.permutation(m)
+        pair_ids[0], face[0] = pair_ids[0, order], face[0, order]
+        face[0, :4] = face[0, 4]                    # repeated faces
+    face[1, :3] = face[0, :3]                       # on previous cells exactly
+    length = rng.uniform(0.5, 2.0, (2, m))
+    p = np.where(rng.random((2, m)) < 0.7, rng.uniform(0, 50, (2, m)), 0.0)
+    F = np.array([p[0].sum(), 100.0])
+    ref = _start_by_scan(1, 1, 0, mask, pair_ids, face, length, p, F)
+    got, active = p.copy(), np.zeros((2, m), dtype=bool)
+    ok = pdas_kernel._start_from_previous_py(1, 1, 0, mask, pair_ids, face, length, got,
+                                             active, F, np.empty(m))
+    assert ok == (ref is not None)
+    if ok:
+        assert np.array_equal(got[1], ref)
+        assert np.array_equal(active[1], mask[1] & (ref > 0))
+
+
 def test_sqrt_step_is_the_newton_step_in_the_root_of_the_load():
     """A cell in partial contact (load po below pr, the load at which all of it touches)
     takes the Newton step po -> pn in y = √p: y' = √po + (pn − po) / (2√po), the next

@@ -10,25 +10,21 @@ for the cell loads p (N) and the approach Z (m) of one mesh position at one load
                   r = g + δ_H(p̄) − T p̄,  Z = (F_n + Σ x2) / Σ x1,  p_A = Z x1 − x2,
     gap           h = g + C p + δ_H(p) min(1, p / p̄) + δ_s(p) − Z           (m)
 
-with the partial contact δ_s of a cell (``rsub``, ``csub``; :mod:`gear_twin.core.contact.partial_contact`)
-linearised at p itself (its slope is finite at 0) and added to δ_H and T, and the same
-stop (active set repeated, max |Δp| <= tol F_n, p >= 0, |h| <= ``gap_tol``
-on the cells loaded above the floor). The Newton matrix
-is symmetric positive definite (C is a symmetric compliance, T > 0), so it is factored by
-Cholesky instead of LU, and only on the active cells (used only for an exactly
-symmetric C; a pivot <= 0 leaves the system to the serial fallback). C couples the cells
-of one tooth pair and (the rim coupling of the slice and the FE compliance) those of
-adjacent pairs only: its rows have an envelope that starts at the previous pair, and the
-factorisation is an envelope (skyline) Cholesky that skips everything before it
-(``block`` = the first cell of each row's envelope, :func:`block_starts`). Two savings
-that keep the arithmetic of the iteration: C p is summed over the active cells only (p
-is 0 elsewhere), and the Hertz terms of a cell at the load floor (every inactive cell) are
-evaluated once per system. With ``active_gaps`` (``ltca.ACTIVE_GAPS``) an active cell's
-g + (C p)_i − Z is read off its Newton equation, −(δ_H(p̄) + T (p − p̄)) (to round-off,
-~1e-19 m), so C p is summed for the inactive cells only (~9 % of the kernel, loads
-bit-identical for the designs measured). The arithmetic differs from the numpy path only by round-off (LU vs
-Cholesky, libm vs numpy transcendental functions): loads agree to ~1e-12 F_n
-(test/test_pdas_kernel.py).
+with the partial contact δ_s of a cell (``rsub``, ``csub``; :mod:`.partial_contact`) linearised
+at p itself (its slope is finite at 0) and added to δ_H and T, and the same stop (active
+set repeated, max |Δp| <= tol F_n, p >= 0, |h| <= ``gap_tol`` on the cells loaded above
+the floor). The Newton matrix is symmetric positive definite (C a symmetric compliance,
+T > 0): it is factored by Cholesky, on the active cells only (for an exactly symmetric C;
+a pivot <= 0 leaves the system to the serial fallback). C couples the cells of one tooth
+pair and (the rim coupling) those of adjacent pairs only, so the factorisation is an
+envelope (skyline) Cholesky that skips what lies before each row's envelope (``block``,
+:mod:`.envelope`). C p is summed over the active cells only (p is 0 elsewhere), the Hertz
+terms of a cell at the load floor (every inactive one) once per system; with
+``active_gaps`` (``ltca.ACTIVE_GAPS``) an active cell's g + (C p)_i − Z is read off its
+Newton equation, −(δ_H(p̄) + T (p − p̄)) (to round-off, ~1e-19 m), so C p is summed for
+the inactive cells only (~9 % of the kernel; loads bit-identical for the designs
+measured). The arithmetic differs from the numpy path by round-off only (LU vs Cholesky,
+libm vs numpy transcendentals): loads agree to ~1e-12 F_n (test/test_pdas_kernel.py).
 
 Start (``pair`` and ``face`` given, ``ltca.WARM_POSITIONS``): a system whose previous one is
 the previous mesh position at the same load, converged, starts from that solution moved
@@ -59,6 +55,7 @@ import math
 
 import numpy as np
 
+from gear_twin.core.contact.envelope import block_starts
 from gear_twin.runtime import jitcache
 
 __all__ = ["AVAILABLE", "pdas_batch", "block_starts"]
@@ -74,51 +71,6 @@ LINEAR_BELOW = 1e-4
 SUBFLOOR_GAP = 1000.0
 #: cap of t = d / a in the Hertz depth term (a -> 0), as in hertz.approach_and_slope
 T_CAP = 1e100
-
-
-def block_starts(pair: np.ndarray, mask: np.ndarray, C: np.ndarray | None = None
-                 ) -> np.ndarray:
-    """(n, m) int64: for every cell i the first cell of the envelope of row i of C — the
-    first real cell of the earliest tooth-pair run that C couples with i's run (runs:
-    contiguous cells of one tooth pair; padded cells continue the run before them; run r
-    is coupled with an earlier run s when C[k] has a non-zero entry between them), made
-    non-decreasing along the cells (a suffix minimum, which only widens envelopes). Then
-    C[k, i, j] = 0 for j < start(i), and the Cholesky factor of C_AA + diag T keeps that
-    profile (no fill-in outside it: the envelope / skyline Cholesky). Uncoupled pairs give
-    one block per pair; the default slice and the FE compliance couple adjacent pairs, so
-    row i reaches back to the previous pair's first cell. All 0 (one dense block) at a
-    position where the cells of a pair are not contiguous. ``C`` None: pairs uncoupled."""
-    n, m = mask.shape
-    out = np.zeros((n, m), dtype=np.int64)
-    for k in range(n):
-        runs, prev, seen, ok = [], None, set(), True     # (first cell, end) of each run
-        for i in range(m):
-            if mask[k, i] and pair[k, i] != prev:
-                if pair[k, i] in seen:
-                    ok = False
-                seen.add(pair[k, i])
-                prev = pair[k, i]
-                if runs:
-                    runs[-1][1] = i
-                runs.append([i, m])
-        if not ok or not runs:
-            continue
-        runs[0][0] = 0                                   # leading padding joins run 0
-        first = []
-        for r, (a, b) in enumerate(runs):
-            start = a
-            if C is not None:
-                for s_ in range(r):
-                    sa, sb = runs[s_]
-                    if C[k, a:b, sa:sb].any():
-                        start = sa
-                        break
-            first.append(start)
-        for r in range(len(runs) - 2, -1, -1):           # non-decreasing envelope starts
-            first[r] = min(first[r], first[r + 1])
-        for (a, b), start in zip(runs, first):
-            out[k, a:b] = start
-    return out
 
 
 def _hertz_py(q, R, E, nu, d1, d2):
@@ -176,11 +128,27 @@ def _sqrt_point_py(po, pn, pr):
 
 def _start_from_previous_py(b, k, kp, mask, pair, face, length, p, active, F, pw):
     """Start system b (position k) from the converged loads of system b − 1 (position
-    kp, the same load): per tooth pair, the line load p / ℓ interpolated linearly along
-    the face to the cells of k (beyond the previous cells of that pair the nearest one's;
-    0 on a pair new at k), times the cells' lengths, scaled to F[b]; the active set is where that start is > 0. False (p
-    and active untouched) when it gives no load."""
+    kp, same load): per tooth pair the line load p / ℓ interpolated linearly along the face
+    to the cells of k (beyond the previous cells of that pair the nearest one's; 0 on a
+    pair new at k), times the cells' lengths, scaled to F[b]; active where > 0. False (p
+    and active untouched) if no load. The previous cells are bucketed by pair and, where
+    each bucket's faces increase (the contact grid's), bisected: the same choice of
+    neighbours as a scan of every cell (test), ~0.2 instead of ~1.0 ms per 144 systems."""
     m = mask.shape[1]
+    order = np.empty(m, dtype=np.int64)   # real cells of kp by pair, stable (insertion:
+    nj = 0                                # O(m), each pair's cells are contiguous)
+    for j in range(m):
+        if mask[kp, j]:
+            c = nj - 1
+            while c >= 0 and pair[kp, order[c]] > pair[kp, j]:
+                order[c + 1] = order[c]
+                c -= 1
+            order[c + 1] = j
+            nj += 1
+    ordered = True                        # face strictly increasing along each bucket
+    for c in range(1, nj):
+        if pair[kp, order[c]] == pair[kp, order[c - 1]]:
+            ordered = ordered and face[kp, order[c]] > face[kp, order[c - 1]]
     tot = 0.0
     for i in range(m):
         pw[i] = 0.0
@@ -191,8 +159,39 @@ def _start_from_previous_py(b, k, kp, mask, pair, face, length, p, active, F, pw
         jhi = -1
         zlo = -np.inf
         zhi = np.inf
-        for j in range(m):
-            if mask[kp, j] and pair[kp, j] == pair[k, i]:
+        lo, hi = 0, nj                    # the bucket of i's pair: binary search
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if pair[kp, order[mid]] < pair[k, i]:
+                lo = mid + 1
+            else:
+                hi = mid
+        e = nj
+        a = lo
+        while a < e:
+            mid = (a + e) // 2
+            if pair[kp, order[mid]] <= pair[k, i]:
+                a = mid + 1
+            else:
+                e = mid
+        if ordered:                       # the last cell at z <= zi, the first at z >= zi
+            a, c = lo, e
+            while a < c:
+                mid = (a + c) // 2
+                if face[kp, order[mid]] <= zi:
+                    a = mid + 1
+                else:
+                    c = mid
+            if a > lo:
+                jlo = order[a - 1]
+                zlo = face[kp, jlo]
+            c = a - 1 if a > lo and zlo == zi else a
+            if c < e:
+                jhi = order[c]
+                zhi = face[kp, jhi]
+        else:
+            for c in range(lo, e):        # its cells in index order, as a scan of all
+                j = order[c]
                 zj = face[kp, j]
                 if zlo < zj <= zi:
                     zlo = zj
