@@ -5,10 +5,11 @@ the SPD Newton matrix by Cholesky on the active cells of each tooth-pair block, 
 path by LU of the padded matrix. Tolerance: loads within 1e-12 F_n and Z within 1e-12
 relative — the two differ by round-off only (~1e-16 measured), and any difference in the
 iteration (a wrong block, a missed cell, another stop) moves loads by >= 1e-6 F_n.
-These comparisons run the kernel with ``ltca.WARM_POSITIONS`` off (every position from the
-all-active start, as the numpy path); the default, each position started from the one
-before it, reaches the same solution from another start and is checked at the solver's
-own tolerance (test_warm_positions_reach_the_numpy_solution).
+These comparisons run the kernel with ``ltca.WARM_POSITIONS`` and ``ltca.SQRT_STEP`` off
+(every position from the all-active start, every step in p, as the numpy path); the
+default, each position started from the one before it and the cells in partial contact
+stepping in √p, reaches the same solution by another Newton path and is checked at the
+solver's own tolerance (test_warm_positions_reach_the_numpy_solution).
 """
 import numpy as np
 import pytest
@@ -31,6 +32,8 @@ def pair():
 def _solve(comp, g, kernel, monkeypatch, warm_positions=False, **kw):
     monkeypatch.setattr(ltca, "USE_KERNEL", kernel)
     monkeypatch.setattr(ltca, "WARM_POSITIONS", warm_positions)
+    monkeypatch.setattr(ltca, "SQRT_STEP", warm_positions)
+    monkeypatch.setattr(ltca, "ACTIVE_GAPS", warm_positions)
     return ltca.solve_many(comp, g, LOADS, **kw)
 
 
@@ -107,6 +110,85 @@ def test_warm_positions_start_from_the_previous_position():
     pdas_kernel._start_from_previous_py(1, 1, 0, mask, pair_ids, face, length, p, active,
                                         F, np.empty(4))
     np.testing.assert_allclose(p[1], np.array([1.0, 2.0, 6.0, 0.0]) * 10 / 9, rtol=1e-15)
+
+
+def _start_by_scan(b, k, kp, mask, pair, face, length, p, F):
+    """The start of a position by a scan of every previous cell (the kernel's former
+    loop): the reference of the bucketed, bisected one."""
+    m = mask.shape[1]
+    pw = np.zeros(m)
+    for i in range(m):
+        if not mask[k, i]:
+            continue
+        zi, jlo, jhi, zlo, zhi = face[k, i], -1, -1, -np.inf, np.inf
+        for j in range(m):
+            if mask[kp, j] and pair[kp, j] == pair[k, i]:
+                zj = face[kp, j]
+                if zlo < zj <= zi:
+                    zlo, jlo = zj, j
+                if zi <= zj < zhi:
+                    zhi, jhi = zj, j
+        if jlo < 0 and jhi < 0:
+            continue
+        if jlo < 0 or jhi < 0:
+            jlo = jhi = max(jlo, jhi)
+        q = qlo = max(p[b - 1, jlo], 0.0) / length[kp, jlo]
+        if jhi != jlo:
+            qhi = max(p[b - 1, jhi], 0.0) / length[kp, jhi]
+            q = qlo + (zi - zlo) / (zhi - zlo) * (qhi - qlo)
+        pw[i] = q * length[k, i]
+    tot = 0.0
+    for v in pw:                                    # the kernel's order of summation
+        tot += v
+    return pw * (F[b] / tot) if tot > 0 else None
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_start_from_the_previous_position_equals_a_scan_of_every_cell(seed):
+    """Random positions: pairs contiguous with increasing face (the contact grid's case:
+    bisection), shuffled pairs and faces, repeated faces (the fallback scan), cells
+    between, beyond and exactly on the previous ones, missing pairs, unloaded cells;
+    the kernel's start equals the scan bit for bit."""
+    rng = np.random.default_rng(seed)
+    m = 24
+    mask = rng.random((2, m)) < 0.85
+    pair_ids = np.sort(rng.integers(0, 4, (2, m)), axis=1)
+    face = np.sort(rng.uniform(-1, 1, (2, m)), axis=1)
+    if seed >= 3:                                   # not ordered: the fallback scan
+        order = rng.permutation(m)
+        pair_ids[0], face[0] = pair_ids[0, order], face[0, order]
+        face[0, :4] = face[0, 4]                    # repeated faces
+    face[1, :3] = face[0, :3]                       # on previous cells exactly
+    length = rng.uniform(0.5, 2.0, (2, m))
+    p = np.where(rng.random((2, m)) < 0.7, rng.uniform(0, 50, (2, m)), 0.0)
+    F = np.array([p[0].sum(), 100.0])
+    ref = _start_by_scan(1, 1, 0, mask, pair_ids, face, length, p, F)
+    got, active = p.copy(), np.zeros((2, m), dtype=bool)
+    ok = pdas_kernel._start_from_previous_py(1, 1, 0, mask, pair_ids, face, length, got,
+                                             active, F, np.empty(m))
+    assert ok == (ref is not None)
+    if ok:
+        assert np.array_equal(got[1], ref)
+        assert np.array_equal(active[1], mask[1] & (ref > 0))
+
+
+def test_sqrt_step_is_the_newton_step_in_the_root_of_the_load():
+    """A cell in partial contact (load po below pr, the load at which all of it touches)
+    takes the Newton step po -> pn in y = √p: y' = √po + (pn − po) / (2√po), the next
+    linearisation point y'²; worked by hand. Where it does not apply (full contact, or
+    the step in √p leaves contact) the point is pn itself; it is capped at pr."""
+    f = pdas_kernel._sqrt_point_py
+    assert f(4.0, 6.0, 100.0) == pytest.approx((2.0 + 2.0 / 4.0) ** 2, rel=1e-15)   # 6.25
+    assert f(4.0, 1.0, 100.0) == pytest.approx((2.0 - 3.0 / 4.0) ** 2, rel=1e-15)   # 1.5625
+    assert f(4.0, -3.0, 100.0) == pytest.approx((2.0 - 7.0 / 4.0) ** 2, rel=1e-15)  # 0.0625
+    assert f(4.0, -5.0, 100.0) == -5.0          # √p would be < 0: the cell leaves
+    assert f(4.0, 9.0, 8.0) == 9.0              # pn in full contact
+    assert f(9.0, 5.0, 8.0) == 5.0              # po in full contact
+    assert f(4.0, 7.9, 8.0) == 8.0              # (2 + 3.9/4)² = 8.85 capped at pr
+    # the step is exact for a cell whose gap is linear in √p: h(p) = a √p − b
+    a, b, po = 3.0, 6.0, 1.0                     # root p* = 4
+    pn = po - (a * np.sqrt(po) - b) / (a / (2.0 * np.sqrt(po)))
+    assert f(po, pn, 100.0) == pytest.approx(4.0, rel=1e-15)
 
 
 def test_default_coupling_gives_envelopes_to_the_previous_pair(pair):
