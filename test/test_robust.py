@@ -246,3 +246,32 @@ def test_robust_context_follows_the_evaluators_conditions():
     want = RobustObjective(ctx.with_conditions(one)).evaluate(CAND).mean
     assert len(got.per_condition_rms) == 1
     assert got.objective == pytest.approx(want, rel=1e-12)
+
+
+@pytest.mark.parametrize("tangent", [False, True])
+@pytest.mark.parametrize("band", [None, 5])
+def test_real_form_harmonic_balance_equals_the_complex_solve(cfg, geo, tangent, band):
+    """The fast X of Eq. 35 (rms_acceleration: the real form of the system, one real LU)
+    against the complex (2N+1) solve of solve_harmonics and Parseval (band_rms), on
+    random stiffness curves (ripple 5–30 %, three speeds, secant and tangent, all
+    harmonics and a band of 5): within 1e-10 relative (two LU factorisations of the same
+    system: round-off, measured 7e-12)."""
+    from gear_twin.core.dynamics import harmonic_balance as hb
+    from gear_twin.core.dynamics.model import DynamicModel
+    from gear_twin.core.dynamics.stiffness import TangentCurve, as_stiffness
+    model = DynamicModel(cfg, geo)
+    rng = np.random.default_rng(7)
+    for i in range(6):
+        phase = np.arange(48) / 48
+        k = 4e8 * (1 + rng.uniform(0.05, 0.3) * np.sin(2 * np.pi * rng.integers(1, 4) * phase)
+                   + 0.05 * rng.standard_normal(48))
+        ks = as_stiffness(TangentCurve(k, 1e-6 * rng.standard_normal(48)) if tangent else k)
+        rec = model.receptance([3000.0, 5000.0, 7000.0][i % 3])
+        F, cm = model.static_force(100.0 + 50 * i), model.mesh_damping(ks.mean)
+        N, wm = rec.harmonics, rec.mesh_omega
+        kk = ks.two_sided(2 * N)
+        Y = hb.solve_harmonics(kk, rec.H, wm, cm, F, N, hb.tangent_excitation(ks, kk, N))
+        ref = hb.band_rms(-(np.arange(N + 1) * wm) ** 2 * Y[N:], band)
+        assert hb.rms_acceleration(ks, rec, F, cm, band) == pytest.approx(ref, rel=1e-10)
+    with pytest.raises(GearTwinError, match="objective.mesh_harmonics = 0"):
+        hb.rms_acceleration(ks, rec, F, cm, 0)
