@@ -275,3 +275,35 @@ def test_real_form_harmonic_balance_equals_the_complex_solve(cfg, geo, tangent, 
         assert hb.rms_acceleration(ks, rec, F, cm, band) == pytest.approx(ref, rel=1e-10)
     with pytest.raises(GearTwinError, match="objective.mesh_harmonics = 0"):
         hb.rms_acceleration(ks, rec, F, cm, 0)
+
+
+@pytest.mark.parametrize("definition", ["secant", "tangent"])
+def test_lean_nodes_equal_the_providers_path(cfg, geo, definition):
+    """The fast node (robust.LEAN_NODES: ltca.solve_loads, Eq. 23 fitted on the approaches
+    alone) against the provider's path (evaluate_with_state: full LtcaResults, the pair's
+    tvms_deviated / tvms), cold on two fresh pairs: the same contact solve and fit, so
+    every node's Eq. 34 and X_i are bit-identical (tolerance 0), for a design whose tip
+    relief the deviations clip (0 µm) and one they do not; and the same with a
+    misalignment whose slope grows with the load (the shafts' tilt: three gap fields)."""
+    import gear_twin.core.optimize.robust as robust
+    from gear_twin.core.optimize.objective import make_conditions
+    over = {"ltca": {"stiffness_definition": definition},
+            "misalignment": {"f_ma_um": 3.0, "shaft_deflection": True}}
+    dcfg = load_config(overrides=over)
+    conds = make_conditions([150, 350], [5000])
+    out = {}
+    try:
+        for lean in (False, True):
+            robust.LEAN_NODES = lean
+            c = EvaluationContext.from_config(dcfg, conditions=conds,
+                                              pair=GearPair(dcfg, geo))
+            rob = RobustObjective(c)
+            out[lean] = [rob.evaluate(d, nominal=False) for d in
+                         (CAND, PhysicalModification(0.0, from_um(20.0)))]
+    finally:
+        robust.LEAN_NODES = True
+    for ref, fast in zip(out[False], out[True]):
+        assert fast.per_point == ref.per_point
+        assert fast.per_condition_mean == ref.per_condition_mean
+        assert fast.mean == ref.mean and fast.p90 == ref.p90
+    assert len(set(out[True][0].per_point)) == 5

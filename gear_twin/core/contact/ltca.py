@@ -63,7 +63,8 @@ from gear_twin.core.contact.partial_contact import (local_compliance, partial_co
 from gear_twin.errors import GearTwinError, short_repr
 from gear_twin.units import MPA, to_arcsec, to_um
 
-__all__ = ["LtcaResult", "solve", "solve_many", "normal_force", "LOAD_THRESHOLD"]
+__all__ = ["LtcaResult", "solve", "solve_many", "solve_loads", "normal_force",
+           "LOAD_THRESHOLD"]
 
 #: a cell "carries load" (edge / tip contact flags) above this fraction of F_n
 LOAD_THRESHOLD = 1e-4
@@ -345,6 +346,28 @@ def solve_many(comp: ToothCompliance, gaps: np.ndarray, torques_Nm, *, tol: floa
     ``WARM_POSITIONS``). Returns one
     :class:`LtcaResult` per torque.
     """
+    torques, F, g, p, Z, it, conv, rs, cs = _solve_loads(comp, gaps, torques_Nm, tol,
+                                                         max_iter, start)
+    # exact gaps after loading (nonlinear δ_H at the final loads)
+    p = np.where(comp.mask, p, 0.0)
+    dH, _ = _hertz(comp, np.maximum(p, 0.0))
+    if SUBCELL:
+        dH = dH + partial_contact(p, rs, cs, comp.length)[0]
+    h = np.where(comp.mask, g + np.einsum("kij,lkj->lki", comp.C, p) + dH - Z[..., None], 0.0)
+    return [_result(comp, torques[i], F[i], p[i], Z[i], h[i], it, conv[i])
+            for i in range(len(torques))]
+
+
+def solve_loads(comp: ToothCompliance, gaps: np.ndarray, torques_Nm, *, tol: float = 1e-6,
+                max_iter: int = 40, start: np.ndarray | None = None):
+    """(F_n (L,) N, cell loads (L, n, m) N, approach Z (L, n) m) of :func:`solve_many`
+    (the same solve, the same arguments) without its :class:`LtcaResult` (gaps after
+    loading, pressures, shares, KKT): what a TVMS fit and a warm start read."""
+    _, F, _, p, Z, _, _, _, _ = _solve_loads(comp, gaps, torques_Nm, tol, max_iter, start)
+    return F, np.where(comp.mask, p, 0.0), Z
+
+
+def _solve_loads(comp, gaps, torques_Nm, tol, max_iter, start):
     geo = comp.geometry
     torques = np.atleast_1d(np.asarray(torques_Nm, dtype=float))
     if (torques <= 0).any():
@@ -367,14 +390,7 @@ def solve_many(comp: ToothCompliance, gaps: np.ndarray, torques_Nm, *, tol: floa
                                rs[li, k] if SUBCELL else None, cs[li, k])
             p[li, k] = pk
             Z[li, k] = zk
-    # exact gaps after loading (nonlinear δ_H at the final loads)
-    p = np.where(comp.mask, p, 0.0)
-    dH, _ = _hertz(comp, np.maximum(p, 0.0))
-    if SUBCELL:
-        dH = dH + partial_contact(p, rs, cs, comp.length)[0]
-    h = np.where(comp.mask, g + np.einsum("kij,lkj->lki", comp.C, p) + dH - Z[..., None], 0.0)
-    return [_result(comp, torques[i], F[i], p[i], Z[i], h[i], it, conv[i])
-            for i in range(L)]
+    return torques, F, g, p, Z, it, conv, rs, cs
 
 
 def solve(comp: ToothCompliance, gaps: np.ndarray, torque_Nm: float, **kw) -> LtcaResult:

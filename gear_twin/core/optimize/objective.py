@@ -258,6 +258,14 @@ def evaluate_with_state(mod, ctx: EvaluationContext, with_dynamic_factor: bool =
     m = ctx.modification(mod)
     mis = ctx.pair.misalignment if misalignment is None else misalignment
     curve_list, state = ctx.provider.curves_and_state(m, ctx.torques, mis, warm, deviation)
+    return evaluation_of_curves(m, ctx, curve_list, physical, with_dynamic_factor), state
+
+
+def evaluation_of_curves(m: Modification, ctx: EvaluationContext, curve_list,
+                         physical: PhysicalModification | None = None,
+                         with_dynamic_factor: bool = False) -> Evaluation:
+    """The :class:`Evaluation` of ``m`` from its mesh stiffness curves, one per
+    ``ctx.torques`` (the provider's): X_i per condition (Eq. 35) and Eq. 34."""
     curves = dict(zip(ctx.torques, curve_list))
     rms, dyn = [], []
     for c in ctx.conditions:
@@ -271,5 +279,5 @@ def evaluate_with_state(mod, ctx: EvaluationContext, with_dynamic_factor: bool =
             rms.append(ctx.model.rms_accel(curves[c.torque_Nm], c.torque_Nm, c.speed_rpm,
                                            receptance=rec))
     objective = float(sum(c.weight * x for c, x in zip(ctx.conditions, rms)))
-    return (Evaluation(float(m.a), float(m.b), tuple(rms), objective, ctx.conditions,
-                       tuple(dyn), physical, float(m.lead_slope)), state)
+    return Evaluation(float(m.a), float(m.b), tuple(rms), objective, ctx.conditions,
+                      tuple(dyn), physical, float(m.lead_slope))

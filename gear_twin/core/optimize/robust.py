@@ -50,13 +50,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from gear_twin.core.contact.ltca import solve_loads
+from gear_twin.core.contact.tvms import fit
 from gear_twin.core.flank.iso1328 import pinion_tolerances
 from gear_twin.core.flank.modification import Modification, PhysicalModification
 from gear_twin.core.optimize.objective import (
     Evaluation,
     EvaluationContext,
+    TvmsProvider,
     evaluate,
     evaluate_with_state,
+    evaluation_of_curves,
 )
 from gear_twin.errors import GearTwinError
 from gear_twin.units import to_um
@@ -66,6 +70,23 @@ __all__ = ["RobustPoint", "RobustResult", "RobustObjective", "iso1328_tolerances
 
 #: percentile reported beside the mean
 PERCENTILE = 90.0
+#: a node on the LTCA provider solves its contact with :func:`~gear_twin.core.contact.ltca.solve_loads`
+#: and fits Eq. 23 on the approaches alone (no :class:`~gear_twin.core.contact.ltca.LtcaResult`:
+#: gaps after loading, pressures, shares, KKT); False: the provider's full path
+#: (:func:`~gear_twin.core.optimize.objective.evaluate_with_state`), the reference
+LEAN_NODES = True
+
+
+@dataclass(frozen=True)
+class _Approach:
+    """What :func:`~gear_twin.core.contact.tvms.fit` and the next node's warm start read
+    of one load's LTCA (the fields of :class:`~gear_twin.core.contact.ltca.LtcaResult`)."""
+
+    torque_Nm: float
+    normal_force: float
+    phases: np.ndarray
+    approach: np.ndarray
+    loads: np.ndarray
 
 
 def iso1328_tolerances(geo, grade: int) -> dict[str, float]:
@@ -204,8 +225,12 @@ class RobustObjective:
             pt = self.points[j]
             m = Modification(m0.a, m0.b, phys.lead_slope + pt.d_lead)
             dev = (max(-phys.tip_relief, pt.d_tip), max(-phys.crown, pt.d_crown))
-            ev, warm = evaluate_with_state(m, c, misalignment=base_mis.shifted(pt.f_ma),
-                                           warm=warm, deviation=dev)
+            mis = base_mis.shifted(pt.f_ma)
+            if LEAN_NODES and isinstance(c.provider, TvmsProvider):
+                ev, warm = _lean_node(m, c, mis, warm, dev)
+            else:
+                ev, warm = evaluate_with_state(m, c, misalignment=mis, warm=warm,
+                                               deviation=dev)
             per[j], rows[j] = ev.objective, ev.per_condition_rms
         x = np.array(per)
         w = np.array([p.weight for p in self.points])
@@ -228,3 +253,28 @@ class RobustObjective:
     def context(self) -> EvaluationContext:
         """A copy of the context that evaluates this robust objective."""
         return self.ctx.with_robust(self)
+
+
+def _lean_node(m: Modification, c: EvaluationContext, mis, warm, dev):
+    """(:class:`Evaluation`, the loads per fit load: the next warm start) of one node on
+    the LTCA provider: the gaps of :meth:`~gear_twin.core.pair.GearPair.tvms_deviated`
+    (the lead term of ``mis`` per fit load plus δt ∂g/∂t + δc ∂g/∂c), the same contact
+    solve, the same Eq. 23 fit (bit-identical to the provider's path, test_robust.py)."""
+    pair = c.provider.pair
+    torques = [float(T) for T in pair.cfg.ltca.fit_loads]
+    Gt, Gc = pair.amount_sensitivity()
+    g = np.stack([pair.gaps(m, T, mis) for T in torques]) + dev[0] * Gt + dev[1] * Gc
+    start = None
+    if warm is not None and [r.torque_Nm for r in warm] == torques:
+        start = np.stack([r.loads for r in warm])
+    comp = pair.compliance
+    F, p, Z = solve_loads(comp, g, torques, start=start)
+    pair.tvms_fits += 1
+    fits = tuple(_Approach(T, float(F[i]), comp.phases, Z[i], p[i])
+                 for i, T in enumerate(torques))
+    model = fit(fits, pair.cfg.ltca.stiffness_definition)
+    if model.definition == "tangent":
+        curves = [model.mesh_stiffness(float(T)) for T in c.torques]
+    else:
+        curves = [np.asarray(model.stiffness(float(T)), dtype=float) for T in c.torques]
+    return evaluation_of_curves(m, c, curves), fits
