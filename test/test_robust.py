@@ -248,14 +248,47 @@ def test_robust_context_follows_the_evaluators_conditions():
     assert got.objective == pytest.approx(want, rel=1e-12)
 
 
+def _refined_rms(ks, rec, F, cm, band):
+    """Independent reference of X (Eq. 35): the complex system of solve_harmonics built in
+    extended precision (np.clongdouble) and solved by iterative refinement (residuals in
+    extended precision, six corrections), then Parseval over the band."""
+    from gear_twin.core.dynamics import harmonic_balance as hb
+    N, wm = rec.harmonics, rec.mesh_omega
+    kk = ks.two_sided(2 * N)
+    ke = hb.tangent_excitation(ks, kk, N)
+    L = np.clongdouble
+    n = np.arange(-N, N + 1)
+    D = (n[:, None] - n[None, :]) + 2 * N
+    Hn = np.zeros(2 * N + 1, dtype=L)
+    Hn[N + 1:] = rec.H[1:]
+    Hn[:N] = np.conj(rec.H[1:][::-1])
+    A = kk.astype(L)[D] * Hn[:, None]
+    A[np.arange(2 * N + 1), np.arange(2 * N + 1)] += \
+        1 + 1j * n.astype(np.longdouble) * np.longdouble(wm) * np.longdouble(cm) * Hn
+    A[N, :] = kk.astype(L)[D[N]]
+    b = np.zeros(2 * N + 1, dtype=L)
+    if ke is not None:
+        b[:] = Hn * ke.astype(L)
+        b[N] = ke[N]
+    b[N] += F
+    Ad = A.astype(complex)
+    y = np.linalg.solve(Ad, b.astype(complex)).astype(L)
+    for _ in range(6):
+        y = y + np.linalg.solve(Ad, (b - A @ y).astype(complex)).astype(L)
+    hi = N if band is None else min(band, N)
+    k = np.arange(1, hi + 1)
+    return float(np.sqrt(2 * np.sum(np.abs((k * wm) ** 2 * y[N + 1:N + 1 + hi].astype(complex))
+                                    ** 2)))
+
+
 @pytest.mark.parametrize("tangent", [False, True])
 @pytest.mark.parametrize("band", [None, 5])
-def test_real_form_harmonic_balance_equals_the_complex_solve(cfg, geo, tangent, band):
+def test_real_form_harmonic_balance_equals_a_refined_solve(cfg, geo, tangent, band):
     """The fast X of Eq. 35 (rms_acceleration: the real form of the system, one real LU)
-    against the complex (2N+1) solve of solve_harmonics and Parseval (band_rms), on
-    random stiffness curves (ripple 5–30 %, three speeds, secant and tangent, all
-    harmonics and a band of 5): within 1e-10 relative (two LU factorisations of the same
-    system: round-off, measured 7e-12)."""
+    against the refined extended-precision solve (_refined_rms) on random stiffness
+    curves (ripple 5–30 %, three speeds, secant and tangent, all harmonics and a band of
+    5): within 1e-12 relative (round-off of one double LU; the complex double solve of
+    solve_harmonics, REAL_FORM off, agrees within 1e-10 here)."""
     from gear_twin.core.dynamics import harmonic_balance as hb
     from gear_twin.core.dynamics.model import DynamicModel
     from gear_twin.core.dynamics.stiffness import TangentCurve, as_stiffness
@@ -268,13 +301,47 @@ def test_real_form_harmonic_balance_equals_the_complex_solve(cfg, geo, tangent, 
         ks = as_stiffness(TangentCurve(k, 1e-6 * rng.standard_normal(48)) if tangent else k)
         rec = model.receptance([3000.0, 5000.0, 7000.0][i % 3])
         F, cm = model.static_force(100.0 + 50 * i), model.mesh_damping(ks.mean)
-        N, wm = rec.harmonics, rec.mesh_omega
-        kk = ks.two_sided(2 * N)
-        Y = hb.solve_harmonics(kk, rec.H, wm, cm, F, N, hb.tangent_excitation(ks, kk, N))
-        ref = hb.band_rms(-(np.arange(N + 1) * wm) ** 2 * Y[N:], band)
-        assert hb.rms_acceleration(ks, rec, F, cm, band) == pytest.approx(ref, rel=1e-10)
+        ref = _refined_rms(ks, rec, F, cm, band)
+        assert hb.rms_acceleration(ks, rec, F, cm, band) == pytest.approx(ref, rel=1e-12)
+        try:
+            hb.REAL_FORM = False
+            assert hb.rms_acceleration(ks, rec, F, cm, band) == pytest.approx(ref, rel=1e-10)
+        finally:
+            hb.REAL_FORM = True
     with pytest.raises(GearTwinError, match="objective.mesh_harmonics = 0"):
         hb.rms_acceleration(ks, rec, F, cm, 0)
+
+
+def test_real_form_is_the_accurate_one_on_the_robust_optimum(ctx):
+    """On the robust nodes of the default robust GA optimum (tip relief 0, crown 38.2 µm)
+    at 350 N·m the system is ill-conditioned (cond ~2e9): the complex double solve is off
+    the refined one (_refined_rms) by up to 5.4e-7 relative (measured), the real form
+    within 1e-11 (measured 2e-16 on the worst node): the reason the robust objective of
+    that design moves by 3.3e-9 between the two forms."""
+    import gear_twin.core.optimize.robust as robust
+    from gear_twin.core.contact.tvms import fit
+    from gear_twin.core.dynamics import harmonic_balance as hb
+    from gear_twin.core.dynamics.stiffness import as_stiffness
+    from gear_twin.core.flank.modification import Modification
+    m0 = Modification(2.450589005269898e-11, 0.00147912581641638)
+    rob = RobustObjective(ctx)
+    model, rec = ctx.model, ctx.receptances[5000.0]
+    warm, worst = None, 0.0
+    for j in rob._order:
+        pt = rob.points[j]
+        dev = (max(0.0, pt.d_tip), pt.d_crown)     # tip relief 0: a negative δt is clipped
+        _, warm = robust._lean_node(Modification(m0.a, m0.b, pt.d_lead), ctx,
+                                    ctx.pair.misalignment.shifted(pt.f_ma), warm, dev)
+        ks = as_stiffness(fit(warm).stiffness(350.0))
+        F, cm = model.static_force(350.0), model.mesh_damping(ks.mean)
+        ref = _refined_rms(ks, rec, F, cm, None)
+        assert hb.rms_acceleration(ks, rec, F, cm) == pytest.approx(ref, rel=1e-11)
+        try:
+            hb.REAL_FORM = False
+            worst = max(worst, abs(hb.rms_acceleration(ks, rec, F, cm) / ref - 1))
+        finally:
+            hb.REAL_FORM = True
+    assert worst > 1e-9          # the case is the ill-conditioned one the docstring names
 
 
 @pytest.mark.parametrize("definition", ["secant", "tangent"])

@@ -23,7 +23,9 @@ cells to their centre gaps (one layout per process: the grids are cached).
 the cost per grid of a plain and of a robust candidate on the reference path (every mesh
 position of the contact solver from the all-active start, every Newton step in p and every
 gap from C p: ``ltca.WARM_POSITIONS``, ``SQRT_STEP``, ``ACTIVE_GAPS`` off; ``from_physical``
-from its chord guesses, ``physical.TABLE_GUESS`` off) and on the fast
+from its chord guesses, ``physical.TABLE_GUESS`` off; the robust nodes through the full
+``LtcaResult``s, ``robust.LEAN_NODES`` off; the harmonic balance in complex form,
+``harmonic_balance.REAL_FORM`` off) and on the fast
 path (the defaults), alternating, new designs every repeat, in one process (:func:`speed`).
 """
 from __future__ import annotations
@@ -37,10 +39,12 @@ import numpy as np
 
 from gear_twin.config.loader import load_config
 from gear_twin.core.contact import compliance, contact_grid, ltca
+from gear_twin.core.dynamics import harmonic_balance
 from gear_twin.core.flank import physical
 from gear_twin.core.flank.modification import Modification, PhysicalModification
 from gear_twin.core.geometry import GearGeometry
 from gear_twin.core.optimize.objective import EvaluationContext, evaluate
+from gear_twin.core.optimize import robust
 from gear_twin.core.optimize.robust import RobustObjective
 from gear_twin.core.pair import GearPair
 from gear_twin.errors import GearTwinError
@@ -152,6 +156,7 @@ def cost(grids, repeats: int = 7, cfg=None) -> list[dict]:
 
 def _paths(fast: bool) -> None:
     ltca.WARM_POSITIONS = ltca.SQRT_STEP = ltca.ACTIVE_GAPS = physical.TABLE_GUESS = bool(fast)
+    robust.LEAN_NODES = harmonic_balance.REAL_FORM = bool(fast)
 
 
 def speed(grids, repeats: int = 7, cfg=None, clock=time.perf_counter) -> list[dict]:

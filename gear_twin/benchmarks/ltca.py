@@ -37,7 +37,8 @@ Reference against fast path, same run (:func:`gear_twin.benchmarks.grid_study.sp
 default grid, the two alternating candidate by candidate): ``plain_candidate_reference_s``
 / ``robust_candidate_reference_s`` (every mesh position of the contact solver from the
 all-active start, every Newton step in p, every gap from C p, ``from_physical`` from its
-chord guesses), ``..._fast_s`` (the
+chord guesses, the robust nodes through full LTCA results, the harmonic balance in complex
+form), ``..._fast_s`` (the
 defaults) and ``ratio_plain_reference_over_fast`` / ``ratio_robust_reference_over_fast``.
 
 Every repeat uses a different modification (a, b) so that no gap field is cached.

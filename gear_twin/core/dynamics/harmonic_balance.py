@@ -252,8 +252,10 @@ def rms_acceleration(ks: MeshStiffness, rec: Receptance, static_force_N: float,
     conjugates) and the mean balance n = 0 reads
     ``k_0 Y_0 + Σ_m (2 Re k_m a_m + 2 Im k_m b_m) = F̄ + s_0``: one real (2N+1) LU instead
     of a complex one (0.78 against 1.35 ms for the 7 default conditions, CPU time,
-    shared machine). The same X as the complex solve to round-off (test_robust.py:
-    within 1e-10 relative, secant and tangent, all harmonics and a band).
+    shared machine). X within 1e-12 relative of an extended-precision refined solve
+    (test_robust.py); the complex double solve is off it by up to 5.4e-7 where the system
+    is ill-conditioned (cond ~2e9: the robust nodes of the robust optimum at 350 N·m),
+    the real form by 2e-16 there.
     """
     if not REAL_FORM:
         N, wm = rec.harmonics, rec.mesh_omega
