@@ -344,18 +344,19 @@ def test_real_form_is_the_accurate_one_on_the_robust_optimum(ctx):
     assert worst > 1e-9          # the case is the ill-conditioned one the docstring names
 
 
-@pytest.mark.parametrize("definition", ["secant", "tangent"])
-def test_lean_nodes_equal_the_providers_path(cfg, geo, definition):
+@pytest.mark.parametrize("definition, shafts", [("secant", False), ("tangent", True)])
+def test_lean_nodes_equal_the_providers_path(cfg, geo, definition, shafts):
     """The fast node (robust.LEAN_NODES: ltca.solve_loads, Eq. 23 fitted on the approaches
     alone) against the provider's path (evaluate_with_state: full LtcaResults, the pair's
     tvms_deviated / tvms), cold on two fresh pairs: the same contact solve and fit, so
     every node's Eq. 34 and X_i are bit-identical (tolerance 0), for a design whose tip
     relief the deviations clip (0 µm) and one they do not; and the same with a
-    misalignment whose slope grows with the load (the shafts' tilt: three gap fields)."""
+    misalignment whose slope grows with the load (the shafts' tilt: three gap fields;
+    without it one field serves the three fit loads)."""
     import gear_twin.core.optimize.robust as robust
     from gear_twin.core.optimize.objective import make_conditions
     over = {"ltca": {"stiffness_definition": definition},
-            "misalignment": {"f_ma_um": 3.0, "shaft_deflection": True}}
+            "misalignment": {"f_ma_um": 3.0, "shaft_deflection": shafts}}
     dcfg = load_config(overrides=over)
     conds = make_conditions([150, 350], [5000])
     out = {}

@@ -263,7 +263,10 @@ def _lean_node(m: Modification, c: EvaluationContext, mis, warm, dev):
     pair = c.provider.pair
     torques = [float(T) for T in pair.cfg.ltca.fit_loads]
     Gt, Gc = pair.amount_sensitivity()
-    g = np.stack([pair.gaps(m, T, mis) for T in torques]) + dev[0] * Gt + dev[1] * Gc
+    if mis.load_dependent:
+        g = np.stack([pair.gaps(m, T, mis) for T in torques]) + dev[0] * Gt + dev[1] * Gc
+    else:       # one gap field for all fit loads: its sub-cell ranges once (same values)
+        g = pair.gaps(m, 0.0, mis) + dev[0] * Gt + dev[1] * Gc
     start = None
     if warm is not None and [r.torque_Nm for r in warm] == torques:
         start = np.stack([r.loads for r in warm])
