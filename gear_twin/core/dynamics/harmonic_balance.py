@@ -150,7 +150,22 @@ def solve_harmonics(k2: np.ndarray, H: np.ndarray, wm: float, cm: float, Fbar: f
     ``k2``: stiffness harmonics k_j, j = −2N..2N; ``H``: structure receptance at n ω_m,
     n = 0..N (H[0] unused); ``ke``: harmonics s_n (n = −N..N, N) of k·e of the tangent
     form (None: secant, no excitation).
+
+    Solved in real form (``REAL_FORM``, :func:`_solve_real`): a real signal has
+    Y_−n = conj(Y_n), so with Y_n = a_n + i b_n (n = 1..N) and Y_0 real,
+    ``Σ_m k_{n−m} Y_m = k_n Y_0 + Σ_{m≥1} (k_{n−m} + k_{n+m}) a_m + i (k_{n−m} − k_{n+m}) b_m``;
+    the equations n = 1..N split into real and imaginary parts (those of n < 0 are their
+    conjugates) and the mean balance n = 0 reads
+    ``k_0 Y_0 + Σ_m (2 Re k_m a_m + 2 Im k_m b_m) = F̄ + s_0``: one real (2N+1) LU instead
+    of a complex one (X of the 7 default conditions 0.78 against 1.35 ms, CPU time,
+    shared machine). X within 1e-12 relative of an extended-precision refined solve
+    (test_robust.py); the complex double solve (``REAL_FORM`` False, the reference) is
+    off it by up to 5.4e-7 where the system is ill-conditioned (cond ~2e9: the robust
+    nodes of the robust optimum at 350 N·m), the real form by 2e-16 there.
     """
+    if REAL_FORM:
+        Yp = _solve_real(k2, H, float(wm), float(cm), float(Fbar), N, ke)
+        return np.concatenate([np.conj(Yp[:0:-1]), Yp])
     n, D = _indices(N)
     A = k2[D]                                   # Toeplitz  k_{n-m}
     Hn = np.empty(2 * N + 1, dtype=complex)
@@ -243,32 +258,17 @@ def periodic_response(ks: MeshStiffness, rec: Receptance, static_force_N: float,
 def rms_acceleration(ks: MeshStiffness, rec: Receptance, static_force_N: float,
                      mesh_damping: float, band: int | None = None) -> float:
     """X of Eq. 35 only (m/s²), by Parseval from the harmonics 1..``band`` (None: all):
-    the fast path of :func:`periodic_response`.
-
-    The system of :func:`solve_harmonics` in real form (``REAL_FORM``): a real signal has
-    Y_−n = conj(Y_n), so with Y_n = a_n + i b_n (n = 1..N) and Y_0 real,
-    ``Σ_m k_{n−m} Y_m = k_n Y_0 + Σ_{m≥1} (k_{n−m} + k_{n+m}) a_m + i (k_{n−m} − k_{n+m}) b_m``;
-    the equations n = 1..N split into real and imaginary parts (those of n < 0 are their
-    conjugates) and the mean balance n = 0 reads
-    ``k_0 Y_0 + Σ_m (2 Re k_m a_m + 2 Im k_m b_m) = F̄ + s_0``: one real (2N+1) LU instead
-    of a complex one (0.78 against 1.35 ms for the 7 default conditions, CPU time,
-    shared machine). X within 1e-12 relative of an extended-precision refined solve
-    (test_robust.py); the complex double solve is off it by up to 5.4e-7 where the system
-    is ill-conditioned (cond ~2e9: the robust nodes of the robust optimum at 350 N·m),
-    the real form by 2e-16 there.
-    """
-    if not REAL_FORM:
-        N, wm = rec.harmonics, rec.mesh_omega
-        kk = ks.two_sided(2 * N)
-        Y = solve_harmonics(kk, rec.H, wm, mesh_damping, static_force_N, N,
-                            tangent_excitation(ks, kk, N))
-        n = np.arange(N + 1)
-        return band_rms(-(n * wm) ** 2 * Y[N:], band)
-    return _rms_real(ks, rec, float(static_force_N), float(mesh_damping), band)
+    the fast path of :func:`periodic_response`."""
+    N, wm = rec.harmonics, rec.mesh_omega
+    kk = ks.two_sided(2 * N)
+    Y = solve_harmonics(kk, rec.H, wm, mesh_damping, static_force_N, N,
+                        tangent_excitation(ks, kk, N))
+    n = np.arange(N + 1)
+    return band_rms(-(n * wm) ** 2 * Y[N:], band)
 
 
-#: :func:`rms_acceleration` solves the real form of the system (False: the complex
-#: :func:`solve_harmonics`, the reference of the bench and the tests)
+#: :func:`solve_harmonics` solves the real form of the system (False: the complex
+#: (2N+1) system, the reference of the bench and the tests)
 REAL_FORM = True
 
 
@@ -285,40 +285,37 @@ def _real_indices(N: int):
     return idx
 
 
-def _rms_real(ks: MeshStiffness, rec: Receptance, Fbar: float, cm: float,
-              band: int | None) -> float:
-    """X (m/s²) of :func:`rms_acceleration` from the real form of the system."""
-    N, wm = rec.harmonics, rec.mesh_omega
+def _solve_real(kk: np.ndarray, H: np.ndarray, wm: float, cm: float, Fbar: float, N: int,
+                ke: np.ndarray | None) -> np.ndarray:
+    """Y_n, n = 0..N (complex, one-sided), of the system of :func:`solve_harmonics` (same
+    arguments) from its real form (its docstring)."""
     n, im, ip, d = _real_indices(N)
-    kk = ks.two_sided(2 * N)                          # k_j at j + 2N
     km, kp = kk[im], kk[ip]
-    H = rec.H[1:]
+    Hn = H[1:]
     A = np.empty((2 * N + 1, 2 * N + 1))
-    Ca = H[:, None] * (km + kp)                       # coefficients of a_m
-    nwc = n * (wm * cm) * H
+    Ca = Hn[:, None] * (km + kp)                      # coefficients of a_m
+    nwc = n * (wm * cm) * Hn
     Ca[d, d] += 1.0 + 1j * nwc
     A[1:N + 1, 1:N + 1], A[N + 1:, 1:N + 1] = Ca.real, Ca.imag
-    Cb = (1j * H)[:, None] * (km - kp)                # coefficients of b_m
+    Cb = (1j * Hn)[:, None] * (km - kp)               # coefficients of b_m
     Cb[d, d] += 1j - nwc
     A[1:N + 1, N + 1:], A[N + 1:, N + 1:] = Cb.real, Cb.imag
-    C0 = H * kk[n + 2 * N]
+    C0 = Hn * kk[n + 2 * N]
     A[1:N + 1, 0], A[N + 1:, 0] = C0.real, C0.imag
     A[0, 0] = kk[2 * N].real
     A[0, 1:N + 1] = 2.0 * kk[2 * N + 1:3 * N + 1].real
     A[0, N + 1:] = 2.0 * kk[2 * N + 1:3 * N + 1].imag
     rhs = np.zeros(2 * N + 1)
     rhs[0] = Fbar
-    s = tangent_excitation(ks, kk, N)
-    if s is not None:
-        hs = H * s[N + 1:]
-        rhs[0] += s[N].real
+    if ke is not None:
+        hs = Hn * ke[N + 1:]
+        rhs[0] += ke[N].real
         rhs[1:N + 1], rhs[N + 1:] = hs.real, hs.imag
     x = np.linalg.solve(A, rhs)
-    hi = N if band is None else min(int(band), N)
-    if hi < 1:
-        raise GearTwinError(f"objective.mesh_harmonics = {band!r}: must be >= 1")
-    a2 = x[1:hi + 1] ** 2 + x[N + 1:N + 1 + hi] ** 2
-    return math.sqrt(2.0 * float(np.sum((n[:hi] * wm) ** 4 * a2)))
+    Y = np.empty(N + 1, dtype=complex)
+    Y[0] = x[0]
+    Y[1:] = x[1:N + 1] + 1j * x[N + 1:]
+    return Y
 
 
 def state_harmonics(model, ss: SteadyState) -> np.ndarray:
