@@ -11,15 +11,30 @@ volatile) or SensorDataQoS (best effort) gets a volatile / best-effort subscribe
 override profile (rosbag2's ``--qos-profile-overrides-path`` entry) disables the
 adaptation for its topic.
 
-Nothing lost at start: before any publisher is known the subscription is **best effort,
-volatile** (:func:`probe_profile`, the ``default``'s depth and history), which matches
-every offer, so the first samples of a publisher discovered by the messages themselves
-arrive (and no "incompatible QoS" event is raised); when the offers are known the adapted
-subscription is created *before* the old one is retired, so the two overlap. During the
-overlap both deliver, and a transient-local subscription replays the publisher's
-history: every message is delivered once — per subscription the contents of the last
-:data:`SEEN_CAP` messages are counted (hash of the serialized bytes), and a copy the
-other subscription already delivered is skipped (counted in
+Nothing lost at start, nothing out of order: before any publisher is known the
+subscription is **best effort, volatile** (:func:`probe_profile`, the ``default``'s
+depth and history), which matches every offer, so the first samples of a publisher
+discovered by the messages themselves arrive (and no "incompatible QoS" event is raised).
+The probe *holds* what it receives until the offers are known (its first message looks
+at the graph at once): if the adapted profile is the probe's own (best-effort
+publishers) it delivers what it held and goes on; otherwise the adapted subscription is
+created *before* the probe is retired, so the two overlap, and the probe keeps holding
+until its successor's first message. That message decides, in publication order, which
+of the held ones come first: those older than it (by ``order_key`` — the header stamp of
+a stamped type — when given, else by its position among the held ones; a transient-local
+successor replays the publisher's history, so with neither everything held is taken to
+be replayed, a volatile successor starts after everything held) are delivered, the rest
+are dropped because the successor delivers them. A best-effort probe drops under load:
+delivering its messages as they came, the holes it left were filled by the successor's
+replay *after* newer samples — out of order (the estimator refused them as
+``out_of_order``: 179 of 200 000 ``/rig/lte`` missing from a bag at machine load 4.8;
+25-513 of 5000 with the consumers stopped for 0.5 s during the first flow window). A
+probe that still holds after :data:`HOLD_S` (no publisher in the graph, a successor that
+never delivers) delivers what it held (never dropped silently).
+
+After the handover every message is delivered once — per subscription the contents of
+the last :data:`SEEN_CAP` messages are counted (hash of the serialized bytes), and a copy
+the other subscription already delivered is skipped (counted in
 :attr:`AdaptiveSubscription.duplicates`; a publisher sending the same bytes twice still
 has both delivered). When the publishers go, the subscription stays as it was.
 The subscriptions are raw internally; a non-raw caller gets the deserialized message.
@@ -76,6 +91,10 @@ RETIRE_S = 2.0
 #: more than an overlap holds (a transient-local replay of a publisher's 1000 and what is
 #: in flight), small enough that the recorder's memory stays flat under a sustained stream
 SEEN_CAP = 1 << 13
+#: wall seconds the probe holds its messages at most (no publisher in the graph yet, or a
+#: successor that never delivers) before it delivers them as they came (logged); a
+#: successor's first message may take a second or more on a loaded machine
+HOLD_S = 5.0
 
 
 def probe_profile(default: QoSProfile) -> QoSProfile:
@@ -112,12 +131,14 @@ def offer_dict(qos: QoSProfile) -> dict[str, Any]:
 
 class AdaptiveSubscription:
     """See the module docstring. ``callback`` receives the message (or bytes with
-    ``raw``); ``on_change(self)`` is called after every re-adaptation."""
+    ``raw``); ``on_change(self)`` is called after every re-adaptation; ``order_key(bytes)``
+    (optional) gives a message's place in its publisher's order (e.g. the header stamp)."""
 
     def __init__(self, node: Node, msg_cls, topic: str, callback: Callable, *,
                  default: QoSProfile, override: QoSProfile | None = None,
                  raw: bool = False, poll_s: float = 0.25,
-                 on_change: Callable[['AdaptiveSubscription'], None] | None = None) -> None:
+                 on_change: Callable[['AdaptiveSubscription'], None] | None = None,
+                 order_key: Callable[[bytes], Any] | None = None) -> None:
         self.node = node
         self.msg_cls = msg_cls
         self.topic = topic
@@ -127,58 +148,111 @@ class AdaptiveSubscription:
         self.override = override
         self.raw = raw
         self.on_change = on_change
+        self.order_key = order_key
         self.offered: list[dict[str, Any]] = []
         self.sources: list[str] = []
         self.publisher_gids: set[bytes] = set()
         self.adaptations = 0
         self.duplicates = 0
+        #: messages the probe held: delivered before the successor's first, dropped
+        #: (the successor delivered them), delivered when the hold timed out
+        self.held = {'delivered': 0, 'replaced': 0, 'timed_out': 0}
         self._gids: frozenset = frozenset()
         self.qos = override or probe_profile(default)
         self.sub = None
         self._seen: OrderedDict[int, int] = OrderedDict()     # content -> delivered
         self._retired: list[tuple[float, Any, list[bool]]] = []
         self._muted: list[bool] = [False]
+        # the probe's hold: its messages (bytes) and counts-per-content, while the
+        # adaptation is undecided or its successor has not delivered yet
+        self._hold: list[bytes] | None = None
+        self._hold_since: float | None = None
+        self._probe_sub = None
+        self._probe_mine: OrderedDict[int, int] | None = None
+        self._successor_durable = False
         self._poll(first=True)
         self.timer = node.create_timer(poll_s, self._poll, clock=steady_clock())
 
+    # ------------------------------------------------------------------ delivery
+    def _emit(self, mine: OrderedDict, data: bytes) -> None:
+        """Deliver ``data`` unless the other subscription already delivered this copy
+        (counts per content, module docstring)."""
+        delivered = self._seen
+        key = hash(data)
+        c = mine.get(key, 0) + 1
+        mine[key] = c
+        if len(mine) > SEEN_CAP:
+            mine.popitem(last=False)
+        if c <= delivered.get(key, 0):
+            self.duplicates += 1
+            return
+        delivered[key] = c
+        if len(delivered) > SEEN_CAP:
+            delivered.popitem(last=False)
+        self.callback(data if self.raw else deserialize_message(data, self.msg_cls))
+
+    def _release(self, keep: int | None, why: str) -> None:
+        """End the probe's hold: deliver its first ``keep`` held messages (all: None)."""
+        held, self._hold, self._hold_since = self._hold or [], None, None
+        keep = len(held) if keep is None else keep
+        if why == 'timed_out' and held:
+            self.node.get_logger().warning(
+                f'{self.resolved}: {len(held)} messages held by the best-effort probe '
+                f'delivered as they came (no adapted subscription delivered within '
+                f'{HOLD_S:g} s): an order break or a gap may follow')
+        self.held[why] += keep
+        self.held['replaced'] += len(held) - keep
+        for data in held[:keep]:
+            self._emit(self._probe_mine, data)
+
+    def _older_than(self, first: bytes) -> int:
+        """How many held messages precede the successor's first message ``first``."""
+        held = self._hold or []
+        if self.order_key is not None:
+            try:
+                k = self.order_key(first)
+                return sum(1 for d in held if self.order_key(d) < k)
+            except Exception:   # noqa: BLE001 - a message without a key: by position
+                pass
+        if first in held:
+            return held.index(first)
+        return 0 if self._successor_durable else len(held)
+
     def _forward(self, probe: bool = False,
                  muted: list[bool] | None = None) -> Callable[[bytes], None]:
-        """The callback of one subscription of the topic. Each subscription counts the
-        messages it got per content (hash of the bytes); a message is delivered when this
-        subscription has now seen that content more often than it was delivered — so
-        what two overlapping subscriptions both get is delivered once, and a publisher
-        that sends the same bytes k times still has them delivered k times. A retired
-        subscription is muted (``muted[0]``) at its successor's first message. The probe's first message makes the
-        subscription look at the graph at once: a publisher whose first messages arrive
-        is (almost always) known by then, so the adapted subscription — and a
+        """The callback of one subscription of the topic. The probe holds while
+        :attr:`_hold` is a list (module docstring); its first message makes the
+        subscription look at the graph at once, so the adapted subscription — and a
         transient-local publisher's replay of its history — starts within a message or
-        two instead of up to a poll period later, while a best-effort reader may drop."""
-        callback, delivered, msg_cls, raw = self.callback, self._seen, self.msg_cls, self.raw
+        two instead of up to a poll period later. A retired subscription is muted
+        (``muted[0]``) at its successor's first message, which also ends the hold."""
         mine: OrderedDict[int, int] = OrderedDict()
+        if probe:
+            self._probe_mine = mine
         polled = [False]
-
         muted = muted if muted is not None else [False]
         first = [True]
 
         def forward(data: bytes) -> None:
             if muted[0]:            # retired, and its successor delivers: drop
                 return
+            if probe and self._hold is not None:
+                self._hold.append(data)
+                if self._hold_since is None:
+                    self._hold_since = time.monotonic()
+                if not polled[0]:
+                    polled[0] = True
+                    self._poll()
+                elif len(self._hold) > self.default.depth:
+                    self._release(None, 'timed_out')
+                return
             if first[0]:            # the successor's first message mutes the retired ones
                 first[0] = False
+                if not probe and self._hold is not None:
+                    self._release(self._older_than(data), 'delivered')
                 for entry in self._retired:
                     entry[2][0] = True
-            key = hash(data)
-            c = mine.get(key, 0) + 1
-            mine[key] = c
-            if len(mine) > SEEN_CAP:
-                mine.popitem(last=False)
-            if c <= delivered.get(key, 0):
-                self.duplicates += 1
-                return
-            delivered[key] = c
-            if len(delivered) > SEEN_CAP:
-                delivered.popitem(last=False)
-            callback(data if raw else deserialize_message(data, msg_cls))
+            self._emit(mine, data)
             if probe and not polled[0]:
                 polled[0] = True
                 self._poll()
@@ -197,7 +271,11 @@ class AdaptiveSubscription:
 
     def _poll(self, first: bool = False) -> None:
         now = time.monotonic()
+        if self._hold_since is not None and now - self._hold_since >= HOLD_S:
+            self._release(None, 'timed_out')
         while self._retired and now - self._retired[0][0] >= RETIRE_S:
+            if self._hold is not None and self._retired[0][1] is self._probe_sub:
+                break                   # still holding: its messages are not lost
             self.node.destroy_subscription(self._retired.pop(0)[1])
         infos = self.node.get_publishers_info_by_topic(self.resolved)
         own = self.node.get_fully_qualified_name()
@@ -218,7 +296,7 @@ class AdaptiveSubscription:
                 self.offered.append(o)
         if not infos:
             if self.sub is None:        # nobody yet: subscribe what matches any offer
-                self._subscribe(self.qos)
+                self._subscribe(self.qos, hold=self.override is None)
             return                      # publishers gone: keep what matched them
         if self.override is not None:
             qos = self.override
@@ -228,10 +306,13 @@ class AdaptiveSubscription:
             qos = QoSProfile(depth=self.default.depth, history=self.default.history,
                              reliability=RELIABILITY[rel], durability=DURABILITY[dur])
         if self.sub is not None and qos_metadata(qos) == qos_metadata(self.qos):
+            if self._hold is not None and not self._retired:
+                self._release(None, 'delivered')    # the probe is the adapted profile
             return
         old, old_muted = self.sub, self._muted
         self._subscribe(qos)            # the new one first: the two overlap, no gap
         if old is not None:
+            self._successor_durable = qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
             self._retired.append((now, old, old_muted))
             self.adaptations += 1
             self.node.get_logger().info(
@@ -240,10 +321,14 @@ class AdaptiveSubscription:
         if self.on_change is not None:
             self.on_change(self)
 
-    def _subscribe(self, qos: QoSProfile) -> None:
+    def _subscribe(self, qos: QoSProfile, hold: bool = False) -> None:
         self.qos = qos
         self._muted = [False]
         probe = self.sub is None and self.override is None
+        if hold:
+            self._hold = []             # the probe proper: hold until the offers decide
         self.sub = self.node.create_subscription(
             self.msg_cls, self.topic, self._forward(probe, self._muted),
             qos, raw=True)
+        if probe:
+            self._probe_sub = self.sub

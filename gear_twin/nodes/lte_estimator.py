@@ -62,6 +62,7 @@ from gear_twin.core.lte.estimator import LteEstimator
 from gear_twin.core.lte.joints import JointResolver
 from gear_twin.errors import DataError
 from gear_twin.io import sample_block
+from gear_twin.io.bag.messages import stamp_ns_from_cdr
 from gear_twin.io import topics as T
 from gear_twin.nodes.adaptive import AdaptiveSubscription
 from gear_twin.nodes.diagnostics import (ERROR, OK, WARN, DiagnosticsPublisher,
@@ -143,10 +144,12 @@ class LteEstimatorNode(Node):
         self._before_reset = (False, math.nan)    # (accepted any, newest stamp) before
         self._newest_ns = -1                      # newest stamp received (even refused)
         self.sub_gratings = AdaptiveSubscription(self, JointState, T.relative(T.GRATINGS),
-                                                 self._on_gratings, default=sample_qos())
+                                                 self._on_gratings, default=sample_qos(),
+                                                 order_key=stamp_ns_from_cdr)
         self.sub_blocks = AdaptiveSubscription(self, JointState,
                                                T.relative(T.GRATINGS_BLOCK),
-                                               self._on_block, default=sample_qos())
+                                               self._on_block, default=sample_qos(),
+                                               order_key=stamp_ns_from_cdr)
         self.sub_drive = AdaptiveSubscription(self, JointState, T.relative(T.DRIVE),
                                               self._on_drive, default=status_qos())
         self.create_subscription(DiagnosticArray, T.relative(T.DYNAMICS_STATUS),

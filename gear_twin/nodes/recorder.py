@@ -181,7 +181,8 @@ class Recorder(Node):
                 self, message_class(msgtype), name, self._callback(topic, stamped),
                 default=qos, raw=True,
                 override=profile_from_override(over, qos) if over is not None else None,
-                on_change=self._adapted(topic))
+                on_change=self._adapted(topic),
+                order_key=stamp_ns_from_cdr if stamped else None)
         self._flush_timer = self.create_timer(self.get_parameter('flush_period_s').value,
                                               self.flush, clock=steady_clock())
         self.flow = FlowReporter(self,
