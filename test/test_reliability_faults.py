@@ -207,6 +207,32 @@ def test_signal_gear_dynamics_delivers_its_tail(signal_run):
 
 
 # --------------------------------------------------------------------------- load
+#: wall seconds both consumers are stopped (SIGSTOP) while the first flow window is sent:
+#: their subscriptions are still the best-effort probes then (the source starts as soon as
+#: it sees them matched), which drop what a stalled reader cannot hold; before the probe
+#: held its messages the successor's replay filled those holes after newer samples, and
+#: the estimator refused them as out of order (25-513 of 5000 /rig/lte missing, 3 of 3
+#: runs; 179 of 200 000 in the unstalled run at machine load 4.8)
+STALL_S = 0.5
+
+
+def _bag_stamps(bag: Path, topic: str) -> list[int]:
+    """The header stamps of ``topic`` in the order the recorder wrote them (file order,
+    not sorted by time: an order break shows)."""
+    from mcap.reader import make_reader
+
+    from gear_twin.io.bag.messages import stamp_ns_from_cdr
+    from gear_twin.io.bag.scan import mcap_files
+
+    out = []
+    for f in mcap_files(bag):
+        with open(f, "rb") as fh:
+            for _s, _c, m in make_reader(fh).iter_messages(topics=[topic],
+                                                           log_time_order=False):
+                out.append(stamp_ns_from_cdr(m.data))
+    return out
+
+
 @pytest.mark.parametrize("n_samples", [
     pytest.param(DEFAULT_LOAD_SAMPLES, id="20k"),
     pytest.param(LOAD_SAMPLES, id="full", marks=pytest.mark.slow)])
@@ -215,13 +241,20 @@ def test_sustained_stream_every_sample_recorded_and_estimated(ros, procs, tmp_pa
     """``n_samples`` grating samples (DEFAULT_LOAD_SAMPLES = 20 000 in ``make test``;
     LOAD_SAMPLES = 200 000, ``slow``, with ``-m slow``) as fast as the publisher can send them
     (reliable QoS, the twin's flow control) to the recorder and the LTE estimator, two
-    processes: the recorder's bag holds every one (and every /rig/lte the estimator
-    published), the estimator counted every one, none rejected, its LTE is the 6.0″
-    written into the samples; the rate and the RSS of both processes are reported and
-    the recorder's RSS is flat (the last third within 15 MB of the first third's max)."""
+    processes, both stopped for STALL_S while the first flow window goes out (their
+    subscriptions still the best-effort probes). The recorder's bag holds every sample
+    and every /rig/lte, each once and in order (file order: the stamps of the samples
+    sent, exactly), and the /rig/lte the estimator says it sent (``gear_twin.sent``, no
+    ``gear_twin.missing``); the estimator counted every one, none rejected, no gap, one
+    segment, its LTE is the 6.0″ written into the samples; the rate and the RSS of both
+    processes are reported and the recorder's RSS is flat (the last third within 15 MB
+    of the first third's max)."""
     from std_srvs.srv import Trigger
 
+    from gear_twin.io.bag.contract import custom_data
     from gear_twin.io.bag.reader import bag_counts
+    from gear_twin.io.bag.sent_counts import MISSING_KEY, SENT_KEY
+    from gear_twin.nodes.flow import DEFAULT_MAX_LAG
 
     bag = tmp_path / "load"
     rec = start_node("recorder", {"output": str(bag)}, log=tmp_path / "recorder.log")
@@ -231,7 +264,17 @@ def test_sustained_stream_every_sample_recorded_and_estimated(ros, procs, tmp_pa
     node, pub, gate = _source(ros, ["recorder", "lte_estimator"])
     rss = RssSampler({"recorder": rec.pid, "lte_estimator": est.pid,
                       "publisher": "self"})
-    sent, pub_s = publish_gratings(ros, node, pub, gate, 0, n_samples, timeout_s=150)
+    for p in (rec, est):
+        p.send_signal(signal.SIGSTOP)
+    try:
+        first, _ = publish_gratings(ros, node, pub, gate, 0, DEFAULT_MAX_LAG)
+        ros.spin_for(STALL_S)
+    finally:
+        for p in (rec, est):
+            p.send_signal(signal.SIGCONT)
+    rest, pub_s = publish_gratings(ros, node, pub, gate, first, n_samples - first,
+                                   timeout_s=150)
+    sent = first + rest
     assert sent == n_samples, f"only {sent} sent in 150 s"
     assert ros.spin_until(gate.drained, 60.0)
     total_s = time.monotonic() - rss.t0
@@ -243,17 +286,25 @@ def test_sustained_stream_every_sample_recorded_and_estimated(ros, procs, tmp_pa
     assert stop_process(rec, signal.SIGINT, 30) == 0
     assert stop_process(est, signal.SIGINT, 30) == 0
     counts = bag_counts(bag)
-    assert counts["/rig/gratings"] == n_samples
-    assert counts["/rig/lte"] == n_samples
+    want = [grating_sample(i)[0] for i in range(n_samples)]
+    rejected = {k: int(summary[f"rejected_{k}"]) for k in
+                ("nonfinite", "out_of_order", "duplicate")}
+    assert counts["/rig/gratings"] == n_samples, (counts, rejected)
+    assert _bag_stamps(bag, "/rig/gratings") == want
+    assert counts["/rig/lte"] == n_samples, (counts, rejected)
+    assert _bag_stamps(bag, "/rig/lte") == want
     assert int(summary["samples"]) == int(summary["received"]) == n_samples
-    assert sum(int(summary[f"rejected_{k}"]) for k in
-               ("nonfinite", "out_of_order", "duplicate")) == 0
+    assert sum(rejected.values()) == 0, rejected
+    assert int(summary["gaps"]) == 0 and int(summary["segments"]) == 1, summary
+    meta = custom_data(bag)
+    assert MISSING_KEY not in meta, meta[MISSING_KEY]
+    assert json.loads(meta[SENT_KEY])["/rig/lte"] == n_samples
     assert float(summary["ptp_per_mesh_arcsec"]) == pytest.approx(6.0, rel=0.01)
     r = rss.series("recorder")
     third = max(1, len(r) // 3)
     assert max(r[-third:]) <= max(r[:third]) + 15.0, r
-    report("sustained_stream", samples=n_samples, publish_s=round(pub_s, 2),
-           rate_samples_per_s=round(n_samples / pub_s),
+    report("sustained_stream", samples=n_samples, stall_s=STALL_S,
+           publish_s=round(pub_s, 2), rate_samples_per_s=round(rest / pub_s),
            recorded_messages_per_s=round(2 * n_samples / total_s),
            recorder_rss_mb=[round(min(r)), round(max(r))],
            estimator_rss_mb=[round(min(rss.series("lte_estimator"))),

@@ -15,7 +15,9 @@ the mesh-order amplitudes, the window, the load / speed (from ``/rig/drive``) an
 stamps, absurd rates, missing / unknown / duplicate names or a name count that does not
 match the positions, a ``frame_id`` other than the ``frame_id`` parameter — an empty one is not checked: counted, never used; ``malformed`` is the
 number of messages that could not be read at all) and ``gaps``, the sample periods
-missing from the stream (a best-effort driver that drops).
+missing from the stream (a best-effort driver that drops), and what it sent so far
+(``published_lte``, ``published_lte_block``: the recorder compares them with its bag,
+:mod:`gear_twin.io.bag.sent_counts`).
 
 ``rig/gratings/block`` (:mod:`gear_twin.io.sample_block`: n samples per message) is
 subscribed too and estimated vectorised (:meth:`LteEstimator.push_block`); its δ goes
@@ -327,6 +329,7 @@ class LteEstimatorNode(Node):
                  ('scheme', self.scheme), ('gear_ratio', f'{self.estimator.gear_ratio:.10g}'),
                  ('received', str(self.received)), ('malformed', str(self.malformed)),
                  ('resets', str(self.resets)), ('published_lte', str(self.published[T.LTE])),
+                 ('published_lte_block', str(self.published[T.LTE_BLOCK])),
                  ('seq_gaps', str(self.estimator.seq_gaps)), ('blocks', str(self.blocks)),
                  ('malformed_blocks', str(self.malformed_blocks)),
                  ('status', self.refusal() or 'ok')]

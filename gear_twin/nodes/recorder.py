@@ -28,6 +28,12 @@ record per block, the bytes unchanged, no per-sample work. The open chunk is flu
 ``flush_period_s`` (wall clock): a recorder killed with SIGKILL loses at most that much,
 and :func:`gear_twin.io.bag.recover.recover` rebuilds a bag from the rest. A clean stop (SIGINT,
 SIGTERM, shutdown) writes the MCAP summary and ``metadata.yaml`` with per-topic counts.
+A loss is never silent: the publishers' own counts (``published_<topic>`` in the statuses
+it records: the estimator's summary, gear_dynamics' status;
+:mod:`gear_twin.io.bag.sent_counts`) are compared with the bag's at the close; a topic
+with fewer messages in the bag than its publishers sent is named, with both numbers, in
+one warning line and in the metadata (``gear_twin.missing``; the announced counts in
+``gear_twin.sent``).
 
 ``topics`` entries are contract topic names (types from :mod:`gear_twin.io.topics`) or
 ``name:pkg/msg/Type`` for any other topic. The recorder is a flow consumer: it reports the
@@ -45,10 +51,13 @@ from collections import Counter
 from pathlib import Path
 
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 
 from gear_twin.errors import GearTwinError
 from gear_twin.io import topics as T
 from gear_twin.io.bag.messages import stamp_ns_from_cdr
+from gear_twin.io.bag.sent_counts import (MISSING_KEY, SENT_KEY, Announcements, missing,
+                                          missing_line)
 from gear_twin.io.bag.writer import BagWriteError, BagWriter
 from gear_twin.io.qos_policy import load_overrides
 from gear_twin.nodes.adaptive import AdaptiveSubscription, profile_from_override
@@ -71,6 +80,10 @@ from gear_twin.nodes.qos import (
     steady_clock,
 )
 from gear_twin.nodes.spin import spin_main
+
+
+#: the status type whose key-values may announce a publisher's counts
+STATUS_TYPE = 'diagnostic_msgs/msg/DiagnosticArray'
 
 
 def message_class(msgtype: str):
@@ -167,6 +180,9 @@ class Recorder(Node):
         self.session_ns: int | None = None      # newest header stamp written
         if self.get_parameter('run_id').value:
             self.custom_data['gear_twin.run_id'] = self.get_parameter('run_id').value
+        self.announced = Announcements()     # what the publishers say they sent
+        self.lost: dict[str, dict] = {}      # topics short of it at the close
+        self._status_raw: dict[str, bytes] = {}     # newest status message per topic
         self._subs: dict[str, AdaptiveSubscription] = {}
         self._defaults: dict[str, object] = {}
         self._registered: set[str] = set()
@@ -247,6 +263,8 @@ class Recorder(Node):
 
     def _callback(self, topic: str, stamped: bool):
         flow = topic in self.flow_topics
+        status = self.topic_types[topic] == STATUS_TYPE
+        status_raw = self._status_raw
         writer = self.writer
         received = self.received
         last = self._last
@@ -275,6 +293,8 @@ class Recorder(Node):
                 self._stop_on(exc)
                 return
             received[topic] += 1
+            if status:
+                status_raw[topic] = data
             if flow and topic in self.flow_topics:
                 last[topic] = ns
                 self.flow.note(min(last.values()))
@@ -308,10 +328,33 @@ class Recorder(Node):
 
     def flush(self) -> None:
         if not self.closed and not self.fatal_error:
+            self._note_statuses()
             try:
                 self.writer.flush()
             except BagWriteError as exc:
                 self._stop_on(exc)
+
+    def _note_statuses(self) -> None:
+        """Read the announcements of the newest status message of each status topic
+        (decoded here, every flush period and at the close, not per message)."""
+        pending = dict(self._status_raw)
+        self._status_raw.clear()        # the same dict: the callbacks hold it
+        for topic, data in pending.items():
+            try:
+                msg = deserialize_message(data, message_class(STATUS_TYPE))
+            except Exception:   # noqa: BLE001 - a malformed status announces nothing
+                continue
+            for st in msg.status:
+                self.announced.add(topic, st.name, [(kv.key, kv.value) for kv in st.values],
+                                   topics=self.topic_types)
+
+    def check_sent(self) -> dict[str, dict]:
+        """Topics with fewer messages written than their publishers announced (see the
+        module docstring); also kept in :attr:`lost`."""
+        self._note_statuses()
+        self.lost = missing(self.writer.counts, self.announced.sent(),
+                            self.announced.by_topic())
+        return self.lost
 
     def _stop_on(self, exc: BagWriteError) -> None:
         """A write error (disk full, I/O error): stop recording and end the node with the
@@ -332,7 +375,17 @@ class Recorder(Node):
                 return self.counts
         for topic in self.topic_types:
             self._register(topic)
+        lost = self.check_sent()
         self.closed = True
+        sent = self.announced.sent()
+        if sent:
+            self.custom_data[SENT_KEY] = json.dumps(sent, sort_keys=True)
+        if lost:
+            self.custom_data[MISSING_KEY] = json.dumps(lost, sort_keys=True)
+            line = missing_line(lost)
+            sys.stderr.write(f'[recorder] WARNING: {line}\n')
+            if self.context.ok():
+                self.get_logger().warning(line)
         self.custom_data['gear_twin.sources'] = json.dumps(self.sources, sort_keys=True)
         mixed = self.mixed_sources()
         if mixed:

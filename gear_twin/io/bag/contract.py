@@ -41,6 +41,7 @@ from gear_twin.io.bag.cdr_fast import FastTopicData, read_fast
 from gear_twin.io.bag.ownership import check_regular_files
 from gear_twin.io.bag.reader import bag_counts, read_bag
 from gear_twin.io.bag.scan import is_complete, mcap_files
+from gear_twin.io.bag.sent_counts import MISSING_KEY, missing_line
 from gear_twin.io.bag.recover import unfinished_state
 from gear_twin.io.bag.recover import recover as recover_bag
 from gear_twin.io.bag.writer import PARTIAL_KEY
@@ -310,9 +311,21 @@ def read_bag_data_strict(path: str | Path, topics: Iterable[str] | None = None, 
         warnings.append(f"bag {str(path)!r} is partial: {custom[PARTIAL_KEY]} "
                         f"({PARTIAL_KEY} in its metadata); the results cover only what "
                         f"was written")
+    lost = _missing(custom)
+    if lost:
+        warnings.append(f"bag {str(path)!r}: {lost} ({MISSING_KEY} in its metadata)")
     return BagData(path=str(path), counts=counts, gratings=g, drive=d, lte=lte,
                    loa_accel=la, truth=tr, status=tuple(status), teeth=teeth,
                    custom=custom, warnings=tuple(warnings))
+
+
+def _missing(custom: Mapping[str, str]) -> str:
+    """The recorder's line on topics short of what their publishers sent ('' if none)."""
+    try:
+        lost = json.loads(custom.get(MISSING_KEY) or '{}')
+        return missing_line(lost) if isinstance(lost, dict) else ''
+    except (ValueError, KeyError, TypeError, AttributeError):
+        return f"{MISSING_KEY} = {custom.get(MISSING_KEY)!r} is not readable"
 
 
 def bag_teeth(custom: Mapping[str, str]) -> tuple[tuple[int, int] | None, list[str]]:
