@@ -320,6 +320,20 @@ class LteEstimatorNode(Node):
         ok = self.pub_lte.wait_for_all_acked(Duration(seconds=timeout_s))
         return self.pub_summary.wait_for_all_acked(Duration(seconds=1.0)) and ok
 
+    def close(self) -> None:
+        """At the end (idempotent): one warning line if samples were refused — each is a
+        sample without its /rig/lte, never a silent loss."""
+        refused = {k: v for k, v in self.estimator.rejected.items() if v}
+        if getattr(self, '_closed', False) or not refused:
+            return
+        self._closed = True
+        line = (f'{sum(refused.values())} of {self.received} samples refused (' +
+                ', '.join(f'{k} {v}' for k, v in refused.items()) + '): no /rig/lte for them')
+        if self.context.ok():
+            self.get_logger().warning(line)
+        else:                       # after a signal: /rosout is gone, say it plainly
+            sys.stderr.write(f'[lte_estimator] WARNING: {line}\n')
+
     # ------------------------------------------------------------------ outputs
     def summary_values(self) -> list[tuple[str, str]]:
         s = self.estimator.summary()

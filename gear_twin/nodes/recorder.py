@@ -383,9 +383,10 @@ class Recorder(Node):
         if lost:
             self.custom_data[MISSING_KEY] = json.dumps(lost, sort_keys=True)
             line = missing_line(lost)
-            sys.stderr.write(f'[recorder] WARNING: {line}\n')
             if self.context.ok():
                 self.get_logger().warning(line)
+            else:                   # after a signal: /rosout is gone, say it plainly
+                sys.stderr.write(f'[recorder] WARNING: {line}\n')
         self.custom_data['gear_twin.sources'] = json.dumps(self.sources, sort_keys=True)
         mixed = self.mixed_sources()
         if mixed:
