@@ -3,24 +3,33 @@
 Each :class:`Mutation` names one small, plausible bug in a core formula (a sign, an index,
 an exponent, a constant), the exact source snippet it replaces (it must occur exactly once
 in its module, so a snippet that moved or changed fails the check loudly, naming the
-mutation) and the handful of test ids that claim to cover that formula. For each mutation
-the package is copied to a temporary folder, the one snippet is replaced there (the real
-tree is never edited, so an interrupted run leaves nothing behind), and the covering tests
-run in a subprocess with the copy first on the path (``pytest -x -q``; the subprocess
-checks that gear_twin is imported from the copy). The check passes only if they *fail*
-by a test failure (exit code 1, "failed" and no error in pytest's summary: a fixture or
-import error is not a catch); a mutation that survives fails the check and names itself,
-its file and its tests. The unmutated copy must pass all covering tests (one run).
+mutation) and the handful of test ids that claim to cover that formula. For each
+mutation the covering tests run in a forked child of one runner process whose import
+system serves the mutated module: a meta-path finder placed first hands out the mutated
+source (compiled under the real file name) for that one module, every other module comes
+from the real tree and its compiled bytecode (the real tree is never edited, so an
+interrupted run leaves nothing behind; the child checks that the module it imported is
+the mutant, else exit 3). The tests run as ``pytest -x -q`` on the named test ids only,
+in the child's own process (a covering test must not start a process of its own: that
+one would import the real module). The check passes only if they *fail* by a test
+failure (exit code 1, "failed" and no error in pytest's summary: a fixture or import
+error is not a catch); a mutation that survives fails the check and names itself, its
+file and its tests. The unmutated tree must pass all covering tests (one run).
 
-Isolation: every subprocess gets its own ``XDG_CACHE_HOME`` / ``GEAR_TWIN_CACHE`` (the
+Isolation: every mutant gets its own ``XDG_CACHE_HOME`` / ``GEAR_TWIN_CACHE`` (the
 compliance and FE disk caches are keyed by the config, not by the source, so a shared
-cache could hand a mutant the unmutated arrays) and, unless the mutation is in the numba
-kernel, ``GEAR_TWIN_NO_NUMBA_KERNEL=1`` (the numpy LTCA path, equal to the kernel to
-round-off, so that no mutant pays a fresh numba compile). Cost: one fork of a runner that
-has numpy, scipy and pytest's plugins imported, plus a few tests, per mutation: the 18
-mutations took 15.0 s of CPU in all, the runner's start and the kernel mutation's numba
-compile included (``python test/test_mutation.py``, 56 s wall on the shared machine at
-load average ~13; 47 s of CPU for 17 with a fresh interpreter per mutation).
+cache could hand a mutant the unmutated arrays; numba's by the file name, which the
+mutant keeps) and, unless the mutation is in the numba kernel,
+``GEAR_TWIN_NO_NUMBA_KERNEL=1`` (the numpy LTCA path, equal to the kernel to round-off,
+so that no mutant pays a fresh numba compile). The unmutated run uses the user's caches
+(nothing in them is stale for the unmutated source; a fresh one cost it a ~6 s compile of
+the kernel). Cost per mutant: one fork of a runner that has numpy, scipy and pytest's
+plugins imported, pytest's start and a few tests; no copy of the package, nothing
+recompiled but the mutated module; pytest's plugins are not auto-loaded in the child
+(hypothesis's is loaded by name). ``pytest -q test/test_mutation.py`` in one process on
+the shared 2-core machine (load average ~3), two alternating pairs: 38.0 / 36.8 s with a
+package copy per mutant and a fresh cache for the unmutated run, 25.5 / 25.4 s now (one
+check more); the kernel mutant's numba compile is the largest part left (~4-7 s).
 
 Run ``python test/test_mutation.py`` to print every mutation's result and time.
 """
@@ -30,7 +39,6 @@ import ast
 import json
 import os
 import re
-import shutil
 import subprocess
 import sys
 import time
@@ -44,12 +52,14 @@ PKG = REPO / "gear_twin"
 TIMEOUT_S = 300
 
 #: the forking runner, started once as ``python -c SERVER``: it imports the heavy third-party
-#: modules (never gear_twin), then per job (a JSON line on stdin: root, env, tests, out)
-#: forks a child that puts the copy first on sys.path, checks that gear_twin comes from it
-#: (else exit 3), runs ``pytest -x -q`` on the tests with its output in ``out``, and
-#: answers the child's exit code as a JSON line. A fork costs ~0.1 s where a fresh
-#: interpreter re-imports numpy, scipy, pytest and its plugins (hypothesis's alone is ~1 s
-#: of CPU) for every mutation.
+#: modules (never gear_twin), then per job (a JSON line on stdin: env, tests, out, and
+#: ``mutant`` = {module, file, source} or null) forks a child that puts a finder first on
+#: ``sys.meta_path`` serving ``source`` as ``module`` (compiled under ``file``), imports that
+#: module and checks it is the mutant (else exit 3), runs ``pytest -x -q`` on the tests with
+#: its output in ``out``, and answers the child's exit code as a JSON line. ``preimport``
+#: (the guard's own test) imports a module *before* the finder is in place. A fork costs
+#: ~0.1 s where a fresh interpreter re-imports numpy, scipy, pytest and its plugins
+#: (hypothesis's alone is ~1 s of CPU) for every mutation.
 SERVER = """
 import json, os, sys
 for name in ('numpy', 'scipy', 'scipy.optimize', 'scipy.integrate', 'scipy.linalg',
@@ -63,6 +73,26 @@ for name in ('numpy', 'scipy', 'scipy.optimize', 'scipy.integrate', 'scipy.linal
     except ImportError:
         pass
 assert not any(m == 'gear_twin' or m.startswith('gear_twin.') for m in sys.modules)
+import importlib, importlib.abc, importlib.util
+
+
+class Mutant(importlib.abc.MetaPathFinder, importlib.abc.Loader):
+    def __init__(self, module, file, source):
+        self.module, self.file, self.source = module, file, source
+
+    def find_spec(self, name, path=None, target=None):
+        if name != self.module:
+            return None
+        return importlib.util.spec_from_file_location(name, self.file, loader=self)
+
+    def create_module(self, spec):
+        return None
+
+    def exec_module(self, module):
+        exec(compile(self.source, self.file, 'exec', dont_inherit=True), module.__dict__)
+        module.__gear_twin_mutant__ = True
+
+
 for line in sys.stdin:
     job = json.loads(line)
     pid = os.fork()
@@ -73,13 +103,22 @@ for line in sys.stdin:
             os.dup2(fd, 2)
             os.environ.clear()
             os.environ.update(job['env'])
-            sys.path.insert(0, job['root'])
-            import gear_twin
-            if not gear_twin.__file__.startswith(job['root']):
-                print('mutant not imported: gear_twin from', gear_twin.__file__, flush=True)
-                os._exit(3)
+            os.environ['PYTEST_DISABLE_PLUGIN_AUTOLOAD'] = '1'    # see below
+            if job.get('preimport'):
+                importlib.import_module(job['preimport'])
+            m = job.get('mutant')
+            if m:
+                sys.meta_path.insert(0, Mutant(m['module'], m['file'], m['source']))
+                mod = importlib.import_module(m['module'])
+                if not getattr(mod, '__gear_twin_mutant__', False):
+                    print('mutant not imported:', m['module'], 'from', mod.__spec__.loader,
+                          flush=True)
+                    os._exit(3)
             import pytest
-            rc = pytest.main(['-x', '-q', '-p', 'no:cacheprovider', *job['tests']])
+            # plugins not auto-loaded (~0.2 s of each start): only hypothesis's is needed
+            plugins = ['-p', '_hypothesis_pytestplugin'] \
+                if '_hypothesis_pytestplugin' in sys.modules else []
+            rc = pytest.main(['-x', '-q', '-p', 'no:cacheprovider', *plugins, *job['tests']])
             sys.stdout.flush()
             sys.stderr.flush()
             os._exit(int(rc))
@@ -101,11 +140,12 @@ class Runner:
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                      text=True)
 
-    def run(self, root: Path, env: dict, tests) -> subprocess.CompletedProcess:
-        """pytest on ``tests`` with the package of ``root`` first; stdout = its output."""
-        out = root / "pytest.out"
-        self.proc.stdin.write(json.dumps({"root": str(root), "env": env,
-                                          "tests": list(tests), "out": str(out)}) + "\n")
+    def run(self, out: Path, env: dict, tests, mutant: dict | None = None,
+            preimport: str = "") -> subprocess.CompletedProcess:
+        """pytest on ``tests`` (with ``mutant`` served, if given); stdout = its output,
+        kept in the file ``out``."""
+        self.proc.stdin.write(json.dumps({"env": env, "tests": list(tests), "out": str(out),
+                                          "mutant": mutant, "preimport": preimport}) + "\n")
         self.proc.stdin.flush()
         line = self.proc.stdout.readline()
         if not line:
@@ -221,40 +261,30 @@ def _mutated_source(m: Mutation) -> str:
     return out
 
 
-def _copy_package(root: Path) -> Path:
-    """A copy of gear_twin/ under ``root`` (the embedded config files are data: the
-    subprocess finds them through $GEAR_TWIN_CONFIG_DIR); returns ``root``."""
-    shutil.copytree(PKG, root / "gear_twin",
-                    ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.nbi", "*.nbc"))
-    return root
-
-
-def _mutant_package(m: Mutation, root: Path) -> Path:
-    """A copy of gear_twin/ under ``root`` with ``m`` applied; returns ``root``."""
-    _copy_package(root)
-    (root / "gear_twin" / m.path).write_text(_mutated_source(m))
-    return root
+def mutant_job(m: Mutation) -> dict:
+    """What the runner serves for ``m``: the module's dotted name, its real file, the
+    mutated source."""
+    return {"module": "gear_twin." + m.path[:-len(".py")].replace("/", "."),
+            "file": str(PKG / m.path), "source": _mutated_source(m)}
 
 
 def run_mutant(runner: Runner, m: Mutation | None, root: Path,
                tests=None) -> subprocess.CompletedProcess:
-    """Run ``m``'s covering tests (or ``tests``) on a copy under ``root`` (a fresh folder)
-    mutated by ``m`` (None: the unmutated copy)."""
-    if m is None:
-        _copy_package(root)
-    else:
-        _mutant_package(m, root)
+    """Run ``m``'s covering tests (or ``tests``) with ``m`` served (None: the unmutated
+    tree, with the user's caches); ``root``: a fresh folder for the output and the
+    mutant's caches."""
     tests = tests or m.tests
-    cache = root / "cache"
-    cache.mkdir()
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
-        [str(root)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]),
-        XDG_CACHE_HOME=str(cache), GEAR_TWIN_CACHE=str(cache / "fe"),
-        NUMBA_CACHE_DIR=str(cache / "numba"), GEAR_TWIN_CONFIG_DIR=str(REPO / "config"))
+    env = dict(os.environ)
     env.pop("GEAR_TWIN_NO_NUMBA_KERNEL", None)
+    if m is not None:
+        cache = root / "cache"
+        cache.mkdir()
+        env.update(XDG_CACHE_HOME=str(cache), GEAR_TWIN_CACHE=str(cache / "fe"),
+                   NUMBA_CACHE_DIR=str(cache / "numba"))
     if m is None or not m.kernel:
         env["GEAR_TWIN_NO_NUMBA_KERNEL"] = "1"
-    return runner.run(root, env, tests)
+    return runner.run(root / "pytest.out", env, tests,
+                      None if m is None else mutant_job(m))
 
 
 @pytest.fixture(scope="module")
@@ -283,11 +313,20 @@ def test_the_list_covers_every_core_package():
 
 
 def test_a_mutant_is_really_the_one_imported(runner, tmp_path):
-    """The runner refuses to test the real package instead of the copy: a root that
-    holds no copy is reported (exit code 3, not a pytest result)."""
-    (tmp_path / "empty").mkdir()
-    proc = runner.run(tmp_path / "empty", dict(os.environ), MUTATIONS[0].tests)
-    assert proc.returncode == 3 and "mutant not imported" in proc.stdout
+    """The runner refuses to test the real module instead of the mutant: with the real
+    module imported before the finder is in place, the child reports it (exit code 3,
+    not a pytest result); served normally, the mutant is what the tests import."""
+    m = MUTATIONS[0]
+    job = mutant_job(m)
+    env = dict(os.environ, GEAR_TWIN_NO_NUMBA_KERNEL="1")
+    proc = runner.run(tmp_path / "real.out", env, m.tests, job, preimport=job["module"])
+    assert proc.returncode == 3 and "mutant not imported" in proc.stdout, proc.stdout
+    probe = tmp_path / "test_probe.py"
+    probe.write_text(f"import {job['module']} as mod\n\n\ndef test_mutant():\n"
+                     f"    assert mod.__gear_twin_mutant__\n"
+                     f"    assert {m.new!r} in mod.__spec__.loader.source\n")
+    proc = runner.run(tmp_path / "served.out", env, [str(probe)], job)
+    assert proc.returncode == 0, proc.stdout
 
 
 def outcome(proc: subprocess.CompletedProcess) -> str:
@@ -305,13 +344,26 @@ def outcome(proc: subprocess.CompletedProcess) -> str:
     return "broken"
 
 
-def test_the_unmutated_copy_passes_every_covering_test(runner, tmp_path):
-    """The copy itself is sound: all covering tests pass on it (one run), so a failure on
-    a mutant is the mutation's doing."""
+def test_the_unmutated_tree_passes_every_covering_test(runner, tmp_path):
+    """The runner itself is sound: all covering tests pass on the unmutated tree (one
+    run), so a failure on a mutant is the mutation's doing."""
     tests = sorted({t for m in MUTATIONS for t in m.tests})
     proc = run_mutant(runner, None, tmp_path, tests)
     tail = "\n".join((proc.stdout + proc.stderr).strip().splitlines()[-20:])
-    assert outcome(proc) == "passed", f"the unmutated copy fails:\n{tail}"
+    assert outcome(proc) == "passed", f"the unmutated tree fails:\n{tail}"
+
+
+def test_a_surviving_mutant_is_reported(runner, tmp_path):
+    """The check can fail: a mutation that changes nothing the tests can see (the same
+    expression with extra parentheses) is served, its covering test passes, and the
+    outcome is 'passed' - which :func:`test_planted_bug_is_caught` reports as SURVIVED."""
+    m = MUTATIONS[3]
+    assert m.name == "lte-eq36-reference-index"
+    same = Mutation("no-op", m.path, m.old, m.old.replace(
+        "(p1 - reference[0]) / gear_ratio", "((p1 - reference[0]) / gear_ratio)"), m.tests)
+    assert same.new != same.old
+    proc = run_mutant(runner, same, tmp_path)
+    assert outcome(proc) == "passed", proc.stdout[-2000:]
 
 
 @pytest.mark.parametrize("m", MUTATIONS, ids=[m.name for m in MUTATIONS])
