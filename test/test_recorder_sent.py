@@ -62,6 +62,28 @@ def test_missing_names_only_the_short_topics_with_both_numbers():
     assert missing_line({}) == ''
 
 
+@pytest.mark.parametrize("frame", ["", "r", "rig", "rig_", "a_longer_frame"])
+@pytest.mark.parametrize("name", ["", "g", "gear_dynamics: mesh period"])
+def test_status_name_read_from_the_bytes_equals_the_decoded_one(frame, name):
+    """The first status name peeked from the CDR bytes equals rclpy's decoding of the
+    same message, for frame ids and names of every length modulo 4 (the alignment);
+    bytes that hold no status give ''."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from rclpy.serialization import serialize_message
+
+    from gear_twin.io.bag.sent_counts import status_name_from_cdr
+
+    msg = DiagnosticArray()
+    msg.header.frame_id = frame
+    msg.status = [DiagnosticStatus(level=b"\x01", name=name, message="m",
+                                   values=[KeyValue(key="published_lte", value="3")]),
+                  DiagnosticStatus(name="second")]
+    assert status_name_from_cdr(serialize_message(msg)) == name
+    msg.status = []
+    assert status_name_from_cdr(serialize_message(msg)) == ""
+    assert status_name_from_cdr(b"\x00\x01\x00\x00") == ""
+
+
 # --------------------------------------------------------------------------- the node
 @pytest.fixture
 def graph():

@@ -57,7 +57,7 @@ from gear_twin.errors import GearTwinError
 from gear_twin.io import topics as T
 from gear_twin.io.bag.messages import stamp_ns_from_cdr
 from gear_twin.io.bag.sent_counts import (MISSING_KEY, SENT_KEY, Announcements, missing,
-                                          missing_line)
+                                          missing_line, status_name_from_cdr)
 from gear_twin.io.bag.writer import BagWriteError, BagWriter
 from gear_twin.io.qos_policy import load_overrides
 from gear_twin.nodes.adaptive import AdaptiveSubscription, profile_from_override
@@ -182,7 +182,7 @@ class Recorder(Node):
             self.custom_data['gear_twin.run_id'] = self.get_parameter('run_id').value
         self.announced = Announcements()     # what the publishers say they sent
         self.lost: dict[str, dict] = {}      # topics short of it at the close
-        self._status_raw: dict[str, bytes] = {}     # newest status message per topic
+        self._status_raw: dict[tuple[str, str], bytes] = {}     # newest per status
         self._subs: dict[str, AdaptiveSubscription] = {}
         self._defaults: dict[str, object] = {}
         self._registered: set[str] = set()
@@ -293,8 +293,8 @@ class Recorder(Node):
                 self._stop_on(exc)
                 return
             received[topic] += 1
-            if status:
-                status_raw[topic] = data
+            if status:      # the newest per (topic, status name): decoded later
+                status_raw[(topic, status_name_from_cdr(data))] = data
             if flow and topic in self.flow_topics:
                 last[topic] = ns
                 self.flow.note(min(last.values()))
@@ -335,11 +335,11 @@ class Recorder(Node):
                 self._stop_on(exc)
 
     def _note_statuses(self) -> None:
-        """Read the announcements of the newest status message of each status topic
-        (decoded here, every flush period and at the close, not per message)."""
+        """Read the announcements of the newest message of each status of each status
+        topic (decoded here, every flush period and at the close, not per message)."""
         pending = dict(self._status_raw)
         self._status_raw.clear()        # the same dict: the callbacks hold it
-        for topic, data in pending.items():
+        for (topic, _name), data in pending.items():
             try:
                 msg = deserialize_message(data, message_class(STATUS_TYPE))
             except Exception:   # noqa: BLE001 - a malformed status announces nothing

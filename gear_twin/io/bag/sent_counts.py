@@ -39,6 +39,39 @@ SENT_KEY = 'gear_twin.sent'
 PREFIX = 'published_'
 
 
+def status_name_from_cdr(data: bytes) -> str:
+    """The name of the first status of a serialized ``diagnostic_msgs/DiagnosticArray``
+    (little-endian CDR: header stamp, frame_id, the status count, the first status's level
+    byte and name), without decoding the rest; '' when the bytes do not hold one. The
+    recorder keeps the newest message per (topic, name), so that two statuses that take
+    turns on one topic each keep their newest counts.
+
+    >>> status_name_from_cdr(bytes([0, 1, 0, 0]) + bytes(8) + (4).to_bytes(4, 'little')
+    ...     + b'rig\\0' + (1).to_bytes(4, 'little') + bytes(4) + (5).to_bytes(4, 'little')
+    ...     + b'abcd\\0')
+    'abcd'
+    """
+    def u32(p: int) -> int:
+        return int.from_bytes(data[4 + p:8 + p], 'little')
+
+    try:
+        if len(data) < 16 or data[1] != 1:
+            return ''
+        p = 8
+        p += 4 + u32(p)                 # frame_id
+        p = (p + 3) & ~3
+        if u32(p) < 1:                  # no status
+            return ''
+        p += 4 + 1                      # the count, the first status's level
+        p = (p + 3) & ~3
+        n = u32(p)
+        if not 1 <= n <= 4096 or 8 + p + n > len(data):
+            return ''
+        return bytes(data[8 + p:8 + p + n - 1]).decode('utf-8', 'replace')
+    except (IndexError, ValueError):
+        return ''
+
+
 def short_name(topic: str) -> str:
     """``/rig/lte/block`` -> ``lte_block``, ``/clock`` -> ``clock``."""
     t = topic.strip('/')
