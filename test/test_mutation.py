@@ -25,11 +25,15 @@ so that no mutant pays a fresh numba compile). The unmutated run uses the user's
 (nothing in them is stale for the unmutated source; a fresh one cost it a ~6 s compile of
 the kernel). Cost per mutant: one fork of a runner that has numpy, scipy and pytest's
 plugins imported, pytest's start and a few tests; no copy of the package, nothing
-recompiled but the mutated module; pytest's plugins are not auto-loaded in the child
-(hypothesis's is loaded by name). ``pytest -q test/test_mutation.py`` in one process on
-the shared 2-core machine (load average ~3), two alternating pairs: 38.0 / 36.8 s with a
-package copy per mutant and a fresh cache for the unmutated run, 25.5 / 25.4 s now (one
-check more); the kernel mutant's numba compile is the largest part left (~4-7 s).
+recompiled but the mutated module; the runner's heap is frozen out of the garbage
+collector before it forks (``gc.freeze``: pytest's collections at the end of each child
+walked, and copied on write, the whole preloaded heap: a trivial test's child 0.35 s ->
+0.09 s); pytest's plugins are not auto-loaded in the child (hypothesis's is loaded by
+name). ``pytest -q test/test_mutation.py`` in one process on the shared 2-core machine
+(load average ~1.5), two alternating pairs: 22.6 / 23.5 s with a package copy per mutant
+and a fresh cache for the unmutated run, 13.0 / 14.4 s now (one check more; user CPU
+19.9 / 19.7 s -> 11.4 / 12.6 s); the kernel mutant's numba compile (~4 s) is the largest
+part left.
 
 Run ``python test/test_mutation.py`` to print every mutation's result and time.
 """
@@ -74,6 +78,8 @@ for name in ('numpy', 'scipy', 'scipy.optimize', 'scipy.integrate', 'scipy.linal
         pass
 assert not any(m == 'gear_twin' or m.startswith('gear_twin.') for m in sys.modules)
 import importlib, importlib.abc, importlib.util
+import gc
+gc.freeze()     # the preloaded heap out of every child's collections (and copy-on-write)
 
 
 class Mutant(importlib.abc.MetaPathFinder, importlib.abc.Loader):
