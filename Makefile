@@ -33,15 +33,16 @@ setup: $(VENV)/.installed  ## create the venv and install the package (editable)
 demo: setup  ## the main job on the embedded default config
 	$(NETNS) $(VENV)/bin/gear-twin demo
 
-test: setup lint  ## ruff, then the whole pytest suite in a loopback-only network namespace
+test: setup lint  ## ruff and mypy, then the whole pytest suite in a loopback-only network namespace
 	@echo "$(NETNS) $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile $(PYTEST_ARGS)"; \
 	rc=0; $(NETNS) $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile $(PYTEST_ARGS) || rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "make test: FAILED: pytest collected no tests (exit 5)" >&2; \
 	elif [ $$rc -ne 0 ]; then echo "make test: FAILED: pytest exited $$rc" >&2; fi; \
 	exit $$rc
 
-lint: setup  ## ruff with the rule set of ruff.toml
+lint: setup  ## ruff with the rule set of ruff.toml, then mypy on the typed layers (setup.cfg [mypy])
 	$(VENV)/bin/ruff check .
+	$(VENV)/bin/mypy
 
 bench: setup  ## benchmarks of the science core
 	$(NETNS) $(VENV)/bin/gear-twin bench
@@ -56,7 +57,7 @@ figures: setup  ## regenerate the README figures in docs/figures/
 	$(NETNS) $(PY) scripts/readme_figures.py
 
 clean:  ## remove build output and caches (keeps .venv, bags/, reports/)
-	rm -rf build install log dist .eggs *.egg-info .pytest_cache .hypothesis
+	rm -rf build install log dist .eggs *.egg-info .pytest_cache .hypothesis .mypy_cache
 	find . -path ./$(VENV) -prune -o -name __pycache__ -type d -prune -exec rm -rf {} +
 
 distclean: clean  ## clean, and remove the venv

@@ -87,7 +87,7 @@ class GearTwinError(Exception):
         return (_rebuild, (type(self), self.reason, self._fields()), dict(self.__dict__))
 
 
-def _rebuild(cls: type, reason: str, fields: dict) -> GearTwinError:
+def _rebuild(cls: type[GearTwinError], reason: str, fields: dict) -> GearTwinError:
     """An error of ``cls`` from its fields (also for a subclass with its own __init__)."""
     new = cls.__new__(cls)
     GearTwinError.__init__(new, reason, **fields)

@@ -8,13 +8,16 @@ from :meth:`gear_twin.core.pair.GearPair.to_physical`).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 from gear_twin.errors import ConfigError, GearTwinError, did_you_mean
 from gear_twin.limits import (BEAM_COMPLIANCE_FACTOR, BEAM_COMPLIANCE_FACTOR_MAX,
                               COUPLING_LENGTH_FACTOR, COUPLING_LENGTH_FACTOR_MAX,
                               RIM_COUPLING, RIM_COUPLING_LIMIT, SAINSOT_HF_RANGE,
                               SOLID_BLANK_HF)
+
+if TYPE_CHECKING:   # the shafts section's own module parses it (shafts_section.py)
+    from gear_twin.config.shafts_section import ShaftsConfig
 
 
 # --------------------------------------------------------------------------- dataclasses
