@@ -83,9 +83,14 @@ USE_KERNEL = pdas_kernel.AVAILABLE and not os.environ.get("GEAR_TWIN_NO_NUMBA_KE
 #: centre gaps only (the model before, for the study of docs/ltca-tvms.md §5)
 SUBCELL = True
 WARM_POSITIONS = True   #: kernel: position k starts from k − 1's solution (pdas_kernel)
+#: kernel: a cell in partial contact takes its Newton step in √p (pdas_kernel._sqrt_point_py)
+SQRT_STEP = True
+#: kernel: an active cell's gap from its Newton equation, not from C p (pdas_kernel)
+ACTIVE_GAPS = True
 _BLOCKS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 _GROUPS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 _LOCAL: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+_CSCALE: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 
 def normal_force(geo, torque_Nm: float) -> float:
@@ -211,6 +216,13 @@ def _blocks(comp: ToothCompliance):
     return _BLOCKS[comp]
 
 
+def _c_scale(comp: ToothCompliance) -> float:
+    """1 / median(C_ii) over the real cells (N/m), the PDAS parameter c; cached."""
+    if comp not in _CSCALE:
+        _CSCALE[comp] = 1.0 / np.median(np.einsum("kii->ki", comp.C)[comp.mask])
+    return _CSCALE[comp]
+
+
 def _local(comp: ToothCompliance, F: np.ndarray) -> np.ndarray:
     """:func:`local_compliance` (L, n, m), cached per compliance and loads (it depends on
     no gap: the fit loads of every candidate share it); a fresh copy each call."""
@@ -239,7 +251,7 @@ def _pdas(comp: ToothCompliance, gaps: np.ndarray, F: np.ndarray, tol: float,
     Fb = np.repeat(F, n)                                     # (B,)
     g = np.where(maskb, np.asarray(gaps).reshape(B, m), 0.0)
     ncell = maskb.sum(axis=1)
-    c_scale = 1.0 / np.median(np.einsum("kii->ki", C)[mask])    # N/m, PDAS parameter
+    c_scale = _c_scale(comp)                                 # N/m, PDAS parameter
     p, active = _start(maskb, Fb, ncell, start)
     rs = subcell_range(comp, g.reshape(L, n, m)) if rs is None else rs
     rsub = rs.reshape(B, m) * SUBCELL
@@ -250,7 +262,8 @@ def _pdas(comp: ToothCompliance, gaps: np.ndarray, F: np.ndarray, tol: float,
             C, mask, blocks, np.tile(np.arange(n), L), Fb, g, comp.length,
             comp.radius_eff, comp.depth[0], comp.depth[1], p, active,
             comp.youngs_modulus, comp.poisson_ratio, c_scale, NEWTON_FLOOR, tol, max_iter,
-            rsub, csub, GAP_TOL, *((comp.pair, comp.face) * WARM_POSITIONS))
+            rsub, csub, GAP_TOL, *((comp.pair, comp.face) * WARM_POSITIONS),
+            sqrt_step=SQRT_STEP, active_gaps=ACTIVE_GAPS)
         return (p.reshape(L, n, m), Z.reshape(L, n), h.reshape(L, n, m), int(its.max()),
                 conv.reshape(L, n))
     Cb = np.broadcast_to(C, (L, n, m, m)).reshape(B, m, m)
@@ -335,14 +348,18 @@ def solve_many(comp: ToothCompliance, gaps: np.ndarray, torques_Nm, *, tol: floa
     geo = comp.geometry
     torques = np.atleast_1d(np.asarray(torques_Nm, dtype=float))
     if (torques <= 0).any():
-        raise GearTwinError(f"torque = {short_repr(torques.tolist())} N·m: must be > 0")
+        raise GearTwinError("must be > 0", key="torque", value=torques.tolist(),
+                            shown=f"{short_repr(torques.tolist())} N·m")
     gaps = np.asarray(gaps, dtype=float)
     F = np.array([normal_force(geo, t) for t in torques])
     L = F.size
     if gaps.shape != comp.mask.shape and gaps.shape != (L,) + comp.mask.shape:
         raise ValueError(f"gaps shape {gaps.shape} != cells {comp.mask.shape}")
     g = np.broadcast_to(gaps, (L,) + comp.mask.shape)
-    rs, cs = subcell_range(comp, g), _local(comp, F)
+    # the gaps' ranges once when every torque has the same gaps (identical values)
+    rs = np.broadcast_to(subcell_range(comp, gaps), g.shape) if gaps.ndim == 2 else \
+        subcell_range(comp, g)
+    cs = _local(comp, F)
     p, Z, h, it, conv = _pdas(comp, g, F, tol, max_iter, start, rs, cs)
     if not conv.all():
         for li, k in zip(*np.nonzero(~conv)):

@@ -10,42 +10,43 @@ for the cell loads p (N) and the approach Z (m) of one mesh position at one load
                   r = g + δ_H(p̄) − T p̄,  Z = (F_n + Σ x2) / Σ x1,  p_A = Z x1 − x2,
     gap           h = g + C p + δ_H(p) min(1, p / p̄) + δ_s(p) − Z           (m)
 
-with the partial contact δ_s of a cell (``rsub``, ``csub``; :mod:`gear_twin.core.contact.partial_contact`)
-linearised at p itself (its slope is finite at 0) and added to δ_H and T, and the same
-stop (active set repeated, max |Δp| <= tol F_n, p >= 0, |h| <= ``gap_tol``
-on the cells loaded above the floor). The Newton matrix
-is symmetric positive definite (C is a symmetric compliance, T > 0), so it is factored by
-Cholesky instead of LU, and only on the active cells (used only for an exactly
-symmetric C; a pivot <= 0 leaves the system to the serial fallback). C couples the cells
-of one tooth pair and (the rim coupling of the slice and the FE compliance) those of
-adjacent pairs only: its rows have an envelope that starts at the previous pair, and the
-factorisation is an envelope (skyline) Cholesky that skips everything before it
-(``block`` = the first cell of each row's envelope, :func:`block_starts`). Two savings
-that keep the arithmetic of the iteration: C p is summed over the active cells only (p
-is 0 elsewhere), and the Hertz terms of a cell at the load floor (every inactive cell) are
-evaluated once per system. The arithmetic differs from the numpy path only by round-off (LU vs
-Cholesky, libm vs numpy transcendental functions): loads agree to ~1e-12 F_n
-(test/test_pdas_kernel.py).
+with the partial contact δ_s of a cell (``rsub``, ``csub``; :mod:`.partial_contact`) linearised
+at p itself (its slope is finite at 0) and added to δ_H and T, and the same stop (active
+set repeated, max |Δp| <= tol F_n, p >= 0, |h| <= ``gap_tol`` on the cells loaded above
+the floor). The Newton matrix is symmetric positive definite (C a symmetric compliance,
+T > 0): it is factored by Cholesky, on the active cells only (for an exactly symmetric C;
+a pivot <= 0 leaves the system to the serial fallback). C couples the cells of one tooth
+pair and (the rim coupling) those of adjacent pairs only, so the factorisation is an
+envelope (skyline) Cholesky that skips what lies before each row's envelope (``block``,
+:mod:`.envelope`). C p is summed over the active cells only (p is 0 elsewhere), the Hertz
+terms of a cell at the load floor (every inactive one) once per system; with
+``active_gaps`` (``ltca.ACTIVE_GAPS``) an active cell's g + (C p)_i − Z is read off its
+Newton equation, −(δ_H(p̄) + T (p − p̄)) (to round-off, ~1e-19 m), so C p is summed for
+the inactive cells only (~9 % of the kernel; loads bit-identical for the designs
+measured). The arithmetic differs from the numpy path by round-off only (LU vs Cholesky,
+libm vs numpy transcendentals): loads agree to ~1e-12 F_n (test/test_pdas_kernel.py).
 
-Start (``pair`` and ``face`` given, ``ltca.WARM_POSITIONS``): each system whose previous
-system is the previous mesh position at the same load, and converged, starts from that
-solution moved with the contact lines (:func:`_start_from_previous_py`: per tooth pair
-the line load interpolated along the face, scaled to F_n) instead of the all-active start.
-The first Newton systems are then the size of the loaded patch, not of every cell, and
-fewer are needed: a three-load solve of the default 48 x 48 grid takes 25 instead of 34 ms
-and 990 instead of 1 160 Newton steps (cold designs, one run, machine shared). The solution
-is the same (the stop is unchanged): loads within 1e-9 F_n of the numpy path (test).
+Start (``pair`` and ``face`` given, ``ltca.WARM_POSITIONS``): a system whose previous one is
+the previous mesh position at the same load, converged, starts from that solution moved
+with the contact lines (:func:`_start_from_previous_py`: per tooth pair the line load
+interpolated along the face, scaled to F_n), not from the all-active start: 990 instead of
+1 160 Newton steps per three-load solve at 48 x 48; loads within 1e-9 F_n of numpy (test).
 
-Why: numpy's batched ``linalg.solve`` on 36×36 systems and the elementwise passes over
-(systems × cells × cells) arrays cost ~2.5 ms per Newton iteration of the 144 systems of a
-three-load TVMS; the compiled loop does the same work in a fraction of that (numbers in
-docs/misalignment.md, "Speed"). Without numba (``AVAILABLE`` False) the numpy path runs.
-``cache=True``: the compiled code is stored in this user's private folder, verified before
-it is loaded (:mod:`gear_twin.runtime.jitcache`), so the GA's worker processes load it instead
-of compiling: the first three-load LTCA of a process costs 1.7 s when it compiles, 0.29 s
-when it loads the cache (numba's import included), then ~3.5 ms. ``error_model="numpy"``:
-a division by zero (e.g. a subnormal torque) gives inf / nan as in the numpy path, which
-the callers report as a non-finite result, instead of raising.
+Step in √p (``sqrt_step``, ``ltca.SQRT_STEP``): a cell in partial contact has the gap law
+δ_s = −(√r − √u)², u ∝ p, whose slope grows without bound as its load falls, so Newton
+steps in p crawl to the patch edge. Such a cell takes the same step in y = √p: the solve is
+unchanged (Δy = Δp / (2√p)), only the next linearisation point moves, to (√p + Δp/(2√p))²,
+and a cell whose √p stays > 0 stays in contact (:func:`_sqrt_point_py`). The stop is
+unchanged and tested on the Newton iterate: loads within 1e-10 F_n of the p-step path
+(measured; test 1e-9), ~500 instead of ~750 Newton steps per three-load solve at 48 x 48.
+
+Why: numpy's batched ``linalg.solve`` and elementwise passes over (systems × cells ×
+cells) cost ~2.5 ms per Newton iteration of a three-load TVMS (docs/misalignment.md,
+"Speed"). Without numba (``AVAILABLE`` False) the numpy path runs. ``cache=True``: the
+compiled code is kept in this user's private folder, verified before it is loaded
+(:mod:`gear_twin.runtime.jitcache`): a GA worker loads it (0.29 s) instead of compiling
+(1.7 s). ``error_model="numpy"``: a division by zero gives inf / nan as in the numpy path
+(reported by the callers as a non-finite result) instead of raising.
 """
 from __future__ import annotations
 
@@ -54,6 +55,7 @@ import math
 
 import numpy as np
 
+from gear_twin.core.contact.envelope import block_starts
 from gear_twin.runtime import jitcache
 
 __all__ = ["AVAILABLE", "pdas_batch", "block_starts"]
@@ -69,51 +71,6 @@ LINEAR_BELOW = 1e-4
 SUBFLOOR_GAP = 1000.0
 #: cap of t = d / a in the Hertz depth term (a -> 0), as in hertz.approach_and_slope
 T_CAP = 1e100
-
-
-def block_starts(pair: np.ndarray, mask: np.ndarray, C: np.ndarray | None = None
-                 ) -> np.ndarray:
-    """(n, m) int64: for every cell i the first cell of the envelope of row i of C — the
-    first real cell of the earliest tooth-pair run that C couples with i's run (runs:
-    contiguous cells of one tooth pair; padded cells continue the run before them; run r
-    is coupled with an earlier run s when C[k] has a non-zero entry between them), made
-    non-decreasing along the cells (a suffix minimum, which only widens envelopes). Then
-    C[k, i, j] = 0 for j < start(i), and the Cholesky factor of C_AA + diag T keeps that
-    profile (no fill-in outside it: the envelope / skyline Cholesky). Uncoupled pairs give
-    one block per pair; the default slice and the FE compliance couple adjacent pairs, so
-    row i reaches back to the previous pair's first cell. All 0 (one dense block) at a
-    position where the cells of a pair are not contiguous. ``C`` None: pairs uncoupled."""
-    n, m = mask.shape
-    out = np.zeros((n, m), dtype=np.int64)
-    for k in range(n):
-        runs, prev, seen, ok = [], None, set(), True     # (first cell, end) of each run
-        for i in range(m):
-            if mask[k, i] and pair[k, i] != prev:
-                if pair[k, i] in seen:
-                    ok = False
-                seen.add(pair[k, i])
-                prev = pair[k, i]
-                if runs:
-                    runs[-1][1] = i
-                runs.append([i, m])
-        if not ok or not runs:
-            continue
-        runs[0][0] = 0                                   # leading padding joins run 0
-        first = []
-        for r, (a, b) in enumerate(runs):
-            start = a
-            if C is not None:
-                for s_ in range(r):
-                    sa, sb = runs[s_]
-                    if C[k, a:b, sa:sb].any():
-                        start = sa
-                        break
-            first.append(start)
-        for r in range(len(runs) - 2, -1, -1):           # non-decreasing envelope starts
-            first[r] = min(first[r], first[r + 1])
-        for (a, b), start in zip(runs, first):
-            out[k, a:b] = start
-    return out
 
 
 def _hertz_py(q, R, E, nu, d1, d2):
@@ -157,13 +114,41 @@ def _partial_py(p, r, c, L):
     return -(sr - su) * (sr - su), (c / L) * (sr / su - 1.0)
 
 
+def _sqrt_point_py(po, pn, pr):
+    """Next linearisation point of a cell in partial contact (load po > 0 below pr, where
+    all of it touches) after the Newton step po -> pn: that step in √p, (√po + (pn − po) /
+    (2√po))², capped at pr; pn when pn or po >= pr (no √ law) or when √p would be <= 0."""
+    if pn >= pr or po >= pr:
+        return pn
+    y = (po + pn) / (2.0 * math.sqrt(po))
+    if not y > 0.0:
+        return pn
+    return min(y * y, pr)
+
+
 def _start_from_previous_py(b, k, kp, mask, pair, face, length, p, active, F, pw):
     """Start system b (position k) from the converged loads of system b − 1 (position
-    kp, the same load): per tooth pair, the line load p / ℓ interpolated linearly along
-    the face to the cells of k (beyond the previous cells of that pair the nearest one's;
-    0 on a pair new at k), times the cells' lengths, scaled to F[b]; the active set is where that start is > 0. False (p
-    and active untouched) when it gives no load."""
+    kp, same load): per tooth pair the line load p / ℓ interpolated linearly along the face
+    to the cells of k (beyond the previous cells of that pair the nearest one's; 0 on a
+    pair new at k), times the cells' lengths, scaled to F[b]; active where > 0. False (p
+    and active untouched) if no load. The previous cells are bucketed by pair and, where
+    each bucket's faces increase (the contact grid's), bisected: the same choice of
+    neighbours as a scan of every cell (test), ~0.2 instead of ~1.0 ms per 144 systems."""
     m = mask.shape[1]
+    order = np.empty(m, dtype=np.int64)   # real cells of kp by pair, stable (insertion:
+    nj = 0                                # O(m), each pair's cells are contiguous)
+    for j in range(m):
+        if mask[kp, j]:
+            c = nj - 1
+            while c >= 0 and pair[kp, order[c]] > pair[kp, j]:
+                order[c + 1] = order[c]
+                c -= 1
+            order[c + 1] = j
+            nj += 1
+    ordered = True                        # face strictly increasing along each bucket
+    for c in range(1, nj):
+        if pair[kp, order[c]] == pair[kp, order[c - 1]]:
+            ordered = ordered and face[kp, order[c]] > face[kp, order[c - 1]]
     tot = 0.0
     for i in range(m):
         pw[i] = 0.0
@@ -174,8 +159,39 @@ def _start_from_previous_py(b, k, kp, mask, pair, face, length, p, active, F, pw
         jhi = -1
         zlo = -np.inf
         zhi = np.inf
-        for j in range(m):
-            if mask[kp, j] and pair[kp, j] == pair[k, i]:
+        lo, hi = 0, nj                    # the bucket of i's pair: binary search
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if pair[kp, order[mid]] < pair[k, i]:
+                lo = mid + 1
+            else:
+                hi = mid
+        e = nj
+        a = lo
+        while a < e:
+            mid = (a + e) // 2
+            if pair[kp, order[mid]] <= pair[k, i]:
+                a = mid + 1
+            else:
+                e = mid
+        if ordered:                       # the last cell at z <= zi, the first at z >= zi
+            a, c = lo, e
+            while a < c:
+                mid = (a + c) // 2
+                if face[kp, order[mid]] <= zi:
+                    a = mid + 1
+                else:
+                    c = mid
+            if a > lo:
+                jlo = order[a - 1]
+                zlo = face[kp, jlo]
+            c = a - 1 if a > lo and zlo == zi else a
+            if c < e:
+                jhi = order[c]
+                zhi = face[kp, jhi]
+        else:
+            for c in range(lo, e):        # its cells in index order, as a scan of all
+                j = order[c]
                 zj = face[kp, j]
                 if zlo < zj <= zi:
                     zlo = zj
@@ -203,8 +219,8 @@ def _start_from_previous_py(b, k, kp, mask, pair, face, length, p, active, F, pw
 
 
 def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, rsub, csub, p, active,
-                   E, nu, c_scale, floor_frac, tol, max_iter, gap_tol, warm, pair, face, Z,
-                   h, conv, iters):
+                   E, nu, c_scale, floor_frac, tol, max_iter, gap_tol, warm, sqrt_step,
+                   active_gaps, pair, face, Z, h, conv, iters):
     B = F.shape[0]
     m = mask.shape[1]
     idx = np.empty(m, dtype=np.int64)
@@ -320,17 +336,24 @@ def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, rsub, csub, 
                     h[b, i] = 0.0
                     continue
                 pmin = min(pmin, pn[i])
+                lin = 0.0
+                if active[b, i]:    # g + C pn − z of an active cell, from its Newton equation
+                    lin = -(dH[i] + T[i] * (pn[i] - max(p[b, i], pf)))
                 pl = max(pn[i], pf)
                 dH[i], T[i] = _cell_hertz(pl, pf, dHf[i], Tf[i], length[k, i], reff[k, i],
                                           E, nu, d1[k, i], d2[k, i])
-                hi = g[b, i] + dH[i] * min(max(pn[i] / pl, 0.0), 1.0) - z
+                hi = dH[i] * min(max(pn[i] / pl, 0.0), 1.0)
                 if rsub[b, i] > 0.0:
                     ds, ts = _partial(pn[i], rsub[b, i], csub[b, i], length[k, i])
                     dH[i] += ds + ts * (pl - max(pn[i], 0.0))   # its tangent, read at pl
                     T[i] += ts
                     hi += ds
-                for jj in range(na):                # pn is 0 off the active cells
-                    hi += C[k, i, idx[jj]] * pn[idx[jj]]
+                if active[b, i] and active_gaps:
+                    hi += lin
+                else:
+                    hi += g[b, i] - z
+                    for jj in range(na):            # pn is 0 off the active cells
+                        hi += C[k, i, idx[jj]] * pn[idx[jj]]
                 h[b, i] = hi
                 if pn[i] >= pf:
                     gres = max(gres, abs(hi))
@@ -338,19 +361,35 @@ def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, rsub, csub, 
                     gres = max(gres, abs(hi) / SUBFLOOR_GAP)
             for i in range(m):
                 na_i = mask[k, i] and (pn[i] - c_scale * h[b, i] > 0.0)
+                pb = pn[i]
+                if sqrt_step and active[b, i] and rsub[b, i] > 0.0 and p[b, i] > pf:
+                    pb = _sqrt_point(p[b, i], pn[i], rsub[b, i] * length[k, i] / csub[b, i])
+                    if pb != pn[i]:
+                        na_i = True          # the step in √p keeps the cell in contact
                 if na_i != active[b, i]:
                     same = False
                 active[b, i] = na_i
                 p[b, i] = pn[i]
+                if pb != pn[i] and na_i:     # the next linearisation point
+                    p[b, i] = pb
+                    pl = max(pb, pf)
+                    dH[i], T[i] = _cell_hertz(pl, pf, dHf[i], Tf[i], length[k, i],
+                                              reff[k, i], E, nu, d1[k, i], d2[k, i])
+                    ds, ts = _partial(pb, rsub[b, i], csub[b, i], length[k, i])
+                    dH[i] += ds + ts * (pl - pb)
+                    T[i] += ts
             Z[b] = z
             if same and step <= tol * F[b] and pmin >= 0.0 and gres <= gap_tol:
                 conv[b] = True
+                for i in range(m):           # the accepted iterate is the Newton one
+                    p[b, i] = pn[i]
                 break
 
 
 _hertz = _hertz_py          # the compiled one after _compiled() (numba resolves globals then)
 _cell_hertz = _cell_hertz_py
 _partial = _partial_py
+_sqrt_point = _sqrt_point_py
 _start_prev = _start_from_previous_py
 _KERNEL = []
 
@@ -366,15 +405,14 @@ def _compiled():
     """The compiled batch function (numba.njit, cache=True, its cache in this user's
     private folder), built once per process; None without such a folder."""
     if not _KERNEL:
-        global _hertz, _cell_hertz, _partial, _start_prev
+        global _hertz, _cell_hertz, _partial, _start_prev, _sqrt_point
         numba = jitcache.numba_module()
         if numba is None:
             _KERNEL.append(None)
             return None
-        _hertz = numba.njit(cache=True, inline="always", error_model="numpy")(_hertz_py)
-        _cell_hertz = numba.njit(cache=True, inline="always",
-                                 error_model="numpy")(_cell_hertz_py)
-        _partial = numba.njit(cache=True, inline="always", error_model="numpy")(_partial_py)
+        inline = numba.njit(cache=True, inline="always", error_model="numpy")
+        _hertz, _cell_hertz, _partial, _sqrt_point = (
+            inline(f) for f in (_hertz_py, _cell_hertz_py, _partial_py, _sqrt_point_py))
         _start_prev = numba.njit(cache=True, error_model="numpy")(_start_from_previous_py)
         _KERNEL.append(jitcache.seal_after(
             numba.njit(cache=True, error_model="numpy")(_pdas_batch_py)))
@@ -383,7 +421,7 @@ def _compiled():
 
 def pdas_batch(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E, nu,
                c_scale, floor_frac, tol, max_iter, rsub=None, csub=None, gap_tol=1e-13,
-               pair=None, face=None):
+               pair=None, face=None, sqrt_step=False, active_gaps=False):
     """Run the PDAS of every system b (position ``pos[b]``, load ``F[b]``, gaps
     ``g[b]``) from the loads ``p`` and active set ``active`` (B, m), in place;
     ``rsub`` / ``csub`` (B, m): half-range of the gap over each cell and the local
@@ -391,10 +429,8 @@ def pdas_batch(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E, nu
     None: zero range, no partial contact).
     Returns (Z (B,), h (B, m), converged (B,), iterations (B,))."""
     B, m = g.shape
-    Z = np.zeros(B)
-    h = np.zeros((B, m))
-    conv = np.zeros(B, dtype=np.bool_)
-    iters = np.zeros(B, dtype=np.int64)
+    Z, h = np.zeros(B), np.zeros((B, m))
+    conv, iters = np.zeros(B, dtype=np.bool_), np.zeros(B, dtype=np.int64)
     rsub = np.zeros((B, m)) if rsub is None else np.ascontiguousarray(rsub, dtype=float)
     csub = np.ones((B, m)) if csub is None else np.ascontiguousarray(csub, dtype=float)
     warm = pair is not None and face is not None
@@ -407,5 +443,6 @@ def pdas_batch(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E, nu
                 np.ascontiguousarray(reff), np.ascontiguousarray(d1),
                 np.ascontiguousarray(d2), rsub, csub, p, active, float(E), float(nu),
                 float(c_scale), float(floor_frac), float(tol), int(max_iter),
-                float(gap_tol), warm, pair, face, Z, h, conv, iters)
+                float(gap_tol), warm, bool(sqrt_step), bool(active_gaps), pair, face, Z, h,
+                conv, iters)
     return Z, h, conv, iters
