@@ -525,3 +525,51 @@ def test_csv_export_never_writes_through_a_planted_link(tmp_path):
     write_atomically(out, lambda fh: fh.write("a,b\n1,2\n"))
     assert victim.read_bytes() == b"precious"
     assert out.read_text() == "a,b\n1,2\n" and stat.S_IMODE(out.stat().st_mode) == 0o644
+
+
+@pytest.mark.parametrize("flushed_first", [False, True], ids=["no-flush", "after-a-flush"])
+def test_a_full_disk_counts_what_the_complete_chunks_hold(tmp_path, monkeypatch,
+                                                          flushed_first):
+    """The disk fills before the recorder's first flush (a fast run onto a small disk:
+    the run-up above once claimed 0 messages recorded while its complete chunks held
+    some): chunks completed by their size count. close() returns per topic exactly what
+    the complete chunks' message indexes list (> 0, never more than was written), the
+    error line gives the same total, and recover reads at least that many back (the
+    chunk whose indexes the full disk cut off too)."""
+    import errno
+
+    from gear_twin.io import topics as T
+    from gear_twin.io.bag.mcap_stream import McapStream
+    from gear_twin.io.bag.messages import joint_state
+    from gear_twin.io.bag.reader import bag_counts
+    from gear_twin.io.bag.recover import recover
+    from gear_twin.io.bag.writer import BagWriteError, BagWriter
+
+    w = BagWriter(tmp_path / "b", engine="lean", chunk_size=4096)
+    w.add_topic(T.GRATINGS, T.TOPIC_TYPES[T.GRATINGS])
+    w.add_topic(T.TRUTH, T.TOPIC_TYPES[T.TRUTH])
+    msg = joint_state(1, T.GRATING_NAMES, position=(0.0, 0.0))
+    if flushed_first:
+        w.write_message(T.GRATINGS, 0, msg)
+        w.flush()
+    real, written = McapStream._write, {"n": 0}
+
+    def write(self, data):                      # the disk holds ~40 KB more
+        written["n"] += len(data)
+        if written["n"] > 40_000:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        real(self, data)
+
+    monkeypatch.setattr(McapStream, "_write", write)
+    sent = 0
+    with pytest.raises(BagWriteError) as err:
+        for i in range(1, 100_000):
+            w.write_message(T.GRATINGS if i % 3 else T.TRUTH, i, msg)
+            sent += 1
+    counts = w.close()
+    monkeypatch.undo()
+    kept = err.value.recoverable
+    assert kept > 0 and sum(counts.values()) == kept <= sent + flushed_first
+    assert f"the {kept} messages of its complete chunks" in str(err.value)
+    got = bag_counts(recover(tmp_path / "b", tmp_path / "r")["bag"])
+    assert all(got.get(t, 0) >= n for t, n in counts.items()), (got, counts)

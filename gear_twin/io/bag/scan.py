@@ -52,11 +52,16 @@ def is_complete(f: Path) -> bool:
 def indexed_messages(f: Path) -> int:
     """Messages listed by the complete message-index records of an MCAP file (the
     messages of its complete chunks); 0 for a file that is not MCAP or unreadable."""
-    n = 0
+    return sum(indexed_per_channel(f).values())
+
+
+def indexed_per_channel(f: Path) -> dict[int, int]:
+    """:func:`indexed_messages` per channel id ({} for a file that is not MCAP)."""
+    n: dict[int, int] = {}
     try:
         with open(f, 'rb') as fh:
             if fh.read(8) != MCAP_MAGIC:
-                return 0
+                return {}
             size = f.stat().st_size
             pos = 8
             while pos + 9 <= size:
@@ -66,8 +71,8 @@ def indexed_messages(f: Path) -> int:
                 if end > size:
                     break
                 if op == 0x07 and length >= 6:
-                    _cid, rlen = _INDEX.unpack(fh.read(6))
-                    n += rlen // 16
+                    cid, rlen = _INDEX.unpack(fh.read(6))
+                    n[cid] = n.get(cid, 0) + rlen // 16
                 elif op in (0x0F, 0x02):        # data end / footer: the rest is summary
                     break
                 pos = end

@@ -43,7 +43,7 @@ from gear_twin.io.bag.ownership import (
     refuse_dangerous,
     replaceable_files,
 )
-from gear_twin.io.bag.scan import indexed_messages
+from gear_twin.io.bag.scan import indexed_per_channel
 from gear_twin.runtime.securefile import atomic_write
 
 #: chunk size (bytes, uncompressed) of the MCAP writer
@@ -190,8 +190,12 @@ class BagWriter:
             self._stream.flush()
         except (OSError, ValueError):  # the buffered tail cannot be written (disk full)
             pass
-        kept = indexed_messages(self.file) if getattr(self, 'file', None) else 0
-        return BagWriteError(self.path, exc, max(kept, 0))
+        per = indexed_per_channel(self.file) if getattr(self, 'file', None) else {}
+        for topic, t in self._topics.items():  # the complete chunks hold these, even
+            kept_t = min(per.get(t.channel_id, 0), t.count)     # before a first flush
+            if kept_t > self._flushed.get(topic, 0):
+                self._flushed[topic] = kept_t
+        return BagWriteError(self.path, exc, sum(per.values()))
 
     def _guard(self, fn: Callable, *a: Any) -> Any:
         """Call a writing function; an OSError becomes a :class:`BagWriteError`."""
@@ -366,8 +370,9 @@ class BagWriter:
         early, recorded as ``gear_twin.partial`` (``gear-twin analyze`` reports it). Safe
         to call twice. After a failed write (already raised as :class:`BagWriteError`) it
         finishes nothing — the bag stays unfinished, its flushed chunks recoverable —
-        releases the lock and returns the counts at the last successful flush (what the
-        complete chunks hold at least: never more than was written), so a ``finally:
+        releases the lock and returns what the complete chunks hold (their message
+        indexes at the failure, or the last successful flush: never more than was written;
+        a chunk completed by its size before the first flush counts), so a ``finally:
         close()`` adds no second error. ``metadata.yaml`` is written to an exclusive
         temporary and renamed (:func:`gear_twin.runtime.securefile.atomic_write`)."""
         if self.closed:
