@@ -247,6 +247,11 @@ MUTATIONS = (
              "return roll + 0.5 * veh.air_density * veh.drag_area * v ** 2",
              "return roll + veh.air_density * veh.drag_area * v ** 2",
              ("test/test_duty_cycle.py::test_constant_speed_gives_the_road_load_torque_by_hand",)),
+    Mutation("shafts-periodic-state-without-wind-up", "core/dynamics/harmonic_balance.py",
+             "X[0, sup] = (f[sup] - g[sup] * F0) / k[sup]",
+             "X[0, sup] = (0.0 * f[sup] - g[sup] * F0) / k[sup]",
+             ("test/test_shafts_time.py::"
+              "test_harmonic_balance_state_returns_to_itself_after_one_period",)),
 )
 
 

@@ -82,6 +82,18 @@ def test_harmonic_balance_is_the_transient_periodic_state(model, curve, speed):
     assert math.sqrt(np.mean(a ** 2)) == pytest.approx(ss.rms_discrete(), rel=1e-9)
 
 
+def test_harmonic_balance_state_returns_to_itself_after_one_period(model, curve):
+    """The cheap form of the check above (the mutation check's covering test): solve_ivp
+    (DOP853, rtol 1e-9) started at the harmonic-balance state at 5000 rpm is back at it
+    after one mesh period, within integrate_to_periodic's tolerance (1e-6 relative,
+    displacements and velocities apart). A mean state without the couplings' wind-up
+    fails it at once (where the full check runs 4000 periods to say so)."""
+    ss = model.steady_state(curve, TORQUE, 5000.0, points=S)
+    ref = integrate_to_periodic(model, curve, TORQUE, 5000.0, points=S, max_periods=1,
+                                chunk=1, initial=periodic_state(model, ss, 0.0))
+    assert ref["converged"] and ref["periods"] == 1
+
+
 def test_rigid_massless_shafts_step_like_the_lumped_model(curve):
     """The lumped model is the limit in the time domain too: from static equilibrium,
     30 mesh periods at 4000 rpm, the shafts stepper's LOA acceleration, mesh force and
