@@ -30,10 +30,11 @@ collector before it forks (``gc.freeze``: pytest's collections at the end of eac
 walked, and copied on write, the whole preloaded heap: a trivial test's child 0.35 s ->
 0.09 s); pytest's plugins are not auto-loaded in the child (hypothesis's is loaded by
 name). ``pytest -q test/test_mutation.py`` in one process on the shared 2-core machine
-(load average ~1.5), two alternating pairs: 22.6 / 23.5 s with a package copy per mutant
-and a fresh cache for the unmutated run, 13.0 / 14.4 s now (one check more; user CPU
-19.9 / 19.7 s -> 11.4 / 12.6 s); the kernel mutant's numba compile (~4 s) is the largest
-part left.
+(load average ~1.5), alternating with the module as it was (a package copy per mutant, a
+fresh cache for the unmutated run): 22.6 / 23.5 s -> 13.0 / 14.4 s for the 18 mutations
+(user CPU 19.9 / 19.7 s -> 11.4 / 12.6 s); with the shafts wind-up mutation back (19,
+its cheap covering test) 33.3 / 34.4 s -> 22.3 / 25.4 s in a slower hour. The kernel
+mutant's numba compile (~4-5 s) is the largest part left.
 
 Run ``python test/test_mutation.py`` to print every mutation's result and time.
 """
