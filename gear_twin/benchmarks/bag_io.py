@@ -33,11 +33,8 @@ from pathlib import Path
 
 import numpy as np
 
-from gear_twin.io.bag.messages import joint_state, serialize
-from gear_twin.io.bag.writer import BagWriter
-from gear_twin.io.csv_import import read_csv
-from gear_twin.io.measured_bag import write_bag
-from gear_twin.io.topics import GRATING_NAMES, GRATINGS, TOPIC_TYPES
+from gear_twin.io import GRATINGS, GRATING_NAMES, TOPIC_TYPES, read_csv, write_bag
+from gear_twin.io.bag import BagWriter, joint_state, serialize
 from gear_twin.units import US
 
 #: messages per recorder-path run, rows of the import benchmark

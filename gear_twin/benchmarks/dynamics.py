@@ -37,19 +37,13 @@ import time
 
 import numpy as np
 
-from gear_twin.config.loader import load_config
-from gear_twin.core.dynamics.model import DynamicModel
-from gear_twin.core.dynamics.modes import modes
-from gear_twin.core.dynamics.runup import run_up, run_up_map, speed_grid
-from gear_twin.core.dynamics.stepper import TimeStepper
-from gear_twin.core.dynamics.transient import integrate_to_periodic
-from gear_twin.core.flank.modification import Modification, PhysicalModification
-from gear_twin.core.geometry import GearGeometry
-from gear_twin.core.optimize.duty_cycle import duty_context, duty_cycle_map, evaluate_duty_cycle
-from gear_twin.core.optimize.evaluator import Evaluator
-from gear_twin.core.optimize.ga import optimize
-from gear_twin.core.optimize.objective import EvaluationContext, evaluate
-from gear_twin.core.optimize.pareto import optimize_pareto
+from gear_twin.config import load_config
+from gear_twin.core import GearGeometry
+from gear_twin.core.dynamics import (DynamicModel, TimeStepper, integrate_to_periodic, modes,
+                                     run_up, run_up_map, speed_grid)
+from gear_twin.core.flank import Modification, PhysicalModification
+from gear_twin.core.optimize import (EvaluationContext, Evaluator, duty_context, duty_cycle_map,
+                                     evaluate, evaluate_duty_cycle, optimize, optimize_pareto)
 from gear_twin.units import from_um, to_um
 
 
@@ -142,7 +136,7 @@ def run(repeats: int = 7) -> dict:  # noqa: D103
     out["runup_speeds"] = len(speeds)
     out["runup_one_load_s"] = statistics.median(ts1)
     out["runup_seven_loads_s"] = statistics.median(ts7)
-    out["modes_ms"] = _median_ms(lambda: modes(model, 4.5e8), repeats, 5)
+    out["modes_ms"] = _median_ms(lambda: modes.modes(model, 4.5e8), repeats, 5)
     out["duty_map_ms"] = _median_ms(lambda: duty_cycle_map(cfg), repeats)
     dm = duty_cycle_map(cfg)
     dctx = duty_context(ctx, dm)

@@ -21,12 +21,10 @@ import time
 
 import numpy as np
 
-from gear_twin.config.loader import config_with, load_config
-from gear_twin.core.contact.fe.build import clear_memory, fe_compliance, gear_influence
-from gear_twin.core.flank.modification import Modification
-from gear_twin.core.geometry import GearGeometry
-from gear_twin.core.pair import GearPair
-from gear_twin.core.slice_calibration import tvms_harmonics
+from gear_twin.config import config_with, load_config
+from gear_twin.core import GearGeometry, GearPair, tvms_harmonics
+from gear_twin.core.contact.fe import clear_memory, fe_compliance, gear_influence
+from gear_twin.core.flank import Modification
 from gear_twin.runtime.progress import progress
 from gear_twin.units import MM, UM
 

@@ -34,14 +34,11 @@ import time
 
 import numpy as np
 
-from gear_twin.config.loader import load_config
+from gear_twin.config import load_config
+from gear_twin.core import GearGeometry, GearPair
 from gear_twin.core.contact import compliance, contact_grid, ltca
-from gear_twin.core.flank import physical
-from gear_twin.core.flank.modification import Modification, PhysicalModification
-from gear_twin.core.geometry import GearGeometry
-from gear_twin.core.optimize.objective import EvaluationContext, evaluate
-from gear_twin.core.optimize.robust import RobustObjective
-from gear_twin.core.pair import GearPair
+from gear_twin.core.flank import Modification, PhysicalModification, physical
+from gear_twin.core.optimize import EvaluationContext, RobustObjective, evaluate
 from gear_twin.errors import GearTwinError
 from gear_twin.units import UM
 

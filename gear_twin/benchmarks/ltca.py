@@ -59,19 +59,12 @@ import time
 import numpy as np
 
 from gear_twin.benchmarks.grid_study import speed, time_candidates
-from gear_twin.config.loader import load_config
-from gear_twin.core.contact import compliance, contact_grid
-from gear_twin.core.contact import ltca as ltca_mod
-from gear_twin.core.contact.compliance import build_compliance, options_of
-from gear_twin.core.contact.iso_khb import iso_khb_method_c
-from gear_twin.core.contact.ltca import solve_many
-from gear_twin.core.contact.misalignment import Misalignment
-from gear_twin.core.flank.modification import Modification, PhysicalModification
-from gear_twin.core.flank.physical import to_physical
-from gear_twin.core.optimize.objective import EvaluationContext, evaluate
-from gear_twin.core.optimize.robust import RobustObjective
-from gear_twin.core.geometry import GearGeometry
-from gear_twin.core.pair import GearPair
+from gear_twin.config import load_config
+from gear_twin.core import GearGeometry, GearPair
+from gear_twin.core.contact import (Misalignment, build_compliance, compliance, contact_grid,
+                                    iso_khb_method_c, ltca as ltca_mod, options_of, solve_many)
+from gear_twin.core.flank import Modification, PhysicalModification, to_physical
+from gear_twin.core.optimize import EvaluationContext, RobustObjective, evaluate
 from gear_twin.units import from_um
 
 

@@ -38,12 +38,12 @@ import time
 from pathlib import Path
 
 from gear_twin.benchmarks import rig_bridge
-from gear_twin.core.rig.scenario import check_network_env
+from gear_twin.core.rig import check_network_env
 from gear_twin.io import topics as T
 
 
 def run(repeats: int = 3, duration_s: float = 60.0, bridge_only: bool = False) -> dict:
-    from gear_twin.nodes.rig import run_scenario
+    from gear_twin.nodes import run_scenario
 
     out: dict = {'load_average_before': os.getloadavg()[0]}
     out.update(rig_bridge.run(duration_s))

@@ -26,7 +26,7 @@ block path's, measured in the same run. The graph side (processes, listeners) is
 """
 from __future__ import annotations
 
-from gear_twin.nodes.bench_bridge import run_bridge_cases
+from gear_twin.nodes import run_bridge_cases
 
 #: default rates (Hz) and output paths
 RATES = (10000, 20000, 50000)

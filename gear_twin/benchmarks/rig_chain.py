@@ -30,8 +30,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-from gear_twin.core.rig.scenario import check_network_env
-from gear_twin.nodes.bench_consumers import chain_case
+from gear_twin.core.rig import check_network_env
+from gear_twin.nodes import chain_case
 
 RATES_HZ = (10000, 20000, 50000)
 #: quiet time after the last estimated sample before a case ends (s)

@@ -32,8 +32,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-from gear_twin.core.rig.scenario import check_network_env
-from gear_twin.nodes.bench_consumers import consumers_case
+from gear_twin.core.rig import check_network_env
+from gear_twin.nodes import consumers_case
 
 RATES_HZ = (10_000, 20_000, 50_000)
 PATHS = ('sample', 'block')

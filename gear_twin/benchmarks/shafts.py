@@ -32,15 +32,12 @@ from pathlib import Path
 
 import numpy as np
 
-from gear_twin.config.loader import config_with, load_config
-from gear_twin.core.dynamics.model import DynamicModel
-from gear_twin.core.dynamics.runup import run_up, speed_grid
-from gear_twin.core.flank.modification import Modification, PhysicalModification
-from gear_twin.core.geometry import GearGeometry
-from gear_twin.core.optimize.objective import EvaluationContext, evaluate
-from gear_twin.core.pair import GearPair
-from gear_twin.core.rig.driveline_plant import DriveLinePlant
-from gear_twin.core.rig.plant import DynamicsPlant, ModelSettings
+from gear_twin.config import config_with, load_config
+from gear_twin.core import GearGeometry, GearPair
+from gear_twin.core.dynamics import DynamicModel, run_up, speed_grid
+from gear_twin.core.flank import Modification, PhysicalModification
+from gear_twin.core.optimize import EvaluationContext, evaluate
+from gear_twin.core.rig import DriveLinePlant, DynamicsPlant, ModelSettings
 from gear_twin.units import from_um, rpm_to_rad_s
 
 

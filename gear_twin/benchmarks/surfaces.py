@@ -20,14 +20,11 @@ import time
 
 import numpy as np
 
-from gear_twin.config.loader import load_config
-from gear_twin.core.contact.contact_grid import ContactGrid
-from gear_twin.core.flank.deviation import DeviationModel
-from gear_twin.core.flank.modification import Modification
-from gear_twin.core.flank.physical import from_physical, to_physical
-from gear_twin.core.flank.surfaces import deviation_full
-from gear_twin.core.flank.tca import GapField, run_tca
-from gear_twin.core.geometry import GearGeometry
+from gear_twin.config import load_config
+from gear_twin.core import GearGeometry
+from gear_twin.core.contact import ContactGrid
+from gear_twin.core.flank import (DeviationModel, GapField, Modification, deviation_full,
+                                  from_physical, run_tca, to_physical)
 from gear_twin.units import from_um
 
 

@@ -21,10 +21,9 @@ import time
 
 import numpy as np
 
-from gear_twin.config.loader import load_config
-from gear_twin.core.flank.modification import PhysicalModification
-from gear_twin.core.optimize.objective import EvaluationContext, evaluate
-from gear_twin.core.optimize.verification import Verifier, verify
+from gear_twin.config import load_config
+from gear_twin.core.flank import PhysicalModification
+from gear_twin.core.optimize import EvaluationContext, Verifier, evaluate, verify
 from gear_twin.units import MS, from_um
 
 #: candidates verified per repeat (the issue's "top 20")

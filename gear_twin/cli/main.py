@@ -30,7 +30,7 @@ from typing import Any, Sequence
 
 from gear_twin.cli.checks import require_finite
 from gear_twin.cli.options import as_option_error, quantity_options
-from gear_twin.config.yaml_safe import PATH_SHOWN_CHARS
+from gear_twin.config import PATH_SHOWN_CHARS
 from gear_twin.errors import GearTwinError, short_repr
 
 #: the sub-commands in the order ``gear-twin --help`` lists them; each module's ``HELP`` is

@@ -28,7 +28,7 @@ import html
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
-from gear_twin.core.flank.modification import Modification
+from gear_twin.core.flank import Modification
 from gear_twin.errors import GearTwinError
 
 #: our designs' internal names as a reader says them

@@ -60,24 +60,19 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Callable, Iterator, Mapping
 
-from gear_twin.config.loader import load_config
-from gear_twin.config.schema import Config, Scheme
-from gear_twin.core.geometry import GearGeometry
-from gear_twin.core.optimize.evaluator import Evaluator
-from gear_twin.core.optimize.objective import EvaluationContext
-from gear_twin.core.pair import GearPair
+from gear_twin.config import Config, Scheme, load_config
+from gear_twin.core import GearGeometry, GearPair
+from gear_twin.core.optimize import EvaluationContext, Evaluator
 from gear_twin.errors import DataError
 from gear_twin.report import paper_tables
 from gear_twin.report.answer import build_answer
 from gear_twin.report.figures import pyplot, save_figure
 from gear_twin.report.html import jsonable, numbered, render_page, skip_html
 from gear_twin.report.pdf import write_pdf
-from gear_twin.report.sections import (accel, decomposition, geometry, lte,
-                                       measured_vs_simulated, objective_map, pareto,
-                                       ptp_vs_load, schemes, table4, tca, tvms,
+from gear_twin.report.sections import (accel, decomposition, duty_cycle, flank_sheet, geometry, lte,
+                                       measured_vs_simulated, misalignment, modes, objective_map,
+                                       pareto, ptp_vs_load, run_up, schemes, table4, tca, tvms,
                                        twin_recordings, uncertainty)
-from gear_twin.report.sections import duty_cycle, modes, run_up
-from gear_twin.report.sections import flank_sheet, misalignment
 
 #: process-pool size of the report's own evaluator (full mode), at most the cores
 POOL_WORKERS = 2

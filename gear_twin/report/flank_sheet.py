@@ -19,8 +19,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from gear_twin.core.flank.sheet import FlankSheet, diameter_of_roll, topography_grid
-from gear_twin.io.flank_csv import write_rows
+from gear_twin.core.flank import FlankSheet, diameter_of_roll, topography_grid
+from gear_twin.io import write_rows
 from gear_twin.units import to_deg, to_mm, to_um
 
 FIELDS = (("tip_relief_um", "tip relief C_alpha,a (at the tip end of the active profile)",

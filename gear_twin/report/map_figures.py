@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gear_twin.core.dynamics.model import DOF_NAMES
+from gear_twin.core.dynamics import DOF_NAMES
 from gear_twin.report.figures import legend_below, pyplot
 
 #: colour map of the amplitudes (Campbell, heat maps)

@@ -13,8 +13,7 @@ from __future__ import annotations
 
 from typing import Any, Mapping
 
-from gear_twin.core.optimize.schemes import run as run_schemes
-from gear_twin.core.optimize.schemes import table4
+from gear_twin.core.optimize import schemes, table4
 
 #: population × generations of the token GA of quick mode
 QUICK_GA = (6, 2)
@@ -39,7 +38,7 @@ def schemes_result(b, given: Mapping | None, run_ga: bool, evaluator,
         # the context of the full-range optimum (the same optima as `gear-twin demo`)
         single = None if b.quick else (max(4, pop // 2), max(2, gens // 2))
         with b.evaluator(evaluator) as ev:
-            res = run_schemes(b.ctx, ev, population=pop, generations=gens,
+            res = schemes.run(b.ctx, ev, population=pop, generations=gens,
                               progress=progress, single_load_budget=single).to_dict()
         return res, (f"GA (pymoo) over the physical box, Eq. 34 on each scheme's loads; "
                      f"population × generations = {pop} × {gens} for the full range"

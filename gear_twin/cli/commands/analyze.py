@@ -124,10 +124,9 @@ def joint_names(value: str | None) -> tuple[str, str] | None:
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
 
-    from gear_twin.analysis.analyze import analyze_bag
-    from gear_twin.analysis.compare import plot_analysis
-    from gear_twin.config.loader import load_config
-    from gear_twin.io.bag.contract import TEETH_KEY, read_bag_data
+    from gear_twin.analysis import analyze_bag, plot_analysis
+    from gear_twin.config import load_config
+    from gear_twin.io.bag import TEETH_KEY, read_bag_data
     if not (0.0 <= args.settle < 1.0):
         raise GearTwinError(f"--settle {args.settle}: must be in [0, 1)")
     plot = plot_path("--plot", args.plot)

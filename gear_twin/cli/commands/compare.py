@@ -72,7 +72,7 @@ def table_for(r: dict) -> str:
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
 
-    from gear_twin.analysis.compare import compare_bags, plot_compare, without_curves
+    from gear_twin.analysis import compare_bags, plot_compare, without_curves
     if not (0.0 <= args.settle < 1.0):
         raise GearTwinError(f"--settle {args.settle}: must be in [0, 1)")
     plot = plot_path("--plot", args.plot)

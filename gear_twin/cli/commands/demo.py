@@ -34,8 +34,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-    from gear_twin.config.loader import load_config
-    from gear_twin.pipeline.demo import run_demo
+    from gear_twin.config import load_config
+    from gear_twin.pipeline import run_demo
     checks.workers_option("--workers", args.workers)
     cfg = load_config(args.config)
     result = run_demo(cfg, config=args.config, out_dir=args.out, bags_dir=args.bags,

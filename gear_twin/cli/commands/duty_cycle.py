@@ -21,7 +21,7 @@ import argparse
 from gear_twin.cli import options
 from gear_twin.cli.checks import plot_prefix
 from gear_twin.cli.main import emit
-from gear_twin.core.flank.modification import Modification
+from gear_twin.core.flank import Modification
 from gear_twin.runtime.progress import progress
 
 HELP = "duty cycle: vehicle speed trace -> torque x speed histogram, Eq. 34 weights, GA"
@@ -97,12 +97,11 @@ def _table(d: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-    from gear_twin.config.loader import load_config
-    from gear_twin.core.optimize.duty_cycle import (
-        duty_context, duty_cycle_map, duty_cycle_points, duty_objective, evaluate_duty_cycle,
-        finer_map, map_grid, optimize_duty_cycle, x_map)
-    from gear_twin.report.figures import save_figure
-    from gear_twin.report.map_figures import duty_histogram_figure, x_heatmap_figure
+    from gear_twin.config import load_config
+    from gear_twin.core.optimize import (duty_context, duty_cycle_map, duty_cycle_points,
+                                         duty_objective, evaluate_duty_cycle, finer_map, map_grid,
+                                         optimize_duty_cycle, x_map)
+    from gear_twin.report import duty_histogram_figure, save_figure, x_heatmap_figure
     plot_prefix("--plot", args.plot)              # checked before any work
     cfg = load_config(args.config)
     op = duty_cycle_points(cfg, args.trace)

@@ -75,10 +75,9 @@ def _table(d: dict) -> str:
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
     import numpy as np
-    from gear_twin.config.loader import MAX_SPEED_RPM, MAX_TORQUE_NM, load_config
-    from gear_twin.core.dynamics.decomposition import decompose
-    from gear_twin.core.dynamics.transient import integrate_to_periodic
-    from gear_twin.core.optimize.objective import Condition
+    from gear_twin.config import MAX_SPEED_RPM, MAX_TORQUE_NM, load_config
+    from gear_twin.core.dynamics import decompose, integrate_to_periodic
+    from gear_twin.core.optimize import Condition
     cfg = options.config_with_band(args, load_config(args.config))
     speed = float(args.speed_rpm if args.speed_rpm is not None else cfg.operating.speeds_rpm[0])
     for opt, v, hi, unit in (("--torque", args.torque, MAX_TORQUE_NM, "N m"),

@@ -18,7 +18,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
 
-    from gear_twin.io.measured_bag import export_csv
+    from gear_twin.io import export_csv
     progress(f"export-csv: {args.bag} -> {args.out}")
     res = export_csv(args.bag, args.out, overwrite=args.force)
     emit(args, res, f"csv      {res['csv']}\nrows     {res['rows']}\n"

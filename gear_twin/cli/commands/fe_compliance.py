@@ -82,12 +82,10 @@ def _table(d: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-    from gear_twin.config.loader import load_config
-    from gear_twin.core.contact.compliance import options_of
-    from gear_twin.core.contact.fe.build import cache_status, fe_compliance, gear_influence
-    from gear_twin.core.geometry import GearGeometry
-    from gear_twin.core.pair import GearPair
-    from gear_twin.core.slice_calibration import LOADS, calibrate
+    from gear_twin.config import load_config
+    from gear_twin.core import GearGeometry, GearPair, calibrate, slice_calibration
+    from gear_twin.core.contact import options_of
+    from gear_twin.core.contact.fe import cache_status, fe_compliance, gear_influence
     lo, hi = checks.REFINE_RANGE
     checks.bounded("--refine", args.refine, lo, hi, why="the tetrahedra grow as F^3")
     cfg = load_config(args.config)
@@ -123,7 +121,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
         progress("slice calibration: least squares on the TVMS mean and harmonics")
         res = calibrate(GearPair(cfg, geo, comp))
         data["calibration"] = {**{k: v for k, v in res.items() if k != "residuals"},
-                               "loads_Nm": list(LOADS),
+                               "loads_Nm": list(slice_calibration.LOADS),
                                "section": options_of(cfg.slice_compliance).section}
     emit(args, data, _table(data))
     return 0

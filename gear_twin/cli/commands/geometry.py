@@ -43,8 +43,8 @@ def _table(s: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-    from gear_twin.config.loader import load_config
-    from gear_twin.core.geometry import GearGeometry
+    from gear_twin.config import load_config
+    from gear_twin.core import GearGeometry
     cfg = load_config(args.config)
     summary = GearGeometry.from_config(cfg).summary()
     summary["config"] = cfg.source

@@ -103,12 +103,9 @@ def _terminate(signum, frame):    # SIGTERM ends the import like Ctrl-C
 def run(args: argparse.Namespace) -> int:  # noqa: D103
 
 
-    from gear_twin.config.loader import load_config
-    from gear_twin.io.bag.contract import custom_data
-    from gear_twin.io.bag.ownership import preflight
-    from gear_twin.io.bag.writer import PARTIAL_KEY
-    from gear_twin.io.csv_import import read_csv, with_teeth
-    from gear_twin.io.measured_bag import write_bag
+    from gear_twin.config import load_config
+    from gear_twin.io import read_csv, with_teeth, write_bag
+    from gear_twin.io.bag import PARTIAL_KEY, custom_data, preflight
     preflight(args.out, args.force)
     checks.teeth_pair("--teeth", args.teeth)
     if not 0 < args.drive_rate <= MAX_DRIVE_RATE_HZ:   # sizes the drive bins: bound it

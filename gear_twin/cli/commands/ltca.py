@@ -88,10 +88,9 @@ def _table(d: dict) -> str:
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
     import numpy as np
-    from gear_twin.config.loader import load_config
-    from gear_twin.core.contact.iso_khb import iso_khb_method_c
-    from gear_twin.core.contact.misalignment import contact_pattern
-    from gear_twin.core.pair import GearPair
+    from gear_twin.config import load_config
+    from gear_twin.core import GearPair
+    from gear_twin.core.contact import contact_pattern, iso_khb_method_c
     t0 = time.perf_counter()
     torque = positive_number("--torque", args.torque, MAX_TORQUE_NM, "N m")
     cfg = config_with_misalignment_args(args, load_config(args.config))

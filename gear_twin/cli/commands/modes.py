@@ -47,17 +47,15 @@ def _table(d: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-    from gear_twin.config.loader import load_config
-    from gear_twin.core.dynamics.model import DynamicModel
-    from gear_twin.core.dynamics.modes import modes, modes_at_load
-    from gear_twin.core.optimize.objective import Condition
-    from gear_twin.report.figures import save_figure
-    from gear_twin.report.map_figures import modes_figure
+    from gear_twin.config import load_config
+    from gear_twin.core.dynamics import DynamicModel, modes, modes_at_load
+    from gear_twin.core.optimize import Condition
+    from gear_twin.report import modes_figure, save_figure
     plot = plot_path("--plot", args.plot)       # checked before any work
     cfg = load_config(args.config)
     if args.k_mesh is not None:
         lo, hi = checks.K_MESH_RANGE
-        m = modes(DynamicModel(cfg), checks.bounded("--k-mesh", args.k_mesh, lo, hi, "N/m"))
+        m = modes.modes(DynamicModel(cfg), checks.bounded("--k-mesh", args.k_mesh, lo, hi, "N/m"))
         label = "given"
     else:
         torque = options.positive_number("--torque", args.torque, unit="N m")

@@ -110,7 +110,7 @@ def _verification_lines(d: dict) -> list[str]:
 
 
 def _front_table(d: dict) -> str:
-    from gear_twin.core.optimize.pareto import OBJECTIVES
+    from gear_twin.core.optimize import OBJECTIVES
     keys = [OBJECTIVES[n][0] for n in d["objectives"]]
     lines = [f"Pareto front (NSGA-II, {len(d['front'])} non-dominated of {d['evaluations']} "
              f"evaluations, {d['population']} x {d['generations']}, seed {d['seed']}, "
@@ -124,10 +124,8 @@ def _front_table(d: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-    from gear_twin.config.loader import load_config
-    from gear_twin.core.optimize.ga import optimize
-    from gear_twin.core.optimize.pareto import optimize_pareto, parse_objectives
-    from gear_twin.core.optimize.robust import RobustObjective
+    from gear_twin.config import load_config
+    from gear_twin.core.optimize import RobustObjective, optimize, optimize_pareto, parse_objectives
     cfg = options.config_with_misalignment_args(
         args, options.config_with_band(args, load_config(args.config)))
     checks.ga_settings(args, cfg)                  # sized before anything is built

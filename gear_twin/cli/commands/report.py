@@ -43,11 +43,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-    from gear_twin.config.loader import load_config
-    from gear_twin.core.optimize.evaluator import Evaluator
-    from gear_twin.core.optimize.objective import EvaluationContext
-    from gear_twin.report.builder import POOL_WORKERS, build_report
-    from gear_twin.report.saved import read_schemes_json
+    from gear_twin.config import load_config
+    from gear_twin.core.optimize import EvaluationContext, Evaluator
+    from gear_twin.report import POOL_WORKERS, build_report, read_schemes_json
     checks.workers_option("--workers", args.workers)
     cfg = load_config(args.config)
     saved = None if args.schemes_json is None else read_schemes_json(args.schemes_json, cfg)

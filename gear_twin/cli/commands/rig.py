@@ -102,14 +102,14 @@ def _mods(values):
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-    from gear_twin.core.rig.scenario import check_network_env, rows_table
+    from gear_twin.core.rig import check_network_env, rows_table
     check_network_env()          # before rclpy is even imported
     parse_domain_id(os.environ.get(DOMAIN_VAR))
     if not (math.isfinite(args.timeout) and args.timeout > 0):
         raise GearTwinError(f'--timeout {args.timeout:g}: must be a finite number of '
                             f'seconds > 0')
 
-    from gear_twin.nodes.rig import run_scenario
+    from gear_twin.nodes import run_scenario
 
     for name, (lo, hi) in RIG_SIZE_RANGES.items():
         v = getattr(args, name)

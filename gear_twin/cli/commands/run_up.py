@@ -19,7 +19,7 @@ from gear_twin.cli import checks, options
 from gear_twin.cli.checks import plot_prefix
 from gear_twin.cli.main import emit
 from gear_twin.limits import DEFAULT_SPEED_COUNT, DEFAULT_SPEED_RANGE_RPM
-from gear_twin.core.flank.modification import Modification
+from gear_twin.core.flank import Modification
 from gear_twin.errors import GearTwinError
 from gear_twin.runtime.progress import progress
 
@@ -87,11 +87,10 @@ def _table(d: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-    from gear_twin.config.loader import MAX_SPEED_RPM, load_config
-    from gear_twin.core.dynamics.runup import run_up_map, speed_grid
-    from gear_twin.core.optimize.objective import make_conditions
-    from gear_twin.report.figures import save_figure
-    from gear_twin.report.map_figures import campbell_figure, runup_figure
+    from gear_twin.config import MAX_SPEED_RPM, load_config
+    from gear_twin.core.dynamics import run_up_map, speed_grid
+    from gear_twin.core.optimize import make_conditions
+    from gear_twin.report import campbell_figure, runup_figure, save_figure
     plot_prefix("--plot", args.plot)              # checked before any work
     cfg = load_config(args.config)
     loads = options.parse_list(args.loads, "--loads") if args.loads is not None \

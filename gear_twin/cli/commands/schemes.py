@@ -77,8 +77,7 @@ def _table(d: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-    from gear_twin.config.loader import load_config
-    from gear_twin.config.model_limits import check_scheme
+    from gear_twin.config import check_scheme, load_config
     from gear_twin.core.optimize import schemes
     cfg = load_config(args.config)
     checks.ga_settings(args, cfg)                  # sized before anything is built

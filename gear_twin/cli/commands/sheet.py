@@ -32,7 +32,7 @@ from gear_twin.cli.options import (
     resolve_modification,
     with_lead_slope,
 )
-from gear_twin.core.flank.modification import Modification
+from gear_twin.core.flank import Modification
 from gear_twin.errors import GearTwinError
 from gear_twin.units import from_um, to_mm
 
@@ -109,10 +109,9 @@ def _table(d: dict) -> str:
 
 
 def _measured(args, pair, mod) -> dict:
-    from gear_twin.core.flank.iso1328 import lead_evaluation_range, profile_evaluation_range
-    from gear_twin.core.optimize.measured import evaluate_as_measured
-    from gear_twin.core.optimize.objective import EvaluationContext
-    from gear_twin.io.flank_csv import read_relief_csv, topography_from_table
+    from gear_twin.core.flank import lead_evaluation_range, profile_evaluation_range
+    from gear_twin.core.optimize import EvaluationContext, evaluate_as_measured
+    from gear_twin.io import read_relief_csv, topography_from_table
     geo = pair.geo
     topo = topography_from_table(read_relief_csv(args.measured), args.flank,
                                  math.cos(geo.base_helix_angle))
@@ -138,10 +137,10 @@ def _measured(args, pair, mod) -> dict:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-    from gear_twin.config.loader import load_config
-    from gear_twin.core.flank.sheet import flank_sheet
-    from gear_twin.core.pair import GearPair
-    from gear_twin.report.flank_sheet import write_sheet
+    from gear_twin.config import load_config
+    from gear_twin.core import GearPair
+    from gear_twin.core.flank import flank_sheet
+    from gear_twin.report import write_sheet
     cfg = load_config(args.config)
     pair = GearPair(cfg)
     if args.design is not None:

@@ -68,9 +68,9 @@ def _table(d: dict) -> str:
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
     import numpy as np
-    from gear_twin.config.loader import load_config
-    from gear_twin.core.flank.tca import run_tca
-    from gear_twin.core.pair import GearPair
+    from gear_twin.config import load_config
+    from gear_twin.core import GearPair
+    from gear_twin.core.flank import run_tca
     cfg = load_config(args.config)
     pair = GearPair(cfg)
     positions = integer_in("--positions", args.positions, cfg.ltca.positions_per_mesh_cycle,

@@ -78,9 +78,9 @@ def _table(d: dict) -> str:
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
     import numpy as np
-    from gear_twin.config.loader import MIN_FIT_LOAD_NM, fit_loads_problem, load_config
-    from gear_twin.core.contact.tvms import fit, fit_error
-    from gear_twin.core.pair import GearPair
+    from gear_twin.config import MIN_FIT_LOAD_NM, fit_loads_problem, load_config
+    from gear_twin.core import GearPair
+    from gear_twin.core.contact import fit, fit_error
     t0 = time.perf_counter()
     loads = number_list("--loads", args.loads)
     cfg = config_with_misalignment_args(args, load_config(args.config))

@@ -68,10 +68,9 @@ def _table(d: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-    from gear_twin.config.loader import load_config
-    from gear_twin.core.optimize import schemes
-    from gear_twin.core.optimize.uncertainty import designs_from_rows, study
-    from gear_twin.report.sections.uncertainty import write_tornado
+    from gear_twin.config import load_config
+    from gear_twin.core.optimize import designs_from_rows, schemes, uncertainty
+    from gear_twin.report.sections import write_tornado
     plot = plot_path("--plot", args.plot)       # checked before any work
     cfg = options.config_with_band(args, load_config(args.config))
     params = None
@@ -95,7 +94,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
     if args.recommended not in designs:
         raise GearTwinError(f"--recommended {args.recommended}: not among the designs "
                             f"({', '.join(designs)})")
-    res = study(ctx, designs, args.recommended, params, progress=not args.quiet)
+    res = uncertainty.study(ctx, designs, args.recommended, params, progress=not args.quiet)
     out = res.to_dict()
     out.update({"config": cfg.source, "stiffness": ctx.provider.name,
                 "designs_source": args.schemes_json or "GA runs",

@@ -8,7 +8,7 @@ import html
 
 import numpy as np
 
-from gear_twin.core.dynamics.decomposition import decompose
+from gear_twin.core.dynamics import decompose
 from gear_twin.report.figures import legend_below, pyplot, scheme_color
 from gear_twin.report.html import figure_html, html_table
 

@@ -11,12 +11,10 @@ from __future__ import annotations
 
 import os
 
-from gear_twin.core.flank.modification import Modification
-from gear_twin.core.optimize.duty_cycle import (duty_context, duty_cycle_map,
-                                                duty_cycle_points, duty_objective,
-                                                evaluate_duty_cycle, finer_map, map_grid,
-                                                optimize_duty_cycle, x_map)
-from gear_twin.core.optimize.evaluator import Evaluator
+from gear_twin.core.flank import Modification
+from gear_twin.core.optimize import (Evaluator, duty_context, duty_cycle_map, duty_cycle_points,
+                                     duty_objective, evaluate_duty_cycle, finer_map, map_grid,
+                                     optimize_duty_cycle, x_map)
 from gear_twin.errors import GearTwinError
 from gear_twin.report.html import figure_html, html_table
 from gear_twin.report.map_figures import duty_histogram_figure, x_heatmap_figure

@@ -10,8 +10,7 @@ from __future__ import annotations
 
 import html
 
-from gear_twin.core.flank.modification import Modification
-from gear_twin.core.flank.sheet import flank_sheet
+from gear_twin.core.flank import Modification, flank_sheet
 from gear_twin.report.answer import recommended_name
 from gear_twin.report.flank_sheet import FIELDS, write_sheet
 from gear_twin.report.html import figure_html, html_table

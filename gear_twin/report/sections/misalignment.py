@@ -9,10 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from gear_twin.core.contact.iso_khb import iso_khb_method_c
-from gear_twin.core.contact.misalignment import Misalignment, contact_pattern
-from gear_twin.core.flank.modification import Modification
-from gear_twin.core.optimize.robust import RobustObjective
+from gear_twin.core.contact import Misalignment, contact_pattern, iso_khb_method_c
+from gear_twin.core.flank import Modification
+from gear_twin.core.optimize import RobustObjective
 from gear_twin.report.figures import legend_below, pyplot
 from gear_twin.report.html import figure_html, html_table
 from gear_twin.units import MM, UM, to_um

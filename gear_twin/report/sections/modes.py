@@ -4,7 +4,7 @@ the full-range design, the share of each mode's strain energy in the mesh, a mod
 estimate and the dominant DOF (:mod:`gear_twin.core.dynamics.modes`)."""
 from __future__ import annotations
 
-from gear_twin.core.dynamics.modes import modes_at_load
+from gear_twin.core.dynamics import modes_at_load
 from gear_twin.report.html import figure_html, html_table
 from gear_twin.report.map_figures import modes_figure
 

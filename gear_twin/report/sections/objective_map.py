@@ -10,7 +10,7 @@ import time
 
 import numpy as np
 
-from gear_twin.core.flank.modification import PhysicalModification
+from gear_twin.core.flank import PhysicalModification
 from gear_twin.report.figures import legend_below, pyplot, scheme_color
 from gear_twin.report.html import figure_html
 from gear_twin.report.sections.schemes import physical_um

@@ -9,7 +9,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from gear_twin.core.optimize.pareto import OBJECTIVES, optimize_pareto, scalar_point
+from gear_twin.core.optimize import OBJECTIVES, optimize_pareto, scalar_point
 from gear_twin.report.figures import pyplot
 from gear_twin.report.html import figure_html, html_table
 from gear_twin.units import MPA

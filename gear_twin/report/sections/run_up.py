@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import time
 
-from gear_twin.core.dynamics.runup import run_up_map, speed_grid
+from gear_twin.core.dynamics import run_up_map, speed_grid
 from gear_twin.report.html import figure_html, html_table
 from gear_twin.report.map_figures import campbell_figure, runup_figure
 from gear_twin.report.sections.modes import MODES_TORQUE_NM, full_range_design

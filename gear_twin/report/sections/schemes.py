@@ -16,7 +16,7 @@ import html
 from dataclasses import asdict
 from typing import Any, Mapping, Sequence
 
-from gear_twin.config.schema import Config, Scheme
+from gear_twin.config import Config, Scheme
 from gear_twin.report.html import RawHtml, format_coefficient, html_table
 
 #: loads of the paper's Figs. 14-19 (N·m) and the schemes optimised for each

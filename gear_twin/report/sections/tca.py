@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gear_twin.core.flank.tca import run_tca
+from gear_twin.core.flank import run_tca
 from gear_twin.report.figures import legend_below, line_style, pyplot
 from gear_twin.report.html import figure_html, html_table
 

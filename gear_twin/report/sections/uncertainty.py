@@ -9,7 +9,7 @@ from __future__ import annotations
 import html
 from typing import Any, Mapping
 
-from gear_twin.core.optimize.uncertainty import PARAMETERS, designs_from_rows, study
+from gear_twin.core.optimize import designs_from_rows, uncertainty
 from gear_twin.report.figures import pyplot, save_figure
 from gear_twin.report.html import figure_html, html_table
 
@@ -53,9 +53,9 @@ def add_section(b) -> None:
     if "ours_full" not in b.ga_rows or len(rows) < 2:
         b.skip("uncertainty", TITLE, "needs our GA optima (Table 3 analogue)")
         return
-    params = [p for p, (_l, kind) in PARAMETERS.items() if kind == "dynamics"] \
+    params = [p for p, (_l, kind) in uncertainty.PARAMETERS.items() if kind == "dynamics"] \
         if b.quick else None
-    res = study(b.ctx, designs_from_rows(rows), parameters=params, progress=False).to_dict()
+    res = uncertainty.study(b.ctx, designs_from_rows(rows), parameters=params, progress=False).to_dict()
     b.numbers["uncertainty"] = res
     f = b.save(tornado_figure(res), "uncertainty_tornado")
     table = [[html.escape(v["label"]), v["recommended_m_s2"], html.escape(v["lowest"]),
