@@ -11,14 +11,35 @@ It also defaults OpenBLAS / OpenMP to one thread (``OPENBLAS_NUM_THREADS=1``,
 which BLAS threads only add overhead — on a busy 2-core machine a 22×22 ``expm`` took
 7.6 ms with the default threads and 0.04 ms with one. Parallelism comes from the process
 pool / Dask instead. This only takes effect when ``gear_twin`` is imported before numpy.
+
+The public face of ``gear_twin``: the layers, each a package with its own face, load
+lazily on first use (``lazy_loader.attach``, as in every sub-package):
+
+- ``core`` (module), ``config`` (module): the science core and its configuration schema
+- ``io`` (module), ``analysis`` (module), ``report`` (module): data in and out, the analysis
+  of recordings, the HTML report
+- ``nodes`` (module), ``pipeline`` (module), ``cli`` (module): the ROS 2 nodes, the demo
+  pipeline, the ``gear-twin`` command line
+- ``runtime`` (module), ``benchmarks`` (module), ``examples`` (module): process plumbing,
+  the benchmarks of ``gear-twin bench``, example scripts
+- ``units`` (module), ``errors`` (module), ``limits`` (module): unit factors, the one-line
+  user errors, the names and limits shared by the CLI, config and core
 """
 import os as _os
+
+import lazy_loader as _lazy
 
 from gear_twin.runtime.rosenv import (
     ensure_localhost_discovery as _ensure_localhost_discovery,
 )
 
 __version__ = '0.1.0'
+
+__getattr__, __dir__, __all__ = _lazy.attach(
+    __name__,
+    submodules=["analysis", "benchmarks", "cli", "config", "core", "errors", "examples", "io",
+                "limits", "nodes", "pipeline", "report", "runtime", "units"],
+)
 
 _ensure_localhost_discovery()
 for _var in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS'):
