@@ -84,7 +84,7 @@ def csv_rows(geo, mod, mcfg, sheet: FlankSheet) -> list[tuple]:
     return rows
 
 
-def _band(ax, pos, dev, evaluation, half, vertical=True):
+def _band(ax, pos, dev, evaluation, half):
     m = (pos >= evaluation[0] - 1e-12) & (pos <= evaluation[1] + 1e-12)
     p = to_mm(pos[m])
     ax.fill_betweenx(p, dev[m] - half, dev[m] + half, color="tab:green", alpha=0.18,

@@ -23,7 +23,7 @@ Example
 >>> from gear_twin.core.geometry import GearGeometry
 >>> geo = GearGeometry.from_config(load_config())
 >>> r = iso_khb_method_c(geo, 400.0, f_ma=20e-6)
->>> round(r.F_betay_um, 2), r.khb > 1
+>>> round(r.to_dict()["F_betay_um"], 2), r.khb > 1
 (17.0, True)
 """
 from __future__ import annotations
@@ -55,10 +55,6 @@ class IsoKhb:
     line_load_N_per_mm: float  # F_m / b
     khb: float                 # with running-in (F_βy)
     khb_no_running_in: float   # with F_βx
-
-    @property
-    def F_betay_um(self) -> float:
-        return to_um(self.F_betay)
 
     def to_dict(self) -> dict:
         return {"torque_Nm": self.torque_Nm, "f_ma_um": to_um(self.f_ma),

@@ -50,10 +50,6 @@ class ToothProfile:
         a_r = np.arccos(np.clip(self.base_radius / r, -1.0, 1.0))
         return self.half_angle_ref - (np.tan(a_r) - a_r)
 
-    def half_thickness(self, r):
-        """Transverse half thickness (chordal, m) of the involute at radius r."""
-        return np.asarray(r) * np.sin(self.involute_half_angle(r))
-
 
 def tooth_profile(geo: GearGeometry, gear: int, n_flank: int = 400, n_fillet: int = 400,
                   n_sections: int = 1200) -> ToothProfile:

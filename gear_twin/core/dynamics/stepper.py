@@ -267,11 +267,6 @@ class TimeStepper:
         """Rigid pinion angle now (rad): 2π·count/(z1 S), the imposed rotation."""
         return 2 * math.pi * self.count / (self.model.z1 * self.steps_per_mesh)
 
-    @property
-    def mesh_phase(self) -> float:
-        """Mesh phase now, fraction of a mesh cycle in [0, 1)."""
-        return (self.count % self.steps_per_mesh) / self.steps_per_mesh
-
     def advance(self, n_steps: int) -> dict:
         """Advance ``n_steps`` steps; arrays (length n_steps) at the end of each step:
 

@@ -13,8 +13,9 @@ and the pinion angle integrates the speed by the trapezoidal rule,
 pinion revolution is added to the published drive torque only: T1 + A sin(k φ1) (the
 brake carries the ripple-free torque).
 
-The run-up (issue 14) drives the drive-line model instead (:func:`simulate_run_up`): the PI
-speed set-point ramps linearly, ω_ref(t) = ω_end min(t/T, 1), the brake holds i12 T1, and
+In a run-up the programme's linear speed ramp (``speed_ramp``) is the speed set-point of
+the drive-line model's PI (the drive_line node,
+:class:`~gear_twin.core.rig.driveline_plant.DriveLinePlant`); the brake holds i12 T1 and
 the speeds are the model's.
 
 >>> d = DriveProgram(gear_ratio=2.0, torque_Nm=100.0, speed_rpm=600.0)
@@ -26,8 +27,6 @@ from __future__ import annotations
 
 import math
 from typing import Sequence
-
-import numpy as np
 
 from gear_twin.units import rpm_to_rad_s
 
@@ -112,24 +111,3 @@ class DriveProgram:
             if ripple_amplitude_Nm and ripple_order else 0.0
         return [self.torque_Nm + ripple, self.torque_Nm * self.gear_ratio]
 
-
-def run_up_inputs(time_s, end_speed_rpm: float, duration_s: float):
-    """Speed set-point (rad/s) of the linear run-up 0 → ``end_speed_rpm`` in ``duration_s``
-    at the times ``time_s`` (s; the end speed held after ``duration_s``)."""
-    t = np.asarray(time_s, dtype=float)
-    return rpm_to_rad_s(end_speed_rpm) * np.clip(t / duration_s, 0.0, 1.0)
-
-
-def simulate_run_up(stepper, torque_Nm: float, end_speed_rpm: float, duration_s: float,
-                    gear_ratio: float, block: int = 65536):
-    """Run a :class:`~gear_twin.core.dynamics.driveline_stepper.DriveLineStepper` through
-    the run-up (PI set-point :func:`run_up_inputs`, brake torque i12 T1), yielding the
-    stepper's output dicts per block of ``block`` steps until ``duration_s``."""
-    n_total = int(round(duration_s / stepper.dt_s))
-    done = 0
-    while done < n_total:
-        n = min(block, n_total - done)
-        t_mid = stepper.time_s + stepper.dt_s * (np.arange(n) + 0.5)
-        yield stepper.advance(run_up_inputs(t_mid, end_speed_rpm, duration_s),
-                              gear_ratio * torque_Nm)
-        done += n

@@ -81,10 +81,6 @@ class SegmentMesh:
     psi_r: np.ndarray
     psi: np.ndarray
 
-    @property
-    def n_vertices(self) -> int:
-        return self.points.shape[1]
-
     def half_angle_at(self, r) -> np.ndarray:
         """ψ(r) of the flank (rad), from the section's envelope points."""
         return np.interp(r, self.psi_r, self.psi)
