@@ -266,6 +266,7 @@ def test_headings_numbered_once_and_pdf_written(report):
     assert not any(re.match(r"^\d+\. \d+\.", h) for h in heads)
     assert "issue" not in page.lower()
     pdf = out / "report.pdf"
+    assert "<code>report.pdf</code>" in page      # the page names the PDF written beside it
     data = pdf.read_bytes()
     assert data[:5] == b"%PDF-" and res["numbers"]["pdf_pages"] >= len(heads) // 2
     blocks = section_blocks('<p>a <b>b</b></p><table><tr><th>h</th></tr><tr><td>1</td></tr>'
@@ -313,3 +314,12 @@ def test_saved_schemes_json_round_trip_and_refusals(tmp_path):
     (tmp_path / "bad.json").write_text('{"table4": []}')
     with pytest.raises(DataError, match="has no table3 rows"):
         read_schemes_json(tmp_path / "bad.json", cfg)
+
+
+def test_the_page_names_report_pdf_only_when_one_is_written():
+    """A quick report writes no PDF, so its page must not point at one."""
+    from gear_twin.report.html import render_page
+    sections = [("a", "A", "<p>x</p>")]
+    assert "report.pdf" not in render_page(sections, [], 1.0, pdf=False)
+    assert "the same content as <code>report.pdf</code>" in \
+        render_page(sections, [], 1.0, pdf=True)

@@ -253,9 +253,10 @@ def build_report(cfg=None, out_dir: str | Path = "reports/latest", *, quick: boo
     ans = build_answer(b.numbers, b.pair, cfg.lte_experiment)
     b.numbers["answer"] = {"lines": list(ans.lines), **ans.data}
     page = out / "index.html"
-    page.write_text(render_page(b.sections, notes, b.elapsed_s, ans.html()), encoding="utf-8")
     if pdf is None:
         pdf = not quick
+    page.write_text(render_page(b.sections, notes, b.elapsed_s, ans.html(), pdf=pdf),
+                    encoding="utf-8")
     if pdf:
         b.say("PDF")
         pages = write_pdf(out / "report.pdf", "gear_twin — helical-gear modification report",

@@ -128,20 +128,22 @@ def numbered(sections: Sequence[tuple[str, str, str]]) -> list[tuple[str, str, s
 
 
 def render_page(sections: Sequence[tuple[str, str, str]], notes: Sequence[str],
-                elapsed_s: float, summary_html: str = "") -> str:
+                elapsed_s: float, summary_html: str = "", pdf: bool = False) -> str:
     """The whole page: title, the answer (``summary_html``), notes, table of contents and
-    the ``(id, title, html)`` sections in order, numbered by :func:`numbered`."""
+    the ``(id, title, html)`` sections in order, numbered by :func:`numbered`; ``pdf``: a
+    ``report.pdf`` with the same content is written beside it (the page says so only then)."""
     sections = numbered(sections)
     toc = "".join(f'<li><a href="#{sid}">{html.escape(t)}</a></li>'
                   for sid, t, _ in sections)
     secs = "".join(f'<section id="{sid}"><h2>{html.escape(t)}</h2>{body}</section>'
                    for sid, t, body in sections)
     note = "".join(f'<p class="note">{html.escape(n)}</p>' for n in notes)
+    same_pdf = "; the same content as <code>report.pdf</code>" if pdf else ""
     return (f"<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\">"
             f"<title>gear_twin report</title><style>{_CSS}</style></head><body>"
             f"<h1>gear_twin — helical-gear modification report</h1>"
             f"<p>Reproduction of Du, Hu, Mao, Zhang, <i>Machines</i> 2021, 9(10), 226, "
             f"Section 3, by our model. Generated {time.strftime('%Y-%m-%d %H:%M:%S')} "
             f"in {elapsed_s:.0f} s; every number of this page is also in "
-            f"<code>report.json</code>; the same content as <code>report.pdf</code>.</p>"
+            f"<code>report.json</code>{same_pdf}.</p>"
             f"{summary_html}{note}<nav><ul class=\"toc\">{toc}</ul></nav>{secs}</body></html>")
