@@ -41,6 +41,7 @@
       rosbags                   rosbag2 reader/writer (bagio, bag_player, analysis)
       pymoo                     genetic algorithm (optimize)
       dask, distributed         Dask cluster evaluator back end (evaluator)
+      lazy-loader               the packages' lazy public faces (every __init__.py)
   -->
 
   <!-- tests -->
