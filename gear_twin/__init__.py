@@ -12,8 +12,11 @@ which BLAS threads only add overhead — on a busy 2-core machine a 22×22 ``exp
 7.6 ms with the default threads and 0.04 ms with one. Parallelism comes from the process
 pool / Dask instead. This only takes effect when ``gear_twin`` is imported before numpy.
 
-The public face of ``gear_twin``: the layers, each a package with its own face, load
-lazily on first use (``lazy_loader.attach``, as in every sub-package):
+The public face of ``gear_twin``: its names are the layers, each a package with its own
+face, imported on first use by the import system (``from gear_twin import core``). Like
+``runtime`` and ``examples`` this face imports no dependency (the sub-packages' faces use
+``lazy_loader``): ``import gear_twin`` works with the standard library alone, so that an
+example run outside the project's venv can say how to run it.
 
 - ``core`` (module), ``config`` (module): the science core and its configuration schema
 - ``io`` (module), ``analysis`` (module), ``report`` (module): data in and out, the analysis
@@ -27,19 +30,14 @@ lazily on first use (``lazy_loader.attach``, as in every sub-package):
 """
 import os as _os
 
-import lazy_loader as _lazy
-
 from gear_twin.runtime.rosenv import (
     ensure_localhost_discovery as _ensure_localhost_discovery,
 )
 
 __version__ = '0.1.0'
 
-__getattr__, __dir__, __all__ = _lazy.attach(
-    __name__,
-    submodules=["analysis", "benchmarks", "cli", "config", "core", "errors", "examples", "io",
-                "limits", "nodes", "pipeline", "report", "runtime", "units"],
-)
+__all__ = ["analysis", "benchmarks", "cli", "config", "core", "errors", "examples", "io",
+           "limits", "nodes", "pipeline", "report", "runtime", "units"]
 
 _ensure_localhost_discovery()
 for _var in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS'):

@@ -37,6 +37,10 @@ CALLERS = ("cli", "report", "benchmarks")
 FACED = ("core", "config", "io")
 #: caller files allowed to import an inner module, with the reason (kept short; a stale
 #: entry fails test_the_exceptions_are_still_needed)
+#: faces that import nothing, not even lazy_loader (their names are their modules):
+#: ``import gear_twin`` loads the top one and runtime (the discovery default), and an
+#: example started outside the project's venv must get as far as its one-line hint
+STDLIB_FACES = ("gear_twin", "gear_twin.runtime", "gear_twin.examples")
 EXCEPTIONS: dict[str, str] = {
     "gear_twin/cli/options.py": "the option parsers' error handling and (a, b) checks are "
                                 "being rewritten in parallel; their imports move after it",
@@ -50,11 +54,17 @@ def _packages(pkg: Path = PKG) -> list[str]:
 
 
 def _face_spec(init: Path) -> tuple[list[str], dict[str, list[str]]]:
-    """(submodules, {submodule: [names]}) of a face's ``lazy_loader.attach`` call."""
-    for node in ast.walk(ast.parse(init.read_text())):
+    """(submodules, {submodule: [names]}) of a face's ``lazy_loader.attach`` call, or of a
+    plain face (``__all__ = [its modules]``, see :data:`STDLIB_FACES`)."""
+    tree = ast.parse(init.read_text())
+    for node in ast.walk(tree):
         if isinstance(node, ast.Call) and getattr(node.func, "attr", "") == "attach":
             kw = {k.arg: ast.literal_eval(k.value) for k in node.keywords}
             return list(kw.get("submodules") or []), dict(kw.get("submod_attrs") or {})
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and [getattr(t, "id", "") for t in node.targets] \
+                == ["__all__"]:
+            return list(ast.literal_eval(node.value)), {}
     return [], {}
 
 
@@ -157,10 +167,15 @@ def test_every_exported_name_resolves(pkg):
     submodule itself), and ``dir()`` lists exactly ``__all__``."""
     face = importlib.import_module(pkg)
     subs, attrs = _face_spec(_init(PKG, pkg))
+    assert subs or attrs, f"{pkg} has no face"
     assert sorted(face.__all__) == sorted(subs + [n for v in attrs.values() for n in v])
-    assert sorted(dir(face)) == sorted(face.__all__)
+    if pkg in STDLIB_FACES:
+        assert not attrs      # a plain face exports modules only (no __getattr__)
+    else:
+        assert sorted(dir(face)) == sorted(face.__all__)
     for sub in subs:
-        assert getattr(face, sub) is importlib.import_module(f"{pkg}.{sub}"), sub
+        module = importlib.import_module(f"{pkg}.{sub}")    # plain faces: imported here
+        assert getattr(face, sub) is module, sub
     for sub, names in attrs.items():
         module = importlib.import_module(f"{pkg}.{sub}")
         for name in names:
@@ -185,6 +200,21 @@ def test_importing_the_faces_loads_none_of_their_modules():
     assert loaded - set(_packages()) == {"gear_twin.runtime.rosenv"}
 
 
+def test_the_stdlib_faces_need_no_dependency():
+    """Without site-packages (``python -S``: no lazy_loader, no numpy) the plain faces
+    import, and an example run that way ends in its one-line hint (exit 2), not in a
+    traceback of a face."""
+    code = "import importlib; [importlib.import_module(p) for p in %r]" % (STDLIB_FACES,)
+    out = subprocess.run([sys.executable, "-S", "-B", "-c", code], capture_output=True,
+                         text=True, cwd=ROOT, timeout=60)
+    assert out.returncode == 0, out.stderr
+    out = subprocess.run([sys.executable, "-S", "-B", "-m", "gear_twin.examples.custom_sweep"],
+                         capture_output=True, text=True, cwd=ROOT, timeout=60)
+    assert out.returncode == 2, out.stderr
+    assert out.stderr.startswith("custom_sweep: error: No module named "), out.stderr
+    assert "Traceback" not in out.stderr
+
+
 def test_every_face_documents_its_names():
     bad = undocumented_names(PKG)
     assert not bad, bad
@@ -193,6 +223,9 @@ def test_every_face_documents_its_names():
 @pytest.mark.parametrize("pkg", _packages())
 def test_every_exported_function_and_class_has_a_docstring(pkg):
     face = importlib.import_module(pkg)
+    if pkg in STDLIB_FACES:      # their names are modules the import system loads
+        for n in face.__all__:
+            importlib.import_module(f"{pkg}.{n}")
     missing = [n for n in face.__all__
                if (inspect.isclass(o := getattr(face, n)) or inspect.isfunction(o)
                    or isinstance(o, types.ModuleType)) and not inspect.getdoc(o)]

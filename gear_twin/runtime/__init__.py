@@ -1,36 +1,20 @@
 """Process plumbing without ROS: discovery default, resources, threads, files, progress.
 
-``progress`` and ``jitcache`` are exported as modules (``progress.progress`` has its
-module's name).
+The public face of ``gear_twin.runtime``: its names are its modules, each imported on
+first use by the import system (``from gear_twin.runtime import progress``). This face
+imports nothing, not even ``lazy_loader``: ``import gear_twin`` loads it (the discovery
+default), and that must work with the standard library alone, so that an example run
+outside the project's venv can still say how to run it (``examples/venv_hint.py``).
 
-The public face of ``gear_twin.runtime``. Every name loads lazily on first use (PEP 562
-module ``__getattr__`` through ``lazy_loader.attach``): importing the face imports none of
-its modules.
-
-- ``ensure_localhost_discovery``, ``DEFAULT_DISCOVERY_RANGE``, ``DISCOVERY_RANGE_VAR``: DDS
-  discovery on the local host unless set
-- ``config_path``: the embedded config files
-- ``BlasThreads``: BLAS thread limits
-- ``DOMAIN_VAR``, ``claim_domain``, ``parse_domain_id``: the DDS domain a rig run claims
-- ``require_memory``: an estimate checked before a large allocation
-- ``atomic_write``, ``load_json``, ``read_capped``, ``seal``, ``unseal``,
-  ``user_cache_root``, ``disk_full_message``, ``CACHE_VAR``: exclusive temporaries, atomic
-  rename, capped reads, sealed caches
-- ``progress`` (module): progress lines on stderr
+- ``rosenv`` (module): DDS discovery on the local host unless set
+  (``ensure_localhost_discovery``)
+- ``resources`` (module): the embedded config files (``config_path``)
+- ``blas`` (module): BLAS thread limits (``BlasThreads``)
+- ``domain`` (module): the DDS domain a rig run claims
+- ``memory`` (module): an estimate checked before a large allocation (``require_memory``)
+- ``securefile`` (module): exclusive temporaries, atomic rename, capped reads, sealed caches
+- ``progress`` (module): progress lines on stderr (``progress.progress``)
 - ``jitcache`` (module): numba's cache in the private folder
 """
-import lazy_loader as _lazy
-
-__getattr__, __dir__, __all__ = _lazy.attach(
-    __name__,
-    submodules=["progress", "jitcache"],
-    submod_attrs={
-        "rosenv": ["ensure_localhost_discovery", "DEFAULT_DISCOVERY_RANGE", "DISCOVERY_RANGE_VAR"],
-        "resources": ["config_path"],
-        "blas": ["BlasThreads"],
-        "domain": ["DOMAIN_VAR", "claim_domain", "parse_domain_id"],
-        "memory": ["require_memory"],
-        "securefile": ["atomic_write", "load_json", "read_capped", "seal", "unseal",
-                       "user_cache_root", "disk_full_message", "CACHE_VAR"],
-    },
-)
+__all__ = ["blas", "domain", "jitcache", "memory", "progress", "resources", "rosenv",
+           "securefile"]
