@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import ast
 import importlib
+import importlib.util
 import inspect
 import json
 import subprocess
@@ -239,7 +240,8 @@ def test_no_exported_name_is_shadowed_by_a_module():
 
 def test_cli_report_benchmarks_import_only_the_faces():
     bad = [b for b in inner_imports(PKG) if b.split(":")[0] not in EXCEPTIONS]
-    assert not bad, f"{len(bad)} imports of inner modules:\n" + "\n".join(bad)
+    assert not bad, (f"{len(bad)} imports of inner modules (scripts/use_faces.py rewrites "
+                     "what the faces export):\n" + "\n".join(bad))
 
 
 def test_the_exceptions_are_still_needed():
@@ -297,3 +299,29 @@ def test_the_checks_can_fail(tmp_path):
     ghost = _planted(tmp_path / "ghost", _FACE.replace('submodules=["inner"]',
                                                        'submodules=["inner", "gone"]'), "")
     assert shadowed_names(ghost) == ["gear_twin.core: no module gone"]
+
+
+def test_use_faces_script_rewrites_a_planted_caller(tmp_path):
+    """scripts/use_faces.py turns the planted inner imports into one sorted face import
+    that the AST check accepts, leaves what the face lacks (and says so), and changes
+    nothing on a second run."""
+    spec = importlib.util.spec_from_file_location("use_faces", ROOT / "scripts" / "use_faces.py")
+    use_faces = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(use_faces)
+    caller = ("import os\n"
+              "from gear_twin.core.inner import thing as t\n"
+              "from gear_twin.core import inner\n"
+              "\n"
+              "def run():\n"
+              "    from gear_twin.core.inner import missing\n"
+              "    return os, t, inner, missing\n")
+    root = _planted(tmp_path, _FACE, caller)
+    cmd = root / "cli" / "cmd.py"
+    left = use_faces.rewrite(cmd, tmp_path)
+    assert left == [f"{cmd}:6 gear_twin.core.inner missing"]
+    text = cmd.read_text()
+    assert text.splitlines()[1:3] == ["from gear_twin.core import inner, thing as t", ""]
+    assert inner_imports(root) == ["gear_twin/cli/cmd.py:5 from gear_twin.core.inner import ..."]
+    ast.parse(text)
+    assert use_faces.rewrite(cmd, tmp_path) == [f"{cmd}:5 gear_twin.core.inner missing"]
+    assert cmd.read_text() == text
