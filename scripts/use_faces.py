@@ -2,8 +2,8 @@
 
     .venv/bin/python scripts/use_faces.py [FILE_OR_FOLDER ...]
 
-Default: gear_twin/cli, gear_twin/report, gear_twin/benchmarks (the callers that
-test/test_public_faces.py holds to the faces). ``from gear_twin.core.pair import GearPair``
+Default: gear_twin/cli, report, benchmarks, analysis, pipeline, examples (the callers
+that test/test_public_faces.py holds to the faces). ``from gear_twin.core.pair import GearPair``
 becomes ``from gear_twin.core import GearPair`` when the face of ``gear_twin.core``
 exports ``GearPair`` from ``pair``; adjacent imports of the same face are merged, and a
 block of face imports is sorted by face, its names constants / classes / functions. A
@@ -19,7 +19,8 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-DEFAULT = ("gear_twin/cli", "gear_twin/report", "gear_twin/benchmarks")
+DEFAULT = ("gear_twin/cli", "gear_twin/report", "gear_twin/benchmarks", "gear_twin/analysis",
+           "gear_twin/pipeline", "gear_twin/examples")
 #: the layers whose inner modules are rewritten
 SCOPE = ("gear_twin.core", "gear_twin.config", "gear_twin.io", "gear_twin.analysis",
          "gear_twin.pipeline", "gear_twin.report", "gear_twin.nodes")

@@ -10,8 +10,8 @@ callers outside the package use, and the outer layers import only those faces.
 * no exported attribute has the name of a module of its package (the import system would
   put the module in its place once the module is imported: the face would then answer two
   different objects for one name, depending on what was imported before);
-* ``cli/``, ``report/`` and ``benchmarks/`` import no inner module of ``core/``,
-  ``config/`` or ``io/``: only packages (faces) and the names those export (an AST check,
+* ``cli/``, ``report/``, ``benchmarks/`` (and ``analysis/``, ``pipeline/``,
+  ``examples/``) import no inner module of ``core/``, ``config/`` or ``io/``: only packages (faces) and the names those export (an AST check,
   the same one run on a small planted package with one violation of each kind, so a check
   that stops seeing anything fails).
 
@@ -34,7 +34,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PKG = ROOT / "gear_twin"
 #: the callers held to the faces, and the layers whose faces they must use
-CALLERS = ("cli", "report", "benchmarks")
+CALLERS = ("cli", "report", "benchmarks", "analysis", "pipeline", "examples")
 FACED = ("core", "config", "io")
 #: caller files allowed to import an inner module, with the reason (kept short; a stale
 #: entry fails test_the_exceptions_are_still_needed)
@@ -238,7 +238,7 @@ def test_no_exported_name_is_shadowed_by_a_module():
     assert not bad, bad
 
 
-def test_cli_report_benchmarks_import_only_the_faces():
+def test_the_callers_import_only_the_faces():
     bad = [b for b in inner_imports(PKG) if b.split(":")[0] not in EXCEPTIONS]
     assert not bad, (f"{len(bad)} imports of inner modules (scripts/use_faces.py rewrites "
                      "what the faces export):\n" + "\n".join(bad))

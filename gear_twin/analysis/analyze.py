@@ -44,13 +44,12 @@ from gear_twin.analysis.segments import (
     twin_windows,
     window_slice,
 )
-from gear_twin.config.loader import load_config
-from gear_twin.core.geometry import GearGeometry
-from gear_twin.core.lte.summary import gap_free_runs
-from gear_twin.core.lte.window import analyze_lte
+from gear_twin.config import load_config
+from gear_twin.core import GearGeometry
+from gear_twin.core.lte import analyze_lte, gap_free_runs
 from gear_twin.errors import DataError, GearTwinError
-from gear_twin.io.bag.contract import BagData, Drive, Gratings, Series, read_bag_data
-from gear_twin.io.topics import DRIVE, GRATINGS, LOA_ACCEL, RUNUP
+from gear_twin.io import DRIVE, GRATINGS, LOA_ACCEL, RUNUP
+from gear_twin.io.bag import BagData, Drive, Gratings, Series, read_bag_data
 
 #: a twin window may start / end this close (s) outside its segment
 WINDOW_SLACK_S = 1e-9

@@ -34,9 +34,8 @@ import numpy as np
 
 from gear_twin.analysis.analyze import analyze_bag
 from gear_twin.analysis.segments import segment_slice
-from gear_twin.core.lte.angles import lte_from_gratings
-from gear_twin.core.lte.orders import pinion_order_spectrum, synchronous_average
-from gear_twin.io.bag.contract import BagData, read_bag_data
+from gear_twin.core.lte import lte_from_gratings, pinion_order_spectrum, synchronous_average
+from gear_twin.io.bag import BagData, read_bag_data
 from gear_twin.units import ARCSEC_PER_RAD
 from gear_twin.errors import DataError, GearTwinError
 

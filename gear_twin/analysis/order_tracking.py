@@ -41,17 +41,14 @@ from typing import Sequence
 
 import numpy as np
 
-from gear_twin.config.loader import load_config
-from gear_twin.core.dynamics.driveline import DriveLineModel
-from gear_twin.core.dynamics.model import DynamicModel
-from gear_twin.core.flank.modification import Modification
-from gear_twin.core.lte.angles import lte_from_angles
-from gear_twin.core.pair import GearPair
+from gear_twin.config import load_config
+from gear_twin.core import GearPair
+from gear_twin.core.dynamics import DriveLineModel, DynamicModel
+from gear_twin.core.flank import Modification
+from gear_twin.core.lte import lte_from_angles
 from gear_twin.errors import DataError
-from gear_twin.io.bag.reader import bag_info, read_bag
-from gear_twin.io.bag.recover import recover as recover_bag
-from gear_twin.io.bag.recover import unfinished_state
-from gear_twin.io.topics import RUNUP
+from gear_twin.io import RUNUP
+from gear_twin.io.bag import bag_info, read_bag, recover as recovery, unfinished_state
 from gear_twin.units import RPM, to_arcsec
 
 #: speeds per window at which the core reference is evaluated (Hann-weighted)
@@ -279,7 +276,7 @@ def read_runup(path, recover: bool = False) -> tuple[dict, dict]:
     if state:
         tmp = Path(tempfile.mkdtemp(prefix="gear_twin_recover_"))
         try:
-            recover_bag(path, tmp / "bag")
+            recovery.recover(path, tmp / "bag")
             ch, run = read_runup(tmp / "bag")
         finally:
             shutil.rmtree(tmp, ignore_errors=True)

@@ -17,8 +17,8 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from gear_twin.io.bag.contract import Drive, StatusMessage
-from gear_twin.io.topics import OPTIMIZER_STATUS
+from gear_twin.io import OPTIMIZER_STATUS
+from gear_twin.io.bag import Drive, StatusMessage
 from gear_twin.units import rad_s_to_rpm
 
 #: a scheme change this close (s) before a drive sample applies to it

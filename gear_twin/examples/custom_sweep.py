@@ -36,7 +36,7 @@ from gear_twin.examples.venv_hint import exit_missing
 try:
     import numpy as np
 
-    from gear_twin.io.bag.reader import read_bag
+    from gear_twin.io.bag import read_bag
 except ModuleNotFoundError as _missing:   # another interpreter than the project's venv
     if __name__ != "__main__" or (_missing.name or "").startswith("gear_twin"):
         raise
@@ -52,7 +52,7 @@ def custom_sweep(out: str | Path, loads: Sequence[float], speeds_rpm: Sequence[f
     recorded acceleration), ``rms_row_m_s2`` (the optimizer's row), ``rms_core_m_s2``
     (harmonic balance), ``samples``, ``lte_ptp_per_mesh_arcsec``."""
 
-    from gear_twin.nodes.rig import run_scenario
+    from gear_twin.nodes import run_scenario
 
     res = run_scenario('sweep', out=out, config=config, overwrite=overwrite,
                        loads=list(loads), speeds_rpm=list(speeds_rpm), schemes=[],

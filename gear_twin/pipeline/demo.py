@@ -31,18 +31,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
-from gear_twin.analysis.analyze import analyze_bag
-from gear_twin.config.schema import Config
-from gear_twin.core.optimize import schemes
-from gear_twin.core.optimize.evaluator import Evaluator
-from gear_twin.core.optimize.objective import EvaluationContext
-from gear_twin.core.optimize.verification import Verifier
+from gear_twin.analysis import analyze_bag
+from gear_twin.config import Config
+from gear_twin.core.optimize import EvaluationContext, Evaluator, Verifier, schemes
 from gear_twin.errors import GearTwinError
-from gear_twin.io.csv_import import read_csv
-from gear_twin.io.measured_bag import write_bag
+from gear_twin.io import read_csv, write_bag
 from gear_twin.pipeline.twin import lte_summary, missing_ros_pieces, run_twin, sweep_summary
-from gear_twin.report.builder import build_report
-from gear_twin.report.saved import SCHEMES_JSON, write_schemes_json
+from gear_twin.report import SCHEMES_JSON, build_report, write_schemes_json
 from gear_twin.runtime.progress import progress
 
 STEPS = 7

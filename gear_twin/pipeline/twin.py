@@ -17,9 +17,9 @@ import math
 import multiprocessing
 from pathlib import Path
 
-from gear_twin.config.schema import Config
+from gear_twin.config import Config
 from gear_twin.errors import GearTwinError
-from gear_twin.report.sections.twin_recordings import plot_twin_sweep
+from gear_twin.report.sections import plot_twin_sweep
 from gear_twin.runtime.progress import progress
 
 #: a bag segment belongs to a sweep row when their RMS accelerations agree this closely
@@ -45,7 +45,7 @@ def missing_ros_pieces() -> list[str]:
 # =========================================================================== the twin
 def _twin_child(conn, scenario: str, kw: dict) -> None:
     """Child process: run one twin scenario, send ("ok", result) or ("error", message)."""
-    from gear_twin.nodes.rig import run_scenario
+    from gear_twin.nodes import run_scenario
 
     try:
         res = run_scenario(scenario, progress=lambda m: progress(f"demo: twin {m.strip()}"),
