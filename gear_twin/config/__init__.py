@@ -10,8 +10,10 @@ its modules.
   ``MAX_CONDITIONS``, ``MAX_SPEED_RPM``, ``MAX_TORQUE_NM``, ``MIN_FIT_LOAD_NM``,
   ``SEED_RANGE``: defaults, merge, validation; the loader's ranges
 - ``Config``, ``PairConfig``, ``MaterialConfig``, ``RackConfig``, ``DriveLineConfig``,
-  ``FeConfig``, ``Scheme``: the frozen dataclasses (``Scheme``: a named modification)
-- ``check_scheme``: what the models cannot compute, refused
+  ``FeConfig``, ``ComplianceOptions``, ``Scheme``: the frozen dataclasses
+  (``ComplianceOptions``: the ``slice_compliance`` section; ``Scheme``: a named modification)
+- ``with_section``: a config with one section's values changed, checked by that section's
+  own rules (no YAML read again)
 - ``TEETH_RANGE``: typed access and its ranges
 - ``PATH_SHOWN_CHARS``: the safe YAML reader and how much of a path an error shows
 """
@@ -25,8 +27,8 @@ __getattr__, __dir__, __all__ = _lazy.attach(
                    "MAX_CONDITIONS", "MAX_SPEED_RPM", "MAX_TORQUE_NM", "MIN_FIT_LOAD_NM",
                    "SEED_RANGE"],
         "schema": ["Config", "PairConfig", "MaterialConfig", "RackConfig", "DriveLineConfig",
-                   "FeConfig", "Scheme"],
-        "model_limits": ["check_scheme"],
+                   "FeConfig", "ComplianceOptions", "Scheme"],
+        "variation": ["with_section"],
         "checks": ["TEETH_RANGE"],
         "yaml_safe": ["PATH_SHOWN_CHARS"],
     },

@@ -10,6 +10,8 @@ its modules.
 - ``GearGeometry``: the pair's derived quantities (Table 2 -> base radii, contact ratios,
   ISO 6336-1 stiffness)
 - ``GearPair``: config + geometry + the one compliance / gaps / LTCA / TVMS cache
+- ``checked``, ``check_scheme``: what the models cannot compute, refused (a loaded config
+  admitted, a named scheme checked on the pair)
 - ``slice_calibration`` (module), ``calibrate``, ``tvms_harmonics``: the least-squares fit
   of the slice compliance to the FE TVMS (the module also holds its fit ``LOADS``)
 - ``contact`` (module): loaded tooth contact (sub-package)
@@ -30,6 +32,7 @@ __getattr__, __dir__, __all__ = _lazy.attach(
     submod_attrs={
         "geometry": ["GearGeometry"],
         "pair": ["GearPair"],
+        "admissible": ["checked", "check_scheme"],
         "slice_calibration": ["calibrate", "tvms_harmonics"],
     },
 )

@@ -98,12 +98,13 @@ def _table(d: dict) -> str:
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
     from gear_twin.config import load_config
+    from gear_twin.core import checked
     from gear_twin.core.optimize import (duty_context, duty_cycle_map, duty_cycle_points,
                                          duty_objective, evaluate_duty_cycle, finer_map, map_grid,
                                          optimize_duty_cycle, x_map)
     from gear_twin.report import duty_histogram_figure, save_figure, x_heatmap_figure
     plot_prefix("--plot", args.plot)              # checked before any work
-    cfg = load_config(args.config)
+    cfg = checked(load_config(args.config))
     op = duty_cycle_points(cfg, args.trace)
     dmap = duty_cycle_map(cfg, torque_bin_Nm=args.torque_bin_nm,
                           speed_bin_rpm=args.speed_bin_rpm, min_weight=args.min_weight,

@@ -83,12 +83,12 @@ def _table(d: dict) -> str:
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
     from gear_twin.config import load_config
-    from gear_twin.core import GearGeometry, GearPair, calibrate, slice_calibration
+    from gear_twin.core import GearGeometry, GearPair, calibrate, checked, slice_calibration
     from gear_twin.core.contact import options_of
     from gear_twin.core.contact.fe import cache_status, fe_compliance, gear_influence
     lo, hi = checks.REFINE_RANGE
     checks.bounded("--refine", args.refine, lo, hi, why="the tetrahedra grow as F^3")
-    cfg = load_config(args.config)
+    cfg = checked(load_config(args.config))
     cfg = dataclasses.replace(cfg, fe=dataclasses.replace(cfg.fe, compliance="fe"))
     geo = GearGeometry.from_config(cfg)
     settings = {k: v for k, v in dataclasses.asdict(cfg.fe).items() if k != "compliance"}

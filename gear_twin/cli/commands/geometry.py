@@ -44,8 +44,8 @@ def _table(s: dict) -> str:
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
     from gear_twin.config import load_config
-    from gear_twin.core import GearGeometry
-    cfg = load_config(args.config)
+    from gear_twin.core import GearGeometry, checked
+    cfg = checked(load_config(args.config))
     summary = GearGeometry.from_config(cfg).summary()
     summary["config"] = cfg.source
     emit(args, summary, _table(summary))

@@ -104,6 +104,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
 
 
     from gear_twin.config import load_config
+    from gear_twin.core import checked
     from gear_twin.io import read_csv, with_teeth, write_bag
     from gear_twin.io.bag import PARTIAL_KEY, custom_data, preflight
     preflight(args.out, args.force)
@@ -117,7 +118,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
                    decimal="," if args.decimal_comma else ".")
     teeth_source = "option" if args.teeth else "file"
     if log.teeth is None:
-        log = with_teeth(log, load_config(args.config).pair.teeth)
+        log = with_teeth(log, checked(load_config(args.config)).pair.teeth)
         teeth_source = "config"
     progress(f"import-csv: {log.n} rows, {log.duration_s:.3f} s at "
              f"{log.sample_rate_hz:.1f} Hz from {args.file}; writing {args.out}")

@@ -125,9 +125,10 @@ def _front_table(d: dict) -> str:
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
     from gear_twin.config import load_config
+    from gear_twin.core import checked
     from gear_twin.core.optimize import RobustObjective, optimize, optimize_pareto, parse_objectives
     cfg = options.config_with_misalignment_args(
-        args, options.config_with_band(args, load_config(args.config)))
+        args, options.config_with_band(args, checked(load_config(args.config))))
     checks.ga_settings(args, cfg)                  # sized before anything is built
     checks.workers_option("--workers", args.workers)
     names = parse_objectives(args.objectives) if args.objectives is not None else ("rms",)

@@ -88,11 +88,12 @@ def _table(d: dict) -> str:
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
     from gear_twin.config import MAX_SPEED_RPM, load_config
+    from gear_twin.core import checked
     from gear_twin.core.dynamics import run_up_map, speed_grid
     from gear_twin.core.optimize import make_conditions
     from gear_twin.report import campbell_figure, runup_figure, save_figure
     plot_prefix("--plot", args.plot)              # checked before any work
-    cfg = load_config(args.config)
+    cfg = checked(load_config(args.config))
     loads = options.parse_list(args.loads, "--loads") if args.loads is not None \
         else list(cfg.operating.loads)
     make_conditions(loads, [1.0])                 # positive finite loads, or one line

@@ -138,10 +138,10 @@ def _measured(args, pair, mod) -> dict:
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
     from gear_twin.config import load_config
-    from gear_twin.core import GearPair
+    from gear_twin.core import GearPair, checked
     from gear_twin.core.flank import flank_sheet
     from gear_twin.report import write_sheet
-    cfg = load_config(args.config)
+    cfg = checked(load_config(args.config))
     pair = GearPair(cfg)
     if args.design is not None:
         if any(getattr(args, k) is not None for k in ("a", "b", "tip_relief_um", "crown_um",

@@ -69,10 +69,11 @@ def _table(d: dict) -> str:
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
     from gear_twin.config import load_config
+    from gear_twin.core import checked
     from gear_twin.core.optimize import designs_from_rows, schemes, uncertainty
     from gear_twin.report.sections import write_tornado
     plot = plot_path("--plot", args.plot)       # checked before any work
-    cfg = options.config_with_band(args, load_config(args.config))
+    cfg = options.config_with_band(args, checked(load_config(args.config)))
     params = None
     if args.parameters is not None:
         params = [p.strip() for p in args.parameters.split(",")]

@@ -7,9 +7,10 @@ The public face of ``gear_twin.core.contact``. Every name loads lazily on first 
 module ``__getattr__`` through ``lazy_loader.attach``): importing the face imports none of
 its modules.
 
-- ``compliance`` (module), ``ComplianceOptions``, ``ToothCompliance``, ``build_compliance``,
-  ``options_of``, ``foundation_hf``, ``foundation_is_psd``: tooth compliance (plate slices,
-  Sainsot foundation, face and rim coupling) and its options
+- ``compliance`` (module), ``ToothCompliance``, ``build_compliance``, ``options_of``,
+  ``foundation_hf``, ``foundation_is_psd``: tooth compliance (plate slices, Sainsot
+  foundation, face and rim coupling) and its options (``options_of``; the options
+  themselves are ``gear_twin.config.ComplianceOptions``)
 - ``contact_grid`` (module), ``ContactGrid``: the cells of the contact lines per mesh
   position
 - ``iso_khb_method_c``: ISO 6336-1 method C face load factor (comparison)
@@ -27,8 +28,8 @@ __getattr__, __dir__, __all__ = _lazy.attach(
     __name__,
     submodules=["compliance", "contact_grid", "ltca", "fe"],
     submod_attrs={
-        "compliance": ["ComplianceOptions", "ToothCompliance", "build_compliance", "options_of",
-                       "foundation_hf", "foundation_is_psd"],
+        "compliance": ["ToothCompliance", "build_compliance", "options_of", "foundation_hf",
+                       "foundation_is_psd"],
         "contact_grid": ["ContactGrid"],
         "iso_khb": ["iso_khb_method_c"],
         "ltca": ["LtcaResult", "solve_many"],
