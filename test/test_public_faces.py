@@ -36,17 +36,10 @@ PKG = ROOT / "gear_twin"
 #: the callers held to the faces, and the layers whose faces they must use
 CALLERS = ("cli", "report", "benchmarks", "analysis", "pipeline", "examples")
 FACED = ("core", "config", "io")
-#: caller files allowed to import an inner module, with the reason (kept short; a stale
-#: entry fails test_the_exceptions_are_still_needed)
 #: faces that import nothing, not even lazy_loader (their names are their modules):
 #: ``import gear_twin`` loads the top one and runtime (the discovery default), and an
 #: example started outside the project's venv must get as far as its one-line hint
 STDLIB_FACES = ("gear_twin", "gear_twin.runtime", "gear_twin.examples")
-EXCEPTIONS: dict[str, str] = {
-    "gear_twin/cli/options.py": "the option parsers' error handling and (a, b) checks are "
-                                "being rewritten in parallel; their imports move after it",
-    "gear_twin/cli/checks.py": "same rewrite as cli/options.py",
-}
 
 
 def _packages(pkg: Path = PKG) -> list[str]:
@@ -239,14 +232,9 @@ def test_no_exported_name_is_shadowed_by_a_module():
 
 
 def test_the_callers_import_only_the_faces():
-    bad = [b for b in inner_imports(PKG) if b.split(":")[0] not in EXCEPTIONS]
+    bad = inner_imports(PKG)
     assert not bad, (f"{len(bad)} imports of inner modules (scripts/use_faces.py rewrites "
                      "what the faces export):\n" + "\n".join(bad))
-
-
-def test_the_exceptions_are_still_needed():
-    used = {b.split(":")[0] for b in inner_imports(PKG)}
-    assert set(EXCEPTIONS) <= used, set(EXCEPTIONS) - used
 
 
 _FACE = '''"""A face.

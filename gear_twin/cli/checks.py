@@ -21,7 +21,7 @@ import os
 from pathlib import Path
 from typing import Mapping
 
-from gear_twin.config.checks import TEETH_RANGE
+from gear_twin.config import TEETH_RANGE
 from gear_twin.errors import GearTwinError
 
 #: local worker processes per CPU at most (``--workers``)
@@ -65,7 +65,8 @@ def ga_settings(args: argparse.Namespace, cfg) -> tuple[int, int, int]:
     """(population, generations, seed) of ``--pop/--generations/--seed`` (default: the
     config's ``optimizer``) within the config's bounds of ``optimizer.*``, checked before
     the GA sizes anything by them."""
-    from gear_twin.config.loader import GENERATIONS_RANGE, POPULATION_RANGE, SEED_RANGE
+    from gear_twin.config import SEED_RANGE
+    from gear_twin.limits import GENERATIONS_RANGE, POPULATION_RANGE
     out = []
     for opt, attr, default, (lo, hi) in (
             ("--pop", "pop", cfg.optimizer.population, POPULATION_RANGE),

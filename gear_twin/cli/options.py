@@ -33,15 +33,14 @@ from dataclasses import replace
 from typing import Mapping, TYPE_CHECKING
 
 from gear_twin.cli.checks import ga_settings, workers_option
-from gear_twin.core.flank.modification import A_MAX, Modification, PhysicalModification
+from gear_twin.core.flank import Modification, PhysicalModification
 from gear_twin.errors import GearTwinError
+from gear_twin.limits import A_MAX
 from gear_twin.units import from_um
 
 if TYPE_CHECKING:
-    from gear_twin.core.optimize.evaluator import Evaluator
-    from gear_twin.core.optimize.objective import Condition, EvaluationContext
-    from gear_twin.core.optimize.verification import Verifier
-    from gear_twin.core.pair import GearPair
+    from gear_twin.core import GearPair
+    from gear_twin.core.optimize import Condition, EvaluationContext, Evaluator, Verifier
 
 #: quantity named by a core error -> the command-line option that sets it
 QUANTITY_OPTIONS: dict[str, str] = {
@@ -199,8 +198,8 @@ def add_grid_arguments(parser: argparse.ArgumentParser) -> None:
 def resolve_modification(args: argparse.Namespace, pair: GearPair
                          ) -> tuple[Modification, str]:
     """(Modification, source label) of ``pair`` from the mutually exclusive option groups."""
-    from gear_twin.core.admissible import check_scheme
-    from gear_twin.core.flank.limits import check_coefficients
+    from gear_twin.core import check_scheme
+    from gear_twin.core.flank import check_coefficients
     cfg, geo = pair.cfg, pair.geo
     coeff = args.a is not None or args.b is not None
     phys = args.tip_relief_um is not None or args.crown_um is not None
@@ -255,7 +254,7 @@ def add_verification_args(parser: argparse.ArgumentParser) -> None:
 def verifier_from_args(args: argparse.Namespace, ctx: EvaluationContext) -> Verifier:
     """The verifier of ``ctx`` (the fine grid, the FE when cached) with
     ``--tie-tolerance-um``; built before the GA so that a bad value stops it first."""
-    from gear_twin.core.optimize.verification import Verifier
+    from gear_twin.core.optimize import Verifier
     s = ctx.cfg.verification
     t = getattr(args, "tie_tolerance_um", None)
     if t is not None:
@@ -304,7 +303,7 @@ def add_mesh_harmonics_arg(parser: argparse.ArgumentParser) -> None:
 
 def config_with_band(args: argparse.Namespace, cfg):
     """``cfg`` with ``objective.mesh_harmonics`` = ``--mesh-harmonics`` (if given)."""
-    from gear_twin.config.loader import config_with
+    from gear_twin.config import config_with
     n = getattr(args, "mesh_harmonics", None)
     if n is None:
         return cfg
@@ -314,8 +313,8 @@ def config_with_band(args: argparse.Namespace, cfg):
 
 def conditions_from_args(args: argparse.Namespace, cfg) -> tuple[Condition, ...]:
     """Working conditions from ``--loads/--speeds-rpm/--weights`` over the config."""
-    from gear_twin.config.loader import MAX_CONDITIONS
-    from gear_twin.core.optimize.objective import make_conditions
+    from gear_twin.config import MAX_CONDITIONS
+    from gear_twin.core.optimize import make_conditions
     # an option given empty (--loads=) is an error, not "use the default"
     loads = parse_list(args.loads, "--loads") if args.loads is not None \
         else list(cfg.operating.loads)
@@ -334,8 +333,8 @@ def conditions_from_args(args: argparse.Namespace, cfg) -> tuple[Condition, ...]
 def context_from_args(args: argparse.Namespace, cfg,
                       conditions=None) -> EvaluationContext:
     """The evaluation context of the config's gear pair with the ``--stiffness`` provider."""
-    from gear_twin.core.optimize.objective import EvaluationContext, SyntheticProvider
-    from gear_twin.core.pair import GearPair
+    from gear_twin.core import GearPair
+    from gear_twin.core.optimize import EvaluationContext, SyntheticProvider
     provider = SyntheticProvider() if getattr(args, "stiffness", "ltca") == "synthetic" else None
     return EvaluationContext.from_config(cfg, conditions=conditions, provider=provider,
                                          pair=GearPair(cfg))
@@ -346,7 +345,7 @@ def evaluator_from_args(args: argparse.Namespace, ctx: EvaluationContext) -> Eva
 
     The pool never has more workers than candidates per generation (``--pop``): the
     others would only start and idle."""
-    from gear_twin.core.optimize.evaluator import Evaluator
+    from gear_twin.core.optimize import Evaluator
     if args.scheduler:
         return Evaluator(ctx, backend="dask", scheduler=args.scheduler)
     n = workers_option("--workers", args.workers)
@@ -402,7 +401,7 @@ def add_misalignment_args(parser: argparse.ArgumentParser, design: bool = False,
 def config_with_misalignment_args(args: argparse.Namespace, cfg):
     """``cfg`` with the misalignment / tolerance options of :func:`add_misalignment_args`
     merged in (a bad value raises ConfigError naming the config key)."""
-    from gear_twin.config.loader import config_with
+    from gear_twin.config import config_with
     mis: dict = {}
     tol: dict = {}
     for opt, key in (("f_ma_um", "f_ma_um"), ("f_hb_um", "f_hb_um")):

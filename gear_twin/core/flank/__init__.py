@@ -8,6 +8,8 @@ its modules.
 
 - ``Modification``, ``PhysicalModification``, ``MAX_LEAD_SLOPE``: the modification (a, b),
   its physical amounts (tip, crown, root), the lead slope limit
+- ``check_coefficients``: the one admissibility check of (a, b) on a pair (CLI, config,
+  node)
 - ``physical`` (module), ``to_physical``, ``from_physical``, ``max_b``: (a, b) <-> physical
   amounts on the generated flank, the largest admissible b
 - ``DeviationModel``, ``a_limit``, ``transverse_section``: the fast exact deviation map from
@@ -28,6 +30,7 @@ __getattr__, __dir__, __all__ = _lazy.attach(
     submodules=["physical"],
     submod_attrs={
         "modification": ["Modification", "PhysicalModification", "MAX_LEAD_SLOPE"],
+        "limits": ["check_coefficients"],
         "physical": ["to_physical", "from_physical", "max_b"],
         "deviation": ["DeviationModel", "a_limit", "transverse_section"],
         "surfaces": ["deviation_full"],
