@@ -19,8 +19,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from gear_twin.core.flank.sheet import FlankSheet, diameter_of_roll, topography_grid
-from gear_twin.io.flank_csv import write_rows
+from gear_twin.core.flank import FlankSheet, diameter_of_roll, topography_grid
+from gear_twin.io import write_rows
 from gear_twin.units import to_deg, to_mm, to_um
 
 FIELDS = (("tip_relief_um", "tip relief C_alpha,a (at the tip end of the active profile)",
@@ -84,7 +84,7 @@ def csv_rows(geo, mod, mcfg, sheet: FlankSheet) -> list[tuple]:
     return rows
 
 
-def _band(ax, pos, dev, evaluation, half, vertical=True):
+def _band(ax, pos, dev, evaluation, half):
     m = (pos >= evaluation[0] - 1e-12) & (pos <= evaluation[1] + 1e-12)
     p = to_mm(pos[m])
     ax.fill_betweenx(p, dev[m] - half, dev[m] + half, color="tab:green", alpha=0.18,
