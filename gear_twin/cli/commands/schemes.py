@@ -77,9 +77,8 @@ def _table(d: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-    from gear_twin.config.loader import load_config
-    from gear_twin.core.admissible import checked
-    from gear_twin.core.admissible import check_scheme
+    from gear_twin.config import load_config
+    from gear_twin.core import check_scheme, checked
     from gear_twin.core.optimize import schemes
     cfg = checked(load_config(args.config))
     checks.ga_settings(args, cfg)                  # sized before anything is built
