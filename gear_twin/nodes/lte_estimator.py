@@ -15,7 +15,9 @@ the mesh-order amplitudes, the window, the load / speed (from ``/rig/drive``) an
 stamps, absurd rates, missing / unknown / duplicate names or a name count that does not
 match the positions, a ``frame_id`` other than the ``frame_id`` parameter — an empty one is not checked: counted, never used; ``malformed`` is the
 number of messages that could not be read at all) and ``gaps``, the sample periods
-missing from the stream (a best-effort driver that drops).
+missing from the stream (a best-effort driver that drops), and what it sent so far
+(``published_lte``, ``published_lte_block``: the recorder compares them with its bag,
+:mod:`gear_twin.io.bag.sent_counts`).
 
 ``rig/gratings/block`` (:mod:`gear_twin.io.sample_block`: n samples per message) is
 subscribed too and estimated vectorised (:meth:`LteEstimator.push_block`); its δ goes
@@ -62,6 +64,7 @@ from gear_twin.core.lte.estimator import LteEstimator
 from gear_twin.core.lte.joints import JointResolver
 from gear_twin.errors import DataError
 from gear_twin.io import sample_block
+from gear_twin.io.bag.messages import stamp_ns_from_cdr
 from gear_twin.io import topics as T
 from gear_twin.nodes.adaptive import AdaptiveSubscription
 from gear_twin.nodes.diagnostics import (ERROR, OK, WARN, DiagnosticsPublisher,
@@ -143,10 +146,12 @@ class LteEstimatorNode(Node):
         self._before_reset = (False, math.nan)    # (accepted any, newest stamp) before
         self._newest_ns = -1                      # newest stamp received (even refused)
         self.sub_gratings = AdaptiveSubscription(self, JointState, T.relative(T.GRATINGS),
-                                                 self._on_gratings, default=sample_qos())
+                                                 self._on_gratings, default=sample_qos(),
+                                                 order_key=stamp_ns_from_cdr)
         self.sub_blocks = AdaptiveSubscription(self, JointState,
                                                T.relative(T.GRATINGS_BLOCK),
-                                               self._on_block, default=sample_qos())
+                                               self._on_block, default=sample_qos(),
+                                               order_key=stamp_ns_from_cdr)
         self.sub_drive = AdaptiveSubscription(self, JointState, T.relative(T.DRIVE),
                                               self._on_drive, default=status_qos())
         self.create_subscription(DiagnosticArray, T.relative(T.DYNAMICS_STATUS),
@@ -315,6 +320,20 @@ class LteEstimatorNode(Node):
         ok = self.pub_lte.wait_for_all_acked(Duration(seconds=timeout_s))
         return self.pub_summary.wait_for_all_acked(Duration(seconds=1.0)) and ok
 
+    def close(self) -> None:
+        """At the end (idempotent): one warning line if samples were refused — each is a
+        sample without its /rig/lte, never a silent loss."""
+        refused = {k: v for k, v in self.estimator.rejected.items() if v}
+        if getattr(self, '_closed', False) or not refused:
+            return
+        self._closed = True
+        line = (f'{sum(refused.values())} of {self.received} samples refused (' +
+                ', '.join(f'{k} {v}' for k, v in refused.items()) + '): no /rig/lte for them')
+        if self.context.ok():
+            self.get_logger().warning(line)
+        else:                       # after a signal: /rosout is gone, say it plainly
+            sys.stderr.write(f'[lte_estimator] WARNING: {line}\n')
+
     # ------------------------------------------------------------------ outputs
     def summary_values(self) -> list[tuple[str, str]]:
         s = self.estimator.summary()
@@ -324,6 +343,7 @@ class LteEstimatorNode(Node):
                  ('scheme', self.scheme), ('gear_ratio', f'{self.estimator.gear_ratio:.10g}'),
                  ('received', str(self.received)), ('malformed', str(self.malformed)),
                  ('resets', str(self.resets)), ('published_lte', str(self.published[T.LTE])),
+                 ('published_lte_block', str(self.published[T.LTE_BLOCK])),
                  ('seq_gaps', str(self.estimator.seq_gaps)), ('blocks', str(self.blocks)),
                  ('malformed_blocks', str(self.malformed_blocks)),
                  ('status', self.refusal() or 'ok')]
