@@ -34,9 +34,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
 
 
 def run(args: argparse.Namespace) -> int:  # noqa: D103
-    from gear_twin.config.loader import load_config
-    from gear_twin.core.admissible import checked
-    from gear_twin.pipeline.demo import run_demo
+    from gear_twin.config import load_config
+    from gear_twin.core import checked
+    from gear_twin.pipeline import run_demo
     checks.workers_option("--workers", args.workers)
     cfg = checked(load_config(args.config))
     result = run_demo(cfg, config=args.config, out_dir=args.out, bags_dir=args.bags,
