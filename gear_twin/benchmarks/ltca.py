@@ -42,6 +42,8 @@ form), ``..._fast_s`` (the
 defaults) and ``ratio_plain_reference_over_fast`` / ``ratio_robust_reference_over_fast``.
 
 Every repeat uses a different modification (a, b) so that no gap field is cached.
+``node_switches()`` (``--nodes``) a plain and a robust candidate per grid with the robust
+nodes' switches off and on (docs/ltca-tvms.md §5.8);
 ``profile_robust()`` (``--profile``) the cProfile of robust candidates of
 docs/misalignment.md §5; ``convergence(...)`` is the discretisation study of docs/ltca-tvms.md; ``khb_table()`` and
 ``robust_table()`` the K_Hβ (LTCA vs ISO 6336-1 method C, three pairs) and robust-objective
@@ -65,8 +67,9 @@ from gear_twin.config import load_config
 from gear_twin.core import GearGeometry, GearPair
 from gear_twin.core.contact import (Misalignment, build_compliance, compliance, contact_grid,
                                     iso_khb_method_c, ltca as ltca_mod, options_of, solve_many)
+from gear_twin.core.dynamics import harmonic_balance
 from gear_twin.core.flank import Modification, PhysicalModification, to_physical
-from gear_twin.core.optimize import EvaluationContext, RobustObjective, evaluate
+from gear_twin.core.optimize import EvaluationContext, RobustObjective, evaluate, robust
 from gear_twin.units import from_um
 
 
@@ -225,6 +228,41 @@ def profile_robust(n: int = 20, top: int = 25) -> str:
     return f"robust candidate under cProfile: {dt * 1e3:.1f} ms\n" + out.getvalue()
 
 
+def node_switches(grids=((48, 24), (48, 48), (48, 96)), rounds: int = 15) -> list[dict]:
+    """Per grid: medians (ms, CPU time) of a plain and of a robust candidate with the robust
+    nodes' switches off (``robust.LEAN_NODES``, ``harmonic_balance.REAL_FORM``: the path
+    before them) and on, alternating design by design in one process, new designs (tip
+    relief 0–40 µm, crown 0–80 µm) every time (docs/ltca-tvms.md §5.8, third pass:
+    ``python -m gear_twin.benchmarks.ltca --nodes``)."""
+    cfg = load_config()
+    rng = np.random.default_rng(5)
+    rows = []
+    try:
+        for npos, ppl in grids:
+            ctx = EvaluationContext.from_config(
+                cfg, pair=GearPair(cfg).with_discretisation(npos, ppl))
+            rob = RobustObjective(ctx)
+            designs = iter([PhysicalModification(from_um(float(t)), from_um(float(c)))
+                            for t, c in zip(rng.uniform(0, 40, 4 * rounds + 4),
+                                            rng.uniform(0, 80, 4 * rounds + 4))])
+            t = {(on, k): [] for on in (False, True) for k in ("plain", "robust")}
+            for i in range(rounds + 1):               # round 0 warms both paths up
+                for on in (False, True):
+                    robust.LEAN_NODES = harmonic_balance.REAL_FORM = on
+                    for kind in ("robust", "plain"):
+                        d = next(designs)
+                        t0 = time.process_time()
+                        rob.evaluation(d) if kind == "robust" else evaluate(d, ctx)
+                        if i:
+                            t[on, kind].append(time.process_time() - t0)
+            med = {k: 1e3 * statistics.median(v) for k, v in t.items()}
+            rows.append({"grid": f"{npos}x{ppl}", **{f"{k}_{'after' if on else 'before'}_ms": v
+                                                     for (on, k), v in med.items()}})
+    finally:
+        robust.LEAN_NODES = harmonic_balance.REAL_FORM = True
+    return rows
+
+
 def convergence(positions=(24, 48, 96), points=(12, 16, 24, 32, 48, 64),
                 torques=(100.0, 382.0), scheme: str = "scheme1") -> list[dict]:
     """Discretisation study: for each (positions, points per line) the unmodified and the
@@ -340,6 +378,9 @@ if __name__ == "__main__":  # pragma: no cover - manual use: python -m gear_twin
             print(json.dumps(row))
     elif "--khb" in sys.argv:
         for row in khb_table():
+            print(json.dumps(row))
+    elif "--nodes" in sys.argv:
+        for row in node_switches():
             print(json.dumps(row))
     elif "--profile" in sys.argv:
         print(profile_robust())
