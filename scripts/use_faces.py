@@ -2,7 +2,7 @@
 
     .venv/bin/python scripts/use_faces.py [FILE_OR_FOLDER ...]
 
-Default: gear_twin/cli, report, benchmarks, analysis, pipeline, examples (the callers
+Default: gear_twin/cli, report, benchmarks, analysis, nodes, pipeline, examples (the callers
 that test/test_public_faces.py holds to the faces). ``from gear_twin.core.pair import GearPair``
 becomes ``from gear_twin.core import GearPair`` when the face of ``gear_twin.core``
 exports ``GearPair`` from ``pair``; adjacent imports of the same face are merged, and a
@@ -20,7 +20,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT = ("gear_twin/cli", "gear_twin/report", "gear_twin/benchmarks", "gear_twin/analysis",
-           "gear_twin/pipeline", "gear_twin/examples")
+           "gear_twin/nodes", "gear_twin/pipeline", "gear_twin/examples")
 #: the layers whose inner modules are rewritten
 SCOPE = ("gear_twin.core", "gear_twin.config", "gear_twin.io", "gear_twin.analysis",
          "gear_twin.pipeline", "gear_twin.report", "gear_twin.nodes")

@@ -10,7 +10,7 @@ callers outside the package use, and the outer layers import only those faces.
 * no exported attribute has the name of a module of its package (the import system would
   put the module in its place once the module is imported: the face would then answer two
   different objects for one name, depending on what was imported before);
-* ``cli/``, ``report/``, ``benchmarks/`` (and ``analysis/``, ``pipeline/``,
+* ``cli/``, ``report/``, ``benchmarks/`` (and ``analysis/``, ``nodes/``, ``pipeline/``,
   ``examples/``) import no inner module of ``core/``, ``config/`` or ``io/``: only packages (faces) and the names those export (an AST check,
   the same one run on a small planted package with one violation of each kind, so a check
   that stops seeing anything fails).
@@ -34,7 +34,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PKG = ROOT / "gear_twin"
 #: the callers held to the faces, and the layers whose faces they must use
-CALLERS = ("cli", "report", "benchmarks", "analysis", "pipeline", "examples")
+CALLERS = ("cli", "report", "benchmarks", "analysis", "pipeline", "examples", "nodes")
 FACED = ("core", "config", "io")
 #: faces that import nothing, not even lazy_loader (their names are their modules):
 #: ``import gear_twin`` loads the top one and runtime (the discovery default), and an

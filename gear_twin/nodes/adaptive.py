@@ -69,7 +69,7 @@ from rclpy.qos import (
 
 from rclpy.serialization import deserialize_message
 
-from gear_twin.io.qos_policy import adapt
+from gear_twin.io import adapt
 from gear_twin.nodes.qos import qos_metadata, steady_clock
 
 RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE, 'best_effort': ReliabilityPolicy.BEST_EFFORT,

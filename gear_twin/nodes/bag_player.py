@@ -34,9 +34,8 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 
 from gear_twin.errors import GearTwinError
-from gear_twin.io import topics as T
-from gear_twin.io.bag.reader import open_reader
-from gear_twin.io.qos_policy import adapt
+from gear_twin.io import adapt, topics as T
+from gear_twin.io.bag import open_reader
 from gear_twin.nodes.adaptive import DURABILITY, RELIABILITY
 from gear_twin.nodes.diagnostics import DiagnosticsPublisher
 from gear_twin.nodes.flow import declare_flow_params, make_gate

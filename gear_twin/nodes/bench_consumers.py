@@ -30,9 +30,8 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-from gear_twin.io import sample_block
-from gear_twin.io import topics as T
-from gear_twin.io.bag.blocks import read_grating_blocks
+from gear_twin.io import sample_block, topics as T
+from gear_twin.io.bag import read_grating_blocks
 from gear_twin.nodes.bench_bridge import (child_env, free_port, process_cpu_s, published_from_log,
                                           start_bridge, start_daq, stop_bridge)
 from gear_twin.nodes.lte_estimator import LteEstimatorNode

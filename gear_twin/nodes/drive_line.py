@@ -28,8 +28,8 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from gear_twin.core.flank.modification import Modification
-from gear_twin.core.rig.driveline_plant import RUNUP_CHANNELS, DriveLinePlant
+from gear_twin.core.flank import Modification
+from gear_twin.core.rig import RUNUP_CHANNELS, DriveLinePlant
 from gear_twin.io import topics as T
 from gear_twin.nodes.params import int_param, str_param
 from gear_twin.nodes.qos import from_stamp, sample_qos, status_qos, to_stamp

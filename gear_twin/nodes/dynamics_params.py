@@ -10,12 +10,11 @@ names (:data:`PARAMETER_OF_QUANTITY`); its validation stays in
 """
 from __future__ import annotations
 
-from gear_twin.config.loader import LEAD_SLOPE_MAX_UM, load_config
-from gear_twin.config.schema import Config
-from gear_twin.core.admissible import checked
-from gear_twin.core.flank.modification import A_MAX
-from gear_twin.core.rig.plant import MIN_SPEED_RPM, MIN_TORQUE_NM
+from gear_twin.config import LEAD_SLOPE_MAX_UM, Config, load_config
+from gear_twin.core import checked
+from gear_twin.core.rig import MIN_SPEED_RPM, MIN_TORQUE_NM
 from gear_twin.nodes.params import Param, declare, names_of, quantity_names
+from gear_twin.limits import A_MAX
 from gear_twin.units import from_um
 
 #: descriptor bound of modification_b; the geometry's own limit (max_b) is checked too

@@ -36,11 +36,10 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from gear_twin.config.loader import load_config
-from gear_twin.core.admissible import checked
-from gear_twin.core.flank.limits import check_coefficients
-from gear_twin.core.rig.plant import (DynamicsPlant,
-                                      ModelSettings, PeriodStatus)
+from gear_twin.config import load_config
+from gear_twin.core import checked
+from gear_twin.core.flank import check_coefficients
+from gear_twin.core.rig import DynamicsPlant, ModelSettings, PeriodStatus
 from gear_twin.errors import GearTwinError
 from gear_twin.io import topics as T
 from gear_twin.nodes.delivery import deliver_tail

@@ -42,11 +42,8 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityP
 from sensor_msgs.msg import JointState
 
 from gear_twin.errors import ConfigError
-from gear_twin.io import topics as T
-from gear_twin.io.daq_segments import NS_PER_S, Samples, block_ranges
-from gear_twin.io.daq_stream import DAQ_COLUMNS, DaqLineParser
-from gear_twin.io.daq_transport import TRANSPORTS, DaqReceiver
-from gear_twin.io.sample_block import MAX_BLOCK_SAMPLES
+from gear_twin.io import (DAQ_COLUMNS, MAX_BLOCK_SAMPLES, NS_PER_S, TRANSPORTS, DaqLineParser,
+                          DaqReceiver, Samples, block_ranges, topics as T)
 from gear_twin.nodes.diagnostics import diagnostic
 from gear_twin.nodes.names import node_kwargs
 from gear_twin.nodes.params import array_param, bool_param, float_param, int_param, str_param

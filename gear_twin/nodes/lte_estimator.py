@@ -59,13 +59,11 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from gear_twin.config.loader import load_config
-from gear_twin.core.lte.estimator import LteEstimator
-from gear_twin.core.lte.joints import JointResolver
+from gear_twin.config import load_config
+from gear_twin.core.lte import JointResolver, LteEstimator
 from gear_twin.errors import DataError
-from gear_twin.io import sample_block
-from gear_twin.io.bag.messages import stamp_ns_from_cdr
-from gear_twin.io import topics as T
+from gear_twin.io import sample_block, topics as T
+from gear_twin.io.bag import stamp_ns_from_cdr
 from gear_twin.nodes.adaptive import AdaptiveSubscription
 from gear_twin.nodes.diagnostics import (ERROR, OK, WARN, DiagnosticsPublisher,
                                          diagnostic, values_dict)

@@ -26,8 +26,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from gear_twin.config.loader import load_config
-from gear_twin.core.rig.drive import DriveProgram
+from gear_twin.config import load_config
+from gear_twin.core.rig import DriveProgram
 from gear_twin.io import topics as T
 from gear_twin.nodes.diagnostics import DiagnosticsPublisher
 from gear_twin.nodes.names import node_kwargs

@@ -47,14 +47,12 @@ from rclpy.task import Future
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
-from gear_twin.config.loader import load_config
-from gear_twin.core.admissible import checked
-from gear_twin.core.rig.experiment import (REL_TOL, ExperimentPlan, GaSettings, Step,
-                                           check_settings, ga_summary)
-from gear_twin.core.rig.conductor import (DYNAMICS, Announce, ConductSettings, EstimatorAt,
-                                          HeldAt, NextPeriod, ResetEstimator, SetParameters,
-                                          StepFailed, SummarizeEstimator, run_step)
-from gear_twin.core.rig.results import ExperimentTable, StepRow
+from gear_twin.config import load_config
+from gear_twin.core import checked
+from gear_twin.core.rig import (DYNAMICS, REL_TOL, Announce, ConductSettings, EstimatorAt,
+                                ExperimentPlan, ExperimentTable, GaSettings, HeldAt, NextPeriod,
+                                ResetEstimator, SetParameters, Step, StepFailed, StepRow,
+                                SummarizeEstimator, check_settings, ga_summary, run_step)
 from gear_twin.errors import GearTwinError
 from gear_twin.io import topics as T
 from gear_twin.nodes.diagnostics import (ERROR, OK, DiagnosticsPublisher, diagnostic,

@@ -11,7 +11,7 @@ and the :class:`~gear_twin.core.rig.experiment.GaSettings` (``ga``) it hands the
 """
 from __future__ import annotations
 
-from gear_twin.core.rig.experiment import LOAD_RANGE_NM, MODES, SPEED_RANGE_RPM
+from gear_twin.core.rig import LOAD_RANGE_NM, MODES, SPEED_RANGE_RPM
 from gear_twin.nodes.params import Param, quantity_names
 
 (_T_LO, _T_HI), (_N_LO, _N_HI) = LOAD_RANGE_NM, SPEED_RANGE_RPM

@@ -25,7 +25,7 @@ from rclpy.task import Future
 
 from rcl_interfaces.srv import SetParametersAtomically
 
-from gear_twin.core.rig.conductor import StepFailed
+from gear_twin.core.rig import StepFailed
 
 #: most resumptions of the procedure in one tick
 MAX_RESUMES_PER_TICK = 100000

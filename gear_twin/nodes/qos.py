@@ -13,7 +13,7 @@ from builtin_interfaces.msg import Time
 from rclpy.clock import Clock, ClockType
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from gear_twin.io.bag.messages import qos_profile
+from gear_twin.io.bag import qos_profile
 
 #: history depth of the per-sample streams (must exceed every producer's max_lag_steps)
 SAMPLE_DEPTH = 20000

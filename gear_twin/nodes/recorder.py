@@ -54,12 +54,9 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
 from gear_twin.errors import GearTwinError
-from gear_twin.io import topics as T
-from gear_twin.io.bag.messages import stamp_ns_from_cdr
-from gear_twin.io.bag.sent_counts import (MISSING_KEY, SENT_KEY, Announcements, missing,
-                                          missing_line, status_name_from_cdr)
-from gear_twin.io.bag.writer import BagWriteError, BagWriter
-from gear_twin.io.qos_policy import load_overrides
+from gear_twin.io import load_overrides, topics as T
+from gear_twin.io.bag import (MISSING_KEY, SENT_KEY, Announcements, BagWriteError, BagWriter,
+                              missing, missing_line, stamp_ns_from_cdr, status_name_from_cdr)
 from gear_twin.nodes.adaptive import AdaptiveSubscription, profile_from_override
 from gear_twin.nodes.diagnostics import OK, WARN, DiagnosticsPublisher
 from gear_twin.nodes.flow import FlowReporter

@@ -46,12 +46,12 @@ from rclpy.context import Context
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 
-from gear_twin.config.loader import load_config
-from gear_twin.core.admissible import checked
-from gear_twin.core.rig.scenario import (ScenarioResult, check_network_env, ltca_reference,
-                                         merge_overrides, row_line, scenario_parameters)
+from gear_twin.config import load_config
+from gear_twin.core import checked
+from gear_twin.core.rig import (ScenarioResult, check_network_env, ltca_reference, merge_overrides,
+                                row_line, scenario_parameters)
 from gear_twin.errors import GearTwinError
-from gear_twin.io.topics import RECORDED_TOPICS, RUNUP
+from gear_twin.io import RECORDED_TOPICS, RUNUP
 from gear_twin.nodes.gear_dynamics import GearDynamics
 from gear_twin.nodes.lte_estimator import LteEstimatorNode
 from gear_twin.nodes.motor_torque import MotorTorque

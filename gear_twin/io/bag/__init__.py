@@ -19,6 +19,8 @@ its modules.
 - ``read_grating_blocks``: the grating blocks of a bag as one record
 - ``bulk_items``, ``write_log``: a whole log written at once
 - ``clock_payloads``, ``joint_state_payloads``: vectorised CDR encoding
+- ``MISSING_KEY``, ``SENT_KEY``, ``Announcements``, ``missing``, ``missing_line``,
+  ``status_name_from_cdr``: the publishers' sent counts against the bag's (a shortfall named)
 """
 import lazy_loader as _lazy
 
@@ -37,5 +39,7 @@ __getattr__, __dir__, __all__ = _lazy.attach(
         "blocks": ["read_grating_blocks"],
         "bulk": ["bulk_items", "write_log"],
         "cdr_encode": ["clock_payloads", "joint_state_payloads"],
+        "sent_counts": ["MISSING_KEY", "SENT_KEY", "Announcements", "missing", "missing_line",
+                        "status_name_from_cdr"],
     },
 )
