@@ -69,7 +69,7 @@ class GearTwinError(Exception):
             fields.update(value=self.value, shown=self.shown)
         return fields
 
-    def renamed(self, key: str, cls: type | None = None, **changes: Any) -> "GearTwinError":
+    def renamed(self, key: str, cls: type | None = None, **changes: Any) -> GearTwinError:
         """The same error (same value, reason; same class unless ``cls``) naming ``key``
         instead — a front end's option or parameter; ``changes`` replace other fields
         (``sep``, ``kind``, ``value`` with ``shown``, ``reason``)."""

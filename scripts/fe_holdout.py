@@ -95,7 +95,7 @@ def rows(pairs, rim_depth=None, cache=None) -> list[dict]:
     return out
 
 
-def main(argv=None) -> int:  # noqa: D103
+def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("pairs", nargs="*", metavar="PAIR",
                    help=f"one or more of {', '.join(PAIRS)}")

@@ -132,7 +132,7 @@ def rewrite(path: Path, root: Path = ROOT) -> list[str]:
     return left
 
 
-def main(argv=None) -> int:  # noqa: D103
+def main(argv=None) -> int:
     args = sys.argv[1:] if argv is None else argv
     files = []
     for a in args or [str(ROOT / d) for d in DEFAULT]:

@@ -22,7 +22,8 @@ import traceback
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterable, Sequence
+from typing import Any
+from collections.abc import Callable, Iterable, Sequence
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
@@ -63,7 +64,7 @@ def _alarm(seconds: float):
         yield
         return
 
-    def on_alarm(signum, frame):  # noqa: ARG001
+    def on_alarm(signum, frame):
         raise _Hung(f"no answer within {seconds:g} s")
 
     old = signal.signal(signal.SIGALRM, on_alarm)
@@ -102,7 +103,7 @@ def run_cli(argv: Sequence[str], timeout_s: float = 60.0) -> CliRun:
             except _Hung as exc:
                 rc = None
                 err.write(f"HUNG: {exc}\n")
-            except Exception:  # noqa: BLE001 - what the interpreter would print
+            except Exception:
                 err.write(traceback.format_exc())
                 rc = 1
     text = err.getvalue()
@@ -495,7 +496,7 @@ class RosHarness:
                 if close is not None:
                     close()
                 n.destroy_node()
-            except Exception:  # noqa: BLE001 - best effort at teardown
+            except Exception:
                 pass
         self.executor.shutdown()
         self.rclpy.try_shutdown(context=self.context)
@@ -511,7 +512,7 @@ def grating_sample(i: int, *, rate_hz: float = 250.0, speed_rpm: float = 14.0,
             p1 * z1 / z2 + amp_arcsec * math.pi / 648000 * math.cos(z1 * p1))
 
 
-def publish_gratings(ros: "RosHarness", node, pub, gate, first: int, n: int, *,
+def publish_gratings(ros: RosHarness, node, pub, gate, first: int, n: int, *,
                      timeout_s: float = 120.0, batch: int = 500) -> tuple[int, float]:
     """Publish samples first .. first+n-1 (:func:`grating_sample`) on ``pub`` as fast as
     the flow gate allows (``gate`` None: no flow control). Returns (published, seconds)."""

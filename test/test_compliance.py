@@ -229,7 +229,7 @@ def test_plate_sections_differ_from_transverse_only_for_helical(geo):
     a = cm.build_compliance(geo, 16, 12, cm.ComplianceOptions(section="normal"))
     b = cm.build_compliance(geo, 16, 12, cm.ComplianceOptions(section="transverse"))
     r = np.einsum("kii->ki", a.C)[a.mask] / np.einsum("kii->ki", b.C)[b.mask]
-    assert 1.1 < r.min() and r.max() < 2.5
+    assert r.min() > 1.1 and r.max() < 2.5
 
 
 def test_cache_in_memory_and_on_disk(geo, tmp_path):

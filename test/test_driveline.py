@@ -146,7 +146,7 @@ def test_stepper_lands_on_the_drive_line_harmonic_balance(dlm):
     out = st.advance(np.full(32768, w), 250.0 * dlm.model.ratio)
     a = out["loa_accel_m_s2"][-8192:]
     X = math.sqrt(float(np.mean((a - a.mean()) ** 2)))
-    assert X == pytest.approx(dlm.rms_accel(k, 250.0, 5000.0), rel=0.01)
+    assert pytest.approx(dlm.rms_accel(k, 250.0, 5000.0), rel=0.01) == X
     assert out["motor_speed_rad_s"][-1] == pytest.approx(w, rel=1e-4)
 
 

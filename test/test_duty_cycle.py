@@ -108,7 +108,7 @@ def test_histogram_bookkeeping_on_wltc(cfg):
         inside = drive & (op.torque_Nm >= 25.0 * j) & (op.torque_Nm < 25.0 * (j + 1)) & \
             (op.speed_rpm >= 1000.0 * k) & (op.speed_rpm < 1000.0 * (k + 1))
         dt = op.dt_s[inside]
-        assert T == pytest.approx(np.sum(dt * op.torque_Nm[inside]) / dt.sum(), rel=1e-12)
+        assert pytest.approx(np.sum(dt * op.torque_Nm[inside]) / dt.sum(), rel=1e-12) == T
         assert n == pytest.approx(np.sum(dt * op.speed_rpm[inside]) / dt.sum(), rel=1e-12)
         assert w == pytest.approx(dt.sum() / m.drive_time_s / m.kept_share, rel=1e-12)
     loose = duty_map(op, 25.0, 1000.0, 0.0)

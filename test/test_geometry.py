@@ -79,7 +79,7 @@ def test_iso6336_worked_example_by_hand():
     iso = GearGeometry.from_config(cfg).iso6336()
     assert iso.q_prime == pytest.approx(0.06145325, rel=1e-9)
     assert iso.single_stiffness_theoretical == pytest.approx(16.27252, rel=1e-5)
-    assert iso.C_B == pytest.approx(0.975)
+    assert pytest.approx(0.975) == iso.C_B
     assert iso.single_stiffness == pytest.approx(12.69257, rel=1e-5)
     eps = GearGeometry.from_config(cfg).transverse_contact_ratio
     assert iso.mesh_stiffness_alpha == pytest.approx(12.69257 * (0.75 * eps + 0.25), rel=1e-5)
@@ -116,7 +116,7 @@ def test_iso6336_profile_shifted_helical_example_by_hand(geo):
     assert iso.virtual_teeth[1] == pytest.approx(93.07743, rel=2e-7)
     assert iso.q_prime == pytest.approx(0.05272482, rel=2e-7)
     assert iso.single_stiffness_theoretical == pytest.approx(18.966398, rel=2e-7)
-    assert iso.C_B == pytest.approx(0.94575, rel=1e-12)
+    assert pytest.approx(0.94575, rel=1e-12) == iso.C_B
     assert iso.single_stiffness == pytest.approx(12.169471, rel=2e-7)
     assert geo.transverse_contact_ratio == pytest.approx(1.3134296, rel=2e-7)
     assert iso.mesh_stiffness_alpha == pytest.approx(15.030175, rel=2e-7)

@@ -44,7 +44,7 @@ def test_nsga2_finds_schaffers_front():
     front f2 = (sqrt(f1) − 2)². After 20 generations of 16 every archive front point has x
     within 0.05 of [0, 2] (the mutation scale of pymoo's default on this box) and the
     front spans f1 from < 0.1 to > 3.5 (both ends found)."""
-    fn = lambda X: np.column_stack([X[:, 0] ** 2, (X[:, 0] - 2) ** 2])  # noqa: E731
+    fn = lambda X: np.column_stack([X[:, 0] ** 2, (X[:, 0] - 2) ** 2])
     F, X = nsga2(fn, np.array([-5.0]), np.array([5.0]), 2, 16, 20, seed=2)
     idx = non_dominated(F)
     x = X[idx, 0]
@@ -98,7 +98,7 @@ def test_front_on_the_ltca_and_the_scalar_ga_optimum(coarse_ctx):
         assert np.allclose(again, F[i], rtol=1e-12)
     ga = optimize(coarse_ctx, population=12, generations=6, seed=1, progress=False)
     g = scalar_point(coarse_ctx, res, ga.best.physical)
-    assert not np.any(np.all(F < 0.9 * g, axis=1))
+    assert not np.any(np.all(0.9 * g > F, axis=1))
     d = res.to_dict()
     assert d["knee"] == d["front"][d["knee_index"]] and d["rms_objective"] == "plain_rms"
     assert set(d["front"][0]) == {"tip_relief_um", "crown_um", "a", "b", "rms_m_s2",

@@ -16,10 +16,10 @@ import pytest
 
 pytest.importorskip("numba")
 
-from gear_twin.config.loader import load_config  # noqa: E402
-from gear_twin.core.contact import ltca, pdas_kernel  # noqa: E402
-from gear_twin.core.contact.misalignment import Misalignment  # noqa: E402
-from gear_twin.core.pair import GearPair  # noqa: E402
+from gear_twin.config.loader import load_config
+from gear_twin.core.contact import ltca, pdas_kernel
+from gear_twin.core.contact.misalignment import Misalignment
+from gear_twin.core.pair import GearPair
 
 LOADS = [60.0, 250.0, 400.0]
 

@@ -175,7 +175,7 @@ def test_every_exported_name_resolves(pkg):
         for name in names:
             assert getattr(face, name) is getattr(module, name), f"{pkg}.{name}"
     with pytest.raises(AttributeError):
-        face.no_such_name_on_any_face   # noqa: B018  (the lookup itself is the test)
+        face.no_such_name_on_any_face
 
 
 def test_importing_the_faces_loads_none_of_their_modules():

@@ -135,7 +135,7 @@ def test_drive_line_stepper_lands_on_the_shafts_harmonic_balance(model):
         out = st.advance(np.full(32768, w), TORQUE * model.ratio)
         a = out["loa_accel_m_s2"][-8192:]
         X = math.sqrt(float(np.mean((a - a.mean()) ** 2)))
-        assert X == pytest.approx(dlm.rms_accel(k, TORQUE, speed), rel=0.01)
+        assert pytest.approx(dlm.rms_accel(k, TORQUE, speed), rel=0.01) == X
         assert st.motor_speed_rad_s == pytest.approx(w, rel=1e-4)
         assert out["motor_speed_rad_s"][-1] == pytest.approx(st.motor_speed_rad_s, rel=1e-12)
 

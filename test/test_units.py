@@ -38,15 +38,15 @@ def test_constant_against_an_independent_definition(name, expected):
 def test_constants_relate_to_each_other():
     """60″ = 1′, 60′ = 1°, 360° = 1 rev; 1000 µm = 1 mm, 10 mm = 1 cm; 1000 MPa = 1 GPa;
     1 rpm = 1 rev per 60 s; ARCSEC_PER_RAD is 1/ARCSEC; 1 rad is 206264.806…″."""
-    assert 60 * units.ARCSEC == pytest.approx(units.ARCMIN, rel=REL)
-    assert 60 * units.ARCMIN == pytest.approx(units.DEG, rel=REL)
-    assert 360 * units.DEG == pytest.approx(units.REV, rel=REL)
-    assert 1000 * units.UM == pytest.approx(units.MM, rel=REL)
-    assert 10 * units.MM == pytest.approx(units.CM, rel=REL)
-    assert 1000 * units.MPA == pytest.approx(units.GPA, rel=REL)
-    assert units.REV / 60.0 == pytest.approx(units.RPM, rel=REL)
-    assert units.ARCSEC_PER_RAD * units.ARCSEC == pytest.approx(1.0, rel=REL)
-    assert units.ARCSEC_PER_RAD == pytest.approx(206264.80624709636, rel=REL)
+    assert pytest.approx(units.ARCMIN, rel=REL) == 60 * units.ARCSEC
+    assert pytest.approx(units.DEG, rel=REL) == 60 * units.ARCMIN
+    assert pytest.approx(units.REV, rel=REL) == 360 * units.DEG
+    assert pytest.approx(units.MM, rel=REL) == 1000 * units.UM
+    assert pytest.approx(units.CM, rel=REL) == 10 * units.MM
+    assert pytest.approx(units.GPA, rel=REL) == 1000 * units.MPA
+    assert pytest.approx(units.RPM, rel=REL) == units.REV / 60.0
+    assert pytest.approx(1.0, rel=REL) == units.ARCSEC_PER_RAD * units.ARCSEC
+    assert pytest.approx(206264.80624709636, rel=REL) == units.ARCSEC_PER_RAD
 
 
 def test_conversions():

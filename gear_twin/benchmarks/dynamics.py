@@ -57,7 +57,7 @@ def _median_ms(fn, repeats: int, inner: int = 1) -> float:
     return statistics.median(ts) * 1e3
 
 
-def run(repeats: int = 7) -> dict:  # noqa: D103
+def run(repeats: int = 7) -> dict:
     cfg = load_config()
     geo = GearGeometry.from_config(cfg)
     model = DynamicModel(cfg, geo)

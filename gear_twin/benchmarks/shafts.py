@@ -48,7 +48,7 @@ def _median_s(fn, repeats: int) -> float:
     return statistics.median(ts)
 
 
-def run(repeats: int = 5) -> dict:  # noqa: D103
+def run(repeats: int = 5) -> dict:
     base = load_config()
     cfgs = {name: config_with(base, {"dynamics": {"model": name}})
             for name in ("lumped", "shafts")}

@@ -19,7 +19,7 @@ from __future__ import annotations
 import argparse
 import os
 from pathlib import Path
-from typing import Mapping
+from collections.abc import Mapping
 
 from gear_twin.config import TEETH_RANGE
 from gear_twin.errors import GearTwinError

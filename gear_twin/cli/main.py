@@ -26,7 +26,8 @@ import os
 import re
 import sys
 import warnings
-from typing import Any, Sequence
+from typing import Any
+from collections.abc import Sequence
 
 from gear_twin.cli.checks import require_finite
 from gear_twin.cli.options import as_option_error, quantity_options
@@ -123,7 +124,7 @@ class _Parser(argparse.ArgumentParser):
         super().__init__(*args, **kwargs)
         self._negative_number_matcher = _NEGATIVE_VALUE
 
-    def error(self, message: str) -> None:  # noqa: D401 - argparse API
+    def error(self, message: str) -> None:
         self.exit(2, f"gear-twin: error: {message}\n")
 
     def _print_message(self, message: str, file=None) -> None:

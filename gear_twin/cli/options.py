@@ -30,7 +30,8 @@ import argparse
 import math
 import os
 from dataclasses import replace
-from typing import Mapping, TYPE_CHECKING
+from typing import TYPE_CHECKING
+from collections.abc import Mapping
 
 from gear_twin.cli.checks import ga_settings, workers_option
 from gear_twin.core.flank import Modification, PhysicalModification

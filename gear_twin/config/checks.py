@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import math
 import re
-from typing import Any, Mapping
+from typing import Any
+from collections.abc import Mapping
 
 from gear_twin.errors import ConfigError, did_you_mean, short_repr
 
@@ -44,7 +45,7 @@ class Checker:
             raise ConfigError(f"{self.key(name)} is missing")
         return self.data[name]
 
-    def sub(self, name: str) -> "Checker":
+    def sub(self, name: str) -> Checker:
         return Checker(self.get(name), self.key(name))
 
     def no_unknown(self, known) -> None:

@@ -26,7 +26,8 @@ from __future__ import annotations
 import copy
 import math
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
+from collections.abc import Mapping
 
 from gear_twin.config.checks import TEETH_RANGE, Checker
 from gear_twin.config.schema import (

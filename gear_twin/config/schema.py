@@ -8,7 +8,8 @@ from :meth:`gear_twin.core.pair.GearPair.to_physical`).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Mapping
+from typing import TYPE_CHECKING, Any
+from collections.abc import Mapping
 
 from gear_twin.errors import ConfigError, GearTwinError, did_you_mean
 from gear_twin.limits import (BEAM_COMPLIANCE_FACTOR, BEAM_COMPLIANCE_FACTOR_MAX,
@@ -156,17 +157,17 @@ class Config:
     grating: GratingConfig
     optimizer: OptimizerConfig
     schemes: tuple[Scheme, ...]
-    objective: "ObjectiveConfig" = field(default_factory=lambda: ObjectiveConfig())
-    uncertainty: "UncertaintyConfig" = field(default_factory=lambda: UncertaintyConfig())
-    vehicle: "VehicleConfig | None" = field(default=None)
-    duty_cycle: "DutyCycleConfig | None" = field(default=None)
-    drive_line: "DriveLineConfig | None" = field(default=None)
-    misalignment: "MisalignmentConfig" = field(default_factory=lambda: MisalignmentConfig())
-    tolerance: "ToleranceConfig" = field(default_factory=lambda: ToleranceConfig())
-    fe: "FeConfig" = field(default_factory=lambda: FeConfig())
-    slice_compliance: "ComplianceOptions" = field(default_factory=lambda: ComplianceOptions())
-    verification: "VerificationConfig" = field(default_factory=lambda: VerificationConfig())
-    shafts: "ShaftsConfig | None" = field(default=None)
+    objective: ObjectiveConfig = field(default_factory=lambda: ObjectiveConfig())
+    uncertainty: UncertaintyConfig = field(default_factory=lambda: UncertaintyConfig())
+    vehicle: VehicleConfig | None = field(default=None)
+    duty_cycle: DutyCycleConfig | None = field(default=None)
+    drive_line: DriveLineConfig | None = field(default=None)
+    misalignment: MisalignmentConfig = field(default_factory=lambda: MisalignmentConfig())
+    tolerance: ToleranceConfig = field(default_factory=lambda: ToleranceConfig())
+    fe: FeConfig = field(default_factory=lambda: FeConfig())
+    slice_compliance: ComplianceOptions = field(default_factory=lambda: ComplianceOptions())
+    verification: VerificationConfig = field(default_factory=lambda: VerificationConfig())
+    shafts: ShaftsConfig | None = field(default=None)
     paper_reference: Mapping[str, Any] = field(default_factory=dict)
     source: str = "<embedded default>"
     raw: Mapping[str, Any] = field(default_factory=dict, repr=False, compare=False)

@@ -64,8 +64,7 @@ def parse_uncertainty(c: Checker) -> UncertaintyConfig:
                          for i, v in enumerate(c.seq(key, min_len=0)))
     ranges = {"support_damping_ratio": (0.0, 1.0, False), "tilt_factor": (0.0, 1e3, True),
               "mesh_damping_ratio": (0.0, 1.0, False),
-              **{k: (0.0, 1e3, True) for k in ("bearing_stiffness_factor",
-                                               "shaft_stiffness_factor", "mass_factor")}}
+              **dict.fromkeys(("bearing_stiffness_factor", "shaft_stiffness_factor", "mass_factor"), (0.0, 1000.0, True))}
     for key, (lo, hi, open_lo) in ranges.items():
         vals = c.seq(key, min_len=0)
         out[key] = tuple(c.number(key, lo, hi, "", open_lo, value=v, key_suffix=f"[{i}]")

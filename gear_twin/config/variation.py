@@ -20,7 +20,8 @@ gear_twin.errors.ConfigError: supports.damping_ratio = 2.0: must be in [0, 1]
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, Callable
+from typing import Any
+from collections.abc import Callable
 
 from gear_twin.config.checks import Checker
 from gear_twin.config.loader import MIN_FIT_LOAD_NM, fit_loads_problem

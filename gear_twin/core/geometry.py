@@ -82,7 +82,7 @@ class GearGeometry:
 
     # ------------------------------------------------------------------ construction
     @classmethod
-    def from_config(cls, cfg: Config) -> "GearGeometry":
+    def from_config(cls, cfg: Config) -> GearGeometry:
         geo = cls(cfg.pair, cfg.material, cfg.rack)
         geo.validate()
         return geo
@@ -346,7 +346,7 @@ class GearGeometry:
         """Raise ConfigError (naming the key) if the pair cannot mesh properly."""
         x = self.pair.profile_shift
         if self.pair.center_distance is None:
-            self.working_pressure_angle  # noqa: B018 - raises on an impossible shift sum
+            self.working_pressure_angle
         elif self.pair.center_distance < sum(self.base_radius) * 1.0001:
             raise ConfigError(f"gear_pair.center_distance_mm = "
                               f"{to_mm(self.pair.center_distance):g}: smaller than the sum of "
@@ -402,7 +402,7 @@ class GearGeometry:
     # ------------------------------------------------------------------ summary
     def summary(self) -> dict:
         """The derived quantities in the units of the ``gear-twin geometry`` output."""
-        mm = lambda t: [to_mm(v) for v in t]  # noqa: E731
+        mm = lambda t: [to_mm(v) for v in t]
         iso = self.iso6336()
         return {
             "center_distance_mm": to_mm(self.center_distance),

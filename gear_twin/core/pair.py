@@ -33,7 +33,8 @@ caches exist only here.
 from __future__ import annotations
 
 from collections import OrderedDict
-from typing import Any, Sequence
+from typing import Any
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -125,7 +126,7 @@ class GearPair:
                                 options_of(self.cfg.slice_compliance))
 
     def with_discretisation(self, n_positions: int | None = None,
-                            points_per_line: int | None = None) -> "GearPair":
+                            points_per_line: int | None = None) -> GearPair:
         """The same pair with its compliance at ``n_positions`` mesh positions per mesh
         cycle and ``points_per_line`` cells per contact line (None: the config's
         ``ltca.positions_per_mesh_cycle`` / ``ltca.points_per_contact_line``); the new
@@ -260,7 +261,7 @@ class GearPair:
 
         return self._tvms.get_or(_key(mod) + mis.key() + (definition,), fit_now)
 
-    def stiffness_provider(self) -> "TvmsProvider":
+    def stiffness_provider(self) -> TvmsProvider:
         """The mesh stiffness provider of this pair (:class:`TvmsProvider`: its LTCA TVMS),
         for callers that must not import the optimizer (the run-up)."""
         return TvmsProvider(self)

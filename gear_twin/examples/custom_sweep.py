@@ -29,7 +29,8 @@ import argparse
 import math
 import sys
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
+from collections.abc import Sequence
 
 from gear_twin.examples.venv_hint import exit_missing
 

@@ -72,13 +72,13 @@ class Samples:
         return int(self.stamp_ns.shape[0])
 
     @staticmethod
-    def empty() -> 'Samples':
+    def empty() -> Samples:
         """No samples."""
         z = np.zeros(0, dtype=np.int64)
         return Samples(z, np.zeros((0, 2)), z.copy(), z.copy())
 
     @staticmethod
-    def concat(parts: list['Samples']) -> 'Samples':
+    def concat(parts: list[Samples]) -> Samples:
         """The samples of ``parts`` one after the other."""
         parts = [p for p in parts if p.n]
         if not parts:

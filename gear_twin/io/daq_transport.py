@@ -40,7 +40,8 @@ import termios
 import threading
 import time
 from dataclasses import asdict, dataclass
-from typing import Any, Callable
+from typing import Any
+from collections.abc import Callable
 
 from gear_twin.errors import ConfigError
 
@@ -130,7 +131,7 @@ class DaqReceiver:
         self._thread = threading.Thread(target=self._run, name='daq-receiver', daemon=True)
 
     # ------------------------------------------------------------------ control
-    def open(self) -> 'DaqReceiver':
+    def open(self) -> DaqReceiver:
         """Resolve the host (and the UDP source) and bind the UDP socket, here and now;
         a failure is a one-line ConfigError naming the parameter."""
         kind = socket.SOCK_STREAM if self._transport == 'tcp' else socket.SOCK_DGRAM
@@ -169,7 +170,7 @@ class DaqReceiver:
             self._sock = sock
         return self
 
-    def start(self) -> 'DaqReceiver':
+    def start(self) -> DaqReceiver:
         if not self._opened:
             self.open()
         self._thread.start()
@@ -202,7 +203,7 @@ class DaqReceiver:
                 else:
                     self._run_udp()
                 return
-            except Exception as exc:    # noqa: BLE001 - restart, count, never die silently
+            except Exception as exc:
                 with self._lock:
                     self._stats.receiver_restarts += 1
                     self._stats.last_error = f'receiver restarted: {type(exc).__name__}: {exc}'
@@ -254,7 +255,7 @@ class DaqReceiver:
                 return pending
             try:
                 chunk = sock.recv(READ_BYTES)
-            except socket.timeout:
+            except TimeoutError:
                 self._idle()
                 continue
             if not chunk:
@@ -274,7 +275,7 @@ class DaqReceiver:
         while not self._stop.is_set():
             try:
                 data, anc, flags, addr = sock.recvmsg(65536, space)
-            except socket.timeout:
+            except TimeoutError:
                 self._idle()
                 continue
             parts: list[bytes] = []
@@ -305,7 +306,7 @@ class DaqReceiver:
                     break
                 try:
                     data, anc, flags, addr = sock.recvmsg(65536, space, socket.MSG_DONTWAIT)
-                except (BlockingIOError, socket.timeout):
+                except (TimeoutError, BlockingIOError):
                     break
             if parts:
                 self._deliver(b'', b''.join(parts))

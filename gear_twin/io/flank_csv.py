@@ -85,7 +85,7 @@ class ReliefTable:
     relief: np.ndarray
     path: str
 
-    def select(self, trace: str, flank: str) -> "ReliefTable":
+    def select(self, trace: str, flank: str) -> ReliefTable:
         m = (self.trace == trace) & (self.flank == flank)
         return ReliefTable(self.trace[m], self.flank[m], self.roll[m], self.face[m],
                            self.relief[m], self.path)

@@ -29,7 +29,8 @@ Profiles here are plain dicts in the rosbag2 metadata (version 9) layout
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any
+from collections.abc import Iterable, Mapping
 
 import yaml
 

@@ -36,7 +36,7 @@ checks and decodes them. The nodes copy the fields into / out of the message.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 

@@ -55,7 +55,8 @@ from __future__ import annotations
 
 import time
 from collections import OrderedDict
-from typing import Any, Callable, Mapping
+from typing import Any
+from collections.abc import Callable, Mapping
 
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -137,7 +138,7 @@ class AdaptiveSubscription:
     def __init__(self, node: Node, msg_cls, topic: str, callback: Callable, *,
                  default: QoSProfile, override: QoSProfile | None = None,
                  raw: bool = False, poll_s: float = 0.25,
-                 on_change: Callable[['AdaptiveSubscription'], None] | None = None,
+                 on_change: Callable[[AdaptiveSubscription], None] | None = None,
                  order_key: Callable[[bytes], Any] | None = None) -> None:
         self.node = node
         self.msg_cls = msg_cls
@@ -212,7 +213,7 @@ class AdaptiveSubscription:
             try:
                 k = self.order_key(first)
                 return sum(1 for d in held if self.order_key(d) < k)
-            except Exception:   # noqa: BLE001 - a message without a key: by position
+            except Exception:
                 pass
         if first in held:
             return held.index(first)

@@ -203,8 +203,8 @@ class BagPlayer(Node):
         if not self.get_parameter('publish_clock').value:
             return
         period = int(self.get_parameter('clock_period_s').value * 1e9)
-        if force or t_ns > self._last_clock and (self._last_clock < 0 or
-                                                  t_ns - self._last_clock >= period):
+        if force or (t_ns > self._last_clock and (self._last_clock < 0 or
+                                                  t_ns - self._last_clock >= period)):
             self.clock_pub.publish(Clock(clock=to_stamp(t_ns)))
             self.published[T.CLOCK] += 1
             self._last_clock = t_ns
@@ -246,7 +246,7 @@ class BagPlayer(Node):
     def destroy_node(self):
         try:
             self._reader.close()
-        except Exception:  # noqa: BLE001 - closing twice is harmless
+        except Exception:
             pass
         return super().destroy_node()
 

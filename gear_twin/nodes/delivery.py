@@ -12,7 +12,8 @@ consumers they are the criterion).
 from __future__ import annotations
 
 import time
-from typing import Any, Iterable, Sequence
+from typing import Any
+from collections.abc import Iterable, Sequence
 
 from rclpy.duration import Duration
 

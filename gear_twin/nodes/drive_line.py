@@ -43,7 +43,7 @@ class DriveLineStepping:
     """The drive-line plant of a GearDynamics node (module docstring)."""
 
     @classmethod
-    def create(cls, node, cfg) -> "DriveLineStepping | None":
+    def create(cls, node, cfg) -> DriveLineStepping | None:
         """Declare ``plant`` / ``block_samples``; the stepping object when ``plant`` is
         ``drive_line``, else None."""
         str_param(node, 'plant', 'pair', 'pair: the imposed-speed 12-DOF pair; drive_line: '

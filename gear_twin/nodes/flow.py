@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import bisect
 import time
-from typing import Iterable, Sequence
+from collections.abc import Iterable, Sequence
 
 from rclpy.duration import Duration
 from rclpy.node import Node

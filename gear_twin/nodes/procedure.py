@@ -18,7 +18,8 @@ from __future__ import annotations
 
 import threading
 import time
-from typing import Any, Callable, Generator
+from typing import Any
+from collections.abc import Callable, Generator
 
 from rclpy.parameter import Parameter
 from rclpy.task import Future
@@ -40,7 +41,7 @@ class Call:
         self.future: Future | None = None
 
     @classmethod
-    def set_parameters(cls, client, what: str, refusal: str, **values: Any) -> 'Call':
+    def set_parameters(cls, client, what: str, refusal: str, **values: Any) -> Call:
         """``~/set_parameters_atomically`` of another node with ``values``; if refused,
         :class:`StepFailed` (``<refusal> refused: <reason>``)."""
         req = SetParametersAtomically.Request(

@@ -339,7 +339,7 @@ class Recorder(Node):
         for (topic, _name), data in pending.items():
             try:
                 msg = deserialize_message(data, message_class(STATUS_TYPE))
-            except Exception:   # noqa: BLE001 - a malformed status announces nothing
+            except Exception:
                 continue
             for st in msg.status:
                 self.announced.add(topic, st.name, [(kv.key, kv.value) for kv in st.values],

@@ -39,7 +39,8 @@ import os
 import sys
 import time
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any
+from collections.abc import Callable, Mapping
 
 import rclpy
 from rclpy.context import Context
@@ -69,7 +70,7 @@ class StdoutToStderr:
     """While the graph runs, file descriptor 1 points at stderr: DDS (Fast DDS) prints
     its errors on stdout, which would corrupt ``--json`` output; restored afterwards."""
 
-    def __enter__(self) -> 'StdoutToStderr':
+    def __enter__(self) -> StdoutToStderr:
         sys.stdout.flush()
         self._saved = os.dup(1)
         os.dup2(2, 1)
@@ -261,7 +262,7 @@ def _run_scenario(scenario: str = 'sweep', *, out: str | Path | None = None,
         for n in nodes.values():
             try:
                 n.destroy_node()
-            except Exception:  # noqa: BLE001 - best effort at teardown
+            except Exception:
                 pass
         rclpy.try_shutdown(context=ctx)
         claim.release()

@@ -9,7 +9,8 @@ import signal
 import sys
 import tempfile
 import threading
-from typing import Any, Callable
+from typing import Any
+from collections.abc import Callable
 
 import rclpy
 from rclpy.exceptions import ParameterException
@@ -78,7 +79,7 @@ def init_quietly(init: Callable[[], None]) -> str:
         error = None
         try:
             init()
-        except Exception as exc:  # noqa: BLE001 - reported as one line below
+        except Exception as exc:
             error = exc
         finally:
             os.dup2(saved, 2)

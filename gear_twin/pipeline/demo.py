@@ -29,7 +29,8 @@ import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
+from collections.abc import Callable
 
 from gear_twin.analysis import analyze_bag
 from gear_twin.config import Config

@@ -37,7 +37,7 @@ def missing_ros_pieces() -> list[str]:
     for m in ROS_PIECES:
         try:
             importlib.import_module(m)
-        except Exception as exc:  # noqa: BLE001 - ImportError, or a ROS install failing on import
+        except Exception as exc:
             out.append(f"{m} ({type(exc).__name__}: {str(exc).splitlines()[0][:80]})")
     return out
 
@@ -53,7 +53,7 @@ def _twin_child(conn, scenario: str, kw: dict) -> None:
         conn.send(("ok", res))
     except GearTwinError as exc:
         conn.send(("error", str(exc)))
-    except Exception as exc:  # noqa: BLE001 - reported as one line by the parent
+    except Exception as exc:
         conn.send(("error", f"{type(exc).__name__}: {exc}"))
     finally:
         conn.close()

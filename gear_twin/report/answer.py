@@ -26,7 +26,8 @@ from __future__ import annotations
 
 import html
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any
+from collections.abc import Mapping
 
 from gear_twin.core.flank import Modification
 from gear_twin.errors import GearTwinError

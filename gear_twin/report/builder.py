@@ -58,7 +58,8 @@ import os
 import time
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Callable, Iterator, Mapping
+from typing import Any
+from collections.abc import Callable, Iterator, Mapping
 
 from gear_twin.config import Config, Scheme, load_config
 from gear_twin.core import GearGeometry, GearPair

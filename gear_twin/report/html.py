@@ -21,7 +21,8 @@ import html
 import math
 import re
 import time
-from typing import Any, Sequence
+from typing import Any
+from collections.abc import Sequence
 
 import numpy as np
 

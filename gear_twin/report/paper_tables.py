@@ -11,7 +11,8 @@ The rows leave this module as plain dicts (the keys of ``schemes.table3`` / ``ta
 """
 from __future__ import annotations
 
-from typing import Any, Mapping
+from typing import Any
+from collections.abc import Mapping
 
 from gear_twin.core.optimize import schemes, table4
 

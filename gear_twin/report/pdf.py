@@ -13,7 +13,7 @@ from __future__ import annotations
 import html.parser
 import textwrap
 from pathlib import Path
-from typing import Sequence
+from collections.abc import Sequence
 
 #: A4 portrait (inches)
 PAGE_W, PAGE_H = 8.27, 11.69

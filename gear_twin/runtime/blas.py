@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import ctypes
 import os
-from typing import Any, Callable
+from typing import Any
+from collections.abc import Callable
 
 import numpy  # noqa: F401  (loads numpy's OpenBLAS)
 

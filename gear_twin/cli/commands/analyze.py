@@ -18,7 +18,7 @@ HELP = ("analyse a recorded or imported bag: LTE peak-to-peak per mesh cycle / r
         "order spectrum, RMS acceleration, per drive segment")
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("bags", metavar="BAG", nargs="+", help="rosbag2 directory (MCAP)")
     parser.add_argument("--joints", metavar="PINION,GEAR", default=None,
                         help="the gratings' (pinion, gear) joint names in the bag "
@@ -122,7 +122,7 @@ def joint_names(value: str | None) -> tuple[str, str] | None:
     return names  # type: ignore[return-value]
 
 
-def run(args: argparse.Namespace) -> int:  # noqa: D103
+def run(args: argparse.Namespace) -> int:
 
     from gear_twin.analysis import analyze_bag, plot_analysis
     from gear_twin.config import load_config

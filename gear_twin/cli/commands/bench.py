@@ -30,7 +30,7 @@ OPTIONAL_SUITES = ("rig", "fe", "shafts")
 WITH_SUITE = {"rig": ("rig_consumers", "rig_chain")}
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--repeats", type=int, default=7, help="repeats per figure (>= 3)")
     parser.add_argument("--only", choices=SUITES + OPTIONAL_SUITES, action="append",
                         help="run only this suite (repeatable)")
@@ -39,7 +39,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
                              "(1..3600)")
 
 
-def run(args: argparse.Namespace) -> int:  # noqa: D103
+def run(args: argparse.Namespace) -> int:
     if args.repeats < 3:
         raise GearTwinError(f"--repeats {args.repeats}: must be >= 3 for a median")
     if args.repeats > MAX_REPEATS:

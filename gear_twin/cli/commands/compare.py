@@ -12,7 +12,7 @@ HELP = ("compare a measured and a simulated LTE: peak-to-peak and mesh-order amp
         "differences after angle-domain alignment, overlay plot")
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("measured", metavar="MEASURED", help="bag of the measured run "
                         "(e.g. from gear-twin import-csv)")
     parser.add_argument("simulated", metavar="SIMULATED", help="bag of the simulated run "
@@ -70,7 +70,7 @@ def table_for(r: dict) -> str:
     return "\n".join(lines)
 
 
-def run(args: argparse.Namespace) -> int:  # noqa: D103
+def run(args: argparse.Namespace) -> int:
 
     from gear_twin.analysis import compare_bags, plot_compare, without_curves
     if not (0.0 <= args.settle < 1.0):

@@ -19,7 +19,7 @@ HELP = ("the main job: full-range optimisation, the twin's sweep and LTE experim
         "(recorded), analysis and the report")
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", metavar="DIR", default="reports/demo",
                         help="report folder (default reports/demo)")
     parser.add_argument("--bags", metavar="DIR", default="bags",
@@ -33,7 +33,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
                         help="evaluator processes (default: the number of cores)")
 
 
-def run(args: argparse.Namespace) -> int:  # noqa: D103
+def run(args: argparse.Namespace) -> int:
     from gear_twin.config import load_config
     from gear_twin.core import checked
     from gear_twin.pipeline import run_demo

@@ -30,7 +30,7 @@ QUANTITY_OPTIONS = {"torque_bin_Nm": "--torque-bin-nm", "speed_bin_rpm": "--spee
                     "min_weight": "--min-weight", "trace": "--trace"}
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--trace", metavar="NAME|CSV", default=None,
                         help="speed trace: wltp_class3b (shipped) or a CSV file "
                              "(default: duty_cycle.trace)")
@@ -96,7 +96,7 @@ def _table(d: dict) -> str:
     return "\n".join(lines)
 
 
-def run(args: argparse.Namespace) -> int:  # noqa: D103
+def run(args: argparse.Namespace) -> int:
     from gear_twin.config import load_config
     from gear_twin.core import checked
     from gear_twin.core.optimize import (duty_context, duty_cycle_map, duty_cycle_points,

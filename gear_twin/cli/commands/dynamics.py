@@ -27,7 +27,7 @@ QUANTITY_OPTIONS = {"torque": "--torque"}
 HELP = "12-DOF periodic response (harmonic balance) at one torque and speed"
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--torque", type=float, default=250.0, metavar="NM",
                         help="pinion torque N m (default 250)")
     parser.add_argument("--speed-rpm", type=float, default=None, metavar="RPM",
@@ -73,7 +73,7 @@ def _table(d: dict) -> str:
     return "\n".join(f"{k:<30} {v}" for k, v in rows)
 
 
-def run(args: argparse.Namespace) -> int:  # noqa: D103
+def run(args: argparse.Namespace) -> int:
     import numpy as np
     from gear_twin.config import MAX_SPEED_RPM, MAX_TORQUE_NM, load_config
     from gear_twin.core import checked

@@ -10,13 +10,13 @@ HELP = ("write a bag's /rig/gratings and /rig/drive as a grating-log CSV (the fo
         "import-csv, docs/measured-data.md)")
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("bag", metavar="BAG", help="rosbag2 directory (MCAP)")
     parser.add_argument("--out", metavar="FILE.csv", required=True, help="the CSV to write")
     parser.add_argument("--force", action="store_true", help="overwrite an existing file")
 
 
-def run(args: argparse.Namespace) -> int:  # noqa: D103
+def run(args: argparse.Namespace) -> int:
 
     from gear_twin.io import export_csv
     progress(f"export-csv: {args.bag} -> {args.out}")

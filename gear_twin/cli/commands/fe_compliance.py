@@ -31,7 +31,7 @@ HELP = "FE tooth compliance (gmsh + scikit-fem): cache status, or --build it"
 QUANTITY_OPTIONS = {"refine": "--refine"}
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--build", action="store_true",
                         help="build the influence matrices that are missing or stale")
     parser.add_argument("--force", action="store_true",
@@ -81,7 +81,7 @@ def _table(d: dict) -> str:
     return "\n".join(lines)
 
 
-def run(args: argparse.Namespace) -> int:  # noqa: D103
+def run(args: argparse.Namespace) -> int:
     from gear_twin.config import load_config
     from gear_twin.core import GearGeometry, GearPair, calibrate, checked, slice_calibration
     from gear_twin.core.contact import options_of

@@ -8,7 +8,7 @@ from gear_twin.cli.main import emit
 HELP = "derived geometry and ISO 6336-1 (method B) stiffness of the gear pair"
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     del parser  # only the common --config / --json
 
 
@@ -42,7 +42,7 @@ def _table(s: dict) -> str:
     return "\n".join(f"{k:<34} {v}" for k, v in rows)
 
 
-def run(args: argparse.Namespace) -> int:  # noqa: D103
+def run(args: argparse.Namespace) -> int:
     from gear_twin.config import load_config
     from gear_twin.core import GearGeometry, checked
     cfg = checked(load_config(args.config))

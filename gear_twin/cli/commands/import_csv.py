@@ -29,7 +29,7 @@ def _ascii(table):
     return [k for k in table if k.isascii() and " " not in k]
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("file", metavar="FILE", help="the grating log (CSV, see "
                         "docs/measured-data.md)")
     parser.add_argument("--out", metavar="BAG", required=True,
@@ -100,7 +100,7 @@ def _terminate(signum, frame):    # SIGTERM ends the import like Ctrl-C
     raise KeyboardInterrupt
 
 
-def run(args: argparse.Namespace) -> int:  # noqa: D103
+def run(args: argparse.Namespace) -> int:
 
 
     from gear_twin.config import load_config

@@ -43,7 +43,7 @@ HELP = "loaded tooth contact analysis at one torque (LTE, mesh stiffness, load s
 MAX_TORQUE_NM = 1e6
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--torque", type=float, required=True, metavar="NM",
                         help="pinion torque (N m), > 0")
     add_modification_arguments(parser)
@@ -86,7 +86,7 @@ def _table(d: dict) -> str:
     return "\n".join(lines)
 
 
-def run(args: argparse.Namespace) -> int:  # noqa: D103
+def run(args: argparse.Namespace) -> int:
     import numpy as np
     from gear_twin.config import load_config
     from gear_twin.core import GearPair, checked

@@ -20,7 +20,7 @@ HELP = "natural frequencies, mode shapes and mesh strain-energy shares of the 12
 QUANTITY_OPTIONS = {"torque_Nm": "--torque", "k_mesh": "--k-mesh"}
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--torque", type=float, default=250.0, metavar="NM",
                         help="pinion torque whose mean TVMS is the mesh stiffness "
                              "(default 250)")
@@ -46,7 +46,7 @@ def _table(d: dict) -> str:
     return "\n".join(lines)
 
 
-def run(args: argparse.Namespace) -> int:  # noqa: D103
+def run(args: argparse.Namespace) -> int:
     from gear_twin.config import load_config
     from gear_twin.core import checked
     from gear_twin.core.dynamics import DynamicModel, modes, modes_at_load

@@ -35,7 +35,7 @@ from gear_twin.units import to_um
 HELP = "genetic algorithm over the modification (full working range, Eq. 34)"
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     options.add_conditions_args(parser)
     options.add_ga_args(parser)
     options.add_backend_args(parser)
@@ -123,7 +123,7 @@ def _front_table(d: dict) -> str:
     return "\n".join(lines)
 
 
-def run(args: argparse.Namespace) -> int:  # noqa: D103
+def run(args: argparse.Namespace) -> int:
     from gear_twin.config import load_config
     from gear_twin.core import checked
     from gear_twin.core.optimize import RobustObjective, optimize, optimize_pareto, parse_objectives

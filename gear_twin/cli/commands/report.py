@@ -12,7 +12,7 @@ HELP = ("HTML report with PNG figures: geometry, TCA, LTE, TVMS, LOA acceleratio
         "Table 3/4 analogues, objective map, measured vs simulated")
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", metavar="DIR", default="reports/latest",
                         help="output folder (index.html, report.json, fig_*.png; default "
                              "reports/latest)")
@@ -42,7 +42,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
                         help="Dask scheduler for --backend dask")
 
 
-def run(args: argparse.Namespace) -> int:  # noqa: D103
+def run(args: argparse.Namespace) -> int:
     from gear_twin.config import load_config
     from gear_twin.core import checked
     from gear_twin.core.optimize import EvaluationContext, Evaluator

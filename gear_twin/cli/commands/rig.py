@@ -43,7 +43,7 @@ QUANTITY_OPTIONS = {'load': '--loads', 'speed': '--speeds-rpm', 'population': '-
                     'generations': '--generations'}
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--scenario', choices=SCENARIOS, required=True,
                         help='lte-experiment (Section 3.1), sweep (Table 4 on the twin), '
                              'optimize (GA, then its optimum on the twin), run-up (drive '
@@ -101,7 +101,7 @@ def _mods(values):
     return out or None
 
 
-def run(args: argparse.Namespace) -> int:  # noqa: D103
+def run(args: argparse.Namespace) -> int:
     from gear_twin.core.rig import check_network_env, rows_table
     check_network_env()          # before rclpy is even imported
     parse_domain_id(os.environ.get(DOMAIN_VAR))

@@ -30,7 +30,7 @@ QUANTITY_OPTIONS = {"torque_Nm": "--loads", "speed_min_rpm": "--speed-min-rpm",
                     "orders": "--orders"}
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--loads", metavar="LIST", default=None,
                         help="pinion torques N m (default: operating.loads_Nm)")
     parser.add_argument("--speed-min-rpm", type=float, default=DEFAULT_SPEED_RANGE_RPM[0],
@@ -86,7 +86,7 @@ def _table(d: dict) -> str:
     return "\n".join(lines)
 
 
-def run(args: argparse.Namespace) -> int:  # noqa: D103
+def run(args: argparse.Namespace) -> int:
     from gear_twin.config import MAX_SPEED_RPM, load_config
     from gear_twin.core import checked
     from gear_twin.core.dynamics import run_up_map, speed_grid

@@ -21,7 +21,7 @@ from gear_twin.cli.main import emit
 HELP = "Table 3 / Table 4 analogues computed by our model (GA optima + paper schemes)"
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     options.add_conditions_args(parser)
     options.add_ga_args(parser)
     options.add_backend_args(parser)
@@ -76,7 +76,7 @@ def _table(d: dict) -> str:
     return "\n".join(lines)
 
 
-def run(args: argparse.Namespace) -> int:  # noqa: D103
+def run(args: argparse.Namespace) -> int:
     from gear_twin.config import load_config
     from gear_twin.core import check_scheme, checked
     from gear_twin.core.optimize import schemes

@@ -41,7 +41,7 @@ HELP = "flank-modification sheet (ISO 21771 terms, K-charts, topography CSV); --
 MAX_DESIGN_BYTES = 1 << 20
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_modification_arguments(parser)
     add_misalignment_args(parser, design=True)
     parser.add_argument("--design", metavar="FILE", default=None,
@@ -136,7 +136,7 @@ def _measured(args, pair, mod) -> dict:
             "max_measured_relief_um": topo.max_relief_um()}
 
 
-def run(args: argparse.Namespace) -> int:  # noqa: D103
+def run(args: argparse.Namespace) -> int:
     from gear_twin.config import load_config
     from gear_twin.core import GearPair, checked
     from gear_twin.core.flank import flank_sheet
@@ -162,4 +162,4 @@ def run(args: argparse.Namespace) -> int:  # noqa: D103
     return 0
 
 
-__all__ = ["run", "add_arguments", "design_from_json"]
+__all__ = ["add_arguments", "design_from_json", "run"]

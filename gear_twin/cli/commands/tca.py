@@ -28,7 +28,7 @@ from gear_twin.units import to_um
 HELP = "unloaded tooth contact analysis: geometric transmission error and contact path"
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_modification_arguments(parser)
     add_grid_arguments(parser)
     parser.add_argument("--flank", choices=("drive", "coast"), default="drive",
@@ -66,7 +66,7 @@ def _table(d: dict) -> str:
     return "\n".join(lines)
 
 
-def run(args: argparse.Namespace) -> int:  # noqa: D103
+def run(args: argparse.Namespace) -> int:
     import numpy as np
     from gear_twin.config import load_config
     from gear_twin.core import GearPair, checked

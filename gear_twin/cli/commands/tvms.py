@@ -35,7 +35,7 @@ HELP = "time-varying mesh stiffness from the three-load LTCA fit (Eqs. 21-23)"
 SAME_LOAD_NM = 1e-9
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--loads", metavar="LIST", default="100:400:50",
                         help="pinion torques N m: a,b,c or start:stop:step "
                              "(default 100:400:50)")
@@ -65,7 +65,7 @@ def _table(d: dict) -> str:
     ]
     for r in d["per_load"]:
         e = r.get("fit_error") or {}
-        fmt = (lambda k: f"{100 * e[k]:7.3f}%" if k in e else f"{'-':>8}")  # noqa: E731
+        fmt = (lambda k: f"{100 * e[k]:7.3f}%" if k in e else f"{'-':>8}")
         lines.append(f"{r['torque_Nm']:10.1f} {r['mesh_stiffness_mean_N_per_m']:12.4e} "
                      f"{r['mesh_stiffness_ptp_N_per_m']:12.4e} {fmt('max_rel_error')} "
                      f" {fmt('mean_rel_error')} {fmt('ptp_rel_error')}")
@@ -76,7 +76,7 @@ def _table(d: dict) -> str:
     return "\n".join(lines)
 
 
-def run(args: argparse.Namespace) -> int:  # noqa: D103
+def run(args: argparse.Namespace) -> int:
     import numpy as np
     from gear_twin.config import MIN_FIT_LOAD_NM, fit_loads_problem, load_config
     from gear_twin.core import GearPair, checked

@@ -23,7 +23,7 @@ from gear_twin.limits import UNCERTAINTY_PARAMETERS as PARAMETERS
 HELP = "the recommended design and the paper's claim under the unpublished parameters"
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:  # noqa: D103
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--schemes-json", metavar="FILE", default=None,
                         help="designs from `gear-twin schemes --json` (its table3 rows); "
                              "default: run the four GAs here")
@@ -67,7 +67,7 @@ def _table(d: dict) -> str:
     return "\n".join(lines)
 
 
-def run(args: argparse.Namespace) -> int:  # noqa: D103
+def run(args: argparse.Namespace) -> int:
     from gear_twin.config import load_config
     from gear_twin.core import checked
     from gear_twin.core.optimize import designs_from_rows, schemes, uncertainty

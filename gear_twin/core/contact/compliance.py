@@ -79,8 +79,13 @@ from gear_twin.limits import SAINSOT_HF_RANGE
 from gear_twin.runtime.memory import require_memory
 from gear_twin.runtime.securefile import atomic_write, read_capped, seal, unseal
 
-__all__ = ["ToothCompliance", "ComplianceOptions", "build_compliance", "clear_cache",
-           "options_of"]
+__all__ = [
+    "ComplianceOptions",
+    "ToothCompliance",
+    "build_compliance",
+    "clear_cache",
+    "options_of",
+]
 
 #: peak memory of a build / (positions x cells^2 x 8 bytes), measured 21.6 (96 and 192
 #: positions x 139 cells); :func:`gear_twin.runtime.memory.require_memory` checks it first
@@ -112,7 +117,7 @@ class ToothCompliance:
     depth: np.ndarray
     youngs_modulus: float
     poisson_ratio: float
-    options: "ComplianceOptions"
+    options: ComplianceOptions
     components: dict = field(default_factory=dict, repr=False)
 
     @property
@@ -138,8 +143,8 @@ class ToothCompliance:
 
     @staticmethod
     def build(geo: GearGeometry, n_positions: int, points_per_line: int,
-              options: "ComplianceOptions | None" = None,
-              disk_cache: bool | str | None = None) -> "ToothCompliance":
+              options: ComplianceOptions | None = None,
+              disk_cache: bool | str | None = None) -> ToothCompliance:
         """Cached constructor (see :func:`build_compliance`)."""
         return build_compliance(geo, n_positions, points_per_line, options, disk_cache)
 

@@ -137,7 +137,7 @@ class ContactGrid:
         return out
 
     @staticmethod
-    def build(geo: GearGeometry, n_positions: int, points_per_line: int) -> "ContactGrid":
+    def build(geo: GearGeometry, n_positions: int, points_per_line: int) -> ContactGrid:
         """Discretise one mesh cycle into ``n_positions`` equally spaced pinion rotations."""
         return _build(geo, int(n_positions), int(points_per_line))
 

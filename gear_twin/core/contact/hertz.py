@@ -58,8 +58,15 @@ import math
 
 import numpy as np
 
-__all__ = ["contact_modulus", "effective_radius", "half_width", "max_pressure",
-           "approach", "approach_and_slope", "normal_curvature_radii"]
+__all__ = [
+    "approach",
+    "approach_and_slope",
+    "contact_modulus",
+    "effective_radius",
+    "half_width",
+    "max_pressure",
+    "normal_curvature_radii",
+]
 
 
 def contact_modulus(E1: float, nu1: float, E2: float, nu2: float) -> float:

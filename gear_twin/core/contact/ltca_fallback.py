@@ -15,7 +15,7 @@ import numpy as np
 from gear_twin.core.contact.hertz import approach_and_slope
 from gear_twin.core.contact.partial_contact import partial_contact
 
-__all__ = ["fallback", "FALLBACK_FLOOR"]
+__all__ = ["FALLBACK_FLOOR", "fallback"]
 
 #: the Hertz floor of the fixed point (fraction of F_n / active cells)
 FALLBACK_FLOOR = 1e-9

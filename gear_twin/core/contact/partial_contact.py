@@ -37,7 +37,7 @@ import numpy as np
 
 from gear_twin.core.contact.hertz import approach_and_slope
 
-__all__ = ["subcell_range", "local_compliance", "partial_contact", "LINEAR_BELOW"]
+__all__ = ["LINEAR_BELOW", "local_compliance", "partial_contact", "subcell_range"]
 
 #: δ_s is the chord from (0, −r) below u = LINEAR_BELOW r (its √ slope is infinite at 0);
 #: the largest change of the law this makes is r √LINEAR_BELOW / 4 (0.25 nm at r = 1 µm)

@@ -64,7 +64,7 @@ class BeamIntegrals:
 
     @classmethod
     def of(cls, prof: ToothProfile, E_plane: float, tan_beta_ref: float = 0.0,
-           r_ref: float = 1.0) -> "BeamIntegrals":
+           r_ref: float = 1.0) -> BeamIntegrals:
         h = prof.h
         u = h - h[0]
         cbh = np.cos(np.arctan(tan_beta_ref * h / r_ref))   # 1 for transverse sections

@@ -112,10 +112,10 @@ def operating_points(veh, trace: SpeedTrace) -> OperatingPoints:
     for bad, why in ((n > veh.motor_max_speed_rpm * slack,
                       lambda k: f"needs {n[k]:.0f} rpm > vehicle.motor_max_speed_rpm = "
                                 f"{veh.motor_max_speed_rpm:g}"),
-                     (T > veh.motor_max_torque * slack,
+                     (veh.motor_max_torque * slack < T,
                       lambda k: f"needs motor torque {T[k]:.1f} N m > "
                                 f"vehicle.motor_max_torque_Nm = {veh.motor_max_torque:g}"),
-                     (P > veh.motor_max_power * slack,
+                     (veh.motor_max_power * slack < P,
                       lambda k: f"needs motor power {P[k] / KW:.1f} kW > "
                                 f"vehicle.motor_max_power_kW = {veh.motor_max_power / KW:g}")):
         if bad.any():

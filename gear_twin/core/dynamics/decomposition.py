@@ -90,7 +90,7 @@ def static_harmonics(ss: SteadyState, count: int) -> np.ndarray:
     the M curve samples (needs M > 2·count: no aliasing of the kept harmonics' indices)."""
     e = np.asarray(ss.static_deflection_m, float)
     M = e.size
-    if M <= 2 * count:
+    if 2 * count >= M:
         raise GearTwinError(f"points = {M}: the decomposition needs more than "
                             f"2 x {count} samples per mesh period")
     return np.fft.rfft(e)[:count + 1] / M

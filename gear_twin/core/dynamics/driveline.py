@@ -124,10 +124,10 @@ class DriveLineModel:
         self._rec_cache: dict = {}
 
     @classmethod
-    def from_config(cls, cfg: Config, geo=None, pi: bool = True) -> "DriveLineModel":
+    def from_config(cls, cfg: Config, geo=None, pi: bool = True) -> DriveLineModel:
         return cls(DynamicModel(cfg, geo), cfg.drive_line, pi)
 
-    def with_params(self, pi: bool | None = None, **changes) -> "DriveLineModel":
+    def with_params(self, pi: bool | None = None, **changes) -> DriveLineModel:
         """The same pair with some drive-line fields replaced (``input_coupling=…``;
         shafts: the shafts rebuilt with them, their couplings are the shafts' own)."""
         dl, model = replace(self.dl, **changes), self.model

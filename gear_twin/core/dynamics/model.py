@@ -175,7 +175,7 @@ class DynamicModel:
             self._mr, self._kr, self._cr, self._gr = self.system.modal
 
     @classmethod
-    def from_config(cls, cfg, geo=None) -> "DynamicModel":
+    def from_config(cls, cfg, geo=None) -> DynamicModel:
         return cls(cfg, geo)
 
     # ------------------------------------------------------------------ reduced, diagonal

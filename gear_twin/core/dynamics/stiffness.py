@@ -45,7 +45,7 @@ class MeshStiffness:
     excitation: np.ndarray | None = field(default=None, repr=False)
 
     @classmethod
-    def from_samples(cls, samples, excitation=None) -> "MeshStiffness":
+    def from_samples(cls, samples, excitation=None) -> MeshStiffness:
         """From samples k(θ_j) (N/m) and, for the tangent form, e(θ_j) (m)."""
         k = np.asarray(samples, dtype=float).ravel()
         if k.size < 2:

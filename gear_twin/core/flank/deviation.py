@@ -90,7 +90,7 @@ class DeviationModel:
 
     @classmethod
     def build(cls, geo: GearGeometry, mod: Modification, unit: str = "cm",
-              flank: str = "drive", n_section: int = 241) -> "DeviationModel":
+              flank: str = "drive", n_section: int = 241) -> DeviationModel:
         """Generate the transverse section (Eqs. 24-26, z_d = 0) for ``mod.a``.
 
         Raises GearTwinError if the parabolic rack undercuts the active profile (the

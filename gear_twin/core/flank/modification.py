@@ -75,7 +75,7 @@ class Modification:
         check_lead_slope(self.lead_slope)
 
     @classmethod
-    def from_scheme(cls, scheme) -> "Modification":
+    def from_scheme(cls, scheme) -> Modification:
         """From a :class:`gear_twin.config.loader.Scheme` (Table 3 row)."""
         return cls(float(scheme.a), float(scheme.b))
 

@@ -257,6 +257,17 @@ def diameter_of_roll(geo, roll) -> np.ndarray:
     return 2.0 * np.hypot(geo.base_radius[0], np.asarray(roll, float))
 
 
-__all__ = ["Chart", "FlankEntry", "FlankSheet", "flank_sheet", "profile_chart",
-           "lead_chart", "topography_grid", "relief", "chord_crowning", "mean_line_slope",
-           "diameter_of_roll", "MM"]
+__all__ = [
+    "MM",
+    "Chart",
+    "FlankEntry",
+    "FlankSheet",
+    "chord_crowning",
+    "diameter_of_roll",
+    "flank_sheet",
+    "lead_chart",
+    "mean_line_slope",
+    "profile_chart",
+    "relief",
+    "topography_grid",
+]

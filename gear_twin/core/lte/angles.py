@@ -15,7 +15,8 @@ plausibility checks a measured log needs.
 from __future__ import annotations
 
 import math
-from typing import Any, Sequence
+from typing import Any
+from collections.abc import Sequence
 
 import numpy as np
 

@@ -49,7 +49,8 @@ Example
 from __future__ import annotations
 
 import math
-from typing import Any, Sequence
+from typing import Any
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -97,13 +98,13 @@ class LteEstimator:
         if not (math.isfinite(max_rate_hz) and max_rate_hz > 0):
             raise GearTwinError(f'max_rate_hz = {max_rate_hz!r}: must be a finite number > 0')
         self.min_interval = 1.0 / float(max_rate_hz)
-        self.rejected = {r: 0 for r in REJECT_REASONS}
+        self.rejected = dict.fromkeys(REJECT_REASONS, 0)
         self.reset()
 
     @classmethod
     def from_config(cls, cfg: Config, *, gear_ratio: float | None = None,
                     max_samples: int = 1 << 20, mesh_harmonics: int = 5,
-                    max_rate_hz: float = 1e7) -> 'LteEstimator':
+                    max_rate_hz: float = 1e7) -> LteEstimator:
         """The estimator of the configured pair: teeth (z1, z2) and r_b2 from ``cfg``."""
         geo = GearGeometry.from_config(cfg)
         return cls(tuple(cfg.pair.teeth), gear_ratio=gear_ratio,
@@ -279,7 +280,7 @@ class LteEstimator:
             self.gaps += int(np.maximum(1, np.rint(dt[gap] / per) - 1).sum())
             brk[(1 if not first else 0):][gap] = True
             steady = dt[~gap]
-            if steady.size >= GAP_WINDOW or not self._period > 0 and steady.size >= 3:
+            if steady.size >= GAP_WINDOW or (not self._period > 0 and steady.size >= 3):
                 self._period = float(np.median(steady))
         if sq is not None:
             prev = self.last_seq

@@ -25,7 +25,7 @@ Extra joints beside the two wanted ones are allowed (a DAQ may publish more chan
 """
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 from gear_twin.errors import GearTwinError
 

@@ -11,7 +11,8 @@ come from :mod:`gear_twin.core.lte.orders`.
 from __future__ import annotations
 
 import math
-from typing import Any, Sequence
+from typing import Any
+from collections.abc import Sequence
 
 import numpy as np
 

@@ -30,7 +30,8 @@ import math
 import sys
 import time
 from dataclasses import dataclass, field, replace
-from typing import Any, Callable
+from typing import Any
+from collections.abc import Callable
 
 import numpy as np
 
@@ -59,7 +60,7 @@ class OptimizationResult:
     #: the :class:`~gear_twin.core.optimize.verification.Verification` of the candidates
     verification: Any = field(default=None, repr=False)
 
-    def verified(self, verifier) -> "OptimizationResult":
+    def verified(self, verifier) -> OptimizationResult:
         """This result with its candidates re-ranked beyond the GA's grid
         (:func:`gear_twin.core.optimize.verification.verify`)."""
         return replace(self, verification=verify(self.candidates or (self.best,), verifier))

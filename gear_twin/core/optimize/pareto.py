@@ -41,7 +41,7 @@ import math
 import sys
 import time
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -138,8 +138,8 @@ def non_dominated(F: np.ndarray) -> np.ndarray:
     F = np.asarray(F, float)
     keep = []
     for i in range(F.shape[0]):
-        le = np.all(F <= F[i], axis=1)
-        lt = np.any(F < F[i], axis=1)
+        le = np.all(F[i] >= F, axis=1)
+        lt = np.any(F[i] > F, axis=1)
         dominated = np.any(le & lt)
         duplicate = np.any(np.all(F[:i] == F[i], axis=1)) if i else False
         if not dominated and not duplicate:

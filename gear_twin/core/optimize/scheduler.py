@@ -64,7 +64,7 @@ def probe_scheduler(address: str, connect_timeout_s: float | None = None,
     t0 = time.monotonic()
     try:
         sock = socket.create_connection((host, port), timeout=connect_timeout_s)
-    except socket.timeout:
+    except TimeoutError:
         raise GearTwinError(f"no connection within {connect_timeout_s:g} s", key="scheduler",
                             value=address, shown=f"{address}") from None
     except OSError as exc:
@@ -82,7 +82,7 @@ def probe_scheduler(address: str, connect_timeout_s: float | None = None,
             sock.settimeout(left)
             try:
                 chunk = sock.recv(_HEADER - len(data))
-            except socket.timeout:
+            except TimeoutError:
                 break
             except OSError as exc:
                 raise GearTwinError("connection failed during the handshake "

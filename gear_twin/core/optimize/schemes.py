@@ -36,7 +36,8 @@ from __future__ import annotations
 
 import sys
 from dataclasses import dataclass, field, replace
-from typing import Any, Sequence
+from typing import Any
+from collections.abc import Sequence
 
 from gear_twin.config.schema import Scheme
 from gear_twin.core.flank.modification import Modification
@@ -237,7 +238,7 @@ def table4(ctx, schemes: dict[str, tuple[str, Any]], evaluator=None,
         if phys is None:
             try:
                 phys = ctx.provider.to_physical(c2.modification((ev.a, ev.b)))
-            except Exception:  # noqa: BLE001 - physical amounts are informative only
+            except Exception:
                 phys = None
         rows.append(Table4Row(
             name=n, label=schemes[n][0], a=ev.a, b=ev.b,
@@ -340,7 +341,7 @@ class SchemesResult:
     @classmethod
     def of(cls, ctx, table3_rows: Sequence[Table3Row],
            table4_rows: Sequence[Table4Row],
-           verifier: Verifier | None = None) -> "SchemesResult":
+           verifier: Verifier | None = None) -> SchemesResult:
         """The result of these rows; our Table 4 rows take the GA's physical amounts
         (exact: no round trip through (a, b)). With ``verifier`` (on the context's
         conditions) the claim gets its verdict, our four optima their robust results on

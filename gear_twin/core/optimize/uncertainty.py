@@ -56,7 +56,7 @@ import math
 import sys
 import time
 from dataclasses import dataclass, replace
-from typing import Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
 from gear_twin.config.variation import with_section
 from gear_twin.core.contact.compliance import build_compliance
@@ -112,7 +112,7 @@ def nominal_value(ctx, parameter: str):
     if PARAMETERS[parameter][1] == "compliance":
         return getattr(ctx.pair.compliance.options, parameter)
     return {"support_damping_ratio": ctx.cfg.supports.damping_ratio,
-            "tilt_factor": 1.0, **{k: 1.0 for k in SYSTEM_FACTORS},
+            "tilt_factor": 1.0, **dict.fromkeys(SYSTEM_FACTORS, 1.0),
             "mesh_damping_ratio": ctx.cfg.dynamics.mesh_damping_ratio,
             "torsion_projection": "printed" if isinstance(ctx.model, PrintedTorsionModel)
             else "consistent"}[parameter]

@@ -37,7 +37,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+from typing import Any
+from collections.abc import Mapping, Sequence
 
 #: amount keys of a tie tolerance, in the order of :attr:`Design.amounts_um`
 AMOUNTS = ("tip_relief", "crown", "lead_slope")

@@ -40,7 +40,8 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any
+from collections.abc import Sequence
 
 from gear_twin.config.variation import with_section
 from gear_twin.core.contact.fe.build import cache_status
@@ -116,7 +117,7 @@ class Verifier:
         self.tolerances_um = tie_tolerances_um(ctx, self.settings.tie_tolerance_um)
 
     @classmethod
-    def of(cls, ctx: EvaluationContext, settings=None) -> "Verifier":
+    def of(cls, ctx: EvaluationContext, settings=None) -> Verifier:
         """The verifier of ``ctx``: its pair at the fine grid (the same provider when the
         stiffness does not come from the LTCA), the FE pair when its cache exists."""
         s = settings if settings is not None else ctx.cfg.verification
@@ -134,7 +135,7 @@ class Verifier:
             fe, why = _fe_context(ctx, fine_grid)
         return cls(ctx, fine, fe, why, (coarse, fine_grid), s)
 
-    def with_conditions(self, conditions) -> "Verifier":
+    def with_conditions(self, conditions) -> Verifier:
         """The same verifier (shared compliances) for other working conditions."""
         conds = tuple(conditions)
         return Verifier(self.ctx.with_conditions(conds), _conditions(self.fine, conds),
@@ -298,7 +299,7 @@ def robust_on_fine(candidate, verifier: Verifier):
     return RobustObjective(base).evaluate(_design(candidate), nominal=False)
 
 
-def design_of(name: str, cand: "VerifiedCandidate", robust=None) -> Design:
+def design_of(name: str, cand: VerifiedCandidate, robust=None) -> Design:
     """A :class:`~gear_twin.core.optimize.verdict.Design` of a verified candidate."""
     return Design(name, cand.amounts_um, cand.value,
                   robust if robust is not None else cand.value.robust)

@@ -25,7 +25,8 @@ from __future__ import annotations
 import json
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable, Generator, Mapping
+from typing import Any
+from collections.abc import Callable, Generator, Mapping
 
 from gear_twin.core.rig.experiment import PeriodicStateTest, Step, Window, describe_status
 from gear_twin.core.rig.results import Measurement, StepRow, estimator_fields

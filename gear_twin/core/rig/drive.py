@@ -26,7 +26,7 @@ the speeds are the model's.
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 from gear_twin.units import rpm_to_rad_s
 

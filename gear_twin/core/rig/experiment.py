@@ -38,7 +38,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Sequence
+from typing import Any
+from collections.abc import Mapping, Sequence
 
 from gear_twin.config.schema import Config, Scheme
 from gear_twin.core.optimize.ga import optimize
@@ -241,7 +242,7 @@ class ExperimentPlan:
             raise GearTwinError(f'lte_revolutions = {self.lte_revolutions}: must be > 0')
 
     @classmethod
-    def from_config(cls, cfg: Config, **settings: Any) -> 'ExperimentPlan':
+    def from_config(cls, cfg: Config, **settings: Any) -> ExperimentPlan:
         """The plan of the config (``schemes``: the config's and ``unmodified``; loads and
         speeds: ``cfg.operating``; the LTE experiment and GA settings of the config;
         10 mesh periods per step; one gear revolution for the LTE), with ``settings``

@@ -75,7 +75,7 @@ class GratingSpec:
 
     # ------------------------------------------------------------------ construction
     @classmethod
-    def from_config(cls, cfg: Any, **changes: Any) -> 'GratingSpec':
+    def from_config(cls, cfg: Any, **changes: Any) -> GratingSpec:
         """The spec of ``cfg.grating`` (a :class:`gear_twin.config.loader.Config`), with changes."""
         g = cfg.grating
         spec = cls(lines=g.lines, interpolation=g.interpolation,
@@ -84,7 +84,7 @@ class GratingSpec:
                    noise_arcsec=g.noise_arcsec, seed=g.seed)
         return replace(spec, **changes) if changes else spec
 
-    def ideal(self) -> 'GratingSpec':
+    def ideal(self) -> GratingSpec:
         """The same grating without systematic error and noise (quantisation kept)."""
         return replace(self, systematic=False, noise=False)
 

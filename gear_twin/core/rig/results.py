@@ -17,7 +17,8 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Sequence
+from typing import Any
+from collections.abc import Mapping, Sequence
 
 from gear_twin.core.rig.experiment import Step
 
@@ -49,7 +50,7 @@ class Measurement:
 
     @classmethod
     def from_window(cls, statuses: Sequence[Mapping[str, str]], *, settled: bool,
-                    settle_periods: int) -> 'Measurement':
+                    settle_periods: int) -> Measurement:
         """From the period statuses of the window (the last one gives the modification,
         the harmonic-balance values and the quasi-static LTE)."""
         n = [int(v.get('periods', 1)) for v in statuses]
@@ -153,7 +154,7 @@ class ExperimentTable:
 
     @classmethod
     def from_rows(cls, rows: Sequence[StepRow],
-                  ga_result: Mapping[str, Any] | None = None) -> 'ExperimentTable':
+                  ga_result: Mapping[str, Any] | None = None) -> ExperimentTable:
         by: dict[str, list[StepRow]] = {}
         for r in rows:
             if r.ok:

@@ -31,7 +31,8 @@ import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
+from collections.abc import Mapping, Sequence
 
 from gear_twin.config.schema import Config
 from gear_twin.core.pair import GearPair

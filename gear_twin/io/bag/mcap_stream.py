@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import struct
 import zlib
-from typing import Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
 import lz4.frame
 import numpy as np

@@ -16,7 +16,8 @@ entry of the rosbag2 metadata (version 9).
 from __future__ import annotations
 
 import struct
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any
+from collections.abc import Iterable, Mapping, Sequence
 
 import numpy as np
 from rosbags.typesys import Stores, get_typestore

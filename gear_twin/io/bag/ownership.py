@@ -27,7 +27,8 @@ import stat
 import sys
 import time
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
+from collections.abc import Callable
 
 import yaml
 
@@ -68,7 +69,7 @@ class OutputLock:
         self.stale = ''
         self.created = False
 
-    def acquire(self) -> 'OutputLock':
+    def acquire(self) -> OutputLock:
         """Take the lock; :class:`DataError` naming the holder if a live writer has it."""
         self.created = not self.path.exists()
         try:
@@ -222,11 +223,7 @@ def replaceable_files(folder: Path) -> list[Path]:
         if e.is_symlink() or not e.is_file():
             foreign.append(name + ('/' if e.is_dir() and not e.is_symlink() else ''))
         elif name == LOCK_NAME or name == 'metadata.yaml.tmp' or (
-                name.startswith('.metadata.yaml.') and name.endswith('.tmp')):
-            own.append(e)
-        elif name in ours_mcap:
-            own.append(e)
-        elif name == 'metadata.yaml' and (listed or ours):
+                name.startswith('.metadata.yaml.') and name.endswith('.tmp')) or name in ours_mcap or (name == 'metadata.yaml' and (listed or ours)):
             own.append(e)
         elif name in listed and not name.endswith('.mcap'):
             foreign.append(name)         # a listed file we never write (e.g. sqlite3)

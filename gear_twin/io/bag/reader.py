@@ -27,7 +27,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
+from collections.abc import Iterable
 
 import numpy as np
 import yaml
@@ -159,7 +160,7 @@ def foreign_encodings(path: str | Path) -> str:
         try:
             with open(f, 'rb') as fh:
                 summary = make_reader(fh).get_summary()
-        except Exception:  # noqa: BLE001 - no readable summary: nothing to say here
+        except Exception:
             continue
         if summary is None:
             continue

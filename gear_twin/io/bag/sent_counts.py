@@ -29,7 +29,7 @@ announcements as :data:`SENT_KEY`; ``gear-twin analyze`` repeats the line.
 """
 from __future__ import annotations
 
-from typing import Iterable, Mapping
+from collections.abc import Iterable, Mapping
 
 #: bag metadata (custom_data) key: {topic: {recorded, sent, missing, by}} (JSON)
 MISSING_KEY = 'gear_twin.missing'

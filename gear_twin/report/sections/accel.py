@@ -7,7 +7,7 @@ Table 4 analogue (section 7)."""
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 

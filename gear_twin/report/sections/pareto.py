@@ -5,7 +5,8 @@ front in two projections with the knee and our scalar GA optimum marked. Budget:
 4 × 2 generations in quick mode, 24 × 15 otherwise (the CLI runs the full 40 × 40)."""
 from __future__ import annotations
 
-from typing import Any, Mapping, Sequence
+from typing import Any
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 

@@ -14,7 +14,8 @@ from __future__ import annotations
 
 import html
 from dataclasses import asdict
-from typing import Any, Mapping, Sequence
+from typing import Any
+from collections.abc import Mapping, Sequence
 
 from gear_twin.config import Config, Scheme
 from gear_twin.report.html import RawHtml, format_coefficient, html_table

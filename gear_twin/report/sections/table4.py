@@ -7,7 +7,8 @@ of the paper's claim on our four GA schemes. The rows come from
 from __future__ import annotations
 
 import html
-from typing import Any, Mapping, Sequence
+from typing import Any
+from collections.abc import Mapping, Sequence
 
 from gear_twin.report.html import RawHtml, format_number, html_table
 from gear_twin.report.paper_tables import PAPER_TABLE4_COLUMNS, paper_column_label

@@ -6,7 +6,8 @@ from __future__ import annotations
 
 import html
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
+from collections.abc import Mapping, Sequence
 
 from gear_twin.report.figures import COLORS, legend_below, line_style, pyplot, save_figure
 from gear_twin.report.html import figure_html, html_table, jsonable, skip_html

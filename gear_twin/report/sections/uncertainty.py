@@ -7,7 +7,8 @@ compliance rebuilt). The figure function also serves ``gear-twin uncertainty --p
 from __future__ import annotations
 
 import html
-from typing import Any, Mapping
+from typing import Any
+from collections.abc import Mapping
 
 from gear_twin.core.optimize import designs_from_rows, uncertainty
 from gear_twin.report.figures import pyplot, save_figure

@@ -16,7 +16,7 @@ the point force is the transpose of the same operator (Eq. 1's right-hand side).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 import scipy.sparse as sp

@@ -56,7 +56,7 @@ class MeshSizes:
     rim_depth: float       # t_rim: the rim cut is r_f - t_rim below the root circle
     teeth: int = 3         # teeth of the segment (odd, >= 3)
 
-    def refined(self, factor: float) -> "MeshSizes":
+    def refined(self, factor: float) -> MeshSizes:
         """All three element sizes divided by ``factor`` (the rim and teeth stay)."""
         return MeshSizes(self.flank_size / factor, self.body_size / factor,
                          self.layer_size / factor, self.rim_depth, self.teeth)
