@@ -63,8 +63,8 @@ from gear_twin.core.contact.partial_contact import (local_compliance, partial_co
 from gear_twin.errors import GearTwinError, short_repr
 from gear_twin.units import MPA, to_arcsec, to_um
 
-__all__ = ["LtcaResult", "solve", "solve_many", "solve_loads", "normal_force",
-           "LOAD_THRESHOLD"]
+__all__ = ["LOAD_THRESHOLD", "LtcaResult", "normal_force", "solve", "solve_loads",
+           "solve_many"]
 
 #: a cell "carries load" (edge / tip contact flags) above this fraction of F_n
 LOAD_THRESHOLD = 1e-4
@@ -88,10 +88,10 @@ WARM_POSITIONS = True   #: kernel: position k starts from k − 1's solution (pd
 SQRT_STEP = True
 #: kernel: an active cell's gap from its Newton equation, not from C p (pdas_kernel)
 ACTIVE_GAPS = True
-_BLOCKS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
-_GROUPS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
-_LOCAL: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
-_CSCALE: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+_BLOCKS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_GROUPS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_LOCAL: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_CSCALE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def normal_force(geo, torque_Nm: float) -> float:

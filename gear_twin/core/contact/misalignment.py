@@ -73,14 +73,22 @@ from gear_twin.core.dynamics.model import DynamicModel
 from gear_twin.errors import GearTwinError
 from gear_twin.units import MM, MPA, UM, to_mm, to_um
 
-__all__ = ["Misalignment", "lead_gap", "shaft_slope_per_Nm", "misalignment_from_config",
-           "FaceLoad", "face_load", "face_load_of", "contact_pattern"]
+__all__ = [
+    "FaceLoad",
+    "Misalignment",
+    "contact_pattern",
+    "face_load",
+    "face_load_of",
+    "lead_gap",
+    "misalignment_from_config",
+    "shaft_slope_per_Nm",
+]
 
 #: largest lead slope (deviation, correction or their sum) the gap model admits (m over b)
 MAX_SLOPE = 1e-3
 #: roll bins of the contact pattern raster
 PATTERN_ROLL_BINS = 16
-_FACE_BINS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+_FACE_BINS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def check_slope(name: str, value: float) -> float:
@@ -122,7 +130,7 @@ class Misalignment:
     def key(self) -> tuple[float, float, float]:
         return (float(self.f_ma), float(self.f_hb), float(self.shaft_per_Nm))
 
-    def shifted(self, d_f_ma: float) -> "Misalignment":
+    def shifted(self, d_f_ma: float) -> Misalignment:
         """The same misalignment with ``d_f_ma`` (m) added to f_ma."""
         return Misalignment(self.f_ma + d_f_ma, self.f_hb, self.shaft_per_Nm)
 

@@ -58,7 +58,7 @@ import numpy as np
 from gear_twin.core.contact.envelope import block_starts
 from gear_twin.runtime import jitcache
 
-__all__ = ["AVAILABLE", "pdas_batch", "block_starts"]
+__all__ = ["AVAILABLE", "block_starts", "pdas_batch"]
 
 #: numba is installed (it is imported, and the kernel loaded from its cache or compiled,
 #: at the first :func:`pdas_batch` call: ``import numba`` costs ~0.2 s, not paid by the

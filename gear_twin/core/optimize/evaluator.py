@@ -35,7 +35,8 @@ import multiprocessing
 import os
 import pickle
 from concurrent.futures import ProcessPoolExecutor
-from typing import Any, Sequence
+from typing import Any
+from collections.abc import Sequence
 
 from gear_twin.core.optimize.objective import evaluate
 from gear_twin.core.optimize.scheduler import probe_scheduler
@@ -216,14 +217,14 @@ class Evaluator:
             if self._ctx_future is not None:
                 try:
                     self._client.cancel(self._ctx_future)
-                except Exception:  # noqa: BLE001 - best effort on shutdown
+                except Exception:
                     pass
                 self._ctx_future = None
             if self._own_client:
                 self._client.close()
             self._client = None
 
-    def __enter__(self) -> "Evaluator":
+    def __enter__(self) -> Evaluator:
         return self
 
     def __exit__(self, *exc) -> None:

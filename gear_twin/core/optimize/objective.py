@@ -31,7 +31,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any
+from collections.abc import Sequence
 
 
 from gear_twin.core.dynamics.model import DynamicModel
@@ -194,7 +195,7 @@ class EvaluationContext:
 
     @classmethod
     def from_config(cls, cfg, conditions=None, provider=None, geo=None,
-                    compliance=None, pair: GearPair | None = None) -> "EvaluationContext":
+                    compliance=None, pair: GearPair | None = None) -> EvaluationContext:
         """Context for ``cfg`` or ``pair`` (conditions default: ``cfg.operating``;
         provider default: :class:`TvmsProvider` on the pair)."""
         pair = pair or GearPair(cfg, geo, compliance)
@@ -203,12 +204,12 @@ class EvaluationContext:
         provider = provider or TvmsProvider(pair)
         return cls(pair, model, conditions, provider)
 
-    def with_conditions(self, conditions) -> "EvaluationContext":
+    def with_conditions(self, conditions) -> EvaluationContext:
         """The same context (shared provider / compliance) for other conditions."""
         return EvaluationContext(self.pair, self.model, conditions, self.provider,
                                  self.robust)
 
-    def with_robust(self, robust) -> "EvaluationContext":
+    def with_robust(self, robust) -> EvaluationContext:
         """The same context whose :func:`evaluate` is ``robust.evaluation`` (None: the
         nominal Eq. 34)."""
         return EvaluationContext(self.pair, self.model, self.conditions, self.provider,

@@ -65,8 +65,13 @@ from gear_twin.core.optimize.objective import (
 from gear_twin.errors import GearTwinError
 from gear_twin.units import to_um
 
-__all__ = ["RobustPoint", "RobustResult", "RobustObjective", "iso1328_tolerances",
-           "lattice_points"]
+__all__ = [
+    "RobustObjective",
+    "RobustPoint",
+    "RobustResult",
+    "iso1328_tolerances",
+    "lattice_points",
+]
 
 #: percentile reported beside the mean
 PERCENTILE = 90.0
