@@ -246,3 +246,132 @@ def test_robust_context_follows_the_evaluators_conditions():
     want = RobustObjective(ctx.with_conditions(one)).evaluate(CAND).mean
     assert len(got.per_condition_rms) == 1
     assert got.objective == pytest.approx(want, rel=1e-12)
+
+
+def _refined_rms(ks, rec, F, cm, band):
+    """Independent reference of X (Eq. 35): the complex system of solve_harmonics built in
+    extended precision (np.clongdouble) and solved by iterative refinement (residuals in
+    extended precision, six corrections), then Parseval over the band."""
+    from gear_twin.core.dynamics import harmonic_balance as hb
+    N, wm = rec.harmonics, rec.mesh_omega
+    kk = ks.two_sided(2 * N)
+    ke = hb.tangent_excitation(ks, kk, N)
+    L = np.clongdouble
+    n = np.arange(-N, N + 1)
+    D = (n[:, None] - n[None, :]) + 2 * N
+    Hn = np.zeros(2 * N + 1, dtype=L)
+    Hn[N + 1:] = rec.H[1:]
+    Hn[:N] = np.conj(rec.H[1:][::-1])
+    A = kk.astype(L)[D] * Hn[:, None]
+    A[np.arange(2 * N + 1), np.arange(2 * N + 1)] += \
+        1 + 1j * n.astype(np.longdouble) * np.longdouble(wm) * np.longdouble(cm) * Hn
+    A[N, :] = kk.astype(L)[D[N]]
+    b = np.zeros(2 * N + 1, dtype=L)
+    if ke is not None:
+        b[:] = Hn * ke.astype(L)
+        b[N] = ke[N]
+    b[N] += F
+    Ad = A.astype(complex)
+    y = np.linalg.solve(Ad, b.astype(complex)).astype(L)
+    for _ in range(6):
+        y = y + np.linalg.solve(Ad, (b - A @ y).astype(complex)).astype(L)
+    hi = N if band is None else min(band, N)
+    k = np.arange(1, hi + 1)
+    return float(np.sqrt(2 * np.sum(np.abs((k * wm) ** 2 * y[N + 1:N + 1 + hi].astype(complex))
+                                    ** 2)))
+
+
+@pytest.mark.parametrize("tangent", [False, True])
+@pytest.mark.parametrize("band", [None, 5])
+def test_real_form_harmonic_balance_equals_a_refined_solve(cfg, geo, tangent, band):
+    """The fast X of Eq. 35 (rms_acceleration: the real form of the system, one real LU)
+    against the refined extended-precision solve (_refined_rms) on random stiffness
+    curves (ripple 5–30 %, three speeds, secant and tangent, all harmonics and a band of
+    5): within 1e-12 relative (round-off of one double LU; the complex double solve of
+    solve_harmonics, REAL_FORM off, agrees within 1e-10 here)."""
+    from gear_twin.core.dynamics import harmonic_balance as hb
+    from gear_twin.core.dynamics.model import DynamicModel
+    from gear_twin.core.dynamics.stiffness import TangentCurve, as_stiffness
+    model = DynamicModel(cfg, geo)
+    rng = np.random.default_rng(7)
+    for i in range(6):
+        phase = np.arange(48) / 48
+        k = 4e8 * (1 + rng.uniform(0.05, 0.3) * np.sin(2 * np.pi * rng.integers(1, 4) * phase)
+                   + 0.05 * rng.standard_normal(48))
+        ks = as_stiffness(TangentCurve(k, 1e-6 * rng.standard_normal(48)) if tangent else k)
+        rec = model.receptance([3000.0, 5000.0, 7000.0][i % 3])
+        F, cm = model.static_force(100.0 + 50 * i), model.mesh_damping(ks.mean)
+        ref = _refined_rms(ks, rec, F, cm, band)
+        assert hb.rms_acceleration(ks, rec, F, cm, band) == pytest.approx(ref, rel=1e-12)
+        try:
+            hb.REAL_FORM = False
+            assert hb.rms_acceleration(ks, rec, F, cm, band) == pytest.approx(ref, rel=1e-10)
+        finally:
+            hb.REAL_FORM = True
+    with pytest.raises(GearTwinError, match="objective.mesh_harmonics = 0"):
+        hb.rms_acceleration(ks, rec, F, cm, 0)
+
+
+def test_real_form_is_the_accurate_one_on_the_robust_optimum(ctx):
+    """On the robust nodes of the default robust GA optimum (tip relief 0, crown 38.2 µm)
+    at 350 N·m the system is ill-conditioned (cond ~2e9): the complex double solve is off
+    the refined one (_refined_rms) by up to 5.4e-7 relative (measured), the real form
+    within 1e-11 (measured 2e-16 on the worst node): the reason the robust objective of
+    that design moves by 3.3e-9 between the two forms."""
+    import gear_twin.core.optimize.robust as robust
+    from gear_twin.core.contact.tvms import fit
+    from gear_twin.core.dynamics import harmonic_balance as hb
+    from gear_twin.core.dynamics.stiffness import as_stiffness
+    from gear_twin.core.flank.modification import Modification
+    m0 = Modification(2.450589005269898e-11, 0.00147912581641638)
+    rob = RobustObjective(ctx)
+    model, rec = ctx.model, ctx.receptances[5000.0]
+    warm, worst = None, 0.0
+    for j in rob._order:
+        pt = rob.points[j]
+        dev = (max(0.0, pt.d_tip), pt.d_crown)     # tip relief 0: a negative δt is clipped
+        _, warm = robust._lean_node(Modification(m0.a, m0.b, pt.d_lead), ctx,
+                                    ctx.pair.misalignment.shifted(pt.f_ma), warm, dev)
+        ks = as_stiffness(fit(warm).stiffness(350.0))
+        F, cm = model.static_force(350.0), model.mesh_damping(ks.mean)
+        ref = _refined_rms(ks, rec, F, cm, None)
+        assert hb.rms_acceleration(ks, rec, F, cm) == pytest.approx(ref, rel=1e-11)
+        try:
+            hb.REAL_FORM = False
+            worst = max(worst, abs(hb.rms_acceleration(ks, rec, F, cm) / ref - 1))
+        finally:
+            hb.REAL_FORM = True
+    assert worst > 1e-9          # the case is the ill-conditioned one the docstring names
+
+
+@pytest.mark.parametrize("definition, shafts", [("secant", False), ("tangent", True)])
+def test_lean_nodes_equal_the_providers_path(cfg, geo, definition, shafts):
+    """The fast node (robust.LEAN_NODES: ltca.solve_loads, Eq. 23 fitted on the approaches
+    alone) against the provider's path (evaluate_with_state: full LtcaResults, the pair's
+    tvms_deviated / tvms), cold on two fresh pairs: the same contact solve and fit, so
+    every node's Eq. 34 and X_i are bit-identical (tolerance 0), for a design whose tip
+    relief the deviations clip (0 µm) and one they do not; and the same with a
+    misalignment whose slope grows with the load (the shafts' tilt: three gap fields;
+    without it one field serves the three fit loads)."""
+    import gear_twin.core.optimize.robust as robust
+    from gear_twin.core.optimize.objective import make_conditions
+    over = {"ltca": {"stiffness_definition": definition},
+            "misalignment": {"f_ma_um": 3.0, "shaft_deflection": shafts}}
+    dcfg = load_config(overrides=over)
+    conds = make_conditions([150, 350], [5000])
+    out = {}
+    try:
+        for lean in (False, True):
+            robust.LEAN_NODES = lean
+            c = EvaluationContext.from_config(dcfg, conditions=conds,
+                                              pair=GearPair(dcfg, geo))
+            rob = RobustObjective(c)
+            out[lean] = [rob.evaluate(d, nominal=False) for d in
+                         (CAND, PhysicalModification(0.0, from_um(20.0)))]
+    finally:
+        robust.LEAN_NODES = True
+    for ref, fast in zip(out[False], out[True]):
+        assert fast.per_point == ref.per_point
+        assert fast.per_condition_mean == ref.per_condition_mean
+        assert fast.mean == ref.mean and fast.p90 == ref.p90
+    assert len(set(out[True][0].per_point)) == 5

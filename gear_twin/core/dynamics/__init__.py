@@ -1,6 +1,7 @@
 """Gear dynamics: the 12-DOF model (Eqs. 1-20), its periodic response, run-up and modes.
 
-``modes`` is exported as the module (its function ``modes.modes`` has the module's name).
+``modes`` is exported as the module (its function ``modes.modes`` has the module's name),
+``harmonic_balance`` as the module (its switch ``harmonic_balance.REAL_FORM``).
 
 The public face of ``gear_twin.core.dynamics``. Every name loads lazily on first use (PEP 562
 module ``__getattr__`` through ``lazy_loader.attach``): importing the face imports none of
@@ -18,12 +19,13 @@ its modules.
 - ``run_up``, ``run_up_map``, ``speed_grid``: run-up: X and mesh-order amplitudes per speed
 - ``DriveLineModel``: the pair with motor rotor, couplings, brake and PI
 - ``DriveLineStepper``: its fixed-step Magnus stepper
+- ``harmonic_balance`` (module): the periodic steady state's (2N+1) solve
 """
 import lazy_loader as _lazy
 
 __getattr__, __dir__, __all__ = _lazy.attach(
     __name__,
-    submodules=["modes"],
+    submodules=["modes", "harmonic_balance"],
     submod_attrs={
         "model": ["DynamicModel", "DOF_NAMES", "check_positive"],
         "stiffness": ["TangentCurve", "require_secant", "synthetic_stiffness"],

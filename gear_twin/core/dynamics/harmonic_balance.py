@@ -150,7 +150,22 @@ def solve_harmonics(k2: np.ndarray, H: np.ndarray, wm: float, cm: float, Fbar: f
     ``k2``: stiffness harmonics k_j, j = −2N..2N; ``H``: structure receptance at n ω_m,
     n = 0..N (H[0] unused); ``ke``: harmonics s_n (n = −N..N, N) of k·e of the tangent
     form (None: secant, no excitation).
+
+    Solved in real form (``REAL_FORM``, :func:`_solve_real`): a real signal has
+    Y_−n = conj(Y_n), so with Y_n = a_n + i b_n (n = 1..N) and Y_0 real,
+    ``Σ_m k_{n−m} Y_m = k_n Y_0 + Σ_{m≥1} (k_{n−m} + k_{n+m}) a_m + i (k_{n−m} − k_{n+m}) b_m``;
+    the equations n = 1..N split into real and imaginary parts (those of n < 0 are their
+    conjugates) and the mean balance n = 0 reads
+    ``k_0 Y_0 + Σ_m (2 Re k_m a_m + 2 Im k_m b_m) = F̄ + s_0``: one real (2N+1) LU instead
+    of a complex one (X of the 7 default conditions 0.78 against 1.35 ms, CPU time,
+    shared machine). X within 1e-12 relative of an extended-precision refined solve
+    (test_robust.py); the complex double solve (``REAL_FORM`` False, the reference) is
+    off it by up to 5.4e-7 where the system is ill-conditioned (cond ~2e9: the robust
+    nodes of the robust optimum at 350 N·m), the real form by 2e-16 there.
     """
+    if REAL_FORM:
+        Yp = _solve_real(k2, H, float(wm), float(cm), float(Fbar), N, ke)
+        return np.concatenate([np.conj(Yp[:0:-1]), Yp])
     n, D = _indices(N)
     A = k2[D]                                   # Toeplitz  k_{n-m}
     Hn = np.empty(2 * N + 1, dtype=complex)
@@ -246,9 +261,61 @@ def rms_acceleration(ks: MeshStiffness, rec: Receptance, static_force_N: float,
     the fast path of :func:`periodic_response`."""
     N, wm = rec.harmonics, rec.mesh_omega
     kk = ks.two_sided(2 * N)
-    Y = solve_harmonics(kk, rec.H, wm, mesh_damping, static_force_N, N, tangent_excitation(ks, kk, N))
+    Y = solve_harmonics(kk, rec.H, wm, mesh_damping, static_force_N, N,
+                        tangent_excitation(ks, kk, N))
     n = np.arange(N + 1)
     return band_rms(-(n * wm) ** 2 * Y[N:], band)
+
+
+#: :func:`solve_harmonics` solves the real form of the system (False: the complex
+#: (2N+1) system, the reference of the bench and the tests)
+REAL_FORM = True
+
+
+_REAL_IDX: dict = {}
+
+
+def _real_indices(N: int):
+    """(n, n − m + 2N, n + m + 2N, diagonal) for n, m = 1..N, cached per N."""
+    idx = _REAL_IDX.get(N)
+    if idx is None:
+        n = np.arange(1, N + 1)
+        idx = _REAL_IDX[N] = (n, n[:, None] - n[None, :] + 2 * N,
+                              n[:, None] + n[None, :] + 2 * N, np.arange(N))
+    return idx
+
+
+def _solve_real(kk: np.ndarray, H: np.ndarray, wm: float, cm: float, Fbar: float, N: int,
+                ke: np.ndarray | None) -> np.ndarray:
+    """Y_n, n = 0..N (complex, one-sided), of the system of :func:`solve_harmonics` (same
+    arguments) from its real form (its docstring)."""
+    n, im, ip, d = _real_indices(N)
+    km, kp = kk[im], kk[ip]
+    Hn = H[1:]
+    A = np.empty((2 * N + 1, 2 * N + 1))
+    Ca = Hn[:, None] * (km + kp)                      # coefficients of a_m
+    nwc = n * (wm * cm) * Hn
+    Ca[d, d] += 1.0 + 1j * nwc
+    A[1:N + 1, 1:N + 1], A[N + 1:, 1:N + 1] = Ca.real, Ca.imag
+    Cb = (1j * Hn)[:, None] * (km - kp)               # coefficients of b_m
+    Cb[d, d] += 1j - nwc
+    A[1:N + 1, N + 1:], A[N + 1:, N + 1:] = Cb.real, Cb.imag
+    C0 = Hn * kk[n + 2 * N]
+    A[1:N + 1, 0], A[N + 1:, 0] = C0.real, C0.imag
+    A[0, 0] = kk[2 * N].real
+    A[0, 1:N + 1] = 2.0 * kk[2 * N + 1:3 * N + 1].real
+    A[0, N + 1:] = 2.0 * kk[2 * N + 1:3 * N + 1].imag
+    rhs = np.zeros(2 * N + 1)
+    rhs[0] = Fbar
+    if ke is not None:
+        hs = Hn * ke[N + 1:]
+        rhs[0] += ke[N].real
+        rhs[1:N + 1], rhs[N + 1:] = hs.real, hs.imag
+    x = np.linalg.solve(A, rhs)
+    Y = np.empty(N + 1, dtype=complex)
+    Y[0] = x[0]
+    Y[1:] = x[1:N + 1] + 1j * x[N + 1:]
+    return Y
 
 
 def state_harmonics(model, ss: SteadyState) -> np.ndarray:

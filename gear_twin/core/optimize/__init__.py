@@ -1,7 +1,8 @@
 """Optimisation: the objective (Eq. 34), its evaluators, the GA and the studies around it.
 
 ``schemes`` and ``uncertainty`` are exported as modules (``schemes.run``,
-``uncertainty.study``, ``uncertainty.PARAMETERS``: names that need their module to read).
+``uncertainty.study``, ``uncertainty.PARAMETERS``: names that need their module to read),
+``robust`` as the module (its switch ``robust.LEAN_NODES``).
 
 The public face of ``gear_twin.core.optimize``. Every name loads lazily on first use (PEP 562
 module ``__getattr__`` through ``lazy_loader.attach``): importing the face imports none of
@@ -13,7 +14,7 @@ its modules.
 - ``optimize``: the pymoo GA over (tip relief, crown)
 - ``optimize_pareto``, ``parse_objectives``, ``scalar_point``, ``OBJECTIVES``: the NSGA-II
   front of RMS / contact pressure / LTE
-- ``RobustObjective``: Eq. 34 over misalignment x ISO 1328 tolerances
+- ``robust`` (module), ``RobustObjective``: Eq. 34 over misalignment x ISO 1328 tolerances
 - ``Verifier``, ``verify``: the GA's top candidates re-ranked on the fine grid / FE
 - ``evaluate_as_measured``: a measured flank evaluated like a design
 - ``duty_context``, ``duty_objective``, ``duty_cycle_points``, ``evaluate_duty_cycle``,
@@ -27,7 +28,7 @@ import lazy_loader as _lazy
 
 __getattr__, __dir__, __all__ = _lazy.attach(
     __name__,
-    submodules=["schemes", "uncertainty"],
+    submodules=["schemes", "uncertainty", "robust"],
     submod_attrs={
         "objective": ["Condition", "EvaluationContext", "SyntheticProvider", "TvmsProvider",
                       "evaluate", "make_conditions"],

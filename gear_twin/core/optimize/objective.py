@@ -31,7 +31,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any
+from collections.abc import Sequence
 
 
 from gear_twin.core.dynamics.model import DynamicModel
@@ -194,7 +195,7 @@ class EvaluationContext:
 
     @classmethod
     def from_config(cls, cfg, conditions=None, provider=None, geo=None,
-                    compliance=None, pair: GearPair | None = None) -> "EvaluationContext":
+                    compliance=None, pair: GearPair | None = None) -> EvaluationContext:
         """Context for ``cfg`` or ``pair`` (conditions default: ``cfg.operating``;
         provider default: :class:`TvmsProvider` on the pair)."""
         pair = pair or GearPair(cfg, geo, compliance)
@@ -203,12 +204,12 @@ class EvaluationContext:
         provider = provider or TvmsProvider(pair)
         return cls(pair, model, conditions, provider)
 
-    def with_conditions(self, conditions) -> "EvaluationContext":
+    def with_conditions(self, conditions) -> EvaluationContext:
         """The same context (shared provider / compliance) for other conditions."""
         return EvaluationContext(self.pair, self.model, conditions, self.provider,
                                  self.robust)
 
-    def with_robust(self, robust) -> "EvaluationContext":
+    def with_robust(self, robust) -> EvaluationContext:
         """The same context whose :func:`evaluate` is ``robust.evaluation`` (None: the
         nominal Eq. 34)."""
         return EvaluationContext(self.pair, self.model, self.conditions, self.provider,
@@ -258,6 +259,14 @@ def evaluate_with_state(mod, ctx: EvaluationContext, with_dynamic_factor: bool =
     m = ctx.modification(mod)
     mis = ctx.pair.misalignment if misalignment is None else misalignment
     curve_list, state = ctx.provider.curves_and_state(m, ctx.torques, mis, warm, deviation)
+    return evaluation_of_curves(m, ctx, curve_list, physical, with_dynamic_factor), state
+
+
+def evaluation_of_curves(m: Modification, ctx: EvaluationContext, curve_list,
+                         physical: PhysicalModification | None = None,
+                         with_dynamic_factor: bool = False) -> Evaluation:
+    """The :class:`Evaluation` of ``m`` from its mesh stiffness curves, one per
+    ``ctx.torques`` (the provider's): X_i per condition (Eq. 35) and Eq. 34."""
     curves = dict(zip(ctx.torques, curve_list))
     rms, dyn = [], []
     for c in ctx.conditions:
@@ -271,5 +280,5 @@ def evaluate_with_state(mod, ctx: EvaluationContext, with_dynamic_factor: bool =
             rms.append(ctx.model.rms_accel(curves[c.torque_Nm], c.torque_Nm, c.speed_rpm,
                                            receptance=rec))
     objective = float(sum(c.weight * x for c, x in zip(ctx.conditions, rms)))
-    return (Evaluation(float(m.a), float(m.b), tuple(rms), objective, ctx.conditions,
-                       tuple(dyn), physical, float(m.lead_slope)), state)
+    return Evaluation(float(m.a), float(m.b), tuple(rms), objective, ctx.conditions,
+                      tuple(dyn), physical, float(m.lead_slope))
