@@ -14,10 +14,21 @@ import socket
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
 
 import gear_twin  # noqa: F401  (applies ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST)
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
+
+# Property tests (hypothesis): the suite draws the same examples on every machine
+# (``derandomize``: the draws follow from each test's source), so that a green suite on
+# one machine is green on CI, and a failing draw is reproducible. Exploring new draws is a
+# separate run: ``GEAR_TWIN_HYPOTHESIS=explore make test`` (random draws, 4x the
+# examples); a case it finds is pinned with ``@example`` (docs/testing.md).
+settings.register_profile('suite', derandomize=True, print_blob=True)
+settings.register_profile('explore', derandomize=False, print_blob=True,
+                          max_examples=4 * settings.default.max_examples)
+settings.load_profile(os.environ.get('GEAR_TWIN_HYPOTHESIS', 'suite'))
 
 # pytest-xdist workers (``make test`` runs two): each worker's ROS graph on its own DDS
 # domain, so that two ROS tests running at once on the loopback never see each other's

@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from gear_twin.core.lte.estimator import LteEstimator
@@ -63,13 +63,15 @@ bursts_st = st.lists(st.tuples(st.floats(0.0, 1.0),
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(rpm=st.floats(500.0, 8000.0), bursts=bursts_st, seed=st.integers(0, 2**31),
        use_seq=st.booleans())
+@example(rpm=500.0, bursts=[(0.0, 78124), (0.625, 46876)], seed=0, use_seq=False)  # all lost
 def test_random_drops_never_move_the_lte_beyond_the_grating_accuracy(rpm, bursts, seed,
                                                                      use_seq) -> None:
     """Random drop patterns at 500-8000 rpm, with a wrong unwrap after every gap, with and
     without DAQ sequence numbers (with them, the stamps are re-made gap-free, so only the
     numbers show the gap): the per-mesh-cycle ptp, the mesh-order amplitude and the
     whole-window ptp stay within the grating accuracy of the gap-free values, or no
-    segment is used; every kept sample is accounted for (used + unused)."""
+    segment is used; every kept sample is accounted for (used + unused); a stream whose
+    every line was lost has no segment."""
     t, p1, p2 = stream(rpm)
     _, ref = estimate(t, p1, p2)
     rng = np.random.default_rng(seed)
@@ -81,7 +83,8 @@ def test_random_drops_never_move_the_lte_beyond_the_grating_accuracy(rpm, bursts
     else:
         est, got = estimate(t[idx], p1[idx], g)
     assert got.samples == idx.size == got.samples_used + got.samples_unused
-    assert got.segments == 1 + int(np.sum(np.diff(idx) > 1))
+    # a segment per gap-free run of kept samples (none when every line was lost)
+    assert got.segments == (1 + int(np.sum(np.diff(idx) > 1)) if idx.size else 0)
     if got.segments_used == 0:
         assert math.isnan(got.ptp_per_mesh_arcsec) and got.samples_used == 0
         return
