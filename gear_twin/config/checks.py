@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 import re
-from typing import Any
+from typing import Any, Literal, NoReturn, overload
 from collections.abc import Mapping
 
 from gear_twin.errors import ConfigError, did_you_mean, short_repr
@@ -37,7 +37,7 @@ class Checker:
     def key(self, name: str) -> str:
         return f"{self.prefix}.{name}" if self.prefix else name
 
-    def fail(self, name: str, value: Any, why: str) -> None:
+    def fail(self, name: str, value: Any, why: str) -> NoReturn:
         raise ConfigError(why, key=self.key(name), value=value)
 
     def get(self, name: str) -> Any:
@@ -105,6 +105,14 @@ class Checker:
         if not isinstance(v, str) or not v.strip():
             self.fail(name, v, "must be a non-empty string")
         return v
+
+    @overload
+    def seq(self, name: str, length: int | None = ..., min_len: int = ...,
+            allow_none: Literal[False] = ...) -> list: ...
+
+    @overload
+    def seq(self, name: str, length: int | None = ..., min_len: int = ...,
+            allow_none: bool = ...) -> list | None: ...
 
     def seq(self, name: str, length: int | None = None, min_len: int = 1,
             allow_none: bool = False) -> list | None:

@@ -99,10 +99,11 @@ def parse_vehicle(c: Checker) -> VehicleConfig:
 def parse_duty_cycle(c: Checker) -> DutyCycleConfig:
     """``duty_cycle:``: the speed trace and the bins of the torque x speed map."""
     c.no_unknown(("trace", "torque_bin_Nm", "speed_bin_rpm", "min_weight", "fit_loads_Nm"))
-    fit = c.seq("fit_loads_Nm", 3, allow_none=True)
-    if fit is not None:
+    raw_fit = c.seq("fit_loads_Nm", 3, allow_none=True)
+    fit = None
+    if raw_fit is not None:
         fit = tuple(sorted(c.number("fit_loads_Nm", 0.0, 1e6, "N m", True, value=v,
-                                    key_suffix=f"[{i}]") for i, v in enumerate(fit)))
+                                    key_suffix=f"[{i}]") for i, v in enumerate(raw_fit)))
         if len(set(fit)) != 3:
             c.fail("fit_loads_Nm", list(fit), "needs three different loads")
     return DutyCycleConfig(c.string("trace"),

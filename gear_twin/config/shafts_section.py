@@ -92,9 +92,9 @@ def parse_shafts(c: Checker, material) -> ShaftsConfig:
     segments' defaults."""
     c.no_unknown(("pinion", "gear", "element_length_mm", "retained_modes",
                   "frequency_limit_Hz", "convergence_tolerance"))
-    shafts = [_shaft(c.sub(name), material) for name in ("pinion", "gear")]
+    pinion, gear = (_shaft(c.sub(name), material) for name in ("pinion", "gear"))
     rm = c.get("retained_modes")
-    return ShaftsConfig(*shafts, c.number("element_length_mm", 1.0, 1000.0, "mm") * MM,
+    return ShaftsConfig(pinion, gear, c.number("element_length_mm", 1.0, 1000.0, "mm") * MM,
                         None if rm is None else c.integer("retained_modes", 0, 200),
                         c.number("frequency_limit_Hz", 10.0, 1e6, "Hz"),
                         c.number("convergence_tolerance", 1e-8, 0.1))
