@@ -178,6 +178,10 @@ def _run_stream(ros, tmp_path, duration_s: float) -> None:
     assert rc == 0, out
     d = col.diag
     assert d['rejected_total'] == '0' and d['accepted'] == str(n), d
+    # the announcements a recorder checks its bag against: every per-sample message, and
+    # the blocks sent by the time of this status (the last block may follow it)
+    assert d['published_gratings'] == d['published'] == str(n), d
+    assert 0 < int(d['published_gratings_block']) <= len(col.blocks), (d, len(col.blocks))
     assert (d['gaps'], d['segments']) == ('0', '1'), d
     seq = np.concatenate([b.sequence for b in col.blocks])
     t = np.concatenate([b.times_s for b in col.blocks])

@@ -62,6 +62,16 @@ def test_missing_names_only_the_short_topics_with_both_numbers():
     assert missing_line({}) == ''
 
 
+def test_a_topic_the_recorder_does_not_record_is_not_lost():
+    """A publisher announces /rig/truth, but this recorder records only /rig/lte (its
+    ``topics`` parameter): no shortfall for /rig/truth; /rig/lte is still checked."""
+    sent = {'/rig/lte': 10, '/rig/truth': 7}
+    assert missing({'/rig/lte': 10}, sent, topics=['/rig/lte']) == {}
+    assert list(missing({'/rig/lte': 9}, sent, topics=['/rig/lte'])) == ['/rig/lte']
+    assert set(missing({'/rig/lte': 10}, sent)) == {'/rig/truth'}   # without the filter
+
+
+
 @pytest.mark.parametrize("frame", ["", "r", "rig", "rig_", "a_longer_frame"])
 @pytest.mark.parametrize("name", ["", "g", "gear_dynamics: mesh period"])
 def test_status_name_read_from_the_bytes_equals_the_decoded_one(frame, name):

@@ -24,7 +24,9 @@ disconnects is reconnected every ``reconnect_s`` (TCP); a stream without a compl
 for ``stall_timeout_s`` counts a stall. All of it is on ``diagnostics`` (status
 ``grating_bridge: link``: OK while samples flow; WARN when disconnected, stalled, no
 samples in the last period, or bad lines, gaps, UDP drops, restarts in it) every
-``diagnostics_period_s`` and in the last log line (with the TCP backlog left at stop). A
+``diagnostics_period_s`` and in the last log line (with the TCP backlog left at stop); the
+status announces ``published_gratings`` / ``published_gratings_block`` (messages sent so
+far), which a recorder compares with its bag (:mod:`gear_twin.io.bag.sent_counts`). A
 bad ``host`` or a UDP ``port`` in use ends the node at start with one line and exit 2.
 ``grating_bridge --help`` lists the parameters.
 """
@@ -244,6 +246,11 @@ class GratingBridge(Node):
                 sum(p.n for p in self._pending)
             counts = {'published': self.published, 'blocks': self.blocks,
                       'block_samples': self.block_samples_sent}
+            # the announcements a recorder compares with its bag (io.bag.sent_counts)
+            if self.pub is not None:
+                counts['published_gratings'] = self.published
+            if self.block_pub is not None:
+                counts['published_gratings_block'] = self.blocks
         kv = {**counts, **parsed, **link.to_dict()}
         new = {k: kv[k] - v for k, v in self._last.items()}
         self._last = {k: kv[k] for k in self._last}

@@ -350,7 +350,7 @@ class Recorder(Node):
         module docstring); also kept in :attr:`lost`."""
         self._note_statuses()
         self.lost = missing(self.writer.counts, self.announced.sent(),
-                            self.announced.by_topic())
+                            self.announced.by_topic(), topics=self.topic_types)
         return self.lost
 
     def _stop_on(self, exc: BagWriteError) -> None:

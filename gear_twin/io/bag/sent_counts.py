@@ -127,10 +127,19 @@ class Announcements:
 
 
 def missing(recorded: Mapping[str, int], sent: Mapping[str, int],
-            by: Mapping[str, list[str]] | None = None) -> dict[str, dict]:
-    """Topics whose recorded count is below the announced one."""
+            by: Mapping[str, list[str]] | None = None,
+            topics: Iterable[str] | None = None) -> dict[str, dict]:
+    """Topics whose recorded count is below the announced one; with ``topics`` (what the
+    recorder records) only those: a topic the recorder was not asked to record is not lost.
+
+    >>> missing({'/rig/lte': 5}, {'/rig/lte': 5, '/rig/truth': 9}, topics=['/rig/lte'])
+    {}
+    """
     out = {}
+    wanted = None if topics is None else set(topics)
     for topic, n in sorted(sent.items()):
+        if wanted is not None and topic not in wanted:
+            continue
         got = int(recorded.get(topic, 0))
         if got < n:
             out[topic] = {'recorded': got, 'sent': int(n), 'missing': int(n) - got,
