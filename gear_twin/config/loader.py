@@ -167,6 +167,30 @@ def fit_loads_problem(loads) -> str | None:
 
 
 
+def checked_fit_loads(c: Checker, values) -> tuple[float, ...]:
+    """The three ``fit_loads_Nm`` of ``c``'s section (N m, as given) checked: each a number
+    in [MIN_FIT_LOAD_NM, 1e6], three different, separated (:func:`fit_loads_problem`);
+    the loader and :func:`gear_twin.config.variation.with_section` both check with it."""
+    loads = tuple(c.number("fit_loads_Nm", MIN_FIT_LOAD_NM, 1e6, "N m", value=v,
+                           key_suffix=f"[{i}]") for i, v in enumerate(values))
+    if len(loads) != 3 or len(set(loads)) != 3:
+        c.fail("fit_loads_Nm", list(values), "needs three different loads")
+    why = fit_loads_problem(loads)
+    if why:
+        c.fail("fit_loads_Nm", list(values), why)
+    return loads
+
+
+#: supports: (SupportConfig field, key, upper bound, unit) of the stiffnesses (each > 0)
+SUPPORT_STIFFNESSES = (("radial", "radial_N_per_m", 1e13, "N/m"),
+                       ("axial", "axial_N_per_m", 1e13, "N/m"),
+                       ("tilt", "tilt_Nm_per_rad", 1e12, "N m/rad"))
+#: bounds of supports.damping_ratio and dynamics.mesh_damping_ratio
+DAMPING_RATIO_RANGE = (0.0, 1.0)
+#: dynamics.helix_projection
+HELIX_PROJECTIONS = ("base", "reference")
+
+
 def _parse(raw: Mapping[str, Any], source: str) -> Config:
     top = Checker(raw, "")
     top.no_unknown(_SECTIONS)
@@ -189,17 +213,16 @@ def _parse(raw: Mapping[str, Any], source: str) -> Config:
 
     c = top.sub("supports")
     c.no_unknown(("radial_N_per_m", "axial_N_per_m", "tilt_Nm_per_rad", "damping_ratio"))
-    supports = SupportConfig(c.pair_numbers("radial_N_per_m", 0.0, 1e13, "N/m", True),
-                             c.pair_numbers("axial_N_per_m", 0.0, 1e13, "N/m", True),
-                             c.pair_numbers("tilt_Nm_per_rad", 0.0, 1e12, "N m/rad", True),
-                             c.number("damping_ratio", 0.0, 1.0))
+    supports = SupportConfig(*(c.pair_numbers(key, 0.0, hi, unit, True)
+                               for _field, key, hi, unit in SUPPORT_STIFFNESSES),
+                             c.number("damping_ratio", *DAMPING_RATIO_RANGE))
 
     c = top.sub("dynamics")
     c.no_unknown(("mesh_damping_ratio", "helix_projection", "harmonics", "mass_kg",
                   "polar_inertia_kg_m2", "diametral_inertia_kg_m2", "model"))
     dynamics = DynamicsConfig(
-        c.number("mesh_damping_ratio", 0.0, 1.0),
-        c.choice("helix_projection", ("base", "reference")),
+        c.number("mesh_damping_ratio", *DAMPING_RATIO_RANGE),
+        c.choice("helix_projection", HELIX_PROJECTIONS),
         c.integer("harmonics", 4, 512),
         c.pair_numbers("mass_kg", *MASS_RANGE_KG, "kg", allow_none=True),
         c.pair_numbers("polar_inertia_kg_m2", *INERTIA_RANGE_KG_M2, "kg m^2",
@@ -211,14 +234,7 @@ def _parse(raw: Mapping[str, Any], source: str) -> Config:
     c = top.sub("ltca")
     c.no_unknown(("positions_per_mesh_cycle", "points_per_contact_line", "fit_loads_Nm",
                   "stiffness_definition", "compliance"))
-    fit = c.seq("fit_loads_Nm", 3)
-    fit_loads = tuple(c.number("fit_loads_Nm", MIN_FIT_LOAD_NM, 1e6, "N m", value=v,
-                               key_suffix=f"[{i}]") for i, v in enumerate(fit))
-    if len(set(fit_loads)) != 3:
-        c.fail("fit_loads_Nm", list(fit), "needs three different loads")
-    why = fit_loads_problem(fit_loads)
-    if why:
-        c.fail("fit_loads_Nm", list(fit), why)
+    fit_loads = checked_fit_loads(c, c.seq("fit_loads_Nm", 3))
     ltca = LtcaConfig(c.integer("positions_per_mesh_cycle", 8, 512),
                       c.integer("points_per_contact_line", 4, 200),
                       tuple(sorted(fit_loads)),

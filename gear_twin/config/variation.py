@@ -24,34 +24,27 @@ from typing import Any
 from collections.abc import Callable
 
 from gear_twin.config.checks import Checker
-from gear_twin.config.loader import MIN_FIT_LOAD_NM, fit_loads_problem
+from gear_twin.config.loader import (DAMPING_RATIO_RANGE, HELIX_PROJECTIONS,
+                                     SUPPORT_STIFFNESSES, checked_fit_loads)
 from gear_twin.config.schema import Config
 from gear_twin.errors import ConfigError
 
 
 def _supports(c: Checker, s) -> None:
-    for name, key, hi, unit in (("radial", "radial_N_per_m", 1e13, "N/m"),
-                                ("axial", "axial_N_per_m", 1e13, "N/m"),
-                                ("tilt", "tilt_Nm_per_rad", 1e12, "N m/rad")):
-        for i, v in enumerate(getattr(s, name)):
+    for field, key, hi, unit in SUPPORT_STIFFNESSES:
+        for i, v in enumerate(getattr(s, field)):
             c.number(key, 0.0, hi, unit, True, value=v, key_suffix=f"[{i}]")
-    c.number("damping_ratio", 0.0, 1.0, value=s.damping_ratio)
+    c.number("damping_ratio", *DAMPING_RATIO_RANGE, value=s.damping_ratio)
 
 
 def _dynamics(c: Checker, d) -> None:
-    c.number("mesh_damping_ratio", 0.0, 1.0, value=d.mesh_damping_ratio)
+    c.number("mesh_damping_ratio", *DAMPING_RATIO_RANGE, value=d.mesh_damping_ratio)
     Checker({"helix_projection": d.helix_projection}, c.prefix).choice(
-        "helix_projection", ("base", "reference"))
+        "helix_projection", HELIX_PROJECTIONS)
 
 
 def _ltca(c: Checker, t) -> None:
-    loads = tuple(c.number("fit_loads_Nm", MIN_FIT_LOAD_NM, 1e6, "N m", value=v,
-                           key_suffix=f"[{i}]") for i, v in enumerate(t.fit_loads))
-    if len(loads) != 3 or len(set(loads)) != 3:
-        c.fail("fit_loads_Nm", list(loads), "needs three different loads")
-    why = fit_loads_problem(loads)
-    if why:
-        c.fail("fit_loads_Nm", list(loads), why)
+    loads = checked_fit_loads(c, t.fit_loads)
     if list(loads) != sorted(loads):
         c.fail("fit_loads_Nm", list(loads), "must be in increasing order")
 

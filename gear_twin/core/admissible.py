@@ -109,16 +109,11 @@ def check_scheme(cfg, geo: GearGeometry, name: str) -> None:
                               shown=f"{exc.value:g} (scheme {s.name})") from None
 
 
-def check_model_limits(cfg, geo: GearGeometry) -> None:
-    """The model checks of this module (:func:`check` runs them after the geometry check)."""
-    check_foundation(geo, options_of(cfg.slice_compliance))
-    check_generated_flank(geo)
-
-
 def check(cfg) -> GearGeometry:
     """The geometry of ``cfg`` once it is admissible: physical consistency (interference,
     undercut, contact ratio >= 1: :meth:`GearGeometry.from_config`), then what the models
-    can compute (:func:`check_model_limits`); ConfigError naming the key otherwise.
+    can compute (:func:`check_foundation`, :func:`check_generated_flank`); ConfigError
+    naming the key otherwise.
     Memoised per (pair, material, rack, slice compliance), the parts the checks read."""
     return _checked(cfg.pair, cfg.material, cfg.rack, cfg.slice_compliance)
 
