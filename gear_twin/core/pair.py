@@ -305,10 +305,15 @@ class TvmsProvider:
             model = self.pair.tvms_deviated(mod, deviation, misalignment, warm)
         else:
             model = self.tvms_model(mod, misalignment, warm)
+        return self.curves_of(model, torques), model.fit_results
+
+    @staticmethod
+    def curves_of(model, torques) -> list:
+        """The mesh stiffness curves of a fitted TVMS ``model`` at ``torques`` (N m): the
+        secant k (N/m) or, with ``tangent``, the tangent K_t carrying its excitation e."""
         if model.definition == "tangent":     # F = K_t (y − e): the curve carries e
-            return [model.mesh_stiffness(float(T)) for T in torques], model.fit_results
-        return ([np.asarray(model.stiffness(float(T)), dtype=float) for T in torques],
-                model.fit_results)
+            return [model.mesh_stiffness(float(T)) for T in torques]
+        return [np.asarray(model.stiffness(float(T)), dtype=float) for T in torques]
 
     def from_physical(self, cand: PhysicalModification) -> Modification:
         return self.pair.from_physical(cand)

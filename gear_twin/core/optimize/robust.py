@@ -281,8 +281,4 @@ def _lean_node(m: Modification, c: EvaluationContext, mis, warm, dev):
     fits = tuple(_Approach(T, float(F[i]), comp.phases, Z[i], p[i])
                  for i, T in enumerate(torques))
     model = fit(fits, pair.cfg.ltca.stiffness_definition)
-    if model.definition == "tangent":
-        curves = [model.mesh_stiffness(float(T)) for T in c.torques]
-    else:
-        curves = [np.asarray(model.stiffness(float(T)), dtype=float) for T in c.torques]
-    return evaluation_of_curves(m, c, curves), fits
+    return evaluation_of_curves(m, c, TvmsProvider.curves_of(model, c.torques)), fits
