@@ -42,6 +42,10 @@ if _XDIST_WORKER.startswith('gw') and 'ROS_DOMAIN_ID' not in os.environ:
     from gear_twin.runtime.domain import claim_domain
     _WORKER_DOMAIN = claim_domain(40 + int(_XDIST_WORKER[2:]))
     os.environ['ROS_DOMAIN_ID'] = str(_WORKER_DOMAIN.domain_id)
+# ... and one LTCA kernel thread per worker (the two workers fill the two cores, as the
+# GA's pool workers do); test_ltca_threads.py sets its own
+if _XDIST_WORKER.startswith('gw'):
+    os.environ.setdefault('GEAR_TWIN_LTCA_THREADS', '1')
 
 
 def network_interfaces() -> list[str]:

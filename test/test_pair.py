@@ -73,9 +73,13 @@ def test_caches_hit(cfg, geo):
     other = "tangent" if cfg.ltca.stiffness_definition == "secant" else "secant"
     assert pair.tvms(mod, other) is not k
     assert pair.tvms_fits == 2
-    # the fit reused the cached LTCA results of the fit loads
-    fit_results = pair.ltca(mod, cfg.ltca.fit_loads)
-    assert all(a is b for a, b in zip(k.fit_results, fit_results))
+    # a pair that holds the LTCA results of the fit loads fits on them (the same model;
+    # without them the fit runs lean, pair.LEAN_FIT: test_ltca_threads.py)
+    held = GearPair(cfg, geo, pair.compliance)
+    fit_results = held.ltca(mod, cfg.ltca.fit_loads)
+    k_held = held.tvms(mod)
+    assert all(a is b for a, b in zip(k_held.fit_results, fit_results))
+    assert np.array_equal(k_held.coefficients, k.coefficients)
 
 
 def test_caches_are_bounded(cfg, geo):
@@ -99,6 +103,7 @@ def test_pickle_ships_the_compliance_not_the_caches(cfg, geo):
     empty = pickle.dumps(pair)
     mod = _scheme(cfg)
     model = pair.tvms(mod)
+    pair.ltca(mod, [150.0])
     assert len(pair._gaps) and len(pair._ltca) and len(pair._tvms)
     full = pickle.dumps(pair)
     assert len(full) == len(empty)

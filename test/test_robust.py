@@ -319,20 +319,19 @@ def test_real_form_is_the_accurate_one_on_the_robust_optimum(ctx):
     within 1e-11 (measured 2e-16 on the worst node): the reason the robust objective of
     that design moves by 3.3e-9 between the two forms."""
     import gear_twin.core.optimize.robust as robust
-    from gear_twin.core.contact.tvms import fit
     from gear_twin.core.dynamics import harmonic_balance as hb
     from gear_twin.core.dynamics.stiffness import as_stiffness
     from gear_twin.core.flank.modification import Modification
     m0 = Modification(2.450589005269898e-11, 0.00147912581641638)
     rob = RobustObjective(ctx)
     model, rec = ctx.model, ctx.receptances[5000.0]
-    warm, worst = None, 0.0
-    for j in rob._order:
-        pt = rob.points[j]
-        dev = (max(0.0, pt.d_tip), pt.d_crown)     # tip relief 0: a negative δt is clipped
-        _, warm = robust._lean_node(Modification(m0.a, m0.b, pt.d_lead), ctx,
-                                    ctx.pair.misalignment.shifted(pt.f_ma), warm, dev)
-        ks = as_stiffness(fit(warm).stiffness(350.0))
+    worst = 0.0
+    nodes = [(j, Modification(m0.a, m0.b, rob.points[j].d_lead),
+              ctx.pair.misalignment.shifted(rob.points[j].f_ma),
+              (max(0.0, rob.points[j].d_tip), rob.points[j].d_crown))   # δt < 0 clipped
+             for j in rob._order]
+    for tvms in robust._node_models(ctx, nodes):
+        ks = as_stiffness(tvms.stiffness(350.0))
         F, cm = model.static_force(350.0), model.mesh_damping(ks.mean)
         ref = _refined_rms(ks, rec, F, cm, None)
         assert hb.rms_acceleration(ks, rec, F, cm) == pytest.approx(ref, rel=1e-11)

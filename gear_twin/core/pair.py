@@ -42,7 +42,7 @@ from gear_twin.config.schema import Config
 from gear_twin.core.admissible import check
 from gear_twin.core.contact.compliance import ToothCompliance, build_compliance, options_of
 from gear_twin.core.contact.fe.build import fe_compliance
-from gear_twin.core.contact.ltca import LtcaResult, solve_many
+from gear_twin.core.contact.ltca import LtcaResult, solve_fit_loads, solve_many
 from gear_twin.core.contact.misalignment import (
     Misalignment,
     lead_gap,
@@ -58,6 +58,11 @@ from gear_twin.runtime.progress import progress
 
 #: modifications whose gaps / LTCA results / TVMS fits are kept (least recently used go)
 CACHE_SIZE = 32
+#: :meth:`GearPair.tvms` fits Eq. 23 on :func:`~gear_twin.core.contact.ltca.solve_fit_loads`
+#: (the same solve without the LtcaResults, which it then does not cache) unless the pair
+#: holds the LTCA results of the fit loads already; False: through :meth:`GearPair.ltca`
+#: (the reference, bit-identical: test_pair_lean_fit.py)
+LEAN_FIT = True
 #: design (tip relief, crown; m) and step (m) of :meth:`GearPair.amount_sensitivity`
 SENS_TIP, SENS_CROWN, SENS_STEP = 10e-6, 30e-6, 5e-6
 
@@ -201,18 +206,26 @@ class GearPair:
         per_torque = self._ltca.get_or(_key(mod) + mis.key(), dict)
         todo = [float(T) for T in torques_Nm if float(T) not in per_torque]
         if todo:
-            if mis.load_dependent:
-                g = np.stack([self.gaps(mod, T, mis) for T in todo])
-            else:
-                g = self.gaps(mod, 0.0, mis)
-            start = None
-            if warm is not None:
-                by_T = {r.torque_Nm: r for r in warm}
-                if all(T in by_T for T in todo):
-                    start = np.stack([by_T[T].loads for T in todo])
+            g, start = self._solve_inputs(mod, todo, mis, warm)
             for T, r in zip(todo, solve_many(self.compliance, g, todo, start=start)):
                 per_torque[T] = r
         return [per_torque[float(T)] for T in torques_Nm]
+
+    def _solve_inputs(self, mod: Modification, torques: list[float], mis: Misalignment,
+                      warm):
+        """(gaps, start) of a contact solve of ``mod`` at ``torques``: one gap field, or
+        one per torque under a load-dependent misalignment; the loads of ``warm`` (LTCA
+        results or load solutions at the same torques) as the start, else None."""
+        if mis.load_dependent:
+            g = np.stack([self.gaps(mod, T, mis) for T in torques])
+        else:
+            g = self.gaps(mod, 0.0, mis)
+        start = None
+        if warm is not None:
+            by_T = {r.torque_Nm: r for r in warm}
+            if all(T in by_T for T in torques):
+                start = np.stack([by_T[T].loads for T in torques])
+        return g, start
 
     def amount_sensitivity(self) -> tuple[np.ndarray, np.ndarray]:
         """(∂g/∂t, ∂g/∂c): the change of the flank gaps (m per m) per unit tip relief t
@@ -257,7 +270,14 @@ class GearPair:
 
         def fit_now() -> TvmsModel:
             self.tvms_fits += 1
-            return fit(self.ltca(mod, self.cfg.ltca.fit_loads, mis, warm), definition)
+            loads = [float(T) for T in self.cfg.ltca.fit_loads]
+            cached = self._ltca.get(_key(mod) + mis.key()) or {}
+            if LEAN_FIT and not all(T in cached for T in loads):
+                # the fit reads the approaches only: no LtcaResult (not cached either)
+                g, start = self._solve_inputs(mod, loads, mis, warm)
+                return fit(solve_fit_loads(self.compliance, g, loads, start=start),
+                           definition)
+            return fit(self.ltca(mod, loads, mis, warm), definition)
 
         return self._tvms.get_or(_key(mod) + mis.key() + (definition,), fit_now)
 

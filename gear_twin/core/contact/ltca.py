@@ -63,8 +63,8 @@ from gear_twin.core.contact.partial_contact import (local_compliance, partial_co
 from gear_twin.errors import GearTwinError, short_repr
 from gear_twin.units import MPA, to_arcsec, to_um
 
-__all__ = ["LOAD_THRESHOLD", "LtcaResult", "normal_force", "solve", "solve_loads",
-           "solve_many"]
+__all__ = ["LOAD_THRESHOLD", "LoadSolution", "LtcaResult", "load_solutions", "normal_force",
+           "solve", "solve_fit_loads", "solve_loads", "solve_loads_of_fields", "solve_many"]
 
 #: a cell "carries load" (edge / tip contact flags) above this fraction of F_n
 LOAD_THRESHOLD = 1e-4
@@ -181,6 +181,33 @@ class LtcaResult:
             "kkt": dict(self.kkt),
             "khb": None if self.face_load is None else self.face_load.khb,
         }
+
+
+@dataclass(frozen=True, eq=False)
+class LoadSolution:
+    """What a TVMS fit (:func:`gear_twin.core.contact.tvms.fit`) and a warm start read of
+    one load's LTCA: the fields of :class:`LtcaResult` they use, without its gaps after
+    loading, pressures, shares and KKT (:func:`solve_fit_loads`)."""
+
+    torque_Nm: float
+    normal_force: float           # N
+    phases: np.ndarray            # (n,) fraction of the mesh cycle
+    approach: np.ndarray          # (n,) m, normal approach Z
+    loads: np.ndarray             # (n, m) N per cell
+
+
+def load_solutions(comp: ToothCompliance, torques, F, p, Z) -> tuple[LoadSolution, ...]:
+    """The :class:`LoadSolution` per torque of a solve's (F_n, loads, Z)."""
+    return tuple(LoadSolution(float(T), float(F[i]), comp.phases, Z[i], p[i])
+                 for i, T in enumerate(torques))
+
+
+def solve_fit_loads(comp: ToothCompliance, gaps: np.ndarray, torques_Nm, *,
+                    start: np.ndarray | None = None) -> tuple[LoadSolution, ...]:
+    """:func:`solve_loads` as one :class:`LoadSolution` per torque (the same solve as
+    :func:`solve_many`, bit for bit)."""
+    F, p, Z = solve_loads(comp, gaps, torques_Nm, start=start)
+    return load_solutions(comp, np.atleast_1d(np.asarray(torques_Nm, dtype=float)), F, p, Z)
 
 
 # --------------------------------------------------------------------------- solver
@@ -367,29 +394,77 @@ def solve_loads(comp: ToothCompliance, gaps: np.ndarray, torques_Nm, *, tol: flo
     return F, np.where(comp.mask, p, 0.0), Z
 
 
-def _solve_loads(comp, gaps, torques_Nm, tol, max_iter, start):
+def solve_loads_of_fields(comp: ToothCompliance, fields, torques_Nm, *, tol: float = 1e-6,
+                          max_iter: int = 40) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """:func:`solve_loads` of several gap fields at the same torques in one solve: one
+    (F_n, loads, Z) per field of ``fields`` (each (n, m), or (L, n, m) per torque), every
+    field's systems started cold. The fields' systems are independent chains (no warm
+    start links two of them), which the compiled kernel runs on its threads
+    (:func:`gear_twin.core.contact.pdas_kernel.threads`); each field's result is bit for
+    bit that of ``solve_loads(comp, field, torques_Nm)`` (test_ltca_threads.py)."""
+    fields = [np.asarray(f, dtype=float) for f in fields]
+    if not fields:
+        return []
+    torques, F = _torques_and_forces(comp, torques_Nm)
+    L = F.size
+    gs, rss = [], []
+    for gaps in fields:
+        _check_gap_shape(comp, gaps, L)
+        gs.append(np.broadcast_to(gaps, (L,) + comp.mask.shape))
+        rss.append(_ranges(comp, gaps, gs[-1]))
+    N = len(fields)
+    g = np.concatenate(gs)
+    rs = np.concatenate(rss)
+    F_all = np.tile(F, N)
+    cs = np.tile(_local(comp, F), (N, 1, 1))
+    p, Z, _, _, conv = _pdas(comp, g, F_all, tol, max_iter, None, rs, cs)
+    _fall_back(comp, g, F_all, tol, rs, cs, p, Z, conv)
+    p = np.where(comp.mask, p, 0.0)
+    return [(F.copy(), p[i * L:(i + 1) * L], Z[i * L:(i + 1) * L]) for i in range(N)]
+
+
+def _torques_and_forces(comp, torques_Nm):
     geo = comp.geometry
     torques = np.atleast_1d(np.asarray(torques_Nm, dtype=float))
     if (torques <= 0).any():
         raise GearTwinError("must be > 0", key="torque", value=torques.tolist(),
                             shown=f"{short_repr(torques.tolist())} N·m")
-    gaps = np.asarray(gaps, dtype=float)
-    F = np.array([normal_force(geo, t) for t in torques])
-    L = F.size
+    return torques, np.array([normal_force(geo, t) for t in torques])
+
+
+def _check_gap_shape(comp, gaps, L) -> None:
     if gaps.shape != comp.mask.shape and gaps.shape != (L,) + comp.mask.shape:
         raise ValueError(f"gaps shape {gaps.shape} != cells {comp.mask.shape}")
-    g = np.broadcast_to(gaps, (L,) + comp.mask.shape)
-    # the gaps' ranges once when every torque has the same gaps (identical values)
-    rs = np.broadcast_to(subcell_range(comp, gaps), g.shape) if gaps.ndim == 2 else \
+
+
+def _ranges(comp, gaps, g):
+    """The partial-contact gap ranges of ``g`` (L, n, m): once when every torque has the
+    same gaps ``gaps`` (n, m) (identical values)."""
+    return np.broadcast_to(subcell_range(comp, gaps), g.shape) if gaps.ndim == 2 else \
         subcell_range(comp, g)
-    cs = _local(comp, F)
-    p, Z, h, it, conv = _pdas(comp, g, F, tol, max_iter, start, rs, cs)
+
+
+def _fall_back(comp, g, F, tol, rs, cs, p, Z, conv) -> None:
+    """The serial fallback (:func:`_fallback`) for the systems the PDAS left unconverged,
+    in place."""
     if not conv.all():
         for li, k in zip(*np.nonzero(~conv)):
             pk, zk = _fallback(comp, g[li, k], F[li], k, tol,
                                rs[li, k] if SUBCELL else None, cs[li, k])
             p[li, k] = pk
             Z[li, k] = zk
+
+
+def _solve_loads(comp, gaps, torques_Nm, tol, max_iter, start):
+    torques, F = _torques_and_forces(comp, torques_Nm)
+    gaps = np.asarray(gaps, dtype=float)
+    L = F.size
+    _check_gap_shape(comp, gaps, L)
+    g = np.broadcast_to(gaps, (L,) + comp.mask.shape)
+    rs = _ranges(comp, gaps, g)
+    cs = _local(comp, F)
+    p, Z, h, it, conv = _pdas(comp, g, F, tol, max_iter, start, rs, cs)
+    _fall_back(comp, g, F, tol, rs, cs, p, Z, conv)
     return torques, F, g, p, Z, it, conv, rs, cs
 
 

@@ -52,13 +52,18 @@ from __future__ import annotations
 
 import importlib.util
 import math
+import os
+import threading
+from concurrent.futures import ThreadPoolExecutor
+from queue import Empty, SimpleQueue
 
 import numpy as np
 
 from gear_twin.core.contact.envelope import block_starts
 from gear_twin.runtime import jitcache
 
-__all__ = ["AVAILABLE", "block_starts", "pdas_batch"]
+__all__ = ["AVAILABLE", "THREADS_VAR", "block_starts", "chains", "pdas_batch",
+           "threads"]
 
 #: numba is installed (it is imported, and the kernel loaded from its cache or compiled,
 #: at the first :func:`pdas_batch` call: ``import numba`` costs ~0.2 s, not paid by the
@@ -415,8 +420,63 @@ def _compiled():
             inline(f) for f in (_hertz_py, _cell_hertz_py, _partial_py, _sqrt_point_py))
         _start_prev = numba.njit(cache=True, error_model="numpy")(_start_from_previous_py)
         _KERNEL.append(jitcache.seal_after(
-            numba.njit(cache=True, error_model="numpy")(_pdas_batch_py)))
+            numba.njit(cache=True, nogil=True, error_model="numpy")(_pdas_batch_py)))
     return _KERNEL[0]
+
+
+#: the environment variable that sets how many threads one :func:`pdas_batch` call runs its
+#: chains on (an integer >= 1; default: the CPUs this process may use, at most 2). The
+#: process pool's workers get 1 (:mod:`gear_twin.core.optimize.evaluator`): there the
+#: candidates already fill the cores.
+THREADS_VAR = "GEAR_TWIN_LTCA_THREADS"
+_POOL: list = []
+_POOL_LOCK = threading.Lock()
+_FIRST_CALL = []
+
+
+def threads() -> int:
+    """Threads a :func:`pdas_batch` call may use (``THREADS_VAR``, module constant doc);
+    1 off the main thread (a Dask worker's or a ROS executor's task threads already
+    share the cores). GearTwinError (one line naming the variable) for a bad value."""
+    raw = os.environ.get(THREADS_VAR, "").strip()
+    if raw:
+        try:
+            n = int(raw)
+        except ValueError:
+            n = 0
+        if n < 1:
+            from gear_twin.errors import GearTwinError
+            raise GearTwinError("must be an integer >= 1", key=THREADS_VAR, value=raw)
+    else:
+        try:
+            n = min(2, len(os.sched_getaffinity(0)))
+        except AttributeError:     # pragma: no cover - not Linux
+            n = min(2, os.cpu_count() or 1)
+    if threading.current_thread() is not threading.main_thread():
+        return 1
+    return n
+
+
+def chains(pos, F) -> list[tuple[int, int]]:
+    """The chains of the systems as ranges [b0, b1): a chain is a run of systems each of
+    which is the next mesh position at the same load as the one before it (the systems a
+    warm start links, :func:`_start_from_previous_py`). No system of one chain starts from
+    one of another, so running the chains apart, in any order or at once, gives bit for
+    bit the loads of one serial call (test_pdas_kernel.py)."""
+    B = len(F)
+    starts = [b for b in range(B)
+              if b == 0 or not (pos[b] == pos[b - 1] + 1 and F[b] == F[b - 1])]
+    return list(zip(starts, starts[1:] + [B]))
+
+
+def _pool(n: int) -> ThreadPoolExecutor:
+    with _POOL_LOCK:
+        if not _POOL or _POOL[0][0] < n:
+            if _POOL:
+                _POOL.pop()[1].shutdown(wait=False)
+            _POOL.append((n, ThreadPoolExecutor(max_workers=n,
+                                                thread_name_prefix="gear_twin-ltca")))
+        return _POOL[0][1]
 
 
 def pdas_batch(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E, nu,
@@ -437,12 +497,48 @@ def pdas_batch(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E, nu
     pair = np.zeros(mask.shape, dtype=np.int64) if pair is None else \
         np.ascontiguousarray(pair, dtype=np.int64)
     face = np.zeros(mask.shape) if face is None else np.ascontiguousarray(face, dtype=float)
-    _compiled()(np.ascontiguousarray(C), np.ascontiguousarray(mask), block,
-                np.ascontiguousarray(pos, dtype=np.int64), np.ascontiguousarray(F),
-                np.ascontiguousarray(g), np.ascontiguousarray(length),
-                np.ascontiguousarray(reff), np.ascontiguousarray(d1),
-                np.ascontiguousarray(d2), rsub, csub, p, active, float(E), float(nu),
-                float(c_scale), float(floor_frac), float(tol), int(max_iter),
-                float(gap_tol), warm, bool(sqrt_step), bool(active_gaps), pair, face, Z, h,
-                conv, iters)
+    C = np.ascontiguousarray(C)
+    mask = np.ascontiguousarray(mask)
+    pos = np.ascontiguousarray(pos, dtype=np.int64)
+    F = np.ascontiguousarray(F)
+    g = np.ascontiguousarray(g)
+    length, reff = np.ascontiguousarray(length), np.ascontiguousarray(reff)
+    d1, d2 = np.ascontiguousarray(d1), np.ascontiguousarray(d2)
+    kernel = _compiled()
+
+    def run(b0: int, b1: int) -> None:
+        kernel(C, mask, block, pos[b0:b1], F[b0:b1], g[b0:b1], length, reff, d1, d2,
+               rsub[b0:b1], csub[b0:b1], p[b0:b1], active[b0:b1], float(E), float(nu),
+               float(c_scale), float(floor_frac), float(tol), int(max_iter),
+               float(gap_tol), warm, bool(sqrt_step), bool(active_gaps), pair, face,
+               Z[b0:b1], h[b0:b1], conv[b0:b1], iters[b0:b1])
+
+    n = threads()                           # read (and checked) on every call
+    if not _FIRST_CALL:                     # the first call compiles / loads: serial
+        n = 1
+    todo = chains(pos, F)
+    if n == 1 or len(todo) == 1:
+        run(0, B)
+    else:
+        # the heaviest chains (largest load: the largest loaded patch) first, each taken
+        # by whichever thread is free: the caller and n - 1 pool threads
+        todo.sort(key=lambda c: -F[c[0]])
+        queue: SimpleQueue = SimpleQueue()
+        for c in todo:
+            queue.put(c)
+
+        def drain() -> None:
+            while True:
+                try:
+                    b0, b1 = queue.get_nowait()
+                except Empty:
+                    return
+                run(b0, b1)
+
+        helpers = [_pool(n - 1).submit(drain) for _ in range(min(n, len(todo)) - 1)]
+        drain()
+        for fut in helpers:
+            fut.result()
+    if not _FIRST_CALL:
+        _FIRST_CALL.append(True)
     return Z, h, conv, iters

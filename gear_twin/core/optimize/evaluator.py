@@ -43,7 +43,10 @@ from gear_twin.core.optimize.scheduler import probe_scheduler
 from gear_twin.errors import GearTwinError
 
 BACKENDS = ("serial", "pool", "dask")
-_THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+#: set to 1 in the pool's workers (the candidates fill the cores): BLAS, OpenMP and the
+#: LTCA kernel's threads (:data:`gear_twin.core.contact.pdas_kernel.THREADS_VAR`)
+_THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS",
+                "GEAR_TWIN_LTCA_THREADS")
 
 # worker-side context (process pool: set by the initializer; dask: see _dask_eval)
 _WORKER_CTX = None

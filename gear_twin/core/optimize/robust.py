@@ -28,9 +28,11 @@ Cost: only the gaps change between the nodes — f_ma and C_β move the lead ter
 deviations δt, δc of the amounts add δt ∂g/∂t + δc ∂g/∂c (the flank gaps are linear in the
 amounts to 0.3 % of a 10 µm change; :meth:`GearPair.amount_sensitivity`, built once per
 pair), so there is one flank (one (a, b) solve) per design; the compliance is the pair's
-cached one, and each node's LTCA starts from the loads of the node evaluated before it,
-the nodes taken in the order of the lead slope they add (f_ma + δC_β) (warm start,
-:func:`~gear_twin.core.contact.ltca.solve_many`).
+cached one. On the LTCA provider the nodes' contact problems are independent (each
+started cold) and solved in one call, whose chains the compiled kernel runs on its
+threads (:func:`~gear_twin.core.contact.ltca.solve_loads_of_fields`); on another provider
+each node starts from the node evaluated before it, the nodes taken in the order of the
+lead slope they add (f_ma + δC_β).
 
 Example
 -------
@@ -50,7 +52,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gear_twin.core.contact.ltca import solve_loads
+from gear_twin.core.contact.ltca import load_solutions, solve_loads_of_fields
 from gear_twin.core.contact.tvms import fit
 from gear_twin.core.flank.iso1328 import pinion_tolerances
 from gear_twin.core.flank.modification import Modification, PhysicalModification
@@ -75,23 +77,12 @@ __all__ = [
 
 #: percentile reported beside the mean
 PERCENTILE = 90.0
-#: a node on the LTCA provider solves its contact with :func:`~gear_twin.core.contact.ltca.solve_loads`
-#: and fits Eq. 23 on the approaches alone (no :class:`~gear_twin.core.contact.ltca.LtcaResult`:
-#: gaps after loading, pressures, shares, KKT); False: the provider's full path
-#: (:func:`~gear_twin.core.optimize.objective.evaluate_with_state`), the reference
+#: the nodes on the LTCA provider solve their contact together
+#: (:func:`~gear_twin.core.contact.ltca.solve_loads_of_fields`) and fit Eq. 23 on the
+#: approaches alone (no :class:`~gear_twin.core.contact.ltca.LtcaResult`: gaps after
+#: loading, pressures, shares, KKT); False: the provider's full path, one node after the
+#: other (:func:`~gear_twin.core.optimize.objective.evaluate_with_state`), the reference
 LEAN_NODES = True
-
-
-@dataclass(frozen=True)
-class _Approach:
-    """What :func:`~gear_twin.core.contact.tvms.fit` and the next node's warm start read
-    of one load's LTCA (the fields of :class:`~gear_twin.core.contact.ltca.LtcaResult`)."""
-
-    torque_Nm: float
-    normal_force: float
-    phases: np.ndarray
-    approach: np.ndarray
-    loads: np.ndarray
 
 
 def iso1328_tolerances(geo, grade: int) -> dict[str, float]:
@@ -198,8 +189,8 @@ class RobustObjective:
             dev[:] = 0.0
         self.points = tuple(RobustPoint(float(f[j]), float(dev[j, 0]), float(dev[j, 1]),
                                         float(dev[j, 2]), 1.0 / n) for j in range(n))
-        #: evaluation order: by the lead slope the node adds (f_ma + δC_β), so that each
-        #: warm start comes from the node with the nearest gap tilt
+        #: evaluation order: by the lead slope the node adds (f_ma + δC_β), so that a
+        #: warm start (providers other than the LTCA's) comes from the nearest gap tilt
         self._order = tuple(int(j) for j in np.argsort(f + dev[:, 2], kind="stable"))
 
     # ------------------------------------------------------------------ evaluation
@@ -226,17 +217,25 @@ class RobustObjective:
         base_mis = c.pair.misalignment
         n = len(self.points)
         per, rows, warm = [0.0] * n, [()] * n, None
+        nodes = []
         for j in self._order:
             pt = self.points[j]
             m = Modification(m0.a, m0.b, phys.lead_slope + pt.d_lead)
             dev = (max(-phys.tip_relief, pt.d_tip), max(-phys.crown, pt.d_crown))
-            mis = base_mis.shifted(pt.f_ma)
-            if LEAN_NODES and isinstance(c.provider, TvmsProvider):
-                ev, warm = _lean_node(m, c, mis, warm, dev)
-            else:
+            nodes.append((j, m, base_mis.shifted(pt.f_ma), dev))
+        if isinstance(c.provider, TvmsProvider):
+            # the LTCA's nodes are independent (each started cold): one batched solve
+            # (lean) or one provider call per node (the reference); bit-identical
+            evs = _lean_nodes(c, nodes) if LEAN_NODES else [
+                evaluate_with_state(m, c, misalignment=mis, deviation=dev)[0]
+                for _, m, mis, dev in nodes]
+            for (j, *_), ev in zip(nodes, evs):
+                per[j], rows[j] = ev.objective, ev.per_condition_rms
+        else:
+            for j, m, mis, dev in nodes:    # another provider: each node warm from the last
                 ev, warm = evaluate_with_state(m, c, misalignment=mis, warm=warm,
                                                deviation=dev)
-            per[j], rows[j] = ev.objective, ev.per_condition_rms
+                per[j], rows[j] = ev.objective, ev.per_condition_rms
         x = np.array(per)
         w = np.array([p.weight for p in self.points])
         nom = evaluate(m0, c) if nominal else None
@@ -260,25 +259,34 @@ class RobustObjective:
         return self.ctx.with_robust(self)
 
 
-def _lean_node(m: Modification, c: EvaluationContext, mis, warm, dev):
-    """(:class:`Evaluation`, the loads per fit load: the next warm start) of one node on
-    the LTCA provider: the gaps of :meth:`~gear_twin.core.pair.GearPair.tvms_deviated`
-    (the lead term of ``mis`` per fit load plus δt ∂g/∂t + δc ∂g/∂c), the same contact
-    solve, the same Eq. 23 fit (bit-identical to the provider's path, test_robust.py)."""
+def _node_models(c: EvaluationContext, nodes) -> list:
+    """The fitted TVMS model (Eq. 23) of each node (j, modification, misalignment,
+    (δt, δc)) on the LTCA provider: the gaps of
+    :meth:`~gear_twin.core.pair.GearPair.tvms_deviated` (the lead term of the node's
+    misalignment per fit load plus δt ∂g/∂t + δc ∂g/∂c), every node's fit loads in one
+    contact solve (:func:`~gear_twin.core.contact.ltca.solve_loads_of_fields`: the nodes'
+    chains run on the kernel's threads), fitted on the approaches alone."""
     pair = c.provider.pair
     torques = [float(T) for T in pair.cfg.ltca.fit_loads]
     Gt, Gc = pair.amount_sensitivity()
-    if mis.load_dependent:
-        g = np.stack([pair.gaps(m, T, mis) for T in torques]) + dev[0] * Gt + dev[1] * Gc
-    else:       # one gap field for all fit loads: its sub-cell ranges once (same values)
-        g = pair.gaps(m, 0.0, mis) + dev[0] * Gt + dev[1] * Gc
-    start = None
-    if warm is not None and [r.torque_Nm for r in warm] == torques:
-        start = np.stack([r.loads for r in warm])
+    fields = []
+    for _, m, mis, dev in nodes:
+        if mis.load_dependent:
+            fields.append(np.stack([pair.gaps(m, T, mis) for T in torques])
+                          + dev[0] * Gt + dev[1] * Gc)
+        else:   # one gap field for all fit loads: its sub-cell ranges once (same values)
+            fields.append(pair.gaps(m, 0.0, mis) + dev[0] * Gt + dev[1] * Gc)
     comp = pair.compliance
-    F, p, Z = solve_loads(comp, g, torques, start=start)
-    pair.tvms_fits += 1
-    fits = tuple(_Approach(T, float(F[i]), comp.phases, Z[i], p[i])
-                 for i, T in enumerate(torques))
-    model = fit(fits, pair.cfg.ltca.stiffness_definition)
-    return evaluation_of_curves(m, c, TvmsProvider.curves_of(model, c.torques)), fits
+    models = []
+    for F, p, Z in solve_loads_of_fields(comp, fields, torques):
+        pair.tvms_fits += 1
+        models.append(fit(load_solutions(comp, torques, F, p, Z),
+                          pair.cfg.ltca.stiffness_definition))
+    return models
+
+
+def _lean_nodes(c: EvaluationContext, nodes) -> list:
+    """The :class:`Evaluation` of each node of :func:`_node_models`: bit-identical to the
+    provider's path, node by node (test_robust.py)."""
+    return [evaluation_of_curves(m, c, TvmsProvider.curves_of(model, c.torques))
+            for (_, m, _, _), model in zip(nodes, _node_models(c, nodes))]

@@ -1,0 +1,132 @@
+"""The LTCA kernel's chains on threads (pdas_kernel.chains / threads,
+ltca.solve_loads_of_fields) and the lean TVMS fit (pair.LEAN_FIT): the same loads bit for
+bit whatever the thread count, each field as if solved alone, and one line for a bad
+thread count."""
+from __future__ import annotations
+
+import subprocess
+import sys
+import threading
+
+import numpy as np
+import pytest
+
+import gear_twin.core.pair as pair_mod
+from gear_twin.config.loader import load_config
+from gear_twin.core.admissible import checked
+from gear_twin.core.contact import ltca, pdas_kernel
+from gear_twin.core.contact.misalignment import Misalignment
+from gear_twin.core.flank.modification import PhysicalModification
+from gear_twin.core.pair import GearPair
+from gear_twin.errors import GearTwinError
+
+pytestmark = pytest.mark.skipif(not pdas_kernel.ready(), reason="numba kernel not available")
+
+LOADS = [100.0, 250.0, 400.0]
+
+
+@pytest.fixture(scope="module")
+def pair():
+    cfg = checked(load_config(overrides={"ltca": {"positions_per_mesh_cycle": 24,
+                                                  "points_per_contact_line": 24}}))
+    return GearPair(cfg)
+
+
+def _gaps(pair, tip_um, crown_um, f_ma_um=0.0):
+    m = pair.from_physical(PhysicalModification(tip_um * 1e-6, crown_um * 1e-6))
+    return pair.gaps(m, misalignment=Misalignment(f_ma=f_ma_um * 1e-6))
+
+
+def test_chains_split_where_no_warm_start_links_two_systems():
+    """By hand: two loads x three positions, then the same load again from position 0
+    (a second field): three chains; a skipped position also starts a chain."""
+    pos = np.array([0, 1, 2, 0, 1, 2, 0, 1, 2, 0, 2])
+    F = np.array([1.0] * 3 + [2.0] * 3 + [1.0] * 3 + [3.0] * 2)
+    assert pdas_kernel.chains(pos, F) == [(0, 3), (3, 6), (6, 9), (9, 10), (10, 11)]
+    assert pdas_kernel.chains(np.array([], dtype=int), np.array([])) == []
+
+
+@pytest.mark.parametrize("threads", ["2", "3"])
+def test_threads_give_the_serial_loads_bit_for_bit(pair, monkeypatch, threads):
+    comp = pair.compliance
+    g = _gaps(pair, 10.0, 30.0)
+    ltca.solve_loads(comp, g, LOADS)          # the first call of a process runs serially
+    monkeypatch.setenv(pdas_kernel.THREADS_VAR, "1")
+    F1, p1, Z1 = ltca.solve_loads(comp, g, LOADS)
+    monkeypatch.setenv(pdas_kernel.THREADS_VAR, threads)
+    assert pdas_kernel.threads() == int(threads)
+    F2, p2, Z2 = ltca.solve_loads(comp, g, LOADS)
+    assert np.array_equal(p1, p2) and np.array_equal(Z1, Z2) and np.array_equal(F1, F2)
+    assert np.abs(p1.sum(axis=2) / F1[:, None] - 1).max() < 1e-9     # a real solution
+
+
+def test_fields_solved_together_equal_each_solved_alone(pair, monkeypatch):
+    """Three fields (one per torque for one of them, as the shafts' tilt gives) in one call
+    on two threads: each equals its own solve_loads, bit for bit."""
+    comp = pair.compliance
+    fields = [_gaps(pair, 3.0, 35.0), _gaps(pair, 20.0, 50.0, f_ma_um=8.0),
+              np.stack([_gaps(pair, 5.0, 10.0, f_ma_um=f) for f in (2.0, 4.0, 6.0)])]
+    monkeypatch.setenv(pdas_kernel.THREADS_VAR, "2")
+    together = ltca.solve_loads_of_fields(comp, fields, LOADS)
+    monkeypatch.setenv(pdas_kernel.THREADS_VAR, "1")
+    assert len(together) == 3
+    for field, (F, p, Z) in zip(fields, together):
+        Fa, pa, Za = ltca.solve_loads(comp, field, LOADS)
+        assert np.array_equal(p, pa) and np.array_equal(Z, Za) and np.array_equal(F, Fa)
+    assert ltca.solve_loads_of_fields(comp, [], LOADS) == []
+
+
+def test_off_the_main_thread_one_thread(monkeypatch):
+    monkeypatch.setenv(pdas_kernel.THREADS_VAR, "2")
+    seen = []
+    t = threading.Thread(target=lambda: seen.append(pdas_kernel.threads()))
+    t.start()
+    t.join()
+    assert seen == [1] and pdas_kernel.threads() == 2
+
+
+@pytest.mark.parametrize("raw", ["0", "-1", "two", "1.5"])
+def test_a_bad_thread_count_is_one_line_naming_the_variable(monkeypatch, raw):
+    monkeypatch.setenv(pdas_kernel.THREADS_VAR, raw)
+    with pytest.raises(GearTwinError) as exc:
+        pdas_kernel.threads()
+    assert exc.value.key == pdas_kernel.THREADS_VAR and exc.value.value == raw
+
+
+def test_a_bad_thread_count_at_the_command_line(tmp_path):
+    env = {"GEAR_TWIN_LTCA_THREADS": "0", "PATH": "/usr/bin:/bin", "HOME": str(tmp_path)}
+    out = subprocess.run([sys.executable, "-m", "gear_twin.cli", "ltca", "--torque", "200",
+                          "--positions", "12", "--points", "12"],
+                         capture_output=True, text=True, env=env, timeout=300)
+    assert out.returncode == 2, out.stderr
+    lines = [ln for ln in out.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "GEAR_TWIN_LTCA_THREADS" in lines[0], out.stderr
+    assert "Traceback" not in out.stderr
+
+
+def test_the_pools_workers_get_one_kernel_thread():
+    from gear_twin.core.optimize import evaluator
+    assert pdas_kernel.THREADS_VAR in evaluator._THREAD_VARS
+
+
+def test_lean_fit_equals_the_fit_through_ltca_results(pair, monkeypatch):
+    """pair.LEAN_FIT: Eq. 23 on solve_fit_loads against Eq. 23 on the cached LtcaResults
+    (the reference): the same coefficients bit for bit; the lean fit leaves no LTCA results
+    in the cache, and a pair that holds them fits on them."""
+    d = PhysicalModification(12e-6, 40e-6)
+    lean = GearPair(pair.cfg, pair.geo, pair.compliance)
+    m = lean.from_physical(d)
+    a = lean.tvms(m)
+    assert not any(lean._ltca.values())                 # nothing cached
+    monkeypatch.setattr(pair_mod, "LEAN_FIT", False)
+    ref = GearPair(pair.cfg, pair.geo, pair.compliance)
+    b = ref.tvms(m)
+    assert np.array_equal(a.coefficients, b.coefficients)
+    assert isinstance(b.fit_results[0], ltca.LtcaResult)
+    assert isinstance(a.fit_results[0], ltca.LoadSolution)
+    monkeypatch.setattr(pair_mod, "LEAN_FIT", True)
+    held = GearPair(pair.cfg, pair.geo, pair.compliance)
+    held.ltca(m, held.cfg.ltca.fit_loads)
+    c = held.tvms(m)
+    assert isinstance(c.fit_results[0], ltca.LtcaResult)
+    assert np.array_equal(c.coefficients, b.coefficients)
