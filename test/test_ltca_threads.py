@@ -1,9 +1,10 @@
-"""The LTCA kernel's chains on threads (pdas_kernel.chains / threads,
+"""The LTCA kernel's chains on threads (kernel_threads.chains / threads,
 ltca.solve_loads_of_fields) and the lean TVMS fit (pair.LEAN_FIT): the same loads bit for
 bit whatever the thread count, each field as if solved alone, and one line for a bad
 thread count."""
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import threading
@@ -14,7 +15,7 @@ import pytest
 import gear_twin.core.pair as pair_mod
 from gear_twin.config.loader import load_config
 from gear_twin.core.admissible import checked
-from gear_twin.core.contact import ltca, pdas_kernel
+from gear_twin.core.contact import kernel_threads, ltca, pdas_kernel
 from gear_twin.core.contact.misalignment import Misalignment
 from gear_twin.core.flank.modification import PhysicalModification
 from gear_twin.core.pair import GearPair
@@ -42,8 +43,8 @@ def test_chains_split_where_no_warm_start_links_two_systems():
     (a second field): three chains; a skipped position also starts a chain."""
     pos = np.array([0, 1, 2, 0, 1, 2, 0, 1, 2, 0, 2])
     F = np.array([1.0] * 3 + [2.0] * 3 + [1.0] * 3 + [3.0] * 2)
-    assert pdas_kernel.chains(pos, F) == [(0, 3), (3, 6), (6, 9), (9, 10), (10, 11)]
-    assert pdas_kernel.chains(np.array([], dtype=int), np.array([])) == []
+    assert kernel_threads.chains(pos, F) == [(0, 3), (3, 6), (6, 9), (9, 10), (10, 11)]
+    assert kernel_threads.chains(np.array([], dtype=int), np.array([])) == []
 
 
 @pytest.mark.parametrize("threads", ["2", "3"])
@@ -51,10 +52,10 @@ def test_threads_give_the_serial_loads_bit_for_bit(pair, monkeypatch, threads):
     comp = pair.compliance
     g = _gaps(pair, 10.0, 30.0)
     ltca.solve_loads(comp, g, LOADS)          # the first call of a process runs serially
-    monkeypatch.setenv(pdas_kernel.THREADS_VAR, "1")
+    monkeypatch.setenv(kernel_threads.THREADS_VAR, "1")
     F1, p1, Z1 = ltca.solve_loads(comp, g, LOADS)
-    monkeypatch.setenv(pdas_kernel.THREADS_VAR, threads)
-    assert pdas_kernel.threads() == int(threads)
+    monkeypatch.setenv(kernel_threads.THREADS_VAR, threads)
+    assert kernel_threads.threads() == int(threads)
     F2, p2, Z2 = ltca.solve_loads(comp, g, LOADS)
     assert np.array_equal(p1, p2) and np.array_equal(Z1, Z2) and np.array_equal(F1, F2)
     assert np.abs(p1.sum(axis=2) / F1[:, None] - 1).max() < 1e-9     # a real solution
@@ -66,9 +67,9 @@ def test_fields_solved_together_equal_each_solved_alone(pair, monkeypatch):
     comp = pair.compliance
     fields = [_gaps(pair, 3.0, 35.0), _gaps(pair, 20.0, 50.0, f_ma_um=8.0),
               np.stack([_gaps(pair, 5.0, 10.0, f_ma_um=f) for f in (2.0, 4.0, 6.0)])]
-    monkeypatch.setenv(pdas_kernel.THREADS_VAR, "2")
+    monkeypatch.setenv(kernel_threads.THREADS_VAR, "2")
     together = ltca.solve_loads_of_fields(comp, fields, LOADS)
-    monkeypatch.setenv(pdas_kernel.THREADS_VAR, "1")
+    monkeypatch.setenv(kernel_threads.THREADS_VAR, "1")
     assert len(together) == 3
     for field, (F, p, Z) in zip(fields, together):
         Fa, pa, Za = ltca.solve_loads(comp, field, LOADS)
@@ -77,20 +78,20 @@ def test_fields_solved_together_equal_each_solved_alone(pair, monkeypatch):
 
 
 def test_off_the_main_thread_one_thread(monkeypatch):
-    monkeypatch.setenv(pdas_kernel.THREADS_VAR, "2")
+    monkeypatch.setenv(kernel_threads.THREADS_VAR, "2")
     seen = []
-    t = threading.Thread(target=lambda: seen.append(pdas_kernel.threads()))
+    t = threading.Thread(target=lambda: seen.append(kernel_threads.threads()))
     t.start()
     t.join()
-    assert seen == [1] and pdas_kernel.threads() == 2
+    assert seen == [1] and kernel_threads.threads() == 2
 
 
 @pytest.mark.parametrize("raw", ["0", "-1", "two", "1.5"])
 def test_a_bad_thread_count_is_one_line_naming_the_variable(monkeypatch, raw):
-    monkeypatch.setenv(pdas_kernel.THREADS_VAR, raw)
+    monkeypatch.setenv(kernel_threads.THREADS_VAR, raw)
     with pytest.raises(GearTwinError) as exc:
-        pdas_kernel.threads()
-    assert exc.value.key == pdas_kernel.THREADS_VAR and exc.value.value == raw
+        kernel_threads.threads()
+    assert exc.value.key == kernel_threads.THREADS_VAR and exc.value.value == raw
 
 
 def test_a_bad_thread_count_at_the_command_line(tmp_path):
@@ -106,7 +107,7 @@ def test_a_bad_thread_count_at_the_command_line(tmp_path):
 
 def test_the_pools_workers_get_one_kernel_thread():
     from gear_twin.core.optimize import evaluator
-    assert pdas_kernel.THREADS_VAR in evaluator._THREAD_VARS
+    assert kernel_threads.THREADS_VAR in evaluator._THREAD_VARS
 
 
 def test_lean_fit_equals_the_fit_through_ltca_results(pair, monkeypatch):
@@ -130,3 +131,21 @@ def test_lean_fit_equals_the_fit_through_ltca_results(pair, monkeypatch):
     c = held.tvms(m)
     assert isinstance(c.fit_results[0], ltca.LtcaResult)
     assert np.array_equal(c.coefficients, b.coefficients)
+
+
+def test_the_speed_study_times_three_paths_and_restores_the_defaults(monkeypatch):
+    """benchmarks.grid_study.speed (gear-twin bench --only ltca): reference, one thread and
+    fast path on a coarse grid; every figure positive; the switches and the user's thread
+    count restored afterwards."""
+    from gear_twin.benchmarks import grid_study
+    from gear_twin.core.dynamics import harmonic_balance
+    from gear_twin.core.optimize import robust
+    monkeypatch.setenv(kernel_threads.THREADS_VAR, "2")
+    (row,) = grid_study.speed([(12, 12)], repeats=1)
+    for kind in ("plain", "robust"):
+        for path in ("reference", "one_thread", "fast"):
+            assert row[f"{kind}_{path}_ms"] > 0
+    assert row["threads"] == 2
+    assert os.environ[kernel_threads.THREADS_VAR] == "2"
+    assert ltca.WARM_POSITIONS and ltca.SQRT_STEP and ltca.ACTIVE_GAPS and pair_mod.LEAN_FIT
+    assert robust.LEAN_NODES and harmonic_balance.REAL_FORM

@@ -24,14 +24,17 @@ the cost per grid of a plain and of a robust candidate on the reference path (ev
 position of the contact solver from the all-active start, every Newton step in p and every
 gap from C p: ``ltca.WARM_POSITIONS``, ``SQRT_STEP``, ``ACTIVE_GAPS`` off; ``from_physical``
 from its chord guesses, ``physical.TABLE_GUESS`` off; the robust nodes through the full
-``LtcaResult``s, ``robust.LEAN_NODES`` off; the harmonic balance in complex form,
-``harmonic_balance.REAL_FORM`` off) and on the fast
-path (the defaults), alternating, new designs every repeat, in one process (:func:`speed`).
+``LtcaResult``s one after the other, ``robust.LEAN_NODES`` off; the TVMS fit through
+``LtcaResult``s, ``pair.LEAN_FIT`` off; the harmonic balance in complex form,
+``harmonic_balance.REAL_FORM`` off; one kernel thread), on the fast path on one kernel
+thread and on the fast path (the defaults), alternating, new designs every repeat, in one
+process (:func:`speed`).
 """
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import time
 
@@ -39,7 +42,8 @@ import numpy as np
 
 from gear_twin.config import load_config
 from gear_twin.core import GearGeometry, GearPair
-from gear_twin.core.contact import compliance, contact_grid, ltca
+from gear_twin.core import pair as pair_mod
+from gear_twin.core.contact import compliance, contact_grid, kernel_threads, ltca
 from gear_twin.core.dynamics import harmonic_balance
 from gear_twin.core.flank import Modification, PhysicalModification, physical
 from gear_twin.core.optimize import EvaluationContext, RobustObjective, evaluate, robust
@@ -150,49 +154,75 @@ def cost(grids, repeats: int = 7, cfg=None) -> list[dict]:
     return rows
 
 
-def _paths(fast: bool) -> None:
-    ltca.WARM_POSITIONS = ltca.SQRT_STEP = ltca.ACTIVE_GAPS = physical.TABLE_GUESS = bool(fast)
-    robust.LEAN_NODES = harmonic_balance.REAL_FORM = bool(fast)
+PATHS = ("reference", "one_thread", "fast")
+
+
+def _paths(path: str | bool, threads_env: str | None = None) -> None:
+    """Switch to ``path``: "reference" (every switch of the module doc off, one kernel
+    thread), "one_thread" (the fast path on one kernel thread: what a GA pool worker
+    runs) or "fast" (True: the defaults; False: "reference"). ``threads_env``: the
+    user's GEAR_TWIN_LTCA_THREADS, restored on the fast path."""
+    path = {True: "fast", False: "reference"}.get(path, path) if isinstance(path, bool) \
+        else path
+    fast = path != "reference"
+    ltca.WARM_POSITIONS = ltca.SQRT_STEP = ltca.ACTIVE_GAPS = physical.TABLE_GUESS = fast
+    robust.LEAN_NODES = harmonic_balance.REAL_FORM = pair_mod.LEAN_FIT = fast
+    if path == "fast" and threads_env is None:
+        os.environ.pop(kernel_threads.THREADS_VAR, None)
+    elif path == "fast":
+        os.environ[kernel_threads.THREADS_VAR] = threads_env
+    else:
+        os.environ[kernel_threads.THREADS_VAR] = "1"
 
 
 def speed(grids, repeats: int = 7, cfg=None, clock=time.perf_counter) -> list[dict]:
     """Per grid: medians (ms) of a plain Eq. 34 candidate and of a robust one
-    (``tolerance.points`` nodes) on the reference and on the fast path (module doc),
-    the two alternating candidate by candidate (new designs every repeat; both paths see
-    the same designs' distribution), and their ratios, measured in the same run
-    (``clock``: wall time, or ``time.process_time`` for CPU time on a shared machine)."""
+    (``tolerance.points`` nodes) on the reference path, on the fast path on one kernel
+    thread and on the fast path (:data:`PATHS`, :func:`_paths`), the three alternating
+    candidate by candidate (new designs every repeat; every path sees the same designs'
+    distribution), and their ratios, measured in the same run (``clock``: wall time, or
+    ``time.process_time`` for CPU time on a shared machine)."""
     cfg = cfg or load_config()
     geo = GearGeometry.from_config(cfg)
     rng = np.random.default_rng(13)
+    threads_env = os.environ.get(kernel_threads.THREADS_VAR)
     rows = []
     try:
+        threads = kernel_threads.threads()
         for n, m in grids:
             pair = GearPair(cfg, geo).with_discretisation(n, m)
             ctx = EvaluationContext.from_config(cfg, pair=pair)
             rob = RobustObjective(ctx)
             designs = iter([PhysicalModification(float(t) * UM, float(c) * UM) for t, c in
-                            zip(rng.uniform(1, 30, 4 * repeats + 2),
-                                rng.uniform(5, 60, 4 * repeats + 2))])
-            for fast in (False, True):          # warm up both paths
-                _paths(fast)
+                            zip(rng.uniform(1, 30, 6 * repeats + 3),
+                                rng.uniform(5, 60, 6 * repeats + 3))])
+            for path in PATHS:          # warm up every path
+                _paths(path, threads_env)
                 rob.evaluation(next(designs))
-            t = {(f, kind): [] for f in (False, True) for kind in ("plain", "robust")}
+            t = {(path, kind): [] for path in PATHS for kind in ("plain", "robust")}
             for _ in range(repeats):
-                for fast in (False, True):
-                    _paths(fast)
+                for path in PATHS:
+                    _paths(path, threads_env)
                     tp, tr = time_candidates(ctx, rob, next(designs), next(designs), clock)
-                    t[fast, "plain"].append(tp)
-                    t[fast, "robust"].append(tr)
+                    t[path, "plain"].append(tp)
+                    t[path, "robust"].append(tr)
             med = {k: 1e3 * statistics.median(v) for k, v in t.items()}
             rows.append({"grid": f"{n}x{m}", "max_cells": int(pair.compliance.max_cells),
-                         "plain_reference_ms": med[False, "plain"],
-                         "plain_fast_ms": med[True, "plain"],
-                         "robust_reference_ms": med[False, "robust"],
-                         "robust_fast_ms": med[True, "robust"],
-                         "plain_ratio": med[False, "plain"] / med[True, "plain"],
-                         "robust_ratio": med[False, "robust"] / med[True, "robust"]})
+                         "threads": threads,
+                         "plain_reference_ms": med["reference", "plain"],
+                         "plain_one_thread_ms": med["one_thread", "plain"],
+                         "plain_fast_ms": med["fast", "plain"],
+                         "robust_reference_ms": med["reference", "robust"],
+                         "robust_one_thread_ms": med["one_thread", "robust"],
+                         "robust_fast_ms": med["fast", "robust"],
+                         "plain_ratio": med["reference", "plain"] / med["fast", "plain"],
+                         "robust_ratio": med["reference", "robust"] / med["fast", "robust"],
+                         "plain_thread_ratio": med["one_thread", "plain"] /
+                         med["fast", "plain"],
+                         "robust_thread_ratio": med["one_thread", "robust"] /
+                         med["fast", "robust"]})
     finally:
-        _paths(True)
+        _paths("fast", threads_env)
     return rows
 
 

@@ -37,9 +37,13 @@ Reference against fast path, same run (:func:`gear_twin.benchmarks.grid_study.sp
 default grid, the two alternating candidate by candidate): ``plain_candidate_reference_s``
 / ``robust_candidate_reference_s`` (every mesh position of the contact solver from the
 all-active start, every Newton step in p, every gap from C p, ``from_physical`` from its
-chord guesses, the robust nodes through full LTCA results, the harmonic balance in complex
-form), ``..._fast_s`` (the
-defaults) and ``ratio_plain_reference_over_fast`` / ``ratio_robust_reference_over_fast``.
+chord guesses, the robust nodes through full LTCA results one after the other, the TVMS
+fit through LTCA results, the harmonic balance in complex form, one kernel thread),
+``..._one_thread_s`` (the fast path on one kernel thread: what a GA pool worker runs, the
+CPU cost of a candidate), ``..._fast_s`` (the defaults: ``ltca_threads`` kernel threads,
+:mod:`gear_twin.core.contact.kernel_threads`), ``ratio_plain_reference_over_fast`` /
+``ratio_robust_reference_over_fast`` and ``ratio_plain_one_thread_over_fast`` /
+``ratio_robust_one_thread_over_fast`` (what the threads give).
 
 Every repeat uses a different modification (a, b) so that no gap field is cached.
 ``node_switches()`` (``--nodes``) a plain and a robust candidate per grid with the robust
@@ -133,10 +137,15 @@ def run(repeats: int = 7) -> dict:
     sp = speed([(npos, ppl)], repeats, cfg)[0]
     return {
         **robust_figures(cfg, comp, repeats),
+        "ltca_threads": sp["threads"],
         "plain_candidate_reference_s": sp["plain_reference_ms"] * 1e-3,
+        "plain_candidate_one_thread_s": sp["plain_one_thread_ms"] * 1e-3,
         "plain_candidate_fast_s": sp["plain_fast_ms"] * 1e-3,
         "robust_candidate_reference_s": sp["robust_reference_ms"] * 1e-3,
+        "robust_candidate_one_thread_s": sp["robust_one_thread_ms"] * 1e-3,
         "robust_candidate_fast_s": sp["robust_fast_ms"] * 1e-3,
+        "ratio_plain_one_thread_over_fast": sp["plain_thread_ratio"],
+        "ratio_robust_one_thread_over_fast": sp["robust_thread_ratio"],
         "ratio_plain_reference_over_fast": sp["plain_ratio"],
         "ratio_robust_reference_over_fast": sp["robust_ratio"],
         "positions_per_mesh_cycle": npos,

@@ -9,7 +9,8 @@ its modules.
 
 - ``GearGeometry``: the pair's derived quantities (Table 2 -> base radii, contact ratios,
   ISO 6336-1 stiffness)
-- ``GearPair``: config + geometry + the one compliance / gaps / LTCA / TVMS cache
+- ``pair`` (module), ``GearPair``: config + geometry + the one compliance / gaps / LTCA / TVMS
+  cache (the module holds its switches, e.g. ``LEAN_FIT``)
 - ``checked``, ``check_scheme``: what the models cannot compute, refused (a loaded config
   admitted, a named scheme checked on the pair)
 - ``slice_calibration`` (module), ``calibrate``, ``tvms_harmonics``: the least-squares fit
@@ -28,7 +29,8 @@ import lazy_loader as _lazy
 
 __getattr__, __dir__, __all__ = _lazy.attach(
     __name__,
-    submodules=["slice_calibration", "contact", "duty", "dynamics", "flank", "lte", "optimize", "rig"],
+    submodules=["slice_calibration", "contact", "duty", "dynamics", "flank", "lte", "optimize",
+                "pair", "rig"],
     submod_attrs={
         "geometry": ["GearGeometry"],
         "pair": ["GearPair"],

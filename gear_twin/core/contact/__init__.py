@@ -15,7 +15,8 @@ its modules.
   position
 - ``iso_khb_method_c``: ISO 6336-1 method C face load factor (comparison)
 - ``ltca`` (module), ``LtcaResult``, ``solve_many``: the loaded TCA (semismooth Newton
-  contact solver) over many torques
+  contact solver) over many torques; ``kernel_threads`` (module): its compiled kernel's
+  chains on threads (``GEAR_TWIN_LTCA_THREADS``)
 - ``Misalignment``, ``contact_pattern``, ``lead_gap``, ``misalignment_from_config``: lead
   slope deviations in the gaps, load distribution along the face, contact pattern
 - ``sainsot_coefficients``: the Sainsot foundation's coefficients
@@ -26,7 +27,7 @@ import lazy_loader as _lazy
 
 __getattr__, __dir__, __all__ = _lazy.attach(
     __name__,
-    submodules=["compliance", "contact_grid", "ltca", "fe"],
+    submodules=["compliance", "contact_grid", "kernel_threads", "ltca", "fe"],
     submod_attrs={
         "compliance": ["ToothCompliance", "build_compliance", "options_of", "foundation_hf",
                        "foundation_is_psd"],

@@ -31,6 +31,7 @@ the previous mesh position at the same load, converged, starts from that solutio
 with the contact lines (:func:`_start_from_previous_py`: per tooth pair the line load
 interpolated along the face, scaled to F_n), not from the all-active start: 990 instead of
 1 160 Newton steps per three-load solve at 48 x 48; loads within 1e-9 F_n of numpy (test).
+The systems no such start links (chains) run on threads (``nogil``, :mod:`.kernel_threads`).
 
 Step in √p (``sqrt_step``, ``ltca.SQRT_STEP``): a cell in partial contact has the gap law
 δ_s = −(√r − √u)², u ∝ p, whose slope grows without bound as its load falls, so Newton
@@ -40,30 +41,25 @@ and a cell whose √p stays > 0 stays in contact (:func:`_sqrt_point_py`). The s
 unchanged and tested on the Newton iterate: loads within 1e-10 F_n of the p-step path
 (measured; test 1e-9), ~500 instead of ~750 Newton steps per three-load solve at 48 x 48.
 
-Why: numpy's batched ``linalg.solve`` and elementwise passes over (systems × cells ×
-cells) cost ~2.5 ms per Newton iteration of a three-load TVMS (docs/misalignment.md,
-"Speed"). Without numba (``AVAILABLE`` False) the numpy path runs. ``cache=True``: the
-compiled code is kept in this user's private folder, verified before it is loaded
-(:mod:`gear_twin.runtime.jitcache`): a GA worker loads it (0.29 s) instead of compiling
-(1.7 s). ``error_model="numpy"``: a division by zero gives inf / nan as in the numpy path
-(reported by the callers as a non-finite result) instead of raising.
+Why: numpy's batched solves cost ~2.5 ms per Newton iteration of a three-load TVMS
+(docs/misalignment.md, "Speed"). Without numba (``AVAILABLE`` False) the numpy path runs.
+``cache=True``: the compiled code is kept in this user's private folder, verified before
+it is loaded (:mod:`gear_twin.runtime.jitcache`): a GA worker loads it (0.29 s) instead of
+compiling (1.7 s). ``error_model="numpy"``: a division by zero gives inf / nan (reported by
+the callers as a non-finite result) instead of raising.
 """
 from __future__ import annotations
 
 import importlib.util
 import math
-import os
-import threading
-from concurrent.futures import ThreadPoolExecutor
-from queue import Empty, SimpleQueue
 
 import numpy as np
 
 from gear_twin.core.contact.envelope import block_starts
+from gear_twin.core.contact.kernel_threads import run_chains
 from gear_twin.runtime import jitcache
 
-__all__ = ["AVAILABLE", "THREADS_VAR", "block_starts", "chains", "pdas_batch",
-           "threads"]
+__all__ = ["AVAILABLE", "block_starts", "pdas_batch"]
 
 #: numba is installed (it is imported, and the kernel loaded from its cache or compiled,
 #: at the first :func:`pdas_batch` call: ``import numba`` costs ~0.2 s, not paid by the
@@ -391,12 +387,10 @@ def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, rsub, csub, 
                 break
 
 
-_hertz = _hertz_py          # the compiled one after _compiled() (numba resolves globals then)
-_cell_hertz = _cell_hertz_py
-_partial = _partial_py
-_sqrt_point = _sqrt_point_py
-_start_prev = _start_from_previous_py
-_KERNEL = []
+# the compiled ones after _compiled() (numba resolves globals then)
+_hertz, _cell_hertz, _partial, _sqrt_point, _start_prev = (
+    _hertz_py, _cell_hertz_py, _partial_py, _sqrt_point_py, _start_from_previous_py)
+_KERNEL: list = []
 
 
 def ready() -> bool:
@@ -424,61 +418,6 @@ def _compiled():
     return _KERNEL[0]
 
 
-#: the environment variable that sets how many threads one :func:`pdas_batch` call runs its
-#: chains on (an integer >= 1; default: the CPUs this process may use, at most 2). The
-#: process pool's workers get 1 (:mod:`gear_twin.core.optimize.evaluator`): there the
-#: candidates already fill the cores.
-THREADS_VAR = "GEAR_TWIN_LTCA_THREADS"
-_POOL: list = []
-_POOL_LOCK = threading.Lock()
-_FIRST_CALL = []
-
-
-def threads() -> int:
-    """Threads a :func:`pdas_batch` call may use (``THREADS_VAR``, module constant doc);
-    1 off the main thread (a Dask worker's or a ROS executor's task threads already
-    share the cores). GearTwinError (one line naming the variable) for a bad value."""
-    raw = os.environ.get(THREADS_VAR, "").strip()
-    if raw:
-        try:
-            n = int(raw)
-        except ValueError:
-            n = 0
-        if n < 1:
-            from gear_twin.errors import GearTwinError
-            raise GearTwinError("must be an integer >= 1", key=THREADS_VAR, value=raw)
-    else:
-        try:
-            n = min(2, len(os.sched_getaffinity(0)))
-        except AttributeError:     # pragma: no cover - not Linux
-            n = min(2, os.cpu_count() or 1)
-    if threading.current_thread() is not threading.main_thread():
-        return 1
-    return n
-
-
-def chains(pos, F) -> list[tuple[int, int]]:
-    """The chains of the systems as ranges [b0, b1): a chain is a run of systems each of
-    which is the next mesh position at the same load as the one before it (the systems a
-    warm start links, :func:`_start_from_previous_py`). No system of one chain starts from
-    one of another, so running the chains apart, in any order or at once, gives bit for
-    bit the loads of one serial call (test_pdas_kernel.py)."""
-    B = len(F)
-    starts = [b for b in range(B)
-              if b == 0 or not (pos[b] == pos[b - 1] + 1 and F[b] == F[b - 1])]
-    return list(zip(starts, starts[1:] + [B]))
-
-
-def _pool(n: int) -> ThreadPoolExecutor:
-    with _POOL_LOCK:
-        if not _POOL or _POOL[0][0] < n:
-            if _POOL:
-                _POOL.pop()[1].shutdown(wait=False)
-            _POOL.append((n, ThreadPoolExecutor(max_workers=n,
-                                                thread_name_prefix="gear_twin-ltca")))
-        return _POOL[0][1]
-
-
 def pdas_batch(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E, nu,
                c_scale, floor_frac, tol, max_iter, rsub=None, csub=None, gap_tol=1e-13,
                pair=None, face=None, sqrt_step=False, active_gaps=False):
@@ -489,22 +428,15 @@ def pdas_batch(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E, nu
     None: zero range, no partial contact).
     Returns (Z (B,), h (B, m), converged (B,), iterations (B,))."""
     B, m = g.shape
-    Z, h = np.zeros(B), np.zeros((B, m))
-    conv, iters = np.zeros(B, dtype=np.bool_), np.zeros(B, dtype=np.int64)
+    Z, h, conv, iters = np.zeros(B), np.zeros((B, m)), np.zeros(B, np.bool_), np.zeros(B, np.int64)
     rsub = np.zeros((B, m)) if rsub is None else np.ascontiguousarray(rsub, dtype=float)
     csub = np.ones((B, m)) if csub is None else np.ascontiguousarray(csub, dtype=float)
     warm = pair is not None and face is not None
-    pair = np.zeros(mask.shape, dtype=np.int64) if pair is None else \
-        np.ascontiguousarray(pair, dtype=np.int64)
-    face = np.zeros(mask.shape) if face is None else np.ascontiguousarray(face, dtype=float)
-    C = np.ascontiguousarray(C)
-    mask = np.ascontiguousarray(mask)
-    pos = np.ascontiguousarray(pos, dtype=np.int64)
-    F = np.ascontiguousarray(F)
-    g = np.ascontiguousarray(g)
-    length, reff = np.ascontiguousarray(length), np.ascontiguousarray(reff)
-    d1, d2 = np.ascontiguousarray(d1), np.ascontiguousarray(d2)
-    kernel = _compiled()
+    pair, face = (np.zeros(mask.shape, dtype=t) if a is None else np.ascontiguousarray(a, t)
+                  for a, t in ((pair, np.int64), (face, float)))
+    C, mask, F, g, length, reff, d1, d2 = (np.ascontiguousarray(a) for a in (
+        C, mask, F, g, length, reff, d1, d2))
+    pos, kernel = np.ascontiguousarray(pos, dtype=np.int64), _compiled()
 
     def run(b0: int, b1: int) -> None:
         kernel(C, mask, block, pos[b0:b1], F[b0:b1], g[b0:b1], length, reff, d1, d2,
@@ -513,32 +445,5 @@ def pdas_batch(C, mask, block, pos, F, g, length, reff, d1, d2, p, active, E, nu
                float(gap_tol), warm, bool(sqrt_step), bool(active_gaps), pair, face,
                Z[b0:b1], h[b0:b1], conv[b0:b1], iters[b0:b1])
 
-    n = threads()                           # read (and checked) on every call
-    if not _FIRST_CALL:                     # the first call compiles / loads: serial
-        n = 1
-    todo = chains(pos, F)
-    if n == 1 or len(todo) == 1:
-        run(0, B)
-    else:
-        # the heaviest chains (largest load: the largest loaded patch) first, each taken
-        # by whichever thread is free: the caller and n - 1 pool threads
-        todo.sort(key=lambda c: -F[c[0]])
-        queue: SimpleQueue = SimpleQueue()
-        for c in todo:
-            queue.put(c)
-
-        def drain() -> None:
-            while True:
-                try:
-                    b0, b1 = queue.get_nowait()
-                except Empty:
-                    return
-                run(b0, b1)
-
-        helpers = [_pool(n - 1).submit(drain) for _ in range(min(n, len(todo)) - 1)]
-        drain()
-        for fut in helpers:
-            fut.result()
-    if not _FIRST_CALL:
-        _FIRST_CALL.append(True)
+    run_chains(run, pos, F)      # the chains on the kernel's threads (nogil)
     return Z, h, conv, iters

@@ -44,7 +44,7 @@ from gear_twin.errors import GearTwinError
 
 BACKENDS = ("serial", "pool", "dask")
 #: set to 1 in the pool's workers (the candidates fill the cores): BLAS, OpenMP and the
-#: LTCA kernel's threads (:data:`gear_twin.core.contact.pdas_kernel.THREADS_VAR`)
+#: LTCA kernel's threads (:data:`gear_twin.core.contact.kernel_threads.THREADS_VAR`)
 _THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS",
                 "GEAR_TWIN_LTCA_THREADS")
 
