@@ -282,9 +282,9 @@ def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, rsub, csub, 
                 i = idx[ii]
                 b0 = bs[ii]
                 for jj in range(b0, ii + 1):
-                    s = C[k, i, idx[jj]]
-                    for kk in range(b0, jj):
-                        s -= M[ii, kk] * M[jj, kk]
+                    s = C[k, i, np.uint64(idx[jj])]
+                    for kk in range(np.uint64(b0), np.uint64(jj)):   # unsigned: no
+                        s -= M[ii, kk] * M[jj, kk]                   # wraparound test
                     if jj == ii:
                         if not s + T[i] > 0.0:      # not positive definite: fallback
                             fail = True
@@ -301,21 +301,22 @@ def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, rsub, csub, 
                 pl = max(p[b, i], pf)
                 s1 = 1.0
                 s2 = g[b, i] + dH[i] - T[i] * pl
-                for kk in range(bs[ii], ii):
+                for kk in range(np.uint64(bs[ii]), np.uint64(ii)):
                     s1 -= M[ii, kk] * x1[kk]
                     s2 -= M[ii, kk] * x2[kk]
                 x1[ii] = s1 * dinv[ii]
                 x2[ii] = s2 * dinv[ii]
             for ii in range(na - 1, -1, -1):
-                s1 = x1[ii]
-                s2 = x2[ii]
-                for kk in range(ii + 1, na):
+                uii = np.uint64(ii)
+                s1 = x1[uii]
+                s2 = x2[uii]
+                for kk in range(uii + np.uint64(1), np.uint64(na)):
                     if bs[kk] > ii:
                         break
-                    s1 -= M[kk, ii] * x1[kk]
-                    s2 -= M[kk, ii] * x2[kk]
-                x1[ii] = s1 * dinv[ii]
-                x2[ii] = s2 * dinv[ii]
+                    s1 -= M[kk, uii] * x1[kk]
+                    s2 -= M[kk, uii] * x2[kk]
+                x1[uii] = s1 * dinv[uii]
+                x2[uii] = s2 * dinv[uii]
             sx1 = 0.0
             sx2 = 0.0
             for ii in range(na):
@@ -354,7 +355,8 @@ def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, rsub, csub, 
                 else:
                     hi += g[b, i] - z
                     for jj in range(na):            # pn is 0 off the active cells
-                        hi += C[k, i, idx[jj]] * pn[idx[jj]]
+                        j = np.uint64(idx[jj])
+                        hi += C[k, i, j] * pn[j]
                 h[b, i] = hi
                 if pn[i] >= pf:
                     gres = max(gres, abs(hi))
