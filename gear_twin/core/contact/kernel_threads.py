@@ -23,6 +23,8 @@ from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from queue import Empty, SimpleQueue
 
+import numpy as np
+
 from gear_twin.errors import GearTwinError
 
 __all__ = ["MAX_DEFAULT_THREADS", "THREADS_VAR", "chains", "run_chains", "threads"]
@@ -62,10 +64,12 @@ def chains(pos, F) -> list[tuple[int, int]]:
     which is the next mesh position at the same load as the one before it (the systems a
     warm start links, :func:`gear_twin.core.contact.pdas_kernel._start_from_previous_py`).
     No system of one chain starts from one of another (module doc)."""
-    B = len(F)
-    starts = [b for b in range(B)
-              if b == 0 or not (pos[b] == pos[b - 1] + 1 and F[b] == F[b - 1])]
-    return list(zip(starts, starts[1:] + [B]))
+    pos, F = np.asarray(pos), np.asarray(F)
+    if pos.size == 0:
+        return []
+    linked = (pos[1:] == pos[:-1] + 1) & (F[1:] == F[:-1])
+    starts = [0] + (np.flatnonzero(~linked) + 1).tolist()
+    return list(zip(starts, starts[1:] + [int(pos.size)]))
 
 
 def _pool(n: int) -> ThreadPoolExecutor:
