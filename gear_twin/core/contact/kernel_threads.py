@@ -62,7 +62,7 @@ def threads() -> int:
 def chains(pos, F) -> list[tuple[int, int]]:
     """The chains of the systems as ranges [b0, b1): a chain is a run of systems each of
     which is the next mesh position at the same load as the one before it (the systems a
-    warm start links, :func:`gear_twin.core.contact.pdas_kernel._start_from_previous_py`).
+    warm start links, :func:`gear_twin.core.contact.kernel_start.start_from_previous`).
     No system of one chain starts from one of another (module doc)."""
     pos, F = np.asarray(pos), np.asarray(F)
     if pos.size == 0:

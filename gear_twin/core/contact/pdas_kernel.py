@@ -28,7 +28,7 @@ libm vs numpy transcendentals): loads agree to ~1e-12 F_n (test/test_pdas_kernel
 
 Start (``pair`` and ``face`` given, ``ltca.WARM_POSITIONS``): a system whose previous one is
 the previous mesh position at the same load, converged, starts from that solution moved
-with the contact lines (:func:`_start_from_previous_py`: per tooth pair the line load
+with the contact lines (:func:`.kernel_start.start_from_previous`: per tooth pair the line load
 interpolated along the face, scaled to F_n), not from the all-active start: 990 instead of
 1 160 Newton steps per three-load solve at 48 x 48; loads within 1e-9 F_n of numpy (test).
 The systems no such start links (chains) run on threads (``nogil``, :mod:`.kernel_threads`).
@@ -56,6 +56,7 @@ import math
 import numpy as np
 
 from gear_twin.core.contact.envelope import block_starts
+from gear_twin.core.contact.kernel_start import start_from_previous as _start_from_previous_py
 from gear_twin.core.contact.kernel_threads import run_chains
 from gear_twin.runtime import jitcache
 
@@ -127,98 +128,6 @@ def _sqrt_point_py(po, pn, pr):
     return min(y * y, pr)
 
 
-def _start_from_previous_py(b, k, kp, mask, pair, face, length, p, active, F, pw):
-    """Start system b (position k) from the converged loads of system b − 1 (position
-    kp, same load): per tooth pair the line load p / ℓ interpolated linearly along the face
-    to the cells of k (beyond the previous cells of that pair the nearest one's; 0 on a
-    pair new at k), times the cells' lengths, scaled to F[b]; active where > 0. False (p
-    and active untouched) if no load. The previous cells are bucketed by pair and, where
-    each bucket's faces increase (the contact grid's), bisected: the same choice of
-    neighbours as a scan of every cell (test), ~0.2 instead of ~1.0 ms per 144 systems."""
-    m = mask.shape[1]
-    order = np.empty(m, dtype=np.int64)   # real cells of kp by pair, stable (insertion:
-    nj = 0                                # O(m), each pair's cells are contiguous)
-    for j in range(m):
-        if mask[kp, j]:
-            c = nj - 1
-            while c >= 0 and pair[kp, order[c]] > pair[kp, j]:
-                order[c + 1] = order[c]
-                c -= 1
-            order[c + 1] = j
-            nj += 1
-    ordered = True                        # face strictly increasing along each bucket
-    for c in range(1, nj):
-        if pair[kp, order[c]] == pair[kp, order[c - 1]]:
-            ordered = ordered and face[kp, order[c]] > face[kp, order[c - 1]]
-    tot = 0.0
-    for i in range(m):
-        pw[i] = 0.0
-        if not mask[k, i]:
-            continue
-        zi = face[k, i]
-        jlo = -1
-        jhi = -1
-        zlo = -np.inf
-        zhi = np.inf
-        lo, hi = 0, nj                    # the bucket of i's pair: binary search
-        while lo < hi:
-            mid = (lo + hi) // 2
-            if pair[kp, order[mid]] < pair[k, i]:
-                lo = mid + 1
-            else:
-                hi = mid
-        e = nj
-        a = lo
-        while a < e:
-            mid = (a + e) // 2
-            if pair[kp, order[mid]] <= pair[k, i]:
-                a = mid + 1
-            else:
-                e = mid
-        if ordered:                       # the last cell at z <= zi, the first at z >= zi
-            a, c = lo, e
-            while a < c:
-                mid = (a + c) // 2
-                if face[kp, order[mid]] <= zi:
-                    a = mid + 1
-                else:
-                    c = mid
-            if a > lo:
-                jlo = order[a - 1]
-                zlo = face[kp, jlo]
-            c = a - 1 if a > lo and zlo == zi else a
-            if c < e:
-                jhi = order[c]
-                zhi = face[kp, jhi]
-        else:
-            for c in range(lo, e):        # its cells in index order, as a scan of all
-                j = order[c]
-                zj = face[kp, j]
-                if zlo < zj <= zi:
-                    zlo = zj
-                    jlo = j
-                if zi <= zj < zhi:
-                    zhi = zj
-                    jhi = j
-        if jlo < 0 and jhi < 0:
-            continue
-        if jlo < 0 or jhi < 0:            # beyond the previous cells: the nearest one's
-            jlo = jhi = max(jlo, jhi)
-        qlo = max(p[b - 1, jlo], 0.0) / length[kp, jlo]
-        q = qlo
-        if jhi != jlo:
-            qhi = max(p[b - 1, jhi], 0.0) / length[kp, jhi]
-            q = qlo + (zi - zlo) / (zhi - zlo) * (qhi - qlo)
-        pw[i] = q * length[k, i]
-        tot += pw[i]
-    if not tot > 0.0:
-        return False
-    for i in range(m):
-        p[b, i] = pw[i] * (F[b] / tot)
-        active[b, i] = mask[k, i] and pw[i] > 0.0
-    return True
-
-
 def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, rsub, csub, p, active,
                    E, nu, c_scale, floor_frac, tol, max_iter, gap_tol, warm, sqrt_step,
                    active_gaps, pair, face, Z, h, conv, iters):
@@ -274,25 +183,41 @@ def _pdas_batch_py(C, mask, block, pos, F, g, length, reff, d1, d2, rsub, csub, 
                     ptr += 1
                 bs[ii] = ptr
             # envelope Cholesky of (C + diag T) on the active cells: row ii of the factor
-            # is non-zero from bs[ii] on (no fill-in before the first non-zero of a row)
+            # is non-zero from bs[ii] on (no fill-in before the first non-zero of a row);
+            # two entries of a row per pass over it (each sum in the order of one at a
+            # time: bit-identical; ~1.1x, half the short inner loops)
             fail = False
             for ii in range(na):
                 if fail:
                     break
                 i = idx[ii]
                 b0 = bs[ii]
-                for jj in range(b0, ii + 1):
-                    s = C[k, i, np.uint64(idx[jj])]
-                    for kk in range(np.uint64(b0), np.uint64(jj)):   # unsigned: no
-                        s -= M[ii, kk] * M[jj, kk]                   # wraparound test
-                    if jj == ii:
-                        if not s + T[i] > 0.0:      # not positive definite: fallback
-                            fail = True
-                            break
-                        M[ii, ii] = math.sqrt(s + T[i])
-                        dinv[ii] = 1.0 / M[ii, ii]
-                    else:
-                        M[ii, jj] = s * dinv[jj]
+                ub0 = np.uint64(b0)
+                jj = b0
+                while jj < ii:          # two off-diagonal entries per pass over the row
+                    sa = C[k, i, np.uint64(idx[jj])]
+                    sb = C[k, i, np.uint64(idx[jj + 1])]
+                    for kk in range(ub0, np.uint64(jj)):
+                        mik = M[ii, kk]
+                        sa -= mik * M[jj, kk]
+                        sb -= mik * M[jj + 1, kk]
+                    M[ii, jj] = sa * dinv[jj]
+                    sb -= M[ii, jj] * M[jj + 1, jj]
+                    if jj + 1 == ii:
+                        break
+                    M[ii, jj + 1] = sb * dinv[jj + 1]
+                    jj += 2
+                if jj + 1 == ii:        # the diagonal came with the last pair
+                    s = sb
+                else:
+                    s = C[k, i, np.uint64(idx[ii])]
+                    for kk in range(ub0, np.uint64(ii)):
+                        s -= M[ii, kk] * M[ii, kk]
+                if not s + T[i] > 0.0:      # not positive definite: fallback
+                    fail = True
+                    break
+                M[ii, ii] = math.sqrt(s + T[i])
+                dinv[ii] = 1.0 / M[ii, ii]
             if fail:                # conv[b] stays False: the serial fallback solves it
                 break
             # right-hand sides 1 and r = g + δ_H − T p̄ (forward, then back substitution)
