@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 from gear_twin.config.schema import Config, MaterialConfig, PairConfig, RackConfig
 from gear_twin.errors import ConfigError, GearTwinError
@@ -88,69 +89,69 @@ class GearGeometry:
         return geo
 
     # ------------------------------------------------------------------ basics
-    @property
+    @cached_property
     def teeth(self) -> tuple[int, int]:
         return self.pair.teeth
 
-    @property
+    @cached_property
     def gear_ratio(self) -> float:
         """i12 = z2 / z1 (speed ratio pinion/gear)."""
         return self.pair.teeth[1] / self.pair.teeth[0]
 
-    @property
+    @cached_property
     def normal_module(self) -> float:
         return self.pair.normal_module
 
-    @property
+    @cached_property
     def transverse_module(self) -> float:
         """m_t = m_n / cos(beta) (m)."""
         return self.pair.normal_module / math.cos(self.pair.helix_angle)
 
-    @property
+    @cached_property
     def helix_angle(self) -> float:
         return self.pair.helix_angle
 
-    @property
+    @cached_property
     def normal_pressure_angle(self) -> float:
         return self.pair.normal_pressure_angle
 
-    @property
+    @cached_property
     def transverse_pressure_angle(self) -> float:
         """alpha_t = atan(tan(alpha_n) / cos(beta)) (rad)."""
         return math.atan(math.tan(self.pair.normal_pressure_angle) /
                          math.cos(self.pair.helix_angle))
 
-    @property
+    @cached_property
     def base_helix_angle(self) -> float:
         """beta_b = atan(tan(beta) cos(alpha_t)) (rad)."""
         return math.atan(math.tan(self.pair.helix_angle) *
                          math.cos(self.transverse_pressure_angle))
 
-    @property
+    @cached_property
     def pitch_diameter(self) -> tuple[float, float]:
         """d = z m_n / cos(beta) (m)."""
         return tuple(z * self.transverse_module for z in self.pair.teeth)
 
-    @property
+    @cached_property
     def pitch_radius(self) -> tuple[float, float]:
         return tuple(d / 2 for d in self.pitch_diameter)
 
-    @property
+    @cached_property
     def base_diameter(self) -> tuple[float, float]:
         """d_b = d cos(alpha_t) (m)."""
         c = math.cos(self.transverse_pressure_angle)
         return tuple(d * c for d in self.pitch_diameter)
 
-    @property
+    @cached_property
     def base_radius(self) -> tuple[float, float]:
         return tuple(d / 2 for d in self.base_diameter)
 
-    @property
+    @cached_property
     def reference_center_distance(self) -> float:
         """a_d = (d1 + d2) / 2 (m)."""
         return sum(self.pitch_diameter) / 2
 
-    @property
+    @cached_property
     def working_pressure_angle(self) -> float:
         """alpha_wt: inv(alpha_wt) = inv(alpha_t) + 2 tan(alpha_n)(x1+x2)/(z1+z2), or from a
         given center distance: cos(alpha_wt) = a_d cos(alpha_t) / a (rad)."""
@@ -171,7 +172,7 @@ class GearGeometry:
                               f"gives no working pressure angle")
         return inverse_involute(inv_wt)
 
-    @property
+    @cached_property
     def center_distance(self) -> float:
         """a = a_d cos(alpha_t) / cos(alpha_wt) (m), unless given in the config."""
         if self.pair.center_distance is not None:
@@ -179,20 +180,20 @@ class GearGeometry:
         return self.reference_center_distance * math.cos(self.transverse_pressure_angle) \
             / math.cos(self.working_pressure_angle)
 
-    @property
+    @cached_property
     def working_pitch_diameter(self) -> tuple[float, float]:
         """d_w = 2 a z_i / (z1 + z2) (m)."""
         z1, z2 = self.pair.teeth
         a = self.center_distance
         return (2 * a * z1 / (z1 + z2), 2 * a * z2 / (z1 + z2))
 
-    @property
+    @cached_property
     def tip_shortening(self) -> float:
         """k = (x1 + x2) - y with y = (a - a_d)/m_n, clipped at 0 (dimensionless)."""
         y = (self.center_distance - self.reference_center_distance) / self.pair.normal_module
         return max(0.0, sum(self.pair.profile_shift) - y)
 
-    @property
+    @cached_property
     def tip_diameter(self) -> tuple[float, float]:
         """d_a = d + 2 m_n (h_aP* + x - k) (m), DESIGN.md §5, unless given."""
         if self.pair.tip_diameter is not None:
@@ -201,42 +202,42 @@ class GearGeometry:
         return tuple(d + 2 * mn * (ha + x - k)
                      for d, x in zip(self.pitch_diameter, self.pair.profile_shift))
 
-    @property
+    @cached_property
     def tip_radius(self) -> tuple[float, float]:
         return tuple(d / 2 for d in self.tip_diameter)
 
-    @property
+    @cached_property
     def root_diameter(self) -> tuple[float, float]:
         """d_f = d - 2 m_n (h_fP* - x) (m)."""
         mn, hf = self.pair.normal_module, self.rack.dedendum_coefficient
         return tuple(d - 2 * mn * (hf - x)
                      for d, x in zip(self.pitch_diameter, self.pair.profile_shift))
 
-    @property
+    @cached_property
     def root_radius(self) -> tuple[float, float]:
         return tuple(d / 2 for d in self.root_diameter)
 
-    @property
+    @cached_property
     def face_width(self) -> tuple[float, float]:
         return self.pair.face_width
 
-    @property
+    @cached_property
     def common_face_width(self) -> float:
         """b = min(b1, b2): the face width in contact (m)."""
         return min(self.pair.face_width)
 
     # ------------------------------------------------------------------ line of action
-    @property
+    @cached_property
     def line_of_action_length(self) -> float:
         """T1T2 = a sin(alpha_wt) (m): distance between the base-circle tangent points."""
         return self.center_distance * math.sin(self.working_pressure_angle)
 
-    @property
+    @cached_property
     def transverse_base_pitch(self) -> float:
         """p_bt = pi m_t cos(alpha_t) (m)."""
         return math.pi * self.transverse_module * math.cos(self.transverse_pressure_angle)
 
-    @property
+    @cached_property
     def roll_tip(self) -> tuple[float, float]:
         """Roll lengths of the tips, measured from T1: pinion sqrt(r_a1^2 - r_b1^2) and, for
         the gear, T1T2 - sqrt(r_a2^2 - r_b2^2) (m). The path of contact runs from the gear
@@ -245,18 +246,18 @@ class GearGeometry:
         return (math.sqrt(ra1**2 - rb1**2),
                 self.line_of_action_length - math.sqrt(ra2**2 - rb2**2))
 
-    @property
+    @cached_property
     def path_of_contact(self) -> tuple[float, float]:
         """(start, end) roll lengths of the path of contact from T1 (m)."""
         return (self.roll_tip[1], self.roll_tip[0])
 
-    @property
+    @cached_property
     def length_of_path_of_contact(self) -> float:
         """g_alpha = end - start (m)."""
         s, e = self.path_of_contact
         return e - s
 
-    @property
+    @cached_property
     def pitch_point_roll(self) -> float:
         """Roll length of the pitch point C from T1: r_b1 tan(alpha_wt) (m)."""
         return self.base_radius[0] * math.tan(self.working_pressure_angle)
@@ -277,18 +278,18 @@ class GearGeometry:
         rho = max(self.form_roll(gear), 0.0)
         return 2 * math.sqrt(self.base_radius[gear] ** 2 + rho ** 2)
 
-    @property
+    @cached_property
     def transverse_contact_ratio(self) -> float:
         """epsilon_alpha = g_alpha / p_bt."""
         return self.length_of_path_of_contact / self.transverse_base_pitch
 
-    @property
+    @cached_property
     def overlap_ratio(self) -> float:
         """epsilon_beta = b sin(beta) / (pi m_n), b the common face width."""
         return self.common_face_width * math.sin(self.pair.helix_angle) / \
             (math.pi * self.pair.normal_module)
 
-    @property
+    @cached_property
     def total_contact_ratio(self) -> float:
         return self.transverse_contact_ratio + self.overlap_ratio
 
