@@ -5,6 +5,7 @@ thread count."""
 from __future__ import annotations
 
 import os
+import select
 import subprocess
 import sys
 import threading
@@ -149,3 +150,31 @@ def test_the_speed_study_times_three_paths_and_restores_the_defaults(monkeypatch
     assert os.environ[kernel_threads.THREADS_VAR] == "2"
     assert ltca.WARM_POSITIONS and ltca.SQRT_STEP and ltca.ACTIVE_GAPS and pair_mod.LEAN_FIT
     assert robust.LEAN_NODES and harmonic_balance.REAL_FORM
+
+
+def test_a_forked_child_solves_on_its_own_threads(pair, monkeypatch):
+    """A child forked after the pool's threads started (the mutation check forks) gets its
+    own pool: a two-thread solve there finishes (bounded wait) with the parent's loads."""
+    comp = pair.compliance
+    g = _gaps(pair, 10.0, 30.0)
+    monkeypatch.setenv(kernel_threads.THREADS_VAR, "2")
+    ltca.solve_loads(comp, g, LOADS)
+    _, p_parent, _ = ltca.solve_loads(comp, g, LOADS)     # the pool exists now
+    assert kernel_threads._POOL
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:                                          # the child: solve, report, exit
+        try:
+            os.close(r)
+            _, p_child, _ = ltca.solve_loads(comp, g, LOADS)
+            os.write(w, b"same" if np.array_equal(p_child, p_parent) else b"diff")
+        finally:
+            os._exit(0)
+    os.close(w)
+    ready, _, _ = select.select([r], [], [], 120)
+    out = os.read(r, 16) if ready else b"timeout"
+    os.close(r)
+    if not ready:
+        os.kill(pid, 9)
+    os.waitpid(pid, 0)
+    assert out == b"same"

@@ -61,7 +61,7 @@ CACHE_SIZE = 32
 #: :meth:`GearPair.tvms` fits Eq. 23 on :func:`~gear_twin.core.contact.ltca.solve_fit_loads`
 #: (the same solve without the LtcaResults, which it then does not cache) unless the pair
 #: holds the LTCA results of the fit loads already; False: through :meth:`GearPair.ltca`
-#: (the reference, bit-identical: test_pair_lean_fit.py)
+#: (the reference, bit-identical: test_ltca_threads.py)
 LEAN_FIT = True
 #: design (tip relief, crown; m) and step (m) of :meth:`GearPair.amount_sensitivity`
 SENS_TIP, SENS_CROWN, SENS_STEP = 10e-6, 30e-6, 5e-6

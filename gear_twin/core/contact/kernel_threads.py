@@ -35,7 +35,18 @@ MAX_DEFAULT_THREADS = 2
 THREADS_VAR = "GEAR_TWIN_LTCA_THREADS"
 _POOL: list = []
 _POOL_LOCK = threading.Lock()
-_FIRST_CALL = []
+_FIRST_CALL: list = []
+
+
+def _forget_pool_in_child() -> None:
+    """After a fork the child has none of the pool's threads (a task given to the copied
+    pool would never run): it starts its own pool when it needs one."""
+    global _POOL_LOCK
+    _POOL.clear()
+    _POOL_LOCK = threading.Lock()
+
+
+os.register_at_fork(after_in_child=_forget_pool_in_child)
 
 
 def threads() -> int:

@@ -63,6 +63,9 @@ class TvmsModel:
 
     ``coefficients`` (n, 3): c1 (m), c2 (m/N), c3 (m/N^(2/3)) with P the normal force
     in N. ``force_per_torque`` = 1/(r_b1 cos β_b) (N per N·m of pinion torque).
+    ``fit_results``: what it was fitted on, one per fit load (LTCA results, or the lean
+    :class:`~gear_twin.core.contact.ltca.LoadSolution`: torque, F_n, phases, approach and
+    loads, the fields a fit and a warm start read).
     """
 
     phases: np.ndarray
