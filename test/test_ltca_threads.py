@@ -147,6 +147,8 @@ def test_the_speed_study_times_three_paths_and_restores_the_defaults(monkeypatch
         for path in ("reference", "one_thread", "fast"):
             assert row[f"{kind}_{path}_ms"] > 0
     assert row["threads"] == 2
+    table = grid_study.speed_markdown([row]).splitlines()
+    assert len(table) == 3 and table[2].startswith("| 12 × 12 |") and table[2].count("ms") == 6
     assert os.environ[kernel_threads.THREADS_VAR] == "2"
     assert ltca.WARM_POSITIONS and ltca.SQRT_STEP and ltca.ACTIVE_GAPS and pair_mod.LEAN_FIT
     assert robust.LEAN_NODES and harmonic_balance.REAL_FORM
@@ -178,3 +180,17 @@ def test_a_forked_child_solves_on_its_own_threads(pair, monkeypatch):
         os.kill(pid, 9)
     os.waitpid(pid, 0)
     assert out == b"same"
+
+
+def test_a_ros_graphs_processes_default_to_one_kernel_thread(monkeypatch):
+    """one_thread_by_default: 1 unless the user set a count; every node's main and the
+    twin's rig run call it before they start (the graph's processes share the cores)."""
+    import inspect
+
+    from gear_twin.nodes import rig, spin
+    monkeypatch.delenv(kernel_threads.THREADS_VAR, raising=False)
+    assert kernel_threads.one_thread_by_default() == "1" and kernel_threads.threads() == 1
+    monkeypatch.setenv(kernel_threads.THREADS_VAR, "2")
+    assert kernel_threads.one_thread_by_default() == "2"
+    for fn in (spin.spin_main, rig._run_scenario):
+        assert "kernel_threads.one_thread_by_default()" in inspect.getsource(fn)

@@ -227,13 +227,15 @@ def speed(grids, repeats: int = 7, cfg=None, clock=time.perf_counter) -> list[di
 
 
 def speed_markdown(rows: list[dict]) -> str:
-    """The rows of :func:`speed` as the table of docs/ltca-tvms.md §5.4."""
-    lines = ["| grid | cells / position | plain: reference | plain: fast | ratio "
-             "| robust: reference | robust: fast | ratio |", "|---|---:|---:|---:|---:|---:|---:|---:|"]
+    """The rows of :func:`speed` as the tables of docs/ltca-tvms.md §5.4 / §5.9."""
+    lines = ["| grid | cells / position | plain: reference | plain: one thread | plain: fast "
+             "| ratio | robust: reference | robust: one thread | robust: fast | ratio |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
         lines.append(f"| {r['grid'].replace('x', ' × ')} | {r['max_cells']} "
-                     f"| {r['plain_reference_ms']:.1f} ms | {r['plain_fast_ms']:.1f} ms "
-                     f"| {r['plain_ratio']:.2f} | {r['robust_reference_ms']:.1f} ms "
+                     f"| {r['plain_reference_ms']:.1f} ms | {r['plain_one_thread_ms']:.1f} ms "
+                     f"| {r['plain_fast_ms']:.1f} ms | {r['plain_ratio']:.2f} "
+                     f"| {r['robust_reference_ms']:.1f} ms | {r['robust_one_thread_ms']:.1f} ms "
                      f"| {r['robust_fast_ms']:.1f} ms | {r['robust_ratio']:.2f} |")
     return "\n".join(lines)
 

@@ -49,6 +49,7 @@ from rclpy.task import Future
 
 from gear_twin.config import load_config
 from gear_twin.core import checked
+from gear_twin.core.contact import kernel_threads
 from gear_twin.core.rig import (ScenarioResult, check_network_env, ltca_reference, merge_overrides,
                                 row_line, scenario_parameters)
 from gear_twin.errors import GearTwinError
@@ -133,6 +134,7 @@ def _run_scenario(scenario: str = 'sweep', *, out: str | Path | None = None,
         raise GearTwinError(f'parameter file {str(pfile)!r} not found')
 
     ensure_localhost_discovery()
+    kernel_threads.one_thread_by_default()      # the graph's nodes share the cores
 
     def plist(d: Mapping[str, Any]) -> list:
         return [_parameter(Parameter, k, v) for k, v in d.items()]

@@ -18,6 +18,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 import gear_twin
+from gear_twin.core.contact import kernel_threads
 from gear_twin.errors import GearTwinError
 from gear_twin.runtime.blas import BlasThreads
 from gear_twin.runtime.domain import DOMAIN_VAR, parse_domain_id
@@ -115,6 +116,7 @@ def spin_main(node_class, args=None, *, prog: str) -> int:
         sys.stdout.write(f'{prog} (gear_twin {gear_twin.__version__})\n')
         return 0
     ensure_localhost_discovery()
+    kernel_threads.one_thread_by_default()      # the graph's processes share the cores
     try:
         parse_domain_id(os.environ.get(DOMAIN_VAR))
     except GearTwinError as exc:

@@ -11,7 +11,8 @@ How many: ``GEAR_TWIN_LTCA_THREADS`` (an integer >= 1; default the CPUs this pro
 use, at most 2: the machines this runs on have two cores and three fit loads per
 candidate), and 1 off the main thread (a Dask worker's or a ROS executor's task threads
 already share the cores). The GA's process-pool workers get 1
-(:mod:`gear_twin.core.optimize.evaluator`): there the candidates already fill the cores.
+(:mod:`gear_twin.core.optimize.evaluator`): there the candidates already fill the cores;
+so do the processes of a ROS graph unless the user sets it (:func:`one_thread_by_default`).
 The first call of a process runs serially (it compiles or loads the kernel and seals its
 cache, :mod:`gear_twin.runtime.jitcache`).
 """
@@ -27,7 +28,8 @@ import numpy as np
 
 from gear_twin.errors import GearTwinError
 
-__all__ = ["MAX_DEFAULT_THREADS", "THREADS_VAR", "chains", "run_chains", "threads"]
+__all__ = ["MAX_DEFAULT_THREADS", "THREADS_VAR", "chains", "one_thread_by_default", "run_chains",
+           "threads"]
 
 MAX_DEFAULT_THREADS = 2
 
@@ -47,6 +49,13 @@ def _forget_pool_in_child() -> None:
 
 
 os.register_at_fork(after_in_child=_forget_pool_in_child)
+
+
+def one_thread_by_default() -> str:
+    """Make 1 the default of ``THREADS_VAR`` in this process (a user's value wins); return
+    the value in force. For the processes of a ROS graph (every node's ``main``, the
+    twin's rig run): there the nodes and the recorder share the cores already."""
+    return os.environ.setdefault(THREADS_VAR, "1")
 
 
 def threads() -> int:
