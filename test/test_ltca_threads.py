@@ -119,7 +119,7 @@ def test_lean_fit_equals_the_fit_through_ltca_results(pair, monkeypatch):
     lean = GearPair(pair.cfg, pair.geo, pair.compliance)
     m = lean.from_physical(d)
     a = lean.tvms(m)
-    assert not any(lean._ltca.values())                 # nothing cached
+    assert not any(lean._ltca.values())                 # no LtcaResult made
     monkeypatch.setattr(pair_mod, "LEAN_FIT", False)
     ref = GearPair(pair.cfg, pair.geo, pair.compliance)
     b = ref.tvms(m)
@@ -194,3 +194,26 @@ def test_a_ros_graphs_processes_default_to_one_kernel_thread(monkeypatch):
     assert kernel_threads.one_thread_by_default() == "2"
     for fn in (spin.spin_main, rig._run_scenario):
         assert "kernel_threads.one_thread_by_default()" in inspect.getsource(fn)
+
+
+def test_the_ltca_results_after_a_lean_fit_need_no_second_solve(pair, monkeypatch):
+    """After a lean fit the pair's LTCA results of the fit loads come from the loads it
+    kept (ltca.results_of): no contact solve, and every field bit for bit that of a fresh
+    pair's solve_many (loads, approach, gaps after loading, pressure, shares, KKT)."""
+    d = PhysicalModification(7e-6, 25e-6)
+    lean = GearPair(pair.cfg, pair.geo, pair.compliance)
+    m = lean.from_physical(d)
+    lean.tvms(m)
+    calls = []
+    monkeypatch.setattr(pair_mod, "solve_many", lambda *a, **k: calls.append(1))
+    got = lean.ltca(m, lean.cfg.ltca.fit_loads)
+    assert not calls
+    monkeypatch.undo()
+    fresh = GearPair(pair.cfg, pair.geo, pair.compliance)
+    ref = fresh.ltca(m, fresh.cfg.ltca.fit_loads)
+    for a, b in zip(got, ref):
+        for name in ("loads", "approach", "gaps_loaded", "pressure", "load_share",
+                     "edge_load", "tip_load", "stiffness"):
+            assert np.array_equal(getattr(a, name), getattr(b, name)), name
+        assert a.kkt == b.kkt and a.iterations == b.iterations
+        assert a.face_load.khb == b.face_load.khb

@@ -42,7 +42,7 @@ from gear_twin.config.schema import Config
 from gear_twin.core.admissible import check
 from gear_twin.core.contact.compliance import ToothCompliance, build_compliance, options_of
 from gear_twin.core.contact.fe.build import fe_compliance
-from gear_twin.core.contact.ltca import LtcaResult, solve_fit_loads, solve_many
+from gear_twin.core.contact.ltca import LtcaResult, results_of, solve_fit_loads, solve_many
 from gear_twin.core.contact.misalignment import (
     Misalignment,
     lead_gap,
@@ -59,9 +59,10 @@ from gear_twin.runtime.progress import progress
 #: modifications whose gaps / LTCA results / TVMS fits are kept (least recently used go)
 CACHE_SIZE = 32
 #: :meth:`GearPair.tvms` fits Eq. 23 on :func:`~gear_twin.core.contact.ltca.solve_fit_loads`
-#: (the same solve without the LtcaResults, which it then does not cache) unless the pair
-#: holds the LTCA results of the fit loads already; False: through :meth:`GearPair.ltca`
-#: (the reference, bit-identical: test_ltca_threads.py)
+#: (the same solve without the LtcaResults; :meth:`GearPair.ltca` builds them later from
+#: the loads it keeps, :func:`~gear_twin.core.contact.ltca.results_of`, without solving
+#: again) unless the pair holds the LTCA results of the fit loads already; False: through
+#: :meth:`GearPair.ltca` (the reference, bit-identical: test_ltca_threads.py)
 LEAN_FIT = True
 #: design (tip relief, crown; m) and step (m) of :meth:`GearPair.amount_sensitivity`
 SENS_TIP, SENS_CROWN, SENS_STEP = 10e-6, 30e-6, 5e-6
@@ -108,6 +109,7 @@ class GearPair:
         self.tvms_fits = 0
         self._gaps: _Lru = _Lru()
         self._ltca: _Lru = _Lru()
+        self._solved: _Lru = _Lru()      # load solutions of the lean fits (LEAN_FIT)
         self._tvms: _Lru = _Lru()
         self._sens = None
 
@@ -205,7 +207,12 @@ class GearPair:
         mis = self._mis(misalignment)
         per_torque = self._ltca.get_or(_key(mod) + mis.key(), dict)
         todo = [float(T) for T in torques_Nm if float(T) not in per_torque]
-        if todo:
+        held = self._solved.get(_key(mod) + mis.key()) or {}
+        if todo and all(T in held for T in todo):      # a lean fit solved them: no solve
+            g, _ = self._solve_inputs(mod, todo, mis, None)
+            for T, r in zip(todo, results_of(self.compliance, g, [held[T] for T in todo])):
+                per_torque[T] = r
+        elif todo:
             g, start = self._solve_inputs(mod, todo, mis, warm)
             for T, r in zip(todo, solve_many(self.compliance, g, todo, start=start)):
                 per_torque[T] = r
@@ -241,18 +248,30 @@ class GearPair:
                           (g(SENS_TIP, SENS_CROWN + h) - g(SENS_TIP, SENS_CROWN - h)) / (2 * h))
         return self._sens
 
-    def tvms_deviated(self, mod: Modification, deviation: tuple[float, float],
-                      misalignment: Misalignment | None = None, warm=None) -> TvmsModel:
-        """TVMS model (not cached) of ``mod`` whose tip relief and crown deviate by
-        ``deviation`` = (δt, δc) (m), the gaps moved by δt ∂g/∂t + δc ∂g/∂c
-        (:meth:`amount_sensitivity`): a manufacturing-tolerance point of the robust
-        objective without a new flank (``warm``: see :meth:`ltca`)."""
+    def deviated_gaps(self, mod: Modification, deviation: tuple[float, float],
+                      misalignment: Misalignment | None = None) -> np.ndarray:
+        """The gaps (m) at the fit loads of ``mod`` whose tip relief and crown deviate by
+        ``deviation`` = (δt, δc) (m): moved by δt ∂g/∂t + δc ∂g/∂c
+        (:meth:`amount_sensitivity`) instead of a new flank; one field (n, m) for all fit
+        loads, or one per fit load (L, n, m) under a load-dependent misalignment (the
+        shafts' tilt)."""
         mod = self.modification(mod)
         mis = self._mis(misalignment)
         dt, dc = (float(v) for v in deviation)
         Gt, Gc = self.amount_sensitivity()
+        if mis.load_dependent:
+            g = np.stack([self.gaps(mod, float(T), mis) for T in self.cfg.ltca.fit_loads])
+        else:
+            g = self.gaps(mod, 0.0, mis)
+        return g + dt * Gt + dc * Gc
+
+    def tvms_deviated(self, mod: Modification, deviation: tuple[float, float],
+                      misalignment: Misalignment | None = None, warm=None) -> TvmsModel:
+        """TVMS model (not cached) of ``mod`` at the gaps of :meth:`deviated_gaps`: a
+        manufacturing-tolerance point of the robust objective without a new flank
+        (``warm``: see :meth:`ltca`)."""
         torques = list(self.cfg.ltca.fit_loads)
-        g = np.stack([self.gaps(mod, T, mis) for T in torques]) + dt * Gt + dc * Gc
+        g = self.deviated_gaps(mod, deviation, misalignment)
         start = None
         if warm is not None and [r.torque_Nm for r in warm] == torques:
             start = np.stack([r.loads for r in warm])
@@ -275,8 +294,10 @@ class GearPair:
             if LEAN_FIT and not all(T in cached for T in loads):
                 # the fit reads the approaches only: no LtcaResult (not cached either)
                 g, start = self._solve_inputs(mod, loads, mis, warm)
-                return fit(solve_fit_loads(self.compliance, g, loads, start=start),
-                           definition)
+                solved = solve_fit_loads(self.compliance, g, loads, start=start)
+                self._solved.get_or(_key(mod) + mis.key(), dict).update(
+                    zip(loads, solved))   # what ltca() builds its results from
+                return fit(solved, definition)
             return fit(self.ltca(mod, loads, mis, warm), definition)
 
         return self._tvms.get_or(_key(mod) + mis.key() + (definition,), fit_now)

@@ -63,7 +63,8 @@ from gear_twin.core.contact.partial_contact import (local_compliance, partial_co
 from gear_twin.errors import GearTwinError, short_repr
 
 __all__ = ["LOAD_THRESHOLD", "LoadSolution", "LtcaResult", "load_solutions", "normal_force",
-           "solve", "solve_fit_loads", "solve_loads", "solve_loads_of_fields", "solve_many"]
+           "results_of", "solve", "solve_fit_loads", "solve_loads", "solve_loads_of_fields",
+           "solve_many"]
 
 #: the semismooth Newton evaluates the Hertz slope of a cell at no less than this
 #: fraction of the mean cell load F_n / cells (δ_H ~ p ln p has an infinite slope at 0)
@@ -106,20 +107,43 @@ class LoadSolution:
     phases: np.ndarray            # (n,) fraction of the mesh cycle
     approach: np.ndarray          # (n,) m, normal approach Z
     loads: np.ndarray             # (n, m) N per cell
+    iterations: int = 0           # the solve's Newton iterations (its most)
+    converged: np.ndarray | None = None   # (n,) converged in the batched iteration
 
 
-def load_solutions(comp: ToothCompliance, torques, F, p, Z) -> tuple[LoadSolution, ...]:
+def load_solutions(comp: ToothCompliance, torques, F, p, Z, iterations: int = 0,
+                   converged=None) -> tuple[LoadSolution, ...]:
     """The :class:`LoadSolution` per torque of a solve's (F_n, loads, Z)."""
-    return tuple(LoadSolution(float(T), float(F[i]), comp.phases, Z[i], p[i])
+    return tuple(LoadSolution(float(T), float(F[i]), comp.phases, Z[i], p[i], int(iterations),
+                              None if converged is None else converged[i])
                  for i, T in enumerate(torques))
 
 
 def solve_fit_loads(comp: ToothCompliance, gaps: np.ndarray, torques_Nm, *,
                     start: np.ndarray | None = None) -> tuple[LoadSolution, ...]:
     """:func:`solve_loads` as one :class:`LoadSolution` per torque (the same solve as
-    :func:`solve_many`, bit for bit)."""
-    F, p, Z = solve_loads(comp, gaps, torques_Nm, start=start)
-    return load_solutions(comp, np.atleast_1d(np.asarray(torques_Nm, dtype=float)), F, p, Z)
+    :func:`solve_many`, bit for bit; :func:`results_of` gives its LtcaResults)."""
+    torques, F, _, p, Z, it, conv, _, _ = _solve_loads(comp, gaps, torques_Nm, 1e-6, 40, start)
+    return load_solutions(comp, torques, F, np.where(comp.mask, p, 0.0), Z, it, conv)
+
+
+def results_of(comp: ToothCompliance, gaps: np.ndarray, solutions) -> list[LtcaResult]:
+    """The :class:`LtcaResult` per solution of :func:`solve_fit_loads` (``gaps``: those it
+    solved): the gaps after loading, pressures, shares and KKT of :func:`solve_many` from
+    the loads, without solving again (bit for bit those of ``solve_many(comp, gaps,
+    torques)`` for the same torques)."""
+    solutions = list(solutions)
+    torques = np.array([s.torque_Nm for s in solutions])
+    F = np.array([s.normal_force for s in solutions])
+    gaps = np.asarray(gaps, dtype=float)
+    _check_gap_shape(comp, gaps, F.size)
+    g = np.broadcast_to(gaps, (F.size,) + comp.mask.shape)
+    conv = np.stack([np.ones(comp.mask.shape[0], dtype=bool) if s.converged is None
+                     else s.converged for s in solutions])
+    return _results(comp, torques, F, g, np.stack([s.loads for s in solutions]),
+                    np.stack([s.approach for s in solutions]),
+                    max(s.iterations for s in solutions), conv, _ranges(comp, gaps, g),
+                    _local(comp, F))
 
 
 # --------------------------------------------------------------------------- solver
@@ -287,8 +311,12 @@ def solve_many(comp: ToothCompliance, gaps: np.ndarray, torques_Nm, *, tol: floa
     """
     torques, F, g, p, Z, it, conv, rs, cs = _solve_loads(comp, gaps, torques_Nm, tol,
                                                          max_iter, start)
-    # exact gaps after loading (nonlinear δ_H at the final loads)
-    p = np.where(comp.mask, p, 0.0)
+    return _results(comp, torques, F, g, np.where(comp.mask, p, 0.0), Z, it, conv, rs, cs)
+
+
+def _results(comp, torques, F, g, p, Z, it, conv, rs, cs) -> list[LtcaResult]:
+    """The LtcaResults of a solve's loads p (masked) and approaches Z: the exact gaps
+    after loading (nonlinear δ_H at the final loads), pressures, shares, KKT."""
     dH, _ = _hertz(comp, np.maximum(p, 0.0))
     if SUBCELL:
         dH = dH + partial_contact(p, rs, cs, comp.length)[0]

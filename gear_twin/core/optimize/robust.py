@@ -262,20 +262,13 @@ class RobustObjective:
 def _node_models(c: EvaluationContext, nodes) -> list:
     """The fitted TVMS model (Eq. 23) of each node (j, modification, misalignment,
     (δt, δc)) on the LTCA provider: the gaps of
-    :meth:`~gear_twin.core.pair.GearPair.tvms_deviated` (the lead term of the node's
-    misalignment per fit load plus δt ∂g/∂t + δc ∂g/∂c), every node's fit loads in one
+    :meth:`~gear_twin.core.pair.GearPair.deviated_gaps` (those of
+    :meth:`~gear_twin.core.pair.GearPair.tvms_deviated`), every node's fit loads in one
     contact solve (:func:`~gear_twin.core.contact.ltca.solve_loads_of_fields`: the nodes'
     chains run on the kernel's threads), fitted on the approaches alone."""
     pair = c.provider.pair
     torques = [float(T) for T in pair.cfg.ltca.fit_loads]
-    Gt, Gc = pair.amount_sensitivity()
-    fields = []
-    for _, m, mis, dev in nodes:
-        if mis.load_dependent:
-            fields.append(np.stack([pair.gaps(m, T, mis) for T in torques])
-                          + dev[0] * Gt + dev[1] * Gc)
-        else:   # one gap field for all fit loads: its sub-cell ranges once (same values)
-            fields.append(pair.gaps(m, 0.0, mis) + dev[0] * Gt + dev[1] * Gc)
+    fields = [pair.deviated_gaps(m, dev, mis) for _, m, mis, dev in nodes]
     comp = pair.compliance
     models = []
     for F, p, Z in solve_loads_of_fields(comp, fields, torques):
