@@ -152,3 +152,15 @@ def geo(cfg):
     """GearGeometry of the embedded default config."""
     from gear_twin.core.geometry import GearGeometry
     return GearGeometry.from_config(cfg)
+
+
+@pytest.fixture
+def graph():
+    """ROS nodes spun in this process (``test_nodes.Graph``; ``ros`` tests only), closed
+    after the test: shared by the node, real-rig and recorder modules."""
+    from test_nodes import Graph
+    g = Graph()
+    try:
+        yield g
+    finally:
+        g.close()

@@ -81,15 +81,6 @@ class Graph:
         self.rclpy.try_shutdown(context=self.ctx)
 
 
-@pytest.fixture
-def graph():
-    g = Graph()
-    try:
-        yield g
-    finally:
-        g.close()
-
-
 def _plain(graph, name):
     from rclpy.node import Node
     return graph.add(Node, name)

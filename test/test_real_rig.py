@@ -19,22 +19,12 @@ import numpy as np
 import pytest
 import yaml
 
-from test_nodes import Graph
 
 pytestmark = pytest.mark.ros
 
 REPO = Path(__file__).resolve().parents[1]
 Z1, Z2 = 22, 59
 ARC = math.pi / 648000
-
-
-@pytest.fixture
-def graph():
-    g = Graph()
-    try:
-        yield g
-    finally:
-        g.close()
 
 
 def _env() -> dict:

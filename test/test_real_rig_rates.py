@@ -15,21 +15,11 @@ import numpy as np
 import pytest
 import yaml
 
-from test_nodes import Graph
 
 pytestmark = pytest.mark.ros
 
 Z1, Z2 = 22, 59
 ARC = math.pi / 648000
-
-
-@pytest.fixture
-def graph():
-    g = Graph()
-    try:
-        yield g
-    finally:
-        g.close()
 
 
 def _angles(t: np.ndarray, rps: float = 10.0):

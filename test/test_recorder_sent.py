@@ -95,16 +95,6 @@ def test_status_name_read_from_the_bytes_equals_the_decoded_one(frame, name):
 
 
 # --------------------------------------------------------------------------- the node
-@pytest.fixture
-def graph():
-    from test_nodes import Graph
-    g = Graph()
-    try:
-        yield g
-    finally:
-        g.close()
-
-
 def _record(graph, tmp_path, name: str, n: int, announce: int) -> tuple[object, dict]:
     """A recorder of /rig/lte and /rig/lte/summary; a stand-in estimator publishes ``n``
     /rig/lte, then one summary saying it published ``announce``. Returns the recorder
