@@ -157,22 +157,19 @@ def cost(grids, repeats: int = 7, cfg=None) -> list[dict]:
 PATHS = ("reference", "one_thread", "fast")
 
 
-def _paths(path: str | bool, threads_env: str | None = None) -> None:
-    """Switch to ``path``: "reference" (every switch of the module doc off, one kernel
-    thread), "one_thread" (the fast path on one kernel thread: what a GA pool worker
-    runs) or "fast" (True: the defaults; False: "reference"). ``threads_env``: the
-    user's GEAR_TWIN_LTCA_THREADS, restored on the fast path."""
-    path = {True: "fast", False: "reference"}.get(path, path) if isinstance(path, bool) \
-        else path
+def _paths(path: str, threads_env: str | None = None) -> None:
+    """Switch to ``path`` of :data:`PATHS`: "reference" (every switch of the module doc
+    off, one kernel thread), "one_thread" (the fast path on one kernel thread: what a GA
+    pool worker runs) or "fast" (the defaults). ``threads_env``: the user's
+    GEAR_TWIN_LTCA_THREADS (None: unset), in force on the fast path."""
     fast = path != "reference"
     ltca.WARM_POSITIONS = ltca.SQRT_STEP = ltca.ACTIVE_GAPS = physical.TABLE_GUESS = fast
     robust.LEAN_NODES = harmonic_balance.REAL_FORM = pair_mod.LEAN_FIT = fast
-    if path == "fast" and threads_env is None:
+    threads = threads_env if path == "fast" else "1"
+    if threads is None:
         os.environ.pop(kernel_threads.THREADS_VAR, None)
-    elif path == "fast":
-        os.environ[kernel_threads.THREADS_VAR] = threads_env
     else:
-        os.environ[kernel_threads.THREADS_VAR] = "1"
+        os.environ[kernel_threads.THREADS_VAR] = threads
 
 
 def speed(grids, repeats: int = 7, cfg=None, clock=time.perf_counter) -> list[dict]:

@@ -256,13 +256,10 @@ class GearPair:
         loads, or one per fit load (L, n, m) under a load-dependent misalignment (the
         shafts' tilt)."""
         mod = self.modification(mod)
-        mis = self._mis(misalignment)
         dt, dc = (float(v) for v in deviation)
         Gt, Gc = self.amount_sensitivity()
-        if mis.load_dependent:
-            g = np.stack([self.gaps(mod, float(T), mis) for T in self.cfg.ltca.fit_loads])
-        else:
-            g = self.gaps(mod, 0.0, mis)
+        g, _ = self._solve_inputs(mod, [float(T) for T in self.cfg.ltca.fit_loads],
+                                  self._mis(misalignment), None)
         return g + dt * Gt + dc * Gc
 
     def tvms_deviated(self, mod: Modification, deviation: tuple[float, float],

@@ -119,11 +119,13 @@ def load_solutions(comp: ToothCompliance, torques, F, p, Z, iterations: int = 0,
                  for i, T in enumerate(torques))
 
 
-def solve_fit_loads(comp: ToothCompliance, gaps: np.ndarray, torques_Nm, *,
-                    start: np.ndarray | None = None) -> tuple[LoadSolution, ...]:
+def solve_fit_loads(comp: ToothCompliance, gaps: np.ndarray, torques_Nm, *, tol: float = 1e-6,
+                    max_iter: int = 40, start: np.ndarray | None = None
+                    ) -> tuple[LoadSolution, ...]:
     """:func:`solve_loads` as one :class:`LoadSolution` per torque (the same solve as
     :func:`solve_many`, bit for bit; :func:`results_of` gives its LtcaResults)."""
-    torques, F, _, p, Z, it, conv, _, _ = _solve_loads(comp, gaps, torques_Nm, 1e-6, 40, start)
+    torques, F, _, p, Z, it, conv, _, _ = _solve_loads(comp, gaps, torques_Nm, tol, max_iter,
+                                                       start)
     return load_solutions(comp, torques, F, np.where(comp.mask, p, 0.0), Z, it, conv)
 
 
@@ -342,25 +344,12 @@ def solve_loads_of_fields(comp: ToothCompliance, fields, torques_Nm, *, tol: flo
     start links two of them), which the compiled kernel runs on its threads
     (:func:`gear_twin.core.contact.kernel_threads.threads`); each field's result is bit for
     bit that of ``solve_loads(comp, field, torques_Nm)`` (test_ltca_threads.py)."""
-    fields = [np.asarray(f, dtype=float) for f in fields]
-    if not fields:
+    if not len(fields):
         return []
-    torques, F = _torques_and_forces(comp, torques_Nm)
-    L = F.size
-    gs, rss = [], []
-    for gaps in fields:
-        _check_gap_shape(comp, gaps, L)
-        gs.append(np.broadcast_to(gaps, (L,) + comp.mask.shape))
-        rss.append(_ranges(comp, gaps, gs[-1]))
-    N = len(fields)
-    g = np.concatenate(gs)
-    rs = np.concatenate(rss)
-    F_all = np.tile(F, N)
-    cs = np.tile(_local(comp, F), (N, 1, 1))
-    p, Z, _, _, conv = _pdas(comp, g, F_all, tol, max_iter, None, rs, cs)
-    _fall_back(comp, g, F_all, tol, rs, cs, p, Z, conv)
+    _, F, _, p, Z, _, _, _, _ = _solve_fields(comp, fields, torques_Nm, tol, max_iter)
     p = np.where(comp.mask, p, 0.0)
-    return [(F.copy(), p[i * L:(i + 1) * L], Z[i * L:(i + 1) * L]) for i in range(N)]
+    L = F.size
+    return [(F.copy(), p[i * L:(i + 1) * L], Z[i * L:(i + 1) * L]) for i in range(len(fields))]
 
 
 def _torques_and_forces(comp, torques_Nm):
@@ -396,15 +385,27 @@ def _fall_back(comp, g, F, tol, rs, cs, p, Z, conv) -> None:
 
 
 def _solve_loads(comp, gaps, torques_Nm, tol, max_iter, start):
+    return _solve_fields(comp, [gaps], torques_Nm, tol, max_iter, start)
+
+
+def _solve_fields(comp, fields, torques_Nm, tol, max_iter, start=None):
+    """The solve of every gap field of ``fields`` at every torque, fields one after the
+    other (systems: field × torque × position): (torques, F_n (L,), gaps, loads, Z,
+    iterations, converged, sub-cell ranges, local compliances), the fallback applied. One
+    field keeps its gaps a broadcast view (ranges once for a field the torques share)."""
     torques, F = _torques_and_forces(comp, torques_Nm)
-    gaps = np.asarray(gaps, dtype=float)
-    L = F.size
-    _check_gap_shape(comp, gaps, L)
-    g = np.broadcast_to(gaps, (L,) + comp.mask.shape)
-    rs = _ranges(comp, gaps, g)
+    L, N = F.size, len(fields)
+    gs, rss = [], []
+    for gaps in fields:
+        gaps = np.asarray(gaps, dtype=float)
+        _check_gap_shape(comp, gaps, L)
+        gs.append(np.broadcast_to(gaps, (L,) + comp.mask.shape))
+        rss.append(_ranges(comp, gaps, gs[-1]))
+    g, rs = (gs[0], rss[0]) if N == 1 else (np.concatenate(gs), np.concatenate(rss))
     cs = _local(comp, F)
-    p, Z, h, it, conv = _pdas(comp, g, F, tol, max_iter, start, rs, cs)
-    _fall_back(comp, g, F, tol, rs, cs, p, Z, conv)
+    F_all, cs = (F, cs) if N == 1 else (np.tile(F, N), np.tile(cs, (N, 1, 1)))
+    p, Z, _, it, conv = _pdas(comp, g, F_all, tol, max_iter, start, rs, cs)
+    _fall_back(comp, g, F_all, tol, rs, cs, p, Z, conv)
     return torques, F, g, p, Z, it, conv, rs, cs
 
 

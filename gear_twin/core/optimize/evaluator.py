@@ -38,15 +38,15 @@ from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 from collections.abc import Sequence
 
+from gear_twin.core.contact.kernel_threads import THREADS_VAR
 from gear_twin.core.optimize.objective import evaluate
 from gear_twin.core.optimize.scheduler import probe_scheduler
 from gear_twin.errors import GearTwinError
 
 BACKENDS = ("serial", "pool", "dask")
 #: set to 1 in the pool's workers (the candidates fill the cores): BLAS, OpenMP and the
-#: LTCA kernel's threads (:data:`gear_twin.core.contact.kernel_threads.THREADS_VAR`)
-_THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS",
-                "GEAR_TWIN_LTCA_THREADS")
+#: LTCA kernel's threads
+_THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", THREADS_VAR)
 
 # worker-side context (process pool: set by the initializer; dask: see _dask_eval)
 _WORKER_CTX = None
