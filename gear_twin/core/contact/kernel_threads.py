@@ -111,8 +111,8 @@ def run_chains(run: Callable[[int, int], None], pos, F) -> None:
     n = threads()                           # read (and checked) on every call
     if not _FIRST_CALL:                     # the first call compiles / loads: serial
         n = 1
-    todo = chains(pos, F)
-    if n == 1 or len(todo) <= 1:
+    todo = chains(pos, F) if n > 1 else []
+    if len(todo) <= 1:
         run(0, B)
     else:
         todo.sort(key=lambda c: -F[c[0]])
